@@ -488,13 +488,20 @@ def analyze_channel(
         if c.reason is None:
             level = roughness_level_db(c.amplitude_mm)
             sev = severity_class(level, cfg.severity_thresholds_db)
-            limit = cal.contact_loss_at(_calibration_order(c.nearest, radius_m, cal), mean_speed_kmh)
+            n_cal = _calibration_order(c.nearest, radius_m, cal)
+            limit = cal.contact_loss_at(n_cal, mean_speed_kmh)
             if limit is not None and c.amplitude >= limit:
                 sev = "critical"
-                warnings.append(
-                    f"order {c.nearest}: {c.amplitude:.1f} m/s² beyond the calibration's linear range "
-                    f"(loss of contact at {limit:.1f} m/s²); amplitude_mm is a lower bound"
-                )
+                if cal.amplitude_is_lower_bound(c.amplitude, n_cal, mean_speed_kmh):
+                    warnings.append(
+                        f"order {c.nearest}: {c.amplitude:.1f} m/s² beyond the calibration's range "
+                        f"(loss of contact at {limit:.1f} m/s²); amplitude_mm is a lower bound"
+                    )
+                else:
+                    warnings.append(
+                        f"order {c.nearest}: {c.amplitude:.1f} m/s² beyond loss of contact (from {limit:.1f} m/s²); "
+                        "amplitude_mm read from the calibration's large-amplitude table"
+                    )
             warnings.extend(c.notes)
             orders.append(
                 OrderFinding(
@@ -821,8 +828,7 @@ def _persistence_and_size(
     n_seg = sig.n_revs // m
     speed_kmh_mean = float(np.mean(sig.speed)) * 3.6
     if n_seg < 4:
-        s = cal.sensitivity_at(n_cal, speed_kmh_mean)
-        return 1.0, c.amplitude / s, c.amplitude
+        return 1.0, cal.amplitude_mm(c.amplitude, n_cal, speed_kmh_mean), c.amplitude
     amp, floor, _, v_seg = segment_amplitudes(sig, c.order, segment_revs=m)
     sens = np.array([cal.sensitivity_at(n_cal, vv * 3.6) for vv in v_seg])
     amp_mm = amp / sens
@@ -830,8 +836,7 @@ def _persistence_and_size(
     present = (amp_mm >= 0.5 * ref) & (amp >= cfg.segment_snr * floor)
     persistence = float(np.mean(present))
     if speed_spread < 0.01:
-        s = cal.sensitivity_at(n_cal, speed_kmh_mean)
-        return persistence, c.amplitude / s, c.amplitude
+        return persistence, cal.amplitude_mm(c.amplitude, n_cal, speed_kmh_mean), c.amplitude
     # variable speed: least squares of the bias-corrected segment amplitudes on the sensitivity
     power = np.maximum(amp**2 - _RAYLEIGH_POWER_PER_MEDIAN2 * floor**2, 0.0)
     a_corr = np.sqrt(power)

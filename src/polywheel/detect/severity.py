@@ -189,6 +189,16 @@ class Calibration:
             raise ValueError(f"acceleration_ms2 must be finite and >= 0, was {acceleration_ms2!r}")
         return acceleration_ms2 / self.sensitivity_at(order, speed_kmh)
 
+    def amplitude_is_lower_bound(self, acceleration_ms2: float, order: float, speed_kmh: float) -> bool:
+        """True when ``acceleration_ms2`` lies past what the table can invert faithfully.
+
+        The table is linear (small-amplitude runs): past the loss-of-contact
+        line amplitude the axle box responds less than linearly, so the
+        inverted amplitude under-reads.
+        """
+        limit = self.contact_loss_at(order, speed_kmh)
+        return limit is not None and acceleration_ms2 >= limit
+
     # -- files -------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (the file format)."""
