@@ -98,6 +98,7 @@ from polywheel.detect.severity import (
     roughness_level_db,
     severity_class,
 )
+from polywheel.detect.track_cancel import TrackCancelled, cancel_track
 
 __all__ = ["analyze", "analyze_channel", "LineCandidate"]
 
@@ -132,6 +133,9 @@ class LineCandidate:
     persistence: float = 1.0
     amplitude_mm: float = 0.0
     notes: list[str] = field(default_factory=list)
+    # read from the track-cancelled record (low orders): its angle signal and samples
+    signal: AngleSignal | None = field(default=None, repr=False)
+    samples: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def snr(self) -> float:
@@ -216,6 +220,9 @@ def analyze(
         reference = recording.channels[cfg.reference_channel]
 
     speed = np.asarray(recording.speed_series(), dtype=np.float64)
+    tracks: dict[str, TrackCancelled] = {}
+    if cfg.track_cancellation and cfg.preprocess != "anc" and float(speed.min()) >= _MIN_SPEED_MS:
+        tracks = cancel_track(recording, speed, cfg)
     results: list[ChannelFindings] = []
     details: dict[str, ChannelAnalysis] = {}
     extras: dict[str, dict[str, Any]] = {}
@@ -232,6 +239,7 @@ def analyze(
             channel=name,
             wheel_position=None if pos is None else str(pos),
             reference=reference,
+            track=tracks.get(name),
             want_pictures=return_details,
             _extras=extras[name],
         )
@@ -269,6 +277,7 @@ def analyze_channel(
     channel: str = "channel",
     wheel_position: str | None = None,
     reference: np.ndarray | None = None,
+    track: TrackCancelled | None = None,
     want_pictures: bool = True,
     _extras: dict[str, Any] | None = None,
 ) -> tuple[ChannelFindings, ChannelAnalysis]:
@@ -290,6 +299,10 @@ def analyze_channel(
         Names carried into the findings.
     reference : 1-D array, optional
         ANC reference signal (used when ``config.preprocess == "anc"``).
+    track : TrackCancelled, optional
+        This channel's record with the rail's common track component removed
+        (:func:`polywheel.detect.track_cancel.cancel_track`); the orders it
+        covers are read from it.
     want_pictures : bool
         Compute the WVD / EEMD-WVD pictures (if ``config.tf_picture``).
 
@@ -324,6 +337,7 @@ def analyze_channel(
                 f"{100 * float(slow.mean()):.0f}% of the record; the angle domain needs a running train"
             )
         x, v = x[a:b], v[a:b]
+        track = None  # its samples refer to the whole record
         if reference is not None:
             reference = np.asarray(reference)[a:b]
         warnings.append(
@@ -411,6 +425,14 @@ def analyze_channel(
         )
 
     candidates = _integer_order_candidates(spec, floor, cfg, sig)
+    cancelled = _cancelled_view(track, fs, v, radius_m, cfg) if track is not None else None
+    if cancelled is not None:
+        low = _integer_order_candidates(cancelled.spectrum, cancelled.floor, cfg, cancelled.signal)
+        for c in low:
+            c.signal, c.samples = cancelled.signal, cancelled.values
+        candidates = [c for c in low if c.nearest <= cancelled.max_order] + [
+            c for c in candidates if c.nearest > cancelled.max_order
+        ]
     # observable band: below ~0.4 fs (anti-alias filters roll off towards Nyquist)
     f_obs = _OBSERVABLE_FRACTION_OF_FS * fs
     n_obs = int(f_obs // float(f_rev.max()))
@@ -443,12 +465,16 @@ def analyze_channel(
             c.reason = f"fastener passing (harmonic {k + 1} of order {o_fast:.2f})"
             continue
         # fixed-frequency line: only decidable when the speed moves the line by a few bins
-        duration = x.size / fs
+        duration = (x.size if c.samples is None else c.samples.size) / fs
         smear_hz = c.nearest * (f_rev.max() - f_rev.min())
         if smear_hz * duration >= 4.0:
-            if time_spec is None:
-                time_spec = _time_spectrum(x, fs)
-            a_f = _band_max(time_spec, c.nearest * f_rev.min() - 2.0 / duration,
+            if c.samples is not None:
+                spec_c = _time_spectrum(c.samples, fs)
+            else:
+                if time_spec is None:
+                    time_spec = _time_spectrum(x, fs)
+                spec_c = time_spec
+            a_f = _band_max(spec_c, c.nearest * f_rev.min() - 2.0 / duration,
                             c.nearest * f_rev.max() + 2.0 / duration)
             if a_f >= cfg.fixed_line_ratio * c.amplitude:
                 c.reason = (
@@ -466,7 +492,8 @@ def analyze_channel(
                     )
         # persistence (corrugation is present over a stretch only)
         persistence, amp_mm, acc = _persistence_and_size(
-            sig, c, cfg, cal, speed_spread, _calibration_order(c.nearest, radius_m, cal)
+            sig if c.signal is None else c.signal, c, cfg, cal, speed_spread,
+            _calibration_order(c.nearest, radius_m, cal),
         )
         c.persistence = persistence
         c.amplitude_mm = amp_mm
@@ -562,11 +589,62 @@ def analyze_channel(
             for n in range(1, cfg.max_order + 1)
             if n * spec.n_revs < floor.size
         }
+        if cancelled is not None:
+            _extras["lines"].update(cancelled.lines())
         _extras["mean_speed_kmh"] = mean_speed_kmh
     return findings, analysis
 
 
 # -- steps --------------------------------------------------------------------
+@dataclass(frozen=True)
+class _CancelledView:
+    """The track-cancelled record of a channel in the angle domain (orders up to ``max_order``)."""
+
+    values: np.ndarray
+    signal: AngleSignal
+    spectrum: OrderSpectrum
+    floor: np.ndarray
+    max_order: int
+    rev_offset: float  # revolutions from the record's start to the view's first sample
+
+    def lines(self) -> dict[int, tuple[complex, float]]:
+        """Complex integer-order lines, phase referred to the record's start like the whole record's."""
+        spec, k = self.spectrum, self.spectrum.n_revs
+        assert spec.complex_amplitude is not None
+        return {
+            n: (
+                complex(spec.complex_amplitude[n * k] * np.exp(-2j * math.pi * n * self.rev_offset)),
+                float(self.floor[n * k]),
+            )
+            for n in range(1, self.max_order + 1)
+            if n * k < self.floor.size
+        }
+
+
+def _cancelled_view(
+    track: TrackCancelled, fs: float, v: np.ndarray, radius_m: float, cfg: AnalysisConfig
+) -> _CancelledView | None:
+    max_order = int(math.floor(track.max_order - cfg.max_order_tolerance))
+    if max_order < 1 or track.stop > v.size:
+        return None
+    values = track.values - track.values.mean()
+    try:
+        sig = angle_resample(values, fs, v[track.start : track.stop], radius_m)
+    except ValueError:
+        return None
+    spec = order_spectrum(sig, max_order=cfg.max_order + 2.0)
+    rate = v[: track.start + 1] / (2.0 * math.pi * radius_m)
+    rev_offset = float(np.sum(0.5 * (rate[1:] + rate[:-1])) / fs)
+    return _CancelledView(
+        values=values,
+        signal=sig,
+        spectrum=spec,
+        floor=_noise_floor(spec, cfg.floor_window_orders),
+        max_order=max_order,
+        rev_offset=rev_offset,
+    )
+
+
 def _noise_floor(spec: OrderSpectrum, window_orders: float) -> np.ndarray:
     size = max(5, int(round(window_orders / spec.resolution)) | 1)
     floor = median_filter(spec.amplitude, size=size, mode="nearest")

@@ -138,6 +138,22 @@ class AnalysisConfig:
     track_line_tolerance : float
         How close (``|Y_rear / Y_front - exp(-i n b / R)|``) a pair must be to
         that track signature.
+    track_cancellation : bool
+        Remove the track irregularity common to the axle boxes of one rail
+        before reading the lowest orders (needs wheel positions on at least
+        three axles of a rail; see :mod:`polywheel.detect.track_cancel`).
+        Not combined with ``preprocess="anc"``.
+    bogie_distance_m : float
+        Distance between the bogie centres (m): with ``wheelbase_m`` the
+        nominal axle positions, refined from the data.
+    track_coherence : float
+        A band of orders is cancelled while the component common to the
+        rail's axle boxes holds this fraction of its power.
+    track_delay_search_m : float
+        How far (m) from the nominal axle positions the delays are searched
+        (0: take them as given).
+    track_cancel_max_order : float
+        Highest order ever cancelled.
     """
 
     max_order: int = 25
@@ -177,6 +193,11 @@ class AnalysisConfig:
     crosstalk_neighbour_ratio: float = 0.2
     wheelbase_m: float = 2.5
     track_line_tolerance: float = 0.35
+    track_cancellation: bool = True
+    bogie_distance_m: float = 17.5
+    track_coherence: float = 0.9
+    track_delay_search_m: float = 1.0
+    track_cancel_max_order: float = 6.0
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -201,6 +222,8 @@ class AnalysisConfig:
             "tf_max_frequency_hz",
             "wheelbase_m",
             "track_line_tolerance",
+            "bogie_distance_m",
+            "track_cancel_max_order",
         ):
             _positive(name, getattr(self, name))
         for name in (
@@ -211,8 +234,15 @@ class AnalysisConfig:
             "crosstalk_margin",
             "crosstalk_floor_ratio",
             "crosstalk_neighbour_ratio",
+            "track_delay_search_m",
         ):
             _non_negative(name, getattr(self, name))
+        if not 0.0 < self.track_coherence < 1.0:
+            raise ValueError(f"track_coherence must be in (0, 1), was {self.track_coherence!r}")
+        if self.bogie_distance_m <= self.wheelbase_m:
+            raise ValueError(
+                f"bogie_distance_m ({self.bogie_distance_m!r}) must exceed wheelbase_m ({self.wheelbase_m!r})"
+            )
         if self.max_order_tolerance >= 0.5:
             raise ValueError(
                 f"max_order_tolerance must be < 0.5 order, was {self.max_order_tolerance!r}"

@@ -1,0 +1,338 @@
+"""Cancel the track's own low-order content using the other axles of the same rail.
+
+Long-wave track irregularity puts a large, broadband signal under the lowest
+wheel orders (order 1 is a 2.9 m wavelength on a 0.46 m wheel): in a few
+seconds of record it is as large as a 0.01 mm eccentricity. Every wheel of a
+rail rolls over the same profile, the trailing ones later by their distance
+from the leading axle; a polygon belongs to one wheel only. So, on a grid of
+track position ``X = s(t) + p_axle`` (``s`` the distance run), the axle boxes
+of one rail share one component ``h_j(k) T(k)`` per spatial frequency ``k``,
+and each wheel adds its own polygon lines:
+
+    Z_j(k) = h_j(k) T(k) + P_j(k) + noise.
+
+Steps, per rail with at least ``MIN_AXLES`` axle boxes:
+
+1. distances from the speed; the nominal axle positions (``wheelbase_m``,
+   ``bogie_distance_m``) refined by cross-correlating the long-wave content
+   within ``track_delay_search_m`` (another vehicle's geometry, a speed scale
+   error);
+2. the spectra of the aligned records over the stretch every axle has seen;
+3. in bands half an order wide, the common transfer ``h`` as the principal
+   vector of the cross-spectral matrix, by iteratively reweighted fits so that
+   bins holding a polygon line (not common to the axles) do not steer it; the
+   band is cancelled while that rank-one part holds ``track_coherence`` of the
+   power (contiguous from the longest wavelengths);
+4. per bin, ``T`` from the largest group of axle boxes that agree on it: a
+   polygon line (with its cross-talk onto neighbouring wheels) disagrees and
+   stays in its own residual instead of leaking into the other wheels';
+5. the track part ``h_j T`` back on each channel's time axis; the residual
+   record is what the analysis reads the low orders from.
+
+A rail with fewer axle boxes, no coherent band, or an axle whose delay cannot
+be confirmed is left alone (the analysis then reads the raw record).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["TrackCancelled", "cancel_track", "axle_positions", "MIN_AXLES"]
+
+log = logging.getLogger(__name__)
+
+#: Axle boxes of one rail needed: with three, two still agree on the track when one carries a polygon.
+MIN_AXLES = 3
+#: Band width (orders of the rail's median wheel) of one transfer estimate.
+_BAND_ORDERS = 0.5
+#: Cross-correlation band for the delay refinement (orders): the long waves, below the fastener line.
+_DELAY_BAND_ORDERS = (0.3, 2.0)
+#: A refined delay is accepted only with this normalised correlation at the peak.
+_MIN_DELAY_CORRELATION = 0.8
+#: Half-width (bins of the record) of the notches at the wheels' integer orders in that band.
+_NOTCH_BINS = 3
+_IRLS_STEPS = 4
+#: A channel this quiet (m/s² rms) is a dead sensor, not a reference.
+_DEAD_CHANNEL_RMS_MS2 = 1e-3
+#: The wheels of one rail follow the same profile: a band whose common vector has
+#: magnitudes this unequal (peak-to-peak / mean) is a polygon line and its cross-talk, not track.
+_MAX_TRANSFER_SPREAD = 0.5
+#: Two channels agree on a bin's track content within this many of their noise levels.
+_AGREEMENT = 4.0
+
+
+@dataclass(frozen=True)
+class TrackCancelled:
+    """One channel's record with the rail's common track component removed.
+
+    Attributes
+    ----------
+    values : 1-D array
+        Residual acceleration (m/s²) for the samples ``start:stop`` of the channel.
+    start, stop : int
+        The channel samples the residual covers (the stretch every axle of the rail has seen).
+    max_order : float
+        The residual is cancelled up to this order of this wheel; above it,
+        it equals the raw record.
+    references : tuple of str
+        The other channels of the rail.
+    coherence : float
+        Fraction of the power in the first band that the common component holds.
+    """
+
+    values: np.ndarray
+    start: int
+    stop: int
+    max_order: float
+    references: tuple[str, ...]
+    coherence: float
+
+
+def axle_positions(wheelbase_m: float, bogie_distance_m: float) -> dict[int, float]:
+    """Along-track position (m, ahead of the car centre) of axles 1-4."""
+    half_b, half_l = 0.5 * wheelbase_m, 0.5 * bogie_distance_m
+    return {1: half_l + half_b, 2: half_l - half_b, 3: -half_l + half_b, 4: -half_l - half_b}
+
+
+def cancel_track(recording: Any, speed_ms: np.ndarray, cfg: Any) -> dict[str, TrackCancelled]:
+    """Residual records of every channel on a rail with enough axle boxes.
+
+    Parameters
+    ----------
+    recording : Recording
+        With wheel positions; channels without one are not used.
+    speed_ms : 1-D array
+        Speed per sample (m/s), > 0.
+    cfg : AnalysisConfig
+        ``wheelbase_m``, ``bogie_distance_m``, ``track_coherence``,
+        ``track_delay_search_m``, ``track_cancel_max_order``.
+
+    Returns
+    -------
+    dict
+        Channel name -> :class:`TrackCancelled`; channels left alone are absent.
+    """
+    v = np.asarray(speed_ms, dtype=np.float64)
+    if v.size < 16 or not np.all(np.isfinite(v)) or float(v.min()) <= 0.0:
+        return {}
+    fs = float(recording.fs)
+    distance = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)))
+    nominal = axle_positions(cfg.wheelbase_m, cfg.bogie_distance_m)
+    out: dict[str, TrackCancelled] = {}
+    for side in ("L", "R"):
+        rail = {
+            pos.axle: name
+            for name, pos in recording.positions.items()
+            if pos is not None and pos.side == side and name in recording.channels
+            and float(np.std(recording.channels[name])) > _DEAD_CHANNEL_RMS_MS2
+        }
+        if len(rail) < MIN_AXLES:
+            continue
+        names = [rail[a] for a in sorted(rail)]
+        positions = [nominal[a] for a in sorted(rail)]
+        out.update(_cancel_rail(recording, names, positions, distance, v, fs, cfg))
+    return out
+
+
+def _cancel_rail(
+    recording: Any,
+    names: list[str],
+    positions: list[float],
+    distance: np.ndarray,
+    v: np.ndarray,
+    fs: float,
+    cfg: Any,
+) -> dict[str, TrackCancelled]:
+    radius = float(np.median([float(recording.wheel_radius[n]) for n in names]))
+    step = float(np.mean(v)) / fs
+    records = [np.asarray(recording.channels[n], dtype=np.float64) for n in names]
+    radii = [float(recording.wheel_radius[n]) for n in names]
+    refined = _refine_positions(records, positions, distance, step, radius, radii, cfg.track_delay_search_m)
+    if refined is None:
+        log.debug("track cancellation: axle delays of %s not confirmed", names)
+        return {}
+    positions = refined
+    lo = max(distance[0] + p for p in positions)
+    hi = min(distance[-1] + p for p in positions)
+    # a whole number of revolutions: integer orders of the wheel sit on bins (no leakage)
+    n_revs = int((hi - lo) / (2 * math.pi * radius))
+    m = int(round(n_revs * 2 * math.pi * radius / step))
+    if n_revs < 8 or m < 256:
+        return {}
+    step = n_revs * 2 * math.pi * radius / m
+    grid = lo + step * np.arange(m)
+    aligned = np.array([np.interp(grid, distance + p, x) for x, p in zip(records, positions, strict=True)])
+    aligned -= aligned.mean(axis=1, keepdims=True)
+    spectra = np.fft.rfft(aligned, axis=1)
+    order_of_bin = np.arange(spectra.shape[1]) / (m * step) * 2 * math.pi * radius
+
+    n_bands = int(min(cfg.track_cancel_max_order, order_of_bin[-1]) / _BAND_ORDERS)
+    transfer = np.zeros_like(spectra)
+    residual_level = np.zeros(spectra.shape)
+    top_bin = 0
+    first_coherence = 0.0
+    for b in range(n_bands):
+        edge_lo, edge_hi = (b + 0.5) * _BAND_ORDERS if b else 0.0, (b + 1.5) * _BAND_ORDERS
+        sel = np.flatnonzero((order_of_bin > edge_lo) & (order_of_bin <= edge_hi))
+        sel = sel[sel > 0]
+        if sel.size < 8:
+            break
+        h, coherence, spread = _common_transfer(spectra[:, sel])
+        if b == 0:
+            first_coherence = coherence
+        if coherence < cfg.track_coherence or np.ptp(np.abs(h)) > _MAX_TRANSFER_SPREAD * np.mean(np.abs(h)):
+            break
+        transfer[:, sel] = h[:, None]
+        residual_level[:, sel] = spread[:, None]
+        top_bin = int(sel[-1])
+    if top_bin == 0:
+        log.debug("track cancellation: %s not coherent (%.3f)", names, first_coherence)
+        return {}
+    band = slice(1, top_bin + 1)
+    common = _consensus_common(spectra[:, band], transfer[:, band], residual_level[:, band])
+    track_part = np.zeros_like(spectra)
+    track_part[:, band] = transfer[:, band] * common[None, :]
+    track = np.fft.irfft(track_part, n=m, axis=1)
+    top_order = float(order_of_bin[top_bin])
+
+    out: dict[str, TrackCancelled] = {}
+    for j, name in enumerate(names):
+        seen = distance + positions[j]
+        start = int(np.searchsorted(seen, lo, side="left"))
+        stop = int(np.searchsorted(seen, grid[-1], side="right"))
+        residual = records[j][start:stop] - np.interp(seen[start:stop], grid, track[j])
+        wheel_order = top_order * float(recording.wheel_radius[name]) / radius
+        out[name] = TrackCancelled(
+            values=residual,
+            start=start,
+            stop=stop,
+            max_order=wheel_order,
+            references=tuple(n for n in names if n != name),
+            coherence=round(first_coherence, 5),
+        )
+    log.debug("track cancellation on %s up to order %.2f (coherence %.4f)", names, top_order, first_coherence)
+    return out
+
+
+def _common_transfer(z: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """Principal vector of the channels' cross-spectral matrix over bins ``z`` (channels x bins).
+
+    Each bin is normalised to unit length and the fit iteratively reweighted:
+    a bin whose content is not along the current vector (a polygon line on
+    one wheel) gets the weight ``1 / residual``.
+    Returns the vector (first element real, norm sqrt(channels)), the
+    fraction of the (unweighted, outlier-trimmed) power it holds, and each
+    channel's median residual off the common part (its noise level per bin).
+    """
+    # each bin normalised: a strong polygon line is one bin of the band, not most of its power
+    u = z / np.maximum(np.linalg.norm(z, axis=0), 1e-300)
+    weights = np.ones(z.shape[1])
+    h = np.ones(z.shape[0], dtype=complex) / math.sqrt(z.shape[0])
+    for _ in range(_IRLS_STEPS):
+        s = (u * weights) @ u.conj().T
+        _, vectors = np.linalg.eigh(s)
+        h = vectors[:, -1]
+        residual = np.linalg.norm(u - np.outer(h, h.conj() @ u), axis=0)
+        weights = 1.0 / np.maximum(residual, 1e-6)
+    power = np.sum(np.abs(z) ** 2, axis=0)
+    along = np.abs(h.conj() @ z) ** 2
+    keep = power <= np.quantile(power, 0.95)  # the strongest bins may hold polygon lines
+    coherence = float(np.sum(along[keep]) / max(np.sum(power[keep]), 1e-300))
+    spread = np.median(np.abs(z - np.outer(h, h.conj() @ z)), axis=1)
+    h = h * np.exp(-1j * np.angle(h[0])) * math.sqrt(z.shape[0])
+    return h, coherence, spread
+
+
+def _consensus_common(z: np.ndarray, h: np.ndarray, level: np.ndarray) -> np.ndarray:
+    """Per bin, the common ``T`` from the largest group of channels that agree on it.
+
+    Each channel alone says ``T_j = z_j / h_j``; two agree when they differ by
+    less than ``_AGREEMENT`` times their noise levels. The channel with most
+    partners and its partners are the inliers, ``T`` their least-squares
+    value. A polygon line (and its cross-talk onto the neighbouring wheels)
+    disagrees and keeps its own residual; where no two channels agree nothing
+    is cancelled (``T = 0``).
+    """
+    safe_h = np.where(np.abs(h) > 0, h, 1.0)
+    single = z / safe_h
+    tol = level / np.maximum(np.abs(safe_h), 1e-300)
+    k = z.shape[0]
+    agree = np.zeros((k, k, z.shape[1]), dtype=bool)
+    for i in range(k):
+        for j in range(i + 1, k):
+            ok = np.abs(single[i] - single[j]) <= _AGREEMENT * (tol[i] + tol[j])
+            agree[i, j] = agree[j, i] = ok
+    partners = agree.sum(axis=1)
+    best = np.argmax(partners, axis=0)
+    cols = np.arange(z.shape[1])
+    inliers = agree[best, :, cols].T.copy()
+    inliers[best, cols] = True
+    weight = inliers * np.abs(h) ** 2
+    num = np.sum(inliers * h.conj() * z, axis=0)
+    den = np.sum(weight, axis=0)
+    t = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    return np.where(partners[best, cols] > 0, t, 0.0)
+
+
+def _refine_positions(
+    records: list[np.ndarray],
+    positions: list[float],
+    distance: np.ndarray,
+    step: float,
+    radius: float,
+    radii: list[float],
+    search_m: float,
+) -> list[float] | None:
+    """Axle positions with each delay to the first axle refined by cross-correlation.
+
+    The long-wave band (orders 0.3-2: wavelengths ~1.5-10 m) is compared over
+    the stretch both axles saw, with the wheels' integer orders notched out;
+    the peak must lie within ``search_m`` of the nominal delay and reach a
+    normalised correlation of ``_MIN_DELAY_CORRELATION``.
+    """
+    if search_m == 0:
+        return list(positions)
+    out = [positions[0]]
+    lo_k = _DELAY_BAND_ORDERS[0] / (2 * math.pi * radius)
+    hi_k = _DELAY_BAND_ORDERS[1] / (2 * math.pi * radius)
+    for x, p in zip(records[1:], positions[1:], strict=True):
+        lo = max(distance[0] + positions[0], distance[0] + p) + search_m
+        hi = min(distance[-1] + positions[0], distance[-1] + p) - search_m
+        m = int((hi - lo) / step)
+        if m < 256:
+            return None
+        grid = lo + step * np.arange(m)
+        a = np.interp(grid, distance + positions[0], records[0])
+        b = np.interp(grid, distance + p, x)
+        k = np.fft.rfftfreq(2 * m, step)
+        keep = (k >= lo_k) & (k <= hi_k)
+        # the wheels' own integer orders are notched out: a strong polygon line must not
+        # outvote the broadband track
+        order_of_bin = k * 2 * math.pi * radius
+        for n in range(1, int(_DELAY_BAND_ORDERS[1]) + 1):
+            for r in radii:
+                keep &= np.abs(order_of_bin - n * radius / r) > _NOTCH_BINS * 2 * math.pi * radius / (m * step)
+        fa = np.fft.rfft(a - a.mean(), 2 * m) * keep
+        fb = np.fft.rfft(b - b.mean(), 2 * m) * keep
+        corr = np.fft.irfft(fa * fb.conj(), 2 * m)
+        norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / (2 * m)
+        if norm <= 0:
+            return None
+        lags = int(math.ceil(search_m / step))
+        window = np.concatenate((corr[-lags:], corr[: lags + 1])) / norm
+        i = int(np.argmax(window))
+        if window[i] < _MIN_DELAY_CORRELATION:
+            return None
+        delta = 0.0
+        if 0 < i < window.size - 1:
+            den = window[i - 1] - 2 * window[i] + window[i + 1]
+            delta = 0.5 * (window[i - 1] - window[i + 1]) / den if den < 0 else 0.0
+        # b(X) = a(X + lag): the axle sits ``lag`` further ahead than assumed
+        lag_m = (i - lags + delta) * step
+        out.append(p + lag_m)
+    return out
