@@ -44,6 +44,7 @@ def _rail_recording(
     axles: tuple[int, ...] = (1, 2, 3, 4),
     noise_rms: float = 0.3,
     seed: int = 0,
+    along_track_m: dict[int, float] = TRUE_POSITIONS,
 ) -> Recording:
     rng = np.random.default_rng(seed)
     n = int(duration * FS)
@@ -56,7 +57,7 @@ def _rail_recording(
         for a in axles:
             wheel = f"{a}{side}"
             k, amp, ph = rails[side] if common_track else _track(rng)
-            x = s + TRUE_POSITIONS[a]
+            x = s + along_track_m[a]
             signal = (amp[None, :] * np.sin(np.outer(x, k) + ph[None, :])).sum(axis=1)
             order, a_line, phase = (polygons or {}).get(wheel, (0, 0.0, 0.0))
             own[wheel] = a_line * np.sin(order * s / R + phase) if order else np.zeros(n)
@@ -119,6 +120,17 @@ def test_wrong_nominal_axle_positions_are_refined():
     stiff = cancel_track(rec, v, CFG.replace(bogie_distance_m=18.2, track_delay_search_m=0.0))
     left = _line(stiff["axlebox_3L"].values, float(v[0]), 1)[1] if "axlebox_3L" in stiff else raw_floor
     assert left > 2 * floor
+
+
+def test_car_running_backwards():
+    # axle 4 leads: every axle's along-track position is mirrored
+    mirrored = {a: -p for a, p in TRUE_POSITIONS.items()}
+    rec = _rail_recording(polygons={"2R": (1, 0.4, 1.1)}, seed=7, along_track_m=mirrored)
+    v = rec.speed_series()
+    out = cancel_track(rec, v, CFG)
+    line, floor = _line(out["axlebox_2R"].values, float(v[0]), 1)
+    assert line == pytest.approx(0.4, rel=0.05)
+    assert floor < _line(rec.channels["axlebox_2R"], float(v[0]), 1)[1] / 10
 
 
 def test_same_order_on_two_wheels_of_a_rail():

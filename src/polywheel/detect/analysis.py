@@ -16,6 +16,12 @@ Per channel (one axle box, one wheel):
    so (``speed_profile_from_fastener`` analyses with the line's profile);
    a clear fastener line off its nominal order corrects a constant speed.
    Only orders below ``0.4 fs`` at the top speed are judged (warning).
+   **Lowest orders**: with wheel positions on three or more axles of a rail,
+   the track irregularity those axle boxes share (the same profile, passed
+   later by each axle) is removed first
+   (:mod:`polywheel.detect.track_cancel`); the orders it covers (order 1,
+   2.9 m of track on a 0.46 m wheel, and more on rough track) are read from
+   that residual, the others from the whole record.
 3. **Lines and noise floor**: the floor is a running median of the order
    spectrum over ``floor_window_orders``; a candidate is the largest local
    maximum within the order tolerance of an integer order ``n = 1..max_order``

@@ -14,9 +14,9 @@ and each wheel adds its own polygon lines:
 Steps, per rail with at least ``MIN_AXLES`` axle boxes:
 
 1. distances from the speed; the nominal axle positions (``wheelbase_m``,
-   ``bogie_distance_m``) refined by cross-correlating the long-wave content
-   within ``track_delay_search_m`` (another vehicle's geometry, a speed scale
-   error);
+   ``bogie_distance_m``; axle 1 leading, else the car running the other way)
+   refined by cross-correlating the long-wave content within
+   ``track_delay_search_m`` (another vehicle's geometry, a speed scale error);
 2. the spectra of the aligned records over the stretch every axle has seen;
 3. in bands half an order wide, the common transfer ``h`` as the principal
    vector of the cross-spectral matrix, by iteratively reweighted fits so that
@@ -152,7 +152,12 @@ def _cancel_rail(
     step = float(np.mean(v)) / fs
     records = [np.asarray(recording.channels[n], dtype=np.float64) for n in names]
     radii = [float(recording.wheel_radius[n]) for n in names]
-    refined = _refine_positions(records, positions, distance, step, radius, radii, cfg.track_delay_search_m)
+    refined = None
+    # axle 1 leading, or the car running the other way round (axle 4 leading)
+    for nominal in (positions, [-p for p in positions]):
+        refined = _refine_positions(records, nominal, distance, step, radius, radii, cfg.track_delay_search_m)
+        if refined is not None:
+            break
     if refined is None:
         log.debug("track cancellation: axle delays of %s not confirmed", names)
         return {}
