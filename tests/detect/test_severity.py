@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -10,6 +11,7 @@ import pytest
 
 from polywheel.detect.severity import (
     Calibration,
+    LargeAmplitudeTable,
     amplitude_from_level_db,
     default_calibration,
     load_calibration,
@@ -120,3 +122,221 @@ def test_calibration_is_linear_below_contact_loss():
     np.testing.assert_allclose(large.sensitivity, small.sensitivity, rtol=0.02)
     # low orders at 300 km/h: even a 0.1 mm polygon stays below the loss-of-contact limit
     assert np.all(small.contact_loss_ms2 > 0.1 * small.sensitivity)
+
+
+# -- the large-amplitude table (past loss of contact) -------------------------------------------
+
+A_SAT = 150.0  # m/s²: saturation of the analytic test curve A(a) = A_SAT tanh(s a / A_SAT)
+LA_GRID = np.round(np.arange(0.02, 0.301, 0.02), 3)
+
+
+def _tanh_cal(amps=LA_GRID, linear_limit=0.01) -> Calibration:
+    """_cal() with analytic saturating curves in orders 2 and 3 (order 1 stays linear)."""
+    base = _cal()
+    s = base.sensitivity[:, :, None]
+    acc = A_SAT * np.tanh(s * amps / A_SAT)
+    acc[0] = np.nan
+    table = LargeAmplitudeTable(linear_limit_mm=linear_limit, amplitudes_mm=amps, acceleration_ms2=acc)
+    return dataclasses.replace(base, large_amplitude=table)
+
+
+def _tanh_inverse(acc, s):
+    return A_SAT / s * np.arctanh(acc / A_SAT)
+
+
+class TestLargeAmplitudeTable:
+    def test_tabulated_points_invert_to_their_amplitude(self):
+        cal = _tanh_cal()
+        for order in (2, 3):
+            for speed in cal.speeds_kmh:
+                amps, acc = cal.large_amplitude_curve(order, speed)
+                for a, y in zip(amps, acc, strict=True):
+                    if not cal.amplitude_is_lower_bound(y, order, speed):
+                        assert cal.amplitude_mm(y, order, speed) == pytest.approx(a, rel=1e-9)
+
+    def test_between_points_follows_the_analytic_curve(self):
+        # an independent curve: PCHIP between the 0.02 mm points of tanh stays within 0.5 %
+        cal = _tanh_cal()
+        s = cal.sensitivity_at(3, 300.0)
+        for acc in np.linspace(20.0, 130.0, 23):
+            if cal.amplitude_is_lower_bound(acc, 3, 300.0):
+                continue
+            assert cal.amplitude_mm(acc, 3, 300.0) == pytest.approx(_tanh_inverse(acc, s), rel=0.005)
+
+    def test_linear_range_and_linear_cells_unchanged(self):
+        cal, lin = _tanh_cal(), _cal()
+        for order, speed in ((2, 200.0), (3, 300.0), (2.5, 250.0), (3, 120.0)):
+            s = lin.sensitivity_at(order, speed)
+            for acc in np.linspace(0.0, s * 0.01, 7):  # up to the linear limit (0.01 mm)
+                assert cal.amplitude_mm(acc, order, speed) == acc / s
+        for acc in (1.0, 50.0, 200.0):  # order 1 has no curve, nor its neighbour at 1.0
+            assert cal.amplitude_mm(acc, 1, 250.0) == lin.amplitude_mm(acc, 1, 250.0)
+            assert cal.amplitude_is_lower_bound(acc, 1, 250.0) == lin.amplitude_is_lower_bound(acc, 1, 250.0)
+        assert cal.sensitivity_at(2.5, 250.0) == lin.sensitivity_at(2.5, 250.0)
+
+    def test_past_contact_loss_reads_more_than_linear(self):
+        cal = _tanh_cal()
+        s = cal.sensitivity_at(3, 300.0)
+        acc = 100.0  # beyond the 80 m/s² contact loss, on the steep part of tanh
+        assert not cal.amplitude_is_lower_bound(acc, 3, 300.0)
+        assert cal.amplitude_mm(acc, 3, 300.0) > 1.2 * acc / s
+
+    def test_flat_part_is_a_lower_bound(self):
+        # tanh's elasticity d ln A / d ln a = x (1 - tanh² x) / tanh x drops below 0.2 at x ~ 1.8
+        cal = _tanh_cal()
+        s = cal.sensitivity_at(3, 300.0)
+        x_flat = 1.8
+        assert cal.amplitude_is_lower_bound(A_SAT * np.tanh(x_flat + 0.15), 3, 300.0)
+        assert not cal.amplitude_is_lower_bound(A_SAT * np.tanh(x_flat - 0.35), 3, 300.0)
+        # past the faithful part the reading grows with the linear sensitivity: under-reads
+        acc = A_SAT * np.tanh(2.2)
+        assert cal.amplitude_mm(acc, 3, 300.0) < _tanh_inverse(acc, s)
+
+    def test_past_the_last_point_is_a_lower_bound(self):
+        amps = np.array([0.02, 0.04, 0.06])
+        cal = _tanh_cal(amps)
+        _, acc = cal.large_amplitude_curve(2, 200.0)
+        assert not cal.amplitude_is_lower_bound(acc[-1], 2, 200.0)
+        assert cal.amplitude_is_lower_bound(acc[-1] + 1.0, 2, 200.0)
+        s = cal.sensitivity_at(2, 200.0)
+        assert cal.amplitude_mm(acc[-1] + 3.0, 2, 200.0) == pytest.approx(0.06 + 3.0 / s)
+
+    def test_non_monotone_curve(self):
+        # the line falls after a peak: a reading above the lowest point past the peak is ambiguous
+        base = _cal()
+        amps = np.array([0.02, 0.04, 0.06, 0.08, 0.10])
+        acc = np.full((3, 2, 5), np.nan)
+        acc[2, :] = [6.0 * 2, 6.0 * 4, 6.0 * 5.5, 6.0 * 5.0, 6.0 * 4.5]  # per s = 600 at 200 km/h
+        acc[2, 1] = acc[2, 0] * 1.5
+        cal = dataclasses.replace(base, large_amplitude=LargeAmplitudeTable(0.01, amps, acc))
+        assert not cal.amplitude_is_lower_bound(6.0 * 4.4, 3, 200.0)
+        assert cal.amplitude_is_lower_bound(6.0 * 4.6, 3, 200.0)
+        assert cal.amplitude_is_lower_bound(6.0 * 6.0, 3, 200.0)
+        assert cal.amplitude_mm(6.0 * 4.0, 3, 200.0) == pytest.approx(0.04)
+
+    def test_monotone_in_acceleration_and_smooth_in_order(self):
+        cal = _tanh_cal()
+        for order, speed in ((2, 200.0), (2.3, 240.0), (2.71, 300.0), (1.4, 260.0)):
+            accs = np.linspace(0.0, 160.0, 400)
+            amps = np.array([cal.amplitude_mm(a, order, speed) for a in accs])
+            assert np.all(np.diff(amps) >= 0), (order, speed)
+        # a worn wheel's non-integer order reads between its neighbours
+        a2, a3 = cal.amplitude_mm(100.0, 2, 300.0), cal.amplitude_mm(100.0, 3, 300.0)
+        assert min(a2, a3) < cal.amplitude_mm(100.0, 2.6, 300.0) < max(a2, a3)
+
+    def test_round_trip_and_old_files(self, tmp_path):
+        cal = _tanh_cal()
+        back = load_calibration(cal.save(tmp_path / "c.json"))
+        assert back.large_amplitude is not None
+        np.testing.assert_allclose(back.large_amplitude.acceleration_ms2, cal.large_amplitude.acceleration_ms2,
+                                   atol=1e-4)
+        assert back.amplitude_mm(100.0, 3, 300.0) == pytest.approx(cal.amplitude_mm(100.0, 3, 300.0), rel=1e-5)
+        # a file written before the table existed (json.dumps of the old fields): loads and inverts linearly
+        old = {k: v for k, v in _cal().to_dict().items() if k != "large_amplitude"}
+        (tmp_path / "old.json").write_text(json.dumps(old, indent=1))
+        lin = load_calibration(tmp_path / "old.json")
+        assert lin.large_amplitude is None and "large_amplitude" not in lin.to_dict()
+        assert lin.amplitude_mm(100.0, 3, 300.0) == 100.0 / 900.0
+        assert lin.amplitude_is_lower_bound(80.0, 3, 300.0) and not lin.amplitude_is_lower_bound(79.9, 3, 300.0)
+        assert lin.large_amplitude_curve(3, 300.0) is None
+
+    def test_bad_tables(self):
+        amps = np.array([0.02, 0.04])
+        good = np.ones((3, 2, 2))
+        with pytest.raises(ValueError, match="amplitudes_mm"):
+            LargeAmplitudeTable(0.01, np.array([0.04, 0.02]), good)
+        with pytest.raises(ValueError, match="amplitudes_mm"):
+            LargeAmplitudeTable(0.03, amps, good)
+        with pytest.raises(ValueError, match="linear_limit_mm"):
+            LargeAmplitudeTable(-0.01, amps, good)
+        with pytest.raises(ValueError, match="acceleration_ms2"):
+            LargeAmplitudeTable(0.01, amps, np.ones((3, 2, 3)))
+        partial = good.copy()
+        partial[0, 0, 1] = np.nan
+        with pytest.raises(ValueError, match="whole curve"):
+            LargeAmplitudeTable(0.01, amps, partial)
+        with pytest.raises(ValueError, match="large_amplitude"):
+            dataclasses.replace(_cal(), large_amplitude=LargeAmplitudeTable(0.01, amps, np.ones((2, 2, 2))))
+        d = _tanh_cal().to_dict()
+        del d["large_amplitude"]["amplitudes_mm"]
+        with pytest.raises(ValueError, match="amplitudes_mm"):
+            Calibration.from_dict(d)
+        with pytest.raises(ValueError, match="acceleration_ms2"):
+            _tanh_cal().amplitude_mm(-1.0, 2, 250.0)
+        with pytest.raises(ValueError, match="order 4"):
+            _tanh_cal().amplitude_mm(10.0, 4, 250.0)
+
+
+def test_extend_large_amplitude_bad_arguments():
+    from polywheel.detect.calibrate import build_calibration, extend_large_amplitude
+    from polywheel.params import default_parameters
+
+    cal = _cal()
+    for kw, name in (
+        ({"amplitudes_mm": (0.05, 0.04)}, "amplitudes_mm"),
+        ({"amplitudes_mm": (0.005,)}, "amplitudes_mm"),
+        ({"amplitudes_mm": ()}, "amplitudes_mm"),
+        ({"linear_limit_mm": 0.05}, "linear_limit_mm"),
+        ({"threshold": -1.0}, "threshold"),
+        ({"duration": 0.0}, "duration"),
+        ({"model": "lumped"}, "model"),
+        ({"workers": 0}, "workers"),
+    ):
+        with pytest.raises(ValueError, match=name):
+            extend_large_amplitude(cal, **kw)
+    with pytest.raises(ValueError, match="cal"):
+        extend_large_amplitude({"orders": [1]})
+    with pytest.raises(ValueError, match="params"):
+        extend_large_amplitude(cal, params="table1.toml")
+    p = default_parameters()
+    other = dataclasses.replace(p, vehicle=dataclasses.replace(p.vehicle, wheel_radius=0.43))
+    with pytest.raises(ValueError, match="params"):
+        extend_large_amplitude(default_calibration(), other)
+    with pytest.raises(ValueError, match="large_amplitudes_mm"):
+        build_calibration(speeds_kmh=[300.0], max_order=2, large_amplitudes_mm=0.2)
+
+
+def test_extend_large_amplitude_simulated():
+    # reduced model, one speed, orders 1-6: the curve meets the linear table at the anchor, is linear
+    # (1 µm table vs single-order runs) well below contact loss, and falls below linear past it
+    from polywheel.detect.calibrate import build_calibration, extend_large_amplitude
+
+    lin = build_calibration(speeds_kmh=[300.0], max_order=6, model="wheelset", n_groups=3, duration=0.4)
+    cal = extend_large_amplitude(lin, amplitudes_mm=(0.02, 0.3, 0.6), threshold=1.0)
+    np.testing.assert_array_equal(cal.sensitivity, lin.sensitivity)
+    la = cal.large_amplitude
+    want = lin.sensitivity * 0.6 > lin.contact_loss_ms2
+    np.testing.assert_array_equal(la.has_curve, want)
+    assert want.any() and not want.all()
+    s = lin.sensitivity[want]
+    acc = la.acceleration_ms2[want]
+    np.testing.assert_allclose(acc[:, 0], s * 0.02, rtol=0.01)  # linear at 0.02 mm
+    assert np.all(acc[:, 2] < 0.95 * s * 0.6)  # past contact loss: less than linear
+    assert cal.metadata["large_amplitude"]["n_cells"] == int(want.sum())
+    assert cal.metadata["crosstalk"] == lin.metadata["crosstalk"]
+    for n in np.flatnonzero(want[:, 0]) + 1:
+        a = cal.amplitude_mm(float(la.acceleration_ms2[n - 1, 0, 1]), int(n), 300.0)
+        assert a == pytest.approx(0.3, rel=1e-9) or cal.amplitude_is_lower_bound(
+            float(la.acceleration_ms2[n - 1, 0, 1]), int(n), 300.0)
+
+
+def test_calibrate_cli_extend(tmp_path):
+    from typer.testing import CliRunner
+
+    from polywheel.cli import app
+    from polywheel.detect.calibrate import build_calibration
+
+    lin = build_calibration(speeds_kmh=[350.0], max_order=3, model="wheelset", n_groups=3, duration=0.3)
+    src = lin.save(tmp_path / "lin.json")
+    out = tmp_path / "ext.json"
+    runner = CliRunner()
+    res = runner.invoke(app, ["calibrate", "--extend", str(src), "--large-amplitudes", "0.3,0.9", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    cal = load_calibration(out)
+    assert cal.large_amplitude is not None and cal.large_amplitude.amplitudes_mm.tolist() == [0.3, 0.9]
+    np.testing.assert_array_equal(cal.sensitivity, load_calibration(src).sensitivity)
+    assert cal.metadata["large_amplitude"]["extended_file"] == str(src)
+    res = runner.invoke(app, ["calibrate", "--extend", str(src), "--large-amplitudes", "0.3,x", "--out", str(out)])
+    assert res.exit_code == 2 and "--large-amplitudes" in res.output
+    res = runner.invoke(app, ["calibrate", "--extend", str(src), "--speeds", "300", "--out", str(out)])
+    assert res.exit_code == 2 and "--speeds" in res.output

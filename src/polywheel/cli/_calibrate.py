@@ -29,14 +29,36 @@ def register(app: typer.Typer) -> None:
         ),
         max_order: int = typer.Option(30, "--max-order", help="Highest harmonic order."),
         model: str = typer.Option("full", "--model", help="Simulator model: full or wheelset (quick)."),
+        large_amplitude: bool = typer.Option(
+            False, "--large-amplitude",
+            help="Also tabulate single-order curves past loss of contact (about 25 times the linear runs).",
+        ),
+        large_amplitudes: str | None = typer.Option(
+            None, "--large-amplitudes",
+            help="Comma-separated OOR amplitudes in mm of those curves (implies --large-amplitude; "
+            "default 0.02,0.04,...,0.25).",
+        ),
+        extend: Path | None = typer.Option(
+            None, "--extend",
+            help="Add the large-amplitude curves to this existing calibration file instead of rebuilding "
+            "it (its linear table, orders, speeds and model are kept); --params must be those it was built with.",
+        ),
     ) -> None:
         """Simulate the axle-box acceleration per mm of OOR by order and speed (the seed's Table 2).
 
         Use the file with 'polywheel analyze --calibration FILE' (or the
-        'calibration' setting of an analysis config).
+        'calibration' setting of an analysis config). With --large-amplitude
+        (or --extend FILE) the calibration also reads polygons past loss of
+        wheel-rail contact instead of reporting a lower bound there.
         """
         from polywheel._files import atomic_output
-        from polywheel.detect.calibrate import DEFAULT_SPEEDS_KMH, build_calibration
+        from polywheel.detect.calibrate import (
+            DEFAULT_LARGE_AMPLITUDES_MM,
+            DEFAULT_SPEEDS_KMH,
+            build_calibration,
+            extend_large_amplitude,
+        )
+        from polywheel.detect.severity import load_calibration
         from polywheel.params import default_parameters, load_parameters
 
         if workers < 1:
@@ -50,6 +72,22 @@ def register(app: typer.Typer) -> None:
                 speed_list = [float(s) for s in speeds.split(",") if s.strip()]
             except ValueError as exc:
                 raise ValueError(f"--speeds must be numbers separated by commas, was {speeds!r}") from exc
+        amps: tuple[float, ...] | None = None
+        if large_amplitudes is not None:
+            try:
+                amps = tuple(float(a) for a in large_amplitudes.split(",") if a.strip())
+            except ValueError as exc:
+                raise ValueError(
+                    f"--large-amplitudes must be numbers (mm) separated by commas, was {large_amplitudes!r}"
+                ) from exc
+            if not amps:
+                raise ValueError(f"--large-amplitudes must list at least one amplitude, was {large_amplitudes!r}")
+        elif large_amplitude or extend is not None:
+            amps = DEFAULT_LARGE_AMPLITUDES_MM
+        if extend is not None and speeds is not None:
+            raise ValueError("--speeds cannot be combined with --extend (the file's speeds are kept)")
+        if extend is not None and not extend.is_file():
+            raise FileNotFoundError(f"calibration file not found: {extend}")
         if params is not None and not params.is_file():
             raise FileNotFoundError(f"parameter file not found: {params}")
         p = load_parameters(params) if params is not None else default_parameters()
@@ -60,12 +98,26 @@ def register(app: typer.Typer) -> None:
         def progress(done: int, total: int) -> None:
             typer.echo(f"calibrate: speed {done}/{total}", err=True)
 
-        cal = build_calibration(
-            p, speeds_kmh=speed_list, max_order=max_order, model=model, workers=workers, progress=progress
-        )
+        if extend is not None:
+            try:
+                cal = extend_large_amplitude(
+                    load_calibration(extend), p, amplitudes_mm=amps or DEFAULT_LARGE_AMPLITUDES_MM,
+                    workers=workers, progress=progress,
+                )
+            except ValueError as exc:
+                raise ValueError(f"--extend {extend}: {exc}") from exc
+            cal.metadata["large_amplitude"]["extended_file"] = str(extend)
+        else:
+            cal = build_calibration(
+                p, speeds_kmh=speed_list, max_order=max_order, model=model, workers=workers, progress=progress,
+                large_amplitudes_mm=amps,
+            )
         if params is not None:
             cal.metadata["params_file"] = str(params)
         atomic_output(out, cal.save)
+        la = cal.large_amplitude
+        curves = "" if la is None else f", large-amplitude curves in {int(la.has_curve.sum())} cells"
         typer.echo(
             f"wrote {out}: orders 1-{cal.orders[-1]}, speeds {cal.speeds_kmh[0]:g}-{cal.speeds_kmh[-1]:g} km/h"
+            + curves
         )

@@ -18,10 +18,21 @@ against the static contact compression (~0.07 mm), well inside the linear
 range. The dynamic contact force per mm gives the loss-of-contact limit:
 the polygon amplitude at which the force line reaches the static wheel load,
 stored as the matching line acceleration (``contact_loss_ms2``).
+
+Past loss of contact the response is less than linear
+(:func:`extend_large_amplitude`): in each (order, speed) cell where the
+linear prediction for the largest amplitude reaches ``threshold`` times the
+contact-loss acceleration, a polygon of that ONE order (contact loss is a
+global nonlinearity: several harmonics at once would interact) runs at each
+amplitude of a grid, on the same smooth track, with the round-wheel run
+subtracted as above. The curve is scaled to meet the linear table at its
+first (anchor) amplitude, still in the linear range.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import logging
 import math
 from collections.abc import Callable, Sequence
@@ -32,9 +43,15 @@ import numpy as np
 
 from polywheel import __version__
 from polywheel.detect.orders import angle_resample
-from polywheel.detect.severity import Calibration
+from polywheel.detect.severity import MIN_ELASTICITY, Calibration, LargeAmplitudeTable
 
-__all__ = ["build_calibration", "DEFAULT_SPEEDS_KMH"]
+__all__ = [
+    "build_calibration",
+    "extend_large_amplitude",
+    "DEFAULT_SPEEDS_KMH",
+    "DEFAULT_LARGE_AMPLITUDES_MM",
+    "DEFAULT_LINEAR_LIMIT_MM",
+]
 
 log = logging.getLogger(__name__)
 
@@ -42,6 +59,13 @@ log = logging.getLogger(__name__)
 DEFAULT_SPEEDS_KMH: tuple[float, ...] = (
     150.0, 175.0, 200.0, 225.0, 250.0, 275.0, 300.0, 325.0, 350.0, 375.0, 400.0,
 )
+
+#: OOR amplitudes (mm) of the shipped large-amplitude curves: past the 0.10 mm of the test
+#: grid with margin, up to where the curve flattens at high orders.
+DEFAULT_LARGE_AMPLITUDES_MM: tuple[float, ...] = (0.02, 0.04, 0.06, 0.08, 0.10, 0.12, 0.15, 0.20, 0.25)
+
+#: Anchor of the large-amplitude curves (mm): linear to 0.2 % even at the most sensitive cells.
+DEFAULT_LINEAR_LIMIT_MM = 0.01
 
 
 def _line_amplitudes(x: np.ndarray, fs: float, speed_ms: float, radius: float, orders: np.ndarray) -> np.ndarray:
@@ -121,6 +145,173 @@ def _run_speed(job: tuple[Any, float, tuple[int, ...], int, float, float, str]) 
     }
 
 
+def _run_large_speed(job: tuple[Any, float, tuple[int, ...], tuple[float, ...], float, str]) -> dict[str, Any]:
+    params, speed_kmh, orders, amps_mm, duration, model = job
+    radius = params.vehicle.wheel_radius
+    v = speed_kmh / 3.6
+    orders_arr = np.asarray(orders, dtype=int)
+    rec0, _ = _simulate_group(params, speed_kmh, "1L", np.zeros(0, dtype=int), 0.0, duration, model)
+    base = _line_amplitudes(rec0.channels["axlebox_1L"], rec0.fs, v, radius, orders_arr)
+    acc: dict[int, list[float]] = {}
+    for i, n in enumerate(orders):
+        row = []
+        for a in amps_mm:
+            rec, _ = _simulate_group(params, speed_kmh, "1L", orders_arr[i : i + 1], a * 1e-3, duration, model)
+            y = _line_amplitudes(rec.channels["axlebox_1L"], rec.fs, v, radius, orders_arr[i : i + 1])[0]
+            row.append(float(abs(y - base[i])))
+        acc[int(n)] = row
+    return {"speed_kmh": speed_kmh, "acceleration": acc}
+
+
+def _map(fn: Callable[[Any], dict[str, Any]], jobs: list[Any], workers: int,
+         progress: Callable[[int, int], None] | None) -> list[dict[str, Any]]:
+    results: list[dict[str, Any]] = []
+    if workers == 1:
+        for i, job in enumerate(jobs):
+            results.append(fn(job))
+            if progress is not None:
+                progress(i + 1, len(jobs))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for i, res in enumerate(pool.map(fn, jobs)):
+                results.append(res)
+                if progress is not None:
+                    progress(i + 1, len(jobs))
+    return results
+
+
+def _check_workers(workers: int) -> None:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, was {workers!r}")
+
+
+def extend_large_amplitude(
+    cal: Calibration,
+    params: Any = None,
+    *,
+    amplitudes_mm: Sequence[float] = DEFAULT_LARGE_AMPLITUDES_MM,
+    linear_limit_mm: float = DEFAULT_LINEAR_LIMIT_MM,
+    threshold: float = 0.5,
+    duration: float | None = None,
+    model: str | None = None,
+    workers: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> Calibration:
+    """Add the large-amplitude (past loss of contact) curves to a linear calibration.
+
+    In every cell where ``sensitivity * max(amplitudes_mm) > threshold *
+    contact_loss_ms2`` (every cell when the contact-loss limit is unknown),
+    a polygon of that single order on wheel 1L runs at ``linear_limit_mm``
+    (the anchor) and at each of ``amplitudes_mm``, on a smooth track without
+    sensor noise; the order's line amplitude in ``axlebox_1L`` is measured as
+    in :func:`build_calibration` (round-wheel run subtracted) and the curve
+    scaled by ``s · linear_limit_mm / A(linear_limit_mm)`` so that it meets the
+    linear table at the anchor. The linear table is not changed.
+
+    Parameters
+    ----------
+    cal : Calibration
+        The linear calibration (an existing large-amplitude table is replaced).
+    params : ParameterSet, optional
+        The parameters ``cal`` was built with (default: the seed's Table 1);
+        checked against ``cal.metadata["params"]`` when that is recorded.
+    amplitudes_mm : sequence of float
+        OOR amplitudes of the curve points (mm), increasing, above ``linear_limit_mm``.
+    linear_limit_mm : float
+        Anchor amplitude (mm), in (0, 0.01]: the linear table holds up to it.
+    threshold : float
+        Fraction (>= 0) of the contact-loss acceleration that the linear
+        prediction for the largest amplitude must exceed for a cell to get a curve.
+    duration : float, optional
+        Simulated record per run (s); default ``cal.metadata["duration_s"]`` or 0.6.
+    model : {"full", "wheelset"}, optional
+        Simulator model; default ``cal.metadata["model"]`` or ``"full"``.
+    workers : int
+        Processes (one speed per task).
+    progress : callable, optional
+        ``progress(done, total)`` after each speed.
+
+    Returns
+    -------
+    Calibration
+        ``cal`` with ``large_amplitude`` set and ``metadata["large_amplitude"]``
+        recording how it was built.
+
+    Raises
+    ------
+    ValueError
+        On bad arguments (the message names the argument).
+    """
+    from polywheel.params import ParameterSet, default_parameters, parameters_to_dict
+
+    if not isinstance(cal, Calibration):
+        raise ValueError(f"cal must be a Calibration, got {type(cal).__name__}")
+    p = params if params is not None else default_parameters()
+    if not isinstance(p, ParameterSet):
+        raise ValueError(f"params must be a ParameterSet, got {type(p).__name__}")
+    recorded = cal.metadata.get("params")
+    if recorded is not None and json.loads(json.dumps(parameters_to_dict(p))) != recorded:
+        raise ValueError("params differ from those the calibration was built with (metadata['params'])")
+    if not math.isclose(p.vehicle.wheel_radius, cal.wheel_radius_m, rel_tol=1e-9):
+        raise ValueError(
+            f"params: wheel radius {p.vehicle.wheel_radius} m differs from the calibration's {cal.wheel_radius_m} m"
+        )
+    if not (isinstance(linear_limit_mm, int | float) and 0 < linear_limit_mm <= 0.01):
+        raise ValueError(f"linear_limit_mm must be in (0, 0.01] mm (linear range), was {linear_limit_mm!r}")
+    amps = [float(a) for a in amplitudes_mm]
+    if not amps or amps[0] <= linear_limit_mm or any(b <= a for a, b in zip(amps, amps[1:], strict=False)) \
+            or not all(math.isfinite(a) for a in amps):
+        raise ValueError(
+            f"amplitudes_mm must be increasing and above linear_limit_mm ({linear_limit_mm}), was {list(amplitudes_mm)!r}"
+        )
+    if not (isinstance(threshold, int | float) and math.isfinite(threshold) and threshold >= 0):
+        raise ValueError(f"threshold must be a finite number >= 0, was {threshold!r}")
+    dur = float(cal.metadata.get("duration_s", 0.6)) if duration is None else duration
+    if not (isinstance(dur, int | float) and math.isfinite(dur) and dur > 0):
+        raise ValueError(f"duration must be > 0 s, was {duration!r}")
+    mdl = str(cal.metadata.get("model", "full")) if model is None else model
+    if mdl not in ("full", "wheelset"):
+        raise ValueError(f"model must be 'full' or 'wheelset', was {model!r}")
+    _check_workers(workers)
+
+    if cal.contact_loss_ms2 is None:
+        cells = np.ones(cal.sensitivity.shape, dtype=bool)
+    else:
+        cells = cal.sensitivity * amps[-1] > threshold * cal.contact_loss_ms2
+    grid = (float(linear_limit_mm), *amps)
+    jobs = [
+        (p, float(v), tuple(int(n) for n in cal.orders[cells[:, j]]), grid, float(dur), mdl)
+        for j, v in enumerate(cal.speeds_kmh)
+        if cells[:, j].any()
+    ]
+    results = {r["speed_kmh"]: r["acceleration"] for r in _map(_run_large_speed, jobs, workers, progress)}
+    acc = np.full((*cal.sensitivity.shape, len(amps)), np.nan)
+    for i, n in enumerate(cal.orders):
+        for j, v in enumerate(cal.speeds_kmh):
+            if cells[i, j]:
+                row = np.asarray(results[float(v)][int(n)])
+                acc[i, j] = row[1:] * (cal.sensitivity[i, j] * linear_limit_mm / row[0])
+    table = LargeAmplitudeTable(linear_limit_mm=float(linear_limit_mm), amplitudes_mm=np.asarray(amps),
+                                acceleration_ms2=acc)
+    meta = dict(cal.metadata)
+    meta["large_amplitude"] = {
+        "source": "polywheel.detect.calibrate.extend_large_amplitude",
+        "runs": "one order per run on wheel 1L, smooth track, no sensor noise, seed 0; "
+        "line amplitude of axlebox_1L minus the round-wheel run's (complex)",
+        "cells": f"sensitivity * {amps[-1]} mm > {threshold:g} * contact_loss_ms2",
+        "n_cells": int(cells.sum()),
+        "threshold": threshold,
+        "linear_limit_mm": float(linear_limit_mm),
+        "amplitudes_mm": amps,
+        "anchor": "each curve scaled by s * linear_limit_mm / A(linear_limit_mm)",
+        "min_elasticity": MIN_ELASTICITY,
+        "model": mdl,
+        "duration_s": float(dur),
+        "polywheel_version": __version__,
+    }
+    return dataclasses.replace(cal, large_amplitude=table, metadata=meta)
+
+
 def build_calibration(
     params: Any = None,
     *,
@@ -132,6 +323,7 @@ def build_calibration(
     model: str = "full",
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    large_amplitudes_mm: Sequence[float] | None = None,
 ) -> Calibration:
     """Simulate and tabulate axle-box acceleration per mm of OOR by order and speed.
 
@@ -154,12 +346,17 @@ def build_calibration(
     workers : int
         Processes (one speed per task).
     progress : callable, optional
-        ``progress(done, total)`` after each speed.
+        ``progress(done, total)`` after each speed (and again, from 1, for the
+        large-amplitude runs).
+    large_amplitudes_mm : sequence of float, optional
+        Also add the large-amplitude curves at these OOR amplitudes (mm) with
+        :func:`extend_large_amplitude` (default settings otherwise); ``None``:
+        the table is linear only.
 
     Returns
     -------
     Calibration
-        With ``contact_loss_ms2`` and, in ``metadata["crosstalk"][source]``
+        With ``contact_loss_ms2``, ``large_amplitude`` when asked for, and, in ``metadata["crosstalk"][source]``
         (source wheels 1L and 2L, the leading and trailing axle of a bogie), the
         complex ratio of the line on every other channel to that on the source's.
 
@@ -180,22 +377,14 @@ def build_calibration(
         raise ValueError(f"max_order must be an integer >= 1, was {max_order!r}")
     if not (0 < amplitude_mm <= 0.01):
         raise ValueError(f"amplitude_mm must be in (0, 0.01] mm (linear range), was {amplitude_mm!r}")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, was {workers!r}")
+    _check_workers(workers)
+    if large_amplitudes_mm is not None and (
+        isinstance(large_amplitudes_mm, str | bytes) or not isinstance(large_amplitudes_mm, Sequence)
+    ):
+        raise ValueError(f"large_amplitudes_mm must be a sequence of amplitudes (mm), was {large_amplitudes_mm!r}")
     orders = tuple(range(1, max_order + 1))
     jobs = [(p, s, orders, n_groups, amplitude_mm * 1e-3, duration, model) for s in speeds]
-    results: list[dict[str, Any]] = []
-    if workers == 1:
-        for i, job in enumerate(jobs):
-            results.append(_run_speed(job))
-            if progress is not None:
-                progress(i + 1, len(jobs))
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for i, res in enumerate(pool.map(_run_speed, jobs)):
-                results.append(res)
-                if progress is not None:
-                    progress(i + 1, len(jobs))
+    results = _map(_run_speed, jobs, workers, progress)
     sens = np.column_stack([r["sensitivity"] for r in results])
     force = np.column_stack([r["force_per_mm"] for r in results])
     static = float(results[0]["static_load"])
@@ -222,11 +411,16 @@ def build_calibration(
         "params": parameters_to_dict(p),
         "crosstalk": crosstalk,
     }
-    return Calibration(
+    cal = Calibration(
         orders=np.asarray(orders),
         speeds_kmh=np.asarray(speeds),
         sensitivity=sens,
         contact_loss_ms2=contact_loss,
         wheel_radius_m=p.vehicle.wheel_radius,
         metadata=meta,
+    )
+    if large_amplitudes_mm is None:
+        return cal
+    return extend_large_amplitude(
+        cal, p, amplitudes_mm=large_amplitudes_mm, duration=duration, model=model, workers=workers, progress=progress
     )

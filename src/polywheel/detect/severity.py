@@ -20,6 +20,14 @@ The model is linear below loss of wheel-rail contact, so ``a = A / s(n, v)``
 with ``s`` the table's sensitivity (m/s² per mm), linearly interpolated in
 speed (integer orders are table rows; a non-integer order is interpolated).
 
+Past loss of contact the axle box responds less than linearly. A calibration
+may carry a large-amplitude table (:class:`LargeAmplitudeTable`): for each
+(order, speed) cell where it matters, the line amplitude of a single-order
+polygon at several OOR amplitudes. Above the table's ``linear_limit_mm`` the
+amplitude is read from that curve (monotone cubic interpolation in
+acceleration, the curves interpolated across order and speed like the linear
+table); below it, and in cells without a curve, ``a = A / s`` as before.
+
 Severity classes (defaults, configurable through
 ``AnalysisConfig.severity_thresholds_db``):
 
@@ -48,12 +56,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 
 from polywheel.detect.config import DEFAULT_SEVERITY_THRESHOLDS_DB
 from polywheel.detect.findings import SEVERITY_CLASSES
 
 __all__ = [
     "Calibration",
+    "LargeAmplitudeTable",
     "default_calibration",
     "load_calibration",
     "roughness_level_db",
@@ -61,7 +71,11 @@ __all__ = [
     "severity_class",
 ]
 
-_FORMAT = "polywheel-calibration/1"
+_FORMAT = "polywheel-calibration/1"  # the large-amplitude table is an optional field of /1
+
+#: Smallest faithful elasticity ``d ln A / d ln a`` of a large-amplitude curve: below it a
+#: 1 % error in the line amplitude would become more than 5 % in the OOR amplitude.
+MIN_ELASTICITY = 0.2
 
 
 def roughness_level_db(amplitude_mm: float) -> float:
@@ -100,6 +114,90 @@ def severity_class(
 
 
 @dataclass(frozen=True, eq=False)
+class LargeAmplitudeTable:
+    """Line amplitude of single-order polygons past the linear range, by order and speed.
+
+    Parameters
+    ----------
+    linear_limit_mm : float
+        OOR amplitude up to which the linear table is used as it is; each curve
+        was measured from this amplitude (the anchor run) and scaled to meet the
+        linear table there (``A = s · linear_limit_mm``).
+    amplitudes_mm : 1-D array
+        OOR amplitudes of the curve points (mm), increasing, all above
+        ``linear_limit_mm``.
+    acceleration_ms2 : 3-D array (n_orders, n_speeds, n_amplitudes)
+        Line amplitude (m/s²) of a polygon of one order and each amplitude;
+        NaN over a whole cell where it has no curve (the linear table holds).
+    """
+
+    linear_limit_mm: float
+    amplitudes_mm: np.ndarray
+    acceleration_ms2: np.ndarray
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        lim = float(self.linear_limit_mm)
+        amps = np.asarray(self.amplitudes_mm, dtype=np.float64)
+        acc = np.asarray(self.acceleration_ms2, dtype=np.float64)
+        if not math.isfinite(lim) or lim <= 0:
+            raise ValueError(f"linear_limit_mm must be finite and > 0, was {self.linear_limit_mm!r}")
+        if amps.ndim != 1 or amps.size < 1 or not np.all(np.isfinite(amps)) or np.any(np.diff(amps) <= 0) \
+                or amps[0] <= lim:
+            raise ValueError(f"amplitudes_mm must be increasing and above linear_limit_mm ({lim}), got {amps!r}")
+        if acc.ndim != 3 or acc.shape[2] != amps.size:
+            raise ValueError(
+                f"acceleration_ms2 must have shape (n_orders, n_speeds, {amps.size}), got {acc.shape}"
+            )
+        bad = np.isnan(acc)
+        if np.any(bad.any(axis=2) & ~bad.all(axis=2)):
+            raise ValueError("acceleration_ms2: a cell must have a whole curve or none (all NaN)")
+        if np.any(np.isinf(acc)) or np.any(acc[~bad] <= 0):
+            raise ValueError("acceleration_ms2 must be finite and > 0 where a cell has a curve")
+        set_(self, "linear_limit_mm", lim)
+        set_(self, "amplitudes_mm", amps)
+        set_(self, "acceleration_ms2", acc)
+
+    @property
+    def has_curve(self) -> np.ndarray:
+        """Boolean (n_orders, n_speeds): cells with a curve."""
+        return ~np.isnan(self.acceleration_ms2[:, :, 0])
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (``null`` for a cell without a curve)."""
+        rows = [
+            [None if np.isnan(cell[0]) else np.round(cell, 4).tolist() for cell in row]
+            for row in self.acceleration_ms2
+        ]
+        return {
+            "quantity": "peak amplitude of the order-n harmonic of axle-box acceleration (m/s^2) "
+            "for a polygon of that single order and each amplitude; null: linear cell",
+            "linear_limit_mm": self.linear_limit_mm,
+            "amplitudes_mm": self.amplitudes_mm.tolist(),
+            "acceleration_ms2": rows,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> LargeAmplitudeTable:
+        """Rebuild from :meth:`to_dict` output.
+
+        Raises
+        ------
+        ValueError
+            If a field is missing or malformed.
+        """
+        try:
+            amps = np.asarray(data["amplitudes_mm"], dtype=np.float64)
+            nan = [math.nan] * amps.size
+            acc = [[nan if cell is None else cell for cell in row] for row in data["acceleration_ms2"]]
+            return cls(float(data["linear_limit_mm"]), amps, np.asarray(acc, dtype=np.float64))
+        except KeyError as exc:
+            raise ValueError(f"large_amplitude lacks the field {exc.args[0]!r}") from exc
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"large_amplitude: {exc}") from exc
+
+
+@dataclass(frozen=True, eq=False)
 class Calibration:
     """Axle-box acceleration amplitude per mm of OOR, by order and speed.
 
@@ -118,6 +216,9 @@ class Calibration:
         Rolling radius the table was built for.
     metadata : dict
         How it was built (model, parameters digest, amplitudes, version).
+    large_amplitude : LargeAmplitudeTable or None
+        Curves past the linear range (``None``: the table is linear everywhere
+        and the amplitude is a lower bound from loss of contact on).
     """
 
     orders: np.ndarray
@@ -126,6 +227,7 @@ class Calibration:
     contact_loss_ms2: np.ndarray | None = None
     wheel_radius_m: float = 0.46
     metadata: dict[str, Any] = field(default_factory=dict)
+    large_amplitude: LargeAmplitudeTable | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -151,6 +253,15 @@ class Calibration:
                 raise ValueError(f"contact_loss_ms2 must have shape {sens.shape}, got {cl.shape}")
             set_(self, "contact_loss_ms2", cl)
         set_(self, "metadata", dict(self.metadata))
+        la = self.large_amplitude
+        if la is not None:
+            if not isinstance(la, LargeAmplitudeTable):
+                raise ValueError(f"large_amplitude must be a LargeAmplitudeTable, got {type(la).__name__}")
+            if la.acceleration_ms2.shape[:2] != sens.shape:
+                raise ValueError(
+                    f"large_amplitude.acceleration_ms2 must cover the table {sens.shape}, "
+                    f"got {la.acceleration_ms2.shape[:2]}"
+                )
 
     # -- lookup ------------------------------------------------------------
     def _interp(self, table: np.ndarray, order: float, speed_kmh: float) -> float:
@@ -162,6 +273,19 @@ class Calibration:
         # speed: linear, clamped to the table (the caller warns)
         col = np.array([np.interp(speed_kmh, self.speeds_kmh, row) for row in table])
         return float(np.interp(o, self.orders.astype(float), col))
+
+    def _interp_cells(self, table: np.ndarray, order: float, speed_kmh: float) -> np.ndarray:
+        """:meth:`_interp` of each ``table[:, :, k]`` at once (the order already checked)."""
+        def bracket(x: float, grid: np.ndarray) -> tuple[int, int, float]:
+            f = float(np.interp(x, grid, np.arange(grid.size, dtype=np.float64)))
+            i = min(int(f), grid.size - 1)
+            return i, min(i + 1, grid.size - 1), f - i
+
+        i0, i1, wo = bracket(float(order), self.orders.astype(np.float64))
+        j0, j1, wv = bracket(float(speed_kmh), self.speeds_kmh)
+        lo = (1 - wv) * table[i0, j0] + wv * table[i0, j1]
+        hi = (1 - wv) * table[i1, j0] + wv * table[i1, j1]
+        return np.asarray((1 - wo) * lo + wo * hi)
 
     def sensitivity_at(self, order: float, speed_kmh: float) -> float:
         """m/s² per mm at ``order`` and ``speed_kmh`` (linear in speed and order; clamped in speed).
@@ -183,21 +307,83 @@ class Calibration:
         """True when ``speed_kmh`` lies within the table's speeds."""
         return bool(self.speeds_kmh[0] <= speed_kmh <= self.speeds_kmh[-1])
 
+    def large_amplitude_curve(self, order: float, speed_kmh: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """The large-amplitude curve at ``order`` and ``speed_kmh``, or ``None`` where there is none.
+
+        Cells without a curve count as linear (``A = s a``) when a neighbouring
+        cell's curve is interpolated across them.
+
+        Returns
+        -------
+        (amplitudes_mm, acceleration_ms2) : tuple of 1-D arrays, or None
+            The curve's points from the linear limit (the anchor, on the linear
+            table) on; ``None`` with no table or no curve in the cells around.
+
+        Raises
+        ------
+        ValueError
+            If the order lies outside the table.
+        """
+        s = self.sensitivity_at(order, speed_kmh)
+        t = self.large_amplitude
+        if t is None or self._interp_cells(t.has_curve[:, :, None].astype(np.float64), order, speed_kmh)[0] == 0.0:
+            return None
+        filled = np.where(
+            np.isnan(t.acceleration_ms2), self.sensitivity[:, :, None] * t.amplitudes_mm, t.acceleration_ms2
+        )
+        acc = self._interp_cells(filled, order, speed_kmh)
+        return (
+            np.concatenate(([t.linear_limit_mm], t.amplitudes_mm)),
+            np.concatenate(([s * t.linear_limit_mm], acc)),
+        )
+
     def amplitude_mm(self, acceleration_ms2: float, order: float, speed_kmh: float) -> float:
-        """Invert a line amplitude (m/s²) into the OOR amplitude (mm)."""
+        """Invert a line amplitude (m/s²) into the OOR amplitude (mm).
+
+        ``A / s`` in the linear range (up to the large-amplitude table's
+        ``linear_limit_mm``, everywhere without a curve); past it, monotone
+        cubic (PCHIP) interpolation of the curve in acceleration. Beyond the
+        curve's faithful part (see :meth:`amplitude_is_lower_bound`) the
+        amplitude is extended from its last faithful point with the linear
+        sensitivity, which under-reads a response that is less than linear.
+
+        Raises
+        ------
+        ValueError
+            If ``acceleration_ms2`` is negative or not finite, or the order lies
+            outside the table.
+        """
         if not math.isfinite(acceleration_ms2) or acceleration_ms2 < 0:
             raise ValueError(f"acceleration_ms2 must be finite and >= 0, was {acceleration_ms2!r}")
-        return acceleration_ms2 / self.sensitivity_at(order, speed_kmh)
+        s = self.sensitivity_at(order, speed_kmh)
+        curve = self.large_amplitude_curve(order, speed_kmh)
+        if curve is None or acceleration_ms2 <= curve[1][0]:
+            return acceleration_ms2 / s
+        amps, acc = curve
+        j, _ = _faithful_part(amps, acc)
+        if acceleration_ms2 > acc[j]:
+            return float(amps[j] + (acceleration_ms2 - acc[j]) / s)
+        spline = PchipInterpolator(np.concatenate(([0.0], acc[: j + 1])), np.concatenate(([0.0], amps[: j + 1])))
+        return float(spline(acceleration_ms2))
 
     def amplitude_is_lower_bound(self, acceleration_ms2: float, order: float, speed_kmh: float) -> bool:
         """True when ``acceleration_ms2`` lies past what the table can invert faithfully.
 
-        The table is linear (small-amplitude runs): past the loss-of-contact
-        line amplitude the axle box responds less than linearly, so the
-        inverted amplitude under-reads.
+        Without a large-amplitude curve the table is linear (small-amplitude
+        runs): past the loss-of-contact line amplitude the axle box responds
+        less than linearly, so the inverted amplitude under-reads. With a
+        curve: past its faithful part, the points from the anchor on where
+        the curve rises with an elasticity ``d ln A / d ln a`` of at least
+        :data:`MIN_ELASTICITY`, and from the lowest acceleration that a
+        point beyond that part also reaches (a flat or falling curve: a
+        larger polygon could give the same line).
         """
-        limit = self.contact_loss_at(order, speed_kmh)
-        return limit is not None and acceleration_ms2 >= limit
+        curve = self.large_amplitude_curve(order, speed_kmh)
+        if curve is None:
+            limit = self.contact_loss_at(order, speed_kmh)
+            return limit is not None and acceleration_ms2 >= limit
+        _, ambiguous = _faithful_part(*curve)
+        return acceleration_ms2 > ambiguous
 
     # -- files -------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -214,7 +400,7 @@ class Calibration:
             if self.contact_loss_ms2 is None
             else np.round(self.contact_loss_ms2, 4).tolist(),
             "metadata": self.metadata,
-        }
+        } | ({} if self.large_amplitude is None else {"large_amplitude": self.large_amplitude.to_dict()})
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Calibration:
@@ -237,6 +423,9 @@ class Calibration:
                 else np.asarray(data["contact_loss_ms2"]),
                 wheel_radius_m=float(data.get("wheel_radius_m", 0.46)),
                 metadata=dict(data.get("metadata", {})),
+                large_amplitude=None
+                if data.get("large_amplitude") is None
+                else LargeAmplitudeTable.from_dict(data["large_amplitude"]),
             )
         except KeyError as exc:
             raise ValueError(f"calibration lacks the field {exc.args[0]!r}") from exc
@@ -244,8 +433,36 @@ class Calibration:
     def save(self, path: str | Path) -> Path:
         """Write the calibration as JSON to ``path``."""
         path = Path(path)
-        path.write_text(json.dumps(self.to_dict(), indent=1) + "\n", encoding="utf-8")
+        path.write_text(_dumps(self.to_dict()) + "\n", encoding="utf-8")
         return path
+
+
+def _faithful_part(amps: np.ndarray, acc: np.ndarray) -> tuple[int, float]:
+    """Last index of a curve's faithful part, and the acceleration from which inversion is ambiguous.
+
+    The faithful part runs from the anchor (index 0) while each segment's
+    log-log slope ``d ln A / d ln a`` is at least :data:`MIN_ELASTICITY`.
+    """
+    j = 0
+    for k in range(1, amps.size):
+        rises = acc[k] > acc[k - 1]
+        if not (rises and math.log(acc[k] / acc[k - 1]) >= MIN_ELASTICITY * math.log(amps[k] / amps[k - 1])):
+            break
+        j = k
+    ambiguous = float(min(acc[j], acc[j + 1 :].min())) if j + 1 < amps.size else float(acc[j])
+    return j, ambiguous
+
+
+def _dumps(obj: Any, indent: int = 0) -> str:
+    """JSON with one line per list of numbers (a table row): readable and small."""
+    pad = " " * (indent + 1)
+    if isinstance(obj, dict) and obj:
+        items = [f"{pad}{json.dumps(k)}: {_dumps(v, indent + 1)}" for k, v in obj.items()]
+        return "{\n" + ",\n".join(items) + "\n" + " " * indent + "}"
+    if isinstance(obj, list) and any(isinstance(x, list | dict) for x in obj):
+        items = [pad + _dumps(v, indent + 1) for v in obj]
+        return "[\n" + ",\n".join(items) + "\n" + " " * indent + "]"
+    return json.dumps(obj)
 
 
 def load_calibration(path: str | Path) -> Calibration:
