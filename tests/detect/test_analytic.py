@@ -130,9 +130,15 @@ def test_speed_ramp_with_speed_channel():
     f = _run(rec)
     assert [o.order for o in f.orders] == [18]
     assert f.orders[0].amplitude_mm == pytest.approx(0.03, rel=0.1)
-    # without the speed series (mean only) the line smears and is not found at order 18
-    f_const = _run(synth(harmonics={18: 0.03}, speed_kmh=(270.0, 330.0), duration=4.0,
-                         with_speed_series=False))
+    # without the speed series (mean only): the speed profile comes from the fastener
+    # line (v = f l_s, the synthetic record's fastener line at 0.65 m), with a warning
+    mean_only = synth(harmonics={18: 0.03}, speed_kmh=(270.0, 330.0), duration=4.0, with_speed_series=False)
+    f_profile = _run(mean_only)
+    assert [o.order for o in f_profile.orders] == [18]
+    assert f_profile.orders[0].amplitude_mm == pytest.approx(0.03, rel=0.1)
+    assert any("used the speed profile estimated from that line" in w for w in f_profile.warnings)
+    # with that switched off the line smears and is not found at order 18
+    f_const = _run(mean_only, CFG.replace(speed_profile_from_fastener=False))
     found = [o for o in f_const.orders if o.order == 18]
     assert not found or found[0].amplitude_mm < 0.5 * 0.03
 

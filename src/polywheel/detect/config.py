@@ -44,8 +44,11 @@ class AnalysisConfig:
     speed_profile_from_fastener : bool
         When one constant speed is given but the fastener passing line moves
         between record segments (the train accelerates), analyse with the
-        speed profile estimated from that line (``v = f l_s``). Off by
-        default: the analysis then only warns that the speed is not constant.
+        speed profile estimated from that line (``v = f l_s``), with a
+        warning. On by default: on a ±15 % ramp with only the mean speed it
+        finds 20 of 24 polygons where the mean speed finds none, and at a
+        constant speed it never triggers (benchmarks/RESULTS.md). Off: the
+        analysis only warns that the speed is not constant.
     speed_uncertainty : float
         Relative uncertainty of the speed (and so of the rotation rate);
         widens the order tolerance proportionally to the order.
@@ -160,7 +163,7 @@ class AnalysisConfig:
     fastener_spacing_m: float = 0.65
     fastener_harmonics: int = 8
     speed_from_fastener: bool = True
-    speed_profile_from_fastener: bool = False
+    speed_profile_from_fastener: bool = True
     speed_uncertainty: float = 0.01
     radius_uncertainty: float = 0.0
     order_tolerance_bins: float = 1.5
