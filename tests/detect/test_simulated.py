@@ -123,6 +123,28 @@ def test_corrugation_near_integer_order_not_reported():
     assert reasons and reasons[0].startswith("rail corrugation")
 
 
+def test_corrugation_over_the_whole_record_on_another_vehicle():
+    # corrugation at order 19.97 along the whole run (both rails), on a car whose axles are
+    # 2.7 m and bogies 19 m apart (the settings say 2.5 / 17.5 m): every wheel sees the line,
+    # in phase once the axle delays measured from the track are removed
+    from polywheel.params import ParameterSet, VehicleParams
+
+    params = ParameterSet(vehicle=VehicleParams(half_wheelbase=1.35, half_bogie_distance=9.5))
+    corr = Corrugation(wavelength=2 * math.pi * 0.46 / 19.97, amplitude=0.005e-3, start=-60.0, length=600.0)
+    rec = _sim((("1L", ((11, 0.03),)),), 300.0, seed=7, corrugation=corr, params=params)
+    f = analyze(rec, config=CFG)
+    _check(f, {"1L": {11: 0.03}})
+    assert any(e.reason.startswith("fixed to the track") for e in f.channel("axlebox_3R").excluded)
+
+
+def test_same_order_on_every_wheel_of_a_rail_is_kept():
+    # fleet-wide polygonisation: order 20 on all four wheels of the left rail (the phases,
+    # fixed to each wheel, do not line up with the axle delays as a track line's would)
+    truth = {"1L": 0.04, "2L": 0.02, "3L": 0.03, "4L": 0.025}
+    rec = _sim(tuple((w, ((20, a),)) for w, a in truth.items()), 300.0, seed=12)
+    _check(analyze(rec, config=CFG), {w: {20: a} for w, a in truth.items()})
+
+
 def test_speed_ramp_with_speed_channel():
     # ±10 % ramp around 300 km/h within the record
     rec = _sim((("1L", ((18, 0.05),)),), 300.0, seed=8, speed_profile_kmh=((0.0, 270.0), (DURATION, 330.0)))

@@ -104,7 +104,12 @@ from polywheel.detect.severity import (
     roughness_level_db,
     severity_class,
 )
-from polywheel.detect.track_cancel import TrackCancelled, cancel_track
+from polywheel.detect.track_cancel import (
+    MIN_AXLES,
+    TrackCancelled,
+    cancel_track,
+    measure_axle_positions,
+)
 
 __all__ = ["analyze", "analyze_channel", "LineCandidate"]
 
@@ -227,8 +232,11 @@ def analyze(
 
     speed = np.asarray(recording.speed_series(), dtype=np.float64)
     tracks: dict[str, TrackCancelled] = {}
-    if cfg.track_cancellation and cfg.preprocess != "anc" and float(speed.min()) >= _MIN_SPEED_MS:
-        tracks = cancel_track(recording, speed, cfg)
+    axle_positions: dict[str, float] = {}
+    if float(speed.min()) >= _MIN_SPEED_MS:
+        axle_positions = measure_axle_positions(recording, speed, cfg)
+        if cfg.track_cancellation and cfg.preprocess != "anc":
+            tracks = cancel_track(recording, speed, cfg, axle_positions)
     results: list[ChannelFindings] = []
     details: dict[str, ChannelAnalysis] = {}
     extras: dict[str, dict[str, Any]] = {}
@@ -254,6 +262,8 @@ def analyze(
         if progress is not None:
             progress(i + 1, len(names), name)
 
+    if axle_positions:
+        results = _track_fixed_lines(results, extras, recording, axle_positions, cfg)
     if cfg.crosstalk_correction:
         results = _track_common_lines(results, extras, recording, cfg)
         results = _crosstalk_correction(results, extras, recording, calibration, cfg)
@@ -598,6 +608,16 @@ def analyze_channel(
         if cancelled is not None:
             _extras["lines"].update(cancelled.lines())
         _extras["mean_speed_kmh"] = mean_speed_kmh
+        _extras["signal"] = sig
+        _extras["refined_orders"] = {c.nearest: c.order for c in candidates}
+        _extras["cancelled_max_order"] = cancelled.max_order if cancelled is not None else 0
+        # distances of this analysis / those of the recording's speed (fastener correction)
+        given = np.asarray(speed_ms, dtype=np.float64)
+        scale = v / np.broadcast_to(given, x.shape) if given.size in (1, x.size) and v.size == x.size else None
+        _extras["distance_scale"] = (
+            float(scale.mean()) if scale is not None and float(np.ptp(scale)) < 1e-9 * float(scale.mean())
+            else None
+        )
     return findings, analysis
 
 
@@ -1094,6 +1114,83 @@ def _track_common_lines(
                 )
                 by_name[m] = replace(
                     cf, orders=tuple(x for x in cf.orders if x is not o), excluded=(ex, *cf.excluded)
+                )
+    return [by_name[c.channel] for c in results]
+
+
+def _track_fixed_lines(
+    results: list[ChannelFindings],
+    extras: dict[str, dict[str, Any]],
+    recording: Any,
+    positions: dict[str, float],
+    cfg: AnalysisConfig,
+) -> list[ChannelFindings]:
+    """Exclude lines that every axle box of a rail sees in phase once the axle delays are removed.
+
+    A line fixed to the track (rail corrugation over the whole record, any
+    periodic track feature) at spatial wavenumber ``k = o / R`` reaches the
+    axle at along-track position ``p_j`` with the phase ``k p_j``: the complex
+    line amplitudes ``Y_j exp(-i o p_j / R)`` then agree in phase on every
+    axle of the rail. A polygon's phase is its own on each wheel. With the
+    positions measured from the data (:func:`measure_axle_positions`, within
+    ~1 cm), a line on all of at least three axle boxes of a rail, amplitudes
+    within ``track_line_amplitude_ratio`` of their median and phases within
+    ``track_line_phase_tolerance`` of their mean, is track. The leading and
+    trailing axles of a bogie respond a little differently (~0.3 rad at
+    700 Hz on the simulator's car), and a 1 cm delay error is 0.5 rad at
+    order 25: hence the tolerance. Orders read from the track-cancelled record
+    are left out (the common track is already removed there).
+    """
+    by_name = {c.channel: c for c in results}
+    rails: dict[str, list[str]] = {}
+    for name in positions:
+        pos = recording.positions.get(name)
+        if pos is not None and name in by_name and "signal" in extras.get(name, {}):
+            rails.setdefault(pos.side, []).append(name)
+    for side, names in rails.items():
+        if len(names) < MIN_AXLES:
+            continue
+        radii = np.array([float(recording.wheel_radius[n]) for n in names])
+        scales = [extras[n]["distance_scale"] for n in names]
+        if np.ptp(radii) > 0.005 * radii.min() or any(s is None for s in scales) or np.ptp(scales) > 1e-6:
+            continue  # orders differ from wheel to wheel, or the distances are not one scale of the measured ones
+        scale = float(scales[0])
+        reported = sorted({o.order for n in names for o in by_name[n].orders})
+        for n_ord in reported:
+            if any(n_ord <= extras[n]["cancelled_max_order"] for n in names):
+                continue
+            refined = [extras[n]["refined_orders"][n_ord] for n in names if n_ord in extras[n]["refined_orders"]]
+            if not refined:
+                continue
+            o = float(np.mean(refined))
+            z = np.array([
+                _dft_complex(extras[n]["signal"], o) * np.exp(-1j * o * scale * positions[n] / r)
+                for n, r in zip(names, radii, strict=True)
+            ])
+            amp = np.abs(z)
+            median = float(np.median(amp))
+            if median <= 0 or amp.min() < median / cfg.track_line_amplitude_ratio:
+                continue
+            deviation = np.abs(np.angle(z * np.exp(-1j * np.angle(np.sum(z / amp)))))
+            if float(deviation.max()) > cfg.track_line_phase_tolerance:
+                continue
+            axles = ", ".join(str(recording.positions[n].axle) for n in names)
+            for m in names:
+                cf = by_name[m]
+                found = next((x for x in cf.orders if x.order == n_ord), None)
+                if found is None:
+                    continue
+                ex = ExcludedLine(
+                    frequency_hz=found.frequency_hz,
+                    acceleration_ms2=found.acceleration_ms2,
+                    reason=(
+                        f"fixed to the track (rail corrugation or another periodic feature): the same line, "
+                        f"in phase after the axle delays, on axles {axles} of the {side} rail"
+                    ),
+                    order_estimate=round(o, 3),
+                )
+                by_name[m] = replace(
+                    cf, orders=tuple(x for x in cf.orders if x is not found), excluded=(ex, *cf.excluded)
                 )
     return [by_name[c.channel] for c in results]
 

@@ -154,9 +154,16 @@ class AnalysisConfig:
         rail's axle boxes holds this fraction of its power.
     track_delay_search_m : float
         How far (m) from the nominal axle positions the delays are searched
-        (0: take them as given).
+        (0: take them as given). 4 m covers bogie distances of 13.5-21.5 m and
+        wheelbases of 2-3 m around the defaults.
     track_cancel_max_order : float
         Highest order ever cancelled.
+    track_line_phase_tolerance : float
+        A line on at least three axle boxes of a rail whose phases, once the
+        measured axle delays are removed, lie within this many radians of
+        their mean is fixed to the track (rail corrugation), not a polygon.
+    track_line_amplitude_ratio : float
+        ... provided its amplitudes lie within this factor of their median.
     """
 
     max_order: int = 25
@@ -199,8 +206,10 @@ class AnalysisConfig:
     track_cancellation: bool = True
     bogie_distance_m: float = 17.5
     track_coherence: float = 0.9
-    track_delay_search_m: float = 1.0
+    track_delay_search_m: float = 4.0
     track_cancel_max_order: float = 6.0
+    track_line_phase_tolerance: float = 0.9
+    track_line_amplitude_ratio: float = 3.0
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -227,6 +236,7 @@ class AnalysisConfig:
             "track_line_tolerance",
             "bogie_distance_m",
             "track_cancel_max_order",
+            "track_line_phase_tolerance",
         ):
             _positive(name, getattr(self, name))
         for name in (
@@ -240,6 +250,10 @@ class AnalysisConfig:
             "track_delay_search_m",
         ):
             _non_negative(name, getattr(self, name))
+        if self.track_line_amplitude_ratio < 1.0:
+            raise ValueError(
+                f"track_line_amplitude_ratio must be >= 1, was {self.track_line_amplitude_ratio!r}"
+            )
         if not 0.0 < self.track_coherence < 1.0:
             raise ValueError(f"track_coherence must be in (0, 1), was {self.track_coherence!r}")
         if self.bogie_distance_m <= self.wheelbase_m:

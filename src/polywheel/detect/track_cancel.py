@@ -15,7 +15,7 @@ Steps, per rail with at least ``MIN_AXLES`` axle boxes:
 
 1. distances from the speed; the nominal axle positions (``wheelbase_m``,
    ``bogie_distance_m``; axle 1 leading, else the car running the other way)
-   refined by cross-correlating the long-wave content within
+   measured from the data by cross-correlating the long waves within
    ``track_delay_search_m`` (another vehicle's geometry, a speed scale error);
 2. the spectra of the aligned records over the stretch every axle has seen;
 3. in bands half an order wide, the common transfer ``h`` as the principal
@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TrackCancelled", "cancel_track", "axle_positions", "MIN_AXLES"]
+__all__ = ["TrackCancelled", "cancel_track", "measure_axle_positions", "axle_positions", "MIN_AXLES"]
 
 log = logging.getLogger(__name__)
 
@@ -50,10 +50,12 @@ log = logging.getLogger(__name__)
 MIN_AXLES = 3
 #: Band width (orders of the rail's median wheel) of one transfer estimate.
 _BAND_ORDERS = 0.5
-#: Cross-correlation band for the delay refinement (orders): the long waves, below the fastener line.
+#: Cross-correlation band for the delay measurement (orders): the long waves.
 _DELAY_BAND_ORDERS = (0.3, 2.0)
-#: A refined delay is accepted only with this normalised correlation at the peak.
+#: A delay is accepted with this normalised correlation at the peak ...
 _MIN_DELAY_CORRELATION = 0.8
+#: ... and a peak this many times any other local peak of the search window.
+_MIN_PEAK_TO_RIVAL = 1.5
 #: Half-width (bins of the record) of the notches at the wheels' integer orders in that band.
 _NOTCH_BINS = 3
 _IRLS_STEPS = 4
@@ -99,7 +101,80 @@ def axle_positions(wheelbase_m: float, bogie_distance_m: float) -> dict[int, flo
     return {1: half_l + half_b, 2: half_l - half_b, 3: -half_l + half_b, 4: -half_l - half_b}
 
 
-def cancel_track(recording: Any, speed_ms: np.ndarray, cfg: Any) -> dict[str, TrackCancelled]:
+def _rails(recording: Any) -> dict[str, list[str]]:
+    """Live channels with a wheel position per rail (``"L"``, ``"R"``), in axle order."""
+    out: dict[str, list[str]] = {}
+    for side in ("L", "R"):
+        rail = {
+            pos.axle: name
+            for name, pos in recording.positions.items()
+            if pos is not None and pos.side == side and name in recording.channels
+            and float(np.std(recording.channels[name])) > _DEAD_CHANNEL_RMS_MS2
+        }
+        if len(rail) >= MIN_AXLES:
+            out[side] = [rail[a] for a in sorted(rail)]
+    return out
+
+
+def _distance(speed_ms: np.ndarray, fs: float) -> np.ndarray | None:
+    v = np.asarray(speed_ms, dtype=np.float64)
+    if v.size < 16 or not np.all(np.isfinite(v)) or float(v.min()) <= 0.0:
+        return None
+    return np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)))
+
+
+def measure_axle_positions(recording: Any, speed_ms: np.ndarray, cfg: Any) -> dict[str, float]:
+    """Along-track position (m) of each channel's axle, measured from the track both axles see.
+
+    Per rail with at least ``MIN_AXLES`` live axle boxes: the nominal
+    positions (``wheelbase_m``, ``bogie_distance_m``; axle 1 leading, else the
+    car running the other way round) corrected by cross-correlating the long
+    waves within ``track_delay_search_m``. Positions are relative (the first
+    axle of the rail keeps its nominal value); a rail whose delays cannot be
+    confirmed is absent.
+
+    Parameters
+    ----------
+    recording : Recording
+        With wheel positions.
+    speed_ms : 1-D array
+        Speed per sample (m/s).
+    cfg : AnalysisConfig
+        ``wheelbase_m``, ``bogie_distance_m``, ``track_delay_search_m``,
+        ``fastener_spacing_m``.
+
+    Returns
+    -------
+    dict
+        Channel name -> position (m).
+    """
+    fs = float(recording.fs)
+    distance = _distance(speed_ms, fs)
+    if distance is None:
+        return {}
+    step = float(np.mean(speed_ms)) / fs
+    nominal = axle_positions(cfg.wheelbase_m, cfg.bogie_distance_m)
+    out: dict[str, float] = {}
+    for names in _rails(recording).values():
+        records = [np.asarray(recording.channels[n], dtype=np.float64) for n in names]
+        radii = [float(recording.wheel_radius[n]) for n in names]
+        radius = float(np.median(radii))
+        forwards = [nominal[recording.positions[n].axle] for n in names]
+        for guess in (forwards, [-p for p in forwards]):
+            refined = _refine_positions(
+                records, guess, distance, step, radius, radii, cfg.track_delay_search_m, cfg.fastener_spacing_m
+            )
+            if refined is not None:
+                out.update(zip(names, refined, strict=True))
+                break
+        else:
+            log.debug("axle positions of %s not confirmed by the track", names)
+    return out
+
+
+def cancel_track(
+    recording: Any, speed_ms: np.ndarray, cfg: Any, positions: dict[str, float] | None = None
+) -> dict[str, TrackCancelled]:
     """Residual records of every channel on a rail with enough axle boxes.
 
     Parameters
@@ -109,33 +184,27 @@ def cancel_track(recording: Any, speed_ms: np.ndarray, cfg: Any) -> dict[str, Tr
     speed_ms : 1-D array
         Speed per sample (m/s), > 0.
     cfg : AnalysisConfig
-        ``wheelbase_m``, ``bogie_distance_m``, ``track_coherence``,
-        ``track_delay_search_m``, ``track_cancel_max_order``.
+        ``track_coherence``, ``track_cancel_max_order`` and those of
+        :func:`measure_axle_positions`.
+    positions : dict, optional
+        :func:`measure_axle_positions`'s result (measured here if not given).
 
     Returns
     -------
     dict
         Channel name -> :class:`TrackCancelled`; channels left alone are absent.
     """
-    v = np.asarray(speed_ms, dtype=np.float64)
-    if v.size < 16 or not np.all(np.isfinite(v)) or float(v.min()) <= 0.0:
-        return {}
     fs = float(recording.fs)
-    distance = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)))
-    nominal = axle_positions(cfg.wheelbase_m, cfg.bogie_distance_m)
+    distance = _distance(speed_ms, fs)
+    if distance is None:
+        return {}
+    v = np.asarray(speed_ms, dtype=np.float64)
+    if positions is None:
+        positions = measure_axle_positions(recording, v, cfg)
     out: dict[str, TrackCancelled] = {}
-    for side in ("L", "R"):
-        rail = {
-            pos.axle: name
-            for name, pos in recording.positions.items()
-            if pos is not None and pos.side == side and name in recording.channels
-            and float(np.std(recording.channels[name])) > _DEAD_CHANNEL_RMS_MS2
-        }
-        if len(rail) < MIN_AXLES:
-            continue
-        names = [rail[a] for a in sorted(rail)]
-        positions = [nominal[a] for a in sorted(rail)]
-        out.update(_cancel_rail(recording, names, positions, distance, v, fs, cfg))
+    for names in _rails(recording).values():
+        if all(n in positions for n in names):
+            out.update(_cancel_rail(recording, names, [positions[n] for n in names], distance, v, fs, cfg))
     return out
 
 
@@ -151,17 +220,6 @@ def _cancel_rail(
     radius = float(np.median([float(recording.wheel_radius[n]) for n in names]))
     step = float(np.mean(v)) / fs
     records = [np.asarray(recording.channels[n], dtype=np.float64) for n in names]
-    radii = [float(recording.wheel_radius[n]) for n in names]
-    refined = None
-    # axle 1 leading, or the car running the other way round (axle 4 leading)
-    for nominal in (positions, [-p for p in positions]):
-        refined = _refine_positions(records, nominal, distance, step, radius, radii, cfg.track_delay_search_m)
-        if refined is not None:
-            break
-    if refined is None:
-        log.debug("track cancellation: axle delays of %s not confirmed", names)
-        return {}
-    positions = refined
     lo = max(distance[0] + p for p in positions)
     hi = min(distance[-1] + p for p in positions)
     # a whole number of revolutions: integer orders of the wheel sit on bins (no leakage)
@@ -292,19 +350,26 @@ def _refine_positions(
     radius: float,
     radii: list[float],
     search_m: float,
+    fastener_spacing_m: float,
 ) -> list[float] | None:
-    """Axle positions with each delay to the first axle refined by cross-correlation.
+    """Axle positions with each delay to the first axle measured by cross-correlation.
 
-    The long-wave band (orders 0.3-2: wavelengths ~1.5-10 m) is compared over
-    the stretch both axles saw, with the wheels' integer orders notched out;
-    the peak must lie within ``search_m`` of the nominal delay and reach a
-    normalised correlation of ``_MIN_DELAY_CORRELATION``.
+    The long-wave band (orders 0.3-2: wavelengths ~1.5-10 m on a 0.46 m
+    wheel) of the two records is compared over the stretch both axles saw,
+    with the wheels' integer orders (their polygons and cross-talk) and the
+    fastener lines (periodic, ambiguous by ``l_s``) notched out. The peak must
+    lie inside ``search_m`` of the nominal delay (not on its edge), reach a
+    normalised correlation of ``_MIN_DELAY_CORRELATION`` and stand
+    ``_MIN_PEAK_TO_RIVAL`` times above any other peak of the window. On the
+    simulator's car at 200-350 km/h (3 s, four vehicle geometries) the delays
+    come out within 9 mm (median 1.5 mm). Whitened (phase-transform or
+    coherence-weighted) correlations were tried and were less precise: the
+    noise-dominated bins get the same weight as the track.
     """
     if search_m == 0:
         return list(positions)
     out = [positions[0]]
-    lo_k = _DELAY_BAND_ORDERS[0] / (2 * math.pi * radius)
-    hi_k = _DELAY_BAND_ORDERS[1] / (2 * math.pi * radius)
+    per_order = 2 * math.pi * radius
     for x, p in zip(records[1:], positions[1:], strict=True):
         lo = max(distance[0] + positions[0], distance[0] + p) + search_m
         hi = min(distance[-1] + positions[0], distance[-1] + p) - search_m
@@ -314,14 +379,15 @@ def _refine_positions(
         grid = lo + step * np.arange(m)
         a = np.interp(grid, distance + positions[0], records[0])
         b = np.interp(grid, distance + p, x)
-        k = np.fft.rfftfreq(2 * m, step)
-        keep = (k >= lo_k) & (k <= hi_k)
-        # the wheels' own integer orders are notched out: a strong polygon line must not
-        # outvote the broadband track
-        order_of_bin = k * 2 * math.pi * radius
+        orders = np.fft.rfftfreq(2 * m, step) * per_order
+        notch = _NOTCH_BINS * per_order / (m * step)  # _NOTCH_BINS bins of the unpadded record
+        keep = (orders >= _DELAY_BAND_ORDERS[0]) & (orders <= _DELAY_BAND_ORDERS[1])
         for n in range(1, int(_DELAY_BAND_ORDERS[1]) + 1):
             for r in radii:
-                keep &= np.abs(order_of_bin - n * radius / r) > _NOTCH_BINS * 2 * math.pi * radius / (m * step)
+                keep &= np.abs(orders - n * radius / r) > notch
+        o_fast = per_order / fastener_spacing_m
+        for h in range(1, int(_DELAY_BAND_ORDERS[1] / o_fast) + 1):
+            keep &= np.abs(orders - h * o_fast) > 2 * notch
         fa = np.fft.rfft(a - a.mean(), 2 * m) * keep
         fb = np.fft.rfft(b - b.mean(), 2 * m) * keep
         corr = np.fft.irfft(fa * fb.conj(), 2 * m)
@@ -331,12 +397,17 @@ def _refine_positions(
         lags = int(math.ceil(search_m / step))
         window = np.concatenate((corr[-lags:], corr[: lags + 1])) / norm
         i = int(np.argmax(window))
-        if window[i] < _MIN_DELAY_CORRELATION:
+        inner = window[1:-1]
+        peaks = np.flatnonzero((inner > window[:-2]) & (inner >= window[2:])) + 1
+        rivals = window[peaks[peaks != i]]
+        if (
+            not 0 < i < window.size - 1
+            or window[i] < _MIN_DELAY_CORRELATION
+            or (rivals.size and rivals.max() > window[i] / _MIN_PEAK_TO_RIVAL)
+        ):
             return None
-        delta = 0.0
-        if 0 < i < window.size - 1:
-            den = window[i - 1] - 2 * window[i] + window[i + 1]
-            delta = 0.5 * (window[i - 1] - window[i + 1]) / den if den < 0 else 0.0
+        den = window[i - 1] - 2 * window[i] + window[i + 1]
+        delta = 0.5 * (window[i - 1] - window[i + 1]) / den if den < 0 else 0.0
         # b(X) = a(X + lag): the axle sits ``lag`` further ahead than assumed
         lag_m = (i - lags + delta) * step
         out.append(p + lag_m)
