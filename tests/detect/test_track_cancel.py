@@ -101,6 +101,12 @@ def test_analyze_reads_order_1_from_the_cancelled_record():
     assert [o for o, _ in orders["axlebox_1L"]] == [1]
     assert orders["axlebox_1L"][0][1] == pytest.approx(0.4, rel=0.05)
     assert all(not v for k, v in orders.items() if k != "axlebox_1L")
+    # the spectrum handed to the report is the one the order was read from
+    _, details = analyze(rec, config=CFG, calibration=cal, return_details=True)
+    d = details["axlebox_1L"]
+    assert d.track_cancelled_order >= 1.5
+    at_1 = int(np.argmin(np.abs(d.order_axis - 1.0)))
+    assert d.order_spectrum[at_1] == pytest.approx(0.4, rel=0.05)
     raw = analyze(rec, config=CFG.replace(track_cancellation=False), calibration=cal)
     raw_1l = [(o.order, o.acceleration_ms2) for o in raw.channel("axlebox_1L").orders]
     assert not any(o == 1 and abs(a / 0.4 - 1) < 0.05 for o, a in raw_1l)

@@ -594,9 +594,10 @@ def analyze_channel(
         eemd_wvd=ew if ew is not None else np.zeros((0, 0)),
         wvd=w,
         order_axis=spec.orders,
-        order_spectrum=spec.amplitude,
+        order_spectrum=spec.amplitude if cancelled is None else cancelled.spliced(spec),
         harmonic_frequencies_hz=harmonic_frequencies(float(np.mean(v)), radius_m, cfg.max_order),
         kept_imfs=tuple(kept),
+        track_cancelled_order=0.0 if cancelled is None else cancelled.max_order + 0.5,
     )
     if _extras is not None and spec.complex_amplitude is not None:
         # integer orders sit exactly on bins (whole revolutions): the FFT is the exact DFT there
@@ -632,6 +633,13 @@ class _CancelledView:
     floor: np.ndarray
     max_order: int
     rev_offset: float  # revolutions from the record's start to the view's first sample
+
+    def spliced(self, whole: OrderSpectrum) -> np.ndarray:
+        """``whole``'s amplitudes with this view's below ``max_order + 0.5`` (on ``whole``'s axis)."""
+        out = whole.amplitude.copy()
+        low = whole.orders <= self.max_order + 0.5
+        out[low] = np.interp(whole.orders[low], self.spectrum.orders, self.spectrum.amplitude)
+        return out
 
     def lines(self) -> dict[int, tuple[complex, float]]:
         """Complex integer-order lines, phase referred to the record's start like the whole record's."""

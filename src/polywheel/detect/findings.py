@@ -170,7 +170,9 @@ class ChannelAnalysis:
 
     Arrays are NumPy; frequencies in Hz, times in s. ``order_axis`` /
     ``order_spectrum`` is the angle-domain amplitude spectrum (m/s² per order
-    bin) used for variable speed; ``None`` where not computed.
+    bin) the orders were read from: up to ``track_cancelled_order`` (0 when
+    nothing was cancelled) that of the record with the rail's common track
+    removed, above it that of the whole record; ``None`` where not computed.
     """
 
     channel: str
@@ -182,3 +184,4 @@ class ChannelAnalysis:
     order_spectrum: Any | None = None
     harmonic_frequencies_hz: Any | None = None  # f_n = n v / (2 pi R), n = 1..25, at the mean speed
     kept_imfs: tuple[int, ...] = ()
+    track_cancelled_order: float = 0.0

@@ -160,6 +160,9 @@ def _order_png(detail: Any, channel: Any, max_order: int, dpi: int) -> bytes | N
         found=found,
         title=f"order spectrum — {channel.channel}",
         xlabel=label,
+        track_cancelled_order=float(getattr(detail, "track_cancelled_order", 0.0) or 0.0)
+        if label == "harmonic order"
+        else 0.0,
     )
     return figure_png(fig)
 

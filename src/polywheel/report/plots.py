@@ -154,6 +154,7 @@ def plot_order_spectrum(
     found: Sequence[tuple[int, str]] = (),
     title: str | None = None,
     xlabel: str = "harmonic order",
+    track_cancelled_order: float = 0.0,
 ) -> Any:
     """Draw an order spectrum with markers at the harmonic orders 1..``max_order``.
 
@@ -171,6 +172,9 @@ def plot_order_spectrum(
         Orders reported as polygons, marked in their severity colour.
     title : str, optional
         Axes title.
+    track_cancelled_order : float
+        Below this order the spectrum is that of the track-cancelled record
+        (shaded and labelled); 0 for none.
 
     Returns
     -------
@@ -188,6 +192,10 @@ def plot_order_spectrum(
             f"orders and spectrum must be 1-D of one length, got {x.shape} and {y.shape}"
         )
     lines = ax.plot(x, y, color="#1f4e79", lw=0.9)
+    if track_cancelled_order > 0:
+        ax.axvspan(0, track_cancelled_order, color="#dde8f3", zorder=0)
+        ax.annotate("track cancelled", (0.1, 0.97), xycoords=("data", "axes fraction"),
+                    va="top", fontsize=7, color="#1f4e79")
     for n in range(1, max_order + 1):
         ax.axvline(n, color="#999999", lw=0.5, ls=":", zorder=0)
     top = float(np.nanmax(y)) if y.size else 1.0
