@@ -340,3 +340,84 @@ def test_calibrate_cli_extend(tmp_path):
     assert res.exit_code == 2 and "--large-amplitudes" in res.output
     res = runner.invoke(app, ["calibrate", "--extend", str(src), "--speeds", "300", "--out", str(out)])
     assert res.exit_code == 2 and "--speeds" in res.output
+
+
+class TestShippedLargeAmplitude:
+    def test_has_a_table_where_it_matters(self):
+        cal = default_calibration()
+        la = cal.large_amplitude
+        assert la is not None and la.amplitudes_mm[-1] >= 0.15
+        # every cell where 0.10 mm reaches the contact-loss acceleration has a curve
+        assert np.all(la.has_curve[cal.sensitivity * 0.10 >= cal.contact_loss_ms2])
+        assert cal.metadata["large_amplitude"]["n_cells"] == int(la.has_curve.sum())
+
+    def test_curve_points_invert_and_are_monotone(self):
+        cal = default_calibration()
+        la = cal.large_amplitude
+        for i, j in zip(*np.nonzero(la.has_curve), strict=True):
+            n, v = int(cal.orders[i]), float(cal.speeds_kmh[j])
+            amps, acc = cal.large_amplitude_curve(n, v)
+            assert acc[0] == cal.sensitivity[i, j] * la.linear_limit_mm
+            for a, y in zip(amps, acc, strict=True):
+                if cal.amplitude_is_lower_bound(y, n, v):
+                    break
+                assert cal.amplitude_mm(y, n, v) == pytest.approx(a, rel=1e-6), (n, v, a)
+        for n, v in ((24, 340.0), (22.6, 310.0), (25.3, 350.0), (12, 260.0)):  # 22.6, 25.3: worn wheels
+            accs = np.linspace(0.0, 170.0, 300)
+            amps = np.array([cal.amplitude_mm(a, n, v) for a in accs])
+            assert np.all(np.diff(amps) > 0), (n, v)
+
+    def test_linear_numbers_unchanged_below_the_limit(self):
+        cal = default_calibration()
+        lim = cal.large_amplitude.linear_limit_mm
+        for n, v in ((24, 340.0), (3, 200.0), (1, 150.0)):
+            s = cal.sensitivity_at(n, v)
+            acc = 0.9 * s * lim
+            assert cal.amplitude_mm(acc, n, v) == acc / s
+        assert cal.metadata["amplitude_mm_per_harmonic"] == 0.001  # the linear table's own runs
+
+
+def _sim(order: int, amp_mm: float, speed: float, seed: int):
+    """Full car, Chinese track irregularity, sensor noise 0.5 m/s², 3 s, polygon on wheel 1L."""
+    from polywheel.dynamics import Scenario, simulate
+    from polywheel.params import Harmonic
+
+    sc = Scenario(speed_kmh=speed, duration=3.0, polygons={"1L": (Harmonic(order, amp_mm * 1e-3, phase=0.3 * order),)},
+                  track_irregularity="chinese", noise_rms=0.5, seed=seed)
+    return simulate(sc)
+
+
+def _analysed(rec):
+    from polywheel.detect import AnalysisConfig, analyze
+
+    f = analyze(rec, config=AnalysisConfig(tf_picture=False))
+    return f, {o.order: o for o in f.channel("axlebox_1L").orders}
+
+
+def test_end_to_end_past_contact_loss():
+    # 0.10 mm of order 24 at 340 km/h (between the 325 and 350 columns), irregular track, noise and
+    # a seed that the table (smooth track) never used: the linear table under-reads it by ~10 %
+    cal = default_calibration()
+    assert cal.sensitivity_at(24, 340.0) * 0.10 > 1.2 * cal.contact_loss_at(24, 340.0)
+    f, got = _analysed(_sim(24, 0.10, 340.0, seed=2417))
+    o = got[24]
+    assert o.amplitude_mm == pytest.approx(0.10, rel=0.10)
+    assert o.severity == "critical"
+    assert o.acceleration_ms2 < 0.95 * cal.sensitivity_at(24, 340.0) * 0.10  # the response is sublinear
+    warnings = f.channel("axlebox_1L").warnings
+    assert any("order 24" in w and "large-amplitude table" in w for w in warnings)
+    assert not any("lower bound" in w for w in warnings)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", [300.0, 350.0])
+@pytest.mark.parametrize("amp", [0.05, 0.10, 0.15])
+def test_high_orders_past_contact_loss(speed, amp):
+    failures = []
+    for n in range(21, 26):
+        _, got = _analysed(_sim(n, amp, speed, seed=7000 + int(speed) + n))
+        if n not in got:
+            failures.append(f"order {n} missed")
+        elif abs(got[n].amplitude_mm / amp - 1) > 0.10:
+            failures.append(f"order {n}: {got[n].amplitude_mm} mm vs {amp}")
+    assert not failures, "; ".join(failures)
