@@ -152,6 +152,15 @@ def test_speed_ramp_with_speed_channel():
     _check(analyze(rec, config=CFG), {"1L": {18: 0.05}})
 
 
+def test_speed_ramp_past_loss_of_contact():
+    # 0.10 mm at order 24 on a 300 -> 350 km/h ramp: past loss of contact in every segment,
+    # each segment inverted through the large-amplitude table at its own speed
+    rec = _sim((("1L", ((24, 0.10),)),), 325.0, seed=55, speed_profile_kmh=((0.0, 300.0), (DURATION, 350.0)))
+    f = analyze(rec, config=CFG)
+    _check(f, {"1L": {24: 0.10}})
+    assert f.channel("axlebox_1L").orders[0].severity == "critical"
+
+
 def _grid_pairs():
     # orders 1..25 in 13 runs: n on 1L with n + 13 on 3R (n = 1..12), and 13 alone
     return [((n,), (n + 13,)) for n in range(1, 13)] + [((13,), ())]
@@ -161,14 +170,13 @@ def _grid_pairs():
 @pytest.mark.parametrize("speed", [200.0, 250.0, 300.0, 350.0])
 @pytest.mark.parametrize("amp", [0.01, 0.05, 0.10])
 def test_full_grid(speed, amp):
-    """Orders 1-25 x 4 speeds x 3 amplitudes, against the documented envelope.
+    """Orders 1-25 x 4 speeds x 3 amplitudes: the issue's envelope, everywhere.
 
-    - orders 2-25: the right order every time, no extra order on any channel;
-    - amplitude within 10 % wherever the line is below loss of contact;
-      beyond it (0.1 mm at high orders and speeds) severity "critical" and the
-      amplitude a lower bound (the linear calibration no longer holds);
-    - order 1 (a 2.9 m wavelength, where the track irregularity is as large
-      as a 0.01 mm polygon in a 3 s record): found from 0.05 mm, amplitude within 35 %.
+    The right order every time, amplitude within 10 % of truth, no extra order
+    on any of the 8 channels. Order 1 relies on the track cancellation across
+    the rail's axles, 0.10 mm at orders 21-25 and 300-350 km/h (past loss of
+    contact) on the calibration's large-amplitude table; both are asserted
+    here, with severity "critical" past loss of contact.
     """
     from polywheel.detect import default_calibration
 
@@ -188,20 +196,14 @@ def test_full_grid(speed, amp):
             if extra:
                 failures.append(f"{c.channel}: extra orders {sorted(extra)}")
             for n, a in want.items():
-                if n == 1 and amp < 0.05:
-                    if n in got and abs(got[n].amplitude_mm / a - 1) > 0.35:
-                        failures.append(f"order 1 reported with a wrong amplitude {got[n].amplitude_mm}")
-                    continue
                 if n not in got:
                     failures.append(f"{c.channel}: order {n} missed")
                     continue
                 o = got[n]
-                beyond = cal.sensitivity_at(n, speed) * a >= cal.contact_loss_at(n, speed)
-                if beyond:
-                    if o.severity != "critical" or o.amplitude_mm > 1.05 * a:
-                        failures.append(f"order {n} beyond contact loss: {o.severity}, {o.amplitude_mm} mm")
-                elif abs(o.amplitude_mm / a - 1) > (0.35 if n == 1 else 0.10):
+                if abs(o.amplitude_mm / a - 1) > 0.10:
                     failures.append(f"{c.channel} order {n}: {o.amplitude_mm} mm vs {a}")
+                if cal.sensitivity_at(n, speed) * a >= cal.contact_loss_at(n, speed) and o.severity != "critical":
+                    failures.append(f"{c.channel} order {n} past loss of contact reported {o.severity}")
     assert not failures, "; ".join(failures)
 
 

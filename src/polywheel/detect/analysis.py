@@ -949,10 +949,12 @@ def _persistence_and_size(
     persistence = float(np.mean(present))
     if speed_spread < 0.01:
         return persistence, cal.amplitude_mm(c.amplitude, n_cal, speed_kmh_mean), c.amplitude
-    # variable speed: least squares of the bias-corrected segment amplitudes on the sensitivity
+    # variable speed: each bias-corrected segment amplitude inverted at its own speed, averaged
+    # with the weights sens^2 (in the linear range, the least squares of a_corr on sens)
     power = np.maximum(amp**2 - _RAYLEIGH_POWER_PER_MEDIAN2 * floor**2, 0.0)
     a_corr = np.sqrt(power)
-    a_mm = float(np.dot(a_corr, sens) / np.dot(sens, sens))
+    per_segment = np.array([cal.amplitude_mm(float(a), n_cal, vv * 3.6) for a, vv in zip(a_corr, v_seg, strict=True)])
+    a_mm = float(np.dot(per_segment, sens**2) / np.dot(sens, sens))
     acc = float(np.sqrt(np.mean(power)))
     return persistence, a_mm, acc
 
