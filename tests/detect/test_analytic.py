@@ -237,3 +237,15 @@ def test_stop_at_the_end_of_the_record_is_trimmed():
     f = _run(Recording(channels={"axlebox_1L": x}, fs=rec.fs, speed=v))
     assert [o.order for o in f.orders] == [14]
     assert any("below 2.0 m/s" in w for w in f.warnings)
+
+
+def test_saturated_sensor_is_warned_and_a_free_one_is_not():
+    rec = synth(harmonics={20: 0.03}, duration=2.0)
+    x = rec.channels["axlebox_1L"]
+    full_scale = 0.8 * float(np.max(np.abs(x)))
+    clipped = Recording(channels={"axlebox_1L": np.clip(x, -full_scale, full_scale)}, fs=rec.fs, speed=rec.speed)
+    warned = [w for w in _run(clipped).warnings if w.startswith("sensor saturated")]
+    assert warned and "lower bounds" in warned[0]
+    # a free record written with 3 decimals (ties at the extreme are then possible, but rare)
+    rounded = Recording(channels={"axlebox_1L": np.round(x, 3)}, fs=rec.fs, speed=rec.speed)
+    assert not any(w.startswith("sensor saturated") for w in _run(rounded).warnings)

@@ -127,6 +127,9 @@ MAX_PLAUSIBLE_SPEED_KMH = 450.0
 _DEAD_CHANNEL_RMS_MS2 = 1e-3
 #: Relative half-width of a known resonance (``resonances_hz``) for the constant-speed warning.
 _RESONANCE_BAND = 0.01
+#: A record with this many samples (and this fraction of it) at one extreme value is clipped.
+_SATURATED_MIN_SAMPLES = 5
+_SATURATED_MIN_FRACTION = 1e-4
 #: Orders are judged only below this fraction of the sampling rate (anti-alias roll-off).
 _OBSERVABLE_FRACTION_OF_FS = 0.4
 
@@ -336,6 +339,13 @@ def analyze_channel(
     x = np.asarray(x, dtype=np.float64)
     v = np.broadcast_to(np.asarray(speed_ms, dtype=np.float64), x.shape).copy()
     warnings: list[str] = []
+    saturated = _saturation(x)
+    if saturated is not None:
+        count, level = saturated
+        warnings.append(
+            f"sensor saturated: {count} samples ({100 * count / x.size:.2g}% of the record) sit at the "
+            f"extreme {level:.4g} m/s^2; line amplitudes (and amplitude_mm) are lower bounds"
+        )
     slow = v < _MIN_SPEED_MS
     if slow.any():
         # keep the longest stretch at speed (a stop or a start inside the record)
@@ -677,6 +687,26 @@ def _cancelled_view(
         max_order=max_order,
         rev_offset=rev_offset,
     )
+
+
+def _saturation(x: np.ndarray) -> tuple[int, float] | None:
+    """``(samples, level)`` when the record is clipped at its extreme value, else ``None``.
+
+    A clipped sensor holds many samples at exactly its largest (or smallest)
+    value; a free signal reaches its extreme once or a few times. Saturation is
+    taken when at least ``_SATURATED_MIN_SAMPLES`` and ``_SATURATED_MIN_FRACTION``
+    of the record sit at one extreme.
+    """
+    if x.size == 0 or float(np.ptp(x)) == 0.0:
+        return None
+    best: tuple[int, float] | None = None
+    for level in (float(x.max()), float(x.min())):
+        count = int(np.count_nonzero(np.abs(x - level) <= 1e-9 * max(abs(level), 1e-300)))
+        if count >= max(_SATURATED_MIN_SAMPLES, _SATURATED_MIN_FRACTION * x.size) and (
+            best is None or count > best[0]
+        ):
+            best = (count, level)
+    return best
 
 
 def _noise_floor(spec: OrderSpectrum, window_orders: float) -> np.ndarray:
