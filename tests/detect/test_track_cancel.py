@@ -16,7 +16,7 @@ import pytest
 
 from polywheel.detect import AnalysisConfig, analyze
 from polywheel.detect.orders import angle_resample, order_spectrum
-from polywheel.detect.track_cancel import axle_positions, cancel_track
+from polywheel.detect.track_cancel import axle_positions, cancel_track, measure_axle_positions
 from polywheel.io import Recording, WheelPosition
 
 from ._synth import flat_calibration
@@ -126,6 +126,18 @@ def test_wrong_nominal_axle_positions_are_refined():
     stiff = cancel_track(rec, v, CFG.replace(bogie_distance_m=18.2, track_delay_search_m=0.0))
     left = _line(stiff["axlebox_3L"].values, float(v[0]), 1)[1] if "axlebox_3L" in stiff else raw_floor
     assert left > 2 * floor
+
+
+@pytest.mark.parametrize(("wheelbase", "bogies"), [(2.5, 17.5), (2.8, 19.0), (2.0, 14.5)])
+def test_axle_positions_are_measured_from_the_track(wheelbase, bogies):
+    # the settings keep the defaults (2.5 m, 17.5 m); the car has other ones
+    truth = axle_positions(wheelbase, bogies)
+    rec = _rail_recording(polygons={"1L": (1, 0.4, 0.7)}, seed=8, along_track_m=truth)
+    got = measure_axle_positions(rec, rec.speed_series(), CFG)
+    for side in "LR":
+        first = got[f"axlebox_1{side}"]
+        for a in (2, 3, 4):
+            assert got[f"axlebox_{a}{side}"] - first == pytest.approx(truth[a] - truth[1], abs=0.01)
 
 
 def test_car_running_backwards():
