@@ -137,6 +137,21 @@ def test_corrugation_over_the_whole_record_on_another_vehicle():
     assert any(e.reason.startswith("fixed to the track") for e in f.channel("axlebox_3R").excluded)
 
 
+@pytest.mark.parametrize(
+    "kw",
+    [{"track_irregularity": "german-high", "rail_roughness": True},
+     {"speed_profile_kmh": ((0.0, 136.0), (2.0, 184.0))}],
+    ids=["german-high + rail roughness", "ramp"],
+)
+def test_polygon_with_its_crosstalk_is_not_taken_for_a_track_line(kw):
+    # regressions of the track-fixed rule: a polygon and its cross-talk on the rail's other
+    # axle boxes happened to line up in phase; the amplitudes (one wheel far above) say polygon
+    polygons = {"1L": (Harmonic(2, 0.03e-3, phase=1.4),), "3R": (Harmonic(14, 0.03e-3, phase=9.8),)}
+    kw = {"track_irregularity": "chinese", **kw}
+    rec = simulate(Scenario(speed_kmh=160.0, duration=2.0, polygons=polygons, noise_rms=0.5, seed=101, **kw))
+    _check(analyze(rec, config=CFG), {"1L": {2: 0.03}, "3R": {14: 0.03}})
+
+
 def test_same_order_on_every_wheel_of_a_rail_is_kept():
     # fleet-wide polygonisation: order 20 on all four wheels of the left rail (the phases,
     # fixed to each wheel, do not line up with the axle delays as a track line's would)

@@ -1173,12 +1173,14 @@ def _track_fixed_lines(
     line amplitudes ``Y_j exp(-i o p_j / R)`` then agree in phase on every
     axle of the rail. A polygon's phase is its own on each wheel. With the
     positions measured from the data (:func:`measure_axle_positions`, within
-    ~1 cm), a line on all of at least three axle boxes of a rail, amplitudes
-    within ``track_line_amplitude_ratio`` of their median and phases within
-    ``track_line_phase_tolerance`` of their mean, is track. The leading and
-    trailing axles of a bogie respond a little differently (~0.3 rad at
-    700 Hz on the simulator's car), and a 1 cm delay error is 0.5 rad at
-    order 25: hence the tolerance. Orders read from the track-cancelled record
+    ~1 cm), a line on all of at least three axle boxes of a rail, the largest
+    amplitude within ``track_line_amplitude_ratio`` of the smallest and the
+    phases within ``track_line_phase_tolerance`` of their mean, is track. The leading and
+    trailing axles of a bogie respond a little differently and the delays
+    carry a few mm of error (0.3 rad at order 25 for 5 mm): on the
+    simulator's car, corrugation at orders 6-25, 200-350 km/h and two vehicle
+    geometries gave amplitude ratios up to 1.9 and phases within 0.45 rad of
+    the mean, hence the defaults 2.5 and 0.6 rad. Orders read from the track-cancelled record
     are left out (the common track is already removed there).
     """
     by_name = {c.channel: c for c in results}
@@ -1208,9 +1210,8 @@ def _track_fixed_lines(
                 for n, r in zip(names, radii, strict=True)
             ])
             amp = np.abs(z)
-            median = float(np.median(amp))
-            if median <= 0 or amp.min() < median / cfg.track_line_amplitude_ratio:
-                continue
+            if float(amp.min()) <= 0 or float(amp.max()) > cfg.track_line_amplitude_ratio * float(amp.min()):
+                continue  # one wheel's line far above the others': a polygon (and its cross-talk)
             deviation = np.abs(np.angle(z * np.exp(-1j * np.angle(np.sum(z / amp)))))
             if float(deviation.max()) > cfg.track_line_phase_tolerance:
                 continue

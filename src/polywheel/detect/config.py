@@ -163,7 +163,8 @@ class AnalysisConfig:
         measured axle delays are removed, lie within this many radians of
         their mean is fixed to the track (rail corrugation), not a polygon.
     track_line_amplitude_ratio : float
-        ... provided its amplitudes lie within this factor of their median.
+        ... provided its largest amplitude is within this factor of its
+        smallest (a polygon towers over its cross-talk on the other wheels).
     """
 
     max_order: int = 25
@@ -208,8 +209,8 @@ class AnalysisConfig:
     track_coherence: float = 0.9
     track_delay_search_m: float = 4.0
     track_cancel_max_order: float = 6.0
-    track_line_phase_tolerance: float = 0.9
-    track_line_amplitude_ratio: float = 3.0
+    track_line_phase_tolerance: float = 0.6
+    track_line_amplitude_ratio: float = 2.5
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
