@@ -622,13 +622,7 @@ def analyze_channel(
         _extras["signal"] = sig
         _extras["refined_orders"] = {c.nearest: c.order for c in candidates}
         _extras["cancelled_max_order"] = cancelled.max_order if cancelled is not None else 0
-        # distances of this analysis / those of the recording's speed (fastener correction)
-        given = np.asarray(speed_ms, dtype=np.float64)
-        scale = v / np.broadcast_to(given, x.shape) if given.size in (1, x.size) and v.size == x.size else None
-        _extras["distance_scale"] = (
-            float(scale.mean()) if scale is not None and float(np.ptp(scale)) < 1e-9 * float(scale.mean())
-            else None
-        )
+        _extras["distance_scale"] = _distance_scale(speed_ms, v)
     return findings, analysis
 
 
@@ -687,6 +681,20 @@ def _cancelled_view(
         max_order=max_order,
         rev_offset=rev_offset,
     )
+
+
+def _distance_scale(given: float | np.ndarray, used: np.ndarray) -> float | None:
+    """``used / given`` speed when one constant factor relates them (a fastener correction), else ``None``.
+
+    ``None`` also when the record was trimmed (a stop) or the speed replaced by a
+    profile: the distances then are not a scale of the recording's.
+    """
+    g = np.asarray(given, dtype=np.float64)
+    if g.ndim and g.size != used.size:
+        return None
+    ratio = used / g
+    mean = float(np.mean(ratio))
+    return mean if float(np.ptp(ratio)) <= 1e-9 * mean else None
 
 
 def _saturation(x: np.ndarray) -> tuple[int, float] | None:
