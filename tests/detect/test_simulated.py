@@ -152,6 +152,26 @@ def test_polygon_with_its_crosstalk_is_not_taken_for_a_track_line(kw):
     _check(analyze(rec, config=CFG), {"1L": {2: 0.03}, "3R": {14: 0.03}})
 
 
+def test_tone_on_every_channel_at_an_order_frequency_is_not_a_polygon():
+    # mains-type pickup: one 3 m/s² tone, in phase on all 8 channels (gains within 20 %), put
+    # exactly on order 2 at 300 km/h where a constant speed cannot tell it from a polygon
+    import numpy as np
+
+    from polywheel.io import Recording
+
+    rec = _sim((("1L", ((11, 0.03),)),), 300.0, seed=9)
+    f0 = 2 * 300 / 3.6 / (2 * math.pi * 0.46)
+    t = np.arange(rec.channels["axlebox_1L"].size) / rec.fs
+    gains = np.random.default_rng(0).uniform(0.8, 1.2, len(rec.channels))
+    channels = {n: x + 3.0 * g * np.sin(2 * math.pi * f0 * t + 0.4)
+                for (n, x), g in zip(rec.channels.items(), gains, strict=True)}
+    hum = Recording(channels=channels, fs=rec.fs, speed=rec.speed, wheel_radius=rec.wheel_radius,
+                    positions=rec.positions)
+    f = analyze(hum, config=CFG)
+    _check(f, {"1L": {11: 0.03}})
+    assert all(any(e.reason.startswith("common to all 8 channels") for e in c.excluded) for c in f.channels)
+
+
 def test_same_order_on_every_wheel_of_a_rail_is_kept():
     # fleet-wide polygonisation: order 20 on all four wheels of the left rail (the phases,
     # fixed to each wheel, do not line up with the axle delays as a track line's would)

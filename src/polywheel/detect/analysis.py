@@ -46,7 +46,11 @@ Per channel (one axle box, one wheel):
    - *non-integer order*: any other significant line (strong ones get a hint
      listing the (order, radius) pairs within 0.40-0.47 m);
    - *below reporting threshold*: polygons under ``min_amplitude_mm``.
-5. **Cross-talk** (several channels with wheel positions): track lines
+5. **Lines of several channels**: with the axle positions measured from the
+   track, a line in phase on every axle of a rail once the delays are removed
+   is fixed to the track (whole-record corrugation); a line in phase *in time*
+   on all of four or more channels is interference, not a wheel.
+   **Cross-talk** (several channels with wheel positions): track lines
    common to both axles of a rail; the calibration's complex ratios
    separate each bogie (each axle alone where the radii differ, read at the
    same frequency); what is left under ``crosstalk_neighbour_ratio`` of a
@@ -127,6 +131,8 @@ MAX_PLAUSIBLE_SPEED_KMH = 450.0
 _DEAD_CHANNEL_RMS_MS2 = 1e-3
 #: Relative half-width of a known resonance (``resonances_hz``) for the constant-speed warning.
 _RESONANCE_BAND = 0.01
+#: Channels needed before a line common to all of them in time is judged not a wheel's.
+_COMMON_MODE_MIN_CHANNELS = 4
 #: A record with this many samples (and this fraction of it) at one extreme value is clipped.
 _SATURATED_MIN_SAMPLES = 5
 _SATURATED_MIN_FRACTION = 1e-4
@@ -267,6 +273,7 @@ def analyze(
 
     if axle_positions:
         results = _track_fixed_lines(results, extras, recording, axle_positions, cfg)
+    results = _common_mode_lines(results, extras, cfg)
     if cfg.crosstalk_correction:
         results = _track_common_lines(results, extras, recording, cfg)
         results = _crosstalk_correction(results, extras, recording, calibration, cfg)
@@ -620,6 +627,9 @@ def analyze_channel(
             _extras["lines"].update(cancelled.lines())
         _extras["mean_speed_kmh"] = mean_speed_kmh
         _extras["signal"] = sig
+        _extras["samples"] = x
+        _extras["fs"] = fs
+        _extras["rev_rate_hz"] = f_rev_mean
         _extras["refined_orders"] = {c.nearest: c.order for c in candidates}
         _extras["cancelled_max_order"] = cancelled.max_order if cancelled is not None else 0
         _extras["distance_scale"] = _distance_scale(speed_ms, v)
@@ -1237,6 +1247,68 @@ def _track_fixed_lines(
                         f"in phase after the axle delays, on axles {axles} of the {side} rail"
                     ),
                     order_estimate=round(o, 3),
+                )
+                by_name[m] = replace(
+                    cf, orders=tuple(x for x in cf.orders if x is not found), excluded=(ex, *cf.excluded)
+                )
+    return [by_name[c.channel] for c in results]
+
+
+def _common_mode_lines(
+    results: list[ChannelFindings], extras: dict[str, dict[str, Any]], cfg: AnalysisConfig
+) -> list[ChannelFindings]:
+    """Exclude lines that every channel shows in phase *in time*: not a wheel's.
+
+    Mains hum, a pickup on the cabling or any source outside the wheels puts
+    one line on all channels, sampled together, with one time phase and
+    similar amplitudes; at a constant speed it may sit on an order frequency.
+    Polygons on several wheels have their own phases, a polygon's cross-talk
+    is far weaker than the line itself, and track lines lag from axle to axle.
+    With at least ``_COMMON_MODE_MIN_CHANNELS`` channels of one record, a line
+    whose time-domain complex amplitudes on all of them lie within
+    ``track_line_amplitude_ratio`` and ``track_line_phase_tolerance`` is
+    excluded on every channel.
+    """
+    names = [c.channel for c in results if "samples" in extras.get(c.channel, {})]
+    if len(names) < _COMMON_MODE_MIN_CHANNELS:
+        return results
+    first = extras[names[0]]
+    if any(extras[n]["samples"].size != first["samples"].size or extras[n]["fs"] != first["fs"] for n in names):
+        return results  # records of different spans or rates: no common time axis
+    fs = float(first["fs"])
+    size = int(first["samples"].size)
+    window = np.hanning(size + 1)[:-1]
+    times = np.arange(size) / fs
+    by_name = {c.channel: c for c in results}
+    done: set[int] = set()
+    for c in results:
+        for o in c.orders:
+            if o.order in done:
+                continue
+            done.add(o.order)
+            refined = float(extras[c.channel]["refined_orders"].get(o.order, o.order))
+            freq = refined * float(extras[c.channel]["rev_rate_hz"])
+            phasor = np.exp(-2j * math.pi * freq * times) * window
+            z = np.array([np.dot(extras[n]["samples"], phasor) for n in names])
+            amp = np.abs(z)
+            if float(amp.min()) <= 0 or float(amp.max()) > cfg.track_line_amplitude_ratio * float(amp.min()):
+                continue
+            deviation = np.abs(np.angle(z * np.exp(-1j * np.angle(np.sum(z / amp)))))
+            if float(deviation.max()) > cfg.track_line_phase_tolerance:
+                continue
+            for m in names:
+                cf = by_name[m]
+                found = next((x for x in cf.orders if x.order == o.order), None)
+                if found is None:
+                    continue
+                ex = ExcludedLine(
+                    frequency_hz=round(freq, 3),
+                    acceleration_ms2=found.acceleration_ms2,
+                    reason=(
+                        f"common to all {len(names)} channels, in phase in time (electrical interference or a "
+                        "source outside the wheels)"
+                    ),
+                    order_estimate=round(refined, 3),
                 )
                 by_name[m] = replace(
                     cf, orders=tuple(x for x in cf.orders if x is not found), excluded=(ex, *cf.excluded)

@@ -165,6 +165,8 @@ class AnalysisConfig:
     track_line_amplitude_ratio : float
         ... provided its largest amplitude is within this factor of its
         smallest (a polygon towers over its cross-talk on the other wheels).
+        Both settings also judge a line common to all (>= 4) channels in phase
+        in time: electrical interference, not a wheel.
     """
 
     max_order: int = 25
