@@ -1158,22 +1158,47 @@ def _track_common_lines(
             expected = complex(np.exp(-1j * n * cfg.wheelbase_m / r_f))
             if abs(y_r / y_f - expected) > cfg.track_line_tolerance:
                 continue
-            for m in (front, rear):
-                cf = by_name[m]
-                o = next(x for x in cf.orders if x.order == n)
-                ex = ExcludedLine(
-                    frequency_hz=o.frequency_hz,
-                    acceleration_ms2=o.acceleration_ms2,
-                    reason=(
-                        f"track irregularity (same line on axles {pf.axle} and {pf.axle + 1} "
-                        f"of the {pf.side} rail, {cfg.wheelbase_m:g} m apart)"
-                    ),
-                    order_estimate=float(n),
-                )
-                by_name[m] = replace(
-                    cf, orders=tuple(x for x in cf.orders if x is not o), excluded=(ex, *cf.excluded)
-                )
+            reason = (
+                f"track irregularity (same line on axles {pf.axle} and {pf.axle + 1} "
+                f"of the {pf.side} rail, {cfg.wheelbase_m:g} m apart)"
+            )
+            _exclude_order(by_name, (front, rear), n, reason, order_estimate=float(n))
     return [by_name[c.channel] for c in results]
+
+
+def _exclude_order(
+    by_name: dict[str, ChannelFindings],
+    names: Sequence[str],
+    order: int,
+    reason: str,
+    *,
+    order_estimate: float,
+    frequency_hz: float | None = None,
+) -> None:
+    """Move ``order`` from the orders of the channels ``names`` (where reported) to their excluded lines."""
+    for m in names:
+        cf = by_name[m]
+        found = next((x for x in cf.orders if x.order == order), None)
+        if found is None:
+            continue
+        ex = ExcludedLine(
+            frequency_hz=found.frequency_hz if frequency_hz is None else frequency_hz,
+            acceleration_ms2=found.acceleration_ms2,
+            reason=reason,
+            order_estimate=order_estimate,
+        )
+        by_name[m] = replace(cf, orders=tuple(x for x in cf.orders if x is not found), excluded=(ex, *cf.excluded))
+
+
+def _in_phase_and_alike(z: np.ndarray, cfg: AnalysisConfig) -> bool:
+    """Complex line amplitudes ``z`` that agree: the largest within ``track_line_amplitude_ratio``
+    of the smallest (a polygon towers over its cross-talk) and every phase within
+    ``track_line_phase_tolerance`` of their mean."""
+    amp = np.abs(z)
+    if float(amp.min()) <= 0 or float(amp.max()) > cfg.track_line_amplitude_ratio * float(amp.min()):
+        return False
+    deviation = np.abs(np.angle(z * np.exp(-1j * np.angle(np.sum(z / amp)))))
+    return float(deviation.max()) <= cfg.track_line_phase_tolerance
 
 
 def _track_fixed_lines(
@@ -1227,30 +1252,14 @@ def _track_fixed_lines(
                 _dft_complex(extras[n]["signal"], o) * np.exp(-1j * o * scale * positions[n] / r)
                 for n, r in zip(names, radii, strict=True)
             ])
-            amp = np.abs(z)
-            if float(amp.min()) <= 0 or float(amp.max()) > cfg.track_line_amplitude_ratio * float(amp.min()):
-                continue  # one wheel's line far above the others': a polygon (and its cross-talk)
-            deviation = np.abs(np.angle(z * np.exp(-1j * np.angle(np.sum(z / amp)))))
-            if float(deviation.max()) > cfg.track_line_phase_tolerance:
+            if not _in_phase_and_alike(z, cfg):
                 continue
             axles = ", ".join(str(recording.positions[n].axle) for n in names)
-            for m in names:
-                cf = by_name[m]
-                found = next((x for x in cf.orders if x.order == n_ord), None)
-                if found is None:
-                    continue
-                ex = ExcludedLine(
-                    frequency_hz=found.frequency_hz,
-                    acceleration_ms2=found.acceleration_ms2,
-                    reason=(
-                        f"fixed to the track (rail corrugation or another periodic feature): the same line, "
-                        f"in phase after the axle delays, on axles {axles} of the {side} rail"
-                    ),
-                    order_estimate=round(o, 3),
-                )
-                by_name[m] = replace(
-                    cf, orders=tuple(x for x in cf.orders if x is not found), excluded=(ex, *cf.excluded)
-                )
+            reason = (
+                "fixed to the track (rail corrugation or another periodic feature): the same line, "
+                f"in phase after the axle delays, on axles {axles} of the {side} rail"
+            )
+            _exclude_order(by_name, names, n_ord, reason, order_estimate=round(o, 3))
     return [by_name[c.channel] for c in results]
 
 
@@ -1290,29 +1299,14 @@ def _common_mode_lines(
             freq = refined * float(extras[c.channel]["rev_rate_hz"])
             phasor = np.exp(-2j * math.pi * freq * times) * window
             z = np.array([np.dot(extras[n]["samples"], phasor) for n in names])
-            amp = np.abs(z)
-            if float(amp.min()) <= 0 or float(amp.max()) > cfg.track_line_amplitude_ratio * float(amp.min()):
+            if not _in_phase_and_alike(z, cfg):
                 continue
-            deviation = np.abs(np.angle(z * np.exp(-1j * np.angle(np.sum(z / amp)))))
-            if float(deviation.max()) > cfg.track_line_phase_tolerance:
-                continue
-            for m in names:
-                cf = by_name[m]
-                found = next((x for x in cf.orders if x.order == o.order), None)
-                if found is None:
-                    continue
-                ex = ExcludedLine(
-                    frequency_hz=round(freq, 3),
-                    acceleration_ms2=found.acceleration_ms2,
-                    reason=(
-                        f"common to all {len(names)} channels, in phase in time (electrical interference or a "
-                        "source outside the wheels)"
-                    ),
-                    order_estimate=round(refined, 3),
-                )
-                by_name[m] = replace(
-                    cf, orders=tuple(x for x in cf.orders if x is not found), excluded=(ex, *cf.excluded)
-                )
+            reason = (
+                f"common to all {len(names)} channels, in phase in time (electrical interference or a "
+                "source outside the wheels)"
+            )
+            _exclude_order(by_name, names, o.order, reason, order_estimate=round(refined, 3),
+                           frequency_hz=round(freq, 3))
     return [by_name[c.channel] for c in results]
 
 
