@@ -114,6 +114,7 @@ from polywheel.detect.track_cancel import (
     cancel_track,
     measure_axle_positions,
 )
+from polywheel.io.validate import clipping_fraction
 
 __all__ = ["analyze", "analyze_channel", "LineCandidate"]
 
@@ -133,7 +134,8 @@ _DEAD_CHANNEL_RMS_MS2 = 1e-3
 _RESONANCE_BAND = 0.01
 #: Channels needed before a line common to all of them in time is judged not a wheel's.
 _COMMON_MODE_MIN_CHANNELS = 4
-#: A record with this many samples (and this fraction of it) at one extreme value is clipped.
+#: A record with this many samples (and this fraction of it) flat at its extreme is clipped
+#: (:func:`polywheel.io.validate.clipping_fraction`).
 _SATURATED_MIN_SAMPLES = 5
 _SATURATED_MIN_FRACTION = 1e-4
 #: Orders are judged only below this fraction of the sampling rate (anti-alias roll-off).
@@ -346,12 +348,11 @@ def analyze_channel(
     x = np.asarray(x, dtype=np.float64)
     v = np.broadcast_to(np.asarray(speed_ms, dtype=np.float64), x.shape).copy()
     warnings: list[str] = []
-    saturated = _saturation(x)
-    if saturated is not None:
-        count, level = saturated
+    clipped = clipping_fraction(x) * x.size
+    if clipped >= max(_SATURATED_MIN_SAMPLES, _SATURATED_MIN_FRACTION * x.size):
         warnings.append(
-            f"sensor saturated: {count} samples ({100 * count / x.size:.2g}% of the record) sit at the "
-            f"extreme {level:.4g} m/s^2; line amplitudes (and amplitude_mm) are lower bounds"
+            f"sensor saturated: {clipped:.0f} samples ({100 * clipped / x.size:.2g}% of the record) sit flat at "
+            f"the extreme {float(np.max(np.abs(x))):.4g} m/s^2; line amplitudes (and amplitude_mm) are lower bounds"
         )
     slow = v < _MIN_SPEED_MS
     if slow.any():
@@ -483,7 +484,8 @@ def analyze_channel(
                 )
     o_fast = fastener_order(radius_m, cfg.fastener_spacing_m)
     fast_orders = o_fast * np.arange(1, cfg.fastener_harmonics + 1)
-    time_spec = None
+    # time-domain spectra of the whole record (False) and the track-cancelled one (True)
+    time_specs: dict[bool, tuple[np.ndarray, np.ndarray]] = {}
     for c in candidates:
         if c.reason is not None:
             continue
@@ -501,13 +503,10 @@ def analyze_channel(
         duration = (x.size if c.samples is None else c.samples.size) / fs
         smear_hz = c.nearest * (f_rev.max() - f_rev.min())
         if smear_hz * duration >= 4.0:
-            if c.samples is not None:
-                spec_c = _time_spectrum(c.samples, fs)
-            else:
-                if time_spec is None:
-                    time_spec = _time_spectrum(x, fs)
-                spec_c = time_spec
-            a_f = _band_max(spec_c, c.nearest * f_rev.min() - 2.0 / duration,
+            cancelled_record = c.samples is not None
+            if cancelled_record not in time_specs:
+                time_specs[cancelled_record] = _time_spectrum(x if c.samples is None else c.samples, fs)
+            a_f = _band_max(time_specs[cancelled_record], c.nearest * f_rev.min() - 2.0 / duration,
                             c.nearest * f_rev.max() + 2.0 / duration)
             if a_f >= cfg.fixed_line_ratio * c.amplitude:
                 c.reason = (
@@ -705,26 +704,6 @@ def _distance_scale(given: float | np.ndarray, used: np.ndarray) -> float | None
     ratio = used / g
     mean = float(np.mean(ratio))
     return mean if float(np.ptp(ratio)) <= 1e-9 * mean else None
-
-
-def _saturation(x: np.ndarray) -> tuple[int, float] | None:
-    """``(samples, level)`` when the record is clipped at its extreme value, else ``None``.
-
-    A clipped sensor holds many samples at exactly its largest (or smallest)
-    value; a free signal reaches its extreme once or a few times. Saturation is
-    taken when at least ``_SATURATED_MIN_SAMPLES`` and ``_SATURATED_MIN_FRACTION``
-    of the record sit at one extreme.
-    """
-    if x.size == 0 or float(np.ptp(x)) == 0.0:
-        return None
-    best: tuple[int, float] | None = None
-    for level in (float(x.max()), float(x.min())):
-        count = int(np.count_nonzero(np.abs(x - level) <= 1e-9 * max(abs(level), 1e-300)))
-        if count >= max(_SATURATED_MIN_SAMPLES, _SATURATED_MIN_FRACTION * x.size) and (
-            best is None or count > best[0]
-        ):
-            best = (count, level)
-    return best
 
 
 def _noise_floor(spec: OrderSpectrum, window_orders: float) -> np.ndarray:

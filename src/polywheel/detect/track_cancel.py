@@ -81,18 +81,12 @@ class TrackCancelled:
     max_order : float
         The residual is cancelled up to this order of this wheel; above it,
         it equals the raw record.
-    references : tuple of str
-        The other channels of the rail.
-    coherence : float
-        Fraction of the power in the first band that the common component holds.
     """
 
     values: np.ndarray
     start: int
     stop: int
     max_order: float
-    references: tuple[str, ...]
-    coherence: float
 
 
 def axle_positions(wheelbase_m: float, bogie_distance_m: float) -> dict[int, float]:
@@ -201,10 +195,13 @@ def cancel_track(
     v = np.asarray(speed_ms, dtype=np.float64)
     if positions is None:
         positions = measure_axle_positions(recording, v, cfg)
+    # the measured rails, each whole and in axle order (measure_axle_positions keeps that order)
+    rails: dict[str, list[str]] = {}
+    for name in positions:
+        rails.setdefault(recording.positions[name].side, []).append(name)
     out: dict[str, TrackCancelled] = {}
-    for names in _rails(recording).values():
-        if all(n in positions for n in names):
-            out.update(_cancel_rail(recording, names, [positions[n] for n in names], distance, v, fs, cfg))
+    for names in rails.values():
+        out.update(_cancel_rail(recording, names, [positions[n] for n in names], distance, v, fs, cfg))
     return out
 
 
@@ -275,8 +272,6 @@ def _cancel_rail(
             start=start,
             stop=stop,
             max_order=wheel_order,
-            references=tuple(n for n in names if n != name),
-            coherence=round(first_coherence, 5),
         )
     log.debug("track cancellation on %s up to order %.2f (coherence %.4f)", names, top_order, first_coherence)
     return out
