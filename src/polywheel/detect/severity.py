@@ -270,12 +270,11 @@ class Calibration:
             raise ValueError(
                 f"order {order!r} outside the calibration ({self.orders[0]}-{self.orders[-1]})"
             )
-        # speed: linear, clamped to the table (the caller warns)
-        col = np.array([np.interp(speed_kmh, self.speeds_kmh, row) for row in table])
-        return float(np.interp(o, self.orders.astype(float), col))
+        # bilinear in order and speed; speed clamped to the table (the caller warns)
+        return float(self._interp_cells(table[:, :, None], o, speed_kmh)[0])
 
     def _interp_cells(self, table: np.ndarray, order: float, speed_kmh: float) -> np.ndarray:
-        """:meth:`_interp` of each ``table[:, :, k]`` at once (the order already checked)."""
+        """Bilinear interpolation of each ``table[:, :, k]`` at once (the order already checked)."""
         def bracket(x: float, grid: np.ndarray) -> tuple[int, int, float]:
             f = float(np.interp(x, grid, np.arange(grid.size, dtype=np.float64)))
             i = min(int(f), grid.size - 1)
