@@ -130,18 +130,22 @@ def test_amplitude_under_a_ramp_same_with_and_without_crosstalk_correction():
 
 
 # -- 9. implausible speed -------------------------------------------------------------------
-def test_speed_ms_column_holding_kmh_exits_2(tmp_path):
+def _analyze_csv(path, sig, speed_header: str, json_out: str):
+    """Write ``sig`` as a CSV (time, speed in km/h under ``speed_header``, axlebox_1L) and run analyze on it."""
     from typer.testing import CliRunner
 
     from polywheel.cli import app
 
-    sig = generate(polygon_mm={20: 0.03}, speed_kmh=300.0, duration=2.0, seed=1)
     t = np.arange(sig.acc.size) / sig.fs
-    path = tmp_path / "kmh_in_ms.csv"
     np.savetxt(path, np.column_stack([t, sig.speed_ms * 3.6, sig.acc]), delimiter=",",
-               header="time_s,speed_ms,axlebox_1L", comments="", fmt="%.9g")
+               header=f"time_s,{speed_header},axlebox_1L", comments="", fmt="%.9g")
+    return CliRunner().invoke(app, ["analyze", str(path), "--json", json_out])
+
+
+def test_speed_ms_column_holding_kmh_exits_2(tmp_path):
+    sig = generate(polygon_mm={20: 0.03}, speed_kmh=300.0, duration=2.0, seed=1)
     out = tmp_path / "f.json"
-    res = CliRunner().invoke(app, ["analyze", str(path), "--json", str(out)])
+    res = _analyze_csv(tmp_path / "kmh_in_ms.csv", sig, "speed_ms", str(out))
     assert res.exit_code == 2, res.output
     assert "implausible speed 1080 km/h" in res.output
     assert not out.exists()
@@ -238,16 +242,8 @@ def test_worn_wheel_amplitude_simulator():
 def test_cli_carries_the_input_check_warnings(tmp_path):
     import json
 
-    from typer.testing import CliRunner
-
-    from polywheel.cli import app
-
     sig = generate(polygon_mm={12: 0.03}, speed_kmh=((0.0, 270.0), (2.0, 320.0)), duration=2.0, seed=2)
-    t = np.arange(sig.acc.size) / sig.fs
-    path = tmp_path / "ramp.csv"
-    np.savetxt(path, np.column_stack([t, sig.speed_ms * 3.6, sig.acc]), delimiter=",",
-               header="time_s,speed_kmh,axlebox_1L", comments="", fmt="%.9g")
-    res = CliRunner().invoke(app, ["analyze", str(path), "--json", "-"])
+    res = _analyze_csv(tmp_path / "ramp.csv", sig, "speed_kmh", "-")
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     assert [o["order"] for o in doc["channels"][0]["orders"]] == [12]
@@ -255,17 +251,9 @@ def test_cli_carries_the_input_check_warnings(tmp_path):
 
 
 def test_cli_refuses_a_rate_too_low_for_the_order_band(tmp_path):
-    from typer.testing import CliRunner
-
-    from polywheel.cli import app
-
     sig = generate(polygon_mm={10: 0.03}, speed_kmh=300.0, duration=2.0, fs=1200.0, seed=2)
-    t = np.arange(sig.acc.size) / sig.fs
-    path = tmp_path / "low.csv"
-    np.savetxt(path, np.column_stack([t, sig.speed_ms * 3.6, sig.acc]), delimiter=",",
-               header="time_s,speed_kmh,axlebox_1L", comments="", fmt="%.9g")
     out = tmp_path / "f.json"
-    res = CliRunner().invoke(app, ["analyze", str(path), "--json", str(out)])
+    res = _analyze_csv(tmp_path / "low.csv", sig, "speed_kmh", str(out))
     assert res.exit_code == 2, res.output
     assert "Nyquist limit is 600 Hz" in res.output
     assert not out.exists()
