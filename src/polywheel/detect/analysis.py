@@ -438,7 +438,9 @@ def analyze_channel(
             "a km/h column read as m/s? The orders and amplitudes are not trustworthy"
         )
     x_rms = float(np.sqrt(np.mean(x**2))) if x.size else 0.0
+    not_judged_reason = None
     if x_rms < _DEAD_CHANNEL_RMS_MS2:
+        not_judged_reason = f"dead sensor (rms {x_rms:.3g} m/s^2)"
         warnings.append(
             f"dead or constant sensor: rms {x_rms:.3g} m/s^2 after removing the mean (a running axle box "
             "shows far more); the wheel could not be judged - no polygon verdict"
@@ -591,10 +593,12 @@ def analyze_channel(
         channel=channel,
         speed_kmh=round(mean_speed_kmh, 3),
         wheel_radius_m=float(radius_m),
-        orders=tuple(sorted(orders, key=lambda o: o.order)),
+        orders=() if not_judged_reason else tuple(sorted(orders, key=lambda o: o.order)),
         excluded=tuple(excluded),
         wheel_position=wheel_position,
         warnings=tuple(warnings),
+        status="not_judged" if not_judged_reason else "judged",
+        status_reason=not_judged_reason,
     )
     times, freqs, ew, w = None, None, None, None
     kept: tuple[int, ...] = ()

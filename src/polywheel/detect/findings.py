@@ -24,7 +24,11 @@ __all__ = [
     "ChannelAnalysis",
     "Findings",
     "SEVERITY_CLASSES",
+    "CHANNEL_STATUSES",
 ]
+
+#: What a channel's verdict can be: judged (polygon or round), or not judged (with a reason).
+CHANNEL_STATUSES: tuple[str, ...] = ("judged", "not_judged")
 
 #: Severity classes from least to most severe.
 SEVERITY_CLASSES: tuple[str, ...] = ("low", "medium", "high", "critical")
@@ -61,6 +65,9 @@ class ExcludedLine:
     acceleration_ms2: float
     reason: str  # e.g. "fixed-frequency resonance", "fastener passing", "rail corrugation", "non-integer order"
     order_estimate: float | None = None
+    #: Stable code of the exclusion rule (``fastener``, ``sideband``, ``track_fixed``, ...); the
+    #: ``reason`` is the human message and may change wording, the code does not.
+    rule: str = ""
 
 
 @dataclass(frozen=True)
@@ -74,6 +81,21 @@ class ChannelFindings:
     excluded: tuple[ExcludedLine, ...] = ()
     wheel_position: str | None = None
     warnings: tuple[str, ...] = ()
+    #: ``"judged"``, or ``"not_judged"`` when the channel cannot carry a verdict (dead sensor, ...):
+    #: then ``status_reason`` says why, and "no polygon" must not be read from ``orders``.
+    status: str = "judged"
+    status_reason: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.status not in CHANNEL_STATUSES:
+            raise ValueError(f"status must be one of {CHANNEL_STATUSES}, was {self.status!r}")
+        if self.status == "not_judged" and not self.status_reason:
+            raise ValueError("a not_judged channel needs a status_reason")
+
+    @property
+    def judged(self) -> bool:
+        """True when the channel carries a verdict (polygon or round)."""
+        return self.status == "judged"
 
     @property
     def polygon_detected(self) -> bool:
@@ -94,6 +116,8 @@ class ChannelFindings:
             "wheel_position": self.wheel_position,
             "speed_kmh": self.speed_kmh,
             "wheel_radius_m": self.wheel_radius_m,
+            "status": self.status,
+            "status_reason": self.status_reason,
             "polygon_detected": self.polygon_detected,
             "orders": [asdict(o) for o in self.orders],
             "excluded_lines": [asdict(e) for e in self.excluded],
@@ -153,6 +177,8 @@ class Findings:
                     excluded=tuple(ExcludedLine(**e) for e in c.get("excluded_lines", [])),
                     wheel_position=c.get("wheel_position"),
                     warnings=tuple(c.get("warnings", [])),
+                    status=c.get("status", "judged"),
+                    status_reason=c.get("status_reason"),
                 )
             )
         return cls(
