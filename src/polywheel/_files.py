@@ -1,29 +1,216 @@
-"""Writing output files so that nothing half-written is ever left behind."""
+"""Writing output files and folders so that nothing half-written is left and nothing foreign is lost.
+
+Rules (the user guide's "Outputs" section):
+
+- A file is written to a temporary file beside it and renamed over it at the end
+  (:func:`atomic_output`); a symlink is followed and its target replaced, the
+  link kept; a target that is not a regular file (``/dev/stdout``, a FIFO) is
+  written directly, never renamed over.
+- A folder (a report) is built in a temporary folder beside it and renamed into
+  place (:func:`atomic_folder`). It replaces an existing folder only when that
+  one is empty or holds nothing but what polywheel wrote there (the
+  :data:`FOLDER_MARKER` file lists it); never the current folder or one above
+  it, never a mount point.
+- Temporaries carry the writing process's id; those of a process that is gone
+  are removed by the next write to the same place (:func:`remove_stale_temporaries`).
+"""
 
 from __future__ import annotations
 
+import json
 import os
+import re
+import shutil
+import socket
+import stat
 import tempfile
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_output", "default_file_mode"]
+__all__ = [
+    "FOLDER_MARKER",
+    "OutputRefusedError",
+    "atomic_output",
+    "atomic_folder",
+    "check_folder_replaceable",
+    "check_not_an_input",
+    "default_file_mode",
+    "describe_os_error",
+    "remove_stale_temporaries",
+    "resolve_output",
+]
+
+#: Written into every folder polywheel builds; lists the files it wrote there.
+FOLDER_MARKER = ".polywheel-report"
+_MARKER_FORMAT = "polywheel-output-folder"
+#: Our temporaries: ``.<name>.pw<pid>-<random>.tmp`` (files, folders) and ``... .old`` (a folder being replaced).
+_TEMP_RE = r"\.{name}\.pw(?P<pid>\d+)-[A-Za-z0-9_]+\.(?:tmp|old)"
+#: This process's start, to tell a stale file temporary from one being written by a reused pid.
+_STARTED = time.time()
+
+
+class OutputRefusedError(ValueError):
+    """An output path that would destroy something polywheel did not write (or the input)."""
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
 
 
 def default_file_mode() -> int:
     """The mode a plain ``open(path, "w")`` would give a new file under the current umask."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
+    return 0o666 & ~_umask()
+
+
+def describe_os_error(exc: OSError) -> str:
+    """``path: reason`` for an ``OSError`` (``No space left on device``, ``Read-only file system``, ...)."""
+    if exc.strerror and exc.filename is not None:
+        where = f"{os.fsdecode(exc.filename)}"
+        if exc.filename2 is not None:
+            where += f" -> {os.fsdecode(exc.filename2)}"
+        return f"{where}: {exc.strerror}"
+    if exc.strerror:
+        return exc.strerror
+    return str(exc) or type(exc).__name__
+
+
+def resolve_output(path: str | os.PathLike[str]) -> Path:
+    """The path to write for ``path``: a symlink (chain) is followed to its target, even a dangling one."""
+    path = Path(path)
+    if path.is_symlink():
+        return Path(os.path.realpath(path))
+    return path
+
+
+def check_not_an_input(path: str | os.PathLike[str], inputs: Iterable[str | os.PathLike[str]], what: str) -> None:
+    """Refuse an output ``path`` that is one of ``inputs`` (same file, also by hard or symbolic link).
+
+    Raises
+    ------
+    OutputRefusedError
+        If ``path`` and an input are the same file (:func:`os.path.samefile`).
+    """
+    if not os.path.exists(path):
+        return
+    for source in inputs:
+        try:
+            same = os.path.samefile(path, source)
+        except OSError:
+            continue
+        if same:
+            raise OutputRefusedError(f"{what} {path}: is the input {source}; give another output path")
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _read_marker(folder: Path) -> dict[str, Any] | None:
+    marker = folder / FOLDER_MARKER
+    try:
+        if not marker.is_file() or marker.stat().st_size > 1_000_000:
+            return None
+        doc = json.loads(marker.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) and doc.get("format") == _MARKER_FORMAT else None
+
+
+def _write_marker(folder: Path, files: list[str]) -> None:
+    doc = {
+        "format": _MARKER_FORMAT,
+        "note": "written by polywheel; polywheel replaces this folder only if it holds nothing but these files",
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "files": sorted(files),
+    }
+    (folder / FOLDER_MARKER).write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+
+
+def _listed_files(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if not p.is_dir() and p.name != FOLDER_MARKER)
+
+
+def remove_stale_temporaries(target: str | os.PathLike[str]) -> list[Path]:
+    """Remove the temporaries that an earlier, killed polywheel left beside ``target``.
+
+    Only entries named like ours for this very target (``.<name>.pw<pid>-*.tmp``
+    / ``.old``) whose process is gone are touched: a folder also needs our
+    marker written on this host; a file must predate this process. A ``.old``
+    folder still holding the previous report is moved back when ``target`` is
+    missing (a kill between the two renames). Nothing else is touched.
+
+    Returns
+    -------
+    list of Path
+        What was removed.
+    """
+    target = Path(target)
+    parent = target.parent if str(target.parent) else Path(".")
+    pattern = re.compile(_TEMP_RE.format(name=re.escape(target.name)))
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(parent))
+    except OSError:
+        return removed
+    host = socket.gethostname()
+    for entry in entries:
+        m = pattern.fullmatch(entry.name)
+        if m is None or _pid_alive(int(m["pid"])):
+            continue
+        p = Path(entry.path)
+        try:
+            if entry.is_symlink():
+                continue
+            if entry.is_dir():
+                marker = _read_marker(p)
+                if marker is None or marker.get("host") != host:
+                    continue
+                kept = p / "previous"
+                if entry.name.endswith(".old") and kept.is_dir() and not target.exists():
+                    os.replace(kept, target)
+                shutil.rmtree(p)
+            elif entry.is_file() and entry.stat().st_mtime < _STARTED:
+                p.unlink()
+            else:
+                continue
+        except OSError:
+            continue
+        removed.append(p)
+    return removed
+
+
+def _temp_name(parent: Path, name: str, suffix: str, make: Callable[..., Any]) -> Any:
+    return make(prefix=f".{name}.pw{os.getpid()}-", suffix=suffix, dir=parent)
 
 
 def atomic_output(path: str | Path, write: Callable[[Path], Any]) -> Path:
     """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``.
 
-    ``write``'s return value is ignored. Nothing is left at ``path`` (or beside it) when ``write`` fails. The file
+    ``write``'s return value is ignored. Nothing is left at ``path`` (or beside
+    it) when ``write`` fails, and an existing file there is untouched. The file
     gets the usual permissions (``0o666`` less the umask), not the private
-    ``0o600`` of a temporary file.
+    ``0o600`` of a temporary file. A symlink at ``path`` is kept and its target
+    replaced (the temporary lies beside the target). An existing ``path`` that
+    is not a regular file (a device such as ``/dev/stdout``, a FIFO) is written
+    directly by ``write(path)``, never renamed over.
+
+    Returns
+    -------
+    Path
+        The file written (the symlink's target for a symlink).
 
     Raises
     ------
@@ -31,14 +218,24 @@ def atomic_output(path: str | Path, write: Callable[[Path], Any]) -> Path:
         If ``path`` is a directory.
     FileNotFoundError
         If the folder of ``path`` does not exist.
+    OSError
+        What writing raises (disk full, read-only file system ...).
     """
-    path = Path(path)
+    path = resolve_output(path)
     if path.is_dir():
         raise IsADirectoryError(f"{path}: is a directory")
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):
+        write(path)
+        return path
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise FileNotFoundError(f"{path}: folder {parent} does not exist")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
+    remove_stale_temporaries(path)
+    fd, tmp_name = _temp_name(parent, path.name, ".tmp", tempfile.mkstemp)
     os.close(fd)
     tmp = Path(tmp_name)
     try:
@@ -49,3 +246,106 @@ def atomic_output(path: str | Path, write: Callable[[Path], Any]) -> Path:
         tmp.unlink(missing_ok=True)
         raise
     return path
+
+
+def _holds_cwd(folder: Path) -> bool:
+    try:
+        here = Path.cwd().resolve()
+    except OSError:
+        return False
+    real = folder.resolve()
+    return real == here or real in here.parents
+
+
+def check_folder_replaceable(folder: str | os.PathLike[str], what: str = "output folder") -> None:
+    """Refuse to replace ``folder`` unless it is empty or holds only what polywheel wrote into it.
+
+    A missing folder is fine. The current folder (or one above it) and a mount
+    point are always refused: they cannot be renamed away safely.
+
+    Raises
+    ------
+    OutputRefusedError
+        With the reason, naming the folder.
+    """
+    folder = Path(folder)
+    if not folder.exists() and not folder.is_symlink():
+        return
+    if not folder.is_dir():
+        raise OutputRefusedError(f"{what} {folder}: exists and is not a folder")
+    if _holds_cwd(folder):
+        raise OutputRefusedError(
+            f"{what} {folder}: is the current folder or holds it; give a new folder name (e.g. {folder}/report)"
+        )
+    if os.path.ismount(folder):
+        raise OutputRefusedError(f"{what} {folder}: is a mount point; give a new folder inside it")
+    entries = [p.name for p in folder.iterdir()]
+    if not entries:
+        return
+    marker = _read_marker(folder)
+    if marker is None:
+        shown = ", ".join(sorted(entries)[:3]) + (", ..." if len(entries) > 3 else "")
+        raise OutputRefusedError(
+            f"{what} {folder}: exists and was not written by polywheel (holds {shown}); "
+            "give a new or empty folder"
+        )
+    listed = set(marker.get("files") or ())
+    foreign = [f for f in _listed_files(folder) if f not in listed]
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        raise OutputRefusedError(
+            f"{what} {folder}: holds files polywheel did not write ({shown}); move them away or give another folder"
+        )
+
+
+def atomic_folder(folder: str | os.PathLike[str], write: Callable[[Path], Any], what: str = "output folder") -> Path:
+    """Build a folder with ``write(tmp)`` in a temporary folder beside ``folder``, then move it into place.
+
+    The folder gets a :data:`FOLDER_MARKER` listing the files written. An
+    existing ``folder`` is replaced only if :func:`check_folder_replaceable`
+    allows it; it is kept unchanged when ``write`` fails. A symlink to a
+    folder is kept and its target replaced.
+
+    Returns
+    -------
+    Path
+        The folder written.
+
+    Raises
+    ------
+    OutputRefusedError
+        If ``folder`` may not be replaced (a ValueError).
+    ValueError
+        If the parent folder does not exist.
+    OSError
+        What writing raises.
+    """
+    out = resolve_output(folder)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise ValueError(f"{what} {out}: parent folder {parent} does not exist")
+    remove_stale_temporaries(out)
+    check_folder_replaceable(out, what)
+    tmp = Path(_temp_name(parent, out.name, ".tmp", tempfile.mkdtemp))
+    try:
+        _write_marker(tmp, [])  # claims the temporary as ours from the start
+        write(tmp)
+        _write_marker(tmp, _listed_files(tmp))
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp's folder is private (0o700)
+        if out.exists():
+            old = Path(_temp_name(parent, out.name, ".old", tempfile.mkdtemp))
+            _write_marker(old, [])
+            os.replace(out, old / "previous")
+            try:
+                os.replace(tmp, out)
+            except BaseException:
+                os.replace(old / "previous", out)
+                shutil.rmtree(old, ignore_errors=True)
+                raise
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out

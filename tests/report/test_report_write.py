@@ -45,6 +45,7 @@ def test_report_files_and_contents(tmp_path):
     assert index == out / "index.html"
     names = sorted(p.name for p in out.iterdir())
     assert names == [
+        ".polywheel-report",
         "00_axlebox_1L_order-spectrum.png",
         "00_axlebox_1L_wvd_eemd-wvd.png",
         "01_axlebox_1R_order-spectrum.png",
@@ -90,7 +91,7 @@ def test_effective_settings_override_and_minimal_report(tmp_path):
     out = write_report(
         tmp_path / "r", make_findings(), settings={"max_order": 12, "source": "cli"}
     ).parent
-    assert sorted(p.name for p in out.iterdir()) == ["findings.json", "index.html", "report.md"]
+    assert sorted(p.name for p in out.iterdir()) == [".polywheel-report", "findings.json", "index.html", "report.md"]
     assert json.loads((out / "findings.json").read_text())["settings"] == {
         "max_order": 12,
         "source": "cli",
@@ -122,10 +123,15 @@ def test_error_leaves_nothing_and_keeps_old_report(tmp_path):
 def test_replaces_an_existing_report(tmp_path):
     out = tmp_path / "report"
     out.mkdir()
-    (out / "stale.txt").write_text("old")
-    write_report(out, make_findings())
-    assert not (out / "stale.txt").exists() and (out / "index.html").exists()
+    write_report(out, make_findings())  # an empty folder may be replaced
+    (out / "index.html").write_text("old")
+    write_report(out, make_findings())  # so may an earlier report
+    assert (out / "index.html").read_text() != "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+    (out / "stale.txt").write_text("mine")  # but not once it holds a file polywheel did not write
+    with pytest.raises(ValueError, match=r"did not write \(stale.txt\)"):
+        write_report(out, make_findings())
+    assert (out / "stale.txt").read_text() == "mine"
     (tmp_path / "file").write_text("x")
     with pytest.raises(ValueError, match="not a folder"):
         write_report(tmp_path / "file", make_findings())

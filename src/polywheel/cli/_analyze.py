@@ -8,7 +8,13 @@ from typing import Any
 
 import typer
 
-from polywheel.cli._common import EXIT_FAIL_ON, guarded
+from polywheel.cli._common import (
+    EXIT_FAIL_ON,
+    check_json_output,
+    guarded,
+    output_errors,
+    write_json_output,
+)
 
 __all__ = ["register", "load_analysis_config", "summary_lines"]
 
@@ -41,10 +47,17 @@ def load_analysis_config(path: Path | None, overrides: dict[str, Any] | None = N
 
 
 def summary_lines(findings: Any) -> list[str]:
-    """One line per channel: ``wheel 1L: order 24, 0.020 mm, 23 dB, severity medium``."""
+    """One line per channel: ``wheel 1L: order 24, 0.020 mm, 23 dB, severity medium``.
+
+    A round wheel reads ``no polygon``; a channel that could not be judged
+    (``status == "not_judged"``, a dead sensor) reads ``not judged: <reason>``.
+    """
     lines = []
     for c in findings.channels:
         who = f"wheel {c.wheel_position}" if c.wheel_position else c.channel
+        if getattr(c, "status", "judged") != "judged":
+            lines.append(f"{who}: not judged: {c.status_reason} ({c.speed_kmh:.0f} km/h)")
+            continue
         if not c.orders:
             lines.append(f"{who}: no polygon ({c.speed_kmh:.0f} km/h)")
             continue
@@ -143,17 +156,28 @@ def _check_input(rec: Any, cfg: Any, file: Path) -> list[str]:
         ) from exc
 
 
-def _write_json_atomic(doc: Any, out: Path) -> None:
-    import json
+def _inputs(file: Path, *others: Path | None) -> list[Path]:
+    """The files an analysis reads (that no output may replace), with the channel-map sidecar."""
+    paths = [file, *(p for p in others if p is not None)]
+    sidecar = file.with_name(file.name + ".channels.toml")
+    if sidecar.exists():
+        paths.append(sidecar)
+    return paths
 
-    from polywheel._files import atomic_output
-    from polywheel.cli._common import _json_default
 
-    out = Path(out)
-    if out.parent and not out.parent.exists():
-        raise ValueError(f"--json {out}: folder {out.parent} does not exist")
-    text = json.dumps(doc, indent=2, default=_json_default) + "\n"
-    atomic_output(out, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+def _check_report_folder(report: Path, inputs: list[Path]) -> None:
+    """Refuse a report folder that holds an input, or that may not be replaced (before any work)."""
+    from polywheel._files import OutputRefusedError, check_folder_replaceable, resolve_output
+
+    folder = resolve_output(report).resolve()
+    for source in inputs:
+        real = source.resolve()
+        if folder == real or folder in real.parents:
+            raise OutputRefusedError(f"report folder {report}: holds the input {source}; give another folder")
+    parent = report.parent if str(report.parent) else Path(".")
+    if not parent.is_dir():
+        raise OutputRefusedError(f"report folder {report}: parent folder {parent} does not exist")
+    check_folder_replaceable(report, "report folder")
 
 
 def register(app: typer.Typer) -> None:
@@ -225,6 +249,11 @@ def register(app: typer.Typer) -> None:
                 raise FileNotFoundError(f"calibration file not found: {calibration}")
             overrides["calibration"] = str(calibration)
         cfg, effective = load_analysis_config(config, overrides)
+        inputs = _inputs(file, channel_map, config, calibration)
+        if json_out is not None:
+            check_json_output(json_out, inputs)
+        if report is not None:
+            _check_report_folder(report, inputs)
 
         options: dict[str, Any] = {}
         if speed_kmh is not None:
@@ -266,17 +295,13 @@ def register(app: typer.Typer) -> None:
             warnings=(*findings.warnings, *(w for w in input_warnings if w not in findings.warnings)),
         )
 
-        doc = findings.to_dict()
-        if json_out == "-":
-            from polywheel.cli._common import print_json
-
-            print_json(doc)
-        elif json_out is not None:
-            _write_json_atomic(doc, Path(json_out))
+        if json_out is not None:
+            write_json_output(findings.to_dict(), json_out, inputs)
         if report is not None:
             from polywheel.report import write_report
 
-            path = write_report(report, findings, recording=rec, details=details, settings=cfg.to_dict())
+            with output_errors(f"report folder {report}"):
+                path = write_report(report, findings, recording=rec, details=details, settings=cfg.to_dict())
             typer.echo(f"report: {path}", err=json_out == "-")
         if json_out != "-":
             for line in summary_lines(findings):
@@ -286,6 +311,11 @@ def register(app: typer.Typer) -> None:
             worst = [c.worst_severity for c in findings.channels if c.worst_severity is not None]
             if any(SEVERITY_CLASSES.index(w) >= rank for w in worst):
                 typer.echo(f"a finding reaches severity {fail_on!r}", err=True)
+                raise typer.Exit(EXIT_FAIL_ON)
+            unjudged = [c for c in findings.channels if c.status != "judged"]
+            if unjudged:
+                which = ", ".join(f"{c.channel} ({c.status_reason})" for c in unjudged)
+                typer.echo(f"not judged: {which}; cannot tell whether it reaches severity {fail_on!r}", err=True)
                 raise typer.Exit(EXIT_FAIL_ON)
         sys.stdout.flush()
 

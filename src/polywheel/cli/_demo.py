@@ -23,13 +23,16 @@ def run_demo(
     duration: float = 2.0,
     seed: int = 0,
 ) -> tuple[Any, Path]:
-    """Simulate, analyse and report; returns ``(findings, report_path)``."""
+    """Simulate, analyse and report into ``out_dir``; returns ``(findings, report_path)``.
+
+    ``out_dir`` is replaced only when it is new, empty or an earlier polywheel
+    report (:func:`polywheel.report.write_report`).
+    """
     from polywheel.detect import AnalysisConfig, analyze
     from polywheel.dynamics import Scenario, simulate
     from polywheel.params import Harmonic
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     scenario = Scenario(
         speed_kmh=speed_kmh,
         duration=duration,
@@ -40,12 +43,14 @@ def run_demo(
     rec = simulate(scenario)
     cfg = AnalysisConfig(seed=seed)
     findings, details = analyze(rec, config=cfg, return_details=True)
-    (out_dir / "findings.json").write_text(json.dumps(findings.to_dict(), indent=2) + "\n", encoding="utf-8")
     try:
         from polywheel.report import write_report
     except ImportError:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "findings.json").write_text(json.dumps(findings.to_dict(), indent=2) + "\n", encoding="utf-8")
         path = _basic_report(out_dir, findings, details, scenario.to_dict())
     else:
+        # the report folder holds findings.json too; it replaces only an earlier polywheel folder
         path = write_report(out_dir, findings, recording=rec, details=details, settings=cfg.to_dict())
     return findings, Path(path)
 
@@ -122,10 +127,15 @@ def register(app: typer.Typer) -> None:
             raise ValueError(f"--amplitude-mm must be in (0, 0.2], was {amplitude_mm}")
         if not 50 <= speed_kmh <= 400:
             raise ValueError(f"--speed-kmh must be 50-400, was {speed_kmh}")
+        from polywheel._files import check_folder_replaceable
+        from polywheel.cli._common import output_errors
+
+        check_folder_replaceable(out, "--out folder")  # before the simulation, not after
         typer.echo(
             f"simulating wheel 1L: order {order}, {amplitude_mm} mm, {speed_kmh:g} km/h ...", err=True
         )
-        findings, path = run_demo(out, order=order, amplitude_mm=amplitude_mm, speed_kmh=speed_kmh, seed=seed)
+        with output_errors(f"--out {out}"):
+            findings, path = run_demo(out, order=order, amplitude_mm=amplitude_mm, speed_kmh=speed_kmh, seed=seed)
         for line in summary_lines(findings):
             typer.echo(line)
         typer.echo(f"report: {path}")

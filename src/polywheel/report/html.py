@@ -9,8 +9,6 @@ import json
 import math
 import os
 import re
-import shutil
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -52,7 +50,11 @@ th{background:#f0f0f0}td.num{text-align:right;font-variant-numeric:tabular-nums}
 .verdict{font-size:1.2em;padding:.5em 1em;border-radius:4px;display:inline-block}
 img{max-width:100%;height:auto}.pair{display:flex;gap:1em;flex-wrap:wrap}
 .warn{color:#8a4b00}code{background:#f4f4f4;padding:0 3px}
+tr.not-judged{background:#e0e0e0;font-style:italic}
 """
+
+#: Background of the verdict and rows of a channel that could not be judged (dead sensor, ...).
+NOT_JUDGED_COLOUR = "#e0e0e0"
 
 
 def _e(value: Any) -> str:
@@ -191,10 +193,9 @@ def render_html(
         "<h1>Wheel polygon report</h1>",
     ]
     worst = _worst(findings)
-    verdict = "no polygon found" if worst is None else f"polygon found — worst severity: {worst}"
-    parts.append(
-        f'<p id="verdict" class="verdict" style="background:{SEVERITY_COLOURS[worst or "none"]}">{_e(verdict)}</p>'
-    )
+    verdict = _verdict(findings)
+    colour = NOT_JUDGED_COLOUR if worst is None and _not_judged(findings) else SEVERITY_COLOURS[worst or "none"]
+    parts.append(f'<p id="verdict" class="verdict" style="background:{colour}">{_e(verdict)}</p>')
     parts.append(
         f"<p>Source: <code>{_e(getattr(findings, 'source', None) or '(not given)')}</code>. "
         f"polywheel {_e(version)}. Generated {_e(generated or '')}.</p>"
@@ -254,6 +255,12 @@ def render_html(
             f"<td>{_e(c.channel)}</td><td>{_e(c.wheel_position or '')}</td>"
             f"<td class=num>{_num(c.speed_kmh, '.1f')}</td>"
         )
+        if not _judged(c):
+            parts.append(
+                f'<tr class="not-judged" data-channel="{_e(c.channel)}" data-status="not_judged">{common}'
+                f'<td colspan="7">not judged: {_e(c.status_reason)}</td></tr>'
+            )
+            continue
         if not c.orders:
             parts.append(
                 f'<tr class="sev-none" data-channel="{_e(c.channel)}" data-severity="none">{common}'
@@ -339,20 +346,24 @@ def render_html(
 
 def render_markdown(findings: Any, *, settings: Mapping[str, Any] | None = None) -> str:
     """A plain-text (Markdown) summary of the findings, for an e-mail or a ticket."""
-    worst = _worst(findings)
     lines = [
         "# Wheel polygon report",
         "",
         f"Source: `{getattr(findings, 'source', None) or '(not given)'}`; "
         f"polywheel {getattr(findings, 'version', '') or _package_version()}.",
         "",
-        f"**{'No polygon found' if worst is None else 'Polygon found, worst severity: ' + worst}**",
+        f"**{_capitalised(_verdict(findings, sep=', '))}**",
         "",
         "| channel | wheel | speed (km/h) | order | amplitude (mm) | roughness (dB) | severity |",
         "|---|---|---|---|---|---|---|",
     ]
     for c in findings.channels:
-        if not c.orders:
+        if not _judged(c):
+            lines.append(
+                f"| {c.channel} | {c.wheel_position or ''} | {c.speed_kmh:.1f} | — | — | — | "
+                f"not judged: {c.status_reason} |"
+            )
+        elif not c.orders:
             lines.append(
                 f"| {c.channel} | {c.wheel_position or ''} | {c.speed_kmh:.1f} | — | — | — | none |"
             )
@@ -383,6 +394,33 @@ def _package_version() -> str:
     from polywheel import __version__
 
     return __version__
+
+
+def _capitalised(text: str) -> str:
+    return text[:1].upper() + text[1:]
+
+
+def _judged(channel: Any) -> bool:
+    return getattr(channel, "status", "judged") == "judged"
+
+
+def _not_judged(findings: Any) -> list[Any]:
+    return [c for c in findings.channels if not _judged(c)]
+
+
+def _verdict(findings: Any, sep: str = " — ") -> str:
+    """``polygon found — worst severity: high``; says when channels could not be judged."""
+    worst = _worst(findings)
+    skipped = _not_judged(findings)
+    if worst is not None:
+        verdict = f"polygon found{sep}worst severity: {worst}"
+    elif skipped and len(skipped) == len(findings.channels):
+        return "not judged: " + "; ".join(f"{c.channel}: {c.status_reason}" for c in skipped)
+    else:
+        verdict = "no polygon found"
+    if skipped:
+        verdict += f" ({len(skipped)} channel(s) not judged: " + ", ".join(c.channel for c in skipped) + ")"
+    return verdict
 
 
 def _worst(findings: Any) -> str | None:
@@ -440,9 +478,12 @@ def write_report(
     Parameters
     ----------
     out_dir : path
-        Folder to create (replaced as a whole if it exists). Everything is written
-        into a temporary folder beside it and renamed at the end, so an error
-        leaves neither a half-written report nor a changed old one.
+        Folder to create. An existing folder is replaced as a whole, but only if it
+        is empty or holds nothing but an earlier polywheel report (its
+        ``.polywheel-report`` marker lists the files); never the current folder
+        or a mount point (:func:`polywheel._files.atomic_folder`). Everything is
+        written into a temporary folder beside it and renamed at the end, so an
+        error leaves neither a half-written report nor a changed old one.
     findings : Findings
         What the analysis found (:class:`polywheel.detect.findings.Findings`).
     recording : Recording, optional
@@ -464,14 +505,19 @@ def write_report(
     Raises
     ------
     ValueError
-        If ``out_dir`` is an existing file, or ``details`` names a channel without findings.
+        If ``out_dir`` is an existing file or a folder that may not be replaced
+        (:class:`polywheel._files.OutputRefusedError`), or ``details`` names a
+        channel without findings.
+    OSError
+        What writing raises (disk full, read-only file system); nothing is left behind.
     """
+    from polywheel._files import check_folder_replaceable
+
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"report folder {out} exists and is not a folder")
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise ValueError(f"report folder {out}: parent folder {parent} does not exist")
+    check_folder_replaceable(out, "report folder")  # before the figures are drawn
     names = [c.channel for c in findings.channels]
     details = dict(details or {})
     unknown = [k for k in details if k not in names]
@@ -486,10 +532,10 @@ def write_report(
     version = getattr(findings, "version", "") or _package_version()
     generated = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
 
+    from polywheel._files import atomic_folder
     from polywheel.report.progress import progress
 
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=parent))
-    try:
+    def write(tmp: Path) -> None:
         with progress("writing report", total=1 + len(details)) as bar:
             images = _write_images(tmp, findings, recording, details, max_order, dpi, bar)
         doc = findings.to_dict()
@@ -511,19 +557,6 @@ def write_report(
         (tmp / "report.md").write_text(
             render_markdown(findings, settings=effective), encoding="utf-8"
         )
-        os.chmod(tmp, 0o755)
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=parent))
-            os.replace(out, old / "report")
-            try:
-                os.replace(tmp, out)
-            except BaseException:
-                os.replace(old / "report", out)
-                raise
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+
+    atomic_folder(out, write, what="report folder")
     return out / "index.html"
