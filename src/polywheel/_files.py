@@ -334,8 +334,13 @@ def atomic_folder(folder: str | os.PathLike[str], write: Callable[[Path], Any], 
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp's folder is private (0o700)
         if out.exists():
             old = Path(_temp_name(parent, out.name, ".old", tempfile.mkdtemp))
-            _write_marker(old, [])
-            os.replace(out, old / "previous")
+            try:
+                _write_marker(old, [])
+                os.replace(out, old / "previous")
+            except BaseException:
+                if not (old / "previous").exists():  # nothing moved: only our marker is there
+                    shutil.rmtree(old, ignore_errors=True)
+                raise
             try:
                 os.replace(tmp, out)
             except BaseException:
