@@ -38,6 +38,7 @@ __all__ = [
     "check_not_an_input",
     "default_file_mode",
     "describe_os_error",
+    "is_special_path",
     "remove_stale_temporaries",
     "resolve_output",
 ]
@@ -78,10 +79,22 @@ def describe_os_error(exc: OSError) -> str:
     return str(exc) or type(exc).__name__
 
 
+#: Paths that name a process's streams or devices (``/dev/stdout`` -> ``/proc/self/fd/1``): written, not resolved.
+_SPECIAL_ROOTS = ("/dev/", "/proc/")
+
+
+def is_special_path(path: str | os.PathLike[str]) -> bool:
+    """True for ``/dev/...`` and ``/proc/...`` paths (``/dev/stdout``, ``/dev/null``): written directly."""
+    return os.path.abspath(path).startswith(_SPECIAL_ROOTS)
+
+
 def resolve_output(path: str | os.PathLike[str]) -> Path:
-    """The path to write for ``path``: a symlink (chain) is followed to its target, even a dangling one."""
+    """The path to write for ``path``: a symlink (chain) is followed to its target, even a dangling one.
+
+    ``/dev/...`` and ``/proc/...`` paths are kept as given (``/dev/stdout`` must stay the stream).
+    """
     path = Path(path)
-    if path.is_symlink():
+    if path.is_symlink() and not is_special_path(path):
         return Path(os.path.realpath(path))
     return path
 
@@ -204,8 +217,9 @@ def atomic_output(path: str | Path, write: Callable[[Path], Any]) -> Path:
     gets the usual permissions (``0o666`` less the umask), not the private
     ``0o600`` of a temporary file. A symlink at ``path`` is kept and its target
     replaced (the temporary lies beside the target). An existing ``path`` that
-    is not a regular file (a device such as ``/dev/stdout``, a FIFO) is written
-    directly by ``write(path)``, never renamed over.
+    is not a regular file (a device such as ``/dev/null``, a FIFO) or a
+    ``/dev/...`` / ``/proc/...`` stream (``/dev/stdout``) is never renamed over:
+    ``write`` fills a private temporary whose bytes are appended to ``path``.
 
     Returns
     -------
@@ -228,8 +242,8 @@ def atomic_output(path: str | Path, write: Callable[[Path], Any]) -> Path:
         mode = path.stat().st_mode
     except FileNotFoundError:
         mode = None
-    if mode is not None and not stat.S_ISREG(mode):
-        write(path)
+    if mode is not None and (not stat.S_ISREG(mode) or is_special_path(path)):
+        _write_into_stream(path, write)
         return path
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
@@ -246,6 +260,23 @@ def atomic_output(path: str | Path, write: Callable[[Path], Any]) -> Path:
         tmp.unlink(missing_ok=True)
         raise
     return path
+
+
+def _write_into_stream(path: Path, write: Callable[[Path], Any]) -> None:
+    """Write a device, FIFO or stream (``/dev/stdout``): never renamed over, never truncated.
+
+    ``write`` fills a private temporary file (a writer may need to seek); its bytes are then
+    appended to ``path``, so ``--json /dev/stdout >> log`` keeps what ``log`` held.
+    """
+    fd, tmp_name = tempfile.mkstemp(prefix=".polywheel-stream.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        write(tmp)
+        with open(tmp, "rb") as src, open(path, "ab") as dst:
+            shutil.copyfileobj(src, dst)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _holds_cwd(folder: Path) -> bool:

@@ -185,6 +185,19 @@ def test_json_to_a_device_is_written_not_replaced(run_csv):
     assert stat.S_ISCHR(after.st_mode) and after.st_rdev == before.st_rdev and after.st_ino == before.st_ino
 
 
+def test_json_to_dev_stdout_appended_to_a_file_keeps_its_content(tmp_path, run_csv):
+    log = tmp_path / "log.txt"
+    log.write_text("earlier line\n")
+    exe = shutil.which("polywheel")
+    cmd = [exe] if exe else [sys.executable, "-m", "polywheel"]
+    with open(log, "a") as fh:  # as `polywheel ... --json /dev/stdout >> log.txt`
+        res = subprocess.run([*cmd, "analyze", str(run_csv), "--json", "/dev/stdout"], stdout=fh, timeout=180)
+    assert res.returncode == 0
+    text = log.read_text()
+    assert text.startswith("earlier line\n{")
+    assert stat.S_ISREG(os.lstat(log).st_mode) and "wheel 1R: no polygon" in text
+
+
 def test_json_to_a_fifo_is_written_into_it(tmp_path, run_csv):
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)

@@ -4,8 +4,9 @@ Thin: each subcommand lives in its own module and calls the library. Heavy
 imports (scipy, numba, matplotlib) happen inside the commands, so
 ``polywheel --help`` stays fast.
 
-Exit codes: 0 ok, 1 error, 2 usage or bad input, 3 when ``--fail-on`` is given
-and a finding reaches that severity.
+Exit codes: 0 ok, 1 error, 2 usage or bad input (also an output that may not
+be replaced or cannot be written), 3 when ``--fail-on`` is given and a finding
+reaches that severity or a channel could not be judged.
 """
 
 from __future__ import annotations

@@ -223,7 +223,8 @@ def register(app: typer.Typer) -> None:
         fail_on: str | None = typer.Option(
             None,
             "--fail-on",
-            help="Exit 3 when a finding reaches this severity (low, medium, high, critical).",
+            help="Exit 3 when a finding reaches this severity (low, medium, high, critical) "
+            "or a channel cannot be judged (dead sensor).",
         ),
     ) -> None:
         """Find polygon orders and their severity in a recording.

@@ -153,7 +153,7 @@ def check_json_output(json_out: str, inputs: Iterable[str | os.PathLike[str]], o
     OutputRefusedError
         With the reason.
     """
-    from polywheel._files import OutputRefusedError, check_not_an_input, resolve_output
+    from polywheel._files import OutputRefusedError, check_not_an_input, is_special_path, resolve_output
 
     if json_out == "-":
         return
@@ -162,7 +162,7 @@ def check_json_output(json_out: str, inputs: Iterable[str | os.PathLike[str]], o
     target = resolve_output(path)
     if target.is_dir():
         raise OutputRefusedError(f"{option} {json_out}: is a folder; give a file name")
-    if target.is_file() and not is_polywheel_json(target):
+    if target.is_file() and not is_special_path(target) and not is_polywheel_json(target):
         raise OutputRefusedError(
             f"{option} {json_out}: exists and is not a findings file polywheel wrote; "
             "refusing to replace it (delete it or give another path)"
