@@ -154,3 +154,18 @@ def test_demo_finds_the_seed_polygon(tmp_path):
     doc = json.loads((tmp_path / "demo" / "findings.json").read_text())
     assert doc["channels"][0]["orders"][0]["frequency_hz"] == pytest.approx(691.9, abs=0.2)
     assert list((tmp_path / "demo").glob("*.html"))
+
+
+def test_summary_line_of_a_not_judged_channel_is_not_a_round_wheel():
+    from polywheel.cli._analyze import summary_lines
+    from polywheel.detect import ChannelFindings, Findings
+
+    dead = ChannelFindings(
+        channel="axlebox_2R", speed_kmh=300.0, wheel_radius_m=0.46, wheel_position="2R",
+        status="not_judged", status_reason="dead sensor (rms 0 m/s^2)",
+    )
+    round_ = ChannelFindings(channel="axlebox_2L", speed_kmh=300.0, wheel_radius_m=0.46, wheel_position="2L")
+    assert summary_lines(Findings(channels=(round_, dead))) == [
+        "wheel 2L: no polygon (300 km/h)",
+        "wheel 2R: not judged: dead sensor (rms 0 m/s^2) (300 km/h)",
+    ]

@@ -153,7 +153,12 @@ def check_json_output(json_out: str, inputs: Iterable[str | os.PathLike[str]], o
     OutputRefusedError
         With the reason.
     """
-    from polywheel._files import OutputRefusedError, check_not_an_input, is_special_path, resolve_output
+    from polywheel._files import (
+        OutputRefusedError,
+        check_not_an_input,
+        is_special_path,
+        resolve_output,
+    )
 
     if json_out == "-":
         return
