@@ -114,28 +114,72 @@ class TestStore:
             store.write_result(_record("sha256:cc", status="maybe"), run_id=run)
 
 
+def _write_v1_rows(engine) -> None:
+    """One run, one recording, one round channel and one polygonised channel, as version 1 wrote them."""
+    from polywheel.fleet.store import _V1_TABLES
+
+    _, runs, recordings, channels, findings = _V1_TABLES
+    now = datetime(2026, 1, 2, 8)
+    with engine.begin() as conn:
+        conn.execute(
+            runs.insert().values(
+                id=1, started_at=now, status="finished", settings_json="{}", settings_hash="s" * 64,
+                polywheel_version="0.0.1", engine="local", n_total=1, n_done=1, n_skipped=0,
+                n_failed=0,
+            )
+        )
+        conn.execute(
+            recordings.insert().values(
+                id=1, content_hash="sha256:dd", settings_hash="s" * 64, source="/d.h5",
+                status="ok", retryable=False, run_id=1, analysed_at=now, n_channels=2,
+            )
+        )
+        conn.execute(
+            channels.insert(),
+            [
+                {"id": 1, "recording_id": 1, "channel": "a", "polygon_detected": True},
+                {"id": 2, "recording_id": 1, "channel": "b", "polygon_detected": False},
+            ],
+        )
+        conn.execute(
+            findings.insert().values(
+                recording_id=1, channel_result_id=1, harmonic_order=20, frequency_hz=700.0,
+                amplitude_mm=0.01, roughness_db=17.0, acceleration_ms2=3.0, severity="low",
+            )
+        )
+
+
 @pytest.mark.parametrize("kind", STORE_KINDS)
 def test_migration_from_version_1(kind, tmp_path, store_factory):
-    """A store at schema version 1 is migrated on open and keeps its rows."""
+    """A store at schema version 1 is migrated on open and keeps its rows (and their links)."""
     url = store_url(tmp_path / "old.db") if kind == "sqlite" else POSTGRES_URL
     if kind == "postgres":
         store_factory("postgres").drop_all()
     engine = sa.create_engine(url)
     try:
         assert migrate(engine, target=1) == 1
-        from polywheel.fleet.store import Store
-
-        old = Store(engine)
-        assert old.schema_version() == 1
         assert not sa.inspect(engine).get_indexes("findings")
-        old.write_result(_record("sha256:dd"), run_id=_run(old))
+        _write_v1_rows(engine)
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 2
-        assert st.counts()["findings"] == 2
+        assert st.schema_version() == SCHEMA_VERSION == 3
+        assert st.counts() == {"runs": 1, "recordings": 1, "channel_results": 2, "findings": 1}
         names = {ix["name"] for ix in sa.inspect(st.engine).get_indexes("findings")}
         assert "ix_findings_channel_result" in names
+        names = {ix["name"] for ix in sa.inspect(st.engine).get_indexes("channel_results")}
+        assert "ix_channel_results_recording" in names
+        obs = {o["channel"]: o for o in st.observations()}
+        assert {k: (o["status"], len(o["orders"])) for k, o in obs.items()} == {
+            "a": ("judged", 1),
+            "b": ("judged", 0),
+        }
+        columns = {c["name"]: c for c in sa.inspect(st.engine).get_columns("channel_results")}
+        assert columns["polygon_detected"]["nullable"] is True
+        # Deleting a recording still cascades through the rebuilt table's foreign keys.
+        with st.engine.begin() as conn:
+            conn.execute(sa.text("DELETE FROM recordings"))
+        assert st.counts()["findings"] == 0 and st.counts()["channel_results"] == 0
         if kind == "postgres":
             st.drop_all()
 
@@ -144,7 +188,7 @@ def test_newer_schema_is_refused(tmp_path):
     path = tmp_path / "new.db"
     with open_store(path) as st, st.engine.begin() as conn:
         conn.execute(sa.text("UPDATE schema_version SET version = 99"))
-    with pytest.raises(ValueError, match="schema version 99, newer than this polywheel's 2"):
+    with pytest.raises(ValueError, match="schema version 99, newer than this polywheel's 3"):
         open_store(path)
 
 
@@ -158,6 +202,12 @@ class TestStoreUrl:
         assert store_url(tmp_path / "x.db") == f"sqlite:///{tmp_path / 'x.db'}"
         assert store_url("postgresql://u:p@h/db") == "postgresql+psycopg://u:p@h/db"
         assert store_url("sqlite:///:memory:") == "sqlite:///:memory:"
+
+    @pytest.mark.parametrize("url", ["sqlite://", "sqlite:///:memory:", "sqlite:///file::memory:?cache=shared"])
+    def test_in_memory_is_refused(self, url):
+        """An in-memory store would report results and throw them away."""
+        with pytest.raises(ValueError, match="in-memory database: its results would be lost"):
+            open_store(url)
 
     def test_raises(self):
         with pytest.raises(ValueError, match="store URL must be sqlite:/// or postgresql"):

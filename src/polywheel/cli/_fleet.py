@@ -36,22 +36,21 @@ def _store_target(store: str | None) -> str:
     return store or os.environ.get("POLYWHEEL_STORE") or DEFAULT_STORE
 
 
-def _load_config(path: Path | None) -> dict[str, Any] | None:
-    if path is None:
-        return None
-    import tomllib
+def _analysis_settings(path: Path | None) -> dict[str, Any]:
+    """The ``[analysis]`` settings: defaults < file < ``POLYWHEEL_ANALYSIS__*`` environment.
 
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"config {path}: not valid TOML ({exc})") from exc
-    table = data.get("analysis", data)
-    if not isinstance(table, dict):
-        raise ValueError(f"config {path}: [analysis] must be a table")
+    The same loader as the single-file ``analyze`` (:func:`polywheel.config.load_config`;
+    ``POLYWHEEL_CONFIG`` names the file when ``--config`` is not given).
+    """
+    from polywheel.config import load_config
     from polywheel.detect import AnalysisConfig
 
-    return AnalysisConfig.from_dict(table).to_dict()
+    effective = load_config(path)
+    try:
+        return AnalysisConfig.from_dict(effective.section("analysis")).to_dict()
+    except ValueError as exc:
+        where = f"config file {effective.config_file}: " if effective.config_file else ""
+        raise ValueError(f"{where}{exc}") from exc
 
 
 class _Progress:
@@ -122,7 +121,14 @@ def fleet_analyze_command(
         help="Analyse again recordings stored as failed with these settings.",
     ),
     config: Path | None = typer.Option(
-        None, "--config", help="TOML file with an [analysis] table."
+        None,
+        "--config",
+        help="TOML file with an [analysis] table [env POLYWHEEL_CONFIG; POLYWHEEL_ANALYSIS__<KEY> override it].",
+    ),
+    allow_outside: bool = typer.Option(
+        False,
+        "--allow-outside",
+        help="Accept catalog entries outside the catalog's folder (refused by default).",
     ),
     speed_kmh: float | None = typer.Option(
         None, "--speed-kmh", help="Speed for files that carry none."
@@ -146,8 +152,8 @@ def fleet_analyze_command(
     run_engine = make_engine(
         engine, scheduler=scheduler, workers=workers, retries=retries
     )  # validates
-    items = discover(paths, glob=glob)
-    settings = default_settings(_load_config(config), speed_kmh=speed_kmh)
+    items = discover(paths, glob=glob, allow_outside=allow_outside)
+    settings = default_settings(_analysis_settings(config), speed_kmh=speed_kmh)
     progress = _Progress(len(items), enabled=not json_output and sys.stderr.isatty())
     with open_store(_store_target(store)) as st:
         try:
@@ -174,6 +180,17 @@ def fleet_analyze_command(
         typer.echo(f"  failed: {err['source']}: {err['error']}", err=True)
     if len(summary.errors) > 20:
         typer.echo(f"  ... and {len(summary.errors) - 20} more failure(s)", err=True)
+    if summary.not_judged:
+        typer.echo(
+            f"warning: {len(summary.not_judged)} wheel channel(s) not judged (no polygon verdict):",
+            err=True,
+        )
+        for item in summary.not_judged[:20]:
+            typer.echo(
+                f"  not judged: {item['source']}: {item['channel']}: {item['reason']}", err=True
+            )
+        if len(summary.not_judged) > 20:
+            typer.echo(f"  ... and {len(summary.not_judged) - 20} more", err=True)
 
 
 def _fmt(value: float | None, spec: str) -> str:
@@ -214,11 +231,22 @@ def fleet_history_command(
 
     console = Console()
     console.print(
-        f"[bold]{hist.wheel}[/bold]: {hist.n_recordings} analysed recording(s)"
+        f"[bold]{hist.wheel}[/bold]: {hist.n_recordings} judged recording(s)"
         + (f", {hist.n_untimed} without a time" if hist.n_untimed else "")
+        + (f", {hist.n_not_judged} not judged" if hist.n_not_judged else ""),
+        markup=True,
+        highlight=False,
     )
-    if not hist.trends:
-        console.print("no polygon order found in any recording (round wheel)")
+    if hist.n_not_judged:
+        console.print(
+            f"not judged in {hist.n_not_judged} recording(s): " + "; ".join(hist.not_judged_reasons),
+            markup=False,
+            highlight=False,
+        )
+    if not hist.judged:
+        console.print("no judged recording: nothing is known about this wheel", markup=False)
+    elif not hist.trends:
+        console.print("no polygon order found in any judged recording (round wheel)")
     for order in sorted(hist.trends):
         tr = hist.trends[order]
         table = Table(title=f"order {order}", title_justify="left")
@@ -301,6 +329,18 @@ def fleet_status_command(
     console.print(table)
     if status["round_wheels"]:
         console.print(f"{len(status['round_wheels'])} wheel(s) without any polygon order")
+    if status["not_judged_wheels"]:
+        console.print(
+            f"{len(status['not_judged_wheels'])} wheel(s) not judged in any recording "
+            "(not counted as round):",
+            markup=False,
+        )
+        for entry in status["not_judged_wheels"]:
+            console.print(
+                f"  {entry['wheel']}: not judged: {'; '.join(entry['reasons'])}",
+                markup=False,
+                highlight=False,
+            )
     if png is not None:
         console.print(f"wrote {png}")
 

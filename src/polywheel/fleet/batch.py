@@ -10,15 +10,23 @@ A broken file becomes a ``failed`` recording with its error; the batch goes on.
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from polywheel.fleet._files import require_regular_file
 from polywheel.fleet.discovery import RecordingItem
 from polywheel.fleet.engines import Engine, LocalEngine
 from polywheel.fleet.store import Store
-from polywheel.fleet.worker import AnalyzeFile, analyze_task, content_hash, settings_hash
+from polywheel.fleet.worker import (
+    AnalyzeFile,
+    analyze_task,
+    content_hash,
+    safe_message,
+    settings_hash,
+)
 
 __all__ = ["BatchSummary", "BatchEvent", "analyze_fleet", "default_settings"]
 
@@ -39,6 +47,8 @@ class BatchSummary:
     skipped: int = 0
     failed: int = 0
     errors: list[dict[str, str]] = field(default_factory=list)
+    #: Channels analysed now but not judged (dead sensor): ``source``, ``channel``, ``reason``.
+    not_judged: list[dict[str, str]] = field(default_factory=list)
     elapsed_s: float = 0.0
     status: str = "running"
     settings_hash: str = ""
@@ -53,6 +63,7 @@ class BatchSummary:
             "skipped": self.skipped,
             "failed": self.failed,
             "errors": list(self.errors),
+            "not_judged": list(self.not_judged),
             "elapsed_s": self.elapsed_s,
             "settings_hash": self.settings_hash,
         }
@@ -172,6 +183,13 @@ def analyze_fleet(
     own_engine = engine is None
     engine = engine or LocalEngine()
     started = time.perf_counter()
+    aborted = store.mark_stale_runs()
+    if aborted:
+        log.warning(
+            "marked %d earlier run(s) aborted (their coordinator died): %s",
+            len(aborted),
+            ", ".join(map(str, aborted)),
+        )
     run_id = store.start_run(
         settings=settings,
         settings_hash=digest,
@@ -181,6 +199,7 @@ def analyze_fleet(
         version=_version(),
     )
     summary = BatchSummary(run_id=run_id, total=len(items), settings_hash=digest)
+    heartbeat = _Heartbeat(store, run_id)
 
     def emit(kind: str, source: str, record: Mapping[str, Any] | None = None) -> None:
         if on_event is not None:
@@ -193,6 +212,15 @@ def analyze_fleet(
             emit("skipped", record["source"], record)
         elif record["status"] == "ok":
             summary.done += 1
+            for ch in record.get("channels") or []:
+                if ch.get("status", "judged") != "judged":
+                    summary.not_judged.append(
+                        {
+                            "source": str(record["source"]),
+                            "channel": str(ch["channel"]),
+                            "reason": str(ch.get("status_reason")),
+                        }
+                    )
             emit("done", record["source"], record)
         else:
             summary.failed += 1
@@ -206,10 +234,13 @@ def analyze_fleet(
         seen: set[str] = set()
         for item in items:
             try:
+                # Never open a FIFO or a device: reading it would hang or never end.
+                require_regular_file(item.path, what="recording")
                 digest_file = content_hash(item.path)
-            except OSError as exc:
+            except (OSError, ValueError) as exc:
                 # Unreadable here: a failed recording keyed by its path (a later, readable
-                # file gets its real content hash and is analysed then).
+                # file gets its real content hash and is analysed then). Not a regular file
+                # is the recording's fault (not retried); an OSError may pass (retried).
                 import hashlib
 
                 digest_file = "path:" + hashlib.sha256(item.path.encode()).hexdigest()
@@ -224,8 +255,8 @@ def analyze_fleet(
                         "content_hash": digest_file,
                         "settings_hash": digest,
                         "status": "failed",
-                        "error": f"{type(exc).__name__}: {exc}",
-                        "retryable": True,
+                        "error": safe_message(f"{type(exc).__name__}: {exc}", keep=(item.path,)),
+                        "retryable": isinstance(exc, OSError),
                         "channels": [],
                     }
                 )
@@ -273,6 +304,7 @@ def analyze_fleet(
         summary.status = "failed"
         raise
     finally:
+        heartbeat.stop()
         summary.elapsed_s = time.perf_counter() - started
         try:
             store.update_run(
@@ -286,6 +318,29 @@ def analyze_fleet(
             if own_engine:
                 engine.close()
     return summary
+
+
+class _Heartbeat:
+    """A daemon thread that touches the run's ``heartbeat_at`` every ``interval_s`` (a long
+    analysis writes nothing else), so that other hosts can tell a live run from a dead one."""
+
+    def __init__(self, store: Store, run_id: int, interval_s: float = 60.0) -> None:
+        self._stop = threading.Event()
+        self._thread = threading.Thread(
+            target=self._beat, args=(store, run_id, interval_s), daemon=True, name="heartbeat"
+        )
+        self._thread.start()
+
+    def _beat(self, store: Store, run_id: int, interval_s: float) -> None:
+        while not self._stop.wait(interval_s):
+            try:
+                store.update_run(run_id)
+            except Exception as exc:  # a busy store: the next beat tries again
+                log.debug("heartbeat of run %d failed: %s", run_id, exc)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
 
 
 def _task_key(file_digest: str, settings_digest: str) -> str:

@@ -10,6 +10,13 @@ recording; relative file names are taken from the catalog's folder::
 
 Catalog values are the recording's identity in the store; without a catalog
 the identity comes from the file's own metadata (read on the worker).
+
+A catalog may only name files inside its own folder (after resolving
+symlinks): ``../../etc/passwd`` or ``/home/me/.env`` are refused unless
+``allow_outside=True`` (``--allow-outside``). Every catalog and recording
+must be a regular file (a FIFO, a device, a directory or a symlink loop is
+refused before it is opened). Messages quote a catalog's cells only as a
+short escaped excerpt.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from polywheel.fleet._files import require_regular_file, short_repr
 from polywheel.fleet.worker import parse_timestamp
 
 __all__ = ["RecordingItem", "RECORDING_SUFFIXES", "discover", "read_catalog", "is_catalog"]
@@ -76,10 +84,17 @@ def _catalog_columns(header: Sequence[str]) -> dict[str, int] | None:
 
 
 def is_catalog(path: str | os.PathLike[str]) -> bool:
-    """True when ``path`` is a CSV file whose header has a ``file`` column."""
+    """True when ``path`` is a CSV file whose header has a ``file`` column.
+
+    Raises
+    ------
+    ValueError
+        If a ``.csv`` path is not a regular file (checked before it is opened).
+    """
     p = Path(path)
-    if p.suffix.lower() != ".csv" or not p.is_file():
+    if p.suffix.lower() != ".csv":
         return False
+    require_regular_file(p, what="file")
     try:
         with open(p, newline="", encoding="utf-8") as fh:
             header = next(csv.reader(fh), None)
@@ -88,25 +103,46 @@ def is_catalog(path: str | os.PathLike[str]) -> bool:
     return header is not None and _catalog_columns(header) is not None
 
 
-def read_catalog(path: str | os.PathLike[str]) -> list[RecordingItem]:
+def read_catalog(
+    path: str | os.PathLike[str], *, allow_outside: bool = False
+) -> list[RecordingItem]:
     """The recordings a catalog CSV lists.
+
+    Parameters
+    ----------
+    path : str or path
+        The catalog CSV.
+    allow_outside : bool
+        Accept entries outside the catalog's folder (after resolving symlinks);
+        by default they are refused.
 
     Raises
     ------
     ValueError
-        If the file has no ``file`` column, a row has an empty file name, a
+        If the catalog or an entry is not a regular file, an entry lies outside
+        the catalog's folder (without ``allow_outside``), the file has no
+        ``file`` column, is not UTF-8 CSV, or a row has an empty file name, a
         bad timestamp or a bad wheel position (the message names the row).
+    FileNotFoundError
+        If the catalog does not exist.
     """
     from polywheel.io.recording import parse_wheel_position
 
-    p = Path(path)
-    with open(p, newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
+    p = require_regular_file(path, what="catalog")
+    try:
+        with open(p, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except UnicodeDecodeError:
+        raise ValueError(f"catalog {str(p)!r}: is not UTF-8 text") from None
+    except csv.Error as exc:
+        raise ValueError(f"catalog {str(p)!r}: is not a valid CSV file ({exc})") from None
     if not rows:
         raise ValueError(f"catalog {p}: is empty")
     columns = _catalog_columns(rows[0])
     if columns is None:
-        raise ValueError(f"catalog {p}: has no 'file' column (header: {rows[0]!r})")
+        header = short_repr(",".join(rows[0]))
+        raise ValueError(f"catalog {p}: has no 'file' column (header: {header})")
+    folder = p.absolute().parent.resolve()
     items = []
     for line_no, row in enumerate(rows[1:], start=2):
         if not any(cell.strip() for cell in row):
@@ -125,15 +161,33 @@ def read_catalog(path: str | os.PathLike[str]) -> list[RecordingItem]:
         file_path = Path(name)
         if not file_path.is_absolute():
             file_path = p.parent / file_path
+        where = f"catalog {p}, line {line_no}"
+        if not allow_outside:
+            resolved = file_path.absolute().resolve()
+            if not resolved.is_relative_to(folder):
+                raise ValueError(
+                    f"{where}: file {short_repr(name)} is outside the catalog's folder {str(folder)!r} "
+                    "(use --allow-outside to accept it)"
+                )
+        try:
+            require_regular_file(file_path, what=f"{where}: file")
+        except FileNotFoundError:
+            pass  # a missing recording is stored as failed by the worker; the batch goes on
         wheel = cell("wheel")
         if wheel is not None:
             position = parse_wheel_position(wheel)
             if position is None:
                 raise ValueError(
-                    f"catalog {p}, line {line_no}: wheel must be like '2L' (axle 1-4, side L/R), was {wheel!r}"
+                    f"{where}: wheel must be like '2L' (axle 1-4, side L/R), was {short_repr(wheel)}"
                 )
             wheel = str(position)
-        stamp = parse_timestamp(cell("timestamp"), what=f"catalog {p}, line {line_no}: timestamp")
+        raw_stamp = cell("timestamp")
+        try:
+            stamp = parse_timestamp(raw_stamp, what=f"{where}: timestamp")
+        except ValueError:
+            raise ValueError(
+                f"{where}: timestamp must be an ISO-8601 time, was {short_repr(raw_stamp)}"
+            ) from None
         items.append(
             RecordingItem(
                 path=str(file_path.absolute()),
@@ -160,7 +214,10 @@ def _walk(directory: Path, pattern: str | None) -> list[Path]:
 
 
 def discover(
-    paths: Iterable[str | os.PathLike[str]], *, glob: str | None = None
+    paths: Iterable[str | os.PathLike[str]],
+    *,
+    glob: str | None = None,
+    allow_outside: bool = False,
 ) -> list[RecordingItem]:
     """The recordings named by files, directories, glob patterns and catalogs.
 
@@ -173,6 +230,8 @@ def discover(
     glob : str, optional
         Pattern used inside directories instead of the suffix list (``"*.h5"``,
         ``"**/*.csv"``).
+    allow_outside : bool
+        Accept catalog entries outside their catalog's folder (see :func:`read_catalog`).
 
     Returns
     -------
@@ -185,8 +244,9 @@ def discover(
     Raises
     ------
     ValueError
-        If a path does not exist, a pattern or directory yields no recording,
-        or a catalog is malformed.
+        If a path does not exist or is not a regular file or directory, a
+        pattern or directory yields no recording, or a catalog is malformed or
+        names a file outside its folder (without ``allow_outside``).
     """
     paths = list(paths)
     if not paths:
@@ -198,7 +258,7 @@ def discover(
 
     def add_file(p: Path) -> int:
         if is_catalog(p):
-            items = read_catalog(p)
+            items = read_catalog(p, allow_outside=allow_outside)
             for item in items:
                 found[item.path] = item
                 from_catalog.add(item.path)
@@ -232,6 +292,9 @@ def discover(
                 raise ValueError(f"pattern {text!r} matches no file")
             for f in files:
                 add_file(f)
+        elif os.path.lexists(p):  # a FIFO, a device, a dangling link or a symlink loop
+            require_regular_file(p, what="path")
+            raise ValueError(f"path {text!r} is not a regular file")  # pragma: no cover
         else:
             raise ValueError(f"path {text!r} does not exist")
     return [found[k] for k in sorted(found)]

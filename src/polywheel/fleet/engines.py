@@ -6,7 +6,7 @@ coordinator can write each result at once. Both retry a task whose worker
 failed it:
 
 - :class:`LocalEngine` (``concurrent.futures.ProcessPoolExecutor``, spawned
-  processes): a task that raised, or whose pool broke
+  processes that exit by themselves when the coordinator dies): a task that raised, or whose pool broke
   (``BrokenProcessPool``: a worker process was killed or crashed), is
   resubmitted up to ``retries`` times on a fresh pool. A broken pool takes
   every task then in flight with it; each of them counts one attempt.
@@ -25,6 +25,8 @@ import collections
 import logging
 import multiprocessing
 import os
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -36,6 +38,9 @@ __all__ = ["Outcome", "Engine", "LocalEngine", "DaskEngine", "make_engine"]
 log = logging.getLogger(__name__)
 
 Task = tuple[str, tuple[Any, ...]]
+
+#: Address the local Dask cluster (scheduler, workers, dashboard) listens on.
+LOOPBACK = "127.0.0.1"
 
 
 @dataclass
@@ -72,6 +77,36 @@ def _limit_threads() -> None:
     # One analysis per process: keep BLAS / numba from oversubscribing the cores.
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+
+
+#: How often (s) a local worker checks that its coordinator is still alive.
+PARENT_CHECK_S = 0.5
+
+
+def _exit_with_parent(parent_pid: int, interval_s: float = PARENT_CHECK_S) -> threading.Thread:
+    """Start a daemon thread that ends this process when ``parent_pid`` is no longer its parent.
+
+    A coordinator killed with SIGKILL cannot stop its pool; without this its workers (and
+    through them the multiprocessing resource tracker, which waits for every holder of its
+    pipe) would live on forever, holding the caller's stdout open. Polling ``os.getppid()``
+    works on every POSIX system (the orphan is re-parented) and costs nothing.
+    """
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(70)  # EX_SOFTWARE; no cleanup: the coordinator that wanted results is gone
+            time.sleep(interval_s)
+
+    thread = threading.Thread(target=watch, daemon=True, name="polywheel-parent-watch")
+    thread.start()
+    return thread
+
+
+def _init_worker(parent_pid: int) -> None:
+    """Initializer of a local worker process: thread limits and the parent watchdog."""
+    _limit_threads()
+    _exit_with_parent(parent_pid)
 
 
 def _check_int(name: str, value: Any, low: int) -> int:
@@ -119,7 +154,8 @@ class LocalEngine(Engine):
         return ProcessPoolExecutor(
             max_workers=self.workers,
             mp_context=multiprocessing.get_context("spawn"),
-            initializer=_limit_threads,
+            initializer=_init_worker,
+            initargs=(os.getpid(),),
         )
 
     def worker_pids(self) -> list[int]:
@@ -226,7 +262,8 @@ class DaskEngine(Engine):
     ----------
     scheduler : str, optional
         ``tcp://host:8786`` of a running scheduler (scale out). ``None`` starts
-        a ``LocalCluster`` of ``workers`` processes, one thread each.
+        a ``LocalCluster`` of ``workers`` processes, one thread each, whose
+        scheduler, workers and dashboard listen on 127.0.0.1 only.
     workers : int, optional
         Worker processes of the local cluster (default ``os.cpu_count()``);
         ignored with ``scheduler`` or ``client``.
@@ -292,8 +329,14 @@ class DaskEngine(Engine):
                     ) from exc
             else:
                 n = self._workers_arg or (os.cpu_count() or 1)
+                # Loopback only: a LocalCluster is this machine's, and its dashboard and
+                # scheduler (which runs any pickled task it is sent) must not face the network.
                 self._cluster = LocalCluster(
-                    n_workers=n, processes=True, threads_per_worker=1, dashboard_address=":0"
+                    n_workers=n,
+                    processes=True,
+                    threads_per_worker=1,
+                    host=LOOPBACK,
+                    dashboard_address=f"{LOOPBACK}:0",
                 )
                 self._client = Client(self._cluster)
                 self.workers = n

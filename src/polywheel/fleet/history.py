@@ -18,7 +18,10 @@ distance every day):
 Recordings in which a wheel was analysed but an order not found are counted
 (``n_not_detected``) but not fitted: a non-detection means "below the
 detection floor", not zero. Recordings without a time cannot be placed and
-are counted in ``n_untimed``.
+are counted in ``n_untimed``. A channel that was *not judged* (a dead sensor:
+``status == "not_judged"``) says nothing about the wheel: it is counted in
+``n_not_judged`` with its reason, never as a non-detection, and a wheel with
+no judged recording is listed apart (``not_judged_wheels``), never as round.
 
 Wheels are ranked for re-profiling by the predicted crossing date (already
 crossed first, then soonest), then by the current level.
@@ -272,9 +275,18 @@ class WheelHistory:
     car: str | None
     position: str
     trends: dict[int, OrderTrend] = field(default_factory=dict)
+    #: Recordings in which the wheel was judged (analysed with a working sensor).
     n_recordings: int = 0
     n_untimed: int = 0
     last_seen: datetime | None = None
+    #: Recordings in which the wheel was not judged (dead sensor), and why.
+    n_not_judged: int = 0
+    not_judged_reasons: list[str] = field(default_factory=list)
+
+    @property
+    def judged(self) -> bool:
+        """Whether any recording judged this wheel (else nothing is known about it)."""
+        return self.n_recordings > 0
 
     def worst(self, now: datetime | None = None) -> OrderTrend | None:
         """The order that reaches the threshold first (then the highest current level)."""
@@ -292,6 +304,8 @@ class WheelHistory:
             "position": self.position,
             "n_recordings": self.n_recordings,
             "n_untimed": self.n_untimed,
+            "n_not_judged": self.n_not_judged,
+            "not_judged_reasons": list(self.not_judged_reasons),
             "last_seen": _iso(self.last_seen),
             "orders": [self.trends[k].to_dict() for k in sorted(self.trends)],
         }
@@ -422,6 +436,12 @@ def fleet_histories(
         hist = wheels.get(wid)
         if hist is None:
             hist = wheels[wid] = WheelHistory(wid, obs["train"], obs["car"], obs["wheel_position"])
+        if obs.get("status", "judged") != "judged":
+            hist.n_not_judged += 1
+            reason = str(obs.get("status_reason") or "not judged")
+            if reason not in hist.not_judged_reasons:
+                hist.not_judged_reasons.append(reason)
+            continue
         hist.n_recordings += 1
         when = obs["recorded_at"]
         if when is None:
@@ -510,7 +530,10 @@ def fleet_status(
         each ranking entry has ``rank``, ``wheel``, ``order``, ``status``,
         ``current_amplitude_mm``, ``rate_mm_per_day``, ``rate_se_mm_per_day``,
         ``predicted_crossing`` (+ early/late), ``days_to_threshold``, ``n_points``.
-        Wheels with no polygon order are listed under ``round_wheels``.
+        Wheels judged in some recording but with no polygon order are listed
+        under ``round_wheels``; wheels never judged (every recording had a dead
+        sensor) under ``not_judged_wheels`` (``wheel``, ``n_recordings``,
+        ``reasons``), never among the round ones.
 
     Raises
     ------
@@ -525,8 +548,18 @@ def fleet_status(
         now = max(seen) if seen else datetime.now().astimezone()
     entries: list[dict[str, Any]] = []
     round_wheels: list[str] = []
+    not_judged: list[dict[str, Any]] = []
     threshold_db = kwargs.get("threshold_db")
     for wid, hist in sorted(histories.items()):
+        if not hist.judged:
+            not_judged.append(
+                {
+                    "wheel": wid,
+                    "n_recordings": hist.n_not_judged,
+                    "reasons": list(hist.not_judged_reasons),
+                }
+            )
+            continue
         worst = hist.worst(now)
         if worst is None:
             round_wheels.append(wid)
@@ -547,6 +580,7 @@ def fleet_status(
                 "days_to_threshold": days if math.isfinite(days) else None,
                 "n_points": len(worst.times),
                 "n_orders": len(hist.trends),
+                "n_not_judged": hist.n_not_judged,
                 "_key": _trend_rank_key(worst, now),
             }
         )
@@ -567,6 +601,7 @@ def fleet_status(
         "counts": counts,
         "ranking": entries[:top] if top else entries,
         "round_wheels": round_wheels,
+        "not_judged_wheels": not_judged,
     }
 
 

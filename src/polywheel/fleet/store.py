@@ -9,7 +9,9 @@ Tables
 ``runs``
     One row per ``fleet analyze`` call: the effective settings (JSON) and their
     hash, the polywheel version, the engine, the counts and how it ended
-    (``running``, ``finished``, ``interrupted``, ``failed``).
+    (``running``, ``finished``, ``interrupted``, ``failed``, ``aborted``: its
+    coordinator died, found by the next run), the coordinator's host, ``pid``
+    and ``heartbeat_at`` (schema 3).
 ``recordings``
     One row per analysed (or failed) recording and settings: content hash,
     settings hash, source path, recording time, train, car, wheel (from a
@@ -19,13 +21,18 @@ Tables
     idempotent.
 ``channel_results``
     One row per analysed channel (wheel) of a recording: wheel position, speed,
+    ``status`` (``judged`` / ``not_judged``) with ``status_reason`` (schema 3),
     whether a polygon was found, the worst severity. A round wheel has a row
-    here and none in ``findings``.
+    here and none in ``findings``; a channel that was not judged (a dead
+    sensor) has ``polygon_detected`` NULL: it is neither round nor polygonised.
 ``findings``
     One row per polygon order found on a channel: order, frequency, amplitude
     (mm), roughness (dB re 1 µm), acceleration (m/s²), severity, confidence.
 
 Times are stored as naive UTC datetimes and returned as aware UTC datetimes.
+Creating and migrating a store is safe when several processes open a new store
+at once: each migration step runs under a write lock (SQLite ``BEGIN
+IMMEDIATE``, PostgreSQL ``pg_advisory_xact_lock``) and re-reads the version.
 Only the coordinator writes; each result is written in its own transaction
 (:meth:`Store.write_result`), so a crash or Ctrl-C loses nothing finished.
 """
@@ -38,12 +45,14 @@ import os
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
 import sqlalchemy as sa
 from sqlalchemy.engine import Connection, Engine
+
+from polywheel.fleet._files import require_regular_file
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -58,96 +67,123 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 metadata = sa.MetaData()
+#: The version-1 tables, created by migration 1 exactly as they were (later migrations alter them).
+_metadata_v1 = sa.MetaData()
 
-schema_version_table = sa.Table(
-    "schema_version",
-    metadata,
-    sa.Column("id", sa.Integer, primary_key=True),
-    sa.Column("version", sa.Integer, nullable=False),
-    sa.Column("migrated_at", sa.DateTime, nullable=False),
-)
 
-runs_table = sa.Table(
-    "runs",
-    metadata,
-    sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
-    sa.Column("started_at", sa.DateTime, nullable=False),
-    sa.Column("finished_at", sa.DateTime),
-    sa.Column("status", sa.String(16), nullable=False),
-    sa.Column("settings_json", sa.Text, nullable=False),
-    sa.Column("settings_hash", sa.String(64), nullable=False),
-    sa.Column("polywheel_version", sa.String(32), nullable=False),
-    sa.Column("engine", sa.String(64), nullable=False),
-    sa.Column("workers", sa.Integer),
-    sa.Column("n_total", sa.Integer, nullable=False, default=0),
-    sa.Column("n_done", sa.Integer, nullable=False, default=0),
-    sa.Column("n_skipped", sa.Integer, nullable=False, default=0),
-    sa.Column("n_failed", sa.Integer, nullable=False, default=0),
-    sa.Column("host", sa.String(255)),
-)
+def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
+    """The tables of schema ``version`` (1 or the current one) on ``md``."""
+    current = version >= 3
+    run_extra: list[sa.schema.SchemaItem] = (
+        [sa.Column("pid", sa.Integer), sa.Column("heartbeat_at", sa.DateTime)] if current else []
+    )
+    channel_extra: list[sa.schema.SchemaItem] = (
+        [
+            sa.Column("status", sa.String(16), nullable=False, server_default="judged"),
+            sa.Column("status_reason", sa.Text),
+        ]
+        if current
+        else []
+    )
+    schema_version = sa.Table(
+        "schema_version",
+        md,
+        sa.Column("id", sa.Integer, primary_key=True),
+        sa.Column("version", sa.Integer, nullable=False),
+        sa.Column("migrated_at", sa.DateTime, nullable=False),
+    )
+    runs = sa.Table(
+        "runs",
+        md,
+        sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+        sa.Column("started_at", sa.DateTime, nullable=False),
+        sa.Column("finished_at", sa.DateTime),
+        sa.Column("status", sa.String(16), nullable=False),
+        sa.Column("settings_json", sa.Text, nullable=False),
+        sa.Column("settings_hash", sa.String(64), nullable=False),
+        sa.Column("polywheel_version", sa.String(32), nullable=False),
+        sa.Column("engine", sa.String(64), nullable=False),
+        sa.Column("workers", sa.Integer),
+        sa.Column("n_total", sa.Integer, nullable=False, default=0),
+        sa.Column("n_done", sa.Integer, nullable=False, default=0),
+        sa.Column("n_skipped", sa.Integer, nullable=False, default=0),
+        sa.Column("n_failed", sa.Integer, nullable=False, default=0),
+        sa.Column("host", sa.String(255)),
+        *run_extra,
+    )
+    recordings = sa.Table(
+        "recordings",
+        md,
+        sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+        sa.Column("content_hash", sa.String(80), nullable=False),
+        sa.Column("settings_hash", sa.String(64), nullable=False),
+        sa.Column("source", sa.Text, nullable=False),
+        sa.Column("recorded_at", sa.DateTime),
+        sa.Column("train", sa.String(128)),
+        sa.Column("car", sa.String(64)),
+        sa.Column("wheel", sa.String(16)),
+        sa.Column("status", sa.String(16), nullable=False),
+        sa.Column("error", sa.Text),
+        sa.Column("retryable", sa.Boolean, nullable=False, default=False),
+        sa.Column("run_id", sa.Integer, sa.ForeignKey("runs.id"), nullable=False),
+        sa.Column("analysed_at", sa.DateTime, nullable=False),
+        sa.Column("n_channels", sa.Integer, nullable=False, default=0),
+        sa.UniqueConstraint("content_hash", "settings_hash", name="uq_recordings_hash_settings"),
+    )
+    channel_results = sa.Table(
+        "channel_results",
+        md,
+        sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+        sa.Column(
+            "recording_id",
+            sa.Integer,
+            sa.ForeignKey("recordings.id", ondelete="CASCADE"),
+            nullable=False,
+        ),
+        sa.Column("channel", sa.String(128), nullable=False),
+        sa.Column("wheel_position", sa.String(16)),
+        sa.Column("speed_kmh", sa.Float),
+        # NULL (schema 3) for a channel that was not judged: neither round nor polygonised.
+        sa.Column("polygon_detected", sa.Boolean, nullable=current),
+        sa.Column("worst_severity", sa.String(16)),
+        *channel_extra,
+        sa.UniqueConstraint("recording_id", "channel", name="uq_channel_results_recording_channel"),
+    )
+    findings = sa.Table(
+        "findings",
+        md,
+        sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+        sa.Column(
+            "recording_id",
+            sa.Integer,
+            sa.ForeignKey("recordings.id", ondelete="CASCADE"),
+            nullable=False,
+        ),
+        sa.Column(
+            "channel_result_id",
+            sa.Integer,
+            sa.ForeignKey("channel_results.id", ondelete="CASCADE"),
+            nullable=False,
+        ),
+        sa.Column("harmonic_order", sa.Integer, nullable=False),
+        sa.Column("frequency_hz", sa.Float, nullable=False),
+        sa.Column("amplitude_mm", sa.Float, nullable=False),
+        sa.Column("roughness_db", sa.Float, nullable=False),
+        sa.Column("acceleration_ms2", sa.Float, nullable=False),
+        sa.Column("severity", sa.String(16), nullable=False),
+        sa.Column("confidence", sa.Float),
+    )
+    return schema_version, runs, recordings, channel_results, findings
 
-recordings_table = sa.Table(
-    "recordings",
-    metadata,
-    sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
-    sa.Column("content_hash", sa.String(80), nullable=False),
-    sa.Column("settings_hash", sa.String(64), nullable=False),
-    sa.Column("source", sa.Text, nullable=False),
-    sa.Column("recorded_at", sa.DateTime),
-    sa.Column("train", sa.String(128)),
-    sa.Column("car", sa.String(64)),
-    sa.Column("wheel", sa.String(16)),
-    sa.Column("status", sa.String(16), nullable=False),
-    sa.Column("error", sa.Text),
-    sa.Column("retryable", sa.Boolean, nullable=False, default=False),
-    sa.Column("run_id", sa.Integer, sa.ForeignKey("runs.id"), nullable=False),
-    sa.Column("analysed_at", sa.DateTime, nullable=False),
-    sa.Column("n_channels", sa.Integer, nullable=False, default=0),
-    sa.UniqueConstraint("content_hash", "settings_hash", name="uq_recordings_hash_settings"),
-)
 
-channel_results_table = sa.Table(
-    "channel_results",
-    metadata,
-    sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
-    sa.Column(
-        "recording_id",
-        sa.Integer,
-        sa.ForeignKey("recordings.id", ondelete="CASCADE"),
-        nullable=False,
-    ),
-    sa.Column("channel", sa.String(128), nullable=False),
-    sa.Column("wheel_position", sa.String(16)),
-    sa.Column("speed_kmh", sa.Float),
-    sa.Column("polygon_detected", sa.Boolean, nullable=False),
-    sa.Column("worst_severity", sa.String(16)),
-    sa.UniqueConstraint("recording_id", "channel", name="uq_channel_results_recording_channel"),
-)
-
-findings_table = sa.Table(
-    "findings",
-    metadata,
-    sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
-    sa.Column(
-        "recording_id",
-        sa.Integer,
-        sa.ForeignKey("recordings.id", ondelete="CASCADE"),
-        nullable=False,
-    ),
-    sa.Column(
-        "channel_result_id",
-        sa.Integer,
-        sa.ForeignKey("channel_results.id", ondelete="CASCADE"),
-        nullable=False,
-    ),
-    sa.Column("harmonic_order", sa.Integer, nullable=False),
-    sa.Column("frequency_hz", sa.Float, nullable=False),
-    sa.Column("amplitude_mm", sa.Float, nullable=False),
-    sa.Column("roughness_db", sa.Float, nullable=False),
-    sa.Column("acceleration_ms2", sa.Float, nullable=False),
-    sa.Column("severity", sa.String(16), nullable=False),
-    sa.Column("confidence", sa.Float),
-)
+(
+    schema_version_table,
+    runs_table,
+    recordings_table,
+    channel_results_table,
+    findings_table,
+) = _define_tables(metadata, version=3)
+_V1_TABLES = _define_tables(_metadata_v1, version=1)
 
 # Added by migration 2 (indexes for the history queries); plain DDL, valid on SQLite and PostgreSQL,
 # kept off the Table objects so that migration 1 creates the version-1 schema exactly.
@@ -180,7 +216,7 @@ def _from_db_time(value: datetime | None) -> datetime | None:
 # -- migrations --------------------------------------------------------------
 def _migration_1(conn: Connection) -> None:
     """Base tables: runs, recordings, channel_results, findings."""
-    for table in (runs_table, recordings_table, channel_results_table, findings_table):
+    for table in _V1_TABLES[1:]:
         table.create(conn, checkfirst=True)
 
 
@@ -190,10 +226,89 @@ def _migration_2(conn: Connection) -> None:
         conn.execute(sa.text(f"CREATE INDEX IF NOT EXISTS {name} ON {table} ({columns})"))
 
 
+def _migration_3(conn: Connection) -> None:
+    """A channel's status (judged / not judged and why; ``polygon_detected`` NULL when not
+    judged) and the coordinator's pid and heartbeat on ``runs`` (stale runs are marked aborted)."""
+    dialect = conn.dialect
+    datetime_type = sa.DateTime().compile(dialect=dialect)
+    conn.execute(sa.text("ALTER TABLE runs ADD COLUMN pid INTEGER"))
+    conn.execute(sa.text(f"ALTER TABLE runs ADD COLUMN heartbeat_at {datetime_type}"))
+    if dialect.name != "sqlite":
+        conn.execute(
+            sa.text(
+                "ALTER TABLE channel_results ADD COLUMN status VARCHAR(16) NOT NULL DEFAULT 'judged'"
+            )
+        )
+        conn.execute(sa.text("ALTER TABLE channel_results ADD COLUMN status_reason TEXT"))
+        conn.execute(sa.text("ALTER TABLE channel_results ALTER COLUMN polygon_detected DROP NOT NULL"))
+        return
+    # SQLite cannot drop a NOT NULL: rebuild the table (foreign keys are off during migrations,
+    # see _locked, so dropping the old table does not cascade into findings).
+    ddl = str(sa.schema.CreateTable(channel_results_table).compile(dialect=dialect)).strip()
+    prefix = "CREATE TABLE channel_results "
+    if not ddl.startswith(prefix):  # pragma: no cover - SQLAlchemy's DDL layout
+        raise RuntimeError(f"unexpected DDL for channel_results: {ddl[:60]!r}")
+    conn.execute(sa.text("CREATE TABLE _channel_results_v3 " + ddl[len(prefix) :]))
+    columns = "id, recording_id, channel, wheel_position, speed_kmh, polygon_detected, worst_severity"
+    conn.execute(
+        sa.text(
+            f"INSERT INTO _channel_results_v3 ({columns}, status, status_reason) "
+            f"SELECT {columns}, 'judged', NULL FROM channel_results"
+        )
+    )
+    conn.execute(sa.text("DROP TABLE channel_results"))
+    conn.execute(sa.text("ALTER TABLE _channel_results_v3 RENAME TO channel_results"))
+    for name, table, cols in _INDEXES:
+        if table == "channel_results":
+            conn.execute(sa.text(f"CREATE INDEX IF NOT EXISTS {name} ON {table} ({cols})"))
+    problems = conn.execute(sa.text("PRAGMA foreign_key_check")).all()
+    if problems:  # pragma: no cover - the copy keeps every id
+        raise RuntimeError(f"migration 3 broke {len(problems)} foreign key(s)")
+
+
+#: Statuses of a run that has ended (``aborted``: its coordinator died; set by the next run).
+FINAL_RUN_STATUSES = ("finished", "interrupted", "failed", "aborted")
+#: A running run of another host whose heartbeat is older than this (s) is taken as dead.
+STALE_HEARTBEAT_S = 600.0
+
 #: Schema migrations in order; migration ``i`` (1-based) brings a store from version ``i-1`` to ``i``.
-MIGRATIONS: tuple[Callable[[Connection], None], ...] = (_migration_1, _migration_2)
+MIGRATIONS: tuple[Callable[[Connection], None], ...] = (_migration_1, _migration_2, _migration_3)
 #: The schema version this code writes.
 SCHEMA_VERSION = len(MIGRATIONS)
+
+#: Key of the PostgreSQL advisory lock that serialises migrations (any fixed 64-bit number).
+_PG_MIGRATION_LOCK = 0x706F6C7977686565  # "polywhee"
+
+
+@contextmanager
+def _locked(engine: Engine) -> Iterator[Connection]:
+    """A transaction that holds the store's write lock until it ends (commit on success).
+
+    SQLite: ``BEGIN IMMEDIATE`` (one writer; others wait up to the busy timeout), with
+    foreign keys off for the migration (a table rebuild must not cascade). PostgreSQL:
+    ``pg_advisory_xact_lock``, released at commit or rollback.
+    """
+    with engine.connect() as conn:
+        if engine.dialect.name == "sqlite":
+            conn.exec_driver_sql("PRAGMA foreign_keys=OFF")  # a no-op inside a transaction
+            try:
+                conn.exec_driver_sql("BEGIN IMMEDIATE")
+                try:
+                    yield conn
+                except BaseException:
+                    conn.rollback()
+                    raise
+                conn.commit()
+            finally:
+                conn.exec_driver_sql("PRAGMA foreign_keys=ON")
+                conn.commit()
+        else:
+            with conn.begin():
+                if engine.dialect.name == "postgresql":
+                    conn.execute(
+                        sa.text("SELECT pg_advisory_xact_lock(:key)"), {"key": _PG_MIGRATION_LOCK}
+                    )
+                yield conn
 
 
 def store_url(target: str | os.PathLike[str]) -> str:
@@ -225,7 +340,9 @@ def store_url(target: str | os.PathLike[str]) -> str:
         return "postgresql+psycopg://" + text.split("://", 1)[1]
     if scheme.startswith("sqlite") or scheme.startswith("postgresql+"):
         return text
-    raise ValueError(f"store URL must be sqlite:/// or postgresql://..., was {text!r}")
+    raise ValueError(
+        f"store URL must be sqlite:/// or postgresql://..., was {_hide_password(text)!r}"
+    )
 
 
 @dataclass(frozen=True)
@@ -308,16 +425,59 @@ class Store:
                     n_skipped=0,
                     n_failed=0,
                     host=socket.gethostname()[:255],
+                    pid=os.getpid(),
+                    heartbeat_at=_now(),
                 )
             )
             return int(result.inserted_primary_key[0])  # type: ignore[index]
 
     def update_run(self, run_id: int, **values: Any) -> None:
-        """Update a run's counts or status (``finished_at`` set when ``status`` is final)."""
-        if values.get("status") in ("finished", "interrupted", "failed"):
+        """Update a run's counts or status (``finished_at`` set when ``status`` is final).
+
+        Every update is also a heartbeat (``heartbeat_at``): the coordinator is alive.
+        """
+        if values.get("status") in FINAL_RUN_STATUSES:
             values.setdefault("finished_at", _now())
+        values.setdefault("heartbeat_at", _now())
         with self.engine.begin() as conn:
             conn.execute(runs_table.update().where(runs_table.c.id == run_id).values(**values))
+
+    def mark_stale_runs(self, *, stale_after_s: float = STALE_HEARTBEAT_S) -> list[int]:
+        """Mark ``aborted`` every ``running`` run whose coordinator is gone; return their ids.
+
+        A run of this host is gone when no process has its pid (or the process
+        with that pid started after the run did: the pid was reused). A run of
+        another host is gone when its heartbeat is older than ``stale_after_s``.
+        """
+        import socket
+
+        host = socket.gethostname()[:255]
+        now = _now()
+        r = runs_table
+        with self.engine.connect() as conn:
+            rows = conn.execute(
+                sa.select(r.c.id, r.c.host, r.c.pid, r.c.started_at, r.c.heartbeat_at).where(
+                    r.c.status == "running"
+                )
+            ).all()
+        stale = []
+        for run_id, run_host, pid, started_at, heartbeat_at in rows:
+            if run_host == host and pid is not None:
+                gone = not _process_alive(int(pid), started_at)
+            else:
+                last = heartbeat_at or started_at
+                gone = last is None or (now - last).total_seconds() > stale_after_s
+            if gone:
+                stale.append(int(run_id))
+        for run_id in stale:
+            with self.engine.begin() as conn:
+                conn.execute(
+                    r.update()
+                    .where((r.c.id == run_id) & (r.c.status == "running"))
+                    .values(status="aborted", finished_at=now)
+                )
+            log.warning("run %d: its coordinator is gone; marked aborted", run_id)
+        return stale
 
     def runs(self) -> list[dict[str, Any]]:
         """All runs, oldest first, as dicts (``settings`` decoded)."""
@@ -329,6 +489,7 @@ class Store:
             item["settings"] = json.loads(item.pop("settings_json"))
             item["started_at"] = _from_db_time(item["started_at"])
             item["finished_at"] = _from_db_time(item["finished_at"])
+            item["heartbeat_at"] = _from_db_time(item["heartbeat_at"])
             out.append(item)
         return out
 
@@ -380,6 +541,16 @@ class Store:
         for key in ("content_hash", "settings_hash", "source", "status"):
             if not record.get(key):
                 raise ValueError(f"result record lacks {key!r}: {record!r}")
+        for ch in record.get("channels") or []:
+            status = ch.get("status", "judged")
+            if status not in ("judged", "not_judged"):
+                raise ValueError(
+                    f"channel {ch.get('channel')!r}: status must be 'judged' or 'not_judged', was {status!r}"
+                )
+            if status == "not_judged" and (ch.get("orders") or not ch.get("status_reason")):
+                raise ValueError(
+                    f"channel {ch.get('channel')!r}: a not_judged channel needs a status_reason and no orders"
+                )
         if record["status"] not in ("ok", "failed"):
             raise ValueError(
                 f"result record status must be 'ok' or 'failed', was {record['status']!r}"
@@ -417,14 +588,18 @@ class Store:
                 ).inserted_primary_key[0]  # type: ignore[index]
                 for ch in channels:
                     orders = ch.get("orders") or []
+                    judged = ch.get("status", "judged") == "judged"
                     ch_id = conn.execute(
                         channel_results_table.insert().values(
                             recording_id=rec_id,
                             channel=ch["channel"],
                             wheel_position=ch.get("wheel_position"),
                             speed_kmh=ch.get("speed_kmh"),
-                            polygon_detected=bool(orders),
+                            # Not judged (dead sensor): neither round (0) nor polygonised (1).
+                            polygon_detected=bool(orders) if judged else None,
                             worst_severity=ch.get("worst_severity"),
+                            status="judged" if judged else "not_judged",
+                            status_reason=None if judged else ch.get("status_reason"),
                         )
                     ).inserted_primary_key[0]  # type: ignore[index]
                     if orders:
@@ -500,7 +675,8 @@ class Store:
         list of dict
             One dict per channel result: ``recording_id``, ``source``,
             ``recorded_at`` (aware UTC or None), ``train``, ``car``,
-            ``wheel_position``, ``settings_hash``, ``speed_kmh`` and ``orders``
+            ``wheel_position``, ``settings_hash``, ``speed_kmh``, ``status``
+            (``"judged"`` / ``"not_judged"``), ``status_reason`` and ``orders``
             (list of dicts with ``order``, ``frequency_hz``, ``amplitude_mm``,
             ``roughness_db``, ``acceleration_ms2``, ``severity``).
         """
@@ -517,6 +693,8 @@ class Store:
                 c.c.channel,
                 c.c.wheel_position,
                 c.c.speed_kmh,
+                c.c.status,
+                c.c.status_reason,
             )
             .select_from(r.join(c, c.c.recording_id == r.c.id))
             .where(r.c.status == "ok")
@@ -555,6 +733,28 @@ class Store:
             metadata.drop_all(conn)
 
 
+def _process_alive(pid: int, started_at: datetime | None) -> bool:
+    """Whether the process ``pid`` of this host exists and is not younger than ``started_at``."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: it exists
+        pass
+    try:
+        import psutil
+    except ImportError:  # pragma: no cover - psutil comes with dask
+        return True
+    try:
+        created = datetime.fromtimestamp(psutil.Process(pid).create_time(), UTC)
+    except psutil.Error:
+        return False
+    if started_at is None:
+        return True
+    # Some slack: create_time has a coarse clock; a reused pid started after the run did.
+    return created.replace(tzinfo=None) <= started_at + timedelta(seconds=5)
+
+
 def _opt_str(value: Any) -> str | None:
     return None if value is None or value == "" else str(value)
 
@@ -580,6 +780,10 @@ def _connection(engine: Engine | Connection) -> Iterator[Connection]:
 def migrate(engine: Engine, *, target: int = SCHEMA_VERSION) -> int:
     """Apply the migrations the database lacks, up to ``target``; return the new version.
 
+    Safe when several processes create or migrate the same store at once: each
+    step runs under the store's write lock (:func:`_locked`) and reads the
+    version again first, so a step another process applied is not applied twice.
+
     Raises
     ------
     ValueError
@@ -587,23 +791,23 @@ def migrate(engine: Engine, *, target: int = SCHEMA_VERSION) -> int:
     """
     if not 0 <= target <= SCHEMA_VERSION:
         raise ValueError(f"target schema version must be 0-{SCHEMA_VERSION}, was {target!r}")
-    with engine.begin() as conn:
-        schema_version_table.create(conn, checkfirst=True)
-    current = _read_version(engine)
-    if current > SCHEMA_VERSION:
-        raise ValueError(
-            f"store {engine.url.render_as_string(hide_password=True)} has schema version {current}, "
-            f"newer than this polywheel's {SCHEMA_VERSION}: upgrade polywheel"
-        )
-    for version in range(current + 1, target + 1):
-        with engine.begin() as conn:
-            MIGRATIONS[version - 1](conn)
+    while True:
+        with _locked(engine) as conn:
+            schema_version_table.create(conn, checkfirst=True)
+            current = _read_version(conn)
+            if current > SCHEMA_VERSION:
+                raise ValueError(
+                    f"store {engine.url.render_as_string(hide_password=True)} has schema version "
+                    f"{current}, newer than this polywheel's {SCHEMA_VERSION}: upgrade polywheel"
+                )
+            if current >= target:
+                return current
+            MIGRATIONS[current](conn)
             conn.execute(schema_version_table.delete())
             conn.execute(
-                schema_version_table.insert().values(id=1, version=version, migrated_at=_now())
+                schema_version_table.insert().values(id=1, version=current + 1, migrated_at=_now())
             )
-        log.info("store migrated to schema version %d", version)
-    return max(current, target)
+        log.info("store migrated to schema version %d", current + 1)
 
 
 def open_store(target: str | os.PathLike[str], *, create: bool = True) -> Store:
@@ -625,20 +829,44 @@ def open_store(target: str | os.PathLike[str], *, create: bool = True) -> Store:
     Raises
     ------
     ValueError
-        On an unsupported URL, a missing SQLite file with ``create=False``, an
-        out-of-date schema with ``create=False``, or a store newer than this code.
+        On an unsupported or malformed URL, an in-memory SQLite store (its
+        results would be thrown away), a missing SQLite file with
+        ``create=False``, a path that is not a regular file or not a database,
+        a server that cannot be reached, an out-of-date schema with
+        ``create=False``, or a store newer than this code. The message is one line.
     """
     url = store_url(target)
-    if url.startswith("sqlite:///") and not create:
-        path = url[len("sqlite:///") :]
-        if path and path != ":memory:" and not Path(path).exists():
-            raise ValueError(f"store {path!r} does not exist (run 'polywheel fleet analyze' first)")
-    if url.startswith("sqlite:///") and url != "sqlite:///:memory:":
-        parent = Path(url[len("sqlite:///") :]).parent
-        if create:
-            parent.mkdir(parents=True, exist_ok=True)
-    engine = sa.create_engine(url, future=True)
-    if url.startswith("sqlite"):
+    try:
+        parsed = sa.engine.make_url(url)
+    except sa.exc.ArgumentError as exc:
+        raise ValueError(f"store URL {_hide_password(url)!r} is malformed: {_first_line(exc)}") from None
+    shown = parsed.render_as_string(hide_password=True)
+    if parsed.get_backend_name() == "sqlite":
+        path = parsed.database or ""
+        if path in ("", ":memory:") or path.startswith("file::memory:") or "mode=memory" in url:
+            raise ValueError(
+                f"store {shown!r} is an in-memory database: its results would be lost when the "
+                "command ends; give a file path or sqlite:///path/to/fleet.db"
+            )
+        file = Path(path)
+        if not file.exists() and not file.is_symlink():
+            if not create:
+                raise ValueError(
+                    f"store {path!r} does not exist (run 'polywheel fleet analyze' first)"
+                )
+            if file.parent.exists() and not file.parent.is_dir():
+                raise ValueError(f"store {path!r}: {str(file.parent)!r} is not a directory")
+            file.parent.mkdir(parents=True, exist_ok=True)
+        else:
+            require_regular_file(file, what="store")
+    connect_args: dict[str, Any] = {}
+    if parsed.get_backend_name() == "postgresql":
+        connect_args["connect_timeout"] = 10  # an unreachable host: an error, not a hang
+    try:
+        engine = sa.create_engine(parsed, future=True, connect_args=connect_args)
+    except (sa.exc.ArgumentError, sa.exc.NoSuchModuleError) as exc:
+        raise ValueError(f"store {shown!r}: {_first_line(exc)}") from None
+    if parsed.get_backend_name() == "sqlite":
         _sqlite_pragmas(engine)
     try:
         if create:
@@ -647,20 +875,38 @@ def open_store(target: str | os.PathLike[str], *, create: bool = True) -> Store:
             version = _read_version(engine)
             if version != SCHEMA_VERSION:
                 raise ValueError(
-                    f"store {engine.url.render_as_string(hide_password=True)} has schema version "
+                    f"store {shown} has schema version "
                     f"{version}, this polywheel needs {SCHEMA_VERSION} (open it with analyze to migrate)"
                 )
+    except sa.exc.DBAPIError as exc:
+        engine.dispose()
+        raise ValueError(f"store {shown!r}: cannot open it: {_first_line(exc.orig or exc)}") from None
     except Exception:
         engine.dispose()
         raise
     return Store(engine)
 
 
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0].strip()
+
+
+def _hide_password(url: str) -> str:
+    head, sep, rest = url.partition("://")
+    if sep and "@" in rest:
+        cred, _, host = rest.rpartition("@")
+        if ":" in cred:
+            return f"{head}://{cred.split(':', 1)[0]}:***@{host}"
+    return url
+
+
 def _sqlite_pragmas(engine: Engine) -> None:
     @sa.event.listens_for(engine, "connect")
     def _on_connect(dbapi_conn: Any, _record: Any) -> None:  # pragma: no cover - driver callback
         cursor = dbapi_conn.cursor()
+        # The busy timeout first: switching a new file to WAL takes a lock others may hold.
+        cursor.execute("PRAGMA busy_timeout=30000")
         cursor.execute("PRAGMA foreign_keys=ON")
         cursor.execute("PRAGMA journal_mode=WAL")
-        cursor.execute("PRAGMA busy_timeout=30000")
         cursor.close()

@@ -10,6 +10,7 @@ packs the findings into a record the coordinator writes:
      "status": "ok" | "failed", "error": None | "…",
      "recorded_at": "2026-01-03T08:00:00+00:00" | None, "train": "T01", "car": "1", "wheel": "2L",
      "channels": [{"channel": "axlebox_2L", "wheel_position": "2L", "speed_kmh": 300.0,
+                   "status": "judged" | "not_judged", "status_reason": None | "dead sensor (…)",
                    "worst_severity": "medium",
                    "orders": [{"order": 20, "frequency_hz": …, "amplitude_mm": …,
                                "roughness_db": …, "acceleration_ms2": …, "severity": …}]}],
@@ -27,12 +28,14 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import socket
 import time
 from collections.abc import Callable, Mapping
 from datetime import UTC, datetime
-from pathlib import Path
 from typing import Any
+
+from polywheel.fleet._files import EXCERPT_CHARS, require_regular_file, short_repr
 
 __all__ = [
     "AnalyzeFile",
@@ -42,6 +45,7 @@ __all__ = [
     "default_analyze_file",
     "settings_hash",
     "parse_timestamp",
+    "safe_message",
 ]
 
 #: ``analyze_file(path, settings) -> dict`` with a ``"channels"`` list laid out as
@@ -197,10 +201,20 @@ def _channel_record(ch: Mapping[str, Any], severities: tuple[str, ...]) -> dict[
         for o in ch.get("orders", [])
     ]
     worst = max((o["severity"] for o in orders), key=severities.index, default=None)
+    status = str(ch.get("status", "judged"))
+    reason = ch.get("status_reason")
+    if status not in ("judged", "not_judged"):
+        raise ValueError(f"channel {ch['channel']!r}: unknown status {status!r}")
+    if status == "not_judged" and (orders or not reason):
+        raise ValueError(
+            f"channel {ch['channel']!r}: a not_judged channel must have a reason and no orders"
+        )
     return {
         "channel": str(ch["channel"]),
         "wheel_position": ch.get("wheel_position"),
         "speed_kmh": None if ch.get("speed_kmh") is None else float(ch["speed_kmh"]),
+        "status": status,
+        "status_reason": None if status == "judged" else str(reason),
         "worst_severity": worst,
         "orders": orders,
     }
@@ -258,8 +272,10 @@ def analyze_task(
         "worker": f"{socket.gethostname()}:{os.getpid()}",
     }
     try:
-        if not Path(path).is_file():
-            raise ValueError(f"{path}: no such file")
+        try:
+            require_regular_file(path, what="recording")
+        except OSError as exc:  # gone or unreadable since discovery: a bad recording
+            raise ValueError(str(exc)) from None
         result = func(path, settings)
         if not isinstance(result, Mapping) or not isinstance(result.get("channels"), list):
             raise ValueError(
@@ -287,7 +303,7 @@ def analyze_task(
         record["channels"] = channels
     except PERMANENT_ERRORS as exc:
         record["status"] = "failed"
-        record["error"] = _error_text(exc)
+        record["error"] = _error_text(exc, path=path)
         record["channels"] = []
     record["elapsed_s"] = time.perf_counter() - started
     return record
@@ -297,6 +313,36 @@ def _opt_text(value: Any) -> str | None:
     return None if value is None or value == "" else str(value)
 
 
-def _error_text(exc: BaseException) -> str:
-    text = str(exc) or exc.__class__.__name__
-    return f"{exc.__class__.__name__}: {text}"
+#: Longest error text stored or printed for a recording.
+_MAX_ERROR_CHARS = 400
+_QUOTED = re.compile(r"'((?:[^'\\]|\\.)*)'" + r'|"((?:[^"\\]|\\.)*)"')
+
+
+def _error_text(exc: BaseException, *, path: str | None = None) -> str:
+    """One line: the error's type and message, quoted values cut to a short excerpt.
+
+    A reader's message may quote the file's content (``value 'sk-LIVE-…' at line 2``): what is
+    stored and printed keeps at most :data:`~polywheel.fleet._files.EXCERPT_CHARS` characters of
+    each quoted value, and the whole text is one line of at most ``_MAX_ERROR_CHARS``.
+    """
+    text = f"{exc.__class__.__name__}: {str(exc) or exc.__class__.__name__}"
+    return safe_message(text, keep=() if path is None else (path,))
+
+
+def safe_message(
+    text: str, limit: int = _MAX_ERROR_CHARS, *, keep: tuple[str, ...] = ()
+) -> str:
+    """``text`` as one printable line, each quoted value cut to a short excerpt, at most ``limit`` chars.
+
+    Quoted values equal to one of ``keep`` (the recording's own path) are left whole.
+    """
+
+    def cut(match: re.Match[str]) -> str:
+        inner = match.group(1) if match.group(1) is not None else match.group(2)
+        if len(inner) <= EXCERPT_CHARS or inner in keep:
+            return match.group(0)
+        return short_repr(inner)
+
+    line = _QUOTED.sub(cut, text)
+    line = "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in line)
+    return line if len(line) <= limit else line[: limit - 1] + "…"
