@@ -842,6 +842,12 @@ def open_store(target: str | os.PathLike[str], *, create: bool = True) -> Store:
         raise ValueError(f"store URL {_hide_password(url)!r} is malformed: {_first_line(exc)}") from None
     shown = parsed.render_as_string(hide_password=True)
     if parsed.get_backend_name() == "sqlite":
+        if parsed.host:
+            raise ValueError(
+                f"store URL {shown!r} is malformed: an SQLite URL has three slashes and no host "
+                f"(sqlite:///{parsed.host}{'/' + parsed.database if parsed.database else ''}) "
+                "or give a plain file path"
+            )
         path = parsed.database or ""
         if path in ("", ":memory:") or path.startswith("file::memory:") or "mode=memory" in url:
             raise ValueError(
