@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from polywheel.fleet.discovery import discover, is_catalog, read_catalog
@@ -77,3 +79,31 @@ class TestCatalog:
         assert not is_catalog(path)
         with pytest.raises(ValueError, match="has no 'file' column"):
             read_catalog(path)
+
+
+def test_catalog_confined_to_its_folder(tmp_path):
+    """Entries inside the (symlinked) catalog folder pass; '..' and absolute paths outside do not."""
+    real = tmp_path / "real"
+    (real / "sub").mkdir(parents=True)
+    (real / "sub" / "a.h5").write_bytes(b"x")
+    (tmp_path / "other.h5").write_bytes(b"y")
+    link = tmp_path / "link"
+    link.symlink_to(real, target_is_directory=True)
+    ok = link / "ok.csv"
+    ok.write_text("file\nsub/a.h5\nsub/../sub/a.h5\n")
+    assert [Path(i.path).name for i in read_catalog(ok)] == ["a.h5", "a.h5"]
+    for name in ("../other.h5", str(tmp_path / "other.h5")):
+        bad = real / "bad.csv"
+        bad.write_text(f"file\n{name}\n")
+        with pytest.raises(ValueError, match=r"line 2: file .* is outside the catalog's folder"):
+            read_catalog(bad)
+        assert len(read_catalog(bad, allow_outside=True)) == 1
+
+
+def test_catalog_messages_quote_only_an_excerpt(tmp_path):
+    catalog = tmp_path / "c.csv"
+    secret = "sk-LIVE-" + "x" * 60
+    catalog.write_text(f"file,wheel\na.h5,{secret}\n")
+    with pytest.raises(ValueError, match="wheel must be like '2L'") as info:
+        read_catalog(catalog)
+    assert secret not in str(info.value) and secret[:24] in str(info.value)

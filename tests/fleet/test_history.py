@@ -234,3 +234,73 @@ def json_start(sim_fleet):
 
     with open(sim_fleet["truth"]) as fh:
         return json.load(fh)["start"]
+
+
+def _channel_record(content_hash, day, channel, *, dead=False, amplitude=None):
+    orders = (
+        []
+        if dead or amplitude is None
+        else [
+            {
+                "order": 20,
+                "frequency_hz": 700.0,
+                "amplitude_mm": amplitude,
+                "roughness_db": 20 * math.log10(amplitude * 1e3 / math.sqrt(2)),
+                "acceleration_ms2": 3.0,
+                "severity": "low",
+            }
+        ]
+    )
+    ch = {"channel": channel, "wheel_position": channel[-2:], "speed_kmh": 300.0, "orders": orders}
+    if dead:
+        ch.update(status="not_judged", status_reason="dead sensor (rms 0 m/s^2)")
+    return {
+        "content_hash": content_hash,
+        "settings_hash": "s" * 64,
+        "source": f"/d/{content_hash}.h5",
+        "status": "ok",
+        "recorded_at": datetime(2026, 1, 1 + day, 8, tzinfo=UTC).isoformat(),
+        "train": "T01",
+        "car": "1",
+        "channels": [ch],
+    }
+
+
+def test_not_judged_is_never_a_non_detection_nor_a_round_wheel(store):
+    """Dead-sensor recordings are counted apart: not round, not 'not detected', not fitted."""
+    run = store.start_run(
+        settings={}, settings_hash="s" * 64, engine="local", workers=1, n_total=6, version="0"
+    )
+    records = [
+        # 1L: polygonised on days 0-2, sensor dead on day 3
+        *(_channel_record(f"sha256:a{d}", d, "axlebox_1L", amplitude=0.01 * (d + 1)) for d in range(3)),
+        _channel_record("sha256:a3", 3, "axlebox_1L", dead=True),
+        # 2R: dead on every day: nothing known
+        *(_channel_record(f"sha256:b{d}", d, "axlebox_2R", dead=True) for d in range(2)),
+        # 3L: round (judged, nothing found)
+        _channel_record("sha256:c0", 0, "axlebox_3L"),
+    ]
+    for rec in records:
+        assert store.write_result(rec, run_id=run)
+    hist = fleet_histories(store)
+    one = hist["T01/1/1L"]
+    assert (one.n_recordings, one.n_not_judged) == (3, 1)
+    assert one.trends[20].n_not_detected == 0 and len(one.trends[20].times) == 3
+    assert one.not_judged_reasons == ["dead sensor (rms 0 m/s^2)"]
+    status = fleet_status(store)
+    assert status["round_wheels"] == ["T01/1/3L"]
+    assert status["not_judged_wheels"] == [
+        {"wheel": "T01/1/2R", "n_recordings": 2, "reasons": ["dead sensor (rms 0 m/s^2)"]}
+    ]
+    assert [e["wheel"] for e in status["ranking"]] == ["T01/1/1L"]
+    assert status["ranking"][0]["n_not_judged"] == 1
+
+
+def test_not_judged_record_must_be_consistent(store):
+    run = store.start_run(
+        settings={}, settings_hash="s" * 64, engine="local", workers=1, n_total=1, version="0"
+    )
+    rec = _channel_record("sha256:x", 0, "axlebox_1L", dead=True)
+    rec["channels"][0]["status_reason"] = None
+    with pytest.raises(ValueError, match="a not_judged channel needs a status_reason"):
+        store.write_result(rec, run_id=run)
