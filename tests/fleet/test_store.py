@@ -214,3 +214,47 @@ class TestStoreUrl:
             store_url("mysql://u@h/db")
         with pytest.raises(ValueError, match="store must be a database URL or a file path, was ''"):
             store_url("  ")
+
+
+class TestStaleRuns:
+    def test_dead_pid_and_stale_heartbeat_are_aborted(self, store):
+        import subprocess
+        import sys
+
+        live = _run(store)  # this process: alive
+        dead_proc = subprocess.Popen([sys.executable, "-c", "pass"])
+        dead_proc.wait()
+        dead = _run(store)
+        store.update_run(dead, pid=dead_proc.pid)
+        remote_fresh, remote_stale = _run(store), _run(store)
+        store.update_run(remote_fresh, host="elsewhere")
+        store.update_run(remote_stale, host="elsewhere", heartbeat_at=datetime(2020, 1, 1))
+        finished = _run(store)
+        store.update_run(finished, status="finished", pid=dead_proc.pid)
+        assert sorted(store.mark_stale_runs()) == sorted([dead, remote_stale])
+        status = {r["id"]: r["status"] for r in store.runs()}
+        assert status == {
+            live: "running",
+            dead: "aborted",
+            remote_fresh: "running",
+            remote_stale: "aborted",
+            finished: "finished",
+        }
+
+    def test_heartbeat_thread_touches_the_run(self, store):
+        import time
+
+        from polywheel.fleet.batch import _Heartbeat
+
+        run = _run(store)
+        store.update_run(run, heartbeat_at=datetime(2020, 1, 1))
+        beat = _Heartbeat(store, run, interval_s=0.02)
+        try:
+            for _ in range(500):
+                (row,) = store.runs()
+                if row["heartbeat_at"].year > 2020:
+                    break
+                time.sleep(0.01)
+        finally:
+            beat.stop()
+        assert row["heartbeat_at"].year > 2020
