@@ -114,28 +114,72 @@ class TestStore:
             store.write_result(_record("sha256:cc", status="maybe"), run_id=run)
 
 
+def _write_v1_rows(engine) -> None:
+    """One run, one recording, one round channel and one polygonised channel, as version 1 wrote them."""
+    from polywheel.fleet.store import _V1_TABLES
+
+    _, runs, recordings, channels, findings = _V1_TABLES
+    now = datetime(2026, 1, 2, 8)
+    with engine.begin() as conn:
+        conn.execute(
+            runs.insert().values(
+                id=1, started_at=now, status="finished", settings_json="{}", settings_hash="s" * 64,
+                polywheel_version="0.0.1", engine="local", n_total=1, n_done=1, n_skipped=0,
+                n_failed=0,
+            )
+        )
+        conn.execute(
+            recordings.insert().values(
+                id=1, content_hash="sha256:dd", settings_hash="s" * 64, source="/d.h5",
+                status="ok", retryable=False, run_id=1, analysed_at=now, n_channels=2,
+            )
+        )
+        conn.execute(
+            channels.insert(),
+            [
+                {"id": 1, "recording_id": 1, "channel": "a", "polygon_detected": True},
+                {"id": 2, "recording_id": 1, "channel": "b", "polygon_detected": False},
+            ],
+        )
+        conn.execute(
+            findings.insert().values(
+                recording_id=1, channel_result_id=1, harmonic_order=20, frequency_hz=700.0,
+                amplitude_mm=0.01, roughness_db=17.0, acceleration_ms2=3.0, severity="low",
+            )
+        )
+
+
 @pytest.mark.parametrize("kind", STORE_KINDS)
 def test_migration_from_version_1(kind, tmp_path, store_factory):
-    """A store at schema version 1 is migrated on open and keeps its rows."""
+    """A store at schema version 1 is migrated on open and keeps its rows (and their links)."""
     url = store_url(tmp_path / "old.db") if kind == "sqlite" else POSTGRES_URL
     if kind == "postgres":
         store_factory("postgres").drop_all()
     engine = sa.create_engine(url)
     try:
         assert migrate(engine, target=1) == 1
-        from polywheel.fleet.store import Store
-
-        old = Store(engine)
-        assert old.schema_version() == 1
         assert not sa.inspect(engine).get_indexes("findings")
-        old.write_result(_record("sha256:dd"), run_id=_run(old))
+        _write_v1_rows(engine)
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 2
-        assert st.counts()["findings"] == 2
+        assert st.schema_version() == SCHEMA_VERSION == 3
+        assert st.counts() == {"runs": 1, "recordings": 1, "channel_results": 2, "findings": 1}
         names = {ix["name"] for ix in sa.inspect(st.engine).get_indexes("findings")}
         assert "ix_findings_channel_result" in names
+        names = {ix["name"] for ix in sa.inspect(st.engine).get_indexes("channel_results")}
+        assert "ix_channel_results_recording" in names
+        obs = {o["channel"]: o for o in st.observations()}
+        assert {k: (o["status"], len(o["orders"])) for k, o in obs.items()} == {
+            "a": ("judged", 1),
+            "b": ("judged", 0),
+        }
+        columns = {c["name"]: c for c in sa.inspect(st.engine).get_columns("channel_results")}
+        assert columns["polygon_detected"]["nullable"] is True
+        # Deleting a recording still cascades through the rebuilt table's foreign keys.
+        with st.engine.begin() as conn:
+            conn.execute(sa.text("DELETE FROM recordings"))
+        assert st.counts()["findings"] == 0 and st.counts()["channel_results"] == 0
         if kind == "postgres":
             st.drop_all()
 
@@ -144,7 +188,7 @@ def test_newer_schema_is_refused(tmp_path):
     path = tmp_path / "new.db"
     with open_store(path) as st, st.engine.begin() as conn:
         conn.execute(sa.text("UPDATE schema_version SET version = 99"))
-    with pytest.raises(ValueError, match="schema version 99, newer than this polywheel's 2"):
+    with pytest.raises(ValueError, match="schema version 99, newer than this polywheel's 3"):
         open_store(path)
 
 
@@ -159,8 +203,58 @@ class TestStoreUrl:
         assert store_url("postgresql://u:p@h/db") == "postgresql+psycopg://u:p@h/db"
         assert store_url("sqlite:///:memory:") == "sqlite:///:memory:"
 
+    @pytest.mark.parametrize("url", ["sqlite://", "sqlite:///:memory:", "sqlite:///file::memory:?cache=shared"])
+    def test_in_memory_is_refused(self, url):
+        """An in-memory store would report results and throw them away."""
+        with pytest.raises(ValueError, match="in-memory database: its results would be lost"):
+            open_store(url)
+
     def test_raises(self):
         with pytest.raises(ValueError, match="store URL must be sqlite:/// or postgresql"):
             store_url("mysql://u@h/db")
         with pytest.raises(ValueError, match="store must be a database URL or a file path, was ''"):
             store_url("  ")
+
+
+class TestStaleRuns:
+    def test_dead_pid_and_stale_heartbeat_are_aborted(self, store):
+        import subprocess
+        import sys
+
+        live = _run(store)  # this process: alive
+        dead_proc = subprocess.Popen([sys.executable, "-c", "pass"])
+        dead_proc.wait()
+        dead = _run(store)
+        store.update_run(dead, pid=dead_proc.pid)
+        remote_fresh, remote_stale = _run(store), _run(store)
+        store.update_run(remote_fresh, host="elsewhere")
+        store.update_run(remote_stale, host="elsewhere", heartbeat_at=datetime(2020, 1, 1))
+        finished = _run(store)
+        store.update_run(finished, status="finished", pid=dead_proc.pid)
+        assert sorted(store.mark_stale_runs()) == sorted([dead, remote_stale])
+        status = {r["id"]: r["status"] for r in store.runs()}
+        assert status == {
+            live: "running",
+            dead: "aborted",
+            remote_fresh: "running",
+            remote_stale: "aborted",
+            finished: "finished",
+        }
+
+    def test_heartbeat_thread_touches_the_run(self, store):
+        import time
+
+        from polywheel.fleet.batch import _Heartbeat
+
+        run = _run(store)
+        store.update_run(run, heartbeat_at=datetime(2020, 1, 1))
+        beat = _Heartbeat(store, run, interval_s=0.02)
+        try:
+            for _ in range(500):
+                (row,) = store.runs()
+                if row["heartbeat_at"].year > 2020:
+                    break
+                time.sleep(0.01)
+        finally:
+            beat.stop()
+        assert row["heartbeat_at"].year > 2020
