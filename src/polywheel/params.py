@@ -18,11 +18,12 @@ the key (``"vehicle.car_body_mass must be > 0, was -1.0"``).
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
+
+from polywheel._checks import count, non_negative, number, positive
 
 __all__ = [
     "VehicleParams",
@@ -39,16 +40,6 @@ __all__ = [
     "parameters_to_dict",
     "to_toml",
 ]
-
-
-def _positive(section: str, name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{section}.{name} must be a finite number > 0, was {value!r}")
-
-
-def _non_negative(section: str, name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-        raise ValueError(f"{section}.{name} must be a finite number >= 0, was {value!r}")
 
 
 @dataclass(frozen=True)
@@ -82,7 +73,7 @@ class VehicleParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            _positive("vehicle", f.name, getattr(self, f.name))
+            positive(getattr(self, f.name), f"vehicle.{f.name}")
 
     @property
     def static_wheel_load(self) -> float:
@@ -131,10 +122,8 @@ class TrackParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "rail_loss_factor":
-                _non_negative("track", f.name, value)
-            else:
-                _positive("track", f.name, value)
+            check = non_negative if f.name == "rail_loss_factor" else positive
+            check(value, f"track.{f.name}")
 
 
 @dataclass(frozen=True)
@@ -154,7 +143,7 @@ class ContactParams:
 
     def hertz_constant(self, wheel_radius: float) -> float:
         """Contact constant ``G`` (m/N^(2/3)) for a wheel of radius ``wheel_radius`` (m)."""
-        _positive("contact", "wheel_radius", wheel_radius)
+        positive(wheel_radius, "contact.wheel_radius")
         if self.tread == "worn":
             return 3.86 * wheel_radius**-0.115 * 1e-8
         return 4.57 * wheel_radius**-0.149 * 1e-8
@@ -172,11 +161,9 @@ class Harmonic:
     phase: float = 0.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.order, int) or isinstance(self.order, bool) or self.order < 1:
-            raise ValueError(f"polygon.order must be an integer >= 1, was {self.order!r}")
-        _non_negative("polygon", "amplitude", self.amplitude)
-        if not math.isfinite(self.phase):
-            raise ValueError(f"polygon.phase must be finite, was {self.phase!r}")
+        object.__setattr__(self, "order", count(self.order, "polygon.order"))
+        non_negative(self.amplitude, "polygon.amplitude")
+        number(self.phase, "polygon.phase")
 
 
 @dataclass(frozen=True)
@@ -195,8 +182,7 @@ class PolygonParams:
         for h in self.harmonics:
             if not isinstance(h, Harmonic):
                 raise ValueError(f"polygon.harmonics must hold Harmonic entries, got {h!r}")
-        if not math.isfinite(self.axle_phase):
-            raise ValueError(f"polygon.axle_phase must be finite, was {self.axle_phase!r}")
+        number(self.axle_phase, "polygon.axle_phase")
 
 
 @dataclass(frozen=True)
@@ -209,10 +195,10 @@ class SensorParams:
     anti_alias_fraction: float = 0.4  # low-pass corner as a fraction of fs
 
     def __post_init__(self) -> None:
-        _positive("sensor", "fs", self.fs)
-        _non_negative("sensor", "noise_rms", self.noise_rms)
-        _positive("sensor", "full_scale", self.full_scale)
-        if not 0 < self.anti_alias_fraction < 0.5:
+        positive(self.fs, "sensor.fs")
+        non_negative(self.noise_rms, "sensor.noise_rms")
+        positive(self.full_scale, "sensor.full_scale")
+        if not 0 < number(self.anti_alias_fraction, "sensor.anti_alias_fraction") < 0.5:
             raise ValueError(
                 f"sensor.anti_alias_fraction must be in (0, 0.5), was {self.anti_alias_fraction!r}"
             )

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from polywheel.io import WheelPosition, read_recording, write_recording
-from polywheel.io.examples import EXAMPLE_SCENARIO, example_path, example_recording
+from polywheel.examples import EXAMPLE_SCENARIO, example_path, example_recording
 
 
 def test_example_is_small_and_reads_with_no_option():
@@ -32,7 +32,7 @@ def test_example_round_trips_through_hdf5(tmp_path):
 def test_make_example_puts_the_polygon_on_1L(tmp_path):
     """Regenerating the example (the simulator may have changed since it was shipped) still gives
     a recording of the same layout whose 20th-order line stands out on 1L and not on 1R."""
-    from polywheel.io.examples import make_example
+    from polywheel.examples import make_example
 
     fresh = read_recording(make_example(tmp_path / "ex.csv"))
     shipped = example_recording()

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from polywheel._checks import positive
 from polywheel.params import ParameterSet, default_parameters
 
 __all__ = ["LumpedModel", "routh_array", "routh_stable", "lumped_time_response", "lumped_analytic_response"]
@@ -54,9 +55,7 @@ class LumpedModel:
 
     def __post_init__(self) -> None:
         for name in ("m1", "k1", "m2", "k2", "c2"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ValueError(f"LumpedModel.{name} must be a finite number > 0, was {v!r}")
+            positive(getattr(self, name), f"LumpedModel.{name}")
 
     @classmethod
     def from_parameters(cls, params: ParameterSet | None = None) -> LumpedModel:

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from polywheel._checks import choice, count, number
 from polywheel.excitation.track import SPECTRA, Corrugation
 from polywheel.params import Harmonic, ParameterSet, default_parameters, parameters_to_dict
 
@@ -24,14 +25,7 @@ TRACK_BASES = ("rigid-foundation", "subgrade", "rigid-slab")
 
 
 def _finite(name: str, value: Any, *, low: float | None = None, strict: bool = True) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"Scenario.{name} must be a number, was {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"Scenario.{name} must be finite, was {value!r}")
-    if low is not None and (value <= low if strict else value < low):
-        raise ValueError(f"Scenario.{name} must be {'>' if strict else '>='} {low}, was {value!r}")
-    return value
+    return number(value, f"Scenario.{name}", low=low, low_open=strict)
 
 
 @dataclass(frozen=True)
@@ -160,12 +154,10 @@ class Scenario:
             raise ValueError(f"Scenario.corrugation must be a Corrugation, was {self.corrugation!r}")
         if self.noise_rms is not None:
             set_(self, "noise_rms", _finite("noise_rms", self.noise_rms, low=0.0, strict=False))
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"Scenario.seed must be an integer >= 0, was {self.seed!r}")
+        count(self.seed, "Scenario.seed", low=0)
         if not isinstance(self.params, ParameterSet):
             raise ValueError(f"Scenario.params must be a ParameterSet, was {type(self.params).__name__}")
-        if self.model not in MODELS:
-            raise ValueError(f"Scenario.model must be one of {', '.join(MODELS)}, was {self.model!r}")
+        choice(self.model, "Scenario.model", MODELS)
         if self.wheels is not None:
             wheels = tuple(self.wheels)
             for w in wheels:
@@ -174,8 +166,7 @@ class Scenario:
             if not wheels or len(set(wheels)) != len(wheels):
                 raise ValueError(f"Scenario.wheels must be distinct wheel labels, was {self.wheels!r}")
             set_(self, "wheels", wheels)
-        if self.track_base not in TRACK_BASES:
-            raise ValueError(f"Scenario.track_base must be one of {', '.join(TRACK_BASES)}, was {self.track_base!r}")
+        choice(self.track_base, "Scenario.track_base", TRACK_BASES)
         if self.max_speed_kmh <= 0:
             raise ValueError("Scenario: the speed must be > 0 somewhere (speed_kmh or speed_profile_kmh)")
 

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from polywheel._checks import positive
+
 __all__ = ["AxleParams", "axle_modes", "beam_fe"]
 
 
@@ -34,9 +36,7 @@ class AxleParams:
 
     def __post_init__(self) -> None:
         for name in ("diameter", "length", "youngs_modulus", "density", "wheel_mass", "wheel_rotary_inertia"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"AxleParams.{name} must be a finite number > 0, was {v!r}")
+            positive(getattr(self, name), f"AxleParams.{name}")
         if not (0 <= self.damping_ratio < 1):
             raise ValueError(f"AxleParams.damping_ratio must be in [0, 1), was {self.damping_ratio!r}")
         if not isinstance(self.n_modes, int) or not 1 <= self.n_modes <= 6:

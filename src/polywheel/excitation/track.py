@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from polywheel._checks import non_negative, number, positive
+
 __all__ = [
     "SPECTRA",
     "ISO3095_LEVELS_DB",
@@ -76,13 +78,9 @@ class Corrugation:
 
     def __post_init__(self) -> None:
         for name in ("wavelength", "length"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ValueError(f"corrugation.{name} must be a finite number > 0, was {v!r}")
-        if not (math.isfinite(self.amplitude) and self.amplitude >= 0):
-            raise ValueError(f"corrugation.amplitude must be finite and >= 0, was {self.amplitude!r}")
-        if not math.isfinite(self.start):
-            raise ValueError(f"corrugation.start must be finite, was {self.start!r}")
+            positive(getattr(self, name), f"corrugation.{name}")
+        non_negative(self.amplitude, "corrugation.amplitude")
+        number(self.start, "corrugation.start")
 
 
 def _f_array(f: np.ndarray | float) -> np.ndarray:

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from polywheel._checks import count, number, positive
+from polywheel._kinematics import characteristic_frequency
 from polywheel.params import Harmonic
 
 __all__ = [
@@ -27,56 +29,6 @@ __all__ = [
     "order_levels_db",
     "harmonics_from_levels",
 ]
-
-
-def _positive(name: str, value: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"`{name}` must be a number, was {value!r}") from exc
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"`{name}` must be a finite number > 0, was {value!r}")
-    return value
-
-
-def characteristic_frequency(order: float | np.ndarray, speed_ms: float, radius_m: float = 0.46):
-    """Frequency (Hz) at which the ``order``-th wheel harmonic excites the track.
-
-    ``f = n v / (2 π R)``.
-
-    Parameters
-    ----------
-    order : float or array
-        Harmonic order(s) n (waves around the circumference), >= 0.
-    speed_ms : float
-        Train speed in m/s, >= 0.
-    radius_m : float
-        Rolling radius in m, > 0.
-
-    Returns
-    -------
-    float or ndarray
-        Frequency in Hz (same shape as ``order``).
-
-    Raises
-    ------
-    ValueError
-        On a negative order or speed, or a non-positive radius.
-
-    Examples
-    --------
-    >>> round(characteristic_frequency(24, 300 / 3.6, 0.46), 1)
-    691.9
-    """
-    radius_m = _positive("radius_m", radius_m)
-    speed = float(speed_ms)
-    if not math.isfinite(speed) or speed < 0:
-        raise ValueError(f"`speed_ms` must be finite and >= 0, was {speed_ms!r}")
-    n = np.asarray(order, dtype=np.float64)
-    if (n < 0).any() or not np.isfinite(n).all():
-        raise ValueError(f"`order` must be finite and >= 0, was {order!r}")
-    f = n * speed / (2.0 * math.pi * radius_m)
-    return float(f) if np.ndim(f) == 0 else f
 
 
 def radius_deviation(harmonics: Iterable[Harmonic], theta: np.ndarray | float) -> np.ndarray:
@@ -116,8 +68,7 @@ def axle_polygons(
     """
     if axle not in (1, 2, 3, 4):
         raise ValueError(f"`axle` must be 1-4, was {axle!r}")
-    if not math.isfinite(axle_phase):
-        raise ValueError(f"`axle_phase` must be finite, was {axle_phase!r}")
+    number(axle_phase, "`axle_phase`")
     left = tuple(harmonics)
     right = tuple(Harmonic(h.order, h.amplitude, h.phase + axle_phase) for h in left)
     return {f"{axle}L": left, f"{axle}R": right}
@@ -178,7 +129,7 @@ def harmonics_from_profile(
     elif unit == "rad":
         theta = pos.copy()
     elif unit == "m":
-        theta = pos / _positive("radius_m", radius_m)
+        theta = pos / positive(radius_m, "`radius_m`")
     else:
         raise ValueError(f"`unit` must be 'rad', 'deg' or 'm', was {unit!r}")
     if np.any(np.diff(theta) <= 0):
@@ -188,8 +139,7 @@ def harmonics_from_profile(
     step = span / (theta.size - 1)
     if not (2 * math.pi - 3 * step <= span <= 2 * math.pi + 1e-9):
         raise ValueError(f"profile must cover one revolution (2π rad), covers {span:.4f} rad")
-    if not isinstance(max_order, int) or max_order < 1:
-        raise ValueError(f"`max_order` must be an integer >= 1, was {max_order!r}")
+    count(max_order, "`max_order`")
     # least-squares fit of orders 0..max_order (exact for a band-limited profile,
     # evenly sampled or not; no interpolation loss)
     if span >= 2 * math.pi - 1e-12:

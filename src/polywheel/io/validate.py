@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from polywheel.excitation.wheel import characteristic_frequency
+from polywheel._kinematics import characteristic_frequency
 from polywheel.io.errors import (
     AnalysisInputError,
     ChannelMapError,

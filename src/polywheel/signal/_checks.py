@@ -1,16 +1,19 @@
 """Private argument checkers shared by the public functions of :mod:`polywheel.signal`.
 
 Each checker converts its input to the form the kernels want and raises an error that names the
-parameter and the bad value.
+parameter (in backticks, as the signal API writes argument names) and the bad value. The scalar
+checks are :mod:`polywheel._checks` (one module for every package); this module adds what only
+``signal`` needs: signal arrays, thread counts and seed sequences.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from numbers import Integral, Real
+from numbers import Integral
 
 import numpy as np
+
+from polywheel import _checks as checks
 
 
 def as_signal(x, name: str = "x", *, min_size: int = 1, allow_complex: bool = False) -> np.ndarray:
@@ -36,15 +39,8 @@ def as_signal(x, name: str = "x", *, min_size: int = 1, allow_complex: bool = Fa
 
 
 def as_int(value, name: str, *, minimum: int | None = None, maximum: int | None = None) -> int:
-    """Return `value` as a Python int within [minimum, maximum]."""
-    if isinstance(value, bool) or not isinstance(value, Integral):
-        raise TypeError(f"`{name}` must be an integer, was {value!r}")
-    value = int(value)
-    if minimum is not None and value < minimum:
-        raise ValueError(f"`{name}` must be at least {minimum}, was {value}")
-    if maximum is not None and value > maximum:
-        raise ValueError(f"`{name}` must be at most {maximum}, was {value}")
-    return value
+    """Return `value` as a Python int within [minimum, maximum] (:func:`polywheel._checks.integer`)."""
+    return checks.integer(value, f"`{name}`", low=minimum, high=maximum)
 
 
 def as_float(
@@ -56,27 +52,20 @@ def as_float(
     min_inclusive: bool = True,
     max_inclusive: bool = True,
 ) -> float:
-    """Return `value` as a finite float within the given bounds."""
-    if isinstance(value, bool) or not isinstance(value, Real):
-        raise TypeError(f"`{name}` must be a real number, was {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"`{name}` must be finite, was {value}")
-    if minimum is not None and (value < minimum or (not min_inclusive and value == minimum)):
-        op = ">=" if min_inclusive else ">"
-        raise ValueError(f"`{name}` must be {op} {minimum}, was {value}")
-    if maximum is not None and (value > maximum or (not max_inclusive and value == maximum)):
-        op = "<=" if max_inclusive else "<"
-        raise ValueError(f"`{name}` must be {op} {maximum}, was {value}")
-    return value
+    """Return `value` as a finite float within the given bounds (:func:`polywheel._checks.number`)."""
+    return checks.number(
+        value,
+        f"`{name}`",
+        low=minimum,
+        high=maximum,
+        low_open=not min_inclusive,
+        high_open=not max_inclusive,
+    )
 
 
 def as_choice(value, name: str, choices: Sequence[str]) -> str:
-    """Return `value` if it is one of `choices`."""
-    if not isinstance(value, str) or value not in choices:
-        allowed = ", ".join(repr(c) for c in choices)
-        raise ValueError(f"`{name}` must be one of {allowed}, was {value!r}")
-    return value
+    """Return `value` if it is one of `choices` (:func:`polywheel._checks.choice`)."""
+    return checks.choice(value, f"`{name}`", choices)
 
 
 def as_threads(n_threads) -> int:
@@ -102,7 +91,7 @@ def as_seed_sequence(rng) -> np.random.SeedSequence:
     if rng is None:
         return np.random.SeedSequence()
     if isinstance(rng, bool) or not isinstance(rng, Integral):
-        raise TypeError(
+        raise checks.ArgumentTypeError(
             f"`rng` must be a numpy Generator, a SeedSequence, an int seed or None, was {rng!r}"
         )
     if int(rng) < 0:

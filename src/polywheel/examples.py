@@ -6,7 +6,7 @@ on a wheel with a 20th-order polygon of 0.03 mm (plus a 0.01 mm 7th order),
 1R on a round wheel. Accelerations are rounded to 1e-4 m/s² (a 16-bit-ish
 sensor), which keeps the file small.
 
->>> from polywheel.io.examples import example_recording
+>>> from polywheel.examples import example_recording
 >>> rec = example_recording()                     # doctest: +SKIP
 >>> rec.fs, rec.channel_names                     # doctest: +SKIP
 (5120.0, ['axlebox_1L', 'axlebox_1R'])
@@ -96,7 +96,7 @@ def make_example(path: str | Path | None = None) -> Path:
         wheel_radius=rec.wheel_radius,
         positions={k: v for k, v in rec.positions.items() if v is not None},
         metadata=metadata,
-        provenance={"simulation": "polywheel.io.examples.make_example"},
+        provenance={"simulation": "polywheel.examples.make_example"},
         start_time=rec.start_time,
     )
     return write_recording(out, path if path is not None else example_path())
