@@ -255,3 +255,19 @@ def test_no_module_imports_a_private_name_of_another_package():
                     and not (node.module == "polywheel" and (folder / f"{a.name}.py").is_file())
                 )
     assert offenders == [], "private names imported across packages:\n  " + "\n  ".join(offenders)
+
+
+def test_no_cycle_between_modules():
+    """Inside a package too: two modules that import each other have one job split in two."""
+    modules = {_module_name(p): p for p in SRC.rglob("*.py")}
+    edges: dict[tuple[str, str], list[str]] = {}
+    for name, path in sorted(modules.items()):
+        for target, line in imports_of(path):
+            while target not in modules and "." in target:
+                target = target.rsplit(".", 1)[0]  # ``from polywheel.x.y import name``: module x.y
+            if target != name:
+                edges.setdefault((name, target), []).append(f"{path.relative_to(SRC.parent)}:{line}")
+    cycle = _find_cycle(set(edges))
+    if cycle is not None:
+        detail = [f"{a} -> {b}: {', '.join(edges[(a, b)])}" for a, b in zip(cycle, cycle[1:], strict=False)]
+        pytest.fail("module import cycle:\n  " + "\n  ".join(detail))

@@ -16,6 +16,7 @@ from scipy.stats import rankdata
 
 __all__ = [
     "LinearFit",
+    "kinematic_slope",
     "linear_fit",
     "ratio_table",
     "increasing_fraction",
@@ -282,3 +283,16 @@ def interpolate_amplitudes(
     w = (tgt - a0) / (a1 - a0)
     shape = (-1,) + (1,) * (vals.ndim - 1)
     return vals[idx] * (1 - w).reshape(shape) + vals[idx + 1] * w.reshape(shape)
+
+
+def kinematic_slope(order: int | np.ndarray, speed_kmh: float | np.ndarray, radius_m: float = 0.46):
+    """``(2 pi f_n)^2 × 1 mm`` in m·s⁻²·mm⁻¹: the acceleration per mm of a wheel that follows its polygon.
+
+    An analytic reference beside both tables: at low orders (below the P2
+    resonance) the unsprung mass rides the profile, so a slope much above
+    this bound means the "maximum" holds more than the polygon's own line.
+    """
+    f = np.asarray(order, dtype=np.float64) * (np.asarray(speed_kmh, dtype=np.float64) / 3.6) / (
+        2 * np.pi * radius_m
+    )
+    return (2 * np.pi * f) ** 2 * 1e-3

@@ -31,8 +31,8 @@ def _band(ratio: np.ndarray, orders: list[int], lo: int, hi: int) -> float:
 
 def explanations(summary: dict[str, Any]) -> str:
     """Markdown paragraphs, one per systematic difference, with this run's numbers."""
-    from polywheel.paper.compare import linear_fit
-    from polywheel.paper.report import _fmt, kinematic_slope
+    from polywheel.paper.compare import kinematic_slope, linear_fit
+    from polywheel.paper.formatting import format_number as _fmt
 
     plan, tables, comp = summary["plan"], summary["tables"], summary["comparison"]
     orders, speeds = list(plan.orders), list(plan.speeds_kmh)

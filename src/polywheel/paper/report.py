@@ -23,44 +23,11 @@ from typing import Any
 import numpy as np
 
 from polywheel.paper import published
+from polywheel.paper.compare import kinematic_slope
+from polywheel.paper.formatting import format_number as _fmt
+from polywheel.paper.formatting import markdown_table
 
 __all__ = ["write_report", "write_table_csv", "markdown_table", "kinematic_slope"]
-
-
-def kinematic_slope(order: int | np.ndarray, speed_kmh: float | np.ndarray, radius_m: float = 0.46):
-    """``(2 pi f_n)^2 × 1 mm`` in m·s⁻²·mm⁻¹: the acceleration per mm of a wheel that follows its polygon.
-
-    An analytic reference beside both tables: at low orders (below the P2
-    resonance) the unsprung mass rides the profile, so a slope much above
-    this bound means the "maximum" holds more than the polygon's own line.
-    """
-    f = np.asarray(order, dtype=np.float64) * (np.asarray(speed_kmh, dtype=np.float64) / 3.6) / (
-        2 * np.pi * radius_m
-    )
-    return (2 * np.pi * f) ** 2 * 1e-3
-
-
-def _fmt(v: Any, digits: int = 3) -> str:
-    if v is None:
-        return "–"
-    if isinstance(v, bool | np.bool_):
-        return "yes" if v else "no"
-    if isinstance(v, int | np.integer):
-        return str(int(v))
-    v = float(v)
-    if not math.isfinite(v):
-        return "–"
-    if abs(v) >= 100:
-        return f"{v:.0f}"
-    return f"{v:.{digits}g}"
-
-
-def markdown_table(header: list[str], rows: list[list[Any]]) -> str:
-    """A GitHub-flavoured Markdown table (values formatted with 3 significant digits)."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    for row in rows:
-        lines.append("| " + " | ".join(v if isinstance(v, str) else _fmt(v) for v in row) + " |")
-    return "\n".join(lines)
 
 
 def write_table_csv(path: Path, row_label: str, row_values: list[Any], cols: list[Any], table: np.ndarray) -> Path:
