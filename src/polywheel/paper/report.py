@@ -15,13 +15,12 @@
 from __future__ import annotations
 
 import csv
-import json
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from polywheel._json import dumps
 from polywheel.paper import published
 from polywheel.paper.compare import kinematic_slope
 from polywheel.paper.formatting import format_number as _fmt
@@ -47,20 +46,6 @@ def write_table_csv(path: Path, row_label: str, row_values: list[Any], cols: lis
         for label, row in zip(row_values, table, strict=True):
             w.writerow([label, *("" if not np.isfinite(v) else repr(float(v)) for v in row.astype(float))])
     return path
-
-
-def _json_ready(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _json_ready(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _json_ready(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def write_report(out_dir: str | Path, summary: dict[str, Any], *, figures: bool = True) -> dict[str, str]:
@@ -101,7 +86,7 @@ def write_report(out_dir: str | Path, summary: dict[str, Any], *, figures: bool 
     (out / "paper.md").write_text(md, encoding="utf-8")
     paths["markdown"] = str(out / "paper.md")
     headline = headline_numbers(summary)
-    (out / "summary.json").write_text(json.dumps(_json_ready(headline), indent=2), encoding="utf-8")
+    (out / "summary.json").write_text(dumps(headline, indent=2), encoding="utf-8")
     paths["summary"] = str(out / "summary.json")
     return paths
 
