@@ -1,8 +1,31 @@
 """Settings from defaults, a TOML file, the environment and command-line flags.
 
-Precedence, lowest first: **defaults < file < environment < flags**. The
-result, :class:`EffectiveConfig`, knows where every value came from and is
-written into every result (``to_dict()``), with the package version.
+One loading path for every command: :func:`load_config`. Precedence, lowest
+first: **defaults < file < environment < flags**. The result,
+:class:`EffectiveConfig`, holds the values and, for each one, its source::
+
+    "default"                      the section's default
+    "file:PATH"                    the config file
+    "env:POLYWHEEL_IO__UNITS"      an environment variable
+    "flag"                         a command-line option
+
+and is written into every result (``to_dict()``), with the package version.
+
+Sections. ``[io]`` and ``[report]`` are built in (:func:`default_settings`).
+A command adds the sections it reads with their defaults, e.g. the
+detector's::
+
+    from polywheel.config import load_config
+    from polywheel.detect import AnalysisConfig
+
+    cfg = load_config(path, sections={"analysis": AnalysisConfig()}, flags=flags)
+    analysis = AnalysisConfig.from_dict(cfg.section("analysis"))
+
+(``config`` sits just above ``params`` and imports nothing of the packages
+above it, so the caller hands in the defaults: a mapping, or an object with a
+``to_dict()``.) A section named in :data:`SECTION_NAMES` that a command does not
+load is skipped, so one file (or environment) serves every command; any other
+section, and any unknown key, is an error.
 
 File (``--config run.toml``, or the path in ``POLYWHEEL_CONFIG``)::
 
@@ -15,10 +38,20 @@ File (``--config run.toml``, or the path in ``POLYWHEEL_CONFIG``)::
     [report]
     dpi = 120
 
-Environment: ``POLYWHEEL_<SECTION>__<KEY>``, value in TOML syntax (a bare
-word is a string): ``POLYWHEEL_ANALYSIS__MAX_ORDER=30``,
-``POLYWHEEL_IO__UNITS=g``. Flags: ``{"analysis.max_order": 30}`` or nested
-dicts; ``None`` values (options not given) are ignored.
+A default that is itself a mapping is a sub-table (``[analysis.speed]``); its
+keys are dotted in sources and flags (``analysis.speed.min_kmh``).
+
+Environment: ``POLYWHEEL_<SECTION>__<KEY>`` (``__`` between the levels of a
+sub-table), value in TOML syntax (a bare word is a string):
+``POLYWHEEL_ANALYSIS__MAX_ORDER=30``, ``POLYWHEEL_IO__UNITS=g``. Variables
+without ``__`` (``POLYWHEEL_STORE``) are not settings and are left alone.
+
+Flags: ``{"analysis.max_order": 30}`` or nested dicts; ``None`` values
+(options not given) are ignored.
+
+Values are checked against the default's type (an integer default takes
+integers, a float default numbers, a list default lists); a ``None`` default
+takes anything.
 """
 
 from __future__ import annotations
@@ -31,12 +64,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import tomli_w
+
 __all__ = [
     "ConfigError",
     "EffectiveConfig",
     "load_config",
     "default_settings",
     "register_section",
+    "SECTION_NAMES",
     "ENV_PREFIX",
     "CONFIG_ENV",
 ]
@@ -44,6 +80,9 @@ __all__ = [
 ENV_PREFIX = "POLYWHEEL_"
 #: Environment variable naming a config file when no path is given.
 CONFIG_ENV = "POLYWHEEL_CONFIG"
+
+#: Every section some command reads; a file may hold any of them.
+SECTION_NAMES: tuple[str, ...] = ("analysis", "io", "report")
 
 _EXTRA_SECTIONS: dict[str, dict[str, Any]] = {}
 
@@ -58,26 +97,37 @@ class ConfigError(ValueError):
 
 
 def register_section(name: str, defaults: Mapping[str, Any]) -> None:
-    """Add (or replace) a section with its defaults, e.g. for a new command."""
+    """Add (or replace) a built-in section with its defaults, e.g. for a new command.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not an identifier.
+    """
     if not name or not name.isidentifier():
         raise ValueError(f"section name must be an identifier, was {name!r}")
     _EXTRA_SECTIONS[name] = dict(defaults)
 
 
 def default_settings() -> dict[str, dict[str, Any]]:
-    """The defaults of every known section (``analysis`` from the detector's AnalysisConfig)."""
-    out: dict[str, dict[str, Any]] = {}
-    try:
-        from polywheel.detect.config import AnalysisConfig
-
-        out["analysis"] = AnalysisConfig().to_dict()
-    except ImportError:  # detector not installed in this build
-        out["analysis"] = {"max_order": 25}
-    for name, values in _BUILTIN.items():
-        out[name] = dict(values)
+    """The defaults of the built-in sections (``io``, ``report``, and any registered)."""
+    out: dict[str, dict[str, Any]] = {name: dict(values) for name, values in _BUILTIN.items()}
     for name, values in _EXTRA_SECTIONS.items():
         out[name] = dict(values)
     return out
+
+
+def _section_defaults(name: str, spec: Any) -> dict[str, Any]:
+    if isinstance(spec, Mapping):
+        return dict(spec)
+    to_dict = getattr(spec, "to_dict", None)
+    if callable(to_dict):
+        values = to_dict()
+        if isinstance(values, Mapping):
+            return dict(values)
+    raise TypeError(
+        f"section {name!r}: defaults must be a mapping or have to_dict(), was {type(spec).__name__}"
+    )
 
 
 def _coerce(value: Any, default: Any, where: str, key: str) -> Any:
@@ -147,53 +197,79 @@ class EffectiveConfig:
         }
 
     def to_toml(self) -> str:
-        """The effective values as a TOML file (unset ``None`` values left out); reads back equal."""
-        lines: list[str] = []
-        for section, vals in self.values.items():
-            lines.append(f"[{section}]")
-            lines.extend(f"{key} = {_toml_value(v)}" for key, v in vals.items() if v is not None)
-            lines.append("")
-        return "\n".join(lines)
+        """The effective values as a TOML file (``None`` values left out); reads back equal."""
+        return tomli_w.dumps(_without_none(self.values))
 
 
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int | float):
-        if isinstance(value, float) and not math.isfinite(value):
-            return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {type(value).__name__} to TOML")
+def _without_none(table: Mapping[str, Any]) -> dict[str, Any]:
+    return {
+        k: _without_none(v) if isinstance(v, Mapping) else v
+        for k, v in table.items()
+        if v is not None
+    }
 
 
 def _apply(
-    values: dict[str, dict[str, Any]],
+    values: dict[str, Any],
     sources: dict[str, str],
-    defaults: dict[str, dict[str, Any]],
+    defaults: Mapping[str, Any],
     data: Mapping[str, Any],
     where: str,
     label: str,
+    prefix: str = "",
 ) -> None:
-    for section, table in data.items():
-        if section not in defaults:
-            raise ConfigError(
-                f"{where}: unknown section [{section}] (known: {', '.join(sorted(defaults))})"
-            )
-        if not isinstance(table, Mapping):
-            raise ConfigError(f"{where}: [{section}] must be a table, was {table!r}")
-        for key, value in table.items():
-            if key not in defaults[section]:
+    """Set ``values`` from ``data`` (same shape as ``defaults``), recording ``label`` as the source."""
+    for key, value in data.items():
+        dotted = f"{prefix}{key}"
+        if key not in defaults:
+            if not prefix:
+                if key in SECTION_NAMES:
+                    continue  # a section another command reads
                 raise ConfigError(
-                    f"{where}: unknown setting {section}.{key} (known: {', '.join(sorted(defaults[section]))})"
+                    f"{where}: unknown section [{key}] (known: {', '.join(sorted(set(defaults) | set(SECTION_NAMES)))})"
                 )
-            if value is None:
-                continue
-            values[section][key] = _coerce(value, defaults[section][key], where, f"{section}.{key}")
-            sources[f"{section}.{key}"] = label
+            raise ConfigError(
+                f"{where}: unknown setting {dotted} (known: {', '.join(sorted(defaults))})"
+            )
+        default = defaults[key]
+        if isinstance(default, Mapping):
+            if not isinstance(value, Mapping):
+                raise ConfigError(f"{where}: [{dotted}] must be a table, was {value!r}")
+            _apply(values[key], sources, default, value, where, label, f"{dotted}.")
+            continue
+        if value is None:
+            continue
+        values[key] = _coerce(value, default, where, dotted)
+        sources[dotted] = label
+
+
+def _default_sources(defaults: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+    out: dict[str, str] = {}
+    for key, value in defaults.items():
+        if isinstance(value, Mapping):
+            out.update(_default_sources(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = "default"
+    return out
+
+
+def _copy_tree(table: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: _copy_tree(v) if isinstance(v, Mapping) else v for k, v in table.items()}
+
+
+def _nest(path: list[str], value: Any) -> dict[str, Any]:
+    out: Any = value
+    for part in reversed(path):
+        out = {part: out}
+    return out
+
+
+def _merge(into: dict[str, Any], other: Mapping[str, Any]) -> None:
+    for k, v in other.items():
+        if isinstance(v, Mapping) and isinstance(into.get(k), dict):
+            _merge(into[k], v)
+        else:
+            into[k] = v
 
 
 def _parse_env_value(text: str) -> Any:
@@ -206,39 +282,48 @@ def _parse_env_value(text: str) -> Any:
 def load_config(
     path: str | os.PathLike[str] | None = None,
     *,
+    sections: Mapping[str, Any] | None = None,
     flags: Mapping[str, Any] | None = None,
     env: Mapping[str, str] | None = None,
     defaults: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> EffectiveConfig:
-    """Resolve the settings: defaults < file < environment < flags.
+    """Resolve the settings: defaults < file < environment < flags, with each value's source.
 
     Parameters
     ----------
     path : path, optional
         TOML file; default the path in ``POLYWHEEL_CONFIG`` if set, else none.
+    sections : mapping, optional
+        Sections this command reads besides the built-in ones, name -> defaults
+        (a mapping, or an object with ``to_dict()`` such as ``AnalysisConfig()``).
     flags : mapping, optional
         ``{"section.key": value}`` or ``{"section": {"key": value}}``; ``None`` values ignored.
     env : mapping, optional
         Environment (default ``os.environ``); ``POLYWHEEL_<SECTION>__<KEY>`` variables are used.
     defaults : mapping, optional
-        Sections and defaults (default :func:`default_settings`).
+        All sections and their defaults, replacing :func:`default_settings`
+        (``sections`` are still added).
 
     Returns
     -------
     EffectiveConfig
+        ``values[section][key]``, ``sources["section.key"]`` (``"default"``,
+        ``"file:PATH"``, ``"env:NAME"`` or ``"flag"``) and the file read.
 
     Raises
     ------
     ConfigError
         On a missing or invalid file, an unknown section or key, or a value of the
         wrong type; the message names the file / variable / flag and the key.
+    TypeError
+        If a ``sections`` entry is neither a mapping nor has ``to_dict()``.
     """
     env = os.environ if env is None else env
-    base = {
-        s: dict(v) for s, v in (defaults if defaults is not None else default_settings()).items()
-    }
-    values = {s: dict(v) for s, v in base.items()}
-    sources = {f"{s}.{k}": "default" for s, vals in base.items() for k in vals}
+    base = _copy_tree(defaults if defaults is not None else default_settings())
+    for name, spec in (sections or {}).items():
+        base[name] = _section_defaults(name, spec)
+    values = _copy_tree(base)
+    sources = _default_sources(base)
     config_file = None
     if path is None and env.get(CONFIG_ENV):
         path = env[CONFIG_ENV]
@@ -255,32 +340,36 @@ def load_config(
         _apply(values, sources, base, data, f"config file {p}", f"file:{p}")
         config_file = str(p)
     for name in sorted(env):
-        if (
-            not name.startswith(ENV_PREFIX)
-            or "__" not in name[len(ENV_PREFIX) :]
-            or name == CONFIG_ENV
-        ):
+        rest = name[len(ENV_PREFIX) :]
+        if not name.startswith(ENV_PREFIX) or "__" not in rest or name == CONFIG_ENV:
             continue
-        section, _, key = name[len(ENV_PREFIX) :].partition("__")
-        section, key = section.lower(), key.lower()
+        path_parts = [part.lower() for part in rest.split("__")]
+        if not all(path_parts):
+            raise ConfigError(f"environment variable {name}: expected POLYWHEEL_<SECTION>__<KEY>")
         value = _parse_env_value(env[name])
         _apply(
             values,
             sources,
             base,
-            {section: {key: value}},
+            _nest(path_parts, value),
             f"environment variable {name}",
             f"env:{name}",
         )
     if flags:
-        nested: dict[str, dict[str, Any]] = {}
+        nested: dict[str, Any] = {}
         for key, value in flags.items():
             if isinstance(value, Mapping):
-                nested.setdefault(key, {}).update(value)
+                _merge(nested, {key: value})
             else:
-                section, dot, name = key.partition(".")
-                if not dot:
+                parts = key.split(".")
+                if len(parts) < 2 or not all(parts):
                     raise ConfigError(f"flag {key!r}: expected 'section.key'")
-                nested.setdefault(section, {})[name] = value
+                _merge(nested, _nest(parts, value))
+        unread = sorted(set(nested) - set(base))
+        if unread:
+            # A command passes flags only for sections it reads: anything else is a mistake.
+            raise ConfigError(
+                f"command-line flag: unknown section [{unread[0]}] (known: {', '.join(sorted(base))})"
+            )
         _apply(values, sources, base, nested, "command-line flag", "flag")
     return EffectiveConfig(values=values, sources=sources, config_file=config_file)

@@ -12,7 +12,7 @@ The whole set is a :class:`ParameterSet`, which loads from and saves to TOML::
     ...
 
 Unknown keys and impossible values are rejected with a ``ValueError`` naming
-the key (``"vehicle.car_body_mass must be > 0, was -1.0"``).
+the key (``"vehicle.car_body_mass must be a finite number > 0, was -1.0"``).
 """
 
 from __future__ import annotations
@@ -23,7 +23,10 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import tomli_w
+
 from polywheel._checks import count, non_negative, number, positive
+from polywheel._files import atomic_output
 
 __all__ = [
     "VehicleParams",
@@ -269,35 +272,21 @@ def parameters_to_dict(params: ParameterSet) -> dict[str, dict[str, Any]]:
     return {name: dataclasses.asdict(getattr(params, name)) for name in _SECTIONS}
 
 
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)  # shortest repr round-trips exactly
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, str):
-        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
-        return f'"{escaped}"'
-    raise TypeError(f"cannot write {type(value).__name__} to TOML")
-
-
 def to_toml(data: dict[str, dict[str, Any]]) -> str:
-    """Write a two-level dict of scalars as TOML text."""
-    lines: list[str] = []
-    for section, values in data.items():
-        lines.append(f"[{section}]")
-        lines.extend(f"{key} = {_toml_value(value)}" for key, value in values.items())
-        lines.append("")
-    return "\n".join(lines)
+    """Write a two-level dict of scalars as TOML text (with :mod:`tomli_w`).
+
+    Raises
+    ------
+    TypeError
+        For a value TOML cannot hold (``None``, an object).
+    """
+    return tomli_w.dumps(data)
 
 
 def save_parameters(params: ParameterSet, path: str | Path) -> None:
-    """Save a parameter set as TOML (written to a temporary file, then renamed)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(to_toml(parameters_to_dict(params)), encoding="utf-8")
-    tmp.replace(path)
+    """Save a parameter set as TOML (written to a temporary file beside ``path``, then renamed)."""
+    text = to_toml(parameters_to_dict(params))
+    atomic_output(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 def load_parameters(path: str | Path) -> ParameterSet:

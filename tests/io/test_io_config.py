@@ -85,8 +85,11 @@ def test_bad_env_and_flags_and_missing_file(tmp_path):
 
 
 def test_toml_round_trip_with_real_defaults():
-    cfg = load_config(env={}, flags={"analysis.max_order": 30, "io.units": 'g "quoted"'})
+    from polywheel.detect import AnalysisConfig
+
+    sections = {"analysis": AnalysisConfig()}
+    cfg = load_config(env={}, sections=sections, flags={"analysis.max_order": 30, "io.units": 'g "quoted"'})
     data = tomllib.loads(cfg.to_toml())
     assert data["analysis"]["max_order"] == 30 and data["io"]["units"] == 'g "quoted"'
-    again = load_config(env={}, flags=data)
+    again = load_config(env={}, sections=sections, flags=data)
     assert again.values == cfg.values

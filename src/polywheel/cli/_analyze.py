@@ -32,7 +32,7 @@ def load_analysis_config(path: Path | None, overrides: dict[str, Any] | None = N
     from polywheel.detect.config import AnalysisConfig
 
     flags = {f"analysis.{k}": v for k, v in (overrides or {}).items()}
-    eff = load_config(path, flags=flags)
+    eff = load_config(path, sections={"analysis": AnalysisConfig()}, flags=flags)
     try:
         return AnalysisConfig.from_dict(eff.section("analysis")), eff
     except ValueError as exc:

@@ -1,0 +1,119 @@
+"""polywheel.config.load_config: one loading path, defaults < file < environment < flags, with sources."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+
+import pytest
+
+from polywheel.config import SECTION_NAMES, ConfigError, load_config
+
+
+@dataclass(frozen=True)
+class _Stage:
+    """Stands for a section's config dataclass (anything with to_dict())."""
+
+    max_order: int = 25
+    snr_db: float = 6.0
+
+    def to_dict(self) -> dict[str, object]:
+        return {"max_order": self.max_order, "snr_db": self.snr_db, "speed": {"min_kmh": 30.0}}
+
+
+def _file(tmp_path, text):
+    path = tmp_path / "run.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_each_layer_overrides_the_one_below_and_is_named(tmp_path):
+    path = _file(tmp_path, "[analysis]\nmax_order = 20\nsnr_db = 5\n[io]\nunits = 'g'\nmax_jitter = 0.2\n")
+    env = {"POLYWHEEL_ANALYSIS__MAX_ORDER": "22", "POLYWHEEL_IO__UNITS": "m/s^2"}
+    cfg = load_config(path, sections={"analysis": _Stage()}, env=env, flags={"io.units": "g", "io.speed_units": None})
+    assert cfg.section("analysis") == {"max_order": 22, "snr_db": 5.0, "speed": {"min_kmh": 30.0}}
+    assert cfg.get("io.units") == "g" and cfg.get("io.max_jitter") == 0.2
+    assert cfg.sources == {
+        "analysis.max_order": "env:POLYWHEEL_ANALYSIS__MAX_ORDER",  # env beats file
+        "analysis.snr_db": f"file:{path}",  # file beats default
+        "analysis.speed.min_kmh": "default",
+        "io.units": "flag",  # flag beats env and file
+        "io.speed_units": "default",  # a None flag is an option not given
+        "io.max_jitter": f"file:{path}",
+        "io.wheel_radius_m": "default",
+        "report.dpi": "default",
+    }
+    assert cfg.config_file == str(path) and cfg.to_dict()["sources"] == cfg.sources
+
+
+def test_environment_variables(tmp_path):
+    env = {
+        "POLYWHEEL_ANALYSIS__SPEED__MIN_KMH": "45",  # a sub-table: __ between levels
+        "POLYWHEEL_REPORT__DPI": "150",  # TOML syntax: an integer
+        "POLYWHEEL_IO__UNITS": "g",  # a bare word is a string
+        "POLYWHEEL_STORE": "sqlite:///x.db",  # no __: not a setting, left alone
+        "HOME": "/root",
+    }
+    cfg = load_config(sections={"analysis": _Stage()}, env=env)
+    assert cfg.get("analysis.speed")["min_kmh"] == 45.0 and cfg.get("report.dpi") == 150
+    assert cfg.get("io.units") == "g"
+    assert cfg.sources["analysis.speed.min_kmh"] == "env:POLYWHEEL_ANALYSIS__SPEED__MIN_KMH"
+    path = _file(tmp_path, "[report]\ndpi = 90\n")
+    assert load_config(env={"POLYWHEEL_CONFIG": str(path)}).get("report.dpi") == 90
+
+
+def test_os_environ_is_the_default_environment(monkeypatch):
+    monkeypatch.setenv("POLYWHEEL_REPORT__DPI", "77")
+    cfg = load_config()
+    assert cfg.get("report.dpi") == 77 and cfg.sources["report.dpi"] == "env:POLYWHEEL_REPORT__DPI"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"env": {"POLYWHEEL_ANALYSIS__MAX_ORDR": "3"}}, r"environment variable POLYWHEEL_ANALYSIS__MAX_ORDR: unknown setting analysis.max_ordr \(known: max_order, snr_db, speed\)"),
+        ({"env": {"POLYWHEEL_BOGUS__X": "3"}}, r"environment variable POLYWHEEL_BOGUS__X: unknown section \[bogus\]"),
+        ({"env": {"POLYWHEEL_ANALYSIS__SPEED__MAX": "3"}}, "unknown setting analysis.speed.max"),
+        ({"env": {"POLYWHEEL_ANALYSIS__SPEED": "3"}}, r"\[analysis.speed\] must be a table, was 3"),
+        ({"env": {"POLYWHEEL_ANALYSIS__MAX_ORDER": "2.5"}}, "analysis.max_order must be an integer, was 2.5"),
+        ({"env": {"POLYWHEEL_REPORT__DPI": "lots"}}, "report.dpi must be an integer, was 'lots'"),
+        ({"flags": {"analysis.max_ordr": 3}}, "command-line flag: unknown setting analysis.max_ordr"),
+        ({"flags": {"max_order": 3}}, "flag 'max_order': expected 'section.key'"),
+        ({"flags": {"report.dpi": 1.5}}, "command-line flag: report.dpi must be an integer, was 1.5"),
+    ],
+)
+def test_unknown_or_wrong_values_are_clear_errors(kwargs, message):
+    kwargs.setdefault("env", {})
+    with pytest.raises(ConfigError, match=message):
+        load_config(sections={"analysis": _Stage()}, **kwargs)
+
+
+def test_unknown_file_section_names_the_file(tmp_path):
+    path = _file(tmp_path, "[analysys]\nmax_order = 3\n")
+    with pytest.raises(ConfigError, match=rf"config file {tmp_path}.*run.toml: unknown section \[analysys\]"):
+        load_config(path, env={})
+
+
+def test_a_section_another_command_reads_is_skipped_not_refused(tmp_path):
+    """One file for every command: `simulate` (no [analysis]) still reads a file with [analysis]."""
+    assert "analysis" in SECTION_NAMES
+    path = _file(tmp_path, "[analysis]\nmax_order = 3\n[report]\ndpi = 80\n")
+    cfg = load_config(path, env={"POLYWHEEL_ANALYSIS__MAX_ORDER": "4"})
+    assert cfg.get("report.dpi") == 80 and "analysis" not in cfg.values
+    with pytest.raises(ConfigError, match=r"command-line flag: unknown section \[analysis\]"):
+        load_config(env={}, flags={"analysis.max_order": 3})  # flags come from the command itself
+
+
+def test_sections_must_be_defaults():
+    with pytest.raises(TypeError, match="section 'analysis': defaults must be a mapping or have to_dict"):
+        load_config(env={}, sections={"analysis": 25})
+
+
+def test_toml_written_by_tomli_w_reads_back_equal(tmp_path):
+    flags = {"io.units": 'g "quoted"\\ünits', "report.dpi": 300, "analysis.snr_db": 0.1 + 0.2}
+    cfg = load_config(sections={"analysis": _Stage()}, env={}, flags=flags)
+    text = cfg.to_toml()
+    data = tomllib.loads(text)
+    assert "speed_units" not in data["io"]  # None (unset) is left out: TOML has no null
+    again = load_config(_file(tmp_path, text), sections={"analysis": _Stage()}, env={})
+    assert again.values == cfg.values
