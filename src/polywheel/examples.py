@@ -16,7 +16,10 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from polywheel.io import Recording
 
 __all__ = ["EXAMPLE_NAME", "example_path", "example_recording", "make_example", "EXAMPLE_SCENARIO"]
 
@@ -41,7 +44,7 @@ def example_path() -> Path:
     return Path(str(resources.files("polywheel") / "data" / EXAMPLE_NAME))
 
 
-def example_recording() -> Any:
+def example_recording() -> Recording:
     """The shipped example as a :class:`~polywheel.io.Recording`."""
     from polywheel.io import read_recording
 

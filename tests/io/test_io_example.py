@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from polywheel.io import WheelPosition, read_recording, write_recording
 from polywheel.examples import EXAMPLE_SCENARIO, example_path, example_recording
+from polywheel.io import WheelPosition, read_recording, write_recording
 
 
 def test_example_is_small_and_reads_with_no_option():

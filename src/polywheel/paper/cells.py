@@ -22,12 +22,17 @@ from __future__ import annotations
 import inspect
 import math
 import time
-from typing import Any
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from polywheel.paper import metrics
 from polywheel.paper.sweep import Cell
+
+if TYPE_CHECKING:
+    from polywheel.io import Recording
 
 __all__ = ["evaluate", "version_of", "picture_measures", "characteristic_frequency_hz", "CHANNEL", "WHEEL_RADIUS_M"]
 
@@ -84,7 +89,7 @@ def _scenario_kwargs(cell: Cell) -> dict[str, Any]:
     }
 
 
-def _simulate(cell: Cell) -> Any:
+def _simulate(cell: Cell) -> Recording:
     """Run the simulator for ``cell``; returns the :class:`~polywheel.io.Recording`."""
     from polywheel.dynamics import Scenario, simulate
 
@@ -100,7 +105,7 @@ def _simulate(cell: Cell) -> Any:
     return simulate(Scenario(**kwargs), **options)
 
 
-def _contact_loss(recording: Any) -> dict[str, Any]:
+def _contact_loss(recording: Recording) -> dict[str, Any]:
     """Contact-loss facts of the measured wheel from the recording's solver statistics."""
     solver = dict(recording.provenance.get("solver", {}))
     steps = solver.get("contact_loss_steps")
@@ -202,9 +207,9 @@ def _evaluate_tf(cell: Cell) -> dict[str, Any]:
 
 
 def picture_measures(
-    t: Any,
-    f: Any,
-    W: Any,
+    t: ArrayLike,
+    f: ArrayLike,
+    W: ArrayLike,
     *,
     f0: float,
     lines_hz: list[float],
@@ -240,7 +245,9 @@ def picture_measures(
     }
 
 
-def _eemd_wvd(sig: Any, a: np.ndarray, fs: float, ensemble: int, seed: int) -> tuple[Any, Any, Any]:
+def _eemd_wvd(
+    sig: ModuleType, a: np.ndarray, fs: float, ensemble: int, seed: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The signal core's EEMD-WVD with the options it accepts."""
     func = sig.eemd_wvd
     params = inspect.signature(func).parameters

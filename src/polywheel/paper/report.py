@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,6 +25,9 @@ from polywheel.paper import published
 from polywheel.paper.compare import kinematic_slope
 from polywheel.paper.formatting import format_number as _fmt
 from polywheel.paper.formatting import markdown_table
+
+if TYPE_CHECKING:
+    from polywheel.paper.reproduce import Plan
 
 __all__ = ["write_report", "write_table_csv", "markdown_table", "kinematic_slope"]
 
@@ -387,7 +390,7 @@ def _variants_markdown(v: dict[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
-def _tf_markdown(plan: Any, tf: dict[str, Any]) -> str:
+def _tf_markdown(plan: Plan, tf: dict[str, Any]) -> str:
     cases = tf["cases"]
     out: list[str] = []
     if "fig8" in cases:
