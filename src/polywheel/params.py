@@ -12,17 +12,21 @@ The whole set is a :class:`ParameterSet`, which loads from and saves to TOML::
     ...
 
 Unknown keys and impossible values are rejected with a ``ValueError`` naming
-the key (``"vehicle.car_body_mass must be > 0, was -1.0"``).
+the key (``"vehicle.car_body_mass must be a finite number > 0, was -1.0"``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
+
+import tomli_w
+
+from polywheel._checks import count, non_negative, number, positive
+from polywheel._files import atomic_output
 
 __all__ = [
     "VehicleParams",
@@ -39,16 +43,6 @@ __all__ = [
     "parameters_to_dict",
     "to_toml",
 ]
-
-
-def _positive(section: str, name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{section}.{name} must be a finite number > 0, was {value!r}")
-
-
-def _non_negative(section: str, name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-        raise ValueError(f"{section}.{name} must be a finite number >= 0, was {value!r}")
 
 
 @dataclass(frozen=True)
@@ -82,7 +76,7 @@ class VehicleParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            _positive("vehicle", f.name, getattr(self, f.name))
+            positive(getattr(self, f.name), f"vehicle.{f.name}")
 
     @property
     def static_wheel_load(self) -> float:
@@ -131,10 +125,8 @@ class TrackParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "rail_loss_factor":
-                _non_negative("track", f.name, value)
-            else:
-                _positive("track", f.name, value)
+            check = non_negative if f.name == "rail_loss_factor" else positive
+            check(value, f"track.{f.name}")
 
 
 @dataclass(frozen=True)
@@ -154,7 +146,7 @@ class ContactParams:
 
     def hertz_constant(self, wheel_radius: float) -> float:
         """Contact constant ``G`` (m/N^(2/3)) for a wheel of radius ``wheel_radius`` (m)."""
-        _positive("contact", "wheel_radius", wheel_radius)
+        positive(wheel_radius, "contact.wheel_radius")
         if self.tread == "worn":
             return 3.86 * wheel_radius**-0.115 * 1e-8
         return 4.57 * wheel_radius**-0.149 * 1e-8
@@ -172,11 +164,9 @@ class Harmonic:
     phase: float = 0.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.order, int) or isinstance(self.order, bool) or self.order < 1:
-            raise ValueError(f"polygon.order must be an integer >= 1, was {self.order!r}")
-        _non_negative("polygon", "amplitude", self.amplitude)
-        if not math.isfinite(self.phase):
-            raise ValueError(f"polygon.phase must be finite, was {self.phase!r}")
+        object.__setattr__(self, "order", count(self.order, "polygon.order"))
+        non_negative(self.amplitude, "polygon.amplitude")
+        number(self.phase, "polygon.phase")
 
 
 @dataclass(frozen=True)
@@ -195,8 +185,7 @@ class PolygonParams:
         for h in self.harmonics:
             if not isinstance(h, Harmonic):
                 raise ValueError(f"polygon.harmonics must hold Harmonic entries, got {h!r}")
-        if not math.isfinite(self.axle_phase):
-            raise ValueError(f"polygon.axle_phase must be finite, was {self.axle_phase!r}")
+        number(self.axle_phase, "polygon.axle_phase")
 
 
 @dataclass(frozen=True)
@@ -209,10 +198,10 @@ class SensorParams:
     anti_alias_fraction: float = 0.4  # low-pass corner as a fraction of fs
 
     def __post_init__(self) -> None:
-        _positive("sensor", "fs", self.fs)
-        _non_negative("sensor", "noise_rms", self.noise_rms)
-        _positive("sensor", "full_scale", self.full_scale)
-        if not 0 < self.anti_alias_fraction < 0.5:
+        positive(self.fs, "sensor.fs")
+        non_negative(self.noise_rms, "sensor.noise_rms")
+        positive(self.full_scale, "sensor.full_scale")
+        if not 0 < number(self.anti_alias_fraction, "sensor.anti_alias_fraction") < 0.5:
             raise ValueError(
                 f"sensor.anti_alias_fraction must be in (0, 0.5), was {self.anti_alias_fraction!r}"
             )
@@ -283,35 +272,21 @@ def parameters_to_dict(params: ParameterSet) -> dict[str, dict[str, Any]]:
     return {name: dataclasses.asdict(getattr(params, name)) for name in _SECTIONS}
 
 
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)  # shortest repr round-trips exactly
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, str):
-        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
-        return f'"{escaped}"'
-    raise TypeError(f"cannot write {type(value).__name__} to TOML")
-
-
 def to_toml(data: dict[str, dict[str, Any]]) -> str:
-    """Write a two-level dict of scalars as TOML text."""
-    lines: list[str] = []
-    for section, values in data.items():
-        lines.append(f"[{section}]")
-        lines.extend(f"{key} = {_toml_value(value)}" for key, value in values.items())
-        lines.append("")
-    return "\n".join(lines)
+    """Write a two-level dict of scalars as TOML text (with :mod:`tomli_w`).
+
+    Raises
+    ------
+    TypeError
+        For a value TOML cannot hold (``None``, an object).
+    """
+    return tomli_w.dumps(data)
 
 
 def save_parameters(params: ParameterSet, path: str | Path) -> None:
-    """Save a parameter set as TOML (written to a temporary file, then renamed)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(to_toml(parameters_to_dict(params)), encoding="utf-8")
-    tmp.replace(path)
+    """Save a parameter set as TOML (written to a temporary file beside ``path``, then renamed)."""
+    text = to_toml(parameters_to_dict(params))
+    atomic_output(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 def load_parameters(path: str | Path) -> ParameterSet:

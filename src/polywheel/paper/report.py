@@ -15,52 +15,21 @@
 from __future__ import annotations
 
 import csv
-import json
-import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from polywheel._json import dumps
 from polywheel.paper import published
+from polywheel.paper.compare import kinematic_slope
+from polywheel.paper.formatting import format_number as _fmt
+from polywheel.paper.formatting import markdown_table
+
+if TYPE_CHECKING:
+    from polywheel.paper.reproduce import Plan
 
 __all__ = ["write_report", "write_table_csv", "markdown_table", "kinematic_slope"]
-
-
-def kinematic_slope(order: int | np.ndarray, speed_kmh: float | np.ndarray, radius_m: float = 0.46):
-    """``(2 pi f_n)^2 × 1 mm`` in m·s⁻²·mm⁻¹: the acceleration per mm of a wheel that follows its polygon.
-
-    An analytic reference beside both tables: at low orders (below the P2
-    resonance) the unsprung mass rides the profile, so a slope much above
-    this bound means the "maximum" holds more than the polygon's own line.
-    """
-    f = np.asarray(order, dtype=np.float64) * (np.asarray(speed_kmh, dtype=np.float64) / 3.6) / (
-        2 * np.pi * radius_m
-    )
-    return (2 * np.pi * f) ** 2 * 1e-3
-
-
-def _fmt(v: Any, digits: int = 3) -> str:
-    if v is None:
-        return "–"
-    if isinstance(v, bool | np.bool_):
-        return "yes" if v else "no"
-    if isinstance(v, int | np.integer):
-        return str(int(v))
-    v = float(v)
-    if not math.isfinite(v):
-        return "–"
-    if abs(v) >= 100:
-        return f"{v:.0f}"
-    return f"{v:.{digits}g}"
-
-
-def markdown_table(header: list[str], rows: list[list[Any]]) -> str:
-    """A GitHub-flavoured Markdown table (values formatted with 3 significant digits)."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    for row in rows:
-        lines.append("| " + " | ".join(v if isinstance(v, str) else _fmt(v) for v in row) + " |")
-    return "\n".join(lines)
 
 
 def write_table_csv(path: Path, row_label: str, row_values: list[Any], cols: list[Any], table: np.ndarray) -> Path:
@@ -80,20 +49,6 @@ def write_table_csv(path: Path, row_label: str, row_values: list[Any], cols: lis
         for label, row in zip(row_values, table, strict=True):
             w.writerow([label, *("" if not np.isfinite(v) else repr(float(v)) for v in row.astype(float))])
     return path
-
-
-def _json_ready(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _json_ready(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _json_ready(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def write_report(out_dir: str | Path, summary: dict[str, Any], *, figures: bool = True) -> dict[str, str]:
@@ -134,7 +89,7 @@ def write_report(out_dir: str | Path, summary: dict[str, Any], *, figures: bool 
     (out / "paper.md").write_text(md, encoding="utf-8")
     paths["markdown"] = str(out / "paper.md")
     headline = headline_numbers(summary)
-    (out / "summary.json").write_text(json.dumps(_json_ready(headline), indent=2), encoding="utf-8")
+    (out / "summary.json").write_text(dumps(headline, indent=2), encoding="utf-8")
     paths["summary"] = str(out / "summary.json")
     return paths
 
@@ -435,7 +390,7 @@ def _variants_markdown(v: dict[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
-def _tf_markdown(plan: Any, tf: dict[str, Any]) -> str:
+def _tf_markdown(plan: Plan, tf: dict[str, Any]) -> str:
     cases = tf["cases"]
     out: list[str] = []
     if "fig8" in cases:
