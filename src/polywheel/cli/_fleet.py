@@ -45,7 +45,7 @@ def _analysis_settings(path: Path | None) -> dict[str, Any]:
     from polywheel.config import load_config
     from polywheel.detect import AnalysisConfig
 
-    effective = load_config(path)
+    effective = load_config(path, sections={"analysis": AnalysisConfig()})
     try:
         return AnalysisConfig.from_dict(effective.section("analysis")).to_dict()
     except ValueError as exc:
