@@ -13,7 +13,7 @@ from __future__ import annotations
 import typer
 
 from polywheel import __version__
-from polywheel.cli import _analyze, _calibrate, _demo, _fleet, _paper, _simulate
+from polywheel.cli import _analyze, _calibrate, _demo, _fleet, _paper, _serve, _simulate
 from polywheel.cli._common import state
 
 app = typer.Typer(
@@ -49,6 +49,7 @@ _calibrate.register(app)
 _demo.register(app)
 _paper.register(app)
 _fleet.register(app)
+_serve.register(app)
 
 
 def main() -> None:

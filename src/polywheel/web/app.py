@@ -1,0 +1,358 @@
+"""The web application: fleet, wheel and runs pages over a read-only store, and their JSON API.
+
+Requests never name a file: wheels are addressed by train / car / position
+(looked up in memory), reports by the recording's integer id, static files
+by a fixed name. Unknown query parameters, over-long URLs and out-of-range
+values are refused with a 4xx; an unexpected error gives a plain 500 without
+its traceback (which goes to the server log).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Awaitable, Callable
+from functools import lru_cache
+from importlib import resources
+from typing import Any
+
+from fastapi import Depends, FastAPI, HTTPException, Path, Query, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import HTMLResponse, JSONResponse, Response
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from polywheel.fleet.history import wheel_id
+from polywheel.fleet.store import Store
+from polywheel.web.fleetview import (
+    SEVERITY_ORDER,
+    FleetView,
+    Snapshot,
+    class_thresholds_mm,
+    fit_line,
+)
+from polywheel.web.models import Fleet, Run, Wheel, WheelDetail
+from polywheel.web.reports import ReportMaker, ReportUnavailable
+
+__all__ = ["create_app", "MAX_URL_LENGTH"]
+
+log = logging.getLogger(__name__)
+
+#: Longest path + query string accepted (bytes); longer gets 414.
+MAX_URL_LENGTH = 2048
+_ID_PATTERN = r"^[^/\\\x00-\x1f\x7f]+$"  # one path segment, no control characters
+_POSITION_PATTERN = r"^[0-9]{1,2}[LRlr]$"
+_SEVERITIES = (*SEVERITY_ORDER, "not_judged")
+
+_SECURITY_HEADERS = {
+    "X-Content-Type-Options": "nosniff",
+    "X-Frame-Options": "DENY",
+    "Referrer-Policy": "no-referrer",
+    "Cache-Control": "no-store",
+}
+# Plotly sets inline styles; no script comes from anywhere but this server.
+_CSP = (
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data:; connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; "
+    "form-action 'self'"
+)
+# The recording report is a self-contained page with an inline stylesheet, no script.
+_REPORT_CSP = "default-src 'none'; style-src 'unsafe-inline'; img-src data:; frame-ancestors 'none'"
+
+_STATIC = {
+    "app.css": "text/css; charset=utf-8",
+    "fleet.js": "text/javascript; charset=utf-8",
+    "wheel.js": "text/javascript; charset=utf-8",
+}
+
+
+def _only(*allowed: str) -> Callable[[Request], None]:
+    """A dependency refusing query parameters other than ``allowed`` (400)."""
+
+    def check(request: Request) -> None:
+        unknown = sorted(set(request.query_params) - set(allowed))
+        if unknown:
+            raise HTTPException(400, f"unknown query parameter(s): {', '.join(unknown)}")
+        repeated = [k for k in allowed if len(request.query_params.getlist(k)) > 1]
+        if repeated:
+            raise HTTPException(400, f"query parameter given more than once: {repeated[0]}")
+
+    return check
+
+
+@lru_cache(maxsize=1)
+def _plotly_js() -> bytes:
+    from plotly.offline import get_plotlyjs
+
+    return get_plotlyjs().encode("utf-8")
+
+
+@lru_cache(maxsize=8)
+def _static(name: str) -> bytes:
+    return resources.files("polywheel.web").joinpath("static", name).read_bytes()
+
+
+def _templates() -> Any:
+    import jinja2
+
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("polywheel.web", "templates"),
+        autoescape=True,
+        undefined=jinja2.StrictUndefined,
+    )
+    env.filters["num"] = lambda v, spec: "–" if v is None else format(v, spec)
+    env.filters["day"] = lambda v: "–" if not v else str(v)[:10]
+    env.filters["minute"] = lambda v: "–" if not v else str(v)[:16].replace("T", " ")
+    return env
+
+
+def _script_json(value: Any) -> str:
+    """JSON safe inside a ``<script type="application/json">`` element."""
+    text = json.dumps(value, separators=(",", ":"), allow_nan=False)
+    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+
+
+def _filter_wheels(
+    rows: list[dict[str, Any]],
+    train: str | None,
+    severity: str | None,
+    due_within_days: float | None,
+) -> list[dict[str, Any]]:
+    out = rows
+    if train is not None:
+        out = [w for w in out if w["train"] == train]
+    if severity == "not_judged":
+        out = [w for w in out if w["status"] == "not_judged"]
+    elif severity is not None:
+        out = [w for w in out if w["severity"] == severity and w["status"] != "not_judged"]
+    if due_within_days is not None:
+        out = [
+            w
+            for w in out
+            if w["days_to_threshold"] is not None and w["days_to_threshold"] <= due_within_days
+        ]
+    return out
+
+
+def _wheel_detail(snap: Snapshot, wid: str) -> dict[str, Any]:
+    row = snap.wheel(wid)
+    if row is None:
+        raise HTTPException(404, "no such wheel in the store")
+    hist = snap.histories.get(wid)
+    orders = []
+    if hist is not None:
+        for order in sorted(hist.trends):
+            trend = hist.trends[order]
+            item = trend.to_dict()
+            item.pop("wheel")
+            item["fit_line"] = fit_line(trend)
+            orders.append(item)
+    recordings = [
+        {
+            **r,
+            "report_url": f"/recordings/{r['recording_id']}/report"
+            if r["status"] != "failed"
+            else None,
+        }
+        for r in snap.recordings.get(wid, [])
+    ]
+    return {
+        **row,
+        "threshold_db": snap.threshold_db,
+        "class_thresholds": class_thresholds_mm(snap.class_thresholds_db),
+        "orders": orders,
+        "recordings": recordings,
+    }
+
+
+def create_app(store: str | Store, *, severity: str = "high") -> FastAPI:
+    """The web application over a results store.
+
+    Parameters
+    ----------
+    store : str or Store
+        A store URL or path (opened read-only here), or a store already open.
+    severity : str
+        The class whose start is the re-profiling threshold.
+
+    Returns
+    -------
+    fastapi.FastAPI
+
+    Raises
+    ------
+    ValueError
+        If the store cannot be opened read-only (missing, other schema version).
+    """
+    from polywheel import __version__
+    from polywheel.web.readonly import open_store_readonly
+
+    st = open_store_readonly(store) if isinstance(store, str) else store
+    view = FleetView(st, severity=severity)
+    reports = ReportMaker(st)
+    templates = _templates()
+
+    app = FastAPI(
+        title="polywheel fleet",
+        version=__version__,
+        description="Read-only view of a polywheel results store: wheels, their trends, the runs.",
+        docs_url=None,  # the interactive docs load their scripts from a CDN
+        redoc_url=None,
+    )
+    app.state.store = st
+    app.state.view = view
+
+    @app.middleware("http")
+    async def guard(
+        request: Request, call_next: Callable[[Request], Awaitable[Response]]
+    ) -> Response:
+        raw = request.scope.get("raw_path") or request.url.path.encode()
+        if len(raw) + len(request.scope.get("query_string", b"")) > MAX_URL_LENGTH:
+            response: Response = JSONResponse({"detail": "URL too long"}, status_code=414)
+        else:
+            try:
+                response = await call_next(request)
+            except Exception:  # pragma: no cover - handlers below catch what routes raise
+                log.exception("unhandled error on %s", request.url.path)
+                response = JSONResponse({"detail": "internal error"}, status_code=500)
+        for key, value in _SECURITY_HEADERS.items():
+            response.headers.setdefault(key, value)
+        response.headers.setdefault("Content-Security-Policy", _CSP)
+        return response
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
+        problems = [
+            {"loc": list(e.get("loc", ())), "msg": str(e.get("msg", ""))[:200]}
+            for e in exc.errors()
+        ]
+        return JSONResponse({"detail": problems}, status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException) -> Response:
+        if request.url.path.startswith("/api/") or request.url.path == "/openapi.json":
+            return JSONResponse({"detail": exc.detail}, status_code=exc.status_code)
+        page = templates.get_template("error.html").render(
+            title=f"{exc.status_code}", message=str(exc.detail)
+        )
+        return HTMLResponse(page, status_code=exc.status_code)
+
+    @app.exception_handler(Exception)
+    async def crashed(request: Request, exc: Exception) -> JSONResponse:
+        log.error("error on %s", request.url.path, exc_info=exc)
+        return JSONResponse({"detail": "internal error (see the server log)"}, status_code=500)
+
+    # -- JSON API -------------------------------------------------------------
+    @app.get(
+        "/api/wheels",
+        response_model=list[Wheel],
+        tags=["api"],
+        dependencies=[Depends(_only("train", "severity", "due_within_days"))],
+    )
+    def api_wheels(
+        train: str | None = Query(None, max_length=128, pattern=_ID_PATTERN),
+        severity: str | None = Query(
+            None, pattern="^(" + "|".join(_SEVERITIES) + ")$", description="A class or not_judged."
+        ),
+        due_within_days: float | None = Query(None, ge=-36500, le=36500),
+    ) -> list[dict[str, Any]]:
+        """Every wheel, soonest predicted threshold crossing first; optionally filtered."""
+        return _filter_wheels(view.snapshot().wheels, train, severity, due_within_days)
+
+    @app.get(
+        "/api/wheels/{train}/{car}/{position}",
+        response_model=WheelDetail,
+        tags=["api"],
+        dependencies=[Depends(_only())],
+        responses={404: {"description": "No such wheel"}},
+    )
+    def api_wheel(
+        train: str = Path(max_length=128, pattern=_ID_PATTERN),
+        car: str = Path(max_length=64, pattern=_ID_PATTERN, description="'-' for no car."),
+        position: str = Path(pattern=_POSITION_PATTERN),
+    ) -> dict[str, Any]:
+        """One wheel: history per order with fitted trend, class thresholds, its recordings."""
+        wid = wheel_id(train, None if car == "-" else car, position.upper())
+        return _wheel_detail(view.snapshot(), wid)
+
+    @app.get("/api/runs", response_model=list[Run], tags=["api"], dependencies=[Depends(_only())])
+    def api_runs() -> list[dict[str, Any]]:
+        """The fleet analyze runs, newest first, with their counts and failed recordings."""
+        return view.snapshot().runs
+
+    @app.get("/api/fleet", response_model=Fleet, tags=["api"], dependencies=[Depends(_only())])
+    def api_fleet() -> dict[str, Any]:
+        """Counts per class and the reference time of the fleet page."""
+        snap = view.snapshot()
+        return {
+            "now": None if snap.now is None else snap.now.isoformat(),
+            "threshold_db": snap.threshold_db,
+            "n_wheels": len(snap.wheels),
+            "counts": snap.counts,
+        }
+
+    # -- pages ----------------------------------------------------------------
+    def page(name: str, **context: Any) -> HTMLResponse:
+        html = templates.get_template(name).render(version=__version__, **context)
+        return HTMLResponse(html)
+
+    @app.get("/", response_class=HTMLResponse, include_in_schema=False)
+    def fleet_page(_: None = Depends(_only())) -> HTMLResponse:
+        snap = view.snapshot()
+        judged = [w for w in snap.wheels if w["status"] != "not_judged"]
+        apart = [w for w in snap.wheels if w["status"] == "not_judged"]
+        return page(
+            "fleet.html",
+            title="Fleet",
+            snap=snap,
+            wheels=judged,
+            not_judged=apart,
+            trains=sorted({w["train"] for w in snap.wheels}),
+            severities=SEVERITY_ORDER,
+            store=view.store.url,
+        )
+
+    @app.get(
+        "/wheels/{train}/{car}/{position}", response_class=HTMLResponse, include_in_schema=False
+    )
+    def wheel_page(
+        train: str = Path(max_length=128, pattern=_ID_PATTERN),
+        car: str = Path(max_length=64, pattern=_ID_PATTERN),
+        position: str = Path(pattern=_POSITION_PATTERN),
+        _: None = Depends(_only()),
+    ) -> HTMLResponse:
+        wid = wheel_id(train, None if car == "-" else car, position.upper())
+        detail = _wheel_detail(view.snapshot(), wid)
+        return page("wheel.html", title=wid, w=detail, data=_script_json(detail))
+
+    @app.get("/runs", response_class=HTMLResponse, include_in_schema=False)
+    def runs_page(_: None = Depends(_only())) -> HTMLResponse:
+        return page("runs.html", title="Runs", runs=view.snapshot().runs)
+
+    @app.get(
+        "/recordings/{recording_id}/report", response_class=HTMLResponse, include_in_schema=False
+    )
+    def report_page(
+        recording_id: int = Path(ge=1, le=2**31 - 1), _: None = Depends(_only())
+    ) -> HTMLResponse:
+        try:
+            html = reports.html(recording_id)
+        except ReportUnavailable as exc:
+            raise HTTPException(exc.status_code, str(exc)) from None
+        return HTMLResponse(html, headers={"Content-Security-Policy": _REPORT_CSP})
+
+    @app.get("/static/plotly.min.js", include_in_schema=False)
+    def plotly_js(_: None = Depends(_only())) -> Response:
+        return Response(
+            _plotly_js(),
+            media_type="text/javascript; charset=utf-8",
+            headers={"Cache-Control": "max-age=86400"},
+        )
+
+    @app.get("/static/{name}", include_in_schema=False)
+    def static(name: str = Path(max_length=32), _: None = Depends(_only())) -> Response:
+        media = _STATIC.get(name)
+        if media is None:
+            raise HTTPException(404, "no such file")
+        return Response(_static(name), media_type=media)
+
+    return app

@@ -1,0 +1,142 @@
+"""Response models of the JSON API (they are what the OpenAPI document shows)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, Field
+
+__all__ = [
+    "Wheel",
+    "WheelDetail",
+    "OrderHistory",
+    "Point",
+    "FitLine",
+    "ClassThreshold",
+    "RecordingEntry",
+    "Run",
+    "RunFailure",
+    "Fleet",
+]
+
+
+class Wheel(BaseModel):
+    """One wheel and its worst polygon order (the one that reaches the threshold first)."""
+
+    wheel: str = Field(description="Wheel id TRAIN/CAR/POSITION ('-' for an unknown car).")
+    train: str
+    car: str | None
+    position: str
+    status: str = Field(description="'judged' or 'not_judged' (the latest analysed recording).")
+    status_reason: str | None
+    severity: str | None = Field(
+        description="Worst class in the latest analysed recording ('none': no polygon)."
+    )
+    worst_order: int | None
+    amplitude_mm: float | None = Field(description="Latest measured amplitude of the worst order.")
+    roughness_db: float | None = Field(description="Latest measured level, dB re 1 µm.")
+    fitted_amplitude_mm: float | None = Field(
+        description="Level of the fitted trend at the last recording."
+    )
+    trend: str = Field(
+        description="'crossed', 'predicted', 'not growing', 'insufficient data', 'round' or 'no data'."
+    )
+    rate_mm_per_day: float | None
+    rate_se_mm_per_day: float | None = Field(description="Standard error of the growth rate.")
+    predicted_crossing: str | None = Field(description="ISO time the trend crosses the threshold.")
+    crossing_early: str | None
+    crossing_late: str | None
+    days_to_threshold: float | None = Field(
+        description="Days from the latest recording in the store to the crossing (<= 0: crossed)."
+    )
+    n_points: int
+    n_recordings: int
+    n_failed: int
+    last_recording: str | None
+    last_recording_id: int | None
+
+
+class Point(BaseModel):
+    time: str
+    amplitude_mm: float
+    roughness_db: float
+    severity: str
+
+
+class FitLine(BaseModel):
+    time: list[str]
+    amplitude_mm: list[float]
+
+
+class OrderHistory(BaseModel):
+    """One polygon order of a wheel: every measured point, the fitted trend, the forecast."""
+
+    order: int
+    points: list[Point]
+    n_not_detected: int
+    rate_mm_per_day: float | None
+    rate_se_mm_per_day: float | None
+    current_amplitude_mm: float | None
+    threshold_db: float
+    threshold_mm: float
+    status: str
+    predicted_crossing: str | None
+    crossing_early: str | None
+    crossing_late: str | None
+    fit_line: FitLine | None
+
+
+class ClassThreshold(BaseModel):
+    db: float
+    mm: float
+
+
+class RecordingEntry(BaseModel):
+    recording_id: int
+    recorded_at: str | None
+    channel: str | None
+    status: str = Field(description="'analysed', 'failed' or 'not judged'.")
+    message: str | None = Field(
+        description="The error of a failed one, the reason of a not judged one."
+    )
+    speed_kmh: float | None
+    worst_severity: str | None
+    report_url: str | None = Field(description="The recording's HTML report (made on request).")
+
+
+class WheelDetail(Wheel):
+    threshold_db: float
+    class_thresholds: dict[str, ClassThreshold]
+    orders: list[OrderHistory]
+    recordings: list[RecordingEntry]
+
+
+class RunFailure(BaseModel):
+    recording_id: int
+    source: str
+    error: str | None
+    retryable: bool
+
+
+class Run(BaseModel):
+    id: int
+    status: str
+    started_at: str | None
+    finished_at: str | None
+    engine: str
+    workers: int | None
+    host: str | None
+    polywheel_version: str
+    settings_hash: str
+    n_total: int
+    n_done: int
+    n_skipped: int
+    n_failed: int
+    failures: list[RunFailure]
+
+
+class Fleet(BaseModel):
+    """Counts per class and the reference time of the fleet page."""
+
+    now: str | None
+    threshold_db: float
+    n_wheels: int
+    counts: dict[str, int]
