@@ -247,6 +247,7 @@ def create_app(store: str | Store, *, severity: str = "high") -> FastAPI:
         response_model=list[Wheel],
         tags=["api"],
         dependencies=[Depends(_only("train", "severity", "due_within_days"))],
+        responses={404: {"description": "No such train"}},
     )
     def api_wheels(
         train: str | None = Query(None, max_length=128, pattern=_ID_PATTERN),
@@ -255,8 +256,15 @@ def create_app(store: str | Store, *, severity: str = "high") -> FastAPI:
         ),
         due_within_days: float | None = Query(None, ge=-36500, le=36500),
     ) -> list[dict[str, Any]]:
-        """Every wheel, soonest predicted threshold crossing first; optionally filtered."""
-        return _filter_wheels(view.snapshot().wheels, train, severity, due_within_days)
+        """Every wheel, soonest predicted threshold crossing first; optionally filtered.
+
+        A ``train`` the store does not hold is a 404 (not an empty list), so a mistyped
+        name is not mistaken for a train without wheels.
+        """
+        rows = view.snapshot().wheels
+        if train is not None and not any(w["train"] == train for w in rows):
+            raise HTTPException(404, "no such train in the store")
+        return _filter_wheels(rows, train, severity, due_within_days)
 
     @app.get(
         "/api/wheels/{train}/{car}/{position}",
