@@ -9,7 +9,6 @@ from datetime import UTC, datetime
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from tests.web.conftest import BROKEN_WHEEL, make_client
 
 
