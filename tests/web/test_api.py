@@ -36,7 +36,9 @@ def test_wheel_filters(client):
     assert client.get("/api/wheels", params={"train": "T99"}).status_code == 404
     soon = sorted(w["days_to_threshold"] for w in every)[2]
     due = client.get("/api/wheels", params={"due_within_days": soon}).json()
-    assert {w["wheel"] for w in due} == {w["wheel"] for w in every if w["days_to_threshold"] <= soon}
+    assert {w["wheel"] for w in due} == {
+        w["wheel"] for w in every if w["days_to_threshold"] <= soon
+    }
     sev = every[0]["severity"]
     by_sev = client.get("/api/wheels", params={"severity": sev}).json()
     assert {w["wheel"] for w in by_sev} == {w["wheel"] for w in every if w["severity"] == sev}
@@ -156,7 +158,9 @@ _segment = st.text(
 )
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(train=_segment, car=_segment, position=_segment)
 def test_any_wheel_path_is_answered_without_error(client, train, car, position):
     from urllib.parse import quote
@@ -168,7 +172,9 @@ def test_any_wheel_path_is_answered_without_error(client, train, car, position):
     assert "Traceback" not in response.text and isinstance(body, dict)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(
     params=st.dictionaries(
         st.sampled_from(["train", "severity", "due_within_days", "x", "order", "Train"]),
