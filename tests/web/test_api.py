@@ -166,10 +166,12 @@ def test_any_wheel_path_is_answered_without_error(client, train, car, position):
     from urllib.parse import quote
 
     url = "/api/wheels/" + "/".join(quote(p, safe="") for p in (train, car, position))
-    response = client.get(url)
-    assert response.status_code in (200, 404, 414, 422), (url, response.status_code)
-    body = response.json()
-    assert "Traceback" not in response.text and isinstance(body, dict)
+    response = client.get(url, follow_redirects=False)
+    # %2F is a "/" to the router: "/api/wheels///" is redirected to "/api/wheels" (307)
+    assert response.status_code in (200, 307, 404, 414, 422), (url, response.status_code)
+    assert "Traceback" not in response.text
+    if response.status_code != 307:
+        assert isinstance(response.json(), dict)
 
 
 @settings(
