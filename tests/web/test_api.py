@@ -260,21 +260,19 @@ def test_new_results_show_on_reload(fleet_store, tmp_path):
 
 
 def test_not_judged_column_is_used_when_present(fleet_store, tmp_path):
-    """A store with the (other branch's) status columns: a wheel whose latest result is not judged."""
+    """A wheel whose latest result is not judged (dead sensor) is listed apart, with its reason."""
     from polywheel.web import create_app
 
     path = tmp_path / "judged.db"
     with sqlite3.connect(fleet_store["path"]) as src, sqlite3.connect(path) as dst:
         src.backup(dst)
-        dst.execute("ALTER TABLE channel_results ADD COLUMN status VARCHAR(16)")
-        dst.execute("ALTER TABLE channel_results ADD COLUMN status_reason TEXT")
-        dst.execute("UPDATE channel_results SET status = 'judged'")
         (latest,) = dst.execute(
             "SELECT c.id FROM channel_results c JOIN recordings r ON r.id = c.recording_id "
             "WHERE r.train = 'T01' AND c.wheel_position = '3L' ORDER BY r.recorded_at DESC LIMIT 1"
         ).fetchone()
         dst.execute(
-            "UPDATE channel_results SET status = 'not_judged', status_reason = ? WHERE id = ?",
+            "UPDATE channel_results SET status = 'not_judged', status_reason = ?, polygon_detected = NULL "
+            "WHERE id = ?",
             ("dead sensor (rms 0.001 m/s^2)", latest),
         )
     app = create_app(str(path))

@@ -8,8 +8,8 @@ judged) and the runs, and keeps the result until a cheap fingerprint of the
 store (row counts and largest ids of ``runs`` and ``recordings``) changes, so
 a page reload after ``fleet analyze`` wrote new results shows them.
 
-A ``status`` / ``status_reason`` column of ``channel_results`` (judged /
-not judged) is used when the store has one and taken as "judged" otherwise.
+A channel whose ``status`` is ``not_judged`` (dead sensor, ...) is listed apart
+with its ``status_reason``, never among the round wheels.
 """
 
 from __future__ import annotations
@@ -128,13 +128,6 @@ class FleetView:
 
     def _channel_rows(self) -> list[dict[str, Any]]:
         r, c = recordings_table, channel_results_table
-        names = {col["name"] for col in sa.inspect(self.store.engine).get_columns(c.name)}
-        # Added on another branch; older stores have neither column.
-        extra: list[Any] = [
-            sa.literal_column(f"channel_results.{n}").label(n)
-            for n in ("status", "status_reason")
-            if n in names
-        ]
         columns = [
             r.c.id.label("recording_id"),
             r.c.recorded_at,
@@ -145,9 +138,11 @@ class FleetView:
             c.c.speed_kmh,
             c.c.polygon_detected,
             c.c.worst_severity,
+            c.c.status,
+            c.c.status_reason,
         ]
         query = (
-            sa.select(*columns, *extra)
+            sa.select(*columns)
             .select_from(r.join(c, c.c.recording_id == r.c.id))
             .where(r.c.status == "ok")
             .order_by(r.c.id, c.c.id)
@@ -155,8 +150,6 @@ class FleetView:
         with self.store.engine.connect() as conn:
             rows = [dict(row) for row in conn.execute(query).mappings()]
         for row in rows:
-            row.setdefault("status", "judged")
-            row.setdefault("status_reason", None)
             row["recorded_at"] = _aware(row["recorded_at"])
         return rows
 
