@@ -8,9 +8,17 @@ from __future__ import annotations
 
 from typing import Any
 
+from polywheel.io.paths import require_regular_file
 from polywheel.io.recording import Recording, WheelPosition, parse_wheel_position
 
-__all__ = ["Recording", "WheelPosition", "parse_wheel_position", "read_recording", "write_recording"]
+__all__ = [
+    "Recording",
+    "WheelPosition",
+    "parse_wheel_position",
+    "read_recording",
+    "write_recording",
+    "require_regular_file",
+]
 
 
 def __getattr__(name: str) -> Any:

@@ -9,6 +9,7 @@ the recording, ``<file>.channels.toml`` or ``<file>.channels.json``
     units = "g"            # for every channel
     speed_kmh = 300.0      # or speed_ms
     wheel_radius_m = 0.46
+    scale = 0.001          # every channel: the value of one raw count (or WAV full scale), in units
 
     [channels]
     ch0 = "1L"             # short form: column -> wheel position
@@ -26,18 +27,22 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from polywheel.io.errors import ChannelMapError
+from polywheel.io.errors import ChannelMapError, RecordingError
+from polywheel.io.paths import require_regular_file
 from polywheel.io.recording import WheelPosition, parse_wheel_position
 
 __all__ = ["ChannelSpec", "ChannelMap", "load_channel_map", "find_sidecar", "channel_map_from_dict"]
 
-_RECORDING_KEYS = {"fs", "units", "speed_kmh", "speed_ms", "wheel_radius_m", "start_time"}
+_RECORDING_KEYS = {"fs", "units", "speed_kmh", "speed_ms", "wheel_radius_m", "start_time", "scale"}
+#: A channel map is a few lines of TOML/JSON; anything bigger is not one.
+MAX_CHANNEL_MAP_BYTES = 1 << 20
 _CHANNEL_KEYS = {"name", "position", "units", "scale", "wheel_radius_m", "drop"}
 
 
@@ -123,6 +128,10 @@ def channel_map_from_dict(data: Mapping[str, Any], *, source: str | None = None)
             recording[key] = value
         elif key == "start_time":
             recording[key] = _number(value, key, source, positive=False)
+        elif key == "scale":
+            recording[key] = _number(value, key, source, positive=False)
+            if recording[key] == 0.0:
+                raise ChannelMapError("scale must not be 0", source=source)
         elif key in ("speed_kmh", "speed_ms"):
             recording[key] = _number(value, key, source, positive=False)
             if recording[key] < 0:
@@ -181,10 +190,22 @@ def load_channel_map(path: str | Path) -> ChannelMap:
     Raises
     ------
     ChannelMapError
-        If the file is missing, not valid TOML/JSON, or holds a bad entry.
+        If the file is missing, not a regular file (a FIFO, a device, a directory,
+        a symbolic-link loop), larger than 1 MiB, not valid TOML/JSON, or holds a bad entry.
     """
     path = Path(path)
     try:
+        require_regular_file(path, what="channel map")
+    except RecordingError as exc:
+        raise ChannelMapError(exc.problem, source=path) from exc
+    try:
+        size = path.stat().st_size
+        if size > MAX_CHANNEL_MAP_BYTES:
+            raise ChannelMapError(
+                f"channel map is {size / 2**20:.1f} MiB; a channel map is a small TOML/JSON file "
+                f"(at most {MAX_CHANNEL_MAP_BYTES // 2**20} MiB)",
+                source=path,
+            )
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ChannelMapError(
@@ -202,10 +223,14 @@ def load_channel_map(path: str | Path) -> ChannelMap:
 
 
 def find_sidecar(path: str | Path) -> Path | None:
-    """The sidecar channel map of a recording file, if there is one."""
+    """The sidecar channel map of a recording file, if there is one.
+
+    Anything at the sidecar's name counts (a FIFO or a dangling link too), so that
+    :func:`load_channel_map` refuses it instead of the map being silently skipped.
+    """
     path = Path(path)
     for suffix in (".channels.toml", ".channels.json"):
         candidate = path.with_name(path.name + suffix)
-        if candidate.is_file():
+        if os.path.lexists(candidate):
             return candidate
     return None

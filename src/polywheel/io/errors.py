@@ -13,6 +13,7 @@ from pathlib import Path
 __all__ = [
     "RecordingError",
     "MissingFileError",
+    "NotRegularFileError",
     "EmptyFileError",
     "UnknownFormatError",
     "MissingExtraError",
@@ -58,7 +59,11 @@ class RecordingError(ValueError):
 
 
 class MissingFileError(RecordingError, FileNotFoundError):
-    """The file does not exist (or is a directory)."""
+    """The file does not exist (or cannot be looked at)."""
+
+
+class NotRegularFileError(RecordingError):
+    """A directory, FIFO, device, socket or symbolic-link loop where a regular file is needed."""
 
 
 class EmptyFileError(RecordingError):

@@ -46,10 +46,19 @@ def parse_wheel_position(text: str) -> WheelPosition | None:
 
 
 def _as_channel(name: str, values: Any) -> np.ndarray:
-    try:
-        array = np.array(values, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"channel {name!r}: values are not numeric ({exc})") from exc
+    if (
+        isinstance(values, np.ndarray)
+        and values.dtype == np.float64
+        and values.ndim == 1
+        and values.flags.c_contiguous
+        and not values.flags.writeable
+    ):
+        array = values  # already frozen (a reader's or another Recording's): no copy
+    else:
+        try:
+            array = np.array(values, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"channel {name!r}: values are not numeric ({exc})") from exc
     if array.ndim != 1:
         raise ValueError(f"channel {name!r}: must be 1-D, got shape {array.shape}")
     if array.size == 0:

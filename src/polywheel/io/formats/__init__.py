@@ -26,7 +26,8 @@ from polywheel.io.errors import (
     RecordingError,
     UnknownFormatError,
 )
-from polywheel.io.formats._common import RawRecording, assemble
+from polywheel.io.formats._common import RawRecording, assemble, missing_extra
+from polywheel.io.paths import require_regular_file
 from polywheel.io.recording import Recording
 from polywheel.io.validate import MAX_JITTER
 
@@ -187,17 +188,15 @@ def read_recording(
     ------
     MissingFileError
         The file does not exist (also a ``FileNotFoundError``).
+    NotRegularFileError
+        A directory, FIFO, device, socket or symbolic-link loop (checked before any reading).
     EmptyFileError, UnknownFormatError, DataError, TimeAxisError, UnitsError, ChannelMapError
         All :class:`~polywheel.io.errors.RecordingError` (``ValueError``) subclasses, with the
         file, channel and problem in the message.
     MissingExtraError
         The format's optional dependency is missing (names ``pip install 'polywheel[formats]'``).
     """
-    p = Path(path)
-    if not p.exists():
-        raise MissingFileError("no such file", source=p)
-    if p.is_dir():
-        raise MissingFileError("is a directory, not a recording file", source=p)
+    p = require_regular_file(path, what="recording")
     suffix = _suffix_of(p, format, _READERS, "reader")
     try:
         size = p.stat().st_size
@@ -299,7 +298,5 @@ def write_recording(
 
 
 def _missing_extra(package: str, fmt: str, exc: BaseException) -> MissingExtraError:
-    return MissingExtraError(
-        f"reading {fmt} files needs {package}, which is not installed or does not import ({exc}); "
-        f"install it with: pip install 'polywheel[formats]'"
-    )
+    # kept for callers of the old private name; the readers use _common.missing_extra
+    return missing_extra(package, fmt, exc)

@@ -1,10 +1,18 @@
-"""What every reader shares: the raw layout a reader returns and its assembly into a Recording."""
+"""What every reader shares: the raw layout a reader returns and its assembly into a Recording.
+
+Readers report what a file says -- values as stored, unit strings, a time
+column's name -- and :func:`assemble` decides, through :mod:`polywheel.io.units`,
+what it means in SI units. Helpers several readers need (column-name
+classification, polywheel's self-describing header, the missing-extra error)
+live here so that no reader imports another reader's internals.
+"""
 
 from __future__ import annotations
 
 import json
 import math
 import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,15 +30,37 @@ from polywheel.io.channel_map import (
 from polywheel.io.errors import (
     ChannelMapError,
     DataError,
+    MissingExtraError,
     RecordingError,
     TimeAxisError,
     UnitsError,
 )
 from polywheel.io.recording import Recording, WheelPosition, parse_wheel_position
-from polywheel.io.units import acceleration_factor, canonical_acceleration_unit, speed_to_ms
+from polywheel.io.units import (
+    acceleration_factor,
+    canonical_acceleration_unit,
+    check_rate_plausible,
+    require_scale,
+    speed_to_ms,
+    split_name_unit,
+    time_column_unit,
+    time_to_seconds,
+)
 from polywheel.io.validate import MAX_JITTER, check_finite, check_time_axis
 
-__all__ = ["RawRecording", "assemble", "atomic_output", "json_safe", "recording_header", "FS_KEYS", "DT_KEYS"]
+__all__ = [
+    "RawRecording",
+    "assemble",
+    "atomic_output",
+    "json_safe",
+    "recording_header",
+    "apply_polywheel_header",
+    "classify_column",
+    "missing_extra",
+    "dumps",
+    "FS_KEYS",
+    "DT_KEYS",
+]
 
 #: Attribute / variable names that give a sampling rate in Hz.
 FS_KEYS = (
@@ -66,6 +96,89 @@ class RawRecording:
     speed_is_series: bool | None = None
     warnings: list[str] = field(default_factory=list)
     needs_scale: bool = False  # values are fractions of full scale (WAV): a scale is required
+    time_unit: str | None = None  # the unit of ``time`` as the file states it (None: not stated, s assumed)
+    time_name: str = "time"  # the time column's name, for messages
+
+
+_SPEED_RE = re.compile(
+    r"^(?:speed|velocity|v|train_speed|vehicle_speed)(?:_(?P<unit>kmh|km_h|kph|ms|m_s|mps|mph))?$",
+    re.IGNORECASE,
+)
+_SPEED_UNIT_SUFFIX = {
+    "kmh": "km/h",
+    "km_h": "km/h",
+    "kph": "km/h",
+    "ms": "m/s",
+    "m_s": "m/s",
+    "mps": "m/s",
+    "mph": "mph",
+}
+
+
+def classify_column(header: str) -> tuple[str, str, str | None]:
+    """What a column (or dataset, variable) name says: ``(kind, name, unit)``.
+
+    ``kind`` is ``"time"``, ``"speed"`` or ``"channel"``; ``unit`` is the bracketed
+    unit (``"a [g]"``) or the one the name implies (``time_ms``, ``speed_kmh``),
+    ``None`` when neither says.
+    """
+    name, unit = split_name_unit(header)
+    is_time, implied = time_column_unit(name)
+    if is_time:
+        return "time", name, unit if unit is not None else implied
+    match = _SPEED_RE.match(name.strip().lower())
+    if match:
+        if unit is None and match.group("unit"):
+            unit = _SPEED_UNIT_SUFFIX[match.group("unit").lower()]
+        return "speed", name, unit
+    return "channel", name, unit
+
+
+def missing_extra(package: str, fmt: str, exc: BaseException) -> MissingExtraError:
+    """The error for a format whose optional dependency does not import."""
+    return MissingExtraError(
+        f"reading {fmt} files needs {package}, which is not installed or does not import ({exc}); "
+        f"install it with: pip install 'polywheel[formats]'"
+    )
+
+
+def apply_polywheel_header(raw: RawRecording, header: dict[str, Any], src: str | None) -> None:
+    """Fill ``raw`` from polywheel's own header (CSV comment line, Parquet schema metadata)."""
+    rows = next(iter(raw.channels.values())).size if raw.channels else None
+    if header.get("n_samples") is not None and rows is not None and header.get("n_samples") != rows:
+        raw.warnings.append(
+            f"{src}: the polywheel header says {header.get('n_samples')!r} samples but the file has {rows} "
+            f"rows (edited?); its fs and start time are ignored, the time column is used"
+        )
+        metadata = header.get("metadata")
+        raw.metadata = dict(metadata) if isinstance(metadata, dict) else {}
+        return
+    try:
+        raw.fs = float(header["fs"])
+        raw.start_time = float(header.get("start_time", 0.0))
+        raw.exact = True
+        kind = header.get("speed")
+        if kind == "constant":
+            raw.speed = float(header["speed_ms"])
+            raw.speed_unit = "m/s"
+            raw.speed_is_series = False
+        elif kind == "series":
+            raw.speed_is_series = True
+        radius = header.get("wheel_radius_m")
+        if isinstance(radius, dict):
+            raw.wheel_radius = {str(k): float(v) for k, v in radius.items()}
+        elif radius is not None:
+            raw.wheel_radius = float(radius)
+        positions = header.get("positions") or {}
+        raw.positions = {str(k): str(v) for k, v in positions.items() if v}
+        metadata = header.get("metadata") or {}
+        provenance = header.get("provenance") or {}
+        if not isinstance(metadata, dict) or not isinstance(provenance, dict):
+            raise TypeError("metadata/provenance must be objects")
+        raw.metadata = metadata
+        raw.provenance = {"written_provenance": provenance} if provenance else {}
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise DataError(f"bad polywheel header line ({exc})", source=src) from exc
 
 
 def json_safe(value: Any) -> Any:
@@ -174,24 +287,31 @@ def assemble(
             raise DataError(
                 f"values are not numeric (dtype {array.dtype})", source=src, channel=column
             )
+        chan_scale = spec.scale if spec is not None and spec.scale is not None else scale
+        if chan_scale is None:
+            chan_scale = rec_defaults.get("scale")
+        if not raw.exact:
+            require_scale(
+                array.dtype,
+                chan_scale,
+                fmt=raw.format or "the file",
+                full_scale=raw.needs_scale,
+                source=src,
+                channel=column,
+            )
+        stored = array
         array = array.astype(np.float64, copy=False)
         if array.ndim != 1:
             raise DataError(f"must be 1-D, has shape {array.shape}", source=src, channel=column)
         if array.size == 0:
             raise DataError("has no samples", source=src, channel=column)
-        check_finite(column, array, source=src)
-        chan_scale = spec.scale if spec is not None and spec.scale is not None else scale
-        if raw.needs_scale and chan_scale is None:
-            raise UnitsError(
-                f"{raw.format.upper()} samples have no physical unit: give scale= (the full-scale value, "
-                f"in units=, default m/s^2) or a channel map with scale",
-                source=src,
-                channel=column,
-            )
         if chan_scale is not None:
             array = array * float(chan_scale)
         if factor != 1.0:
-            array = array * factor
+            # in place when the array is already our own copy (saves one channel's memory)
+            array = array * factor if array is stored else np.multiply(array, factor, out=array)
+        check_finite(column, array, source=src)
+        array.flags.writeable = False  # the Recording takes it over without a copy
         out[name] = array
         found_units[name] = canonical_acceleration_unit(unit) if unit else "m/s^2"
         if spec is not None and spec.position is not None:
@@ -234,21 +354,43 @@ def assemble(
         raise TimeAxisError(f"fs must be a sampling rate > 0 Hz, was {fs_option!r}", source=src)
     start_time = raw.start_time
     if raw.time is not None:
-        time = np.asarray(raw.time, dtype=np.float64)
-        if time.size != n_samples:
+        time_size = int(np.size(raw.time))
+        if time_size != n_samples:
             raise DataError(
-                f"time has {time.size} stamps but the channels have {n_samples} samples", source=src
+                f"time has {time_size} stamps but the channels have {n_samples} samples", source=src
             )
         if raw.exact and raw.fs is not None:
             file_fs = raw.fs  # written by polywheel: its header is exact, the stamps are rounded
         else:
+            time = time_to_seconds(raw.time, raw.time_unit, source=src, column=raw.time_name)
             t_fs, t_start, t_warn = check_time_axis(time, source=src, max_jitter=max_jitter)
+            del time
             warnings.extend(t_warn)
+            warnings.extend(
+                check_rate_plausible(
+                    t_fs,
+                    raw.time_unit,
+                    stated=raw.time_unit is not None,
+                    column=raw.time_name,
+                    source=src,
+                )
+                if fs_option is None
+                else []
+            )
             file_fs = t_fs
             start_time = t_start if start_time is None else start_time
         if fs_option is not None and abs(fs_option - file_fs) > 1e-3 * file_fs:
+            ratio = fs_option / file_fs
+            hint = next(
+                (
+                    f" (the time column's unit looks wrong: {hint})"
+                    for value, hint in ((1e3, "ms read as s?"), (1e-3, "s read as ms?"), (1e6, "us read as s?"))
+                    if abs(ratio / value - 1) < 1e-2
+                ),
+                "",
+            )
             raise TimeAxisError(
-                f"fs option {fs_option:g} Hz contradicts the time column ({file_fs:.6g} Hz)",
+                f"fs option {fs_option:g} Hz contradicts the time column ({file_fs:.6g} Hz){hint}",
                 source=src,
             )
         rate = float(fs_option) if fs_option is not None else file_fs

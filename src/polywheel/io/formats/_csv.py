@@ -8,13 +8,21 @@ for regular sampling; without one, ``fs=`` is needed. A speed column
 lines before the header may hold ``key: value`` metadata (``fs``, ``units``,
 ``speed_kmh``, ``wheel_radius_m`` are understood); polywheel's own writer puts
 one ``# polywheel: {json}`` line there so that a round trip is exact.
+
+The file is streamed: blocks of text are split into lines (a line longer than
+:data:`MAX_LINE_CHARS` is refused at once), rows are parsed in chunks of
+:data:`CHUNK_ROWS` and kept per column, so reading needs about the memory of
+the float64 columns plus one column.
 """
 
 from __future__ import annotations
 
+import codecs
+import io
 import json
 import math
 import re
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -24,64 +32,109 @@ from polywheel.io.errors import DataError, EmptyFileError, TimeAxisError, UnitsE
 from polywheel.io.formats._common import (
     FS_KEYS,
     RawRecording,
+    apply_polywheel_header,
     atomic_output,
+    classify_column,
     dumps,
     recording_header,
 )
 from polywheel.io.recording import Recording
-from polywheel.io.units import speed_factor, split_name_unit
+from polywheel.io.units import speed_factor, time_factor
 
-__all__ = ["read_csv", "write_csv", "parse_csv_text"]
+__all__ = ["read_csv", "write_csv", "parse_csv_text", "MAX_LINE_CHARS", "CHUNK_ROWS"]
 
 _MAGIC = "# polywheel:"
-_TIME_NAMES = {
-    "time": None,
-    "t": None,
-    "times": None,
-    "timestamp": None,
-    "time_s": "s",
-    "t_s": "s",
-    "time_sec": "s",
-    "time_ms": "ms",
-    "t_ms": "ms",
-    "time_us": "us",
-}
-_TIME_UNITS = {"s": 1.0, "sec": 1.0, "seconds": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "μs": 1e-6}
-_SPEED_RE = re.compile(
-    r"^(?:speed|velocity|v|train_speed|vehicle_speed)(?:_(?P<unit>kmh|km_h|kph|ms|m_s|mps|mph))?$",
-    re.IGNORECASE,
-)
-_SPEED_UNIT_SUFFIX = {
-    "kmh": "km/h",
-    "km_h": "km/h",
-    "kph": "km/h",
-    "ms": "m/s",
-    "m_s": "m/s",
-    "mps": "m/s",
-    "mph": "mph",
-}
+#: The longest line accepted (characters); a recording's rows are far shorter.
+MAX_LINE_CHARS = 1 << 20
+#: Rows parsed at a time.
+CHUNK_ROWS = 1 << 16
+_BLOCK_CHARS = 1 << 22
+_LINE_BREAKS = "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"
+_ESCAPED = re.compile("[\udc80-\udcff]")
 
 
-def _decode(data: bytes) -> str:
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        return data.decode("latin-1")
+def _too_long(number: int, src: str | None) -> DataError:
+    return DataError(
+        f"line {number} is longer than {MAX_LINE_CHARS} characters: not a CSV/TSV recording "
+        f"(a recording's rows are short; binary data, or one line without line breaks?)",
+        source=src,
+    )
 
 
-def _classify(header: str, src: str | None) -> tuple[str, str, str | None]:
-    """(kind, name, unit) with kind 'time', 'speed' or 'channel'."""
-    name, unit = split_name_unit(header)
-    key = name.strip().lower()
-    if key in _TIME_NAMES:
-        unit = unit if unit is not None else _TIME_NAMES[key]
-        return "time", name, unit if unit is not None else "s"
-    match = _SPEED_RE.match(key)
-    if match:
-        if unit is None and match.group("unit"):
-            unit = _SPEED_UNIT_SUFFIX[match.group("unit").lower()]
-        return "speed", name, unit
-    return "channel", name, unit
+def _text_stream(fh: io.BufferedReader) -> io.TextIOWrapper:
+    """UTF-16 when the file starts with its byte-order mark, else UTF-8 (bytes that are not
+    UTF-8 are kept escaped and decoded as Latin-1 line by line)."""
+    head = fh.peek(2)[:2]
+    if head in (codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE):
+        return io.TextIOWrapper(fh, encoding="utf-16", errors="replace", newline=None)
+    return io.TextIOWrapper(fh, encoding="utf-8-sig", errors="surrogateescape", newline=None)
+
+
+def _latin1(line: str) -> str:
+    if _ESCAPED.search(line) is None:
+        return line
+    return line.encode("utf-8", "surrogateescape").decode("latin-1")
+
+
+def _numbered_lines(blocks: Iterable[str], src: str | None) -> Iterator[tuple[int, str]]:
+    """``(line number, line)`` as ``str.splitlines`` would give them, never holding a line longer
+    than :data:`MAX_LINE_CHARS`."""
+    number = 0
+    carry = ""
+    for block in blocks:
+        pieces = (carry + block).splitlines(True)
+        carry = ""
+        if pieces and pieces[-1][-1] not in _LINE_BREAKS:
+            carry = pieces.pop()
+            if len(carry) > MAX_LINE_CHARS:
+                raise _too_long(number + 1, src)
+        for piece in pieces:
+            number += 1
+            if len(piece) > MAX_LINE_CHARS + 2:
+                raise _too_long(number, src)
+            yield number, _latin1(piece.rstrip(_LINE_BREAKS) if piece[-1] in _LINE_BREAKS else piece)
+    if carry:
+        yield number + 1, _latin1(carry)
+
+
+def _blocks(stream: io.TextIOBase) -> Iterator[str]:
+    while block := stream.read(_BLOCK_CHARS):
+        yield block
+
+
+def _read_prelude(
+    lines: Iterator[tuple[int, str]], src: str | None
+) -> tuple[int, str, dict[str, Any], dict[str, Any] | None]:
+    """Comment metadata, polywheel header and the header row: ``(line number, header, meta, json)``."""
+    meta: dict[str, Any] = {}
+    header_json: dict[str, Any] | None = None
+    seen_text = False
+    for number, line in lines:
+        stripped = line.strip()
+        if not stripped:
+            continue
+        seen_text = True
+        if stripped.startswith("#"):
+            if stripped.startswith(_MAGIC):
+                try:
+                    header_json = json.loads(stripped[len(_MAGIC) :])
+                except (json.JSONDecodeError, RecursionError) as exc:
+                    raise DataError(
+                        f"line {number}: bad polywheel header ({getattr(exc, 'msg', 'too deeply nested')})",
+                        source=src,
+                    ) from exc
+                if not isinstance(header_json, dict):
+                    raise DataError(f"line {number}: bad polywheel header (not an object)", source=src)
+            else:
+                body = stripped.lstrip("#").strip()
+                match = re.match(r"^([A-Za-z_][\w .-]*?)\s*[:=]\s*(.*)$", body)
+                if match:
+                    meta[match.group(1).strip()] = match.group(2).strip()
+            continue
+        return number, line, meta, header_json
+    if not seen_text:
+        raise EmptyFileError("file is empty (only blank lines)", source=src)
+    raise EmptyFileError("no header and no data", source=src)
 
 
 def _sniff(line: str, delimiter: str | None) -> str:
@@ -127,62 +180,19 @@ def _diagnose(
     return DataError("could not parse the numeric rows", source=src)
 
 
-def parse_csv_text(
-    text: str,
-    *,
-    source: str | None = None,
-    delimiter: str | None = None,
-    decimal: str = ".",
+def _parse_lines(
+    lines: Iterator[tuple[int, str]], *, source: str | None, delimiter: str | None, decimal: str
 ) -> RawRecording:
-    """Parse CSV/TSV text into a :class:`RawRecording` (units not applied yet).
-
-    Raises
-    ------
-    EmptyFileError, DataError, TimeAxisError, UnitsError
-        Empty text, no header, duplicate/empty names, ragged or non-numeric rows,
-        several time or speed columns, a bad unit.
-    """
     src = source
-    all_lines = text.splitlines()
-    meta: dict[str, Any] = {}
-    header_json: dict[str, Any] | None = None
-    header_index = None
-    for i, line in enumerate(all_lines):
-        stripped = line.strip()
-        if not stripped:
-            continue
-        if stripped.startswith("#"):
-            if stripped.startswith(_MAGIC):
-                try:
-                    header_json = json.loads(stripped[len(_MAGIC) :])
-                except json.JSONDecodeError as exc:
-                    raise DataError(
-                        f"line {i + 1}: bad polywheel header ({exc.msg})", source=src
-                    ) from exc
-                if not isinstance(header_json, dict):
-                    raise DataError(
-                        f"line {i + 1}: bad polywheel header (not an object)", source=src
-                    )
-            else:
-                body = stripped.lstrip("#").strip()
-                match = re.match(r"^([A-Za-z_][\w .-]*?)\s*[:=]\s*(.*)$", body)
-                if match:
-                    meta[match.group(1).strip()] = match.group(2).strip()
-            continue
-        header_index = i
-        break
-    if header_index is None:
-        raise EmptyFileError("no header and no data", source=src)
-    header_line = all_lines[header_index]
+    header_number, header_line, meta, header_json = _read_prelude(lines, src)
     delim = _sniff(header_line, delimiter)
-    headers = [
-        h.strip().strip('"').strip() for h in header_line.split(None if delim == " " else delim)
-    ]
+    split_on = None if delim == " " else delim
+    headers = [h.strip().strip('"').strip() for h in header_line.split(split_on)]
     if any(h == "" for h in headers):
-        raise DataError(f"line {header_index + 1}: empty column name in the header", source=src)
+        raise DataError(f"line {header_number}: empty column name in the header", source=src)
     if all(_is_number(h) for h in headers):
         raise DataError(
-            f"line {header_index + 1}: no header row (expected column names such as time_s, speed_kmh, axlebox_1L)",
+            f"line {header_number}: no header row (expected column names such as time_s, speed_kmh, axlebox_1L)",
             source=src,
         )
     seen: set[str] = set()
@@ -194,55 +204,73 @@ def parse_csv_text(
         raise DataError(f"decimal must be '.' or ',', was {decimal!r}", source=src)
     if decimal == "," and delim == ",":
         raise DataError("decimal=',' needs another delimiter (';' or tab)", source=src)
-    data_lines = [
-        (number + 1, line if decimal == "." else line.replace(",", "."))
-        for number, line in enumerate(all_lines[header_index + 1 :], start=header_index + 1)
-        if line.strip() and not line.lstrip().startswith("#")
-    ]
-    if not data_lines:
+
+    # Rows are parsed a chunk at a time and kept per column, so that joining them
+    # needs one column's memory on top of the data, not a second copy of the table.
+    parts: list[list[np.ndarray]] = [[] for _ in headers]
+    chunk: list[tuple[int, str]] = []
+
+    def flush() -> None:
+        try:
+            table = np.loadtxt(
+                [line for _, line in chunk],
+                delimiter=split_on,
+                dtype=np.float64,
+                ndmin=2,
+                comments=None,
+                quotechar='"',
+            )
+        except (ValueError, TypeError, IndexError) as exc:
+            raise _diagnose(chunk, delim, headers, src) from exc
+        if table.shape[1] != len(headers):
+            raise DataError(
+                f"rows have {table.shape[1]} field(s) but the header has {len(headers)}", source=src
+            )
+        for j, part in enumerate(parts):
+            part.append(np.ascontiguousarray(table[:, j]))
+        chunk.clear()
+
+    for number, line in lines:
+        stripped = line.strip()
+        if not stripped or stripped.startswith("#"):
+            continue
+        chunk.append((number, line if decimal == "." else line.replace(",", ".")))
+        if len(chunk) >= CHUNK_ROWS:
+            flush()
+    if chunk:
+        flush()
+    if not parts[0]:
         raise EmptyFileError("header but no data rows", source=src)
-    try:
-        table = np.loadtxt(
-            [line for _, line in data_lines],
-            delimiter=None if delim == " " else delim,
-            dtype=np.float64,
-            ndmin=2,
-            comments=None,
-            quotechar='"',
-        )
-    except (ValueError, TypeError, IndexError) as exc:
-        raise _diagnose(data_lines, delim, headers, src) from exc
-    if table.shape[1] != len(headers):
-        raise DataError(
-            f"rows have {table.shape[1]} field(s) but the header has {len(headers)}", source=src
-        )
+    columns: list[np.ndarray] = []
+    for j in range(len(parts)):
+        columns.append(parts[j][0] if len(parts[j]) == 1 else np.concatenate(parts[j]))
+        parts[j] = []
 
     raw = RawRecording(channels={}, format="csv" if delim != "\t" else "tsv")
     time_col: int | None = None
     speed_col: int | None = None
     written = header_json.get("channels") if header_json is not None else None
-    if written is not None and (not isinstance(written, list) or not set(written) <= set(headers)):
+    if written is not None and (
+        not isinstance(written, list)
+        or not all(isinstance(w, str) for w in written)
+        or not set(written) <= set(headers)
+    ):
         raise DataError("bad polywheel header line (channels do not match the columns)", source=src)
     unit: str | None
     for j, header in enumerate(headers):
         if written is not None and header in written:
             kind, name, unit = "channel", header, "m/s^2"  # written by polywheel: names are names
         else:
-            kind, name, unit = _classify(header, src)
-        column = np.ascontiguousarray(table[:, j])
+            kind, name, unit = classify_column(header)
+        column = columns[j]
         if kind == "time":
             if time_col is not None:
                 raise DataError(
                     f"two time columns: {headers[time_col]!r} and {header!r}", source=src
                 )
             time_col = j
-            factor = _TIME_UNITS.get((unit or "s").strip())
-            if factor is None:
-                raise UnitsError(
-                    f"unknown time unit {unit!r} in column {header!r} (known: s, ms, us)",
-                    source=src,
-                )
-            raw.time = column * factor if factor != 1.0 else column
+            time_factor(unit, source=src, column=header)  # an unknown unit fails here, naming the column
+            raw.time, raw.time_unit, raw.time_name = column, unit, header
         elif kind == "speed":
             if speed_col is not None:
                 raise DataError(
@@ -256,6 +284,7 @@ def parse_csv_text(
                 raise DataError(f"duplicate channel name {name!r} in the header", source=src)
             raw.channels[name] = column
             raw.units[name] = unit
+    del columns
     if speed_col is not None and raw.speed_unit is None:
         raise UnitsError(
             f"speed column {headers[speed_col]!r} has no unit: name it speed_kmh or speed_ms, or 'speed [km/h]'",
@@ -265,10 +294,32 @@ def parse_csv_text(
         speed_factor(raw.speed_unit, source=src)
 
     if header_json is not None:
-        _apply_polywheel_header(raw, header_json, src)
+        apply_polywheel_header(raw, header_json, src)
     else:
         _apply_comment_metadata(raw, meta, src)
     return raw
+
+
+def parse_csv_text(
+    text: str,
+    *,
+    source: str | None = None,
+    delimiter: str | None = None,
+    decimal: str = ".",
+) -> RawRecording:
+    """Parse CSV/TSV text into a :class:`RawRecording` (units not applied yet).
+
+    Raises
+    ------
+    EmptyFileError, DataError, TimeAxisError, UnitsError
+        Empty text, no header, duplicate/empty names, ragged or non-numeric rows,
+        several time or speed columns, a bad unit, a line longer than :data:`MAX_LINE_CHARS`.
+    """
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    return _parse_lines(
+        _numbered_lines([text], source), source=source, delimiter=delimiter, decimal=decimal
+    )
 
 
 def _is_number(text: str) -> bool:
@@ -316,52 +367,17 @@ def _apply_comment_metadata(raw: RawRecording, meta: dict[str, Any], src: str | 
     raw.metadata.update(lowered)
 
 
-def _apply_polywheel_header(raw: RawRecording, header: dict[str, Any], src: str | None) -> None:
-    rows = next(iter(raw.channels.values())).size if raw.channels else None
-    if header.get("n_samples") is not None and rows is not None and header.get("n_samples") != rows:
-        raw.warnings.append(
-            f"{src}: the polywheel header says {header.get('n_samples')!r} samples but the file has {rows} "
-            f"rows (edited?); its fs and start time are ignored, the time column is used"
-        )
-        metadata = header.get("metadata")
-        raw.metadata = dict(metadata) if isinstance(metadata, dict) else {}
-        return
-    try:
-        raw.fs = float(header["fs"])
-        raw.start_time = float(header.get("start_time", 0.0))
-        raw.exact = True
-        kind = header.get("speed")
-        if kind == "constant":
-            raw.speed = float(header["speed_ms"])
-            raw.speed_unit = "m/s"
-            raw.speed_is_series = False
-        elif kind == "series":
-            raw.speed_is_series = True
-        radius = header.get("wheel_radius_m")
-        if isinstance(radius, dict):
-            raw.wheel_radius = {str(k): float(v) for k, v in radius.items()}
-        elif radius is not None:
-            raw.wheel_radius = float(radius)
-        positions = header.get("positions") or {}
-        raw.positions = {str(k): str(v) for k, v in positions.items() if v}
-        metadata = header.get("metadata") or {}
-        provenance = header.get("provenance") or {}
-        if not isinstance(metadata, dict) or not isinstance(provenance, dict):
-            raise TypeError("metadata/provenance must be objects")
-        raw.metadata = metadata
-        raw.provenance = {"written_provenance": provenance} if provenance else {}
-    except (KeyError, TypeError, ValueError) as exc:
-        raise DataError(f"bad polywheel header line ({exc})", source=src) from exc
-
-
 def read_csv(path: Path, *, delimiter: str | None = None, decimal: str = ".") -> RawRecording:
-    """Read a CSV/TSV file (see the module docstring for the layout)."""
-    data = path.read_bytes()
-    if not data.strip():
-        raise EmptyFileError("file is empty", source=path)
+    """Read a CSV/TSV file, streamed (see the module docstring for the layout)."""
     if path.suffix.lower() in (".tsv", ".tab") and delimiter is None:
         delimiter = "\t"
-    return parse_csv_text(_decode(data), source=str(path), delimiter=delimiter, decimal=decimal)
+    with open(path, "rb") as fh, _text_stream(fh) as stream:
+        return _parse_lines(
+            _numbered_lines(_blocks(stream), str(path)),
+            source=str(path),
+            delimiter=delimiter,
+            decimal=decimal,
+        )
 
 
 def _speed_kmh_exact(speed: np.ndarray) -> np.ndarray | None:

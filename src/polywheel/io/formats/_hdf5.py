@@ -9,10 +9,12 @@ polywheel's layout (root attribute ``polywheel_format = "recording"``)::
 
 Other files: the 1-D numeric datasets of ``group`` (default ``/channels`` if
 present, else ``/``) are channels, except one named like a time (``time``,
-``t``, ``time_s``) or speed (``speed``, ``speed_kmh`` ...) dataset. ``fs`` comes
+``t``, ``time_s``, ``time_ms`` ...; a ``units`` attribute gives its unit, else s
+is assumed and the rate checked for a unit slip) or speed (``speed``, ``speed_kmh`` ...) dataset. ``fs`` comes
 from an attribute (``fs``, ``sample_rate``, ``sampling_rate`` ... in Hz, or
 ``dt`` / ``wf_increment`` in s) on the dataset, its group or the root; units
-from a ``units`` / ``unit`` / ``unit_string`` attribute.
+from a ``units`` / ``unit`` / ``unit_string`` attribute. Integer datasets (raw
+ADC counts) need ``scale=``.
 """
 
 from __future__ import annotations
@@ -33,10 +35,10 @@ from polywheel.io.formats._common import (
     json_safe,
 )
 from polywheel.io.recording import Recording
+from polywheel.io.units import time_column_unit
 
 __all__ = ["read_hdf5", "write_hdf5", "raw_from_h5group"]
 
-_TIME_NAMES = ("time", "t", "time_s", "times")
 _SPEED_NAMES = {
     "speed": None,
     "speed_kmh": "km/h",
@@ -131,8 +133,10 @@ def raw_from_h5group(root: Any, group: Any, src: str, *, fmt: str = "hdf5") -> R
         data = np.asarray(item[()]).reshape(-1)
         lower = key.lower()
         unit = _find(item.attrs, _UNIT_KEYS)
-        if lower in _TIME_NAMES:
-            raw.time = data.astype(np.float64)
+        is_time, implied = time_column_unit(key)
+        if is_time:
+            raw.time, raw.time_name = data, key
+            raw.time_unit = str(unit) if unit else implied
             continue
         if lower in _SPEED_NAMES:
             raw.speed = data.astype(np.float64)

@@ -4,10 +4,12 @@ Variables understood (at the top level, or inside the struct named by
 ``variable=`` -- or the only struct in the file):
 
 - numeric vectors of one common length: the channels (``Nx1`` and ``1xN`` alike);
-- ``time``/``t``/``time_s``: time stamps in s (gives ``fs``);
+- ``time``/``t``/``time_s``/``time_ms``...: time stamps (gives ``fs``), in s unless the
+  name or a ``time_units`` string says otherwise;
 - ``fs``/``Fs``/``sample_rate``... (Hz) or ``dt``/``wf_increment`` (s);
 - ``speed_kmh``, ``speed_ms`` (scalar or vector), or ``speed`` with ``speed_units``;
-- ``units``: a string for every channel; ``wheel_radius_m``: a scalar;
+- ``units``: a string for every channel; ``wheel_radius_m``: a scalar; integer
+  channels (raw ADC counts) need ``scale=``;
 - a matrix ``data`` (samples x channels) with ``channel_names`` (cell array or char matrix).
 """
 
@@ -20,10 +22,10 @@ import numpy as np
 
 from polywheel.io.errors import DataError, TimeAxisError, UnknownFormatError
 from polywheel.io.formats._common import DT_KEYS, FS_KEYS, RawRecording
+from polywheel.io.units import time_column_unit
 
 __all__ = ["read_mat", "raw_from_variables", "is_mat73"]
 
-_TIME = ("time", "t", "time_s", "times")
 _SPEED = {
     "speed_kmh": "km/h",
     "speed_ms": "m/s",
@@ -78,6 +80,8 @@ def raw_from_variables(variables: dict[str, Any], src: str, *, fmt: str) -> RawR
                 raw.metadata["units"] = text
             elif key in ("speed_units", "speed_unit"):
                 raw.speed_unit = text
+            elif key in ("time_units", "time_unit"):
+                raw.time_unit = text
             else:
                 raw.metadata[name] = text
             continue
@@ -107,8 +111,9 @@ def raw_from_variables(variables: dict[str, Any], src: str, *, fmt: str) -> RawR
             continue
         squeezed = array.reshape(-1) if sum(s > 1 for s in array.shape) == 1 else array
         if squeezed.ndim == 1:
-            if key in _TIME:
-                raw.time = squeezed.astype(np.float64)
+            if time_column_unit(name)[0]:
+                raw.time, raw.time_name = squeezed, name
+                raw.time_unit = raw.time_unit or time_column_unit(name)[1]
             elif key in _SPEED:
                 raw.speed = squeezed.astype(np.float64)
                 raw.speed_unit = raw.speed_unit or _SPEED[key]

@@ -14,8 +14,16 @@ from typing import Any
 
 import numpy as np
 
-from polywheel.io.errors import DataError, UnknownFormatError
-from polywheel.io.formats._common import RawRecording, atomic_output, dumps, recording_header
+from polywheel.io.errors import DataError, UnitsError, UnknownFormatError
+from polywheel.io.formats._common import (
+    RawRecording,
+    apply_polywheel_header,
+    atomic_output,
+    classify_column,
+    dumps,
+    missing_extra,
+    recording_header,
+)
 from polywheel.io.recording import Recording
 
 __all__ = ["read_parquet", "write_parquet"]
@@ -26,16 +34,12 @@ def _import() -> Any:
         import pyarrow
         import pyarrow.parquet as pq
     except ImportError as exc:
-        from polywheel.io.formats import _missing_extra
-
-        raise _missing_extra("pyarrow", "Parquet", exc) from exc
+        raise missing_extra("pyarrow", "Parquet", exc) from exc
     return pyarrow, pq
 
 
 def read_parquet(path: Path) -> RawRecording:
     """Read a Parquet file (see the module docstring)."""
-    from polywheel.io.formats._csv import _apply_polywheel_header, _classify
-
     pa, pq = _import()
     src = str(path)
     try:
@@ -62,29 +66,30 @@ def read_parquet(path: Path) -> RawRecording:
             values = column.to_numpy()
         except (pa.ArrowException, ValueError) as exc:
             raise DataError(f"cannot be read as numbers ({exc})", source=src, channel=name) from exc
-        if values.dtype.kind not in "biuf":
-            raise DataError(
-                f"values are not numeric (type {column.type})", source=src, channel=name
-            )
         if isinstance(written, list) and name in written:
             kind, base, unit = "channel", name, "m/s^2"
         else:
-            kind, base, unit = _classify(name, src)
+            kind, base, unit = classify_column(name)
+        if values.dtype.kind not in ("biufmM" if kind == "time" else "biuf"):
+            raise DataError(
+                f"values are not numeric (type {column.type})", source=src, channel=name
+            )
         if kind == "time":
-            factor = {"s": 1.0, "ms": 1e-3, "us": 1e-6}.get(unit or "s", 1.0)
-            raw.time = values.astype(np.float64) * factor
+            if raw.time is not None:
+                raise DataError(f"two time columns: {raw.time_name!r} and {name!r}", source=src)
+            raw.time, raw.time_unit, raw.time_name = values, unit, name
         elif kind == "speed":
             if raw.speed is not None:
                 raise DataError(f"two speed columns (second: {name!r})", source=src)
             raw.speed, raw.speed_unit = values.astype(np.float64), unit
         else:
+            if base in raw.channels:
+                raise DataError(f"duplicate channel name {base!r}", source=src)
             raw.channels[base] = values
             raw.units[base] = unit
     if header is not None:
-        _apply_polywheel_header(raw, header, src)
+        apply_polywheel_header(raw, header, src)
     if raw.speed is not None and raw.speed_unit is None:
-        from polywheel.io.errors import UnitsError
-
         raise UnitsError("speed column has no unit: name it speed_kmh or speed_ms", source=src)
     return raw
 

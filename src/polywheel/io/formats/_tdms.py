@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from polywheel.io.errors import DataError, TimeAxisError, UnknownFormatError
-from polywheel.io.formats._common import FS_KEYS, RawRecording, json_safe
+from polywheel.io.formats._common import FS_KEYS, RawRecording, json_safe, missing_extra
+from polywheel.io.units import time_column_unit
 
 __all__ = ["read_tdms"]
 
@@ -28,9 +29,7 @@ def _import() -> Any:
     try:
         import nptdms
     except ImportError as exc:
-        from polywheel.io.formats import _missing_extra
-
-        raise _missing_extra("npTDMS", "TDMS", exc) from exc
+        raise missing_extra("npTDMS", "TDMS", exc) from exc
     return nptdms
 
 
@@ -82,8 +81,10 @@ def read_tdms(path: Path, *, group: str | None = None) -> RawRecording:
             continue
         unit = _prop(props, _UNIT_KEYS)
         key = name.lower()
-        if key in ("time", "t", "time_s"):
-            raw.time = data.astype(np.float64)
+        is_time, implied = time_column_unit(name)
+        if is_time:
+            raw.time, raw.time_name = data, name
+            raw.time_unit = str(unit) if unit else implied
             continue
         if key in _SPEED:
             raw.speed = data.astype(np.float64)

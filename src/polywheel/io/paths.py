@@ -1,0 +1,85 @@
+"""Refuse what is not a regular file before anything reads it.
+
+A FIFO blocks the reader forever, ``/dev/zero`` never ends, a directory or a
+symbolic-link loop fails deep inside a format library with a message about
+something else. :func:`require_regular_file` is the one check every reader,
+the channel-map loader and the fleet's catalog use first.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import stat
+from pathlib import Path
+
+from polywheel.io.errors import MissingFileError, NotRegularFileError
+
+__all__ = ["require_regular_file", "file_kind"]
+
+
+def file_kind(mode: int) -> str:
+    """What a ``st_mode`` is, in words (``"a FIFO (named pipe)"``, ``"a directory"`` ...)."""
+    if stat.S_ISREG(mode):
+        return "a regular file"
+    if stat.S_ISDIR(mode):
+        return "a directory"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(mode):
+        return "a character device"
+    if stat.S_ISBLK(mode):
+        return "a block device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a file"
+
+
+def require_regular_file(path: str | os.PathLike[str], *, what: str = "recording") -> Path:
+    """Check that ``path`` is (a symbolic link to) a regular file, without opening it.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to check. Symbolic links are followed.
+    what : str
+        What the file is meant to be (``"recording"``, ``"channel map"``,
+        ``"catalog entry"`` ...), for the message.
+
+    Returns
+    -------
+    Path
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises
+    ------
+    MissingFileError
+        Nothing is there (also a ``FileNotFoundError``), a symbolic link points
+        nowhere, or the file cannot be looked at (permission denied on a folder).
+    NotRegularFileError
+        A directory, FIFO, device, socket or a symbolic-link loop; the message
+        says which (``"recording is a FIFO (named pipe), not a regular file"``).
+    """
+    p = Path(path)
+    try:
+        mode = os.stat(p).st_mode
+    except FileNotFoundError as exc:
+        if os.path.islink(p):
+            target = os.readlink(p)
+            raise MissingFileError(
+                f"{what} is a symbolic link to {target!r}, which does not exist", source=p
+            ) from exc
+        raise MissingFileError("no such file", source=p) from exc
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise NotRegularFileError(
+                f"{what} is a symbolic link loop (it never reaches a file)", source=p
+            ) from exc
+        if exc.errno == errno.ENOTDIR:
+            raise MissingFileError("no such file (a part of the path is not a folder)", source=p) from exc
+        raise MissingFileError(f"cannot look at the {what} ({exc.strerror or exc})", source=p) from exc
+    except ValueError as exc:  # an embedded NUL byte
+        raise MissingFileError(f"not a usable file name ({exc})", source=repr(str(p))) from exc
+    if not stat.S_ISREG(mode):
+        raise NotRegularFileError(f"{what} is {file_kind(mode)}, not a regular file", source=p)
+    return p
