@@ -1,7 +1,14 @@
-"""Every file of tests/data/bad gives its documented message (and, via the CLI, exit 2 and no output)."""
+"""Every case of tests/data/bad gives its documented message (and, via the CLI, exit 2 and no output).
+
+Cases with ``make`` are things git cannot hold (a FIFO, a symbolic-link loop, a
+folder, a channel map on /dev/zero, a file of one very long line): the test
+makes them in a temporary folder.
+"""
 
 from __future__ import annotations
 
+import os
+import shutil
 import tomllib
 from pathlib import Path
 
@@ -13,10 +20,44 @@ from polywheel.io.validate import check_for_analysis
 
 BAD = Path(__file__).resolve().parents[1] / "data" / "bad"
 CASES = tomllib.loads((BAD / "cases.toml").read_text(encoding="utf-8"))["case"]
+MAKES = {"fifo", "directory", "symlink_loop", "dangling_symlink", "dev_zero_map", "fifo_sidecar", "one_line"}
+
+
+def _make(case: dict, folder: Path) -> tuple[Path, dict, Path]:
+    """The recording to read, the read options, and the path the message must start with."""
+    options = dict(case.get("options", {}))
+    make = case.get("make")
+    if make is None:
+        path = BAD / case["file"]
+        return path, options, path
+    assert make in MAKES, make
+    folder.mkdir(exist_ok=True)
+    path = folder / case["file"]
+    named = path
+    if make == "fifo":
+        os.mkfifo(path)
+    elif make == "directory":
+        path.mkdir()
+    elif make == "symlink_loop":
+        os.symlink(path.name, path)
+    elif make == "dangling_symlink":
+        os.symlink("nowhere.csv", path)
+    elif make in ("dev_zero_map", "fifo_sidecar"):
+        shutil.copy(BAD / "nospeed.csv", path)
+        if make == "dev_zero_map":
+            options["channel_map"] = "/dev/zero"
+            named = Path("/dev/zero")
+        else:
+            named = path.with_name(path.name + ".channels.toml")
+            os.mkfifo(named)
+    elif make == "one_line":
+        with open(path, "wb") as fh:
+            fh.write(b"time_s," * (3 << 18))  # 5.25 MiB, no line break
+    return path, options, named
 
 
 def test_corpus_is_complete():
-    listed = {c["file"] for c in CASES}
+    listed = {c["file"] for c in CASES if "make" not in c}
     present = {
         p.name
         for p in BAD.iterdir()
@@ -25,20 +66,25 @@ def test_corpus_is_complete():
         and not p.name.endswith(".channels.toml")
     }
     assert present <= listed, f"files without a case: {sorted(present - listed)}"
-    assert len(CASES) >= 25
+    assert len(CASES) >= 40
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c["file"] for c in CASES])
-def test_bad_file_gives_its_message(case):
-    path = BAD / case["file"]
+def test_bad_file_gives_its_message(case, tmp_path):
+    path, options, named = _make(case, tmp_path / "in")
+    if case["stage"] == "converted":
+        recording = read_recording(path, **options)
+        assert recording.fs == pytest.approx(case["fs"], rel=1e-9)
+        return
     with pytest.raises(RecordingError) as info:
-        recording = read_recording(path, **case.get("options", {}))
+        recording = read_recording(path, **options)
         if case["stage"] == "analysis":
             check_for_analysis(recording)
     message = str(info.value)
     assert case["fragment"] in message
     assert isinstance(info.value, ValueError)
-    assert message.startswith(str(path))  # names the file
+    assert message.startswith(str(named))  # names the file
+    assert "\n" not in message
     if case["stage"] == "analysis":
         assert read_recording(path).n_samples > 0  # reading alone works; the analysis check refuses
 
@@ -54,12 +100,7 @@ def _analyze_available() -> bool:
     return result.exit_code == 0 and "--report" in result.output
 
 
-def _analyze_checks_for_analysis() -> bool:
-    source = Path(__file__).resolve().parents[2] / "src" / "polywheel" / "cli" / "_analyze.py"
-    return source.is_file() and "check_for_analysis" in source.read_text(encoding="utf-8")
-
-
-READ_CASES = [c for c in CASES if c["stage"] == "read"]
+READ_CASES = [c for c in CASES if c["stage"] == "read" and "scale" not in c.get("options", {})]
 ANALYSIS_CASES = [c for c in CASES if c["stage"] == "analysis"]
 
 
@@ -84,11 +125,14 @@ def _run_cli(case, tmp_path):
 
     from polywheel.cli import app
 
-    report = tmp_path / "report"
-    out_json = tmp_path / "findings.json"
-    args = ["analyze", str(BAD / case["file"]), "--report", str(report), "--json", str(out_json)]
+    path, options, _ = _make(case, tmp_path / "in")
+    out = tmp_path / "out"
+    out.mkdir()
+    args = ["analyze", str(path), "--report", str(out / "report"), "--json", str(out / "findings.json")]
+    if "channel_map" in options:
+        args += ["--channel-map", str(options["channel_map"])]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 2, result.output
     assert case["fragment"] in result.output
     assert "Traceback" not in result.output
-    assert list(tmp_path.iterdir()) == []
+    assert list(out.iterdir()) == []

@@ -1,4 +1,4 @@
-"""Property test: any valid recording survives write -> read exactly (CSV, TSV, HDF5)."""
+"""Property test: any valid recording survives write -> read exactly (CSV, TSV, HDF5, Parquet)."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ def recordings(draw):
 
 
 @settings(max_examples=150, deadline=None, database=None)
-@given(rec=recordings(), suffix=st.sampled_from(["csv", "tsv", "h5"]))
+@given(rec=recordings(), suffix=st.sampled_from(["csv", "tsv", "h5", "parquet"]))
 def test_any_recording_round_trips(rec, suffix):
     with tempfile.TemporaryDirectory() as tmp:
         back = read_recording(write_recording(rec, Path(tmp) / f"r.{suffix}"))

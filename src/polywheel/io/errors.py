@@ -8,6 +8,7 @@ and :class:`MissingExtraError` also an :class:`ImportError`.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 __all__ = [
@@ -24,6 +25,9 @@ __all__ = [
     "AnalysisInputError",
     "where",
 ]
+
+
+_LINE_BREAKS = re.compile(r"\s*[\r\n]+\s*")
 
 
 def where(source: str | Path | None, channel: str | None = None) -> str:
@@ -54,6 +58,8 @@ class RecordingError(ValueError):
     ):
         self.source = None if source is None else str(source)
         self.channel = channel
+        # one line: a library's multi-line message (pyarrow, h5py) is joined
+        message = _LINE_BREAKS.sub(" ", message).strip()
         self.problem = message
         super().__init__(where(source, channel) + message)
 

@@ -103,7 +103,39 @@ def main() -> None:
     (HERE / "bad_sidecar.csv.channels.toml").write_text(
         '[channels]\naxlebox_9Z = "1L"\n', encoding="utf-8"
     )
+    _units_cases()
     write("comment_units.csv", ["# fs: 5120", "# units: parsecs"] + rows(64)[0:1] + rows(64)[1:])
+
+
+def _units_cases() -> None:
+    """Files whose units polywheel must refuse or convert (issue 15, item 5)."""
+    import h5py
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    import scipy.io
+
+    n = 2048
+    counts = (np.sin(2 * np.pi * 300 * np.arange(n) / FS) * 2000).astype(np.int16)
+    with h5py.File(HERE / "int_counts.h5", "w") as f:
+        f.attrs["fs"] = FS
+        f.attrs["speed_kmh"] = 300.0
+        f.create_dataset("axlebox_1L", data=counts)
+    scipy.io.savemat(HERE / "int_counts.mat", {"fs": FS, "speed_kmh": 300.0, "axlebox_1L": counts})
+    # stamps in minutes, said so: read as minutes, fs = FS (before: taken as seconds)
+    t_min = np.arange(n) / FS / 60.0
+    table = pa.table(
+        {"time [min]": t_min, "speed_kmh": np.full(n, 300.0), "axlebox_1L": counts * 0.01}
+    )
+    pq.write_table(table, HERE / "time_min.parquet")
+    table = pa.table({"time [fortnight]": t_min, "axlebox_1L": counts * 0.01})
+    pq.write_table(table, HERE / "time_unknown.parquet")
+    # a bare "time" column holding milliseconds: 5.12 Hz if read as seconds
+    lines = rows(n)
+    lines[0] = lines[0].replace("time_s", "time", 1)
+    write(
+        "time_ms.csv",
+        [lines[0]] + [repr(float(i) * 1000.0 / FS) + "," + r.split(",", 1)[1] for i, r in enumerate(lines[1:])],
+    )
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from polywheel.io.errors import DataError, TimeAxisError, UnknownFormatError
+from polywheel.io.errors import DataError, RecordingError, TimeAxisError, UnknownFormatError
 from polywheel.io.formats._common import (
     DT_KEYS,
     FS_KEYS,
@@ -268,19 +268,32 @@ def read_hdf5(path: Path, *, group: str | None = None) -> RawRecording:
     except OSError as exc:
         raise UnknownFormatError(f"not a readable HDF5 file ({exc})", source=src) from exc
     with f:
-        if group is None and _attr(f.attrs.get("polywheel_format", "")) == "recording":
-            return _read_polywheel(f, src)
-        if group is not None:
-            if group not in f:
-                raise DataError(
-                    f"no group {group!r} (top level: {', '.join(f.keys())})", source=src
-                )
-            target = f[group]
-        else:
-            target = (
-                f["channels"] if "channels" in f and isinstance(f["channels"], h5py.Group) else f
-            )
-        return raw_from_h5group(f, target, src)
+        try:
+            return _read_open_file(f, group, src)
+        except RecordingError:
+            raise
+        except _DAMAGE as exc:  # h5py raises these on a damaged file anywhere inside
+            raise UnknownFormatError(
+                f"damaged HDF5 file ({type(exc).__name__}: {exc})", source=src
+            ) from exc
+
+
+#: What h5py and NumPy raise on a damaged or strange file (beyond polywheel's own errors).
+_DAMAGE = (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError, AttributeError, OverflowError)
+
+
+def _read_open_file(f: Any, group: str | None, src: str) -> RawRecording:
+    import h5py
+
+    if group is None and _attr(f.attrs.get("polywheel_format", "")) == "recording":
+        return _read_polywheel(f, src)
+    if group is not None:
+        if group not in f:
+            raise DataError(f"no group {group!r} (top level: {', '.join(f.keys())})", source=src)
+        target = f[group]
+    else:
+        target = f["channels"] if "channels" in f and isinstance(f["channels"], h5py.Group) else f
+    return raw_from_h5group(f, target, src)
 
 
 def write_hdf5(recording: Recording, path: Path, *, compression: str | None = None) -> Path:

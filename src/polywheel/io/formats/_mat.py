@@ -15,6 +15,7 @@ Variables understood (at the top level, or inside the struct named by
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,7 @@ import numpy as np
 
 from polywheel.io.errors import DataError, TimeAxisError, UnknownFormatError
 from polywheel.io.formats._common import DT_KEYS, FS_KEYS, RawRecording
+from polywheel.io.formats._mat5_check import check_mat5
 from polywheel.io.units import time_column_unit
 
 __all__ = ["read_mat", "raw_from_variables", "is_mat73"]
@@ -167,8 +169,10 @@ def raw_from_variables(variables: dict[str, Any], src: str, *, fmt: str) -> RawR
 def _loadmat(path: Path, src: str) -> dict[str, Any]:
     import scipy.io
 
+    content = path.read_bytes()
+    check_mat5(content, src)  # scipy crashes (segfault) on some damaged files instead of raising
     try:
-        data = scipy.io.loadmat(path, simplify_cells=True)
+        data = scipy.io.loadmat(io.BytesIO(content), simplify_cells=True)
     except NotImplementedError as exc:  # v7.3 not recognised by the header check
         raise UnknownFormatError(f"MATLAB file scipy cannot read ({exc})", source=src) from exc
     except Exception as exc:  # scipy raises ValueError/IndexError/struct.error... on damaged files
