@@ -134,7 +134,18 @@ _NAME_UNIT_RE = re.compile(r"^\s*(?P<name>.*?)\s*[\[(](?P<unit>[^\[\]()]*)[\])]\
 
 
 def _key(unit: str) -> str:
+    if not isinstance(unit, str):
+        raise UnitsError(f"a unit must be text, was {unit!r} ({type(unit).__name__})")
     return unit.strip().replace(" ", "").replace("**", "^")
+
+
+def _text(unit: object, what: str, source: str | None, channel: str | None = None) -> None:
+    if unit is not None and not isinstance(unit, str):
+        raise UnitsError(
+            f"{what} unit must be text, was {unit!r} ({type(unit).__name__})",
+            source=source,
+            channel=channel,
+        )
 
 
 def acceleration_factor(
@@ -160,6 +171,7 @@ def acceleration_factor(
     UnitsError
         If the unit is not an acceleration unit polywheel knows.
     """
+    _text(unit, "acceleration", source, channel)
     if unit is None:
         return 1.0
     key = _key(unit)
@@ -186,6 +198,7 @@ def speed_factor(unit: str | None, *, source: str | None = None) -> float:
     UnitsError
         If the unit is missing or unknown (a speed without a unit is never guessed).
     """
+    _text(unit, "speed", source)
     if unit is None or _key(unit) == "":
         raise UnitsError("speed has no unit: say km/h or m/s", source=source)
     key = _key(unit).lower()
@@ -267,6 +280,7 @@ def time_factor(
     UnitsError
         If the unit is not a time unit polywheel knows (the message names the column).
     """
+    _text(unit, f"column {column!r}: time" if column is not None else "time", source)
     if unit is None or _key(unit) == "":
         return 1.0
     key = _key(unit)

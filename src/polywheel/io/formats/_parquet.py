@@ -51,9 +51,9 @@ def read_parquet(path: Path) -> RawRecording:
     header: dict[str, Any] | None = None
     if b"polywheel" in meta:
         try:
-            header = json.loads(meta[b"polywheel"])
-        except json.JSONDecodeError as exc:
-            raise DataError(f"bad polywheel schema metadata ({exc.msg})", source=src) from exc
+            header = json.loads(meta[b"polywheel"].decode("utf-8"))
+        except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError
+            raise DataError(f"bad polywheel schema metadata ({exc})", source=src) from exc
         if not isinstance(header, dict):
             raise DataError("bad polywheel schema metadata (not an object)", source=src)
     written = header.get("channels") if header is not None else None
