@@ -22,7 +22,7 @@ import io
 import json
 import math
 import re
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -181,7 +181,12 @@ def _diagnose(
 
 
 def _parse_lines(
-    lines: Iterator[tuple[int, str]], *, source: str | None, delimiter: str | None, decimal: str
+    lines: Iterator[tuple[int, str]],
+    *,
+    source: str | None,
+    delimiter: str | None,
+    decimal: str,
+    capacity: Callable[[], int],
 ) -> RawRecording:
     src = source
     header_number, header_line, meta, header_json = _read_prelude(lines, src)
@@ -205,12 +210,16 @@ def _parse_lines(
     if decimal == "," and delim == ",":
         raise DataError("decimal=',' needs another delimiter (';' or tab)", source=src)
 
-    # Rows are parsed a chunk at a time and kept per column, so that joining them
-    # needs one column's memory on top of the data, not a second copy of the table.
-    parts: list[list[np.ndarray]] = [[] for _ in headers]
+    # Rows are parsed a chunk at a time into preallocated columns (``capacity`` rows, an
+    # upper bound from counting line breaks; pages never written cost no memory), so the
+    # data is held once, not once in pieces and again joined.
+    rows_at_most = capacity()  # after the header: a file of one huge line is refused before this
+    columns = [np.empty(max(rows_at_most, 1)) for _ in headers]
+    filled = 0
     chunk: list[tuple[int, str]] = []
 
     def flush() -> None:
+        nonlocal filled, columns
         try:
             table = np.loadtxt(
                 [line for _, line in chunk],
@@ -226,8 +235,13 @@ def _parse_lines(
             raise DataError(
                 f"rows have {table.shape[1]} field(s) but the header has {len(headers)}", source=src
             )
-        for j, part in enumerate(parts):
-            part.append(np.ascontiguousarray(table[:, j]))
+        rows = table.shape[0]
+        if filled + rows > columns[0].size:  # the estimate was short (line breaks other than \n, \r)
+            grown = max(2 * columns[0].size, filled + rows)
+            columns = [np.concatenate([c[:filled], np.empty(grown - filled)]) for c in columns]
+        for j, column in enumerate(columns):
+            column[filled : filled + rows] = table[:, j]
+        filled += rows
         chunk.clear()
 
     for number, line in lines:
@@ -239,12 +253,9 @@ def _parse_lines(
             flush()
     if chunk:
         flush()
-    if not parts[0]:
+    if filled == 0:
         raise EmptyFileError("header but no data rows", source=src)
-    columns: list[np.ndarray] = []
-    for j in range(len(parts)):
-        columns.append(parts[j][0] if len(parts[j]) == 1 else np.concatenate(parts[j]))
-        parts[j] = []
+    columns = [c[:filled] for c in columns]
 
     raw = RawRecording(channels={}, format="csv" if delim != "\t" else "tsv")
     time_col: int | None = None
@@ -318,7 +329,11 @@ def parse_csv_text(
     if text.startswith("\ufeff"):
         text = text[1:]
     return _parse_lines(
-        _numbered_lines([text], source), source=source, delimiter=delimiter, decimal=decimal
+        _numbered_lines([text], source),
+        source=source,
+        delimiter=delimiter,
+        decimal=decimal,
+        capacity=lambda: text.count("\n") + text.count("\r") + 1,
     )
 
 
@@ -377,7 +392,17 @@ def read_csv(path: Path, *, delimiter: str | None = None, decimal: str = ".") ->
             source=str(path),
             delimiter=delimiter,
             decimal=decimal,
+            capacity=lambda: _count_line_breaks(path),
         )
+
+
+def _count_line_breaks(path: Path) -> int:
+    """An upper bound on the rows: the file's ``\\n`` and ``\\r`` bytes (read in blocks)."""
+    count = 1
+    with open(path, "rb") as fh:
+        while block := fh.read(1 << 22):
+            count += block.count(b"\n") + block.count(b"\r")
+    return count
 
 
 def _speed_kmh_exact(speed: np.ndarray) -> np.ndarray | None:
