@@ -190,7 +190,7 @@ def main() -> None:
         results[name] = json.loads(line[len("RESULT "):])
         print(name, results[name], file=sys.stderr)
     load = os.getloadavg()
-    print(f"\n## Memory: reading and analysing large recordings (issue 15, item 12)\n")
+    print("\n## Memory: reading and analysing large recordings (issue 15, item 12)\n")
     print(f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, {platform.processor() or platform.machine()}, "
           f"`nproc` = {os.cpu_count()}, load average {load[0]:.1f}; `python benchmarks/bench_memory.py`.\n")
     print("| case | data (float64) | baseline RSS | peak RSS | used by the call | time | goal |")

@@ -146,7 +146,14 @@ def angle_resample(
         raise ValueError("speed must be finite and > 0 m/s for the angle domain")
     t = np.arange(x.size) / fs
     rate = v / (2.0 * math.pi * radius_m)  # rev/s
-    revs = np.concatenate(([0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) / fs)))
+    # revs = [0, cumsum(0.5 * (rate[1:] + rate[:-1]) / fs)], built in place (same operations, same bits)
+    step = rate[1:] + rate[:-1]
+    step *= 0.5
+    step /= fs
+    revs = np.empty(x.size)
+    revs[0] = 0.0
+    np.cumsum(step, out=revs[1:])
+    del step
     n_revs = int(math.floor(revs[-1] + 1e-9))
     if n_revs < 2:
         raise ValueError(
@@ -155,12 +162,14 @@ def angle_resample(
     if samples_per_rev is None:
         samples_per_rev = int(math.ceil(fs / float(rate.min())))
         samples_per_rev += samples_per_rev % 2
+    del rate
     if samples_per_rev < 4:
         raise ValueError(f"samples_per_rev must be >= 4, was {samples_per_rev!r}")
     grid = np.arange(n_revs * samples_per_rev) / samples_per_rev
     # times at which the wheel reaches each grid angle (revs is increasing)
     t_grid = np.interp(grid, revs, t)
-    values = CubicSpline(t, x)(t_grid)
+    del revs
+    values = _spline(t, x, t_grid)
     v_grid = np.interp(t_grid, t, v)
     return AngleSignal(
         values=values,
@@ -170,6 +179,36 @@ def angle_resample(
         samples_per_rev=int(samples_per_rev),
         n_revs=n_revs,
     )
+
+
+#: Above this many samples the spline is built block by block (its one-piece build peaks at ~17x the signal).
+_SPLINE_BLOCK = 1 << 16
+_SPLINE_WHOLE_MAX = 1 << 19
+#: Samples of overlap on each side of a block: a cubic spline's dependence on a distant
+#: sample falls by 2 - sqrt(3) ~ 0.27 per sample, so 0.27**64 ~ 1e-37 -- far below rounding.
+_SPLINE_PAD = 64
+
+
+def _spline(t: np.ndarray, x: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The not-a-knot cubic spline through ``(t, x)`` evaluated at increasing ``at``.
+
+    Long signals are interpolated in blocks with an overlap, which gives the
+    whole-signal spline's values to rounding while holding only a block's
+    coefficients and solver work space at a time.
+    """
+    n = t.size
+    if n <= _SPLINE_WHOLE_MAX:
+        return CubicSpline(t, x)(at)
+    out = np.empty(at.size)
+    start = 0  # first index of ``at`` not yet filled
+    for a in range(0, n - 1, _SPLINE_BLOCK):
+        b = min(a + _SPLINE_BLOCK, n - 1)  # this block serves t[a] <= at < t[b]
+        stop = at.size if b == n - 1 else int(np.searchsorted(at, t[b], side="left"))
+        if stop > start:
+            lo, hi = max(0, a - _SPLINE_PAD), min(n, b + 1 + _SPLINE_PAD)
+            out[start:stop] = CubicSpline(t[lo:hi], x[lo:hi])(at[start:stop])
+            start = stop
+    return out
 
 
 @dataclass(frozen=True, eq=False)
