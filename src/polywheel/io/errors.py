@@ -8,11 +8,13 @@ and :class:`MissingExtraError` also an :class:`ImportError`.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 __all__ = [
     "RecordingError",
     "MissingFileError",
+    "NotRegularFileError",
     "EmptyFileError",
     "UnknownFormatError",
     "MissingExtraError",
@@ -23,6 +25,9 @@ __all__ = [
     "AnalysisInputError",
     "where",
 ]
+
+
+_LINE_BREAKS = re.compile(r"\s*[\r\n]+\s*")
 
 
 def where(source: str | Path | None, channel: str | None = None) -> str:
@@ -53,12 +58,18 @@ class RecordingError(ValueError):
     ):
         self.source = None if source is None else str(source)
         self.channel = channel
+        # one line: a library's multi-line message (pyarrow, h5py) is joined
+        message = _LINE_BREAKS.sub(" ", message).strip()
         self.problem = message
         super().__init__(where(source, channel) + message)
 
 
 class MissingFileError(RecordingError, FileNotFoundError):
-    """The file does not exist (or is a directory)."""
+    """The file does not exist (or cannot be looked at)."""
+
+
+class NotRegularFileError(RecordingError):
+    """A directory, FIFO, device, socket or symbolic-link loop where a regular file is needed."""
 
 
 class EmptyFileError(RecordingError):
