@@ -311,14 +311,14 @@ def test_catalog_entry_not_a_regular_file(tmp_path, kind):
     entry = fleet / "rec.h5"
     if kind == "fifo":
         os.mkfifo(entry)
-        expected = "is a FIFO, not a regular file"
+        expected = "is a FIFO (named pipe), not a regular file"
     elif kind == "dev_zero":
         entry = Path("/dev/zero")
         expected = "is a character device, not a regular file"
     elif kind == "loop":
         entry.symlink_to(fleet / "rec2.h5")
         (fleet / "rec2.h5").symlink_to(entry)
-        expected = "is a symlink loop, not a regular file"
+        expected = "is a symbolic link loop"
     else:
         entry.mkdir()
         expected = "is a directory, not a regular file"
@@ -335,7 +335,7 @@ def test_catalog_itself_a_fifo(tmp_path):
     fifo = tmp_path / "catalog.csv"
     os.mkfifo(fifo)
     result = _cli("fleet", "analyze", str(fifo), "--store", str(tmp_path / "f.db"), timeout=60)
-    _one_line_error(result, "is a FIFO, not a regular file")
+    _one_line_error(result, "is a FIFO (named pipe), not a regular file")
 
 
 # -- item 10: SIGKILL of the coordinator -------------------------------------------
