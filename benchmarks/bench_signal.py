@@ -1,7 +1,8 @@
 """Signal-core benchmarks against the peers, as ratios measured in the same run.
 
-Run by hand: ``python benchmarks/bench_signal.py`` (about two minutes; needs the test extras
-EMD-signal and tftb). Prints a Markdown section for ``benchmarks/RESULTS.md``.
+Run by hand: ``python benchmarks/bench_signal.py`` (about two minutes; needs EMD-signal and
+tftb). tftb pins NumPy < 2, so run it in the oldest-NumPy environment (``benchmarks/README.md``).
+Prints a Markdown section for ``benchmarks/RESULTS.md``.
 
 Cases (issue 3):
 

@@ -1,6 +1,8 @@
-"""Against the peers installed as test extras: PyEMD (EMD-signal) and tftb."""
+"""Against the peers: PyEMD (EMD-signal, a test extra) and tftb (stored outputs; live where installed)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -53,42 +55,56 @@ class TestPyEMD:
         assert err_ours <= err_ref
 
 
+#: tftb's outputs for the test signal, made by ``peer_refs/make_tftb_refs.py`` in a venv of its own
+#: (tftb pins NumPy < 2; the versions are in ``peer_refs/tftb_refs.json``).
+TFTB_REFS = Path(__file__).resolve().parent / "peer_refs" / "tftb_refs.npz"
+
+
 class TestTFTB:
+    """Against tftb's stored outputs, and against tftb itself where it is importable."""
+
     @pytest.fixture(autouse=True)
-    def _tftb(self):
-        # tftb imports matplotlib.pyplot; keep it headless
+    def _refs(self):
+        with np.load(TFTB_REFS) as refs:
+            self.refs = {k: refs[k] for k in refs.files}
+        self.x = self.refs["x"]
+        self.z = scipy.signal.hilbert(self.x)
+
+    def _live(self):
+        # the peer itself, in an environment that has it (CI's oldest-NumPy job)
         import matplotlib
 
-        matplotlib.use("Agg")
-        self.tftb = pytest.importorskip("tftb.processing")
-
-    def _signal(self, n=256):
-        rng = np.random.default_rng(0)
-        t = np.arange(n) / FS
-        x = np.cos(2 * np.pi * 690 * t) + 0.5 * np.cos(2 * np.pi * 2900 * t) + 0.3 * rng.standard_normal(n)
-        return x, scipy.signal.hilbert(x)
+        matplotlib.use("Agg")  # tftb imports pyplot
+        return pytest.importorskip("tftb.processing")
 
     def test_wvd_equals_tftb(self):
-        x, z = self._signal()
-        n = z.size
-        ref, _, ref_f = self.tftb.WignerVilleDistribution(z).run()
-        t, f, w = wvd(x, fs=FS, hop=1, n_fbins=n)
+        n = self.z.size
+        ref, ref_f = self.refs["wvd"], self.refs["wvd_f"]
+        t, f, w = wvd(self.x, fs=FS, hop=1, n_fbins=n)
         # tftb: no 1/nfft, bin k at k / (2 n) cycles per sample
         assert w.shape == ref.shape
         assert np.max(np.abs(w * n - ref)) <= 1e-9 * np.max(np.abs(ref))
         np.testing.assert_allclose(f, ref_f * FS)
         np.testing.assert_allclose(t, np.arange(n) / FS)
         # complex (already analytic) input is used as given
-        _, _, w2 = wvd(z, fs=FS, hop=1, n_fbins=n)
+        _, _, w2 = wvd(self.z, fs=FS, hop=1, n_fbins=n)
         np.testing.assert_array_equal(w, w2)
 
     def test_pseudo_wvd_equals_tftb_values_not_its_axis(self):
-        x, z = self._signal()
-        n = z.size
-        ref, _, ref_f = self.tftb.PseudoWignerVilleDistribution(z).run()
-        _, f, w = pseudo_wvd(x, fs=FS, hop=1, n_fbins=n)  # tftb's default: hamming(n // 4, odd)
+        n = self.z.size
+        ref, ref_f = self.refs["pwvd"], self.refs["pwvd_f"]
+        _, f, w = pseudo_wvd(self.x, fs=FS, hop=1, n_fbins=n)  # tftb's default: hamming(n // 4, odd)
         assert np.max(np.abs(w * n - ref)) <= 1e-9 * np.max(np.abs(ref))
         # regression: tftb labels the pseudo-WVD bins twice too high (690 Hz reads ~1380 Hz)
         k = int(np.argmax(w[: n // 2, n // 2]))
         assert abs(f[k] - 690.0) <= FS / (2 * n)
         assert abs(ref_f[k] * FS - 2 * 690.0) <= FS / n
+
+    def test_stored_references_are_tftbs_own(self):
+        tftb = self._live()
+        ref, _, ref_f = tftb.WignerVilleDistribution(self.z).run()
+        np.testing.assert_allclose(ref, self.refs["wvd"], rtol=0, atol=1e-9 * np.max(np.abs(ref)))
+        np.testing.assert_allclose(ref_f, self.refs["wvd_f"])
+        ref, _, ref_f = tftb.PseudoWignerVilleDistribution(self.z).run()
+        np.testing.assert_allclose(ref, self.refs["pwvd"], rtol=0, atol=1e-9 * np.max(np.abs(ref)))
+        np.testing.assert_allclose(ref_f, self.refs["pwvd_f"])

@@ -192,7 +192,7 @@ class Recording:
             raise ValueError(f"speed series holds {int((~np.isfinite(array)).sum())} non-finite value(s)")
         if (array < 0).any():
             first = int(np.flatnonzero(array < 0)[0])
-            raise ValueError(f"speed series is negative ({array[first]!r} m/s at index {first})")
+            raise ValueError(f"speed series is negative ({float(array[first]):g} m/s at index {first})")
         array.setflags(write=False)
         return array
 
