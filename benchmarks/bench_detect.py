@@ -42,9 +42,9 @@ d = np.load(sys.argv[1])
 rec = Recording(channels={"axlebox_1L": d["x"]}, fs=float(d["fs"]), speed=float(d["v"]))
 sys.path.insert(0, sys.argv[2])
 from order_spectrum_baseline import baseline_detect
-analyze(rec, return_details=True)          # warm-up (imports, numba cache)
+analyze(rec, pictures=True)          # warm-up (imports, numba cache)
 res = {}
-for name, fn in (("polywheel", lambda: analyze(rec, return_details=True)),
+for name, fn in (("polywheel", lambda: analyze(rec, pictures=True)),
                  ("polywheel-no-pictures", lambda: analyze(rec, config=AnalysisConfig(tf_picture=False))),
                  ("order-spectrum", lambda: baseline_detect(rec.channels["axlebox_1L"], rec.fs, rec.speed))):
     best = 1e9

@@ -58,9 +58,8 @@ def test_round_wheel_reports_nothing_but_fastener_is_excluded():
     for seed, speed in enumerate((200.0, 250.0, 300.0, 350.0, 275.0, 325.0)):
         f = _run(synth(harmonics={}, speed_kmh=speed, duration=2.0, seed=100 + seed, fastener=8.0))
         assert f.orders == ()
-        reasons = [e.reason for e in f.excluded]
-        assert any(r.startswith("fastener passing") for r in reasons)
-        fast = [e for e in f.excluded if e.reason.startswith("fastener passing (harmonic 1")]
+        assert any(e.rule == "fastener" for e in f.excluded)
+        fast = [e for e in f.excluded if e.rule == "fastener" and "(harmonic 1 " in e.reason]
         assert fast[0].order_estimate == pytest.approx(2 * math.pi * 0.46 / 0.65, abs=0.02)
         assert fast[0].frequency_hz == pytest.approx(speed / 3.6 / 0.65, rel=2e-3)
 
@@ -70,7 +69,7 @@ def test_fastener_spacing_is_a_setting():
     rec = synth(harmonics={}, fastener=8.0, fastener_spacing=0.60)
     f = _run(rec, CFG.replace(fastener_spacing_m=0.60))
     assert any(
-        e.reason.startswith("fastener passing") and e.order_estimate == pytest.approx(4.817, abs=0.02)
+        e.rule == "fastener" and e.order_estimate == pytest.approx(4.817, abs=0.02)
         for e in f.excluded
     )
 
@@ -83,7 +82,7 @@ def test_worn_radius_fastener_harmonic_next_to_integer_not_reported():
                     speed=rec.speed, wheel_radius=0.43)
     f = _run(rec)
     assert 25 not in [o.order for o in f.orders]
-    assert any(e.reason.startswith("fastener passing (harmonic 6") for e in f.excluded)
+    assert any(e.rule == "fastener" and "(harmonic 6 " in e.reason for e in f.excluded)
 
 
 def _fastener_harmonic(rec, k, amp):
@@ -97,7 +96,7 @@ def test_corrugation_stretch_at_integer_order_is_not_a_polygon():
     rec = synth(harmonics={7: 0.02}, corrugation=(lam, 40.0, 100.0, 140.0), duration=4.0)
     f = _run(rec)
     assert [o.order for o in f.orders] == [7]
-    corr = [e for e in f.excluded if e.reason.startswith("rail corrugation")]
+    corr = [e for e in f.excluded if e.rule == "corrugation_stretch"]
     assert corr and corr[0].order_estimate == pytest.approx(20.0, abs=0.1)
 
 
@@ -116,7 +115,7 @@ def test_fixed_line_concentration_test():
     ch, _ = analyze_channel(rec.channels["axlebox_1L"], fs=rec.fs, speed_ms=rec.speed_series(),
                             radius_m=0.46, config=CFG, calibration=CAL, want_pictures=False)
     assert 20 not in [o.order for o in ch.orders]
-    fixed = [e for e in ch.excluded if e.reason.startswith("fixed-frequency resonance")]
+    fixed = [e for e in ch.excluded if e.rule == "fixed_frequency"]
     assert fixed and fixed[0].frequency_hz == pytest.approx(f20, rel=0.01)
     # the same line at constant speed cannot be told from a polygon without the list of resonances
     rec_c = synth(harmonics={}, fixed_lines={f20: 100.0}, speed_kmh=300.0, duration=4.0)
@@ -211,7 +210,7 @@ def test_track_irregularity_line_on_both_axles_is_not_a_polygon():
     f = analyze(rec, config=CFG, calibration=CAL)
     for c in f.channels:
         assert c.orders == ()
-        assert any(e.reason.startswith("track irregularity") for e in c.excluded)
+        assert any(e.rule == "track_fixed" for e in c.excluded)
     # polygons of the same order on both wheels, with unrelated phase: both reported
     f2 = analyze(_two_axles(2.0, amp_rear=0.02, order=n), config=CFG, calibration=CAL)
     assert [[o.order for o in c.orders] for c in f2.channels] == [[3], [3]]

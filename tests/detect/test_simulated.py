@@ -104,7 +104,7 @@ def test_crosstalk_within_bogie_is_attributed():
     rec = _sim((("1L", ((22, 0.10),)), ("2L", ((10, 0.03),))), 300.0, seed=5)
     f = analyze(rec, config=CFG)
     _check(f, {"1L": {22: 0.10}, "2L": {10: 0.03}})
-    assert any(e.reason.startswith("cross-talk from wheel 1L") for e in f.channel("axlebox_2L").excluded)
+    assert any(e.rule == "crosstalk" and "wheel 1L" in e.reason for e in f.channel("axlebox_2L").excluded)
 
 
 def test_same_order_on_two_wheels_of_a_bogie():
@@ -119,8 +119,8 @@ def test_corrugation_near_integer_order_not_reported():
     rec = _sim((("1L", ((11, 0.03),)),), 300.0, seed=7, corrugation=corr)
     f = analyze(rec, config=CFG)
     _check(f, {"1L": {11: 0.03}})
-    reasons = [e.reason for e in f.channel("axlebox_1L").excluded if abs((e.order_estimate or 0) - 20) < 0.3]
-    assert reasons and reasons[0].startswith("rail corrugation")
+    codes = [e.rule for e in f.channel("axlebox_1L").excluded if abs((e.order_estimate or 0) - 20) < 0.3]
+    assert codes and codes[0] == "corrugation_stretch"
 
 
 def test_corrugation_over_the_whole_record_on_another_vehicle():
@@ -134,7 +134,7 @@ def test_corrugation_over_the_whole_record_on_another_vehicle():
     rec = _sim((("1L", ((11, 0.03),)),), 300.0, seed=7, corrugation=corr, params=params)
     f = analyze(rec, config=CFG)
     _check(f, {"1L": {11: 0.03}})
-    assert any(e.reason.startswith("fixed to the track") for e in f.channel("axlebox_3R").excluded)
+    assert any(e.rule == "track_fixed" for e in f.channel("axlebox_3R").excluded)
 
 
 @pytest.mark.parametrize(
@@ -169,7 +169,7 @@ def test_tone_on_every_channel_at_an_order_frequency_is_not_a_polygon():
                     positions=rec.positions)
     f = analyze(hum, config=CFG)
     _check(f, {"1L": {11: 0.03}})
-    assert all(any(e.reason.startswith("common to all 8 channels") for e in c.excluded) for c in f.channels)
+    assert all(any(e.rule == "common_mode" and "all 8 channels" in e.reason for e in c.excluded) for c in f.channels)
 
 
 def test_same_order_on_every_wheel_of_a_rail_is_kept():
@@ -252,4 +252,4 @@ def test_worn_wheel_radius():
     _check(f, {"1L": {20: 0.05}})
     c = f.channel("axlebox_1L")
     assert c.orders[0].frequency_hz == pytest.approx(20 * 300 / 3.6 / (2 * math.pi * 0.43), rel=1e-3)
-    assert any(e.reason.startswith("sideband") for e in c.excluded)
+    assert any(e.rule == "sideband" for e in c.excluded)

@@ -102,7 +102,7 @@ def test_analyze_reads_order_1_from_the_cancelled_record():
     assert orders["axlebox_1L"][0][1] == pytest.approx(0.4, rel=0.05)
     assert all(not v for k, v in orders.items() if k != "axlebox_1L")
     # the spectrum handed to the report is the one the order was read from
-    _, details = analyze(rec, config=CFG, calibration=cal, return_details=True)
+    details = analyze(rec, config=CFG, calibration=cal, pictures=True).pictures
     d = details["axlebox_1L"]
     assert d.track_cancelled_order >= 1.5
     at_1 = int(np.argmin(np.abs(d.order_axis - 1.0)))

@@ -38,7 +38,7 @@ def test_single_order_over_speeds(order, speed):
 def test_round_wheel_is_clean(speed, seed):
     f, got = _orders(generate(polygon_mm={}, speed_kmh=speed, roughness_rms_mm=0.005, seed=seed))
     assert got == []
-    assert any(e.reason.startswith("fastener passing") for e in f.excluded)
+    assert any(e.rule == "fastener" for e in f.excluded)
 
 
 @pytest.mark.parametrize("truth", [{1: 0.10, 23: 0.03, 24: 0.05}, {4: 0.10, 13: 0.03, 22: 0.02}])
@@ -92,7 +92,7 @@ def test_corrugation_stretch_at_an_integer_order_is_not_reported():
     f, got = _orders(generate(polygon_mm={11: 0.03}, corrugation=corr, seed=11))
     assert got == [11]
     near = [e for e in f.excluded if abs((e.order_estimate or 0) - 20) < 0.3]
-    assert near and near[0].reason.startswith("rail corrugation")
+    assert near and near[0].rule == "corrugation_stretch"
     _, got = _orders(generate(polygon_mm={}, corrugation=corr, seed=12))
     assert got == []
 

@@ -83,7 +83,7 @@ def test_corrugation_stretch_near_order_17_not_reported():
     polys = (("1L", ((9, 0.04),)),)
     f = _check(_sim(polys, corrugation=corr, duration=2.5, seed=18), polys, amplitude=True)
     near = [e for e in f.channel("axlebox_1L").excluded if abs((e.order_estimate or 0) - 17) < 0.3]
-    assert near and near[0].reason.startswith("rail corrugation")
+    assert near and near[0].rule == "corrugation_stretch"
 
 
 HEAVY = ParameterSet(vehicle=VehicleParams(wheelset_mass=2000.0, axlebox_mass=80.0, primary_stiffness=1.5e6))

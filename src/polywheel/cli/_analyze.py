@@ -256,10 +256,10 @@ def register(app: typer.Typer) -> None:
                 rec,
                 config=cfg,
                 channels=names,
-                return_details=report is not None,
+                pictures=report is not None,
                 progress=lambda done, total, name: bar.advance(),
             )
-        findings, details = result if isinstance(result, tuple) else (result, None)
+        findings, details = result, (dict(result.pictures) if report is not None else None)
         findings = replace(
             findings,
             settings={**findings.settings, "effective_config": effective.to_dict()},

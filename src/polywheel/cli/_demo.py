@@ -39,7 +39,8 @@ def run_demo(
     )
     rec = simulate(scenario)
     cfg = AnalysisConfig(seed=seed)
-    findings, details = analyze(rec, config=cfg, return_details=True)
+    findings = analyze(rec, config=cfg, pictures=True)
+    details = dict(findings.pictures)
     (out_dir / "findings.json").write_text(json.dumps(findings.to_dict(), indent=2) + "\n", encoding="utf-8")
     try:
         from polywheel.report import write_report

@@ -32,6 +32,9 @@ class AnalysisConfig:
     ----------
     max_order : int
         Highest harmonic order searched (the seed: the first 25).
+    line_method : str
+        Line extractor (:data:`polywheel.detect.lines.EXTRACTORS`):
+        ``"order-spectrum"`` (default).
     fastener_spacing_m : float
         Fastener (sleeper) spacing in m; its passing lines sit at the wheel
         order ``2 pi R / fastener_spacing_m`` and its harmonics.
@@ -170,6 +173,7 @@ class AnalysisConfig:
     """
 
     max_order: int = 25
+    line_method: str = "order-spectrum"
     fastener_spacing_m: float = 0.65
     fastener_harmonics: int = 8
     speed_from_fastener: bool = True

@@ -14,6 +14,7 @@ document of ``polywheel analyze --json``::
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -134,6 +135,9 @@ class Findings:
     source: str | None = None
     version: str = ""
     warnings: tuple[str, ...] = ()
+    #: Per-channel pictures (:class:`ChannelAnalysis`) when asked for (``analyze(..., pictures=True)``);
+    #: not part of the findings' value nor of :meth:`to_dict`.
+    pictures: Mapping[str, ChannelAnalysis] = field(default_factory=dict, compare=False, repr=False)
 
     def channel(self, name: str) -> ChannelFindings:
         """The findings of the named channel.

@@ -1,0 +1,176 @@
+"""What the exclusion rules judge a line by: typed evidence of one channel and of the record.
+
+:class:`ChannelContext` is one channel on its way through the rules (its
+samples, speed, lines and the fastener orders); :class:`ChannelEvidence` is
+what a channel leaves for the cross-channel rules (its complex integer-order
+lines, refined orders, angle signal); :class:`RecordEvidence` holds those of
+every channel with the record's wheel positions, radii, measured axle
+positions and calibration.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from polywheel.detect.findings import ChannelFindings, ExcludedLine
+from polywheel.detect.lines import LineTable
+from polywheel.detect.orders import AngleSignal
+from polywheel.detect.severity import Calibration
+from polywheel.io.recording import WheelPosition
+
+__all__ = ["ChannelContext", "ChannelEvidence", "RecordEvidence", "exclude_order", "in_phase_and_alike"]
+
+
+@dataclass
+class ChannelContext:
+    """One channel as the per-line rules see it.
+
+    Attributes
+    ----------
+    samples : 1-D array
+        The record the lines were read from (m/s², mean removed, preprocessed).
+    fs : float
+        Sampling rate, Hz.
+    speed_ms : 1-D array
+        Speed per sample used for the angle domain, m/s.
+    radius_m : float
+        Rolling radius, m.
+    table : LineTable
+        The extractor's lines.
+    fast_orders : 1-D array
+        Orders of the fastener passing line and its harmonics.
+    observable_order : int
+        Highest order below the observable band's edge at the top speed.
+    observable_hz : float
+        That edge, Hz.
+    calibration : Calibration
+        Severity calibration (line sizing).
+    """
+
+    samples: np.ndarray
+    fs: float
+    speed_ms: np.ndarray
+    radius_m: float
+    table: LineTable
+    fast_orders: np.ndarray
+    observable_order: int
+    observable_hz: float
+    calibration: Calibration
+    time_spectra: dict[bool, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
+
+    @property
+    def rev_rate_hz(self) -> np.ndarray:
+        """Wheel revolutions per second, per sample."""
+        return self.speed_ms / (2.0 * math.pi * self.radius_m)
+
+    @property
+    def rev_rate_mean_hz(self) -> float:
+        return float(np.mean(self.rev_rate_hz))
+
+    @property
+    def fastener_order(self) -> float:
+        return float(self.fast_orders[0]) if self.fast_orders.size else math.inf
+
+
+@dataclass(frozen=True)
+class ChannelEvidence:
+    """What one channel contributes to the cross-channel rules.
+
+    Attributes
+    ----------
+    lines : dict of int -> (complex, float)
+        Complex amplitude (m/s², phase at the record's start) and noise floor
+        of every integer order (the track-cancelled view's for the orders it covers).
+    mean_speed_kmh : float
+    signal : AngleSignal
+        The whole record in the angle domain.
+    samples : 1-D array
+        The record in time (m/s²), as analysed.
+    fs : float
+    rev_rate_hz : float
+        Mean revolutions per second.
+    refined_orders : dict of int -> float
+        Refined order of each candidate line by its integer order.
+    cancelled_max_order : int
+        Orders up to this were read from the track-cancelled record (0: none).
+    distance_scale : float or None
+        Used / given speed when one constant factor relates them (else ``None``).
+    """
+
+    lines: dict[int, tuple[complex, float]]
+    mean_speed_kmh: float
+    signal: AngleSignal
+    samples: np.ndarray
+    fs: float
+    rev_rate_hz: float
+    refined_orders: dict[int, float]
+    cancelled_max_order: int
+    distance_scale: float | None
+
+
+@dataclass(frozen=True)
+class RecordEvidence:
+    """Everything the cross-channel rules judge by.
+
+    Attributes
+    ----------
+    channels : mapping of str -> ChannelEvidence
+        Evidence of the analysed channels that left some.
+    positions : mapping of str -> WheelPosition or None
+        Wheel position of every channel of the recording.
+    radii : mapping of str -> float
+        Rolling radius (m) of every channel.
+    axle_positions : mapping of str -> float
+        Along-track axle positions measured from the data (m; empty when not measured).
+    calibration : Calibration
+    wheelbase_m : float
+        Axle spacing within a bogie (m).
+    """
+
+    channels: Mapping[str, ChannelEvidence]
+    positions: Mapping[str, WheelPosition | None]
+    radii: Mapping[str, float]
+    axle_positions: Mapping[str, float]
+    calibration: Calibration
+    wheelbase_m: float
+
+
+def exclude_order(
+    by_name: dict[str, ChannelFindings],
+    names: Sequence[str],
+    order: int,
+    reason: str,
+    *,
+    rule: str,
+    order_estimate: float,
+    frequency_hz: float | None = None,
+) -> None:
+    """Move ``order`` from the orders of the channels ``names`` (where reported) to their excluded lines."""
+    for m in names:
+        cf = by_name[m]
+        found = next((x for x in cf.orders if x.order == order), None)
+        if found is None:
+            continue
+        ex = ExcludedLine(
+            frequency_hz=found.frequency_hz if frequency_hz is None else frequency_hz,
+            acceleration_ms2=found.acceleration_ms2,
+            reason=reason,
+            order_estimate=order_estimate,
+            rule=rule,
+        )
+        by_name[m] = replace(cf, orders=tuple(x for x in cf.orders if x is not found), excluded=(ex, *cf.excluded))
+
+
+def in_phase_and_alike(z: np.ndarray, amplitude_ratio: float, phase_tolerance: float) -> bool:
+    """Complex line amplitudes ``z`` that agree: the largest within ``amplitude_ratio``
+    of the smallest (a polygon towers over its cross-talk) and every phase within
+    ``phase_tolerance`` (rad) of their mean."""
+    amp = np.abs(z)
+    if float(amp.min()) <= 0 or float(amp.max()) > amplitude_ratio * float(amp.min()):
+        return False
+    deviation = np.abs(np.angle(z * np.exp(-1j * np.angle(np.sum(z / amp)))))
+    return float(deviation.max()) <= phase_tolerance

@@ -1,0 +1,404 @@
+"""Stage ``lines``: one channel's candidate lines, by a registered extractor.
+
+An extractor turns one channel's samples into a :class:`LineTable`: the
+candidate lines near integer orders (what may be a polygon), the other
+significant lines (judged by the ``non_integer`` rule), the noise floor and
+the angle-domain record the rules measure on.
+
+Extractor interface (:data:`EXTRACTORS` maps a method name to one)::
+
+    extractor(x, fs, speed_ms, radius_m, config, *, track=None) -> LineTable
+
+- ``x``: the channel's samples (m/s², mean removed, preprocessed);
+- ``fs``: sampling rate (Hz); ``speed_ms``: speed per sample (m/s);
+- ``radius_m``: rolling radius (m); ``config``: the :class:`AnalysisConfig`;
+- ``track``: the channel's track-cancelled record, if any (an extractor may
+  ignore it);
+- returns candidate lines, each a :class:`LineCandidate` with ``order``
+  (float), ``nearest`` (integer order), ``amplitude`` (m/s²), ``floor``
+  (m/s²) and ``tolerance`` (orders).
+
+``"order-spectrum"`` (the default) reads the Hann-windowed order spectrum of
+the angle-resampled record; a second method (the seed's EEMD-WVD ridge) is
+added with :func:`register_extractor`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+from scipy import signal as sps
+from scipy.ndimage import median_filter
+
+from polywheel.detect.orders import (
+    AngleSignal,
+    OrderSpectrum,
+    angle_resample,
+    order_spectrum,
+    order_tolerance,
+)
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.track_cancel import TrackCancelled
+
+__all__ = [
+    "LineCandidate",
+    "LineTable",
+    "Extractor",
+    "EXTRACTORS",
+    "register_extractor",
+    "extract_lines",
+    "order_spectrum_lines",
+    "noise_floor",
+    "refine_peak",
+    "dft_complex",
+    "dft_amplitude",
+    "CancelledView",
+    "ORDER_MARGIN",
+    "NON_INTEGER_SNR_MARGIN",
+    "NON_INTEGER_MIN_TOLERANCE_BINS",
+]
+
+#: The order spectrum is computed this many orders beyond ``max_order`` (room for the peak search).
+ORDER_MARGIN = 2.0
+#: A line away from integer orders needs ``detection_snr + NON_INTEGER_SNR_MARGIN`` over the floor:
+#: many more bins are searched there (2 ** -25 per bin).
+NON_INTEGER_SNR_MARGIN = 1.0
+#: A non-integer line's tolerance (fastener / sideband match) is at least this many bins.
+NON_INTEGER_MIN_TOLERANCE_BINS = 3.0
+#: Non-integer lines searched from this order up (below it: the floor's edge).
+_NON_INTEGER_MIN_ORDER = 0.5
+#: A spectrum peak within this many bins of a candidate's refined order is that candidate.
+_SAME_PEAK_BINS = 2.0
+#: Smallest running-median window of the noise floor (bins).
+_MIN_FLOOR_BINS = 5
+
+
+@dataclass
+class LineCandidate:
+    """A significant line of one channel (what the rules judge).
+
+    ``reason`` / ``rule`` stay ``None`` for a polygon; a rule that excludes
+    the line sets its message and its code.
+    """
+
+    order: float  # refined peak position, orders
+    amplitude: float  # m/s², peak amplitude (Hann DFT at the refined order)
+    floor: float  # m/s², local noise floor
+    nearest: int  # nearest integer order
+    tolerance: float
+    reason: str | None = None  # None: polygon; else why excluded
+    rule: str | None = None  # code of the rule that excluded it
+    persistence: float = 1.0
+    amplitude_mm: float = 0.0
+    notes: list[str] = field(default_factory=list)
+    # read from the track-cancelled record (low orders): its angle signal and samples
+    signal: AngleSignal | None = field(default=None, repr=False)
+    samples: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def snr(self) -> float:
+        return self.amplitude / self.floor if self.floor > 0 else math.inf
+
+
+@dataclass(frozen=True)
+class CancelledView:
+    """The track-cancelled record of a channel in the angle domain (orders up to ``max_order``)."""
+
+    values: np.ndarray
+    signal: AngleSignal
+    spectrum: OrderSpectrum
+    floor: np.ndarray
+    max_order: int
+    rev_offset: float  # revolutions from the record's start to the view's first sample
+
+    def spliced(self, whole: OrderSpectrum) -> np.ndarray:
+        """``whole``'s amplitudes with this view's below ``max_order + 0.5`` (on ``whole``'s axis)."""
+        out = whole.amplitude.copy()
+        low = whole.orders <= self.max_order + 0.5
+        out[low] = np.interp(whole.orders[low], self.spectrum.orders, self.spectrum.amplitude)
+        return out
+
+    def lines(self) -> dict[int, tuple[complex, float]]:
+        """Complex integer-order lines, phase referred to the record's start like the whole record's."""
+        spec, k = self.spectrum, self.spectrum.n_revs
+        assert spec.complex_amplitude is not None
+        return {
+            n: (
+                complex(spec.complex_amplitude[n * k] * np.exp(-2j * math.pi * n * self.rev_offset)),
+                float(self.floor[n * k]),
+            )
+            for n in range(1, self.max_order + 1)
+            if n * k < self.floor.size
+        }
+
+
+@dataclass
+class LineTable:
+    """What an extractor found on one channel.
+
+    Attributes
+    ----------
+    method : str
+        The extractor's name.
+    candidates : list of LineCandidate
+        Lines within the order tolerance of an integer order (ascending order).
+    others : list of LineCandidate
+        Significant lines away from integer orders (``amplitude`` the
+        spectrum peak; ``tolerance`` the window the fastener and sideband
+        rules match them in).
+    signal : AngleSignal
+        The angle-domain record the lines were read from (sizing and
+        persistence measure on it).
+    spectrum : OrderSpectrum
+        The order spectrum of the whole record.
+    floor : 1-D array
+        Its noise floor (m/s² per bin).
+    cancelled : CancelledView or None
+        The track-cancelled view the lowest orders were read from.
+    """
+
+    method: str
+    candidates: list[LineCandidate]
+    others: list[LineCandidate]
+    signal: AngleSignal
+    spectrum: OrderSpectrum
+    floor: np.ndarray
+    cancelled: CancelledView | None = None
+
+
+class Extractor(Protocol):
+    def __call__(
+        self,
+        x: np.ndarray,
+        fs: float,
+        speed_ms: np.ndarray,
+        radius_m: float,
+        config: AnalysisConfig,
+        *,
+        track: TrackCancelled | None = None,
+    ) -> LineTable: ...
+
+
+def noise_floor(spec: OrderSpectrum, window_orders: float) -> np.ndarray:
+    """Running median of the order spectrum over ``window_orders`` (m/s² per bin, > 0)."""
+    size = max(_MIN_FLOOR_BINS, int(round(window_orders / spec.resolution)) | 1)
+    floor = median_filter(spec.amplitude, size=size, mode="nearest")
+    tiny = np.finfo(float).tiny
+    return np.maximum(floor, tiny)
+
+
+def refine_peak(amp: np.ndarray, k: int, resolution: float) -> float:
+    """Parabolic interpolation of the log amplitude around bin ``k`` -> order."""
+    if 0 < k < amp.size - 1 and amp[k - 1] > 0 and amp[k + 1] > 0 and amp[k] > 0:
+        a, b, c = np.log(amp[k - 1]), np.log(amp[k]), np.log(amp[k + 1])
+        den = a - 2 * b + c
+        delta = 0.5 * (a - c) / den if den < 0 else 0.0
+        return (k + float(np.clip(delta, -0.5, 0.5))) * resolution
+    return k * resolution
+
+
+def dft_complex(sig: AngleSignal, order: float) -> complex:
+    """Hann-weighted single-order DFT over the whole angle signal (|.| = peak amplitude, no scalloping)."""
+    x = sig.values - sig.values.mean()
+    w = np.hanning(x.size + 1)[:-1]
+    ph = np.exp(-2j * math.pi * order * sig.revs)
+    return complex(2.0 * np.dot(x * w, ph) / w.sum())
+
+
+def dft_amplitude(sig: AngleSignal, order: float) -> float:
+    """Magnitude of :func:`dft_complex`."""
+    return abs(dft_complex(sig, order))
+
+
+def _tolerance(order: float, spec: OrderSpectrum, cfg: AnalysisConfig) -> float:
+    return order_tolerance(
+        order,
+        order_resolution=spec.resolution,
+        speed_uncertainty=cfg.speed_uncertainty,
+        radius_uncertainty=cfg.radius_uncertainty,
+        resolution_bins=cfg.order_tolerance_bins,
+        max_tolerance=cfg.max_order_tolerance,
+    )
+
+
+def integer_order_candidates(
+    spec: OrderSpectrum, floor: np.ndarray, cfg: AnalysisConfig, sig: AngleSignal
+) -> list[LineCandidate]:
+    """The largest local maximum within the tolerance of each integer order, when ``detection_snr`` over the floor."""
+    out = []
+    amp = spec.amplitude
+    for n in range(1, cfg.max_order + 1):
+        tol = _tolerance(n, spec, cfg)
+        lo = max(1, int(math.ceil((n - tol) / spec.resolution)))
+        hi = min(amp.size - 2, int(math.floor((n + tol) / spec.resolution)))
+        if hi < lo:
+            continue
+        seg = amp[lo : hi + 1]
+        k = lo + int(np.argmax(seg))
+        if not (amp[k] >= amp[k - 1] and amp[k] >= amp[k + 1]):
+            continue  # the window sits on the flank of a line elsewhere
+        if amp[k] < cfg.detection_snr * floor[k]:
+            continue
+        o = refine_peak(amp, k, spec.resolution)
+        if abs(o - n) > tol:
+            continue
+        a = dft_amplitude(sig, o)
+        out.append(LineCandidate(order=o, amplitude=a, floor=float(floor[k]), nearest=n, tolerance=tol))
+    return out
+
+
+def non_integer_peaks(
+    spec: OrderSpectrum, floor: np.ndarray, cfg: AnalysisConfig, candidates: list[LineCandidate]
+) -> list[LineCandidate]:
+    """Significant peaks of the spectrum that are not integer-order candidates (nor within tolerance of one)."""
+    amp = spec.amplitude
+    lo = int(math.ceil(_NON_INTEGER_MIN_ORDER / spec.resolution))
+    hi = min(amp.size - 2, int(math.floor((cfg.max_order + 0.5) / spec.resolution)))
+    if hi <= lo:
+        return []
+    seg = amp[lo : hi + 1]
+    peaks, _ = sps.find_peaks(seg, height=(cfg.detection_snr + NON_INTEGER_SNR_MARGIN) * floor[lo : hi + 1])
+    out = []
+    for p in peaks:
+        k = lo + int(p)
+        o = refine_peak(amp, k, spec.resolution)
+        n = int(round(o))
+        if any(c.nearest == n and abs(c.order - o) <= _SAME_PEAK_BINS * spec.resolution for c in candidates):
+            continue
+        tol = _tolerance(o, spec, cfg)
+        if n >= 1 and abs(o - n) <= tol:
+            continue  # an integer-order line handled (or rejected) as a candidate
+        out.append(
+            LineCandidate(
+                order=o,
+                amplitude=float(amp[k]),
+                floor=float(floor[k]),
+                nearest=n,
+                tolerance=max(tol, NON_INTEGER_MIN_TOLERANCE_BINS * spec.resolution),
+            )
+        )
+    return out
+
+
+def cancelled_view(
+    track: TrackCancelled, fs: float, v: np.ndarray, radius_m: float, cfg: AnalysisConfig
+) -> CancelledView | None:
+    """The track-cancelled record of a channel in the angle domain, or ``None`` when it covers no order."""
+    max_order = int(math.floor(track.max_order - cfg.max_order_tolerance))
+    if max_order < 1 or track.stop > v.size:
+        return None
+    values = track.values - track.values.mean()
+    try:
+        sig = angle_resample(values, fs, v[track.start : track.stop], radius_m)
+    except ValueError:
+        return None
+    spec = order_spectrum(sig, max_order=cfg.max_order + ORDER_MARGIN)
+    rate = v[: track.start + 1] / (2.0 * math.pi * radius_m)
+    rev_offset = float(np.sum(0.5 * (rate[1:] + rate[:-1])) / fs)
+    return CancelledView(
+        values=values,
+        signal=sig,
+        spectrum=spec,
+        floor=noise_floor(spec, cfg.floor_window_orders),
+        max_order=max_order,
+        rev_offset=rev_offset,
+    )
+
+
+def angle_spectrum(
+    x: np.ndarray, fs: float, speed_ms: np.ndarray, radius_m: float, cfg: AnalysisConfig
+) -> tuple[AngleSignal, OrderSpectrum, np.ndarray]:
+    """Angle-resampled record, its order spectrum and noise floor."""
+    sig = angle_resample(x, fs, speed_ms, radius_m)
+    spec = order_spectrum(sig, max_order=cfg.max_order + ORDER_MARGIN)
+    return sig, spec, noise_floor(spec, cfg.floor_window_orders)
+
+
+def order_spectrum_lines(
+    x: np.ndarray,
+    fs: float,
+    speed_ms: np.ndarray,
+    radius_m: float,
+    config: AnalysisConfig,
+    *,
+    track: TrackCancelled | None = None,
+) -> LineTable:
+    """The ``"order-spectrum"`` extractor: lines of the Hann-windowed order spectrum.
+
+    The floor is a running median over ``floor_window_orders``; a candidate is
+    the largest local maximum within the order tolerance of an integer order
+    ``n = 1..max_order`` at ``detection_snr`` times the floor. The orders a
+    track-cancelled record covers are read from it instead.
+
+    Raises
+    ------
+    ValueError
+        When the record cannot be angle-resampled (too slow, too short).
+    """
+    sig, spec, floor = angle_spectrum(x, fs, speed_ms, radius_m, config)
+    candidates = integer_order_candidates(spec, floor, config, sig)
+    cancelled = cancelled_view(track, fs, speed_ms, radius_m, config) if track is not None else None
+    if cancelled is not None:
+        low = integer_order_candidates(cancelled.spectrum, cancelled.floor, config, cancelled.signal)
+        for c in low:
+            c.signal, c.samples = cancelled.signal, cancelled.values
+        candidates = [c for c in low if c.nearest <= cancelled.max_order] + [
+            c for c in candidates if c.nearest > cancelled.max_order
+        ]
+    others = non_integer_peaks(spec, floor, config, candidates)
+    return LineTable(
+        method="order-spectrum",
+        candidates=candidates,
+        others=others,
+        signal=sig,
+        spectrum=spec,
+        floor=floor,
+        cancelled=cancelled,
+    )
+
+
+#: Line extractors by method name (``analyze(..., method=...)``).
+EXTRACTORS: dict[str, Extractor] = {"order-spectrum": order_spectrum_lines}
+
+
+def register_extractor(name: str, extractor: Extractor | Callable[..., LineTable]) -> None:
+    """Make ``extractor`` selectable as ``method=name``.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is already registered.
+    """
+    if name in EXTRACTORS:
+        raise ValueError(f"line extractor {name!r} is already registered")
+    EXTRACTORS[name] = extractor
+
+
+def extract_lines(
+    method: str,
+    x: np.ndarray,
+    fs: float,
+    speed_ms: np.ndarray,
+    radius_m: float,
+    config: AnalysisConfig,
+    *,
+    track: TrackCancelled | None = None,
+) -> LineTable:
+    """Run the extractor registered as ``method``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown method (the message lists the known ones).
+    """
+    try:
+        extractor = EXTRACTORS[method]
+    except KeyError:
+        raise ValueError(f"unknown line extraction method {method!r} (known: {', '.join(EXTRACTORS)})") from None
+    return extractor(x, fs, speed_ms, radius_m, config, track=track)

@@ -1,0 +1,67 @@
+"""``common_mode``: a line every channel shows in phase *in time*: not a wheel's.
+
+Why a round wheel makes it: mains hum, a pickup on the cabling or any source
+outside the wheels puts one line on all channels, sampled together, with one
+time phase and similar amplitudes; at a constant speed it may sit on an order
+frequency. Polygons on several wheels have their own phases, a polygon's
+cross-talk is far weaker than the line itself, and track lines lag from axle
+to axle. With at least :data:`MIN_CHANNELS` channels of one record, a line
+whose time-domain complex amplitudes on all of them lie within
+``track_line_amplitude_ratio`` and ``track_line_phase_tolerance`` is excluded
+on every channel.
+
+Triggers: one 50 Hz-locked tone in phase on four channels. Does not: the same
+tone on three channels.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from polywheel.detect.evidence import RecordEvidence, exclude_order, in_phase_and_alike
+from polywheel.detect.findings import ChannelFindings
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+
+CODE = "common_mode"
+#: Channels needed before a line common to all of them in time is judged not a wheel's.
+MIN_CHANNELS = 4
+
+
+def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig) -> list[ChannelFindings]:
+    """Exclude, on every channel, each order line common to all of them in phase in time."""
+    ev = evidence.channels
+    names = [c.channel for c in results if c.channel in ev]
+    if len(names) < MIN_CHANNELS:
+        return results
+    first = ev[names[0]]
+    if any(ev[n].samples.size != first.samples.size or ev[n].fs != first.fs for n in names):
+        return results  # records of different spans or rates: no common time axis
+    fs = float(first.fs)
+    size = int(first.samples.size)
+    window = np.hanning(size + 1)[:-1]
+    times = np.arange(size) / fs
+    by_name = {c.channel: c for c in results}
+    done: set[int] = set()
+    for c in results:
+        for o in c.orders:
+            if o.order in done:
+                continue
+            done.add(o.order)
+            refined = float(ev[c.channel].refined_orders.get(o.order, o.order))
+            freq = refined * float(ev[c.channel].rev_rate_hz)
+            phasor = np.exp(-2j * math.pi * freq * times) * window
+            z = np.array([np.dot(ev[n].samples, phasor) for n in names])
+            if not in_phase_and_alike(z, cfg.track_line_amplitude_ratio, cfg.track_line_phase_tolerance):
+                continue
+            reason = (
+                f"common to all {len(names)} channels, in phase in time (electrical interference or a "
+                "source outside the wheels)"
+            )
+            exclude_order(by_name, names, o.order, reason, rule=CODE, order_estimate=round(refined, 3),
+                          frequency_hz=round(freq, 3))
+    return [by_name[c.channel] for c in results]

@@ -1,0 +1,168 @@
+"""``crosstalk``: a line that another wheel of the bogie puts on this axle box.
+
+Why a round wheel makes it: a polygon on one wheel also shows, weaker, on the
+other axle box of its axle (through the wheelset) and on the other axle of its
+bogie (through the rail). The calibration records the complex ratio of those
+lines to the source's (``metadata["crosstalk"]``); with the line's complex
+amplitude ``Y`` on every axle box of a bogie, ``Y = M S`` is solved for the
+sources ``S``. A channel whose own source is then below the detection
+threshold (or ``min_amplitude_mm``, or under ``crosstalk_margin`` of what it
+receives) gets the line excluded; a kept line is resized to its own part.
+Needs wheel positions. Where the radii differ within the bogie, each axle (one
+wheelset, one radius) is separated on its own; the ratios are read at the
+calibration order of the same frequency (order ``n R_cal / R``).
+
+Triggers: a polygon on 1L with its tabulated cross-talk on 1R. Does not:
+polygons of independent size on both wheels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from polywheel.detect.evidence import RecordEvidence
+from polywheel.detect.findings import SEVERITY_CLASSES, ChannelFindings, ExcludedLine
+from polywheel.detect.grouping import group_channels, same_radius
+from polywheel.detect.severity import Calibration, roughness_level_db, severity_class
+from polywheel.detect.sizing import calibration_order
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+
+CODE = "crosstalk"
+#: A kept line is resized when its own part differs from the measured line by more than this (relative).
+RESIZE_TOLERANCE = 0.005
+_SEVERITY_RANK = SEVERITY_CLASSES.index
+
+
+def crosstalk_table(cal: Calibration) -> dict[tuple[int, str], np.ndarray] | None:
+    """Complex cross-talk ratios keyed by (source's place in its bogie 0=leading/1=trailing, relation).
+
+    Relations: ``"side"`` (other wheel of the same axle), ``"axle"`` (same side, other
+    axle of the bogie), ``"diagonal"``; each array has shape (n_orders, n_speeds).
+    """
+    ct = cal.metadata.get("crosstalk")
+    if not ct or "1L" not in ct:
+        return None
+    out = {}
+    for place, src, names in (
+        (0, "1L", {"side": "axlebox_1R", "axle": "axlebox_2L", "diagonal": "axlebox_2R"}),
+        (1, "2L", {"side": "axlebox_2R", "axle": "axlebox_1L", "diagonal": "axlebox_1R"}),
+    ):
+        table = ct.get(src)
+        if table is None:
+            return None
+        for rel, name in names.items():
+            if name not in table:
+                return None
+            out[(place, rel)] = np.asarray(table[name]["re"], dtype=float) + 1j * np.asarray(
+                table[name]["im"], dtype=float
+            )
+    return out
+
+
+def separation_groups(names: list[str], evidence: RecordEvidence) -> list[list[str]]:
+    """The channels separated together: a bogie of one radius, else each axle of one radius."""
+    groups: list[list[str]] = []
+    radii = evidence.radii
+    for members in group_channels(names, evidence.positions, "bogie").values():
+        if same_radius(radii[m] for m in members):
+            groups.append(members)
+            continue
+        # radii differ within the bogie: the two wheels of one axle still share a radius
+        # (one wheelset), so separate each axle on its own ("side" ratios only)
+        for am in group_channels(members, evidence.positions, "axle").values():
+            if same_radius(radii[m] for m in am):
+                groups.append(am)
+    return groups
+
+
+def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig) -> list[ChannelFindings]:
+    """Attribute each order line to the wheel(s) it comes from, within each bogie."""
+    cal = evidence.calibration
+    table = crosstalk_table(cal)
+    if table is None:
+        return results
+    by_name = {c.channel: c for c in results}
+    pos = evidence.positions
+    ev = evidence.channels
+    for members in separation_groups([c.channel for c in results], evidence):
+        if len(members) < 2:
+            continue
+        radius = float(np.mean([float(evidence.radii[m]) for m in members]))
+        speed_kmh = float(np.mean([ev[m].mean_speed_kmh for m in members]))
+        found = sorted({o.order for m in members for o in by_name[m].orders})
+        for n in found:
+            if n > cal.orders[-1]:
+                continue
+            n_cal = calibration_order(n, radius, cal)  # same frequency on the calibration's wheel
+            k = len(members)
+            mat = np.eye(k, dtype=complex)
+            for i, mi in enumerate(members):
+                for j, mj in enumerate(members):
+                    if i == j:
+                        continue
+                    pi, pj = pos[mi], pos[mj]  # line seen at mi from a source at mj
+                    assert pi is not None and pj is not None
+                    rel = {(False, True): "side", (True, False): "axle", (True, True): "diagonal"}[
+                        (pi.axle != pj.axle, pi.side != pj.side)
+                    ]
+                    tab = table[((pj.axle - 1) % 2, rel)]
+                    rows = np.arange(1.0, tab.shape[0] + 1.0)
+                    re = np.array([np.interp(n_cal, rows, tab[:, q].real) for q in range(tab.shape[1])])
+                    im = np.array([np.interp(n_cal, rows, tab[:, q].imag) for q in range(tab.shape[1])])
+                    mat[i, j] = complex(
+                        np.interp(speed_kmh, cal.speeds_kmh, re) + 1j * np.interp(speed_kmh, cal.speeds_kmh, im)
+                    )
+            y = np.array([ev[m].lines[n][0] for m in members])
+            try:
+                src = np.linalg.solve(mat, y)
+            except np.linalg.LinAlgError:
+                continue
+            strongest = members[int(np.argmax(np.abs(src)))]
+            for i, m in enumerate(members):
+                cf = by_name[m]
+                hit = [o for o in cf.orders if o.order == n]
+                if not hit:
+                    continue
+                o = hit[0]
+                floor = ev[m].lines[n][1]
+                own = float(abs(src[i]))
+                received = float(abs(y[i] - src[i]))  # what the other wheels put on this box
+                # own and y are whole-record coherent DFT lines: scale by the same measure (the
+                # finding's acceleration is a segment RMS under varying speed)
+                y_abs = float(abs(y[i]))
+                scale = own / y_abs if y_abs > 0 else 0.0
+                amp_mm = o.amplitude_mm * scale
+                if (
+                    own < cfg.detection_snr * floor
+                    or amp_mm < cfg.min_amplitude_mm
+                    or own < cfg.crosstalk_margin * received
+                ):
+                    reason = (
+                        f"cross-talk from wheel {pos[strongest]} (own part {own:.3g} m/s²)"
+                        if strongest != m
+                        else f"below detection threshold after cross-talk separation ({own:.3g} m/s²)"
+                    )
+                    ex = ExcludedLine(
+                        frequency_hz=o.frequency_hz,
+                        acceleration_ms2=o.acceleration_ms2,
+                        reason=reason,
+                        order_estimate=float(n),
+                        rule=CODE,
+                    )
+                    cf = replace(cf, orders=tuple(x for x in cf.orders if x is not o),
+                                 excluded=(ex, *cf.excluded))
+                elif abs(scale - 1.0) > RESIZE_TOLERANCE:
+                    level = roughness_level_db(amp_mm)
+                    sev = severity_class(level, cfg.severity_thresholds_db)
+                    if o.severity == "critical" and _SEVERITY_RANK(o.severity) > _SEVERITY_RANK(sev):
+                        sev = o.severity  # kept critical for contact loss
+                    new = replace(o, amplitude_mm=round(amp_mm, 5), roughness_db=round(level, 2),
+                                  acceleration_ms2=round(own, 4), severity=sev)
+                    cf = replace(cf, orders=tuple(new if x is o else x for x in cf.orders))
+                by_name[m] = cf
+    return [by_name[c.channel] for c in results]

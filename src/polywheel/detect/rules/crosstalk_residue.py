@@ -1,0 +1,80 @@
+"""``crosstalk_residue``: a line far weaker than a line at the same frequency on another channel.
+
+Why a round wheel makes it: what the bogie separation (``crosstalk``) does not
+tabulate or leaves as residue (through the rail from the other bogie, under
+loss of contact, on another vehicle or track than the calibration's) is still
+cross-talk: a line under ``crosstalk_floor_ratio`` of the strongest line at
+the same frequency elsewhere, or under ``crosstalk_neighbour_ratio`` of it
+when that line is on the same axle or the same rail of the same bogie (the
+paths whose cross-talk is strong). Lines are compared by frequency, not by
+order, so that a wheel of another radius is compared at its own order.
+
+Triggers: 0.1 m/s² at order 20 on 1R beside 5 m/s² on 1L. Does not: 2 m/s² beside 5.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+from polywheel.detect.evidence import RecordEvidence
+from polywheel.detect.findings import ChannelFindings, ExcludedLine, OrderFinding
+from polywheel.detect.grouping import bogie_of
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+
+CODE = "crosstalk_residue"
+#: Lines of two channels are at the same frequency within the order tolerance, at least this (orders).
+MIN_MATCH_ORDERS = 0.05
+
+
+def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig) -> list[ChannelFindings]:
+    """Drop lines far weaker than a line at the same frequency on another channel of the recording."""
+    pos = {c.channel: evidence.positions.get(c.channel) for c in results}
+    rel = math.hypot(cfg.speed_uncertainty, cfg.radius_uncertainty)
+
+    def near(a: OrderFinding, b: OrderFinding) -> bool:
+        f_rev = a.frequency_hz / a.order
+        tol = min(cfg.max_order_tolerance, max(MIN_MATCH_ORDERS, a.order * rel)) * f_rev
+        return abs(a.frequency_hz - b.frequency_hz) <= tol
+
+    def neighbours(m: str, k: str) -> bool:
+        pm, pk = pos[m], pos[k]
+        if pm is None or pk is None or bogie_of(pm) != bogie_of(pk):
+            return False
+        return bool(pm.axle == pk.axle or pm.side == pk.side)
+
+    out = []
+    for cf in results:
+        weak: list[tuple[OrderFinding, str, float]] = []
+        for o in cf.orders:
+            for other in results:
+                if other.channel == cf.channel:
+                    continue
+                ratio = cfg.crosstalk_neighbour_ratio if neighbours(cf.channel, other.channel) else (
+                    cfg.crosstalk_floor_ratio
+                )
+                src = [p for p in other.orders if near(o, p) and o.acceleration_ms2 < ratio * p.acceleration_ms2]
+                if src:
+                    weak.append((o, other.channel, ratio))
+                    break
+        if weak:
+            ex = tuple(
+                ExcludedLine(
+                    frequency_hz=o.frequency_hz,
+                    acceleration_ms2=o.acceleration_ms2,
+                    reason=(
+                        f"cross-talk from wheel {pos.get(src_name) or src_name} "
+                        f"(under {100 * ratio:.0f} % of its line)"
+                    ),
+                    order_estimate=float(o.order),
+                    rule=CODE,
+                )
+                for o, src_name, ratio in weak
+            )
+            dropped = {id(o) for o, _, _ in weak}
+            cf = replace(cf, orders=tuple(o for o in cf.orders if id(o) not in dropped), excluded=(*ex, *cf.excluded))
+        out.append(cf)
+    return out

@@ -1,0 +1,104 @@
+"""``non_integer``: a significant line away from every integer order.
+
+Why a round wheel makes it: a polygon is periodic in the wheel's angle, so
+its lines sit at integer orders; any other line comes from elsewhere
+(fastener passing and its sidebands are named by those rules, with their
+codes). A strong one gets a hint listing the radii that would make it an
+integer (a worn wheel read with the nominal radius).
+
+Triggers: a tone at order 12.5. Does not: a polygon at order 12.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from polywheel.detect.findings import ExcludedLine
+from polywheel.detect.orders import OrderSpectrum
+from polywheel.detect.rules import fastener, sideband
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.evidence import ChannelContext
+
+CODE = "non_integer"
+
+
+def apply(ctx: ChannelContext, cfg: AnalysisConfig) -> list[ExcludedLine]:
+    """Every line away from integer orders, named fastener passing, sideband or non-integer."""
+    out = []
+    f_rev_mean = ctx.rev_rate_mean_hz
+    for line in ctx.table.others:
+        o = line.order
+        k = fastener.fastener_harmonic(o, ctx.fast_orders, line.tolerance)
+        side = sideband.check_other(line, ctx)
+        if k is not None:
+            reason, code = fastener.reason(k, ctx.fast_orders), fastener.CODE
+        elif side is not None:
+            reason, code = side, sideband.CODE
+        else:
+            reason, code = f"non-integer order ({o:.2f})", CODE
+        out.append(
+            ExcludedLine(
+                frequency_hz=round(o * f_rev_mean, 3),
+                acceleration_ms2=round(line.amplitude, 4),
+                reason=reason,
+                order_estimate=round(o, 3),
+                rule=code,
+            )
+        )
+    return out
+
+
+#: A non-integer line this many times over the floor gets the radius hint.
+HINT_SNR = 20.0
+#: Realistic rolling radii (m) of a worn to a new wheel, for the hint.
+HINT_RADIUS_RANGE = (0.40, 0.47)
+#: At most this many hints per channel.
+MAX_HINTS = 3
+
+
+def radius_hints(
+    excluded: list[ExcludedLine],
+    spec: OrderSpectrum,
+    floor: np.ndarray,
+    radius_m: float,
+    radius_range: tuple[float, float] = HINT_RADIUS_RANGE,
+) -> list[str]:
+    """Warn about strong non-integer lines that another rolling radius would make integer.
+
+    A worn wheel's radius is smaller than nominal; with the wrong radius, order
+    ``n`` reads ``n R_given / R_true``. The line is *not* reported (one line can
+    always be made integer by some radius); every (order, radius) pair with the
+    radius in the realistic wear range ``radius_range`` is named, since one line
+    cannot tell which of them is the wheel's.
+    """
+    out = []
+    lo_r, hi_r = radius_range
+    for e in excluded:
+        if e.rule != CODE or e.order_estimate is None:
+            continue
+        o = e.order_estimate
+        k = int(round(o / spec.resolution))
+        if o < 1.5 or k >= floor.size or e.acceleration_ms2 < HINT_SNR * floor[k]:
+            continue
+        # R_true = R_given n / o within [lo_r, hi_r]  <=>  n within [o lo_r / R, o hi_r / R]
+        ns = [n for n in range(max(2, math.ceil(o * lo_r / radius_m)), math.floor(o * hi_r / radius_m) + 1)]
+        if not ns:
+            continue
+        pairs = ", ".join(f"order {n} at R = {radius_m * n / o:.3f} m" for n in ns)
+        n0 = int(round(o))
+        head = (
+            f"it would be order {n0} if the rolling radius were {radius_m * n0 / o:.3f} m "
+            f"instead of {radius_m:.3f} m (worn wheel?); "
+            if n0 >= 2 and abs(o / n0 - 1.0) <= 0.05
+            else ""
+        )
+        out.append(
+            f"strong line at order {o:.2f} ({e.frequency_hz:.1f} Hz): {head}radii in {lo_r:g}-{hi_r:g} m "
+            f"that make it an integer order: {pairs} - check --wheel-radius"
+        )
+    return out[:MAX_HINTS]

@@ -1,0 +1,67 @@
+"""``sideband``: a stronger line modulated by the fastener passing (``m ± k f_fastener``).
+
+Why a round wheel makes it: the support stiffness modulates the contact, so a
+strong line (a polygon, a track line) has sidebands at its order ± the
+fastener order (and its 2nd harmonic). With a worn wheel the fastener order
+moves and a sideband can land next to an integer (20 ± 4.16 -> 15.84, 24.16).
+
+Triggers: a line at 15.84 with a 3x stronger order-20 line and the fastener
+at 4.16. Does not: the same line with order 20 as weak as itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from polywheel.detect.lines import LineCandidate
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.evidence import ChannelContext
+
+CODE = "sideband"
+#: Fastener harmonics whose sidebands are considered (the 1st and the 2nd).
+SIDEBAND_HARMONICS = 2
+#: A candidate near an integer is a sideband only of a line at least this much stronger.
+MIN_PARENT_RATIO = 3.0
+
+
+def find_sideband(
+    order: float,
+    parents: Iterable[tuple[int, float]],
+    fast_orders: np.ndarray,
+    matches: Callable[[float], bool],
+) -> str | None:
+    """The reason when ``order`` sits at a parent line ± a fastener harmonic, else ``None``.
+
+    ``parents`` gives ``(integer order, position)`` of the possible parent
+    lines; ``matches(distance)`` says whether ``order`` is close enough to
+    ``position ± harmonic``.
+    """
+    for nearest, position in parents:
+        for k, of in enumerate(fast_orders[:SIDEBAND_HARMONICS]):
+            for sign in (1.0, -1.0):
+                if matches(abs(order - (position + sign * of))):
+                    op = "+" if sign > 0 else "-"
+                    return f"sideband: order {nearest} {op} fastener passing (harmonic {k + 1})"
+    return None
+
+
+def check(line: LineCandidate, ctx: ChannelContext, cfg: AnalysisConfig) -> str | None:
+    """An integer-order candidate nearer a 3x stronger candidate ± a fastener harmonic than its integer."""
+    parents = (
+        (m.nearest, m.order)
+        for m in ctx.table.candidates
+        if m is not line and m.amplitude >= MIN_PARENT_RATIO * line.amplitude
+    )
+    offset = abs(line.order - line.nearest)
+    return find_sideband(line.order, parents, ctx.fast_orders, lambda d: d < offset)
+
+
+def check_other(line: LineCandidate, ctx: ChannelContext) -> str | None:
+    """A line away from integer orders within its tolerance of a candidate's integer order ± a harmonic."""
+    parents = ((c.nearest, float(c.nearest)) for c in ctx.table.candidates)
+    return find_sideband(line.order, parents, ctx.fast_orders, lambda d: d <= line.tolerance)

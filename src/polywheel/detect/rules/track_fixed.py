@@ -1,0 +1,129 @@
+"""``track_fixed``: a line fixed to the track, seen by the axles of one rail one after the other.
+
+Why a round wheel makes it: rail corrugation over the whole record or any
+periodic track feature at spatial wavenumber ``k = o / R`` reaches the axle at
+along-track position ``p_j`` with the phase ``k p_j``; every wheel of the rail
+sees it, with (nearly) the same amplitude. A polygon's phase is its own on each wheel.
+
+Two cases, one signature:
+
+- **measured positions** (three or more axle boxes of a rail, positions
+  measured from the data, :func:`polywheel.detect.track_cancel.measure_axle_positions`):
+  the line amplitudes ``Y_j exp(-i o p_j / R)`` agree in phase, the largest
+  within ``track_line_amplitude_ratio`` of the smallest and the phases within
+  ``track_line_phase_tolerance`` of their mean. The leading and trailing axles
+  of a bogie respond a little differently and the delays carry a few mm of
+  error (0.3 rad at order 25 for 5 mm): on the simulator's car, corrugation at
+  orders 6-25, 200-350 km/h and two vehicle geometries gave amplitude ratios up
+  to 1.9 and phases within 0.45 rad of the mean, hence the defaults 2.5 and
+  0.6 rad. Orders read from the track-cancelled record are left out (the
+  common track is already removed there).
+- **two axles of a bogie** (nominal wheelbase ``b``): the trailing axle sees
+  the profile ``b`` later, ``Y_rear = Y_front exp(-i n b / R)``, matched within
+  ``track_line_tolerance``.
+
+Triggers: the same order-12 line with those phases on both axles of a rail.
+Does not: order-12 polygons of independent phases on the two wheels.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from polywheel.detect.evidence import RecordEvidence, exclude_order, in_phase_and_alike
+from polywheel.detect.findings import ChannelFindings
+from polywheel.detect.grouping import group_channels, same_radius
+from polywheel.detect.lines import dft_complex
+from polywheel.detect.track_cancel import MIN_AXLES
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+
+CODE = "track_fixed"
+#: Distance scales of the channels of a rail must agree within this (absolute) to compare phases.
+_SCALE_TOLERANCE = 1e-6
+
+
+def apply_measured(
+    results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig
+) -> list[ChannelFindings]:
+    """The measured-positions case: every axle box of a rail in phase once the axle delays are removed."""
+    positions = evidence.axle_positions
+    if not positions:
+        return results
+    by_name = {c.channel: c for c in results}
+    ev = evidence.channels
+    names_with = [n for n in positions if n in by_name and n in ev]
+    for side, names in group_channels(names_with, evidence.positions, "rail").items():
+        if len(names) < MIN_AXLES:
+            continue
+        radii = np.array([float(evidence.radii[n]) for n in names])
+        given = [ev[n].distance_scale for n in names]
+        scales = [s for s in given if s is not None]
+        if not same_radius(radii) or len(scales) < len(given) or np.ptp(scales) > _SCALE_TOLERANCE:
+            continue  # orders differ from wheel to wheel, or the distances are not one scale of the measured ones
+        scale = float(scales[0])
+        reported = sorted({o.order for n in names for o in by_name[n].orders})
+        for n_ord in reported:
+            if any(n_ord <= ev[n].cancelled_max_order for n in names):
+                continue
+            refined = [ev[n].refined_orders[n_ord] for n in names if n_ord in ev[n].refined_orders]
+            if not refined:
+                continue
+            o = float(np.mean(refined))
+            z = np.array([
+                dft_complex(ev[n].signal, o) * np.exp(-1j * o * scale * positions[n] / r)
+                for n, r in zip(names, radii, strict=True)
+            ])
+            if not in_phase_and_alike(z, cfg.track_line_amplitude_ratio, cfg.track_line_phase_tolerance):
+                continue
+            axles = ", ".join(str(p.axle) for n in names if (p := evidence.positions[n]) is not None)
+            reason = (
+                "fixed to the track (rail corrugation or another periodic feature): the same line, "
+                f"in phase after the axle delays, on axles {axles} of the {side} rail"
+            )
+            exclude_order(by_name, names, n_ord, reason, rule=CODE, order_estimate=round(o, 3))
+    return [by_name[c.channel] for c in results]
+
+
+def apply_pairs(
+    results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig
+) -> list[ChannelFindings]:
+    """The two-axle case: both axles of one rail in a bogie see the same profile ``wheelbase_m`` apart."""
+    by_name = {c.channel: c for c in results}
+    pos = {c.channel: evidence.positions.get(c.channel) for c in results}
+    wheelbase = evidence.wheelbase_m
+    for front, pf in pos.items():
+        if pf is None or pf.axle % 2 == 0:
+            continue
+        rear = next(
+            (m for m, pm in pos.items() if pm is not None and pm.axle == pf.axle + 1 and pm.side == pf.side),
+            None,
+        )
+        if rear is None:
+            continue
+        r_f, r_r = float(evidence.radii[front]), float(evidence.radii[rear])
+        if not same_radius((r_f, r_r)):
+            continue
+        common = {o.order for o in by_name[front].orders} & {o.order for o in by_name[rear].orders}
+        for n in sorted(common):
+            y_f, y_r = evidence.channels[front].lines[n][0], evidence.channels[rear].lines[n][0]
+            if y_f == 0:
+                continue
+            expected = complex(np.exp(-1j * n * wheelbase / r_f))
+            if abs(y_r / y_f - expected) > cfg.track_line_tolerance:
+                continue
+            reason = (
+                f"track irregularity (same line on axles {pf.axle} and {pf.axle + 1} "
+                f"of the {pf.side} rail, {wheelbase:g} m apart)"
+            )
+            exclude_order(by_name, (front, rear), n, reason, rule=CODE, order_estimate=float(n))
+    return [by_name[c.channel] for c in results]
+
+
+def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig) -> list[ChannelFindings]:
+    """Both cases: measured positions on three or more axles of a rail, then the axle pairs of a bogie."""
+    results = apply_measured(results, evidence, cfg)
+    return apply_pairs(results, evidence, cfg)

@@ -1,0 +1,97 @@
+"""A candidate line's size: its persistence over the record, amplitude (mm) and acceleration (m/s²).
+
+Run on every line that survived the rules that need no size
+(observable band, sideband, fastener, fixed frequency), before the rules that
+judge by size (corrugation stretch, threshold).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from polywheel.detect.lines import LineCandidate
+from polywheel.detect.orders import AngleSignal, segment_amplitudes
+from polywheel.detect.severity import Calibration
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+
+__all__ = ["calibration_order", "persistence_and_size", "RAYLEIGH_POWER_PER_MEDIAN2"]
+
+#: E[|noise amplitude|^2] / median(|noise amplitude|)^2 for a Rayleigh variable (1 / ln 2).
+RAYLEIGH_POWER_PER_MEDIAN2 = 1.0 / math.log(2.0)
+#: A persistence segment is made long enough for this expected SNR (a steady weak line must
+#: not look intermittent).
+SEGMENT_TARGET_SNR = 4.0
+#: Fewer segments than this: persistence cannot be judged (reported as 1).
+MIN_SEGMENTS = 4
+#: A segment holds the line when its amplitude (mm) is at least this fraction of the 90th percentile.
+PRESENT_FRACTION_OF_P90 = 0.5
+#: Below this relative spread of the rotation rate the speed counts as constant (one calibration read).
+CONSTANT_SPEED_SPREAD = 0.01
+
+
+def calibration_order(order: int, radius_m: float, cal: Calibration) -> float:
+    """The calibration's (non-integer) order at the same frequency for a wheel of ``radius_m``.
+
+    The axle box responds to the frequency ``n v / (2 pi R)``; a worn wheel's
+    order ``n`` excites the frequency that order ``n R_cal / R`` has on the
+    calibration's wheel. Clipped to the table.
+    """
+    eq = order * cal.wheel_radius_m / radius_m
+    return float(np.clip(eq, cal.orders[0], cal.orders[-1]))
+
+
+def persistence_and_size(
+    sig: AngleSignal,
+    c: LineCandidate,
+    cfg: AnalysisConfig,
+    cal: Calibration,
+    speed_spread: float,
+    cal_order: float | None = None,
+) -> tuple[float, float, float]:
+    """Fraction of segments where the line is present, its amplitude (mm) and acceleration (m/s²).
+
+    Segment length: at least ``segment_revolutions``, longer for a weak line so
+    that a segment's expected SNR is >= 4 (a steady line near the noise must
+    not look intermittent). With fewer than 4 segments persistence cannot be
+    judged and is reported as 1.
+    """
+    n_cal = float(c.nearest) if cal_order is None else cal_order
+    snr = max(c.snr, 1e-6)
+    m = max(cfg.segment_revolutions, int(math.ceil(sig.n_revs * (SEGMENT_TARGET_SNR / snr) ** 2)))
+    n_seg = sig.n_revs // m
+    speed_kmh_mean = float(np.mean(sig.speed)) * 3.6
+    if n_seg < MIN_SEGMENTS:
+        return 1.0, cal.amplitude_mm(c.amplitude, n_cal, speed_kmh_mean), c.amplitude
+    amp, floor, _, v_seg = segment_amplitudes(sig, c.order, segment_revs=m)
+    sens = np.array([cal.sensitivity_at(n_cal, vv * 3.6) for vv in v_seg])
+    amp_mm = amp / sens
+    ref = float(np.percentile(amp_mm, 90))
+    present = (amp_mm >= PRESENT_FRACTION_OF_P90 * ref) & (amp >= cfg.segment_snr * floor)
+    persistence = float(np.mean(present))
+    if speed_spread < CONSTANT_SPEED_SPREAD:
+        return persistence, cal.amplitude_mm(c.amplitude, n_cal, speed_kmh_mean), c.amplitude
+    # variable speed: each bias-corrected segment amplitude inverted at its own speed, averaged
+    # with the weights sens^2 (in the linear range, the least squares of a_corr on sens)
+    power = np.maximum(amp**2 - RAYLEIGH_POWER_PER_MEDIAN2 * floor**2, 0.0)
+    a_corr = np.sqrt(power)
+    per_segment = np.array([cal.amplitude_mm(float(a), n_cal, vv * 3.6) for a, vv in zip(a_corr, v_seg, strict=True)])
+    a_mm = float(np.dot(per_segment, sens**2) / np.dot(sens, sens))
+    acc = float(np.sqrt(np.mean(power)))
+    return persistence, a_mm, acc
+
+
+def size_line(c: LineCandidate, signal: AngleSignal, cfg: AnalysisConfig, cal: Calibration,
+              speed_spread: float, radius_m: float) -> None:
+    """Set ``c.persistence``, ``c.amplitude_mm`` and ``c.amplitude`` (read on ``c.signal`` when it has one)."""
+    persistence, amp_mm, acc = persistence_and_size(
+        signal if c.signal is None else c.signal, c, cfg, cal, speed_spread,
+        calibration_order(c.nearest, radius_m, cal),
+    )
+    c.persistence = persistence
+    c.amplitude_mm = amp_mm
+    c.amplitude = acc

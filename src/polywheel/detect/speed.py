@@ -1,0 +1,322 @@
+"""Stage ``speed``: the speed the angle domain is built on, and the checks on it.
+
+- the record is trimmed to its longest stretch at speed (:func:`running_stretch`);
+- one constant speed is checked against the fastener passing line
+  (``v / l_s``, whatever the wheel): when the line moves between record
+  segments a speed profile is estimated from it (:func:`fastener_speed_profile`)
+  or a warning says so; a clear line off its nominal order corrects the
+  speed (:func:`fastener_speed_ratio`);
+- an implausible speed (above :data:`MAX_PLAUSIBLE_SPEED_KMH`) is warned.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from polywheel.detect.lines import angle_spectrum, refine_peak
+from polywheel.detect.orders import OrderSpectrum, fastener_order
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+
+__all__ = [
+    "MIN_SPEED_MS",
+    "MAX_PLAUSIBLE_SPEED_KMH",
+    "OBSERVABLE_FRACTION_OF_FS",
+    "SpeedEstimate",
+    "running_stretch",
+    "estimate_speed",
+    "fastener_speed_ratio",
+    "fastener_speed_profile",
+    "smeared_lines",
+    "distance_scale",
+]
+
+#: Below this speed (m/s) the angle domain is not built (a stop).
+MIN_SPEED_MS = 2.0
+#: Above this speed (km/h) a recording's speed is taken for a unit error (km/h read as m/s).
+MAX_PLAUSIBLE_SPEED_KMH = 450.0
+#: Orders are judged only below this fraction of the sampling rate (anti-alias roll-off).
+OBSERVABLE_FRACTION_OF_FS = 0.4
+#: A record shorter than this many persistence segments gets the "short record" warning.
+SHORT_RECORD_SEGMENTS = 4
+#: The fastener line's speed ratio: searched within this relative window of its nominal order ...
+FASTENER_RATIO_WINDOW = 0.05
+#: ... at this SNR over the floor, confirmed by its 2nd harmonic at this SNR ...
+FASTENER_RATIO_SNR = 10.0
+FASTENER_HARMONIC_SNR = 4.0
+#: ... and only a correction larger than this (relative) is applied (the order tolerance covers less).
+FASTENER_MIN_CORRECTION = 0.002
+
+
+@dataclass(frozen=True)
+class SpeedEstimate:
+    """The speed per sample the analysis uses, and what was said about it."""
+
+    speed_ms: np.ndarray
+    warnings: tuple[str, ...]
+
+
+def running_stretch(v: np.ndarray, fs: float, channel: str) -> tuple[int, int, str | None]:
+    """``(start, stop, warning)`` of the longest stretch of the record at speed.
+
+    Raises
+    ------
+    ValueError
+        When the record is below :data:`MIN_SPEED_MS` throughout or in more
+        than half of it (naming ``channel``).
+    """
+    slow = v < MIN_SPEED_MS
+    if not slow.any():
+        return 0, v.size, None
+    edges = np.flatnonzero(np.diff(np.concatenate(([1], slow.astype(np.int8), [1]))))
+    runs = edges.reshape(-1, 2)  # [start, end) of the runs at speed
+    if runs.size == 0:
+        raise ValueError(
+            f"channel {channel!r}: speed below {MIN_SPEED_MS} m/s throughout; "
+            "the angle domain needs a running train"
+        )
+    a, b = runs[int(np.argmax(runs[:, 1] - runs[:, 0]))]
+    if (b - a) < 0.5 * v.size:
+        raise ValueError(
+            f"channel {channel!r}: speed below {MIN_SPEED_MS} m/s in "
+            f"{100 * float(slow.mean()):.0f}% of the record; the angle domain needs a running train"
+        )
+    warning = f"analysed {(b - a) / fs:.2f} s of {slow.size / fs:.2f} s: the rest is below {MIN_SPEED_MS} m/s"
+    return int(a), int(b), warning
+
+
+def estimate_speed(
+    x: np.ndarray, fs: float, v: np.ndarray, radius_m: float, cfg: AnalysisConfig, channel: str
+) -> SpeedEstimate:
+    """The speed the lines are read with (the given one, a fastener profile or a corrected one).
+
+    Raises
+    ------
+    ValueError
+        When the record cannot be angle-resampled (naming ``channel``).
+    """
+    warnings: list[str] = []
+    spacing = cfg.fastener_spacing_m
+    if cfg.speed_from_fastener and x.size and float(np.ptp(v)) == 0.0 and v[0] > 0:
+        v_given = float(v[0])
+        profile = fastener_speed_profile(x, fs, v_given, spacing)
+        if profile is not None:
+            v_prof, lo_kmh, hi_kmh = profile
+            moves = (
+                f"speed not constant: the fastener passing line moves from {lo_kmh:.0f} to {hi_kmh:.0f} km/h "
+                f"between record segments, but one speed ({3.6 * v_given:.0f} km/h) was given; "
+            )
+            if cfg.speed_profile_from_fastener:
+                v = v_prof
+                warnings.append(
+                    f"{moves}used the speed profile estimated from that line "
+                    f"(v = f x {spacing:g} m) - give a speed channel"
+                )
+            else:
+                warnings.append(
+                    f"{moves}order lines are smeared and polygons may be missed or underestimated - give a "
+                    "speed channel (or set speed_profile_from_fastener to use the line's speed profile)"
+                )
+        else:
+            smear = smeared_lines(x, fs)
+            if smear is not None:
+                warnings.append(
+                    f"speed probably not constant: the strongest line of the record is {smear:.0f} % weaker "
+                    "over the whole record than in its segments (it moves), but one speed was given; "
+                    "polygons may be missed or underestimated - give a speed channel"
+                )
+    try:
+        sig, spec, floor = angle_spectrum(x, fs, v, radius_m, cfg)
+    except ValueError as exc:
+        raise ValueError(f"channel {channel!r}: {exc}") from exc
+    if sig.n_revs < SHORT_RECORD_SEGMENTS * cfg.segment_revolutions:
+        warnings.append(
+            f"short record ({sig.n_revs} revolutions): persistence (corrugation) test is weak"
+        )
+    if cfg.speed_from_fastener:
+        ratio = fastener_speed_ratio(spec, floor, fastener_order(radius_m, spacing))
+        if ratio is not None:
+            v = v * ratio
+            warnings.append(
+                f"speed corrected by {100 * (ratio - 1):+.2f}% from the fastener passing line "
+                f"(v = f x {spacing:g} m)"
+            )
+    if float(v.max()) * 3.6 > MAX_PLAUSIBLE_SPEED_KMH:
+        warnings.append(
+            f"implausible speed {3.6 * float(v.max()):.0f} km/h (above {MAX_PLAUSIBLE_SPEED_KMH:g} km/h): "
+            "a km/h column read as m/s? The orders and amplitudes are not trustworthy"
+        )
+    return SpeedEstimate(speed_ms=v, warnings=tuple(warnings))
+
+
+def fastener_speed_ratio(
+    spec: OrderSpectrum,
+    floor: np.ndarray,
+    o_fast: float,
+    window: float = FASTENER_RATIO_WINDOW,
+    min_snr: float = FASTENER_RATIO_SNR,
+    harmonic_snr: float = FASTENER_HARMONIC_SNR,
+) -> float | None:
+    """True/given speed ratio from the fastener passing line, or ``None``.
+
+    The line sits at ``v / l_s`` whatever the wheel: in the angle domain of the
+    given speed ``v'`` it reads order ``o_fast * v / v'``. Only a clear line
+    (``min_snr`` over the floor) within ``window`` (relative) of the nominal
+    order is used, and only a correction above 0.2 % (below that, the
+    order tolerance covers it). No integer order lies within 5 % of 4.45.
+
+    A polygon's support-modulation sideband ``n - o_fast`` can also fall in the
+    window (9 - 4.447 = 4.553) and be stronger than the fastener line; a
+    sideband has no second harmonic at twice its order, the passing line has.
+    So the local maxima of the window are tried strongest first and the first
+    one whose second harmonic is a local maximum (``harmonic_snr`` over the
+    floor) at the same ratio (within 2 bins) gives the ratio.
+    """
+    amp = spec.amplitude
+    lo = int(math.ceil(o_fast * (1 - window) / spec.resolution))
+    hi = int(math.floor(o_fast * (1 + window) / spec.resolution))
+    if hi >= amp.size - 1 or lo < 1 or hi <= lo:
+        return None
+    ks = [k for k in range(lo + 1, hi) if amp[k] >= amp[k - 1] and amp[k] >= amp[k + 1]
+          and amp[k] >= min_snr * floor[k]]
+    for k in sorted(ks, key=lambda j: -amp[j]):
+        o1 = refine_peak(amp, k, spec.resolution)
+        k2 = int(round(2.0 * o1 / spec.resolution))
+        if k2 + 3 >= amp.size:
+            continue
+        j = k2 - 2 + int(np.argmax(amp[k2 - 2 : k2 + 3]))
+        if not (amp[j] >= amp[j - 1] and amp[j] >= amp[j + 1]) or amp[j] < harmonic_snr * floor[j]:
+            continue
+        o2 = refine_peak(amp, j, spec.resolution)
+        if abs(o2 - 2.0 * o1) > 2.0 * spec.resolution:
+            continue
+        ratio = o1 / o_fast
+        if abs(ratio - 1.0) < FASTENER_MIN_CORRECTION:
+            return None
+        return float(ratio)
+    return None
+
+
+def fastener_speed_profile(
+    x: np.ndarray,
+    fs: float,
+    v0: float,
+    spacing_m: float,
+    n_segments: int = 6,
+    band: float = 0.25,
+    min_snr: float = 8.0,
+    harmonic_snr: float = 4.0,
+    min_spread: float = 0.03,
+    max_residual: float = 0.01,
+) -> tuple[np.ndarray, float, float] | None:
+    """Speed per sample from the fastener passing line, when one constant speed was given but the train is not.
+
+    The passing line sits at ``v / l_s`` whatever the wheel. In each of
+    ``n_segments`` stretches of the record the strongest line within ``band``
+    (relative) of ``v0 / l_s`` is taken when it is ``min_snr`` over the band's
+    median and its second harmonic is there too (``harmonic_snr``; a polygon
+    line in the band has none). With at least 4 such segments whose speeds
+    spread by more than ``min_spread`` and follow a quadratic in time within
+    ``max_residual`` (rms, relative), the quadratic is returned with the lowest
+    and highest segment speed (km/h); else ``None`` (the given speed is kept).
+    """
+    seg = x.size // n_segments
+    if seg < 64:
+        return None
+    f0 = v0 / spacing_m
+    nfft = 1 << int(math.ceil(math.log2(8 * seg)))
+    freqs = np.fft.rfftfreq(nfft, 1.0 / fs)
+    sel1 = np.flatnonzero((freqs >= f0 * (1 - band)) & (freqs <= f0 * (1 + band)))
+    sel2_band = np.flatnonzero((freqs >= 2 * f0 * (1 - band)) & (freqs <= 2 * f0 * (1 + band)))
+    if sel1.size < 5 or sel2_band.size < 5 or sel2_band[-1] >= freqs.size - 1:
+        return None
+    w = np.hanning(seg)
+    t_c, v_c = [], []
+    for i in range(n_segments):
+        xs = x[i * seg : (i + 1) * seg]
+        a = np.abs(np.fft.rfft((xs - xs.mean()) * w, nfft))
+        k = int(sel1[np.argmax(a[sel1])])
+        if a[k] < min_snr * float(np.median(a[sel1])):
+            continue
+        near2 = np.flatnonzero(np.abs(freqs - 2.0 * freqs[k]) <= 0.015 * 2.0 * freqs[k])
+        if near2.size == 0 or float(a[near2].max()) < harmonic_snr * float(np.median(a[sel2_band])):
+            continue
+        f_k = refine_peak(a, k, freqs[1]) if 0 < k < a.size - 1 else float(freqs[k])
+        t_c.append((i + 0.5) * seg / fs)
+        v_c.append(f_k * spacing_m)
+    if len(v_c) < 4:
+        return None
+    tc, vc = np.asarray(t_c), np.asarray(v_c)
+    mean = float(vc.mean())
+    if (float(vc.max()) - float(vc.min())) / mean <= min_spread:
+        return None
+    coef = np.polyfit(tc, vc, deg=2 if vc.size >= 5 else 1)
+    if float(np.sqrt(np.mean((vc - np.polyval(coef, tc)) ** 2))) > max_residual * mean:
+        return None
+    v = np.polyval(coef, np.arange(x.size) / fs)
+    v = np.clip(v, 0.5 * float(vc.min()), 1.5 * float(vc.max()))
+    return v, 3.6 * float(vc.min()), 3.6 * float(vc.max())
+
+
+def smeared_lines(
+    x: np.ndarray,
+    fs: float,
+    n_segments: int = 6,
+    f_lo: float = 20.0,
+    min_snr: float = 10.0,
+    max_ratio: float = 0.5,
+) -> float | None:
+    """How much (%) the strongest line loses over the whole record against its segments, when it moves.
+
+    A line that stays put (a polygon at constant speed, a fixed tone) has the
+    same amplitude in the whole-record spectrum as in each segment's (both
+    Hann, zero-padded); a line that moves with a changing speed is smeared
+    over many bins of the whole-record spectrum. With a clear line (``min_snr``
+    over the band median) in at least 4 of ``n_segments`` segments and a
+    whole-record peak under ``max_ratio`` of their median peak, the loss in
+    percent is returned; else ``None``.
+    """
+    seg = x.size // n_segments
+    if seg < 256:
+        return None
+    f_hi = OBSERVABLE_FRACTION_OF_FS * fs
+
+    def peak(xs: np.ndarray) -> tuple[float, float]:
+        nfft = 1 << int(math.ceil(math.log2(4 * xs.size)))
+        w = np.hanning(xs.size)
+        a = 2.0 * np.abs(np.fft.rfft((xs - xs.mean()) * w, nfft)) / w.sum()
+        f = np.fft.rfftfreq(nfft, 1.0 / fs)
+        sel = (f >= f_lo) & (f <= f_hi)
+        if not sel.any():
+            return 0.0, math.inf
+        return float(a[sel].max()), float(np.median(a[sel]))
+
+    seg_peaks = []
+    for i in range(n_segments):
+        p, med = peak(x[i * seg : (i + 1) * seg])
+        if med > 0 and p >= min_snr * med:
+            seg_peaks.append(p)
+    if len(seg_peaks) < 4:
+        return None
+    whole, _ = peak(x[: n_segments * seg])
+    ratio = whole / float(np.median(seg_peaks))
+    return 100.0 * (1.0 - ratio) if ratio < max_ratio else None
+
+
+def distance_scale(given: float | np.ndarray, used: np.ndarray) -> float | None:
+    """``used / given`` speed when one constant factor relates them (a fastener correction), else ``None``.
+
+    ``None`` also when the record was trimmed (a stop) or the speed replaced by a
+    profile: the distances then are not a scale of the recording's.
+    """
+    g = np.asarray(given, dtype=np.float64)
+    if g.ndim and g.size != used.size:
+        return None
+    ratio = used / g
+    mean = float(np.mean(ratio))
+    return mean if float(np.ptp(ratio)) <= 1e-9 * mean else None

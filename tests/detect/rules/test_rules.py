@@ -1,0 +1,225 @@
+"""Each exclusion rule fires on a line a round wheel makes and not on a polygon (matched by code).
+
+Per-line and per-channel rules are run directly on hand-made lines in the
+context of a short synthetic record; cross-channel rules on hand-made
+findings and evidence whose answer follows from the rule's definition.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from polywheel.detect import AnalysisConfig
+from polywheel.detect.evidence import ChannelContext, ChannelEvidence, RecordEvidence
+from polywheel.detect.findings import ChannelFindings, OrderFinding
+from polywheel.detect.lines import LineCandidate, order_spectrum_lines
+from polywheel.detect.rules import RULE_CODES, RULES, rule
+from polywheel.io.recording import WheelPosition
+
+from .._synth import flat_calibration, synth
+
+CFG = AnalysisConfig(tf_picture=False)
+CAL = flat_calibration()
+R = 0.46
+V = 300.0 / 3.6
+F_REV = V / (2 * math.pi * R)
+
+
+def _ctx(*, candidates=(), others=(), speed_kmh=300.0, fast_orders=(4.45, 8.9), observable_order=25):
+    rec = synth(harmonics={}, speed_kmh=speed_kmh, duration=1.0, fastener=0.0, resonance=None)
+    x = rec.channels["axlebox_1L"]
+    v = np.asarray(rec.speed_series(), dtype=float)
+    table = order_spectrum_lines(x, rec.fs, v, R, CFG)
+    table.candidates, table.others = list(candidates), list(others)
+    return ChannelContext(samples=x, fs=rec.fs, speed_ms=v, radius_m=R, table=table,
+                          fast_orders=np.asarray(fast_orders), observable_order=observable_order,
+                          observable_hz=0.4 * rec.fs, calibration=CAL)
+
+
+def _line(order, nearest=None, amplitude=5.0, tolerance=0.1, **kw):
+    return LineCandidate(order=order, amplitude=amplitude, floor=0.1,
+                         nearest=round(order) if nearest is None else nearest, tolerance=tolerance, **kw)
+
+
+def _check(code, line, ctx, cfg=CFG):
+    return rule(code).run(line, ctx, cfg)
+
+
+def test_observable_band():
+    ctx = _ctx(observable_order=20)
+    assert _check("observable_band", _line(22.0), ctx) is not None
+    assert _check("observable_band", _line(18.0), ctx) is None
+
+
+def test_fastener():
+    ctx = _ctx()
+    assert "harmonic 2" in _check("fastener", _line(8.89, nearest=9), ctx)
+    assert _check("fastener", _line(9.0, nearest=9), ctx) is None
+
+
+def test_sideband():
+    line = _line(15.84, nearest=16, amplitude=5.0)
+    strong = _ctx(candidates=[_line(20.0, amplitude=30.0), line], fast_orders=(4.16, 8.32))
+    assert "order 20 - fastener" in _check("sideband", line, strong)
+    weak = _ctx(candidates=[_line(20.0, amplitude=5.0), line], fast_orders=(4.16, 8.32))
+    assert _check("sideband", line, weak) is None
+
+
+def _ramp_ctx(**synth_kw):
+    rec = synth(speed_kmh=(285.0, 315.0), duration=2.0, **synth_kw)
+    x = rec.channels["axlebox_1L"]
+    x = x - x.mean()
+    v = np.asarray(rec.speed_series(), dtype=float)
+    table = order_spectrum_lines(x, rec.fs, v, R, CFG)
+    return ChannelContext(samples=x, fs=rec.fs, speed_ms=v, radius_m=R, table=table, fast_orders=np.array([4.45]),
+                          observable_order=25, observable_hz=4000.0, calibration=CAL)
+
+
+def test_fixed_frequency_on_a_ramp_but_not_a_polygon():
+    # a 577 Hz tone on a 285-315 km/h ramp crosses order 20 mid-record: sharp in time, smeared in order
+    ctx = _ramp_ctx(harmonics={}, fixed_lines={577.0: 60.0})
+    tone = _line(577.0 / float(np.mean(ctx.rev_rate_hz)), nearest=20, amplitude=5.0)
+    assert _check("fixed_frequency", tone, ctx) is not None
+    ctx = _ramp_ctx(harmonics={20: 0.02})
+    polygon = next(c for c in ctx.table.candidates if c.nearest == 20)
+    assert _check("fixed_frequency", polygon, ctx) is None
+
+
+def test_resonance_is_a_warning_at_constant_speed_only():
+    ctx = _ctx()
+    cfg = CFG.replace(resonances_hz=(round(20 * F_REV, 1),))
+    line = _line(20.0)
+    assert rule("resonance").warning_only
+    assert any("known resonance" in n for n in _check("resonance", line, ctx, cfg))
+    assert _check("resonance", line, ctx, CFG.replace(resonances_hz=())) == []
+    ramp = _ctx(speed_kmh=(250.0, 350.0))
+    assert _check("resonance", line, ramp, cfg) == []
+
+
+def test_corrugation_stretch():
+    ctx = _ctx()
+    assert _check("corrugation_stretch", _line(20.0, persistence=0.4), ctx) is not None
+    assert _check("corrugation_stretch", _line(20.0, persistence=1.0), ctx) is None
+
+
+def test_threshold():
+    ctx = _ctx()
+    assert _check("threshold", _line(20.0, amplitude_mm=0.001), ctx) is not None
+    assert _check("threshold", _line(20.0, amplitude_mm=0.02), ctx) is None
+
+
+def test_non_integer_names_fastener_and_sideband_by_their_codes():
+    ctx = _ctx(candidates=[_line(20.0, amplitude=30.0)],
+               others=[_line(12.5, tolerance=0.05), _line(8.9, tolerance=0.05), _line(15.55, tolerance=0.05)])
+    codes = {e.order_estimate: e.rule for e in rule("non_integer").run(ctx, CFG)}
+    assert codes == {12.5: "non_integer", 8.9: "fastener", 15.55: "sideband"}
+    assert rule("non_integer").run(_ctx(candidates=[_line(20.0)]), CFG) == []
+
+
+# -- cross-channel rules ----------------------------------------------------------
+def _finding(order, acc=5.0, mm=0.02):
+    return OrderFinding(order=order, frequency_hz=round(order * F_REV, 3), amplitude_mm=mm, roughness_db=26.0,
+                        acceleration_ms2=acc, severity="medium", confidence=0.99, persistence=1.0)
+
+
+def _channel(name, *orders):
+    return ChannelFindings(channel=name, speed_kmh=300.0, wheel_radius_m=R, orders=tuple(orders))
+
+
+def _evidence(lines, *, samples=None, calibration=CAL):
+    names = list(lines)
+    evs = {
+        n: ChannelEvidence(lines=lines[n], mean_speed_kmh=300.0, signal=None,  # type: ignore[arg-type]
+                           samples=np.zeros(8) if samples is None else samples[n], fs=10_000.0, rev_rate_hz=F_REV,
+                           refined_orders={k: float(k) for k in lines[n]}, cancelled_max_order=0, distance_scale=1.0)
+        for n in names
+    }
+    positions = {n: WheelPosition(axle=int(n[-2]), side=n[-1]) for n in names}
+    return RecordEvidence(channels=evs, positions=positions, radii=dict.fromkeys(names, R), axle_positions={},
+                          calibration=calibration, wheelbase_m=2.5)
+
+
+def _codes(results):
+    return {c.channel: [e.rule for e in c.excluded] for c in results}
+
+
+def test_track_fixed_two_axles_of_a_rail():
+    n = 3
+    y_f = 2.0 + 1.0j
+    track = {"axlebox_1L": {n: (y_f, 0.01)}, "axlebox_2L": {n: (y_f * np.exp(-1j * n * 2.5 / R), 0.01)}}
+    results = [_channel("axlebox_1L", _finding(n)), _channel("axlebox_2L", _finding(n))]
+    out = rule("track_fixed").run(results, _evidence(track), CFG)
+    assert _codes(out) == {"axlebox_1L": ["track_fixed"], "axlebox_2L": ["track_fixed"]}
+    polygons = {"axlebox_1L": {n: (y_f, 0.01)}, "axlebox_2L": {n: (y_f * np.exp(2.0j), 0.01)}}
+    out = rule("track_fixed").run(results, _evidence(polygons), CFG)
+    assert all(c.orders and not c.excluded for c in out)
+
+
+def _tone_samples(names, phases):
+    t = np.arange(4096) / 10_000.0
+    return {n: 3.0 * np.cos(2 * math.pi * 20 * F_REV * t + p) for n, p in zip(names, phases, strict=True)}
+
+
+def test_common_mode():
+    names = ["axlebox_1L", "axlebox_1R", "axlebox_2L", "axlebox_2R"]
+    results = [_channel(n, _finding(20)) for n in names]
+    lines = {n: {20: (1.0 + 0j, 0.01)} for n in names}
+    same = _evidence(lines, samples=_tone_samples(names, [0.3] * 4))
+    assert all(codes == ["common_mode"] for codes in _codes(rule("common_mode").run(results, same, CFG)).values())
+    own = _evidence(lines, samples=_tone_samples(names, [0.3, 2.0, 4.0, 5.5]))
+    assert all(not codes for codes in _codes(rule("common_mode").run(results, own, CFG)).values())
+    three = _evidence({n: lines[n] for n in names[:3]}, samples=_tone_samples(names[:3], [0.3] * 3))
+    assert all(not codes for codes in _codes(rule("common_mode").run(results[:3], three, CFG)).values())
+
+
+def _crosstalk_calibration(ratio=0.2):
+    table = {"re": np.full((40, 2), ratio).tolist(), "im": np.zeros((40, 2)).tolist()}
+    ct = {src: {f"axlebox_{b}": table for b in boxes} for src, boxes in (("1L", ("1R", "2L", "2R")),
+                                                                         ("2L", ("2R", "1L", "1R")))}
+    cal = flat_calibration()
+    cal.metadata["crosstalk"] = ct
+    return cal
+
+
+def test_crosstalk_separation():
+    names = ["axlebox_1L", "axlebox_1R", "axlebox_2L", "axlebox_2R"]
+    results = [_channel(n, _finding(20)) for n in names]
+    one_source = {n: {20: (1.0 if n == "axlebox_1L" else 0.2, 1e-3)} for n in names}
+    out = rule("crosstalk").run(results, _evidence(one_source, calibration=_crosstalk_calibration()), CFG)
+    assert _codes(out) == {"axlebox_1L": [], "axlebox_1R": ["crosstalk"], "axlebox_2L": ["crosstalk"],
+                           "axlebox_2R": ["crosstalk"]}
+    four_sources = {n: {20: (1.0 + 0j, 1e-3)} for n in names}
+    out = rule("crosstalk").run(results, _evidence(four_sources, calibration=_crosstalk_calibration()), CFG)
+    assert all(c.orders and not c.excluded for c in out)
+
+
+def test_crosstalk_residue():
+    results = [_channel("axlebox_1L", _finding(20, acc=5.0)), _channel("axlebox_1R", _finding(20, acc=0.1))]
+    ev = _evidence({"axlebox_1L": {}, "axlebox_1R": {}})
+    assert _codes(rule("crosstalk_residue").run(results, ev, CFG)) == {"axlebox_1L": [],
+                                                                        "axlebox_1R": ["crosstalk_residue"]}
+    results[1] = _channel("axlebox_1R", _finding(20, acc=2.0))
+    assert _codes(rule("crosstalk_residue").run(results, ev, CFG)) == {"axlebox_1L": [], "axlebox_1R": []}
+
+
+# -- the registry -------------------------------------------------------------------
+def test_registry_order_and_unique_codes():
+    assert RULE_CODES == (
+        "observable_band", "sideband", "fastener", "fixed_frequency", "resonance", "corrugation_stretch",
+        "threshold", "non_integer", "track_fixed", "common_mode", "crosstalk", "crosstalk_residue",
+    )
+    assert len(set(RULE_CODES)) == len(RULE_CODES)
+    scopes = [r.scope for r in RULES]
+    assert scopes == sorted(scopes, key=["line", "sized_line", "channel", "record"].index)
+    with pytest.raises(KeyError, match="no exclusion rule 'nope'"):
+        rule("nope")
+
+
+def test_every_code_is_documented():
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "architecture.md").read_text(encoding="utf-8")
+    for code in RULE_CODES:
+        assert f"`{code}`" in doc, code
