@@ -70,7 +70,7 @@ def default_settings() -> dict[str, dict[str, Any]]:
     try:
         from polywheel.detect.config import AnalysisConfig
 
-        out["analysis"] = AnalysisConfig().to_dict()
+        out["analysis"] = AnalysisConfig().to_flat_dict()
     except ImportError:  # detector not installed in this build
         out["analysis"] = {"max_order": 25}
     for name, values in _BUILTIN.items():

@@ -276,7 +276,7 @@ def register(app: typer.Typer) -> None:
         if report is not None:
             from polywheel.report import write_report
 
-            path = write_report(report, findings, recording=rec, details=details, settings=cfg.to_dict())
+            path = write_report(report, findings, recording=rec, details=details, settings=cfg.to_flat_dict())
             typer.echo(f"report: {path}", err=json_out == "-")
         if json_out != "-":
             for line in summary_lines(findings):

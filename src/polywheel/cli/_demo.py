@@ -47,7 +47,7 @@ def run_demo(
     except ImportError:
         path = _basic_report(out_dir, findings, details, scenario.to_dict())
     else:
-        path = write_report(out_dir, findings, recording=rec, details=details, settings=cfg.to_dict())
+        path = write_report(out_dir, findings, recording=rec, details=details, settings=cfg.to_flat_dict())
     return findings, Path(path)
 
 

@@ -141,6 +141,7 @@ def analyze(
     cfg = config if config is not None else AnalysisConfig()
     if not isinstance(cfg, AnalysisConfig):
         raise ValueError(f"config must be an AnalysisConfig, got {type(cfg).__name__}")
+    cfg, geometry_sources = cfg.with_geometry(recording.metadata)
     method = method if method is not None else cfg.line_method
     if recording.speed is None:
         raise ValueError(
@@ -199,14 +200,15 @@ def analyze(
         radii={n: float(r) for n, r in recording.wheel_radius.items()},  # type: ignore[union-attr]
         axle_positions=axle_positions,
         calibration=calibration,
-        wheelbase_m=cfg.wheelbase_m,
+        wheelbase_m=cfg.geometry.wheelbase_m,
     )
     for rule in _rules("record", cfg):
         results = rule.run(results, record, cfg)
 
     settings = cfg.to_dict()
     settings["calibration_source"] = calibration.metadata.get("source", cfg.calibration or "default")
-    settings["line_method"] = method
+    settings["lines"]["method"] = method
+    settings["geometry_sources"] = geometry_sources
     source = recording.provenance.get("source")
     return Findings(
         channels=tuple(results),
@@ -266,7 +268,7 @@ def analyze_channel(
     ValueError
         On a too-low speed or a too-short record (naming ``channel``).
     """
-    cfg = config if config is not None else AnalysisConfig()
+    cfg, _ = (config if config is not None else AnalysisConfig()).with_geometry()
     cf, ca, _ = _analyze_channel(
         x, fs=fs, speed_ms=speed_ms, radius_m=radius_m, cfg=cfg,
         cal=calibration if calibration is not None else default_calibration(),
@@ -341,7 +343,7 @@ def _analyze_channel(
         speed_ms=v,
         radius_m=radius_m,
         table=table,
-        fast_orders=fastener_order(radius_m, cfg.fastener_spacing_m) * np.arange(1, cfg.fastener_harmonics + 1),
+        fast_orders=fastener_order(radius_m, cfg.geometry.fastener_spacing_m) * np.arange(1, cfg.fastener_harmonics + 1),
         observable_order=n_obs,
         observable_hz=f_obs,
         calibration=cal,

@@ -11,10 +11,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-__all__ = ["AnalysisConfig", "DEFAULT_SEVERITY_THRESHOLDS_DB", "DEFAULT_RESONANCES_HZ"]
+from polywheel.params import TrackParams, VehicleParams
+
+__all__ = [
+    "AnalysisConfig",
+    "GeometryConfig",
+    "SECTIONS",
+    "GEOMETRY_FIELDS",
+    "DEFAULT_SEVERITY_THRESHOLDS_DB",
+    "DEFAULT_RESONANCES_HZ",
+]
 
 #: Default roughness-level thresholds (dB re 1 µm) between the severity classes
 #: low | medium | high | critical. See :mod:`polywheel.detect.severity` for why.
@@ -22,6 +32,86 @@ DEFAULT_SEVERITY_THRESHOLDS_DB: tuple[float, float, float] = (20.0, 27.0, 30.9)
 #: Known fixed-frequency lines of this vehicle type (Hz): P2 (unsprung mass on the track),
 #: rail pinned-pinned, wheel-rail contact resonance.
 DEFAULT_RESONANCES_HZ: tuple[float, ...] = (58.0, 945.0, 1100.0)
+
+#: The settings of each stage (nested name -> {name in the stage: flat field}). ``to_dict``
+#: writes this nesting; ``from_dict`` reads it and the flat names.
+SECTIONS: dict[str, dict[str, str]] = {
+    "lines": {
+        "method": "line_method",
+        "max_order": "max_order",
+        "detection_snr": "detection_snr",
+        "floor_window_orders": "floor_window_orders",
+        "order_tolerance_bins": "order_tolerance_bins",
+        "max_order_tolerance": "max_order_tolerance",
+    },
+    "speed": {
+        "from_fastener": "speed_from_fastener",
+        "profile_from_fastener": "speed_profile_from_fastener",
+        "speed_uncertainty": "speed_uncertainty",
+        "radius_uncertainty": "radius_uncertainty",
+    },
+    "preprocess": {"method": "preprocess", "reference_channel": "reference_channel"},
+    "geometry": {
+        "wheelbase_m": "wheelbase_m",
+        "bogie_distance_m": "bogie_distance_m",
+        "fastener_spacing_m": "fastener_spacing_m",
+    },
+    "track": {
+        "cancellation": "track_cancellation",
+        "coherence": "track_coherence",
+        "delay_search_m": "track_delay_search_m",
+        "cancel_max_order": "track_cancel_max_order",
+    },
+    "rules.fastener": {"harmonics": "fastener_harmonics"},
+    "rules.fixed_frequency": {"ratio": "fixed_line_ratio"},
+    "rules.resonance": {"resonances_hz": "resonances_hz"},
+    "rules.corrugation_stretch": {
+        "persistence_threshold": "persistence_threshold",
+        "segment_revolutions": "segment_revolutions",
+        "segment_snr": "segment_snr",
+    },
+    "rules.threshold": {"min_amplitude_mm": "min_amplitude_mm"},
+    "rules.track_fixed": {
+        "pair_tolerance": "track_line_tolerance",
+        "phase_tolerance": "track_line_phase_tolerance",
+        "amplitude_ratio": "track_line_amplitude_ratio",
+    },
+    "rules.crosstalk": {
+        "enabled": "crosstalk_correction",
+        "margin": "crosstalk_margin",
+        "floor_ratio": "crosstalk_floor_ratio",
+        "neighbour_ratio": "crosstalk_neighbour_ratio",
+    },
+    "severity": {"thresholds_db": "severity_thresholds_db", "calibration": "calibration"},
+    "pictures": {
+        "enabled": "tf_picture",
+        "max_seconds": "tf_max_seconds",
+        "max_frequency_hz": "tf_max_frequency_hz",
+        "n_freq": "tf_n_freq",
+        "n_times": "tf_n_times",
+        "ensemble_size": "ensemble_size",
+        "noise_width": "noise_width",
+    },
+}
+_TOP_SECTIONS = {p.split(".")[0] for p in SECTIONS}
+_PARENTS = {".".join(p.split(".")[:i]) for p in SECTIONS for i in range(1, p.count(".") + 1)}
+
+#: Geometry settings taken from the recording or :mod:`polywheel.params` unless given.
+GEOMETRY_FIELDS = ("wheelbase_m", "bogie_distance_m", "fastener_spacing_m")
+_DEFAULT_GEOMETRY: dict[str, float] = {
+    "wheelbase_m": 2.0 * VehicleParams().half_wheelbase,
+    "bogie_distance_m": 2.0 * VehicleParams().half_bogie_distance,
+    "fastener_spacing_m": TrackParams().fastener_spacing,
+}
+
+
+@dataclass(frozen=True)
+class GeometryConfig:
+    """Vehicle and track geometry the detector uses (m)."""
+
+    wheelbase_m: float
+    bogie_distance_m: float
+    fastener_spacing_m: float
 
 
 @dataclass(frozen=True)
@@ -35,9 +125,11 @@ class AnalysisConfig:
     line_method : str
         Line extractor (:data:`polywheel.detect.lines.EXTRACTORS`):
         ``"order-spectrum"`` (default).
-    fastener_spacing_m : float
+    fastener_spacing_m : float or None
         Fastener (sleeper) spacing in m; its passing lines sit at the wheel
-        order ``2 pi R / fastener_spacing_m`` and its harmonics.
+        order ``2 pi R / fastener_spacing_m`` and its harmonics. ``None``
+        (default): the recording's ``metadata["fastener_spacing_m"]``, else
+        :class:`polywheel.params.TrackParams` (0.65 m); a value overrides both.
     fastener_harmonics : int
         How many harmonics of the fastener passing order to exclude.
     speed_from_fastener : bool
@@ -137,8 +229,9 @@ class AnalysisConfig:
         leaves residues of 5-20 % of the source. A genuine polygon under 20 %
         of its neighbour's at the same frequency cannot be told from that
         residue.
-    wheelbase_m : float
-        Axle spacing within a bogie (m). A line seen with the same amplitude on
+    wheelbase_m : float or None
+        Axle spacing within a bogie (m); ``None``: the recording's
+        ``metadata["wheelbase_m"]``, else :class:`polywheel.params.VehicleParams` (2.5 m). A line seen with the same amplitude on
         both axles of one rail, and the phase lag of a profile passed
         ``wheelbase_m`` later, is track irregularity, not a polygon.
     track_line_tolerance : float
@@ -149,9 +242,11 @@ class AnalysisConfig:
         before reading the lowest orders (needs wheel positions on at least
         three axles of a rail; see :mod:`polywheel.detect.track_cancel`).
         Not combined with ``preprocess="anc"``.
-    bogie_distance_m : float
+    bogie_distance_m : float or None
         Distance between the bogie centres (m): with ``wheelbase_m`` the
-        nominal axle positions, refined from the data.
+        nominal axle positions, refined from the data. ``None``: the
+        recording's ``metadata["bogie_distance_m"]``, else
+        :class:`polywheel.params.VehicleParams` (17.5 m).
     track_coherence : float
         A band of orders is cancelled while the component common to the
         rail's axle boxes holds this fraction of its power.
@@ -174,7 +269,7 @@ class AnalysisConfig:
 
     max_order: int = 25
     line_method: str = "order-spectrum"
-    fastener_spacing_m: float = 0.65
+    fastener_spacing_m: float | None = None
     fastener_harmonics: int = 8
     speed_from_fastener: bool = True
     speed_profile_from_fastener: bool = True
@@ -208,10 +303,10 @@ class AnalysisConfig:
     crosstalk_margin: float = 0.5
     crosstalk_floor_ratio: float = 0.05
     crosstalk_neighbour_ratio: float = 0.2
-    wheelbase_m: float = 2.5
+    wheelbase_m: float | None = None
     track_line_tolerance: float = 0.35
     track_cancellation: bool = True
-    bogie_distance_m: float = 17.5
+    bogie_distance_m: float | None = None
     track_coherence: float = 0.9
     track_delay_search_m: float = 4.0
     track_cancel_max_order: float = 6.0
@@ -229,8 +324,10 @@ class AnalysisConfig:
         _int_at_least("tf_n_times", self.tf_n_times, 2)
         _int_at_least("ensemble_size", self.ensemble_size, 1)
         _int_at_least("seed", self.seed, 0)
+        for name in GEOMETRY_FIELDS:
+            if getattr(self, name) is not None:
+                _positive(name, getattr(self, name))
         for name in (
-            "fastener_spacing_m",
             "order_tolerance_bins",
             "max_order_tolerance",
             "detection_snr",
@@ -239,9 +336,7 @@ class AnalysisConfig:
             "fixed_line_ratio",
             "tf_max_seconds",
             "tf_max_frequency_hz",
-            "wheelbase_m",
             "track_line_tolerance",
-            "bogie_distance_m",
             "track_cancel_max_order",
             "track_line_phase_tolerance",
         ):
@@ -263,10 +358,13 @@ class AnalysisConfig:
             )
         if not 0.0 < self.track_coherence < 1.0:
             raise ValueError(f"track_coherence must be in (0, 1), was {self.track_coherence!r}")
-        if self.bogie_distance_m <= self.wheelbase_m:
+        geometry = self.geometry
+        if geometry.bogie_distance_m <= geometry.wheelbase_m:
             raise ValueError(
-                f"bogie_distance_m ({self.bogie_distance_m!r}) must exceed wheelbase_m ({self.wheelbase_m!r})"
+                f"bogie_distance_m ({geometry.bogie_distance_m!r}) must exceed wheelbase_m ({geometry.wheelbase_m!r})"
             )
+        if not isinstance(self.line_method, str) or not self.line_method:
+            raise ValueError(f"line_method must be a method name, was {self.line_method!r}")
         if self.max_order_tolerance >= 0.5:
             raise ValueError(
                 f"max_order_tolerance must be < 0.5 order, was {self.max_order_tolerance!r}"
@@ -290,10 +388,66 @@ class AnalysisConfig:
         for f in self.resonances_hz:
             _positive("resonances_hz", f)
 
+    # -- stages (nested views) ---------------------------------------------------
+    @property
+    def geometry(self) -> GeometryConfig:
+        """Vehicle and track geometry in force (``None`` fields filled from :mod:`polywheel.params`)."""
+        return GeometryConfig(
+            wheelbase_m=_or(self.wheelbase_m, _DEFAULT_GEOMETRY["wheelbase_m"]),
+            bogie_distance_m=_or(self.bogie_distance_m, _DEFAULT_GEOMETRY["bogie_distance_m"]),
+            fastener_spacing_m=_or(self.fastener_spacing_m, _DEFAULT_GEOMETRY["fastener_spacing_m"]),
+        )
+
+    def section(self, path: str) -> dict[str, Any]:
+        """One stage's settings by its nested name (``"lines"``, ``"rules.crosstalk"``, ...).
+
+        Raises
+        ------
+        KeyError
+            On an unknown section.
+        """
+        if path not in SECTIONS:
+            raise KeyError(f"no analysis section {path!r} (sections: {', '.join(SECTIONS)})")
+        return {leaf: _plain(getattr(self, flat)) for leaf, flat in SECTIONS[path].items()}
+
+    def with_geometry(self, metadata: Mapping[str, Any] | None = None) -> tuple[AnalysisConfig, dict[str, str]]:
+        """This config with every geometry field set, and where each value came from.
+
+        A value given in the config wins; else the recording's ``metadata``
+        (``wheelbase_m``, ``bogie_distance_m``, ``fastener_spacing_m``, in m);
+        else :mod:`polywheel.params`.
+
+        Raises
+        ------
+        ValueError
+            On a metadata value that is not a positive number (naming the key).
+        """
+        changes: dict[str, Any] = {}
+        sources: dict[str, str] = {}
+        for name in GEOMETRY_FIELDS:
+            given = getattr(self, name)
+            meta = (metadata or {}).get(name)
+            if given is not None:
+                changes[name], sources[name] = float(given), "config"
+            elif meta is not None:
+                if isinstance(meta, bool) or not isinstance(meta, int | float) or not meta > 0:
+                    raise ValueError(f"recording metadata {name} must be a number > 0 (m), was {meta!r}")
+                changes[name], sources[name] = float(meta), "recording"
+            else:
+                changes[name], sources[name] = _DEFAULT_GEOMETRY[name], "polywheel.params"
+        return dataclasses.replace(self, **changes), sources
+
     # -- construction ------------------------------------------------------
     @classmethod
-    def from_dict(cls, data: dict[str, Any] | None) -> AnalysisConfig:
+    def from_dict(cls, data: Mapping[str, Any] | None) -> AnalysisConfig:
         """Build a config from a mapping (e.g. the ``[analysis]`` table of a TOML file).
+
+        Both forms are accepted, and may be mixed: the flat keys
+        (``max_order = 30``, as in config files and ``POLYWHEEL_ANALYSIS__<KEY>``
+        variables) and the nested form of :meth:`to_dict` (``{"lines":
+        {"max_order": 30}}``, ``{"rules": {"crosstalk": {"margin": 0.5}}}``).
+        A flat key wins over the same setting given nested (flags and the
+        environment are flat).
 
         Raises
         ------
@@ -302,15 +456,21 @@ class AnalysisConfig:
         """
         if data is None:
             return cls()
-        if not isinstance(data, dict):
+        if not isinstance(data, Mapping):
             raise ValueError(f"analysis config must be a table, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}
-        for key in data:
-            if key not in known:
+        nested: dict[str, Any] = {}
+        flat: dict[str, Any] = {}
+        for key, value in data.items():
+            if key in _TOP_SECTIONS and (isinstance(value, Mapping) or key not in known):
+                _flatten_section(key, value, nested)  # "preprocess" is both: a table is the section
+            elif key in known:
+                flat[key] = value
+            else:
                 raise ValueError(
-                    f"unknown analysis setting {key!r} (known: {', '.join(sorted(known))})"
+                    f"unknown analysis setting {key!r} (known: {', '.join(sorted(known | _TOP_SECTIONS))})"
                 )
-        values = dict(data)
+        values = {**nested, **flat}
         for key in ("resonances_hz", "severity_thresholds_db"):
             if key in values and not isinstance(values[key], list | tuple):
                 raise ValueError(f"{key} must be a list, was {values[key]!r}")
@@ -320,15 +480,46 @@ class AnalysisConfig:
             raise ValueError(f"bad analysis config: {exc}") from exc
 
     def replace(self, **changes: Any) -> AnalysisConfig:
-        """A copy with some settings changed."""
+        """A copy with some settings changed (flat names)."""
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON/TOML-ready dict of the settings."""
-        out = dataclasses.asdict(self)
-        out["resonances_hz"] = list(self.resonances_hz)
-        out["severity_thresholds_db"] = list(self.severity_thresholds_db)
+        """JSON/TOML-ready nested dict of the settings, by stage (``rules`` by rule code)."""
+        out: dict[str, Any] = {}
+        for path in SECTIONS:
+            node = out
+            *parents, leaf = path.split(".")
+            for part in parents:
+                node = node.setdefault(part, {})
+            node[leaf] = self.section(path)
+        out["seed"] = self.seed
         return out
+
+    def to_flat_dict(self) -> dict[str, Any]:
+        """The settings under their flat names (the keys of ``[analysis]`` files and variables)."""
+        return {f.name: _plain(getattr(self, f.name)) for f in fields(self)}
+
+
+def _or(value: float | None, default: float) -> float:
+    return float(default if value is None else value)
+
+
+def _plain(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple) else value
+
+
+def _flatten_section(prefix: str, table: Any, out: dict[str, Any]) -> None:
+    if not isinstance(table, Mapping):
+        raise ValueError(f"analysis section {prefix!r} must be a table, was {table!r}")
+    for key, value in table.items():
+        path = f"{prefix}.{key}"
+        if path in SECTIONS or path in _PARENTS:
+            _flatten_section(path, value, out)
+        elif prefix in SECTIONS and key in SECTIONS[prefix]:
+            out[SECTIONS[prefix][key]] = value
+        else:
+            known = sorted(SECTIONS.get(prefix, {})) or sorted(p.split(".")[-1] for p in SECTIONS if p.startswith(prefix + "."))
+            raise ValueError(f"unknown analysis setting {path!r} (known in {prefix}: {', '.join(known)})")
 
 
 def _int_at_least(name: str, value: Any, low: int) -> None:

@@ -101,7 +101,7 @@ def estimate_speed(
         When the record cannot be angle-resampled (naming ``channel``).
     """
     warnings: list[str] = []
-    spacing = cfg.fastener_spacing_m
+    spacing = cfg.geometry.fastener_spacing_m
     if cfg.speed_from_fastener and x.size and float(np.ptp(v)) == 0.0 and v[0] > 0:
         v_given = float(v[0])
         profile = fastener_speed_profile(x, fs, v_given, spacing)

@@ -1,0 +1,84 @@
+"""AnalysisConfig: the flat keys (files, POLYWHEEL_ANALYSIS__* variables) and the nested stages agree."""
+
+from __future__ import annotations
+
+import pytest
+
+from polywheel.detect import AnalysisConfig
+from polywheel.detect.config import SECTIONS
+from polywheel.params import TrackParams, VehicleParams
+
+FLAT = {
+    "max_order": 30,
+    "detection_snr": 5.0,
+    "crosstalk_margin": 0.4,
+    "fastener_harmonics": 6,
+    "resonances_hz": [60.0],
+    "tf_picture": False,
+    "wheelbase_m": 2.6,
+    "preprocess": "anc",
+    "reference_channel": "ref",
+}
+NESTED = {
+    "lines": {"max_order": 30, "detection_snr": 5.0},
+    "rules": {"crosstalk": {"margin": 0.4}, "fastener": {"harmonics": 6}, "resonance": {"resonances_hz": [60.0]}},
+    "pictures": {"enabled": False},
+    "geometry": {"wheelbase_m": 2.6},
+    "preprocess": {"method": "anc", "reference_channel": "ref"},
+}
+
+
+def test_flat_and_nested_give_equal_configs():
+    flat, nested = AnalysisConfig.from_dict(FLAT), AnalysisConfig.from_dict(NESTED)
+    assert flat == nested
+    assert flat != AnalysisConfig()
+    assert flat.max_order == 30 and flat.crosstalk_margin == 0.4 and flat.tf_picture is False
+
+
+def test_to_dict_is_nested_and_round_trips():
+    cfg = AnalysisConfig.from_dict(FLAT)
+    doc = cfg.to_dict()
+    assert doc["lines"]["max_order"] == 30
+    assert doc["rules"]["crosstalk"]["margin"] == 0.4
+    assert "max_order" not in doc
+    assert AnalysisConfig.from_dict(doc) == cfg
+    assert AnalysisConfig.from_dict(cfg.to_flat_dict()) == cfg
+
+
+def test_every_flat_setting_has_one_stage():
+    names = [flat for section in SECTIONS.values() for flat in section.values()]
+    assert len(names) == len(set(names))
+    assert set(names) | {"seed"} == set(AnalysisConfig().to_flat_dict())
+
+
+def test_a_flat_key_wins_over_the_nested_one():
+    # a variable or a flag (flat) overrides a nested file value
+    assert AnalysisConfig.from_dict({"lines": {"max_order": 20}, "max_order": 30}).max_order == 30
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"rules": {"crosstalk": {"nope": 1}}}, "'rules.crosstalk.nope'"),
+        ({"rules": {"nope": {}}}, "'rules.nope'"),
+        ({"lines": 3}, "'lines' must be a table"),
+        ({"nope": 1}, "unknown analysis setting 'nope'"),
+    ],
+)
+def test_unknown_nested_keys_are_named(data, message):
+    with pytest.raises(ValueError, match=message):
+        AnalysisConfig.from_dict(data)
+
+
+def test_geometry_from_config_then_recording_then_params():
+    cfg, sources = AnalysisConfig().with_geometry({"wheelbase_m": 2.7})
+    assert cfg.wheelbase_m == 2.7 and sources["wheelbase_m"] == "recording"
+    assert cfg.bogie_distance_m == 2 * VehicleParams().half_bogie_distance
+    assert cfg.fastener_spacing_m == TrackParams().fastener_spacing
+    assert sources["fastener_spacing_m"] == "polywheel.params"
+    cfg, sources = AnalysisConfig(wheelbase_m=2.4).with_geometry({"wheelbase_m": 2.7})
+    assert cfg.wheelbase_m == 2.4 and sources["wheelbase_m"] == "config"
+    with pytest.raises(ValueError, match="metadata wheelbase_m must be a number"):
+        AnalysisConfig().with_geometry({"wheelbase_m": "long"})
+    with pytest.raises(ValueError, match="must exceed wheelbase_m"):
+        AnalysisConfig(wheelbase_m=20.0)
