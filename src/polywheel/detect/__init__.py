@@ -3,7 +3,12 @@
 Public API:
 
 - :func:`analyze` (recording -> :class:`Findings`), :func:`analyze_channel`
-- :class:`AnalysisConfig` (all detector settings)
+- :class:`AnalysisConfig` (all detector settings, nested by stage in ``to_dict``)
+- the stages: :mod:`~polywheel.detect.speed`, :mod:`~polywheel.detect.lines`
+  (:func:`register_extractor` adds a line extraction method),
+  :mod:`~polywheel.detect.rules` (:data:`RULES`, one module per exclusion
+  rule, each with a stable code), :mod:`~polywheel.detect.severity`;
+  ``docs/architecture.md`` shows the data flow
 - :class:`Calibration`, :func:`default_calibration`, :func:`load_calibration`,
   :func:`build_calibration` (severity calibration by order and speed)
 - :func:`roughness_level_db`, :func:`severity_class`
@@ -52,6 +57,8 @@ __all__ = [
     "order_spectrum",
     "order_tolerance",
     "fastener_order",
+    "RULES",
+    "register_extractor",
 ]
 
 _LAZY = {
@@ -71,6 +78,8 @@ _LAZY = {
     "order_spectrum": "polywheel.detect.orders",
     "order_tolerance": "polywheel.detect.orders",
     "fastener_order": "polywheel.detect.orders",
+    "RULES": "polywheel.detect.rules",
+    "register_extractor": "polywheel.detect.lines",
 }
 
 

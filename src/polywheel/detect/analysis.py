@@ -43,6 +43,7 @@ from polywheel.detect.findings import (
     Findings,
     OrderFinding,
 )
+from polywheel.detect.grouping import radius_of
 from polywheel.detect.lines import LineCandidate, LineTable, extract_lines
 from polywheel.detect.orders import fastener_order, harmonic_frequencies
 from polywheel.detect.pictures import anc, pictures
@@ -176,7 +177,7 @@ def analyze(
             recording.channels[name],
             fs=recording.fs,
             speed_ms=speed,
-            radius_m=float(recording.wheel_radius[name]),  # type: ignore[index]
+            radius_m=radius_of(recording, name),
             cfg=cfg,
             cal=calibration,
             channel=name,
@@ -197,7 +198,7 @@ def analyze(
     record = RecordEvidence(
         channels=evidence,
         positions=dict(recording.positions),
-        radii={n: float(r) for n, r in recording.wheel_radius.items()},  # type: ignore[union-attr]
+        radii={n: radius_of(recording, n) for n in recording.channels},
         axle_positions=axle_positions,
         calibration=calibration,
         wheelbase_m=cfg.geometry.wheelbase_m,

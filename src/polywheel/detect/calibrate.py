@@ -37,11 +37,14 @@ import logging
 import math
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from polywheel import __version__
+
+if TYPE_CHECKING:
+    from polywheel.params import ParameterSet
 from polywheel.detect.orders import angle_resample
 from polywheel.detect.severity import MIN_ELASTICITY, Calibration, LargeAmplitudeTable
 
@@ -77,7 +80,7 @@ def _line_amplitudes(x: np.ndarray, fs: float, speed_ms: float, radius: float, o
     return 2.0 * (ph @ (v * w)) / w.sum()
 
 
-def _simulate_group(params: Any, speed_kmh: float, wheel: str, orders: np.ndarray, amp_m: float,
+def _simulate_group(params: ParameterSet, speed_kmh: float, wheel: str, orders: np.ndarray, amp_m: float,
                     duration: float, model: str) -> tuple[Any, dict[str, Any]]:
     from polywheel.dynamics import Scenario, simulate
     from polywheel.params import Harmonic
@@ -187,7 +190,7 @@ def _check_workers(workers: int) -> None:
 
 def extend_large_amplitude(
     cal: Calibration,
-    params: Any = None,
+    params: ParameterSet | None = None,
     *,
     amplitudes_mm: Sequence[float] = DEFAULT_LARGE_AMPLITUDES_MM,
     linear_limit_mm: float = DEFAULT_LINEAR_LIMIT_MM,
@@ -313,7 +316,7 @@ def extend_large_amplitude(
 
 
 def build_calibration(
-    params: Any = None,
+    params: ParameterSet | None = None,
     *,
     speeds_kmh: Sequence[float] = DEFAULT_SPEEDS_KMH,
     max_order: int = 30,

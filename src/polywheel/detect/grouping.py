@@ -10,9 +10,9 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Literal
 
-from polywheel.io.recording import WheelPosition
+from polywheel.io.recording import Recording, WheelPosition
 
-__all__ = ["RADIUS_TOLERANCE", "same_radius", "bogie_of", "group_channels", "Grouping"]
+__all__ = ["RADIUS_TOLERANCE", "same_radius", "radius_of", "bogie_of", "group_channels", "Grouping"]
 
 #: Wheels whose rolling radii differ by at most this fraction (of the smallest) are one size:
 #: their integer orders sit at the same frequency, so their lines can be compared order by order.
@@ -48,3 +48,9 @@ def group_channels(
         key: str | int = p.side if by == "rail" else bogie_of(p) if by == "bogie" else p.axle
         out.setdefault(key, []).append(name)
     return out
+
+
+def radius_of(recording: Recording, channel: str) -> float:
+    """The rolling radius (m) of ``channel`` (a recording holds one per channel)."""
+    radii = recording.wheel_radius
+    return float(radii[channel] if isinstance(radii, Mapping) else radii)

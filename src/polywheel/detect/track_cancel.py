@@ -38,9 +38,15 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from polywheel.detect.grouping import radius_of
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.io.recording import Recording
 
 __all__ = ["TrackCancelled", "cancel_track", "measure_axle_positions", "axle_positions", "MIN_AXLES"]
 
@@ -95,7 +101,7 @@ def axle_positions(wheelbase_m: float, bogie_distance_m: float) -> dict[int, flo
     return {1: half_l + half_b, 2: half_l - half_b, 3: -half_l + half_b, 4: -half_l - half_b}
 
 
-def _rails(recording: Any) -> dict[str, list[str]]:
+def _rails(recording: Recording) -> dict[str, list[str]]:
     """Live channels with a wheel position per rail (``"L"``, ``"R"``), in axle order."""
     out: dict[str, list[str]] = {}
     for side in ("L", "R"):
@@ -117,7 +123,7 @@ def _distance(speed_ms: np.ndarray, fs: float) -> np.ndarray | None:
     return np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)))
 
 
-def measure_axle_positions(recording: Any, speed_ms: np.ndarray, cfg: Any) -> dict[str, float]:
+def measure_axle_positions(recording: Recording, speed_ms: np.ndarray, cfg: AnalysisConfig) -> dict[str, float]:
     """Along-track position (m) of each channel's axle, measured from the track both axles see.
 
     Per rail with at least ``MIN_AXLES`` live axle boxes: the nominal
@@ -147,16 +153,16 @@ def measure_axle_positions(recording: Any, speed_ms: np.ndarray, cfg: Any) -> di
     if distance is None:
         return {}
     step = float(np.mean(speed_ms)) / fs
-    nominal = axle_positions(cfg.wheelbase_m, cfg.bogie_distance_m)
+    nominal = axle_positions(cfg.geometry.wheelbase_m, cfg.geometry.bogie_distance_m)
     out: dict[str, float] = {}
     for names in _rails(recording).values():
         records = [np.asarray(recording.channels[n], dtype=np.float64) for n in names]
-        radii = [float(recording.wheel_radius[n]) for n in names]
+        radii = [radius_of(recording, n) for n in names]
         radius = float(np.median(radii))
         forwards = [nominal[recording.positions[n].axle] for n in names]
         for guess in (forwards, [-p for p in forwards]):
             refined = _refine_positions(
-                records, guess, distance, step, radius, radii, cfg.track_delay_search_m, cfg.fastener_spacing_m
+                records, guess, distance, step, radius, radii, cfg.track_delay_search_m, cfg.geometry.fastener_spacing_m
             )
             if refined is not None:
                 out.update(zip(names, refined, strict=True))
@@ -167,7 +173,7 @@ def measure_axle_positions(recording: Any, speed_ms: np.ndarray, cfg: Any) -> di
 
 
 def cancel_track(
-    recording: Any, speed_ms: np.ndarray, cfg: Any, positions: dict[str, float] | None = None
+    recording: Recording, speed_ms: np.ndarray, cfg: AnalysisConfig, positions: dict[str, float] | None = None
 ) -> dict[str, TrackCancelled]:
     """Residual records of every channel on a rail with enough axle boxes.
 
@@ -206,15 +212,15 @@ def cancel_track(
 
 
 def _cancel_rail(
-    recording: Any,
+    recording: Recording,
     names: list[str],
     positions: list[float],
     distance: np.ndarray,
     v: np.ndarray,
     fs: float,
-    cfg: Any,
+    cfg: AnalysisConfig,
 ) -> dict[str, TrackCancelled]:
-    radius = float(np.median([float(recording.wheel_radius[n]) for n in names]))
+    radius = float(np.median([radius_of(recording, n) for n in names]))
     step = float(np.mean(v)) / fs
     records = [np.asarray(recording.channels[n], dtype=np.float64) for n in names]
     lo = max(distance[0] + p for p in positions)
@@ -266,7 +272,7 @@ def _cancel_rail(
         start = int(np.searchsorted(seen, lo, side="left"))
         stop = int(np.searchsorted(seen, grid[-1], side="right"))
         residual = records[j][start:stop] - np.interp(seen[start:stop], grid, track[j])
-        wheel_order = top_order * float(recording.wheel_radius[name]) / radius
+        wheel_order = top_order * radius_of(recording, name) / radius
         out[name] = TrackCancelled(
             values=residual,
             start=start,
