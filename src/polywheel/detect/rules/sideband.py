@@ -7,6 +7,13 @@ moves and a sideband can land next to an integer (20 ± 4.16 -> 15.84, 24.16).
 
 Triggers: a line at 15.84 with a 3x stronger order-20 line and the fastener
 at 4.16. Does not: the same line with order 20 as weak as itself.
+
+One matching function, two kinds of line: a candidate near an integer order
+must sit nearer ``m ± k f`` (``m`` a refined, 3x stronger candidate) than its
+integer; a line away from integer orders within its tolerance of ``n ± k f``
+for any candidate's integer order ``n``. Requiring the 3x parent for the
+latter too changed 114 of the 501 recordings of the findings digest (lines
+named sideband became non_integer), so both criteria are kept as they were.
 """
 
 from __future__ import annotations
