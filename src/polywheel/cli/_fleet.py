@@ -51,7 +51,7 @@ def _load_config(path: Path | None) -> dict[str, Any] | None:
         raise ValueError(f"config {path}: [analysis] must be a table")
     from polywheel.detect import AnalysisConfig
 
-    return AnalysisConfig.from_dict(table).to_dict()
+    return AnalysisConfig.from_dict(table).to_flat_dict()
 
 
 class _Progress:

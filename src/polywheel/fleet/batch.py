@@ -93,11 +93,13 @@ def default_settings(
         try:
             from polywheel.detect import AnalysisConfig
 
-            config_dict = AnalysisConfig().to_dict()
+            config_dict = AnalysisConfig().to_flat_dict()
         except ImportError:  # detect not available: the worker uses its defaults
             config_dict = {}
     elif isinstance(config, Mapping):
         config_dict = dict(config)
+    elif hasattr(config, "to_flat_dict"):
+        config_dict = config.to_flat_dict()  # flat keys: the store's settings and hash keep their form
     elif hasattr(config, "to_dict"):
         config_dict = config.to_dict()
     else:
