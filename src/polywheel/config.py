@@ -120,7 +120,8 @@ def default_settings() -> dict[str, dict[str, Any]]:
 def _section_defaults(name: str, spec: Any) -> dict[str, Any]:
     if isinstance(spec, Mapping):
         return dict(spec)
-    to_dict = getattr(spec, "to_dict", None)
+    # a config object's flat form (AnalysisConfig.to_flat_dict) is what files and variables name
+    to_dict = getattr(spec, "to_flat_dict", None) or getattr(spec, "to_dict", None)
     if callable(to_dict):
         values = to_dict()
         if isinstance(values, Mapping):

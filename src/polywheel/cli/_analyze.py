@@ -286,10 +286,10 @@ def register(app: typer.Typer) -> None:
                 rec,
                 config=cfg,
                 channels=names,
-                return_details=report is not None,
+                pictures=report is not None,
                 progress=lambda done, total, name: bar.advance(),
             )
-        findings, details = result if isinstance(result, tuple) else (result, None)
+        findings, details = result, (dict(result.pictures) if report is not None else None)
         findings = replace(
             findings,
             settings={**findings.settings, "effective_config": effective.to_dict()},
@@ -302,7 +302,7 @@ def register(app: typer.Typer) -> None:
             from polywheel.report import write_report
 
             with output_errors(f"report folder {report}"):
-                path = write_report(report, findings, recording=rec, details=details, settings=cfg.to_dict())
+                path = write_report(report, findings, recording=rec, details=details, settings=cfg.to_flat_dict())
             typer.echo(f"report: {path}", err=json_out == "-")
         if json_out != "-":
             for line in summary_lines(findings):

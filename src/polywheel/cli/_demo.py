@@ -42,7 +42,8 @@ def run_demo(
     )
     rec = simulate(scenario)
     cfg = AnalysisConfig(seed=seed)
-    findings, details = analyze(rec, config=cfg, return_details=True)
+    findings = analyze(rec, config=cfg, pictures=True)
+    details = dict(findings.pictures)
     try:
         from polywheel.report import write_report
     except ImportError:
@@ -51,7 +52,7 @@ def run_demo(
         path = _basic_report(out_dir, findings, details, scenario.to_dict())
     else:
         # the report folder holds findings.json too; it replaces only an earlier polywheel folder
-        path = write_report(out_dir, findings, recording=rec, details=details, settings=cfg.to_dict())
+        path = write_report(out_dir, findings, recording=rec, details=details, settings=cfg.to_flat_dict())
     return findings, Path(path)
 
 

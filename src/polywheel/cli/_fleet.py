@@ -47,7 +47,7 @@ def _analysis_settings(path: Path | None) -> dict[str, Any]:
 
     effective = load_config(path, sections={"analysis": AnalysisConfig()})
     try:
-        return AnalysisConfig.from_dict(effective.section("analysis")).to_dict()
+        return AnalysisConfig.from_dict(effective.section("analysis")).to_flat_dict()
     except ValueError as exc:
         where = f"config file {effective.config_file}: " if effective.config_file else ""
         raise ValueError(f"{where}{exc}") from exc
