@@ -1,0 +1,607 @@
+r"""The seed paper's detector as a line extractor: ridge lines of the summed EEMD-WVD.
+
+Seed Sec. 3.2 / 4.2-4.3: adaptive noise cancellation -> EEMD -> false-IMF elimination by the
+correlation criterion -> WVD of each kept IMF -> their sum (Eq. 14) -> horizontal ridge lines ->
+each ridge frequency matched against ``f_n = n v / (2 pi R)``. The severity is left to the
+caller (:mod:`polywheel.detect.severity`): the line amplitudes come out in m/s² on the scale of
+the order spectrum, the peak amplitude ``A`` of a sinusoid ``A cos(2 pi f t)``.
+
+Steps and choices
+-----------------
+1. **ANC** (when a `reference` is given): NLMS (:func:`polywheel.signal.nlms`) removes what is
+   linearly predictable from the reference, at the full sampling rate.
+2. **Decimation**: the WVD of a whole 10 kHz record (``N x N``) is out of reach, and most of its
+   band is empty. The record is decimated by the largest integer ``q`` that keeps the highest
+   analysed frequency, ``(max_order + 1) x`` the highest rotation rate, below
+   ``max_frequency_fraction x`` the new rate (a 300 km/h record at 10 kHz: ``q = 2``, 5 kHz; EEMD
+   needs about 5 samples per period, at 3.6 it makes artefact lines of 10 % of a strong tone).
+   :func:`scipy.signal.resample_poly` is used (Kaiser FIR, flat to about 0.85 of the new
+   Nyquist frequency).
+3. **Segments**: the decimated record is cut into equal segments of at most
+   ``segment_seconds`` (at most ``max_segments``, spread over the record); each is EEMD'd on its
+   own (cost grows about linearly with the length, so segments bound memory, not time) with its
+   own seed from ``SeedSequence(seed).spawn``.
+4. **WVD per IMF, summed (Eq. 14)**: a *pseudo*-WVD with a Hann lag window spanning
+   ``window_seconds`` (0.2 s): ``n_fbins = window_seconds fs_d`` bins of
+   ``1 / (2 window_seconds)`` Hz (2.5 Hz, 0.087 orders at 300 km/h). The lag
+   window is what makes the amplitude readable: the plain WVD of a tone between two bins is a
+   Dirichlet kernel with slowly decaying alternating side lobes, the Hann lag window's is
+   confined to about 4 bins. Frames are every ``hop_seconds``, and only where the whole lag
+   window lies inside the segment (no end effects). Cost: one FFT of ``n_fbins`` per frame and
+   per kept IMF.
+5. **Band energy and the order domain**: the WVD's frequency marginal is ``|z|^2``, so the sum of
+   a frame's distribution over the ``2 band_bins + 1`` bins around a ridge is the ridge's power
+   ``A^2`` (the analytic signal of ``A cos`` has ``|z|^2 = A^2``). Each frame's band energy is
+   read on an order grid with that frame's speed (``f = o v_j / (2 pi R)``), so a line at a
+   constant *order* is a line in the order domain even when the speed varies in the record.
+   The mean over the frames is the order profile; its running median over
+   ``floor_window_orders`` is the noise floor, kept at least ``dynamic_range_db`` under the
+   strongest line (what EEMD artefacts and side lobes of that line may reach).
+6. **Ridge lines**: peaks of the unsmoothed (no band sum) Eq. 14 profile, at most one per band,
+   whose band energy is at least ``detection_snr**2`` times the floor (an amplitude ratio of
+   ``detection_snr``). The order is refined by a parabola through the peak; the nearest integer order is the harmonic match; the
+   presence is the fraction of frames whose band energy there reaches ``presence_ratio`` of
+   the line's mean.
+7. **Amplitude**: Eq. 14 drops the product of the parts of one component that EEMD split over
+   two IMFs (mode splitting): a 300 Hz tone at 2.5 kHz split 88 % / 12 % reads 11 % low, an
+   order-3 tone (86 Hz) at 5 kHz 28 % low. The
+   amplitude is therefore read, at the ridge found in Eq. 14, from the pseudo-WVD of the *sum*
+   of the kept IMFs (the split parts' product lies at the same frequency; cross-terms of
+   different components lie between them and average out over frames), with the floor's energy
+   subtracted: ``A = sqrt(max(P - F, 0))``. ``amplitude_eq14`` is the reading from the Eq. 14
+   sum itself.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal
+from scipy.ndimage import median_filter
+
+from polywheel.detect.orders import order_tolerance
+
+__all__ = [
+    "EemdWvdLineConfig",
+    "EemdWvdLine",
+    "EemdWvdLines",
+    "EemdWvdCandidate",
+    "eemd_wvd_lines",
+    "eemd_wvd_candidates",
+]
+
+#: Below this speed (m/s) there is no rotation to speak of (as the order-spectrum detector).
+MIN_SPEED_MS = 2.0
+
+
+@dataclass(frozen=True)
+class EemdWvdLineConfig:
+    """Settings of :func:`eemd_wvd_lines`.
+
+    Attributes
+    ----------
+    max_frequency_fraction : float
+        The highest analysed frequency is at most this fraction of the decimated rate (EEMD
+        needs about 5 samples per period: at 3.6, a 692 Hz tone's IMF carries a 10 % artefact).
+    window_seconds : float
+        Span of the Hann lag window; the WVD has ``n_fbins = window_seconds x fs_d`` (made
+        even) bins of ``1 / (2 window_seconds)`` Hz.
+    hop_seconds : float
+        Frame step.
+    segment_seconds : float
+        Longest segment decomposed by one EEMD.
+    max_segments : int
+        At most this many segments (spread evenly over a longer record).
+    ensemble_size, noise_width : int, float
+        EEMD ensemble (complementary noise pairs) and noise std relative to the segment's.
+    imf_threshold : float
+        Correlation fraction of :func:`polywheel.signal.select_imfs` (seed: false-IMF elimination).
+    band_bins : int
+        Half-width (bins) of the band whose energy is a ridge's power.
+    order_step : float
+        Step of the order grid.
+    detection_snr : float
+        Amplitude ratio of a line to the floor (power ratio ``detection_snr**2``).
+    floor_window_orders : float
+        Running-median window of the floor, orders.
+    presence_ratio : float
+        A line is present in a frame whose band energy reaches this fraction of its mean.
+    dynamic_range_db : float
+        The floor is at least this far below the strongest line (EEMD artefacts and WVD side
+        lobes of a strong line reach about -40 dB).
+    speed_uncertainty, radius_uncertainty, tolerance_bins, max_tolerance : float
+        Order tolerance (:func:`polywheel.detect.orders.order_tolerance`), with the WVD bin as
+        the resolution.
+    anc_order, anc_mu : int, float
+        NLMS filter of the adaptive noise cancellation.
+    seed : int
+        Seed of the EEMD noise.
+    """
+
+    max_frequency_fraction: float = 0.2
+    window_seconds: float = 0.2
+    hop_seconds: float = 0.004
+    segment_seconds: float = 2.0
+    max_segments: int = 8
+    ensemble_size: int = 20
+    noise_width: float = 0.2
+    imf_threshold: float = 0.1
+    band_bins: int = 3
+    order_step: float = 0.01
+    detection_snr: float = 4.0
+    floor_window_orders: float = 3.0
+    presence_ratio: float = 0.5
+    dynamic_range_db: float = 40.0
+    speed_uncertainty: float = 0.002
+    radius_uncertainty: float = 0.0
+    tolerance_bins: float = 1.5
+    max_tolerance: float = 0.3
+    anc_order: int = 32
+    anc_mu: float = 0.1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.max_frequency_fraction <= 0.5:
+            raise ValueError(f"max_frequency_fraction must be in (0, 0.5], was {self.max_frequency_fraction!r}")
+        for name in ("max_segments", "ensemble_size", "anc_order"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, was {getattr(self, name)!r}")
+        if self.ensemble_size % 2:
+            raise ValueError(f"ensemble_size must be even (complementary noise pairs), was {self.ensemble_size!r}")
+        if not 0 <= self.band_bins <= 16:
+            raise ValueError(f"band_bins must be in [0, 16], was {self.band_bins!r}")
+        for name in ("window_seconds", "hop_seconds", "segment_seconds", "order_step", "detection_snr",
+                     "floor_window_orders", "dynamic_range_db"):
+            if not float(getattr(self, name)) > 0:
+                raise ValueError(f"{name} must be > 0, was {getattr(self, name)!r}")
+        if not 0.0 < self.presence_ratio <= 1.0:
+            raise ValueError(f"presence_ratio must be in (0, 1], was {self.presence_ratio!r}")
+
+
+@dataclass(frozen=True)
+class EemdWvdLine:
+    """One ridge line of the summed EEMD-WVD.
+
+    Attributes
+    ----------
+    frequency_hz : float
+        Mean frequency over the frames where the line is present.
+    order : float
+        Order estimate ``n_hat = f 2 pi R / v``, with each frame's speed.
+    nearest : int
+        Nearest integer order.
+    amplitude : float
+        Peak amplitude (m/s²) of the equivalent sinusoid, from the kept IMFs' sum (noise power
+        subtracted): the order spectrum's scale.
+    amplitude_eq14 : float
+        The same reading from the Eq. 14 sum of the per-IMF WVDs.
+    floor : float
+        Noise floor on the same scale (m/s²): the amplitude of a sinusoid with the band's noise
+        power.
+    presence : float
+        Fraction of the time frames where the ridge is present.
+    tolerance : float
+        Half-width (orders) within which the line matches ``nearest``.
+    """
+
+    frequency_hz: float
+    order: float
+    nearest: int
+    amplitude: float
+    amplitude_eq14: float
+    floor: float
+    presence: float
+    tolerance: float
+
+    @property
+    def is_harmonic(self) -> bool:
+        """True when the line lies within its tolerance of a positive integer order."""
+        return self.nearest >= 1 and abs(self.order - self.nearest) <= self.tolerance
+
+    @property
+    def snr(self) -> float:
+        """Amplitude over floor."""
+        return self.amplitude / self.floor if self.floor > 0 else math.inf
+
+
+@dataclass(frozen=True)
+class EemdWvdLines:
+    """What :func:`eemd_wvd_lines` found, with the grid it used.
+
+    Attributes
+    ----------
+    lines : tuple of EemdWvdLine
+        Ridge lines by ascending order (integer or not).
+    orders : ndarray
+        Order grid of the profiles.
+    profile : ndarray
+        Mean band amplitude (m/s², ``sqrt`` of the band energy) of the Eq. 14 sum per order.
+    floor : ndarray
+        Its noise floor (m/s²).
+    kept_imfs : tuple of tuple of int
+        Kept IMF indices, per segment.
+    fs_analysed : float
+        Decimated sampling rate (Hz).
+    decimation : int
+        Decimation factor.
+    frequency_resolution_hz : float
+        WVD bin width.
+    seconds_analysed : float
+        Duration covered by the frames.
+    n_frames : int
+        Number of time frames.
+    mean_speed_ms : float
+        Mean speed over the frames.
+    config : EemdWvdLineConfig
+    """
+
+    lines: tuple[EemdWvdLine, ...]
+    orders: np.ndarray = field(repr=False)
+    profile: np.ndarray = field(repr=False)
+    floor: np.ndarray = field(repr=False)
+    kept_imfs: tuple[tuple[int, ...], ...]
+    fs_analysed: float
+    decimation: int
+    frequency_resolution_hz: float
+    seconds_analysed: float
+    n_frames: int
+    mean_speed_ms: float
+    config: EemdWvdLineConfig
+
+    def harmonic(self, max_order: int | None = None) -> tuple[EemdWvdLine, ...]:
+        """The lines within tolerance of an integer order 1 .. `max_order` (all when None)."""
+        top = math.inf if max_order is None else max_order
+        return tuple(ln for ln in self.lines if ln.is_harmonic and ln.nearest <= top)
+
+
+@dataclass(frozen=True)
+class EemdWvdCandidate:
+    """A line as the detector's rules take it (the fields of ``LineCandidate``).
+
+    Attributes
+    ----------
+    order : float
+        Refined order.
+    nearest : int
+        Nearest integer order.
+    amplitude : float
+        Peak amplitude, m/s².
+    floor : float
+        Noise floor, m/s².
+    tolerance : float
+        Order tolerance.
+    persistence : float
+        Fraction of the time frames where the ridge is present.
+    frequency_hz : float
+        Line frequency.
+    """
+
+    order: float
+    nearest: int
+    amplitude: float
+    floor: float
+    tolerance: float
+    persistence: float = 1.0
+    frequency_hz: float = 0.0
+
+    @property
+    def snr(self) -> float:
+        """Amplitude over floor."""
+        return self.amplitude / self.floor if self.floor > 0 else math.inf
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _speed(speed_ms: float | np.ndarray, n: int) -> np.ndarray:
+    v = np.asarray(speed_ms, dtype=np.float64)
+    if v.ndim == 0:
+        v = np.full(n, float(v))
+    elif v.shape != (n,):
+        raise ValueError(f"speed_ms must be a number or one value per sample ({n}), got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError("speed_ms contains NaN or infinite values")
+    if float(v.min()) < MIN_SPEED_MS:
+        raise ValueError(
+            f"speed_ms must be >= {MIN_SPEED_MS} m/s throughout (min {float(v.min()):.3g} m/s): "
+            "the EEMD-WVD lines need a running train"
+        )
+    return v
+
+
+def _segments(n: int, fs_d: float, cfg: EemdWvdLineConfig) -> list[tuple[int, int]]:
+    """Equal segments [a, b) of at most segment_seconds, at most max_segments spread evenly."""
+    n_seg = max(1, math.ceil(n / (cfg.segment_seconds * fs_d)))
+    length = n // n_seg
+    starts = [k * length for k in range(n_seg)]
+    if n_seg > cfg.max_segments:
+        pick = np.round(np.linspace(0, n_seg - 1, cfg.max_segments)).astype(int)
+        starts = [starts[i] for i in pick]
+    return [(a, a + length) for a in starts]
+
+
+def _band(w: np.ndarray, m: int) -> np.ndarray:
+    """Sum of each frame's distribution over bins k-m .. k+m (zero outside the axis)."""
+    if m == 0:
+        return w
+    c = np.cumsum(np.pad(w, ((m + 1, m), (0, 0))), axis=0)
+    return c[2 * m + 1 :] - c[: -2 * m - 1]
+
+
+def _to_orders(
+    e: np.ndarray, df: float, rev_rate: np.ndarray, orders: np.ndarray
+) -> np.ndarray:
+    """Frame by frame, ``e`` (n_freq, n_frames) read at the orders' frequencies -> (n_frames, n_orders)."""
+    k = np.arange(e.shape[0])
+    out = np.empty((e.shape[1], orders.size))
+    for j in range(e.shape[1]):
+        out[j] = np.interp(orders * rev_rate[j] / df, k, e[:, j], right=0.0)
+    return out
+
+
+def _refine(p: np.ndarray, i: int, step: float, orders: np.ndarray) -> float:
+    """Parabolic vertex through p[i-1], p[i], p[i+1] -> order."""
+    if 0 < i < p.size - 1:
+        a, b, c = p[i - 1], p[i], p[i + 1]
+        den = a - 2 * b + c
+        if den < 0:
+            return float(orders[i] + step * float(np.clip(0.5 * (a - c) / den, -0.5, 0.5)))
+    return float(orders[i])
+
+
+def _summed_pwvd(z: np.ndarray, fs_d: float, nfft: int, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 14 (sum of the rows' pseudo-WVDs) and the pseudo-WVD of the rows' sum, Hann lag window."""
+    from polywheel.signal import pseudo_wvd
+
+    def pwv(zz: np.ndarray) -> np.ndarray:
+        _, _, w = pseudo_wvd(zz, fs=fs_d, lag_window="hann", lag_length=nfft - 1, n_fbins=nfft, times=frames)
+        return np.asarray(w)
+
+    w14 = np.zeros((nfft, frames.size))
+    for row in z:
+        w14 += pwv(row)
+    return w14, pwv(z.sum(axis=0))
+
+
+# --------------------------------------------------------------------------- public
+
+
+def eemd_wvd_lines(
+    x,
+    *,
+    fs: float,
+    speed_ms: float | np.ndarray,
+    radius_m: float,
+    max_order: int = 25,
+    config: EemdWvdLineConfig | None = None,
+    reference=None,
+    seed: int | None = None,
+) -> EemdWvdLines:
+    """Ridge lines of the summed EEMD-WVD (seed Sec. 3.2, Eq. 14), matched to harmonic orders.
+
+    Parameters
+    ----------
+    x : array_like, shape (N,)
+        Axle-box acceleration, m/s².
+    fs : float
+        Sampling rate, Hz.
+    speed_ms : float or array_like, shape (N,)
+        Train speed, m/s (constant, or one value per sample).
+    radius_m : float
+        Rolling radius, m.
+    max_order : int
+        Highest harmonic order analysed (the band reaches ``(max_order + 1)`` x the top rotation
+        rate).
+    config : EemdWvdLineConfig or None
+        Settings (see the module docstring for what each step does).
+    reference : array_like, shape (N,), optional
+        ANC reference channel; None: no noise cancellation.
+    seed : int or None
+        Seed of the EEMD noise (overrides ``config.seed``); each segment gets its own stream.
+
+    Returns
+    -------
+    EemdWvdLines
+
+    Raises
+    ------
+    ValueError
+        Non-finite or non 1-D input, ``fs`` or ``radius_m`` not positive, a speed below 2 m/s, a
+        band above the Nyquist frequency, a record shorter than one lag window, or a
+        `reference` of another length.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> fs, v, r = 10_000.0, 300 / 3.6, 0.46
+    >>> t = np.arange(10_000) / fs
+    >>> x = 30.0 * np.cos(2 * np.pi * 24 * v / (2 * np.pi * r) * t)
+    >>> res = eemd_wvd_lines(x, fs=fs, speed_ms=v, radius_m=r)
+    >>> [(ln.nearest, round(ln.frequency_hz)) for ln in res.harmonic()]
+    [(24, 692)]
+    """
+    from polywheel import signal as pws
+
+    cfg = config if config is not None else EemdWvdLineConfig()
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"x must be a non-empty 1-D array, got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x contains NaN or infinite values")
+    if not (math.isfinite(fs) and fs > 0):
+        raise ValueError(f"fs must be > 0, was {fs!r}")
+    if not (math.isfinite(radius_m) and radius_m > 0):
+        raise ValueError(f"radius_m must be > 0, was {radius_m!r}")
+    if int(max_order) < 1:
+        raise ValueError(f"max_order must be >= 1, was {max_order!r}")
+    v = _speed(speed_ms, x.size)
+    x = x - x.mean()
+    if reference is not None:
+        ref = np.asarray(reference, dtype=np.float64)
+        if ref.shape != x.shape:
+            raise ValueError(f"reference has shape {ref.shape}, the channel {x.shape}")
+        x, _ = pws.nlms(x, ref - ref.mean(), order=cfg.anc_order, mu=cfg.anc_mu)
+        x = np.asarray(x, dtype=np.float64)
+
+    rev = v / (2.0 * math.pi * radius_m)
+    f_top = (max_order + 1) * float(rev.max())
+    if f_top > cfg.max_frequency_fraction * fs:
+        raise ValueError(
+            f"order {max_order + 1} reaches {f_top:.0f} Hz, above {cfg.max_frequency_fraction:g} fs "
+            f"= {cfg.max_frequency_fraction * fs:.0f} Hz (fs = {fs:g} Hz): lower max_order"
+        )
+    q = max(1, int(fs * cfg.max_frequency_fraction // f_top))
+    xd = scipy.signal.resample_poly(x, 1, q) if q > 1 else x
+    rev_d = rev[::q][: xd.size]
+    fs_d = fs / q
+    nfft = max(16, 2 * int(round(cfg.window_seconds * fs_d / 2)))
+    half = nfft // 2  # the lag window reaches +-(half - 1) samples
+    hop = max(1, int(round(cfg.hop_seconds * fs_d)))
+    if xd.size < nfft + 1:
+        raise ValueError(
+            f"record too short: {x.size / fs:.3g} s, the lag window needs {(nfft + 1) / fs_d:.3g} s "
+            "(lower window_seconds)"
+        )
+    df = fs_d / (2.0 * nfft)
+    orders = np.arange(0.5, max_order + 0.5 + cfg.order_step / 2, cfg.order_step)
+    seeds = np.random.SeedSequence(cfg.seed if seed is None else int(seed)).spawn(
+        len(_segments(xd.size, fs_d, cfg))
+    )
+
+    raw14, e14, ec, rates, kept_all = [], [], [], [], []
+    for (a, b), ss in zip(_segments(xd.size, fs_d, cfg), seeds, strict=True):
+        seg = xd[a:b] - xd[a:b].mean()
+        if seg.size < nfft + 1:
+            continue
+        imfs = pws.eemd(
+            seg, ensemble_size=cfg.ensemble_size, noise_width=cfg.noise_width, complementary=True, rng=ss
+        )
+        sel = pws.select_imfs(imfs, seg, threshold=cfg.imf_threshold)
+        kept_all.append(tuple(int(k) for k in sel.kept))
+        frames = np.arange(half, seg.size - half, hop, dtype=np.int64)
+        if sel.kept.size == 0 or frames.size == 0:
+            continue
+        w14, wc = _summed_pwvd(scipy.signal.hilbert(imfs[sel.kept], axis=1), fs_d, nfft, frames)
+        r = rev_d[a + frames]
+        raw14.append(_to_orders(w14, df, r, orders))
+        e14.append(_to_orders(_band(w14, cfg.band_bins), df, r, orders))
+        ec.append(_to_orders(_band(wc, cfg.band_bins), df, r, orders))
+        rates.append(r)
+
+    if not rates:
+        raise ValueError("no segment long enough for one lag window (lower window_seconds)")
+    raw = np.concatenate(raw14)
+    e_14 = np.concatenate(e14)
+    e_c = np.concatenate(ec)
+    rate = np.concatenate(rates)
+    p14, pc, praw = e_14.mean(axis=0), e_c.mean(axis=0), raw.mean(axis=0)
+    win = max(5, int(round(cfg.floor_window_orders / cfg.order_step)) | 1)
+    # power floor: at least dynamic_range_db under the strongest line, and never zero
+    least = max(float(p14.max()), np.finfo(float).tiny) * 10.0 ** (-cfg.dynamic_range_db / 10.0)
+    f14 = np.maximum(median_filter(p14, size=win, mode="nearest"), least)
+    fc = np.maximum(median_filter(pc, size=win, mode="nearest"), least)
+
+    order_res = df / float(rate.mean())
+    # ridges: peaks of the unsmoothed Eq. 14 profile, one per band, strong enough in band energy
+    band_pts = max(1, int(round((2 * cfg.band_bins + 1) * order_res / cfg.order_step)))
+    peaks, _ = scipy.signal.find_peaks(praw, distance=band_pts)
+    lines = []
+    for j in peaks:
+        if p14[j] < cfg.detection_snr**2 * f14[j]:
+            continue
+        o = _refine(praw, int(j), cfg.order_step, orders)
+        k = int(np.clip(round((o - orders[0]) / cfg.order_step), 0, orders.size - 1))
+        present = e_14[:, k] >= cfg.presence_ratio * p14[k]
+        n = int(round(o))
+        tol = order_tolerance(
+            max(n, 1),
+            order_resolution=order_res,
+            speed_uncertainty=cfg.speed_uncertainty,
+            radius_uncertainty=cfg.radius_uncertainty,
+            resolution_bins=cfg.tolerance_bins,
+            max_tolerance=cfg.max_tolerance,
+        )
+        f_line = o * float(rate[present].mean() if present.any() else rate.mean())
+        lines.append(
+            EemdWvdLine(
+                frequency_hz=f_line,
+                order=o,
+                nearest=n,
+                amplitude=math.sqrt(max(float(np.interp(o, orders, pc) - fc[k]), 0.0)),
+                amplitude_eq14=math.sqrt(max(float(np.interp(o, orders, p14) - f14[k]), 0.0)),
+                floor=math.sqrt(float(fc[k])),
+                presence=float(present.mean()),
+                tolerance=tol,
+            )
+        )
+    return EemdWvdLines(
+        lines=tuple(lines),
+        orders=orders,
+        profile=np.sqrt(np.maximum(p14, 0.0)),
+        floor=np.sqrt(f14),
+        kept_imfs=tuple(kept_all),
+        fs_analysed=fs_d,
+        decimation=q,
+        frequency_resolution_hz=df,
+        seconds_analysed=rate.size * hop / fs_d,
+        n_frames=int(rate.size),
+        mean_speed_ms=float(rate.mean()) * 2.0 * math.pi * radius_m,
+        config=cfg,
+    )
+
+
+def eemd_wvd_candidates(
+    x,
+    *,
+    fs: float,
+    speed_ms: float | np.ndarray,
+    radius_m: float,
+    max_order: int = 25,
+    config: EemdWvdLineConfig | None = None,
+    reference=None,
+    seed: int | None = None,
+) -> list[EemdWvdCandidate]:
+    """The harmonic lines of :func:`eemd_wvd_lines` as candidates for the detector's rules.
+
+    One candidate per integer order 1 .. `max_order` that has a ridge line within its tolerance
+    (the strongest when several), with the fields of the order-spectrum ``LineCandidate``
+    (``order``, ``nearest``, ``amplitude``, ``floor``, ``tolerance``) plus ``persistence`` (the
+    ridge's presence) and ``frequency_hz``, for ``method="eemd-wvd"``.
+
+    Parameters
+    ----------
+    x, fs, speed_ms, radius_m, max_order, config, reference, seed
+        As :func:`eemd_wvd_lines`.
+
+    Returns
+    -------
+    list of EemdWvdCandidate
+        By ascending order.
+
+    Raises
+    ------
+    ValueError
+        As :func:`eemd_wvd_lines`.
+    """
+    res = eemd_wvd_lines(
+        x, fs=fs, speed_ms=speed_ms, radius_m=radius_m, max_order=max_order, config=config,
+        reference=reference, seed=seed,
+    )
+    best: dict[int, EemdWvdLine] = {}
+    for ln in res.harmonic(max_order):
+        if ln.nearest not in best or ln.amplitude > best[ln.nearest].amplitude:
+            best[ln.nearest] = ln
+    return [
+        EemdWvdCandidate(
+            order=ln.order,
+            nearest=ln.nearest,
+            amplitude=ln.amplitude,
+            floor=ln.floor,
+            tolerance=ln.tolerance,
+            persistence=ln.presence,
+            frequency_hz=ln.frequency_hz,
+        )
+        for n, ln in sorted(best.items())
+    ]
