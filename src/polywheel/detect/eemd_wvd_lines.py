@@ -134,7 +134,7 @@ class EemdWvdLineConfig:
     floor_window_orders: float = 3.0
     presence_ratio: float = 0.5
     dynamic_range_db: float = 40.0
-    speed_uncertainty: float = 0.002
+    speed_uncertainty: float = 0.01
     radius_uncertainty: float = 0.0
     tolerance_bins: float = 1.5
     max_tolerance: float = 0.3
