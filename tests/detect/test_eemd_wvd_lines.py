@@ -174,3 +174,15 @@ def test_seed_fig7_8_order_24_at_691_9_hz():
     assert line.frequency_hz == pytest.approx(691.9, abs=res.frequency_resolution_hz / 2)
     mm = default_calibration().amplitude_mm(line.amplitude, 24, 300.0)
     assert mm == pytest.approx(0.02, rel=0.1)
+
+
+def test_frame_is_the_mean_over_its_block():
+    # every sample counts once: frame n with block 5 = mean of the single-sample frames n-2 .. n+2
+    fs_d, n, nfft = 5000.0, 600, 64
+    t = np.arange(n) / fs_d
+    z = scipy.signal.hilbert(np.vstack([np.cos(2 * math.pi * 700 * t), np.cos(2 * math.pi * 90 * t)]), axis=1)
+    frames = np.array([100, 300])
+    w14, wc = _summed_pwvd(z, fs_d, nfft, frames, block=5)
+    each14, eachc = _summed_pwvd(z, fs_d, nfft, np.concatenate([np.arange(f - 2, f + 3) for f in frames]))
+    np.testing.assert_allclose(w14, each14.reshape(nfft, 2, 5).mean(axis=2), atol=1e-12)
+    np.testing.assert_allclose(wc, eachc.reshape(nfft, 2, 5).mean(axis=2), atol=1e-12)

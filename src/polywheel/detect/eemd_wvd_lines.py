@@ -22,12 +22,18 @@ Steps and choices
    own (cost grows about linearly with the length, so segments bound memory, not time) with its
    own seed from ``SeedSequence(seed).spawn``.
 4. **WVD per IMF, summed (Eq. 14)**: a *pseudo*-WVD with a Hann lag window spanning
-   ``window_seconds`` (0.2 s): ``n_fbins = window_seconds fs_d`` bins of
-   ``1 / (2 window_seconds)`` Hz (2.5 Hz, 0.087 orders at 300 km/h). The lag
+   ``window_seconds`` (0.4 s): ``n_fbins = window_seconds fs_d`` bins of
+   ``1 / (2 window_seconds)`` Hz (1.25 Hz, 0.043 orders at 300 km/h). A longer window narrows
+   the band (lower floor) and costs only FFT length: the WVD keeps a linear chirp (a speed
+   ramp) on its instantaneous frequency, so it does not smear a ramp's line. The lag
    window is what makes the amplitude readable: the plain WVD of a tone between two bins is a
    Dirichlet kernel with slowly decaying alternating side lobes, the Hann lag window's is
-   confined to about 4 bins. Frames are every ``hop_seconds``, and only where the whole lag
-   window lies inside the segment (no end effects). Cost: one FFT of ``n_fbins`` per frame and
+   confined to about 4 bins. Frames are every ``hop_seconds`` (20 ms), each the mean of the
+   distribution over its block of samples (a smoothed pseudo-WVD with a boxcar time window):
+   a frame taken every few ms instead would sample the cross-terms, which oscillate at the
+   spacing of two lines (500 Hz for orders 4 and 22 at 300 km/h), and alias them into the
+   time mean (a 3 m/s² line at order 13, their midpoint, read 6 % high). Frames lie only
+   where the whole lag window is inside the segment (no end effects). Cost: one FFT of ``n_fbins`` per frame and
    per kept IMF.
 5. **Band energy and the order domain**: the WVD's frequency marginal is ``|z|^2``, so the sum of
    a frame's distribution over the ``2 band_bins + 1`` bins around a ridge is the ridge's power
@@ -39,7 +45,8 @@ Steps and choices
    strongest line (what EEMD artefacts and side lobes of that line may reach).
 6. **Ridge lines**: peaks of the unsmoothed (no band sum) Eq. 14 profile, at most one per band,
    whose band energy is at least ``detection_snr**2`` times the floor (an amplitude ratio of
-   ``detection_snr``). The order is refined by a parabola through the peak; the nearest integer order is the harmonic match; the
+   ``detection_snr``) in Eq. 14 and in the kept IMFs' sum. The floor is a mean over many
+   frames, so a ratio of 3 is far above its fluctuation. The order is refined by a parabola through the peak; the nearest integer order is the harmonic match; the
    presence is the fraction of frames whose band energy there reaches ``presence_ratio`` of
    the line's mean.
 7. **Amplitude**: Eq. 14 drops the product of the parts of one component that EEMD split over
@@ -89,7 +96,8 @@ class EemdWvdLineConfig:
         Span of the Hann lag window; the WVD has ``n_fbins = window_seconds x fs_d`` (made
         even) bins of ``1 / (2 window_seconds)`` Hz.
     hop_seconds : float
-        Frame step.
+        Frame step; each frame is the mean of the distribution over its block of samples, so
+        every sample counts once (cross-terms oscillating at a line spacing do not alias).
     segment_seconds : float
         Longest segment decomposed by one EEMD.
     max_segments : int
@@ -121,8 +129,8 @@ class EemdWvdLineConfig:
     """
 
     max_frequency_fraction: float = 0.2
-    window_seconds: float = 0.2
-    hop_seconds: float = 0.004
+    window_seconds: float = 0.4
+    hop_seconds: float = 0.02
     segment_seconds: float = 2.0
     max_segments: int = 8
     ensemble_size: int = 20
@@ -130,7 +138,7 @@ class EemdWvdLineConfig:
     imf_threshold: float = 0.1
     band_bins: int = 3
     order_step: float = 0.01
-    detection_snr: float = 4.0
+    detection_snr: float = 3.0
     floor_window_orders: float = 3.0
     presence_ratio: float = 0.5
     dynamic_range_db: float = 40.0
@@ -351,12 +359,21 @@ def _refine(p: np.ndarray, i: int, step: float, orders: np.ndarray) -> float:
     return float(orders[i])
 
 
-def _summed_pwvd(z: np.ndarray, fs_d: float, nfft: int, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. 14 (sum of the rows' pseudo-WVDs) and the pseudo-WVD of the rows' sum, Hann lag window."""
-    from polywheel.signal import pseudo_wvd
+def _summed_pwvd(
+    z: np.ndarray, fs_d: float, nfft: int, frames: np.ndarray, block: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 14 (sum of the rows' pseudo-WVDs) and the pseudo-WVD of the rows' sum.
+
+    Hann lag window of ``nfft - 1`` samples; each frame is the mean of the pseudo-WVD over the
+    `block` (odd) samples centred on it (a smoothed pseudo-WVD with a boxcar time window).
+    """
+    from polywheel.signal import smoothed_pseudo_wvd
 
     def pwv(zz: np.ndarray) -> np.ndarray:
-        _, _, w = pseudo_wvd(zz, fs=fs_d, lag_window="hann", lag_length=nfft - 1, n_fbins=nfft, times=frames)
+        _, _, w = smoothed_pseudo_wvd(
+            zz, fs=fs_d, time_window="boxcar", time_length=block, lag_window="hann", lag_length=nfft - 1,
+            n_fbins=nfft, times=frames,
+        )
         return np.asarray(w)
 
     w14 = np.zeros((nfft, frames.size))
@@ -458,7 +475,7 @@ def eemd_wvd_lines(
     fs_d = fs / q
     nfft = max(16, 2 * int(round(cfg.window_seconds * fs_d / 2)))
     half = nfft // 2  # the lag window reaches +-(half - 1) samples
-    hop = max(1, int(round(cfg.hop_seconds * fs_d)))
+    hop = max(1, int(round(cfg.hop_seconds * fs_d))) | 1  # odd: a block centred on each frame
     if xd.size < nfft + 1:
         raise ValueError(
             f"record too short: {x.size / fs:.3g} s, the lag window needs {(nfft + 1) / fs_d:.3g} s "
@@ -480,10 +497,11 @@ def eemd_wvd_lines(
         )
         sel = pws.select_imfs(imfs, seg, threshold=cfg.imf_threshold)
         kept_all.append(tuple(int(k) for k in sel.kept))
-        frames = np.arange(half, seg.size - half, hop, dtype=np.int64)
+        # contiguous blocks of `hop` samples, each with all its lags inside the segment
+        frames = np.arange(half + hop // 2, seg.size - half - hop // 2, hop, dtype=np.int64)
         if sel.kept.size == 0 or frames.size == 0:
             continue
-        w14, wc = _summed_pwvd(scipy.signal.hilbert(imfs[sel.kept], axis=1), fs_d, nfft, frames)
+        w14, wc = _summed_pwvd(scipy.signal.hilbert(imfs[sel.kept], axis=1), fs_d, nfft, frames, hop)
         r = rev_d[a + frames]
         raw14.append(_to_orders(w14, df, r, orders))
         e14.append(_to_orders(_band(w14, cfg.band_bins), df, r, orders))
@@ -509,7 +527,7 @@ def eemd_wvd_lines(
     peaks, _ = scipy.signal.find_peaks(praw, distance=band_pts)
     lines = []
     for j in peaks:
-        if p14[j] < cfg.detection_snr**2 * f14[j]:
+        if p14[j] < cfg.detection_snr**2 * f14[j] or pc[j] < cfg.detection_snr**2 * fc[j]:
             continue
         o = _refine(praw, int(j), cfg.order_step, orders)
         k = int(np.clip(round((o - orders[0]) / cfg.order_step), 0, orders.size - 1))
