@@ -39,14 +39,15 @@ def run_demo(
     )
     rec = simulate(scenario)
     cfg = AnalysisConfig(seed=seed)
-    findings, details = analyze(rec, config=cfg, return_details=True)
+    findings = analyze(rec, config=cfg, pictures=True)
+    details = dict(findings.pictures)
     (out_dir / "findings.json").write_text(json.dumps(findings.to_dict(), indent=2) + "\n", encoding="utf-8")
     try:
         from polywheel.report import write_report
     except ImportError:
         path = _basic_report(out_dir, findings, details, scenario.to_dict())
     else:
-        path = write_report(out_dir, findings, recording=rec, details=details, settings=cfg.to_dict())
+        path = write_report(out_dir, findings, recording=rec, details=details, settings=cfg.to_flat_dict())
     return findings, Path(path)
 
 
