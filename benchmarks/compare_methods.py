@@ -12,12 +12,14 @@ Methods:
 
 - ``order-spectrum``: ``analyze(rec, config=AnalysisConfig(tf_picture=False))``, the whole
   detector with its exclusion rules;
-- ``eemd-wvd``: ``analyze(..., method="eemd-wvd")`` when the detector has that method, else
-  :func:`polywheel.detect.eemd_wvd_lines.eemd_wvd_candidates` per channel + the calibration's
-  inversion (``Calibration.amplitude_mm``) + the reporting threshold ``min_amplitude_mm`` and
-  nothing else (no cross-talk, sideband, track or corrugation rule), so its extras include
-  cross-talk that the detector's rules would remove; ``extra_on_truth`` counts the extras on
-  the channels of the simulated polygons only.
+- ``eemd-wvd``: ``analyze(..., method="eemd-wvd")``, the same rules and severity on the
+  EEMD-WVD ridge lines (skipped when the detector has no ``method``);
+- ``eemd-wvd-raw``: :func:`polywheel.detect.eemd_wvd_lines.eemd_wvd_candidates` per channel +
+  the calibration's inversion (``Calibration.amplitude_mm``) + the reporting threshold
+  ``min_amplitude_mm`` and nothing else (no cross-talk, sideband, track or corrugation rule),
+  so its extras include the cross-talk that the rules remove.
+
+``extra_on_truth`` counts the extras on the channels of the simulated polygons only.
 
 Prints one JSON line per case and a summary; write what you measured into ``RESULTS.md``.
 """
@@ -79,9 +81,12 @@ def _order_spectrum(rec) -> dict[str, dict[int, float]]:
 def _eemd_wvd(rec) -> dict[str, dict[int, float]]:
     from polywheel.detect import AnalysisConfig, analyze
 
-    if _has_method():
-        f = analyze(rec, config=AnalysisConfig(tf_picture=False), method="eemd-wvd")  # type: ignore[call-arg]
-        return {c.channel: {o.order: o.amplitude_mm for o in c.orders} for c in f.channels}
+    f = analyze(rec, config=AnalysisConfig(tf_picture=False), method="eemd-wvd")
+    return {c.channel: {o.order: o.amplitude_mm for o in c.orders} for c in f.channels}
+
+
+def _eemd_wvd_raw(rec) -> dict[str, dict[int, float]]:
+    from polywheel.detect import AnalysisConfig
     from polywheel.detect.eemd_wvd_lines import eemd_wvd_candidates
     from polywheel.detect.severity import default_calibration
 
@@ -128,15 +133,18 @@ def main() -> None:
     bad = [i for i in idx if not 0 <= i < len(ALL_CASES)]
     if bad:
         raise SystemExit(f"error: case numbers must be 0-{len(ALL_CASES) - 1}, got {bad}")
-    print(json.dumps({"eemd_wvd_via": "analyze(method=)" if _has_method() else "extractor + calibration"}))
+    methods = [("order-spectrum", _order_spectrum), ("eemd-wvd-raw", _eemd_wvd_raw)]
+    if _has_method():
+        methods.insert(1, ("eemd-wvd", _eemd_wvd))
+    print(json.dumps({"methods": [m for m, _ in methods]}))
     rows = []
     for k, i in enumerate(idx):
         rec, truth = _recording(i, args.duration)
         if k == 0:  # warm-up: imports and numba compilation out of the timings
-            _order_spectrum(rec)
-            _eemd_wvd(rec)
+            for _, fn in methods:
+                fn(rec)
         row: dict = {"case": i, "label": ALL_CASES[i][0]}
-        for method, fn in (("order-spectrum", _order_spectrum), ("eemd-wvd", _eemd_wvd)):
+        for method, fn in methods:
             t0 = time.perf_counter()
             found = fn(rec)
             row[method] = {**_score(found, truth), "s_per_recording": round(time.perf_counter() - t0, 2),
@@ -145,7 +153,7 @@ def main() -> None:
         rows.append(row)
         print(json.dumps(row), flush=True)
     summary = {m: {k: sum(r[m][k] for r in rows) for k in ("found", "missed", "extra", "extra_on_truth")}
-               for m in ("order-spectrum", "eemd-wvd")}
+               for m, _ in methods}
     for m in summary:
         summary[m]["s_per_recording_mean"] = round(sum(r[m]["s_per_recording"] for r in rows) / len(rows), 2)
     print(json.dumps({"summary": summary}))

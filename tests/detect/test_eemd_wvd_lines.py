@@ -160,14 +160,21 @@ def test_summed_distribution_equals_tftb():
     assert np.max(np.abs(w14[k_cross])) < 1e-3
 
 
-def test_seed_fig7_8_order_24_at_691_9_hz():
-    # seed Fig. 7-8: 24th order, 0.02 mm, 300 km/h -> a line at 691.9 Hz on the polygonised wheel,
-    # whose amplitude the calibration turns back into about 0.02 mm
-    from polywheel.detect.severity import default_calibration
+@pytest.fixture(scope="module")
+def fig7_8():
+    """The seed's Fig. 7-8 case: 24th order, 0.02 mm, 300 km/h, on wheel 1L (1 s)."""
     from polywheel.dynamics import Scenario, simulate
     from polywheel.params import Harmonic
 
-    rec = simulate(Scenario(speed_kmh=300, duration=1.0, polygons={"1L": (Harmonic(order=24, amplitude=0.02e-3),)}))
+    return simulate(Scenario(speed_kmh=300, duration=1.0, polygons={"1L": (Harmonic(order=24, amplitude=0.02e-3),)}))
+
+
+def test_seed_fig7_8_order_24_at_691_9_hz(fig7_8):
+    # a line at 691.9 Hz on the polygonised wheel, whose amplitude the calibration turns back
+    # into about 0.02 mm
+    from polywheel.detect.severity import default_calibration
+
+    rec = fig7_8
     res = eemd_wvd_lines(rec.channels["axlebox_1L"], fs=rec.fs, speed_ms=rec.speed_series(), radius_m=R)
     line = max(res.harmonic(25), key=lambda ln: ln.amplitude)
     assert line.nearest == 24
@@ -186,3 +193,40 @@ def test_frame_is_the_mean_over_its_block():
     each14, eachc = _summed_pwvd(z, fs_d, nfft, np.concatenate([np.arange(f - 2, f + 3) for f in frames]))
     np.testing.assert_allclose(w14, each14.reshape(nfft, 2, 5).mean(axis=2), atol=1e-12)
     np.testing.assert_allclose(wc, eachc.reshape(nfft, 2, 5).mean(axis=2), atol=1e-12)
+
+
+def test_analyze_method_eemd_wvd_fig7_8(fig7_8):
+    # through the registry: the same rules and severity; only wheel 1L has a polygon (the
+    # cross-talk and threshold rules take the other channels' order-24 lines)
+    from polywheel.detect import analyze
+
+    f = analyze(fig7_8, method="eemd-wvd")
+    assert f.settings["lines"]["method"] == "eemd-wvd"
+    polygons = {c.channel: [o.order for o in c.orders] for c in f.channels if c.orders}
+    assert polygons == {"axlebox_1L": [24]}
+    (o,) = next(c for c in f.channels if c.channel == "axlebox_1L").orders
+    assert o.frequency_hz == pytest.approx(691.9, abs=0.5)
+    assert o.amplitude_mm == pytest.approx(0.02, rel=0.1)
+
+
+def test_cli_analyze_method(fig7_8, tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from polywheel.cli import app
+    from polywheel.io import write_recording
+
+    path = tmp_path / "fig8.csv"
+    write_recording(fig7_8, path)
+    out = tmp_path / "f.json"
+    runner = CliRunner()
+    res = runner.invoke(app, ["analyze", str(path), "--method", "eemd-wvd", "--channel", "axlebox_1L", "--json", str(out)])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(out.read_text())
+    assert doc["settings"]["lines"]["method"] == "eemd-wvd"
+    assert [o["order"] for o in doc["channels"][0]["orders"]] == [24]
+    bad = runner.invoke(app, ["analyze", str(path), "--method", "wavelet"])
+    assert bad.exit_code == 2
+    assert "--method must be one of order-spectrum, eemd-wvd" in bad.output
+    assert "Traceback" not in bad.output

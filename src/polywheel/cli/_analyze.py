@@ -201,6 +201,11 @@ def register(app: typer.Typer) -> None:
             "--fail-on",
             help="Exit 3 when a finding reaches this severity (low, medium, high, critical).",
         ),
+        method: str | None = typer.Option(
+            None,
+            "--method",
+            help="Line extractor: order-spectrum (default) or eemd-wvd (the seed paper's EEMD-WVD ridge lines).",
+        ),
     ) -> None:
         """Find polygon orders and their severity in a recording.
 
@@ -224,6 +229,12 @@ def register(app: typer.Typer) -> None:
             if not calibration.is_file():
                 raise FileNotFoundError(f"calibration file not found: {calibration}")
             overrides["calibration"] = str(calibration)
+        if method is not None:
+            from polywheel.detect.lines import EXTRACTORS
+
+            if method not in EXTRACTORS:
+                raise ValueError(f"--method must be one of {', '.join(EXTRACTORS)}, was {method!r}")
+            overrides["line_method"] = method
         cfg, effective = load_analysis_config(config, overrides)
 
         options: dict[str, Any] = {}

@@ -62,13 +62,19 @@ Steps and choices
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.signal
 from scipy.ndimage import median_filter
 
 from polywheel.detect.orders import order_tolerance
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.lines import LineTable
+    from polywheel.detect.track_cancel import TrackCancelled
 
 __all__ = [
     "EemdWvdLineConfig",
@@ -77,6 +83,7 @@ __all__ = [
     "EemdWvdCandidate",
     "eemd_wvd_lines",
     "eemd_wvd_candidates",
+    "eemd_wvd_line_table",
 ]
 
 #: Below this speed (m/s) there is no rotation to speak of (as the order-spectrum detector).
@@ -382,6 +389,17 @@ def _summed_pwvd(
     return w14, pwv(z.sum(axis=0))
 
 
+def _strongest_per_order(lines: tuple[EemdWvdLine, ...], max_order: int) -> list[EemdWvdLine]:
+    """The strongest harmonic line of each integer order 1 .. max_order, by ascending order."""
+    best: dict[int, EemdWvdLine] = {}
+    for ln in lines:
+        if ln.is_harmonic and ln.nearest <= max_order and (
+            ln.nearest not in best or ln.amplitude > best[ln.nearest].amplitude
+        ):
+            best[ln.nearest] = ln
+    return [best[n] for n in sorted(best)]
+
+
 # --------------------------------------------------------------------------- public
 
 
@@ -607,10 +625,6 @@ def eemd_wvd_candidates(
         x, fs=fs, speed_ms=speed_ms, radius_m=radius_m, max_order=max_order, config=config,
         reference=reference, seed=seed,
     )
-    best: dict[int, EemdWvdLine] = {}
-    for ln in res.harmonic(max_order):
-        if ln.nearest not in best or ln.amplitude > best[ln.nearest].amplitude:
-            best[ln.nearest] = ln
     return [
         EemdWvdCandidate(
             order=ln.order,
@@ -621,5 +635,88 @@ def eemd_wvd_candidates(
             persistence=ln.presence,
             frequency_hz=ln.frequency_hz,
         )
-        for n, ln in sorted(best.items())
+        for ln in _strongest_per_order(res.lines, max_order)
     ]
+
+
+def config_from_analysis(config: AnalysisConfig) -> EemdWvdLineConfig:
+    """The extractor's settings that the detector's configuration fixes (the rest: defaults).
+
+    The order tolerance (speed and radius uncertainty, bins, cap), the EEMD ensemble and noise
+    width, and the seed come from `config`.
+    """
+    return replace(
+        EemdWvdLineConfig(),
+        speed_uncertainty=config.speed_uncertainty,
+        radius_uncertainty=config.radius_uncertainty,
+        tolerance_bins=config.order_tolerance_bins,
+        max_tolerance=config.max_order_tolerance,
+        ensemble_size=config.ensemble_size + config.ensemble_size % 2,
+        noise_width=config.noise_width,
+        seed=config.seed,
+    )
+
+
+def eemd_wvd_line_table(
+    x: np.ndarray,
+    fs: float,
+    speed_ms: np.ndarray,
+    radius_m: float,
+    config: AnalysisConfig,
+    *,
+    track: TrackCancelled | None = None,
+) -> LineTable:
+    """The ``"eemd-wvd"`` line extractor of :mod:`polywheel.detect.lines` (``analyze(method="eemd-wvd")``).
+
+    Candidates and the other (non-integer) lines come from :func:`eemd_wvd_lines` on the
+    preprocessed record (the detector has already done the ANC); the angle-domain record, its
+    order spectrum and floor, which the rules and the sizing measure on, are the order-spectrum
+    extractor's. `track` is not used: the ridge lines are read from the whole record.
+
+    Parameters
+    ----------
+    x, fs, speed_ms, radius_m, config, track
+        As every extractor (:class:`polywheel.detect.lines.Extractor`).
+
+    Returns
+    -------
+    LineTable
+        ``method="eemd-wvd"``.
+
+    Raises
+    ------
+    ValueError
+        As :func:`eemd_wvd_lines`, or when the record cannot be angle-resampled.
+    """
+    from polywheel.detect.lines import (
+        NON_INTEGER_MIN_TOLERANCE_BINS,
+        LineCandidate,
+        LineTable,
+        angle_spectrum,
+    )
+
+    sig, spec, floor = angle_spectrum(x, fs, speed_ms, radius_m, config)
+    res = eemd_wvd_lines(
+        x, fs=fs, speed_ms=speed_ms, radius_m=radius_m, max_order=config.max_order,
+        config=config_from_analysis(config),
+    )
+    order_res = res.frequency_resolution_hz * 2.0 * math.pi * radius_m / res.mean_speed_ms
+    others = []
+    for ln in res.lines:
+        if not ln.is_harmonic and ln.amplitude > 0 and 0.5 <= ln.order <= config.max_order + 0.5:
+            others.append(
+                LineCandidate(
+                    order=ln.order, amplitude=ln.amplitude, floor=ln.floor, nearest=ln.nearest,
+                    tolerance=max(ln.tolerance, NON_INTEGER_MIN_TOLERANCE_BINS * order_res),
+                )
+            )
+    candidates = [
+        LineCandidate(
+            order=ln.order, amplitude=ln.amplitude, floor=ln.floor, nearest=ln.nearest, tolerance=ln.tolerance,
+            persistence=ln.presence,
+        )
+        for ln in _strongest_per_order(res.lines, config.max_order)
+    ]
+    return LineTable(
+        method="eemd-wvd", candidates=candidates, others=others, signal=sig, spectrum=spec, floor=floor
+    )

@@ -363,8 +363,23 @@ def order_spectrum_lines(
     )
 
 
+def _eemd_wvd_lines(
+    x: np.ndarray,
+    fs: float,
+    speed_ms: np.ndarray,
+    radius_m: float,
+    config: AnalysisConfig,
+    *,
+    track: TrackCancelled | None = None,
+) -> LineTable:
+    """The seed's EEMD-WVD ridge lines (:func:`polywheel.detect.eemd_wvd_lines.eemd_wvd_line_table`)."""
+    from polywheel.detect.eemd_wvd_lines import eemd_wvd_line_table
+
+    return eemd_wvd_line_table(x, fs, speed_ms, radius_m, config, track=track)
+
+
 #: Line extractors by method name (``analyze(..., method=...)``).
-EXTRACTORS: dict[str, Extractor] = {"order-spectrum": order_spectrum_lines}
+EXTRACTORS: dict[str, Extractor] = {"order-spectrum": order_spectrum_lines, "eemd-wvd": _eemd_wvd_lines}
 
 
 def register_extractor(name: str, extractor: Extractor | Callable[..., LineTable]) -> None:
