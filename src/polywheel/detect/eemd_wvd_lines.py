@@ -501,12 +501,11 @@ def eemd_wvd_lines(
         )
     df = fs_d / (2.0 * nfft)
     orders = np.arange(0.5, max_order + 0.5 + cfg.order_step / 2, cfg.order_step)
-    seeds = np.random.SeedSequence(cfg.seed if seed is None else int(seed)).spawn(
-        len(_segments(xd.size, fs_d, cfg))
-    )
+    segments = _segments(xd.size, fs_d, cfg)
+    seeds = np.random.SeedSequence(cfg.seed if seed is None else int(seed)).spawn(len(segments))
 
     raw14, e14, ec, rates, kept_all = [], [], [], [], []
-    for (a, b), ss in zip(_segments(xd.size, fs_d, cfg), seeds, strict=True):
+    for (a, b), ss in zip(segments, seeds, strict=True):
         seg = xd[a:b] - xd[a:b].mean()
         if seg.size < nfft + 1:
             continue
