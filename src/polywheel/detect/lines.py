@@ -19,7 +19,8 @@ Extractor interface (:data:`EXTRACTORS` maps a method name to one)::
   (m/s²) and ``tolerance`` (orders).
 
 ``"order-spectrum"`` (the default) reads the Hann-windowed order spectrum of
-the angle-resampled record; a second method (the seed's EEMD-WVD ridge) is
+the angle-resampled record; ``"eemd-wvd"`` the seed's EEMD-WVD ridge lines
+(:mod:`polywheel.detect.eemd_wvd_lines`, loaded on first use); others are
 added with :func:`register_extractor`.
 """
 
