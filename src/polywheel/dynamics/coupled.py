@@ -193,8 +193,8 @@ def build_track(
     n_groups = n_cos + (n - 1) // 2
     grp = np.zeros(kmode.size, dtype=np.int64)
     sgn = np.zeros(kmode.size)
-    for i, (k, ty) in enumerate(zip(kmode, typ, strict=True)):
-        r = int(k) % n
+    for i, (k_i, ty) in enumerate(zip(kmode, typ, strict=True)):
+        r = int(k_i) % n
         rho = r if r <= n // 2 else n - r
         if ty == 0:
             grp[i] = rho
