@@ -5,7 +5,10 @@ Rules (the user guide's "Outputs" section):
 - A file is written to a temporary file beside it and renamed over it at the end
   (:func:`atomic_output`); a symlink is followed and its target replaced, the
   link kept; a target that is not a regular file (``/dev/stdout``, a FIFO) is
-  written directly, never renamed over.
+  written directly, never renamed over. An existing, non-empty regular file is
+  replaced only when the writer's recogniser says polywheel wrote it
+  (:func:`check_file_replaceable`): a recording, findings, a calibration, a
+  parameter file of polywheel's own, not the user's measurement of the same name.
 - A folder (a report) is built in a temporary folder beside it and renamed into
   place (:func:`atomic_folder`). It replaces an existing folder only when that
   one is empty or holds nothing but what polywheel wrote there (the
@@ -34,6 +37,8 @@ __all__ = [
     "OutputRefusedError",
     "atomic_output",
     "atomic_folder",
+    "Recogniser",
+    "check_file_replaceable",
     "check_folder_replaceable",
     "check_not_an_input",
     "default_file_mode",
@@ -54,6 +59,10 @@ _STARTED = time.time()
 
 class OutputRefusedError(ValueError):
     """An output path that would destroy something polywheel did not write (or the input)."""
+
+
+#: ``recognise(path) -> True`` when the regular file at ``path`` is one polywheel wrote (may be replaced).
+Recogniser = Callable[[Path], bool]
 
 
 def _umask() -> int:
@@ -209,11 +218,50 @@ def _temp_name(parent: Path, name: str, suffix: str, make: Callable[..., Any]) -
     return make(prefix=f".{name}.pw{os.getpid()}-", suffix=suffix, dir=parent)
 
 
-def atomic_output(path: str | Path, write: Callable[[Path], Any]) -> Path:
+def check_file_replaceable(path: str | os.PathLike[str], replaceable: Recogniser | None) -> None:
+    """Refuse to replace an existing, non-empty regular file at ``path`` that polywheel did not write.
+
+    A symlink is judged by its target. A missing or empty file, a folder (the
+    writer's own error), a device, FIFO or ``/dev/...`` stream (written into,
+    never replaced) are fine. Otherwise ``replaceable(target)`` must say the file
+    is polywheel's; a recogniser that raises counts as "no". With
+    ``replaceable=None`` no existing non-empty file is replaced.
+
+    Raises
+    ------
+    OutputRefusedError
+        ``refusing to replace <path>: it was not written by polywheel (...)``.
+    """
+    target = resolve_output(path)
+    if is_special_path(target):
+        return
+    try:
+        st = target.stat()
+    except OSError:
+        return  # missing (or unreadable: writing it will say why)
+    if not stat.S_ISREG(st.st_mode) or st.st_size == 0:
+        return
+    if replaceable is not None:
+        try:
+            if replaceable(target):
+                return
+        except Exception:  # a file the recogniser chokes on is not one of ours
+            pass
+    raise OutputRefusedError(
+        f"refusing to replace {os.fspath(path)}: it was not written by polywheel "
+        "(remove it or choose another name)"
+    )
+
+
+def atomic_output(
+    path: str | Path, write: Callable[[Path], Any], *, replaceable: Recogniser | None = None
+) -> Path:
     """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``.
 
     ``write``'s return value is ignored. Nothing is left at ``path`` (or beside
-    it) when ``write`` fails, and an existing file there is untouched. The file
+    it) when ``write`` fails, and an existing file there is untouched. An
+    existing, non-empty regular file is replaced only when ``replaceable`` says
+    polywheel wrote it (:func:`check_file_replaceable`; ``None``: never). The file
     gets the usual permissions (``0o666`` less the umask), not the private
     ``0o600`` of a temporary file. A symlink at ``path`` is kept and its target
     replaced (the temporary lies beside the target). An existing ``path`` that
@@ -228,6 +276,8 @@ def atomic_output(path: str | Path, write: Callable[[Path], Any]) -> Path:
 
     Raises
     ------
+    OutputRefusedError
+        If an existing file at ``path`` was not written by polywheel (a ValueError).
     IsADirectoryError
         If ``path`` is a directory.
     FileNotFoundError
@@ -235,6 +285,7 @@ def atomic_output(path: str | Path, write: Callable[[Path], Any]) -> Path:
     OSError
         What writing raises (disk full, read-only file system ...).
     """
+    given = path
     path = resolve_output(path)
     if path.is_dir():
         raise IsADirectoryError(f"{path}: is a directory")
@@ -245,6 +296,7 @@ def atomic_output(path: str | Path, write: Callable[[Path], Any]) -> Path:
     if mode is not None and (not stat.S_ISREG(mode) or is_special_path(path)):
         _write_into_stream(path, write)
         return path
+    check_file_replaceable(given, replaceable)
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise FileNotFoundError(f"{path}: folder {parent} does not exist")

@@ -39,6 +39,8 @@ __all__ = [
     "default_parameters",
     "load_parameters",
     "save_parameters",
+    "is_polywheel_parameters",
+    "PARAMETERS_MARKER",
     "parameters_from_dict",
     "parameters_to_dict",
     "to_toml",
@@ -283,10 +285,35 @@ def to_toml(data: dict[str, dict[str, Any]]) -> str:
     return tomli_w.dumps(data)
 
 
+#: First line of every parameter file :func:`save_parameters` writes (a TOML comment: loading ignores it).
+PARAMETERS_MARKER = "# polywheel parameters"
+
+
+def is_polywheel_parameters(path: str | Path) -> bool:
+    """True when ``path`` is a parameter file :func:`save_parameters` wrote (its first line is the marker)."""
+    try:
+        with open(path, "rb") as fh:
+            first = fh.readline(len(PARAMETERS_MARKER) + 3)
+    except OSError:
+        return False
+    return first.rstrip(b"\r\n") == PARAMETERS_MARKER.encode("ascii")
+
+
 def save_parameters(params: ParameterSet, path: str | Path) -> None:
-    """Save a parameter set as TOML (written to a temporary file beside ``path``, then renamed)."""
-    text = to_toml(parameters_to_dict(params))
-    atomic_output(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    """Save a parameter set as TOML (written to a temporary file beside ``path``, then renamed).
+
+    The file starts with :data:`PARAMETERS_MARKER`. An existing file at ``path``
+    is replaced only when it is such a file (or empty).
+
+    Raises
+    ------
+    polywheel._files.OutputRefusedError
+        If ``path`` holds a file polywheel did not write (a hand-made parameter file, ...).
+    """
+    text = PARAMETERS_MARKER + "\n" + to_toml(parameters_to_dict(params))
+    atomic_output(
+        path, lambda tmp: tmp.write_text(text, encoding="utf-8"), replaceable=is_polywheel_parameters
+    )
 
 
 def load_parameters(path: str | Path) -> ParameterSet:

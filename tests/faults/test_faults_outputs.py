@@ -146,7 +146,7 @@ def test_json_onto_a_file_polywheel_did_not_write_is_refused(tmp_path, run_csv):
     settings.write_text('{"mine": true}\n')
     res = _run("analyze", str(run_csv), "--json", str(settings))
     assert res.returncode == 2
-    _one_error_line(res.stderr, "not a findings file polywheel wrote")
+    _one_error_line(res.stderr, f"refusing to replace {settings}", "not written by polywheel")
     assert settings.read_text() == '{"mine": true}\n'
 
 

@@ -8,7 +8,32 @@ import typer
 
 from polywheel.cli._common import guarded
 
-__all__ = ["register"]
+__all__ = ["register", "is_polywheel_calibration"]
+
+#: Largest calibration file read to recognise it (a full large-amplitude table is a few MB).
+_MAX_CALIBRATION_BYTES = 64 * 1024 * 1024
+
+
+def is_polywheel_calibration(path: Path) -> bool:
+    """True when ``path`` holds a calibration polywheel wrote (``Calibration.save``'s JSON).
+
+    That document is an object whose ``format`` is ``polywheel-calibration/<version>``
+    and which carries the table (``orders``, ``speeds_kmh``, ``sensitivity_ms2_per_mm``).
+    """
+    import json
+
+    try:
+        if path.stat().st_size > _MAX_CALIBRATION_BYTES:
+            return False
+        doc = json.loads(path.read_bytes())
+    except (OSError, ValueError, RecursionError):
+        return False
+    return (
+        isinstance(doc, dict)
+        and isinstance(doc.get("format"), str)
+        and doc["format"].startswith("polywheel-calibration/")
+        and {"orders", "speeds_kmh", "sensitivity_ms2_per_mm"} <= set(doc)
+    )
 
 
 def register(app: typer.Typer) -> None:
@@ -51,7 +76,7 @@ def register(app: typer.Typer) -> None:
         (or --extend FILE) the calibration also reads polygons past loss of
         wheel-rail contact instead of reporting a lower bound there.
         """
-        from polywheel._files import atomic_output
+        from polywheel._files import atomic_output, check_file_replaceable
         from polywheel.detect.calibrate import (
             DEFAULT_LARGE_AMPLITUDES_MM,
             DEFAULT_SPEEDS_KMH,
@@ -94,6 +119,7 @@ def register(app: typer.Typer) -> None:
         out = Path(out)
         if not out.parent.exists():
             raise ValueError(f"--out {out}: folder {out.parent} does not exist")
+        check_file_replaceable(out, is_polywheel_calibration)  # before the simulations, not after
 
         def progress(done: int, total: int) -> None:
             typer.echo(f"calibrate: speed {done}/{total}", err=True)
@@ -114,7 +140,7 @@ def register(app: typer.Typer) -> None:
             )
         if params is not None:
             cal.metadata["params_file"] = str(params)
-        atomic_output(out, cal.save)
+        atomic_output(out, cal.save, replaceable=is_polywheel_calibration)
         la = cal.large_amplitude
         curves = "" if la is None else f", large-amplitude curves in {int(la.has_curve.sum())} cells"
         typer.echo(

@@ -145,6 +145,9 @@ def is_polywheel_json(path: str | os.PathLike[str]) -> bool:
 def check_json_output(json_out: str, inputs: Iterable[str | os.PathLike[str]], option: str = "--json") -> None:
     """Refuse a ``--json`` path that is an input, or an existing file polywheel did not write.
 
+    An existing file may be replaced when :func:`is_polywheel_json` recognises it
+    (:func:`polywheel._files.check_file_replaceable`, the rule every output file follows).
+
     ``-`` (stdout) and targets that are not regular files (``/dev/stdout``, a FIFO) are always fine;
     a symlink is judged by its target.
 
@@ -155,8 +158,8 @@ def check_json_output(json_out: str, inputs: Iterable[str | os.PathLike[str]], o
     """
     from polywheel._files import (
         OutputRefusedError,
+        check_file_replaceable,
         check_not_an_input,
-        is_special_path,
         resolve_output,
     )
 
@@ -167,11 +170,7 @@ def check_json_output(json_out: str, inputs: Iterable[str | os.PathLike[str]], o
     target = resolve_output(path)
     if target.is_dir():
         raise OutputRefusedError(f"{option} {json_out}: is a folder; give a file name")
-    if target.is_file() and not is_special_path(target) and not is_polywheel_json(target):
-        raise OutputRefusedError(
-            f"{option} {json_out}: exists and is not a findings file polywheel wrote; "
-            "refusing to replace it (delete it or give another path)"
-        )
+    check_file_replaceable(path, is_polywheel_json)  # before the analysis; atomic_output checks again
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         raise OutputRefusedError(f"{option} {json_out}: folder {parent} does not exist")
@@ -197,4 +196,6 @@ def write_json_output(
             print_json(document)
             return
         text = json.dumps(document, indent=2, default=_json_default) + "\n"
-        atomic_output(Path(json_out), lambda tmp: tmp.write_text(text, encoding="utf-8"))
+        atomic_output(
+            Path(json_out), lambda tmp: tmp.write_text(text, encoding="utf-8"), replaceable=is_polywheel_json
+        )

@@ -43,9 +43,11 @@ def register(app: typer.Typer) -> None:
         """Simulate the car over the track with polygonised wheels; write the axle-box accelerations."""
         import math
 
+        from polywheel._files import check_file_replaceable
         from polywheel.dynamics import Scenario, simulate
         from polywheel.excitation import axle_polygons, load_profile
         from polywheel.io import write_recording
+        from polywheel.io.formats._common import is_polywheel_recording
         from polywheel.params import Harmonic, default_parameters, load_parameters
 
         if len(order) != len(amplitude_mm):
@@ -54,6 +56,7 @@ def register(app: typer.Typer) -> None:
             raise ValueError(f"give one --phase-deg per --order or none (got {len(phase_deg)})")
         if profile is not None and order:
             raise ValueError("give either --profile or --order/--amplitude-mm, not both")
+        check_file_replaceable(out, is_polywheel_recording)  # before the simulation, not after
         params = load_parameters(params_file) if params_file is not None else default_parameters()
         if profile is not None:
             harmonics = load_profile(profile, radius_m=params.vehicle.wheel_radius)

@@ -18,9 +18,11 @@ the same fleet, byte for byte.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
+import re
 from collections.abc import Sequence
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
@@ -28,7 +30,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["simulate_fleet", "FLEET_WHEELS", "DEFAULT_ORDERS"]
+from polywheel._files import atomic_output, check_file_replaceable
+
+__all__ = [
+    "simulate_fleet",
+    "FLEET_WHEELS",
+    "DEFAULT_ORDERS",
+    "is_simulated_catalog",
+    "is_simulated_truth",
+]
 
 #: The eight axle boxes of a car.
 FLEET_WHEELS = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
@@ -36,6 +46,68 @@ FLEET_WHEELS = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
 #: the fastener passing order (2 pi 0.46 / 0.65 = 4.45: 13.3, 17.8, 22.2), which the
 #: detector excludes.
 DEFAULT_ORDERS = (12, 14, 15, 16, 19, 20, 21, 23, 24, 25)
+
+
+_CATALOG_FIELDS = ["train", "car", "wheel", "timestamp", "file"]
+_GROWTH_MODEL = "amplitude_mm(day) = amplitude0_mm + rate_mm_per_day * day"
+#: A catalog row's file as simulate_fleet names it: ``T01/day000/T01_1_1L.h5``.
+_FILE_RE = re.compile(
+    r"(?P<train>T\d{2,})/day\d{3,}/(?P=train)_1_(?P<wheel>[1-4][LR])\.(?:h5|hdf5|csv)"
+)
+#: Largest catalog / truth file read to recognise it.
+_MAX_RECOGNISED_BYTES = 64 * 1024 * 1024
+
+
+def _small_text(path: Path) -> str | None:
+    try:
+        if path.stat().st_size > _MAX_RECOGNISED_BYTES:
+            return None
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def is_simulated_catalog(path: Path) -> bool:
+    """True when ``path`` is a ``catalog.csv`` that :func:`simulate_fleet` wrote.
+
+    Its header is ``train,car,wheel,timestamp,file`` and every row names a file
+    the way simulate_fleet does (``T01/day000/T01_1_1L.h5``, train and wheel
+    matching the row); a catalog with any other row (one the user made or
+    extended) is not.
+    """
+    text = _small_text(path)
+    if text is None:
+        return False
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error:
+        return False
+    if not rows or rows[0] != _CATALOG_FIELDS:
+        return False
+    for row in rows[1:]:
+        if len(row) != len(_CATALOG_FIELDS):
+            return False
+        train, car, wheel, _, name = row
+        m = _FILE_RE.fullmatch(name)
+        if m is None or m["train"] != train or m["wheel"] != wheel or car != "1":
+            return False
+    return True
+
+
+def is_simulated_truth(path: Path) -> bool:
+    """True when ``path`` is a ``truth.json`` that :func:`simulate_fleet` wrote (its growth model and wheels)."""
+    text = _small_text(path)
+    if text is None:
+        return False
+    try:
+        doc = json.loads(text)
+    except (ValueError, RecursionError):
+        return False
+    return (
+        isinstance(doc, dict)
+        and doc.get("growth_model") == _GROWTH_MODEL
+        and isinstance(doc.get("wheels"), list)
+    )
 
 
 def _check_int(name: str, value: Any, low: int) -> int:
@@ -144,6 +216,7 @@ def simulate_fleet(
         start = start.replace(tzinfo=UTC)
 
     root = Path(out)
+    _check_outputs_replaceable(root, trains, days, file_format)
     root.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     wheels: list[dict[str, Any]] = []
@@ -229,10 +302,14 @@ def simulate_fleet(
                     }
                 )
     catalog = root / "catalog.csv"
-    with open(catalog, "w", newline="", encoding="utf-8") as fh:
-        writer = csv.DictWriter(fh, fieldnames=["train", "car", "wheel", "timestamp", "file"])
-        writer.writeheader()
-        writer.writerows(rows)
+
+    def write_catalog(tmp: Path) -> None:
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+            writer = csv.DictWriter(fh, fieldnames=_CATALOG_FIELDS)
+            writer.writeheader()
+            writer.writerows(rows)
+
+    atomic_output(catalog, write_catalog, replaceable=is_simulated_catalog)
     truth = root / "truth.json"
     document = {
         "seed": seed,
@@ -243,16 +320,39 @@ def simulate_fleet(
         "duration": duration,
         "fs": fs,
         "model": model,
-        "growth_model": "amplitude_mm(day) = amplitude0_mm + rate_mm_per_day * day",
+        "growth_model": _GROWTH_MODEL,
         "wheels": wheels,
     }
-    truth.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+    text = json.dumps(document, indent=2) + "\n"
+    atomic_output(
+        truth, lambda tmp: tmp.write_text(text, encoding="utf-8"), replaceable=is_simulated_truth
+    )
     return {
         "catalog": str(catalog),
         "truth": str(truth),
         "n_recordings": len(rows),
         "wheels": wheels,
     }
+
+
+def _check_outputs_replaceable(root: Path, trains: int, days: int, file_format: str) -> None:
+    """Refuse, before any simulation, a fleet folder holding files of those names that polywheel did not write."""
+    from polywheel.io.formats._common import is_polywheel_recording
+
+    if not root.is_dir():
+        return  # created; a file there makes mkdir say so
+    check_file_replaceable(root / "catalog.csv", is_simulated_catalog)
+    check_file_replaceable(root / "truth.json", is_simulated_truth)
+    for i in range(trains):
+        train = f"T{i + 1:02d}"
+        for d in range(days):
+            day_dir = root / train / f"day{d:03d}"
+            if not day_dir.is_dir():
+                continue
+            for position in FLEET_WHEELS:
+                check_file_replaceable(
+                    day_dir / f"{train}_1_{position}.{file_format}", is_polywheel_recording
+                )
 
 
 def _channel_of(recording: Any, position: str) -> str:

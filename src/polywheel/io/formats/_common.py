@@ -54,6 +54,12 @@ __all__ = [
     "atomic_output",
     "json_safe",
     "recording_header",
+    "is_polywheel_recording",
+    "RECORDING_FORMAT",
+    "CSV_HEADER_PREFIX",
+    "HDF5_FORMAT_ATTR",
+    "HDF5_FORMAT_VALUE",
+    "PARQUET_METADATA_KEY",
     "apply_polywheel_header",
     "classify_column",
     "missing_extra",
@@ -61,6 +67,16 @@ __all__ = [
     "FS_KEYS",
     "DT_KEYS",
 ]
+
+#: The markers polywheel's writers put in a recording (what :func:`is_polywheel_recording` looks for).
+RECORDING_FORMAT = "polywheel-recording"  # "format" of the recording header (CSV line, Parquet metadata)
+CSV_HEADER_PREFIX = "# polywheel:"  # the CSV/TSV writer's first line: this, a space, the header as JSON
+HDF5_FORMAT_ATTR, HDF5_FORMAT_VALUE = "polywheel_format", "recording"  # HDF5 root attribute
+PARQUET_METADATA_KEY = "polywheel"  # Parquet schema metadata key holding the header as JSON
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+_PARQUET_SIGNATURE = b"PAR1"
+#: Longest CSV header line read when recognising a file (polywheel's are a few kB).
+_MAX_HEADER_LINE = 16 * 1024 * 1024
 
 #: Attribute / variable names that give a sampling rate in Hz.
 FS_KEYS = (
@@ -527,7 +543,7 @@ def recording_header(recording: Recording) -> dict[str, Any]:
     positions, metadata and provenance (less its read-time warnings).
     """
     header: dict[str, Any] = {
-        "format": "polywheel-recording",
+        "format": RECORDING_FORMAT,
         "version": 1,
         "channels": list(recording.channels),
         "fs": recording.fs,
@@ -548,3 +564,66 @@ def recording_header(recording: Recording) -> dict[str, Any]:
 def dumps(value: Any) -> str:
     """Compact, exact JSON (floats as repr)."""
     return json.dumps(json_safe(value), separators=(",", ":"), allow_nan=False)
+
+
+def _is_recording_header(text: str | bytes) -> bool:
+    try:
+        header = json.loads(text)
+    except (ValueError, RecursionError):
+        return False
+    return isinstance(header, dict) and header.get("format") == RECORDING_FORMAT
+
+
+def is_polywheel_recording(path: str | os.PathLike[str]) -> bool:
+    """True when ``path`` is a recording polywheel's writers wrote (CSV/TSV, HDF5 or Parquet).
+
+    The writers' markers, by the file's first bytes: an HDF5 file with the root
+    attribute ``polywheel_format = "recording"``, a Parquet file whose schema
+    metadata ``polywheel`` holds a ``polywheel-recording`` header, or a text file
+    whose first line is ``# polywheel: {"format": "polywheel-recording", ...}``.
+    Every polywheel version wrote these, so older files are recognised too. A
+    file that cannot be read, or an HDF5 / Parquet file while h5py / pyarrow is
+    missing, is not recognised (the caller then refuses to replace it).
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            start = fh.read(len(_HDF5_SIGNATURE))
+            if start == _HDF5_SIGNATURE:
+                return _is_polywheel_hdf5(path)
+            if start.startswith(_PARQUET_SIGNATURE):
+                return _is_polywheel_parquet(path)
+            fh.seek(0)
+            line = fh.readline(_MAX_HEADER_LINE)
+    except OSError:
+        return False
+    prefix = CSV_HEADER_PREFIX.encode("ascii")
+    return line.startswith(prefix) and _is_recording_header(line[len(prefix) :])
+
+
+def _is_polywheel_hdf5(path: Path) -> bool:
+    try:
+        import h5py
+    except ImportError:
+        return False
+    try:
+        with h5py.File(path, "r") as f:
+            value = f.attrs.get(HDF5_FORMAT_ATTR, "")
+    except (OSError, ValueError, KeyError):
+        return False
+    if isinstance(value, bytes):
+        value = value.decode("utf-8", errors="replace")
+    return bool(value == HDF5_FORMAT_VALUE)
+
+
+def _is_polywheel_parquet(path: Path) -> bool:
+    try:
+        import pyarrow.parquet as pq
+    except ImportError:
+        return False
+    try:
+        metadata = pq.read_schema(path).metadata or {}
+    except Exception:  # pyarrow's errors (ArrowInvalid ...) on a damaged file: not recognised
+        return False
+    text = metadata.get(PARQUET_METADATA_KEY.encode("ascii"))
+    return text is not None and _is_recording_header(text)

@@ -30,12 +30,14 @@ import numpy as np
 
 from polywheel.io.errors import DataError, EmptyFileError, TimeAxisError, UnitsError
 from polywheel.io.formats._common import (
+    CSV_HEADER_PREFIX,
     FS_KEYS,
     RawRecording,
     apply_polywheel_header,
     atomic_output,
     classify_column,
     dumps,
+    is_polywheel_recording,
     recording_header,
 )
 from polywheel.io.recording import Recording
@@ -43,7 +45,7 @@ from polywheel.io.units import speed_factor, time_factor
 
 __all__ = ["read_csv", "write_csv", "parse_csv_text", "MAX_LINE_CHARS", "CHUNK_ROWS"]
 
-_MAGIC = "# polywheel:"
+_MAGIC = CSV_HEADER_PREFIX
 #: The longest line accepted (characters); a recording's rows are far shorter.
 MAX_LINE_CHARS = 1 << 20
 #: Rows parsed at a time.
@@ -468,4 +470,4 @@ def write_csv(recording: Recording, path: Path, *, delimiter: str = ",") -> Path
                 fh.write(delimiter.join(row))
                 fh.write("\n")
 
-    return atomic_output(path, write)
+    return atomic_output(path, write, replaceable=is_polywheel_recording)

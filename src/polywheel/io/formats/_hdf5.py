@@ -29,9 +29,12 @@ from polywheel.io.errors import DataError, RecordingError, TimeAxisError, Unknow
 from polywheel.io.formats._common import (
     DT_KEYS,
     FS_KEYS,
+    HDF5_FORMAT_ATTR,
+    HDF5_FORMAT_VALUE,
     RawRecording,
     atomic_output,
     dumps,
+    is_polywheel_recording,
     json_safe,
 )
 from polywheel.io.recording import Recording
@@ -312,7 +315,7 @@ def write_hdf5(recording: Recording, path: Path, *, compression: str | None = No
 
     def write(tmp: Path) -> None:
         with h5py.File(tmp, "w", track_order=True) as f:
-            f.attrs["polywheel_format"] = "recording"
+            f.attrs[HDF5_FORMAT_ATTR] = HDF5_FORMAT_VALUE
             f.attrs["polywheel_layout_version"] = 1
             f.attrs["fs"] = recording.fs
             f.attrs["start_time"] = recording.start_time
@@ -337,4 +340,4 @@ def write_hdf5(recording: Recording, path: Path, *, compression: str | None = No
                 ds = f.create_dataset("speed", data=np.asarray(recording.speed, dtype=np.float64))
                 ds.attrs["units"] = "m/s"
 
-    return atomic_output(path, write)
+    return atomic_output(path, write, replaceable=is_polywheel_recording)

@@ -16,11 +16,13 @@ import numpy as np
 
 from polywheel.io.errors import DataError, UnitsError, UnknownFormatError
 from polywheel.io.formats._common import (
+    PARQUET_METADATA_KEY,
     RawRecording,
     apply_polywheel_header,
     atomic_output,
     classify_column,
     dumps,
+    is_polywheel_recording,
     missing_extra,
     recording_header,
 )
@@ -112,9 +114,9 @@ def write_parquet(recording: Recording, path: Path) -> Path:
         text = dumps(header)
     except ValueError as exc:
         raise DataError(f"metadata cannot be written as JSON ({exc})", source=path) from exc
-    table = pa.table(columns).replace_schema_metadata({"polywheel": text})
+    table = pa.table(columns).replace_schema_metadata({PARQUET_METADATA_KEY: text})
 
     def write(tmp: Path) -> None:
         pq.write_table(table, tmp)
 
-    return atomic_output(path, write)
+    return atomic_output(path, write, replaceable=is_polywheel_recording)
