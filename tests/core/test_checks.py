@@ -73,3 +73,20 @@ def test_non_negative_and_count():
         with pytest.raises(ValueError, match=rf"^polygon.order must be an integer >= 1, was {bad!r}$"):
             count(bad, "polygon.order")
     assert count(0, "Scenario.seed", low=0) == 0
+
+
+def test_callers_keep_their_messages_and_get_python_ints():
+    """The settings and engines that moved to these checkers: same words, NumPy integers taken."""
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.fleet.engines import LocalEngine
+
+    cfg = AnalysisConfig(max_order=np.int64(30))
+    assert cfg.max_order == 30 and type(cfg.max_order) is int  # TOML/JSON writers see a plain int
+    with pytest.raises(ValueError, match=r"^segment_revolutions must be an integer >= 2, was 1$"):
+        AnalysisConfig(segment_revolutions=1)
+    with pytest.raises(ValueError, match=r"^detection_snr must be a finite number > 0, was nan$"):
+        AnalysisConfig(detection_snr=float("nan"))
+    with pytest.raises(ValueError, match=r"^noise_width must be a finite number >= 0, was '1'$"):
+        AnalysisConfig(noise_width="1")
+    with pytest.raises(ValueError, match=r"^max_in_flight must be an integer >= 1, was 0$"):
+        LocalEngine(1, max_in_flight=0)

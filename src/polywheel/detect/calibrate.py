@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from polywheel import __version__
+from polywheel._checks import count
 
 if TYPE_CHECKING:
     from polywheel.params import ParameterSet
@@ -183,11 +184,6 @@ def _map(fn: Callable[[Any], dict[str, Any]], jobs: list[Any], workers: int,
     return results
 
 
-def _check_workers(workers: int) -> None:
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, was {workers!r}")
-
-
 def extend_large_amplitude(
     cal: Calibration,
     params: ParameterSet | None = None,
@@ -275,7 +271,7 @@ def extend_large_amplitude(
     mdl = str(cal.metadata.get("model", "full")) if model is None else model
     if mdl not in ("full", "wheelset"):
         raise ValueError(f"model must be 'full' or 'wheelset', was {model!r}")
-    _check_workers(workers)
+    workers = count(workers, "workers")
 
     if cal.contact_loss_ms2 is None:
         cells = np.ones(cal.sensitivity.shape, dtype=bool)
@@ -376,11 +372,10 @@ def build_calibration(
     speeds = [float(s) for s in speeds_kmh]
     if not speeds or any(s <= 0 for s in speeds) or any(b <= a for a, b in zip(speeds, speeds[1:], strict=False)):
         raise ValueError(f"speeds_kmh must be increasing and > 0, was {list(speeds_kmh)!r}")
-    if isinstance(max_order, bool) or not isinstance(max_order, int) or max_order < 1:
-        raise ValueError(f"max_order must be an integer >= 1, was {max_order!r}")
+    max_order = count(max_order, "max_order")
     if not (0 < amplitude_mm <= 0.01):
         raise ValueError(f"amplitude_mm must be in (0, 0.01] mm (linear range), was {amplitude_mm!r}")
-    _check_workers(workers)
+    workers = count(workers, "workers")
     if large_amplitudes_mm is not None and (
         isinstance(large_amplitudes_mm, str | bytes) or not isinstance(large_amplitudes_mm, Sequence)
     ):

@@ -15,6 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from polywheel._checks import count, non_negative, positive
 from polywheel.params import TrackParams, VehicleParams
 
 __all__ = [
@@ -317,16 +318,19 @@ class AnalysisConfig:
         set_ = object.__setattr__
         set_(self, "resonances_hz", tuple(float(f) for f in self.resonances_hz))
         set_(self, "severity_thresholds_db", tuple(float(t) for t in self.severity_thresholds_db))
-        _int_at_least("max_order", self.max_order, 1)
-        _int_at_least("fastener_harmonics", self.fastener_harmonics, 0)
-        _int_at_least("segment_revolutions", self.segment_revolutions, 2)
-        _int_at_least("tf_n_freq", self.tf_n_freq, 8)
-        _int_at_least("tf_n_times", self.tf_n_times, 2)
-        _int_at_least("ensemble_size", self.ensemble_size, 1)
-        _int_at_least("seed", self.seed, 0)
+        for name, low in (
+            ("max_order", 1),
+            ("fastener_harmonics", 0),
+            ("segment_revolutions", 2),
+            ("tf_n_freq", 8),
+            ("tf_n_times", 2),
+            ("ensemble_size", 1),
+            ("seed", 0),
+        ):
+            set_(self, name, count(getattr(self, name), name, low=low))
         for name in GEOMETRY_FIELDS:
             if getattr(self, name) is not None:
-                _positive(name, getattr(self, name))
+                positive(getattr(self, name), name)
         for name in (
             "order_tolerance_bins",
             "max_order_tolerance",
@@ -340,7 +344,7 @@ class AnalysisConfig:
             "track_cancel_max_order",
             "track_line_phase_tolerance",
         ):
-            _positive(name, getattr(self, name))
+            positive(getattr(self, name), name)
         for name in (
             "speed_uncertainty",
             "radius_uncertainty",
@@ -351,7 +355,7 @@ class AnalysisConfig:
             "crosstalk_neighbour_ratio",
             "track_delay_search_m",
         ):
-            _non_negative(name, getattr(self, name))
+            non_negative(getattr(self, name), name)
         if self.track_line_amplitude_ratio < 1.0:
             raise ValueError(
                 f"track_line_amplitude_ratio must be >= 1, was {self.track_line_amplitude_ratio!r}"
@@ -386,7 +390,7 @@ class AnalysisConfig:
                 f"severity_thresholds_db must be 3 increasing finite levels, was {th!r}"
             )
         for f in self.resonances_hz:
-            _positive("resonances_hz", f)
+            positive(f, "resonances_hz")
 
     # -- stages (nested views) ---------------------------------------------------
     @property
@@ -520,18 +524,3 @@ def _flatten_section(prefix: str, table: Any, out: dict[str, Any]) -> None:
         else:
             known = sorted(SECTIONS.get(prefix, {})) or sorted(p.split(".")[-1] for p in SECTIONS if p.startswith(prefix + "."))
             raise ValueError(f"unknown analysis setting {path!r} (known in {prefix}: {', '.join(known)})")
-
-
-def _int_at_least(name: str, value: Any, low: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, was {value!r}")
-
-
-def _positive(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, was {value!r}")
-
-
-def _non_negative(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-        raise ValueError(f"{name} must be a finite number >= 0, was {value!r}")

@@ -33,6 +33,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
+from polywheel._checks import count
+
 __all__ = ["Outcome", "Engine", "LocalEngine", "DaskEngine", "make_engine"]
 
 log = logging.getLogger(__name__)
@@ -109,12 +111,6 @@ def _init_worker(parent_pid: int) -> None:
     _exit_with_parent(parent_pid)
 
 
-def _check_int(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, was {value!r}")
-    return value
-
-
 class LocalEngine(Engine):
     """A pool of local worker processes (spawned) with retry on failure.
 
@@ -139,12 +135,10 @@ class LocalEngine(Engine):
     def __init__(
         self, workers: int | None = None, *, retries: int = 2, max_in_flight: int | None = None
     ):
-        self.workers = _check_int(
-            "workers", workers if workers is not None else (os.cpu_count() or 1), 1
-        )
-        self.retries = _check_int("retries", retries, 0)
-        self.max_in_flight = _check_int(
-            "max_in_flight", max_in_flight if max_in_flight is not None else 2 * self.workers, 1
+        self.workers = count(workers if workers is not None else (os.cpu_count() or 1), "workers")
+        self.retries = count(retries, "retries", low=0)
+        self.max_in_flight = count(
+            max_in_flight if max_in_flight is not None else 2 * self.workers, "max_in_flight"
         )
         self._pool: ProcessPoolExecutor | None = None
         #: Number of times the pool broke and was replaced (for tests and logs).
@@ -296,7 +290,7 @@ class DaskEngine(Engine):
         retries: int = 2,
         client: Any = None,
     ):
-        self.retries = _check_int("retries", retries, 0)
+        self.retries = count(retries, "retries", low=0)
         if scheduler is not None and not str(scheduler).startswith(
             ("tcp://", "tls://", "ucx://", "inproc://")
         ):
@@ -307,7 +301,7 @@ class DaskEngine(Engine):
         self._own_client = client is None
         self._cluster: Any = None
         self._client = client
-        self._workers_arg = _check_int("workers", workers, 1) if workers is not None else None
+        self._workers_arg = count(workers, "workers") if workers is not None else None
         self.workers = self._workers_arg
 
     @property

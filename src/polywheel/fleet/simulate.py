@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from polywheel._checks import count, positive
+
 __all__ = ["simulate_fleet", "FLEET_WHEELS", "DEFAULT_ORDERS"]
 
 #: The eight axle boxes of a car.
@@ -36,23 +38,6 @@ FLEET_WHEELS = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
 #: the fastener passing order (2 pi 0.46 / 0.65 = 4.45: 13.3, 17.8, 22.2), which the
 #: detector excludes.
 DEFAULT_ORDERS = (12, 14, 15, 16, 19, 20, 21, 23, 24, 25)
-
-
-def _check_int(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, was {value!r}")
-    return value
-
-
-def _check_pos(name: str, value: Any) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float)
-        or not math.isfinite(value)
-        or value <= 0
-    ):
-        raise ValueError(f"{name} must be a finite number > 0, was {value!r}")
-    return float(value)
 
 
 def simulate_fleet(
@@ -124,12 +109,12 @@ def simulate_fleet(
     from polywheel.io import write_recording
     from polywheel.params import Harmonic
 
-    trains = _check_int("trains", trains, 1)
-    days = _check_int("days", days, 1)
-    seed = _check_int("seed", seed, 0)
-    duration = _check_pos("duration", duration)
-    fs = _check_pos("fs", fs)
-    speed_kmh = _check_pos("speed_kmh", speed_kmh)
+    trains = count(trains, "trains")
+    days = count(days, "days")
+    seed = count(seed, "seed", low=0)
+    duration = positive(duration, "duration")
+    fs = positive(fs, "fs")
+    speed_kmh = positive(speed_kmh, "speed_kmh")
     orders = [int(n) for n in orders]
     if not orders or any(n < 1 for n in orders):
         raise ValueError(f"orders must be a non-empty list of integers >= 1, was {orders!r}")
