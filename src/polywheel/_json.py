@@ -9,7 +9,9 @@
 - **Non-finite floats (NaN, ±inf) become ``null``.** JSON has no NaN; the
   ``NaN`` token that :func:`json.dumps` writes by default is refused by strict
   parsers (browsers' ``JSON.parse``, ``jq``), and a made-up string would be
-  read back as text. ``null`` reads back as ``None``: "no value".
+  read back as text. ``null`` reads back as ``None``: "no value". A record that
+  must read back exactly (a recording's metadata) keeps them instead
+  (``non_finite="keep"``) and refuses to be written.
 - Anything else raises ``TypeError`` naming the type, instead of being written
   as its ``str()`` (which would read back as something it is not).
 """
@@ -19,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import PurePath
 from typing import Any
 
@@ -28,8 +30,27 @@ import numpy as np
 __all__ = ["to_jsonable", "dumps"]
 
 
-def to_jsonable(value: Any) -> Any:
+def to_jsonable(
+    value: Any,
+    *,
+    non_finite: str = "null",
+    default: Callable[[Any], Any] | None = None,
+) -> Any:
     """A copy of ``value`` made of ``dict``, ``list``, ``str``, ``int``, ``float``, ``bool`` and ``None``.
+
+    Parameters
+    ----------
+    value : object
+        What to convert.
+    non_finite : {"null", "keep"}
+        ``"null"``: NaN and ±inf become ``None``. ``"keep"``: they stay floats, for a
+        caller that refuses them itself (``json.dumps(..., allow_nan=False)``: a
+        record that must read back exactly).
+    default : callable, optional
+        Called with each object that is not a JSON type, a NumPy value, a mapping
+        or a sequence, before paths and dataclasses are converted: it returns the
+        object's replacement (converted in turn) or ``NotImplemented`` for the
+        conversions above (and the refusal of an unknown type).
 
     Raises
     ------
@@ -41,28 +62,41 @@ def to_jsonable(value: Any) -> Any:
     >>> to_jsonable({"a": np.float64(1.5), 2: np.array([1.0, np.nan]), "p": PurePath("x/y")})
     {'a': 1.5, '2': [1.0, None], 'p': 'x/y'}
     """
+    if non_finite not in ("null", "keep"):
+        raise ValueError(f"`non_finite` must be 'null' or 'keep', was {non_finite!r}")
+    return _convert(value, non_finite == "null", default)
+
+
+def _convert(value: Any, null_non_finite: bool, default: Callable[[Any], Any] | None) -> Any:
+    def again(v: Any) -> Any:
+        return _convert(v, null_non_finite, default)
+
     if value is None or isinstance(value, bool | str):
         return value
     if isinstance(value, np.generic):
-        return to_jsonable(value.item())
+        return again(value.item())
     if isinstance(value, float):
-        return value if math.isfinite(value) else None
+        return value if math.isfinite(value) or not null_non_finite else None
     if isinstance(value, int):
         return value
     if isinstance(value, np.ndarray):
-        return to_jsonable(value.tolist())
-    if isinstance(value, PurePath):
-        return str(value)
+        return again(value.tolist())
     if isinstance(value, Mapping):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
+        return {str(k): again(v) for k, v in value.items()}
     if isinstance(value, list | tuple | set | frozenset):
         items = sorted(value, key=repr) if isinstance(value, set | frozenset) else value
-        return [to_jsonable(v) for v in items]
+        return [again(v) for v in items]
+    if default is not None:
+        replaced = default(value)
+        if replaced is not NotImplemented:
+            return again(replaced)
+    if isinstance(value, PurePath):
+        return str(value)
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         to_dict = getattr(value, "to_dict", None)
         if callable(to_dict):
-            return to_jsonable(to_dict())
-        return to_jsonable({f.name: getattr(value, f.name) for f in dataclasses.fields(value)})
+            return again(to_dict())
+        return again({f.name: getattr(value, f.name) for f in dataclasses.fields(value)})
     raise TypeError(f"cannot write {type(value).__name__} as JSON: {value!r:.80}")
 
 

@@ -91,18 +91,10 @@ def guarded(func: F) -> F:
 
 def print_json(document: Any) -> None:
     """Write one JSON document to stdout."""
-    sys.stdout.write(json.dumps(document, indent=2, default=_json_default) + "\n")
+    from polywheel._json import dumps
+
+    sys.stdout.write(dumps(document, indent=2) + "\n")
     sys.stdout.flush()
-
-
-def _json_default(value: Any) -> Any:
-    import numpy as np
-
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 class OutputWriteError(ValueError):
@@ -196,5 +188,7 @@ def write_json_output(
         if json_out == "-":
             print_json(document)
             return
-        text = json.dumps(document, indent=2, default=_json_default) + "\n"
+        from polywheel._json import dumps
+
+        text = dumps(document, indent=2) + "\n"
         atomic_output(Path(json_out), lambda tmp: tmp.write_text(text, encoding="utf-8"))

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from polywheel._files import atomic_output
+from polywheel._json import to_jsonable
 from polywheel.io.channel_map import (
     ChannelMap,
     channel_map_from_dict,
@@ -182,21 +183,19 @@ def apply_polywheel_header(raw: RawRecording, header: dict[str, Any], src: str |
 
 
 def json_safe(value: Any) -> Any:
-    """A JSON-ready copy of ``value`` (NumPy scalars and arrays to Python, tuples to lists)."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
+    """A JSON-ready copy of ``value`` (:func:`polywheel._json.to_jsonable`), NaN kept.
+
+    Non-finite floats stay floats, so that :func:`dumps` refuses them rather than
+    write a record that reads back different. What other programs' files hold that
+    JSON has no form for becomes text: bytes (UTF-8), wheel positions (``"1L"``),
+    anything else its ``str()``.
+    """
+    return to_jsonable(value, non_finite="keep", default=_as_text)
+
+
+def _as_text(value: Any) -> Any:
     if isinstance(value, bytes):
         return value.decode("utf-8", errors="replace")
-    if isinstance(value, Mapping):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_safe(v) for v in value]
-    if isinstance(value, WheelPosition):
-        return str(value)
-    if value is None or isinstance(value, bool | int | float | str):
-        return value
     return str(value)
 
 
