@@ -13,7 +13,7 @@ from polywheel.detect.findings import (
 )
 from polywheel.io import Recording
 
-__all__ = ["make_findings", "make_details", "make_recording"]
+__all__ = ["make_findings", "make_details", "make_recording", "example_analysis"]
 
 
 def make_findings() -> Findings:
@@ -28,7 +28,7 @@ def make_findings() -> Findings:
                     OrderFinding(24, 691.9, 0.02, 23.0, 34.1, "medium", 0.9, 1.0),
                     OrderFinding(3, 86.5, 0.12, 41.6, 2.0, "critical"),
                 ),
-                excluded=(ExcludedLine(577.0, 3.2, "fastener passing", 20.0),),
+                excluded=(ExcludedLine(577.0, 3.2, "fastener passing", 20.0, rule="fastener"),),
                 warnings=("order 24 near a resonance",),
             ),
             ChannelFindings(
@@ -78,3 +78,13 @@ def make_recording() -> Recording:
         fs=5120.0,
         speed=300 / 3.6,
     )
+
+
+def example_analysis() -> tuple[Recording, Findings]:
+    """The shipped example recording and what the detector finds in it (no time-frequency pictures)."""
+    from polywheel.detect.analysis import analyze
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.examples import example_recording
+
+    recording = example_recording()
+    return recording, analyze(recording, config=AnalysisConfig(tf_picture=False))

@@ -161,10 +161,13 @@ def test_plot_helpers_draw_what_they_are_given():
 def test_markdown_summary(tmp_path):
     md = (write_report(tmp_path / "r", make_findings()).parent / "report.md").read_text()
     assert "Polygon found, worst severity: critical" in md
-    rows = [line for line in md.splitlines() if line.startswith("| axlebox")]
+    findings_part, excluded_part = md.split("Lines seen but not reported as polygons:")
+    rows = [line for line in findings_part.splitlines() if line.startswith("| axlebox")]
     assert rows == [
         "| axlebox_1L | 1L | 300.0 | 3 | 0.1200 | 41.6 | critical |",
         "| axlebox_1L | 1L | 300.0 | 24 | 0.0200 | 23.0 | medium |",
         "| axlebox_1R <&> | 1R | 300.0 | — | — | — | none |",
     ]
     assert "- speed varies" in md and "`max_order=25`" in md
+    excluded = [line for line in excluded_part.splitlines() if line.startswith("| axlebox")]
+    assert excluded == ["| axlebox_1L | 577.0 | 20.00 | `fastener` | fastener passing |"]

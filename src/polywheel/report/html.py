@@ -5,16 +5,16 @@ from __future__ import annotations
 import base64
 import datetime as _dt
 import html
-import json
 import math
 import os
 import re
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from polywheel._json import dumps as json_dumps
 from polywheel.report.plots import (
     figure_png,
     new_figure,
@@ -22,6 +22,11 @@ from polywheel.report.plots import (
     plot_recording,
     plot_time_frequency,
 )
+
+if TYPE_CHECKING:
+    from polywheel.detect.findings import ChannelAnalysis, ChannelFindings, Findings
+    from polywheel.io import Recording
+    from polywheel.report.progress import ProgressHandle
 
 __all__ = ["write_report", "render_html", "render_markdown", "SEVERITY_COLOURS", "flatten_settings"]
 
@@ -81,6 +86,38 @@ def flatten_settings(settings: Mapping[str, Any], prefix: str = "") -> list[tupl
     return out
 
 
+def _setting(flat_name: str, *sources: Mapping[str, Any] | None) -> Any:
+    """A detector setting from the first source that has it, under its flat name
+    (``"max_order"``, as ``AnalysisConfig.to_flat_dict`` writes) or its place by stage
+    (``["lines"]["max_order"]``, as ``to_dict`` and ``Findings.settings`` hold it); else ``None``."""
+    path = _NESTED_PATHS.get(flat_name, (flat_name,))
+    for source in sources:
+        if not source:
+            continue
+        if flat_name in source:
+            return source[flat_name]
+        node: Any = source
+        for part in path:
+            node = node.get(part) if isinstance(node, Mapping) else None
+        if node is not None:
+            return node
+    return None
+
+
+def _nested_paths() -> dict[str, tuple[str, ...]]:
+    from polywheel.detect.config import SECTIONS
+
+    return {
+        flat: (*section.split("."), leaf)
+        for section, names in SECTIONS.items()
+        for leaf, flat in names.items()
+    }
+
+
+#: Flat setting name -> its keys in the nested settings.
+_NESTED_PATHS = _nested_paths()
+
+
 def _data_uri(png: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
 
@@ -89,17 +126,7 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "channel"
 
 
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    return str(value)
-
-
-def _tf_png(detail: Any, channel: Any, dpi: int) -> bytes | None:
+def _tf_png(detail: ChannelAnalysis, channel: ChannelFindings, dpi: int) -> bytes | None:
     eemd = getattr(detail, "eemd_wvd", None)
     if eemd is None:
         return None
@@ -128,7 +155,7 @@ def _tf_png(detail: Any, channel: Any, dpi: int) -> bytes | None:
     return figure_png(fig)
 
 
-def _order_png(detail: Any, channel: Any, max_order: int, dpi: int) -> bytes | None:
+def _order_png(detail: ChannelAnalysis, channel: ChannelFindings, max_order: int, dpi: int) -> bytes | None:
     found = [(o.order, o.severity) for o in channel.orders]
     if (
         getattr(detail, "order_axis", None) is not None
@@ -170,10 +197,10 @@ def _order_png(detail: Any, channel: Any, max_order: int, dpi: int) -> bytes | N
 
 
 def render_html(
-    findings: Any,
+    findings: Findings,
     *,
     images: Mapping[str, str] | None = None,
-    recording: Any = None,
+    recording: Recording | None = None,
     settings: Mapping[str, Any] | None = None,
     version: str | None = None,
     generated: str | None = None,
@@ -228,10 +255,11 @@ def render_html(
             "<table><tr><th>channel</th><th>wheel</th><th>radius (m)</th><th>RMS (m/s²)</th>"
             "<th>peak (m/s²)</th></tr>"
         )
+        radii: Mapping[str, float] = recording.wheel_radius  # type: ignore[assignment]  # a dict once built
         for name, values in recording.channels.items():
             parts.append(
                 f"<tr><td>{_e(name)}</td><td>{_e(recording.positions.get(name) or '')}</td>"
-                f"<td class=num>{_num(recording.wheel_radius[name], '.4g')}</td>"
+                f"<td class=num>{_num(radii[name], '.4g')}</td>"
                 f"<td class=num>{_num(np.sqrt(np.mean(np.square(values))), '.4g')}</td>"
                 f"<td class=num>{_num(np.max(np.abs(values)), '.4g')}</td></tr>"
             )
@@ -284,7 +312,7 @@ def render_html(
         )
         + "</table>"
     )
-    thresholds = settings.get("severity_thresholds_db")
+    thresholds = _setting("severity_thresholds_db", settings, getattr(findings, "settings", None))
     if thresholds is not None:
         parts.append(
             f"<p>Classes by roughness level, thresholds {_e(thresholds)} dB re 1 µm "
@@ -321,12 +349,12 @@ def render_html(
             parts.append(
                 "<details><summary>lines seen but not reported as polygons "
                 f"({len(excluded)})</summary><table><tr><th>frequency (Hz)</th><th>acceleration (m/s²)</th>"
-                "<th>order estimate</th><th>reason</th></tr>"
+                "<th>order estimate</th><th>rule</th><th>reason</th></tr>"
                 + "".join(
                     f"<tr><td class=num>{_num(x.frequency_hz, '.1f')}</td>"
                     f"<td class=num>{_num(x.acceleration_ms2, '.3g')}</td>"
                     f"<td class=num>{_num(x.order_estimate, '.2f') if x.order_estimate is not None else ''}"
-                    f"</td><td>{_e(x.reason)}</td></tr>"
+                    f"</td><td><code>{_e(x.rule)}</code></td><td>{_e(x.reason)}</td></tr>"
                     for x in excluded
                 )
                 + "</table></details>"
@@ -336,7 +364,7 @@ def render_html(
         '<h2 id="settings">Settings</h2><table id="settings-table"><tr><th>setting</th><th>value</th></tr>'
     )
     parts.extend(
-        f"<tr><td><code>{_e(k)}</code></td><td>{_e(json.dumps(v, default=_json_default))}</td></tr>"
+        f"<tr><td><code>{_e(k)}</code></td><td>{_e(json_dumps(v))}</td></tr>"
         for k, v in flatten_settings(settings)
     )
     parts.append(f"<tr><td><code>polywheel_version</code></td><td>{_e(version)}</td></tr></table>")
@@ -344,7 +372,7 @@ def render_html(
     return "\n".join(parts) + "\n"
 
 
-def render_markdown(findings: Any, *, settings: Mapping[str, Any] | None = None) -> str:
+def render_markdown(findings: Findings, *, settings: Mapping[str, Any] | None = None) -> str:
     """A plain-text (Markdown) summary of the findings, for an e-mail or a ticket."""
     lines = [
         "# Wheel polygon report",
@@ -377,6 +405,21 @@ def render_markdown(findings: Any, *, settings: Mapping[str, Any] | None = None)
         warnings.extend(f"{c.channel}: {w}" for w in getattr(c, "warnings", ()) or ())
     if warnings:
         lines += ["", "Warnings:", ""] + [f"- {w}" for w in warnings]
+    excluded = [(c.channel, x) for c in findings.channels for x in c.excluded]
+    if excluded:
+        lines += [
+            "",
+            "Lines seen but not reported as polygons:",
+            "",
+            "| channel | frequency (Hz) | order estimate | rule | reason |",
+            "|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {channel} | {x.frequency_hz:.1f} | "
+            f"{'' if x.order_estimate is None else format(x.order_estimate, '.2f')} | "
+            f"{f'`{x.rule}`' if x.rule else '—'} | {x.reason} |"
+            for channel, x in excluded
+        ]
     lines += [
         "",
         "Settings: "
@@ -400,15 +443,15 @@ def _capitalised(text: str) -> str:
     return text[:1].upper() + text[1:]
 
 
-def _judged(channel: Any) -> bool:
+def _judged(channel: ChannelFindings) -> bool:
     return getattr(channel, "status", "judged") == "judged"
 
 
-def _not_judged(findings: Any) -> list[Any]:
+def _not_judged(findings: Findings) -> list[ChannelFindings]:
     return [c for c in findings.channels if not _judged(c)]
 
 
-def _verdict(findings: Any, sep: str = " — ") -> str:
+def _verdict(findings: Findings, sep: str = " — ") -> str:
     """``polygon found — worst severity: high``; says when channels could not be judged."""
     worst = _worst(findings)
     skipped = _not_judged(findings)
@@ -423,7 +466,7 @@ def _verdict(findings: Any, sep: str = " — ") -> str:
     return verdict
 
 
-def _worst(findings: Any) -> str | None:
+def _worst(findings: Findings) -> str | None:
     order = ("low", "medium", "high", "critical")
     worst = [c.worst_severity for c in findings.channels if c.worst_severity is not None]
     return max(worst, key=order.index) if worst else None
@@ -431,12 +474,12 @@ def _worst(findings: Any) -> str | None:
 
 def _write_images(
     tmp: Path,
-    findings: Any,
-    recording: Any,
-    details: Mapping[str, Any],
+    findings: Findings,
+    recording: Recording | None,
+    details: Mapping[str, ChannelAnalysis],
     max_order: int,
     dpi: int,
-    bar: Any,
+    bar: ProgressHandle,
 ) -> dict[str, str]:
     images: dict[str, str] = {}
     if recording is not None:
@@ -465,10 +508,10 @@ def _write_images(
 
 def write_report(
     out_dir: str | os.PathLike[str],
-    findings: Any,
+    findings: Findings,
     *,
-    recording: Any = None,
-    details: Mapping[str, Any] | None = None,
+    recording: Recording | None = None,
+    details: Mapping[str, ChannelAnalysis] | None = None,
     settings: Mapping[str, Any] | None = None,
     max_order: int | None = None,
     dpi: int = 100,
@@ -508,6 +551,8 @@ def write_report(
         If ``out_dir`` is an existing file or a folder that may not be replaced
         (:class:`polywheel._files.OutputRefusedError`), or ``details`` names a
         channel without findings.
+    TypeError
+        If the findings or settings hold a value with no JSON form (nothing is written).
     OSError
         What writing raises (disk full, read-only file system); nothing is left behind.
     """
@@ -525,7 +570,7 @@ def write_report(
         raise ValueError(f"details given for channel(s) without findings: {unknown}")
     effective = dict(settings if settings is not None else getattr(findings, "settings", {}) or {})
     if max_order is None:
-        mo = effective.get("max_order", 25)
+        mo = _setting("max_order", effective, getattr(findings, "settings", None))
         max_order = (
             int(mo) if isinstance(mo, int | float) and not isinstance(mo, bool) and mo >= 1 else 25
         )
@@ -535,16 +580,16 @@ def write_report(
     from polywheel._files import atomic_folder
     from polywheel.report.progress import progress
 
+    doc = findings.to_dict()
+    doc["settings"] = effective
+    doc["polywheel_version"] = _package_version()
+    # strict JSON (NaN and infinities as null); a value with no JSON form fails here, before the figures
+    findings_json = json_dumps(doc, indent=2) + "\n"
+
     def write(tmp: Path) -> None:
         with progress("writing report", total=1 + len(details)) as bar:
             images = _write_images(tmp, findings, recording, details, max_order, dpi, bar)
-        doc = findings.to_dict()
-        doc["settings"] = effective
-        doc["polywheel_version"] = _package_version()
-        (tmp / "findings.json").write_text(
-            json.dumps(doc, indent=2, default=_json_default, allow_nan=True) + "\n",
-            encoding="utf-8",
-        )
+        (tmp / "findings.json").write_text(findings_json, encoding="utf-8")
         page = render_html(
             findings,
             images=images,

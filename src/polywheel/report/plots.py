@@ -7,11 +7,19 @@ from __future__ import annotations
 
 import io
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.image import AxesImage
+    from matplotlib.lines import Line2D
+    from numpy.typing import ArrayLike
+
+    from polywheel.io import Recording
 
 __all__ = [
     "new_figure",
@@ -57,10 +65,10 @@ def _thin(axis: np.ndarray, picture: np.ndarray, dim: int) -> tuple[np.ndarray, 
 
 
 def plot_time_frequency(
-    ax: Any,
-    t: Any,
-    f: Any,
-    W: Any,
+    ax: Axes,
+    t: ArrayLike,
+    f: ArrayLike,
+    W: ArrayLike,
     *,
     title: str | None = None,
     fmax: float | None = None,
@@ -69,7 +77,7 @@ def plot_time_frequency(
     cmap: str = "viridis",
     harmonics_hz: Sequence[float] | None = None,
     colorbar: bool = True,
-) -> Any:
+) -> AxesImage:
     """Draw a time-frequency picture ``W[f, t]`` (WVD, EEMD-WVD ...).
 
     Parameters
@@ -146,16 +154,16 @@ def plot_time_frequency(
 
 
 def plot_order_spectrum(
-    ax: Any,
-    orders: Any,
-    spectrum: Any,
+    ax: Axes,
+    orders: ArrayLike,
+    spectrum: ArrayLike,
     *,
     max_order: int = 25,
     found: Sequence[tuple[int, str]] = (),
     title: str | None = None,
     xlabel: str = "harmonic order",
     track_cancelled_order: float = 0.0,
-) -> Any:
+) -> list[Line2D]:
     """Draw an order spectrum with markers at the harmonic orders 1..``max_order``.
 
     Parameters
@@ -212,7 +220,7 @@ def plot_order_spectrum(
     return lines
 
 
-def plot_recording(fig: Figure, recording: Any, *, max_points: int = 4000) -> None:
+def plot_recording(fig: Figure, recording: Recording, *, max_points: int = 4000) -> None:
     """One panel per channel (acceleration in m/s²) and one for the speed (km/h)."""
     names = list(recording.channels)
     panels = len(names) + (1 if recording.speed is not None else 0)
