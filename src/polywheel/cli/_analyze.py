@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
@@ -16,13 +16,21 @@ from polywheel.cli._common import (
     write_json_output,
 )
 
+if TYPE_CHECKING:
+    from polywheel.config import EffectiveConfig
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.findings import Findings
+    from polywheel.io import Recording
+
 __all__ = ["register", "load_analysis_config", "summary_lines"]
 
 #: A clipped record at least this long (wheel revolutions) is analysed with a warning, not refused.
 _MIN_REVOLUTIONS_CLIPPED = 32.0
 
 
-def load_analysis_config(path: Path | None, overrides: dict[str, Any] | None = None) -> tuple[Any, Any]:
+def load_analysis_config(
+    path: Path | None, overrides: dict[str, Any] | None = None
+) -> tuple[AnalysisConfig, EffectiveConfig]:
     """``(AnalysisConfig, EffectiveConfig)``: defaults < file ``[analysis]`` < environment < flags.
 
     Uses :func:`polywheel.config.load_config` (``POLYWHEEL_ANALYSIS__<KEY>`` variables,
@@ -46,7 +54,7 @@ def load_analysis_config(path: Path | None, overrides: dict[str, Any] | None = N
         raise ValueError(f"{where}{exc}") from exc
 
 
-def summary_lines(findings: Any) -> list[str]:
+def summary_lines(findings: Findings) -> list[str]:
     """One line per channel: ``wheel 1L: order 24, 0.020 mm, 23 dB, severity medium``.
 
     A round wheel reads ``no polygon``; a channel that could not be judged
@@ -69,7 +77,7 @@ def summary_lines(findings: Any) -> list[str]:
     return lines
 
 
-def _split_speed_column(rec: Any, name: str) -> Any:
+def _split_speed_column(rec: Recording, name: str) -> Recording:
     from polywheel.io import Recording
 
     if name not in rec.channels:
@@ -88,7 +96,7 @@ def _split_speed_column(rec: Any, name: str) -> Any:
         channels={n: rec.channels[n] for n in rest},
         fs=rec.fs,
         speed=values * factor,
-        wheel_radius={n: rec.wheel_radius[n] for n in rest},
+        wheel_radius={n: rec.wheel_radius[n] for n in rest},  # type: ignore[index]
         positions={n: p for n, p in rec.positions.items() if n in rest and p is not None},
         metadata=rec.metadata,
         provenance=rec.provenance,
@@ -96,7 +104,7 @@ def _split_speed_column(rec: Any, name: str) -> Any:
     )
 
 
-def _check_input(rec: Any, cfg: Any, file: Path) -> list[str]:
+def _check_input(rec: Recording, cfg: AnalysisConfig, file: Path) -> list[str]:
     """:func:`polywheel.io.validate.check_for_analysis` on the recording read; its warnings.
 
     Refuses (``AnalysisInputError``, a ValueError: exit 2, nothing written) what
@@ -132,7 +140,7 @@ def _check_input(rec: Any, cfg: Any, file: Path) -> list[str]:
                 raise
             warnings = check_for_analysis(rec, max_order=cfg.max_order, source=str(file), sensor_range=math.inf)
             v_mean = float(np.mean(rec.speed_series()))
-            radius = max(float(r) for r in rec.wheel_radius.values())
+            radius = max(float(r) for r in rec.wheel_radius.values())  # type: ignore[union-attr]
             revs = rec.duration * v_mean / (2.0 * math.pi * radius)
             if revs < _MIN_REVOLUTIONS_CLIPPED:
                 raise
@@ -148,7 +156,7 @@ def _check_input(rec: Any, cfg: Any, file: Path) -> list[str]:
         if "record too short" not in str(exc) or rec.speed is None:
             raise
         v_mean = float(np.mean(rec.speed_series()))
-        radius = max(float(r) for r in rec.wheel_radius.values())
+        radius = max(float(r) for r in rec.wheel_radius.values())  # type: ignore[union-attr]
         revs = rec.duration * v_mean / (2.0 * math.pi * radius)
         raise AnalysisInputError(
             f"{str(exc).removeprefix(f'{file}: ')} ({revs:.2f} wheel revolutions; at least 2 are needed)",

@@ -5,11 +5,14 @@ from __future__ import annotations
 import html
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 from polywheel.cli._common import guarded
+
+if TYPE_CHECKING:
+    from polywheel.detect.findings import ChannelAnalysis, Findings
 
 __all__ = ["register", "run_demo"]
 
@@ -22,7 +25,7 @@ def run_demo(
     speed_kmh: float = 300.0,
     duration: float = 2.0,
     seed: int = 0,
-) -> tuple[Any, Path]:
+) -> tuple[Findings, Path]:
     """Simulate, analyse and report into ``out_dir``; returns ``(findings, report_path)``.
 
     ``out_dir`` is replaced only when it is new, empty or an earlier polywheel
@@ -48,7 +51,9 @@ def run_demo(
         from polywheel.report import write_report
     except ImportError:
         out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "findings.json").write_text(json.dumps(findings.to_dict(), indent=2) + "\n", encoding="utf-8")
+        from polywheel._json import dumps
+
+        (out_dir / "findings.json").write_text(dumps(findings.to_dict(), indent=2) + "\n", encoding="utf-8")
         path = _basic_report(out_dir, findings, details, scenario.to_dict())
     else:
         # the report folder holds findings.json too; it replaces only an earlier polywheel folder
@@ -56,7 +61,9 @@ def run_demo(
     return findings, Path(path)
 
 
-def _basic_report(out_dir: Path, findings: Any, details: dict[str, Any], scenario: dict[str, Any]) -> Path:
+def _basic_report(
+    out_dir: Path, findings: Findings, details: dict[str, ChannelAnalysis], scenario: dict[str, Any]
+) -> Path:
     """A self-contained HTML page (used only when :mod:`polywheel.report` is not installed)."""
     import matplotlib
 
@@ -77,8 +84,11 @@ def _basic_report(out_dir: Path, findings: Any, details: dict[str, Any], scenari
             ax.pcolormesh(ca.times, ca.frequencies, np.abs(pic), shading="auto", cmap="jet")
             ax.set(title=f"{title} — {name}", xlabel="time (s)", ylabel="frequency (Hz)")
     ax = ax_list[-1]
-    ax.semilogy(ca.order_axis, np.maximum(ca.order_spectrum, 1e-6), lw=0.8)
-    ax.set(title=f"order spectrum — {name}", xlabel="wheel order", ylabel="amplitude (m/s²)", xlim=(0, 27))
+    if ca.order_axis is None or ca.order_spectrum is None:
+        ax.set_axis_off()
+    else:
+        ax.semilogy(ca.order_axis, np.maximum(ca.order_spectrum, 1e-6), lw=0.8)
+        ax.set(title=f"order spectrum — {name}", xlabel="wheel order", ylabel="amplitude (m/s²)", xlim=(0, 27))
     fig.tight_layout()
     png = out_dir / "pictures.png"
     fig.savefig(png, dpi=110)

@@ -24,11 +24,14 @@ import os
 from collections.abc import Sequence
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from polywheel._checks import count, positive
+
+if TYPE_CHECKING:
+    from polywheel.io import Recording
 
 __all__ = ["simulate_fleet", "FLEET_WHEELS", "DEFAULT_ORDERS"]
 
@@ -240,7 +243,7 @@ def simulate_fleet(
     }
 
 
-def _channel_of(recording: Any, position: str) -> str:
+def _channel_of(recording: Recording, position: str) -> str:
     for name, pos in recording.positions.items():
         if pos is not None and str(pos) == position:
             return name

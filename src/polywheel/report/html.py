@@ -536,7 +536,8 @@ def write_report(
     settings : dict, optional
         Effective settings to show and store (default: ``findings.settings``).
     max_order : int, optional
-        Harmonic markers in the order spectrum (default: ``settings["max_order"]`` or 25).
+        Harmonic markers in the order spectrum (default: the ``max_order`` of ``settings``,
+        else of ``findings.settings``, flat or by stage (``["lines"]["max_order"]``); else 25).
     dpi : int
         Resolution of the PNGs.
 
