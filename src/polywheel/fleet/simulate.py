@@ -26,11 +26,15 @@ import re
 from collections.abc import Sequence
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from polywheel._checks import count, positive
 from polywheel._files import atomic_output, check_file_replaceable
+
+if TYPE_CHECKING:
+    from polywheel.io import Recording
 
 __all__ = [
     "simulate_fleet",
@@ -110,23 +114,6 @@ def is_simulated_truth(path: Path) -> bool:
     )
 
 
-def _check_int(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, was {value!r}")
-    return value
-
-
-def _check_pos(name: str, value: Any) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float)
-        or not math.isfinite(value)
-        or value <= 0
-    ):
-        raise ValueError(f"{name} must be a finite number > 0, was {value!r}")
-    return float(value)
-
-
 def simulate_fleet(
     out: str | os.PathLike[str],
     *,
@@ -196,12 +183,12 @@ def simulate_fleet(
     from polywheel.io import write_recording
     from polywheel.params import Harmonic
 
-    trains = _check_int("trains", trains, 1)
-    days = _check_int("days", days, 1)
-    seed = _check_int("seed", seed, 0)
-    duration = _check_pos("duration", duration)
-    fs = _check_pos("fs", fs)
-    speed_kmh = _check_pos("speed_kmh", speed_kmh)
+    trains = count(trains, "trains")
+    days = count(days, "days")
+    seed = count(seed, "seed", low=0)
+    duration = positive(duration, "duration")
+    fs = positive(fs, "fs")
+    speed_kmh = positive(speed_kmh, "speed_kmh")
     orders = [int(n) for n in orders]
     if not orders or any(n < 1 for n in orders):
         raise ValueError(f"orders must be a non-empty list of integers >= 1, was {orders!r}")
@@ -355,7 +342,7 @@ def _check_outputs_replaceable(root: Path, trains: int, days: int, file_format: 
                 )
 
 
-def _channel_of(recording: Any, position: str) -> str:
+def _channel_of(recording: Recording, position: str) -> str:
     for name, pos in recording.positions.items():
         if pos is not None and str(pos) == position:
             return name
