@@ -144,7 +144,7 @@ def test_missing_file_in_catalog(store, small_fleet, engine):
         items, store, settings={}, engine=engine, analyze_file=fake_analyze_file
     )
     assert (summary.done, summary.failed) == (2, 1)
-    assert "FileNotFoundError" in summary.errors[0]["error"]
+    assert "no such file" in summary.errors[0]["error"]
 
 
 @pytest.mark.parametrize("kind", STORE_KINDS)

@@ -74,7 +74,7 @@ def test_mat_time_ms_variable_is_milliseconds(tmp_path):
 
 def test_stated_unit_that_looks_slipped_is_warned_about(tmp_path):
     path = tmp_path / "r.csv"
-    lines = ["time [ms],axlebox_1L"] + [f"{t!r},{a!r}" for t, a in zip(T, A, strict=True)]
+    lines = ["time [ms],axlebox_1L"] + [f"{float(t)!r},{float(a)!r}" for t, a in zip(T, A, strict=True)]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     rec = read_recording(path)  # the file says ms, so it is read as ms ...
     assert rec.fs == pytest.approx(FS * 1e3)
@@ -84,7 +84,7 @@ def test_stated_unit_that_looks_slipped_is_warned_about(tmp_path):
 
 def test_contradicting_fs_option_hints_at_the_unit(tmp_path):
     path = tmp_path / "r.csv"
-    lines = ["time [s],axlebox_1L"] + [f"{t * 1e3!r},{a!r}" for t, a in zip(T, A, strict=True)]
+    lines = ["time [s],axlebox_1L"] + [f"{float(t) * 1e3!r},{float(a)!r}" for t, a in zip(T, A, strict=True)]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     with pytest.raises(TimeAxisError, match=r"contradicts the time column \(5.12 Hz\).*ms read as s"):
         read_recording(path, fs=FS)

@@ -263,7 +263,7 @@ def register(app: typer.Typer) -> None:
                 raise FileNotFoundError(f"calibration file not found: {calibration}")
             overrides["calibration"] = str(calibration)
         if method is not None:
-            from polywheel.detect.lines import EXTRACTORS
+            from polywheel.detect.extractors import EXTRACTORS
 
             if method not in EXTRACTORS:
                 raise ValueError(f"--method must be one of {', '.join(EXTRACTORS)}, was {method!r}")

@@ -79,7 +79,7 @@ _LAZY = {
     "order_tolerance": "polywheel.detect.orders",
     "fastener_order": "polywheel.detect.orders",
     "RULES": "polywheel.detect.rules",
-    "register_extractor": "polywheel.detect.lines",
+    "register_extractor": "polywheel.detect.extractors",
 }
 
 

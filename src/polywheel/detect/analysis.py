@@ -36,6 +36,7 @@ import numpy as np
 from polywheel import __version__
 from polywheel.detect.config import AnalysisConfig
 from polywheel.detect.evidence import ChannelContext, ChannelEvidence, RecordEvidence
+from polywheel.detect.extractors import extract_lines
 from polywheel.detect.findings import (
     ChannelAnalysis,
     ChannelFindings,
@@ -44,7 +45,7 @@ from polywheel.detect.findings import (
     OrderFinding,
 )
 from polywheel.detect.grouping import radius_of
-from polywheel.detect.lines import LineCandidate, LineTable, extract_lines
+from polywheel.detect.lines import LineCandidate, LineTable
 from polywheel.detect.orders import fastener_order, harmonic_frequencies
 from polywheel.detect.pictures import anc, pictures
 from polywheel.detect.rules import RULES, Rule
@@ -115,7 +116,7 @@ def analyze(
         Also compute the per-channel pictures (:class:`ChannelAnalysis`),
         carried on the result as ``findings.pictures`` (not in ``to_dict``).
     method : str, optional
-        Line extractor (:data:`polywheel.detect.lines.EXTRACTORS`); default
+        Line extractor (:data:`polywheel.detect.extractors.EXTRACTORS`); default
         ``config.line_method``.
     progress : callable, optional
         Called as ``progress(done, total, channel)`` after each channel.

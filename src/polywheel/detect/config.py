@@ -124,7 +124,7 @@ class AnalysisConfig:
     max_order : int
         Highest harmonic order searched (the seed: the first 25).
     line_method : str
-        Line extractor (:data:`polywheel.detect.lines.EXTRACTORS`):
+        Line extractor (:data:`polywheel.detect.extractors.EXTRACTORS`):
         ``"order-spectrum"`` (default).
     fastener_spacing_m : float or None
         Fastener (sleeper) spacing in m; its passing lines sit at the wheel

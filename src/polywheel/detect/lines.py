@@ -21,13 +21,12 @@ Extractor interface (:data:`EXTRACTORS` maps a method name to one)::
 ``"order-spectrum"`` (the default) reads the Hann-windowed order spectrum of
 the angle-resampled record; ``"eemd-wvd"`` the seed's EEMD-WVD ridge lines
 (:mod:`polywheel.detect.eemd_wvd_lines`, loaded on first use); others are
-added with :func:`register_extractor`.
+added with :func:`polywheel.detect.extractors.register_extractor`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
@@ -51,9 +50,6 @@ __all__ = [
     "LineCandidate",
     "LineTable",
     "Extractor",
-    "EXTRACTORS",
-    "register_extractor",
-    "extract_lines",
     "order_spectrum_lines",
     "noise_floor",
     "refine_peak",
@@ -362,59 +358,3 @@ def order_spectrum_lines(
         floor=floor,
         cancelled=cancelled,
     )
-
-
-def _eemd_wvd_lines(
-    x: np.ndarray,
-    fs: float,
-    speed_ms: np.ndarray,
-    radius_m: float,
-    config: AnalysisConfig,
-    *,
-    track: TrackCancelled | None = None,
-) -> LineTable:
-    """The seed's EEMD-WVD ridge lines (:func:`polywheel.detect.eemd_wvd_lines.eemd_wvd_line_table`)."""
-    from polywheel.detect.eemd_wvd_lines import eemd_wvd_line_table
-
-    return eemd_wvd_line_table(x, fs, speed_ms, radius_m, config, track=track)
-
-
-#: Line extractors by method name (``analyze(..., method=...)``).
-EXTRACTORS: dict[str, Extractor] = {"order-spectrum": order_spectrum_lines, "eemd-wvd": _eemd_wvd_lines}
-
-
-def register_extractor(name: str, extractor: Extractor | Callable[..., LineTable]) -> None:
-    """Make ``extractor`` selectable as ``method=name``.
-
-    Raises
-    ------
-    ValueError
-        If ``name`` is already registered.
-    """
-    if name in EXTRACTORS:
-        raise ValueError(f"line extractor {name!r} is already registered")
-    EXTRACTORS[name] = extractor
-
-
-def extract_lines(
-    method: str,
-    x: np.ndarray,
-    fs: float,
-    speed_ms: np.ndarray,
-    radius_m: float,
-    config: AnalysisConfig,
-    *,
-    track: TrackCancelled | None = None,
-) -> LineTable:
-    """Run the extractor registered as ``method``.
-
-    Raises
-    ------
-    ValueError
-        On an unknown method (the message lists the known ones).
-    """
-    try:
-        extractor = EXTRACTORS[method]
-    except KeyError:
-        raise ValueError(f"unknown line extraction method {method!r} (known: {', '.join(EXTRACTORS)})") from None
-    return extractor(x, fs, speed_ms, radius_m, config, track=track)

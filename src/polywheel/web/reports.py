@@ -98,9 +98,7 @@ class ReportMaker:
             if recording.speed is None and settings.get("speed_kmh") is not None:
                 recording = recording.with_speed(float(settings["speed_kmh"]) / 3.6)
             config = AnalysisConfig.from_dict(dict(settings.get("config") or {}))
-            findings, details = analyze(
-                recording, config=config, channels=settings.get("channels"), return_details=True
-            )
+            findings = analyze(recording, config=config, channels=settings.get("channels"), pictures=True)
         except ValueError as exc:
             raise ReportUnavailable(f"the recording cannot be analysed again: {exc}", 409) from None
         with tempfile.TemporaryDirectory(prefix="polywheel-web-") as tmp:
@@ -108,7 +106,7 @@ class ReportMaker:
                 Path(tmp) / "report",
                 findings,
                 recording=recording,
-                details=details,
-                settings=config.to_dict(),
+                details=dict(findings.pictures),
+                settings=config.to_flat_dict(),
             )
             return index.read_text(encoding="utf-8")
