@@ -271,3 +271,101 @@ def test_no_cycle_between_modules():
     if cycle is not None:
         detail = [f"{a} -> {b}: {', '.join(edges[(a, b)])}" for a, b in zip(cycle, cycle[1:], strict=False)]
         pytest.fail("module import cycle:\n  " + "\n  ".join(detail))
+
+
+#: Private modules the CLI may use: helpers shared by every layer (files written safely, JSON, argument checks).
+CLI_SHARED_HELPERS = ("polywheel._files", "polywheel._json", "polywheel._checks")
+
+
+def cli_private_imports(path: Path) -> list[str]:
+    """What the CLI module at ``path`` imports that is not public API.
+
+    The CLI is a client of the library: it imports public modules and public
+    names only, so that everything it does can be done from Python too. Private
+    is a module whose dotted path has a component starting with ``_``, a name
+    starting with ``_``, or a name left out of its module's ``__all__`` (where
+    the module has one). Allowed: the CLI's own modules (``polywheel.cli._*``,
+    names included: they are the command implementations) and the shared
+    helpers :data:`CLI_SHARED_HELPERS`.
+    """
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    where = path.relative_to(SRC.parent)
+    found: list[str] = []
+
+    def private_module(module: str) -> bool:
+        if module == "polywheel.cli" or module.startswith("polywheel.cli."):
+            return False
+        if module in CLI_SHARED_HELPERS or module.startswith(tuple(m + "." for m in CLI_SHARED_HELPERS)):
+            return False
+        return any(part.startswith("_") and part not in ("__init__",) for part in module.split(".")[1:])
+
+    for node in _walk_runtime(tree):
+        if isinstance(node, ast.Import):
+            found.extend(
+                f"{where}:{node.lineno} import {a.name}"
+                for a in node.names
+                if a.name.split(".")[0] == "polywheel" and private_module(a.name)
+            )
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "polywheel":
+            for a in node.names:
+                target = f"{node.module}.{a.name}"
+                folder = SRC.parent.joinpath(*node.module.split("."))
+                is_module = (folder / a.name).is_dir() or (folder / f"{a.name}.py").is_file()
+                own = node.module == "polywheel.cli" or node.module.startswith("polywheel.cli.")
+                if private_module(target if is_module else node.module):
+                    found.append(f"{where}:{node.lineno} from {node.module} import {a.name}")
+                elif not is_module and not own and node.module not in CLI_SHARED_HELPERS:
+                    declared = declared_all(node.module)
+                    if (a.name.startswith("_") and not a.name.startswith("__")) or (
+                        declared is not None and a.name not in declared
+                    ):
+                        found.append(f"{where}:{node.lineno} from {node.module} import {a.name} (not public)")
+    return found
+
+
+def declared_all(module: str) -> set[str] | None:
+    """The names in ``__all__`` of ``module`` (read from its source), ``None`` if it has none."""
+    base = SRC.parent.joinpath(*module.split("."))
+    path = base / "__init__.py" if base.is_dir() else base.with_suffix(".py")
+    if not path.is_file():
+        return None
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        targets = node.targets if isinstance(node, ast.Assign) else [node.target] if isinstance(node, ast.AnnAssign) else []
+        if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets) and node.value is not None:
+            return {e.value for e in ast.walk(node.value) if isinstance(e, ast.Constant) and isinstance(e.value, str)}
+    return None
+
+
+def test_cli_checker_flags_private_modules_and_names(tmp_path, monkeypatch):
+    cli = tmp_path / "polywheel" / "cli"
+    cli.mkdir(parents=True)
+    (tmp_path / "polywheel" / "_files.py").write_text("")
+    (tmp_path / "polywheel" / "_other.py").write_text("")
+    (tmp_path / "polywheel" / "io").mkdir()
+    (tmp_path / "polywheel" / "io" / "__init__.py").write_text('__all__ = ["load_for_analysis"]\n')
+    mod = cli / "_thing.py"
+    mod.write_text(
+        "from polywheel.cli._common import guarded, _helper\n"  # the CLI's own: allowed
+        "from polywheel._files import atomic_output\n"  # shared helper: allowed
+        "from polywheel import _files\n"  # allowed
+        "from polywheel.io import load_for_analysis\n"  # public: allowed
+        "from polywheel.io import clipping_fraction\n"  # not in __all__
+        "from polywheel.io.formats._common import classify_column\n"  # private module
+        "from polywheel.detect.analysis import _extras\n"  # private name
+        "from polywheel import _other\n"  # private module, not a shared helper
+        "import polywheel.io._csv\n"  # private module
+    )
+    monkeypatch.setattr(f"{__name__}.SRC", tmp_path / "polywheel")
+    got = [line.split(" ", 1)[1] for line in cli_private_imports(mod)]
+    assert got == [
+        "from polywheel.io import clipping_fraction (not public)",
+        "from polywheel.io.formats._common import classify_column",
+        "from polywheel.detect.analysis import _extras (not public)",
+        "from polywheel import _other",
+        "import polywheel.io._csv",
+    ]
+
+
+def test_cli_imports_public_api_only():
+    offenders = [hit for path in sorted((SRC / "cli").rglob("*.py")) for hit in cli_private_imports(path)]
+    assert offenders == [], "the CLI imports non-public API:\n  " + "\n  ".join(offenders)

@@ -153,8 +153,8 @@ def test_max_order_must_be_positive_int():
         check_for_analysis(_rec(), max_order=0)
 
 
-def test_load_for_analysis(tmp_path):
-    from polywheel.io.validate import load_for_analysis
+def test_load_for_analysis_is_public_and_refuses_a_file_without_speed(tmp_path):
+    from polywheel.io import load_for_analysis
 
     p = tmp_path / "ok.csv"
     t = np.arange(5120) / 5120.0
@@ -163,3 +163,58 @@ def test_load_for_analysis(tmp_path):
     assert rec.speed == pytest.approx(300 / 3.6) and isinstance(warnings, list)
     with pytest.raises(AnalysisInputError, match="no speed"):
         load_for_analysis(p)
+
+
+def _csv(path, header, columns):
+    np.savetxt(path, np.column_stack(columns), delimiter=",", header=header, comments="", fmt="%.9g")
+    return path
+
+
+def test_load_for_analysis_speed_column(tmp_path):
+    from polywheel.io import load_for_analysis
+
+    t = np.arange(5120) / 5120.0
+    a = 5 * np.sin(2 * np.pi * 300 * t)
+    p = _csv(tmp_path / "tacho.csv", "time_s,tacho,axlebox_1L", [t, np.full(t.size, 250.0), a])
+    rec, _ = load_for_analysis(p, speed_column="tacho")
+    assert rec.channel_names == ["axlebox_1L"] and rec.speed_series() == pytest.approx(250 / 3.6)
+    # the column's unit is undone whatever unit the channels are read in
+    rec, _ = load_for_analysis(p, speed_column="tacho", units="g")
+    assert rec.speed_series() == pytest.approx(250 / 3.6)
+    assert rec.channels["axlebox_1L"] == pytest.approx(a * 9.80665)
+    q = _csv(tmp_path / "tacho_ms.csv", "time_s,tacho_ms,axlebox_1L", [t, np.full(t.size, 70.0), a])
+    assert load_for_analysis(q, speed_column="tacho_ms")[0].speed_series() == pytest.approx(70.0)
+    rec, _ = load_for_analysis(q, speed_column="tacho_ms", speed_units="mph")
+    assert rec.speed_series() == pytest.approx(70.0 * 0.44704)
+    with pytest.raises(ValueError, match="speed column 'rpm': no such column \\(columns: tacho, axlebox_1L\\)"):
+        load_for_analysis(p, speed_column="rpm")
+    with pytest.raises(ValueError, match="not both"):
+        load_for_analysis(p, speed_column="tacho", speed_kmh=250.0)
+    # a column the reader already took as the speed is accepted as it is
+    r = _csv(tmp_path / "named.csv", "time_s,speed_kmh,axlebox_1L", [t, np.full(t.size, 250.0), a])
+    assert load_for_analysis(r, speed_column="speed_kmh")[0].speed_series() == pytest.approx(250 / 3.6)
+
+
+def test_implausible_speed_is_refused():
+    with pytest.raises(AnalysisInputError, match="implausible speed 1080 km/h \\(above 450 km/h\\)"):
+        check_for_analysis(_rec(speed=300.0))  # 300 "m/s": a km/h column read as m/s
+    assert check_for_analysis(_rec(speed=440 / 3.6)) is not None
+
+
+def test_too_short_names_the_revolutions():
+    revolution = 2 * math.pi * 0.46 / (300 / 3.6)
+    with pytest.raises(AnalysisInputError) as info:
+        check_for_analysis(_rec(seconds=1.5 * revolution))
+    assert "(1.50 wheel revolutions; at least 2 are needed)" in str(info.value)
+
+
+def test_long_clipped_record_is_analysed_with_a_warning():
+    """Refused by default; with ``min_revolutions_clipped`` a record that long passes with a warning."""
+    flat = _rec(seconds=2.0, wave=lambda t: np.clip(30 * np.sin(2 * np.pi * 300 * t), -20, 20))
+    revolutions = 2.0 * (300 / 3.6) / (2 * math.pi * 0.46)  # 57.7
+    with pytest.raises(AnalysisInputError, match="clipping"):
+        check_for_analysis(flat)
+    warn = check_for_analysis(flat, min_revolutions_clipped=revolutions - 1)
+    assert any("clipping" in w and "lower bounds" in w for w in warn)
+    with pytest.raises(AnalysisInputError, match="clipping"):
+        check_for_analysis(flat, min_revolutions_clipped=revolutions + 1)

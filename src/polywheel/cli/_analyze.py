@@ -18,9 +18,6 @@ from polywheel.cli._common import (
 
 __all__ = ["register", "load_analysis_config", "summary_lines"]
 
-#: A clipped record at least this long (wheel revolutions) is analysed with a warning, not refused.
-_MIN_REVOLUTIONS_CLIPPED = 32.0
-
 
 def load_analysis_config(path: Path | None, overrides: dict[str, Any] | None = None) -> tuple[Any, Any]:
     """``(AnalysisConfig, EffectiveConfig)``: defaults < file ``[analysis]`` < environment < flags.
@@ -35,7 +32,7 @@ def load_analysis_config(path: Path | None, overrides: dict[str, Any] | None = N
         (the message names the file and the key).
     """
     from polywheel.config import load_config
-    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect import AnalysisConfig
 
     flags = {f"analysis.{k}": v for k, v in (overrides or {}).items()}
     eff = load_config(path, sections={"analysis": AnalysisConfig()}, flags=flags)
@@ -67,93 +64,6 @@ def summary_lines(findings: Any) -> list[str]:
         ]
         lines.append(f"{who}: " + "; ".join(parts))
     return lines
-
-
-def _split_speed_column(rec: Any, name: str) -> Any:
-    from polywheel.io import Recording
-
-    if name not in rec.channels:
-        if rec.speed is not None and name.lower().startswith(("speed", "velocity", "v")):
-            return rec  # the reader already took it as the speed column
-        raise ValueError(
-            f"--speed-column {name!r}: no such column (columns: {', '.join(rec.channel_names)})"
-        )
-    values = rec.channels[name]
-    low = name.lower().replace(" ", "")
-    factor = 1.0 if (low.endswith(("_ms", "_m_s", "[m/s]", "mps"))) else 1.0 / 3.6
-    rest = [n for n in rec.channel_names if n != name]
-    if not rest:
-        raise ValueError(f"--speed-column {name!r}: no acceleration channel left")
-    return Recording(
-        channels={n: rec.channels[n] for n in rest},
-        fs=rec.fs,
-        speed=values * factor,
-        wheel_radius={n: rec.wheel_radius[n] for n in rest},
-        positions={n: p for n, p in rec.positions.items() if n in rest and p is not None},
-        metadata=rec.metadata,
-        provenance=rec.provenance,
-        start_time=rec.start_time,
-    )
-
-
-def _check_input(rec: Any, cfg: Any, file: Path) -> list[str]:
-    """:func:`polywheel.io.validate.check_for_analysis` on the recording read; its warnings.
-
-    Refuses (``AnalysisInputError``, a ValueError: exit 2, nothing written) what
-    cannot be analysed: an implausible speed (above ``MAX_PLAUSIBLE_SPEED_KMH``,
-    a km/h column read as m/s), too low a sampling rate for ``max_order``, too
-    short a record (the message also gives the number of wheel revolutions),
-    clipping of a short record (a long clipped record is analysed with a
-    warning: amplitudes are lower bounds), absurd units, no speed.
-    """
-    import math
-
-    import numpy as np
-
-    from polywheel.detect.analysis import MAX_PLAUSIBLE_SPEED_KMH
-    from polywheel.io.errors import AnalysisInputError
-    from polywheel.io.validate import check_for_analysis, clipping_fraction
-
-    if rec.speed is not None:
-        v_top = 3.6 * float(np.max(rec.speed_series()))
-        if v_top > MAX_PLAUSIBLE_SPEED_KMH:
-            raise AnalysisInputError(
-                f"implausible speed {v_top:.0f} km/h (above {MAX_PLAUSIBLE_SPEED_KMH:g} km/h): a column in km/h "
-                "read as m/s? Name it speed_kmh, or give --speed-column / --speed-kmh",
-                source=str(file),
-            )
-    try:
-        try:
-            return check_for_analysis(rec, max_order=cfg.max_order, source=str(file))
-        except AnalysisInputError:
-            # clipping alone: a long record still gives the orders, the amplitudes as lower
-            # bounds (the detector flags them critical); a short clipped excerpt is refused
-            if rec.speed is None or rec.fs <= 0:
-                raise
-            warnings = check_for_analysis(rec, max_order=cfg.max_order, source=str(file), sensor_range=math.inf)
-            v_mean = float(np.mean(rec.speed_series()))
-            radius = max(float(r) for r in rec.wheel_radius.values())
-            revs = rec.duration * v_mean / (2.0 * math.pi * radius)
-            if revs < _MIN_REVOLUTIONS_CLIPPED:
-                raise
-            for name, values in rec.channels.items():
-                frac = clipping_fraction(values)
-                if frac > 0:
-                    warnings.append(
-                        f"{file}: channel {name!r}: clipping, {100 * frac:.1f} % of samples sit flat at the "
-                        "range: line amplitudes are lower bounds and harmonics of a clipped line may appear"
-                    )
-            return warnings
-    except AnalysisInputError as exc:
-        if "record too short" not in str(exc) or rec.speed is None:
-            raise
-        v_mean = float(np.mean(rec.speed_series()))
-        radius = max(float(r) for r in rec.wheel_radius.values())
-        revs = rec.duration * v_mean / (2.0 * math.pi * radius)
-        raise AnalysisInputError(
-            f"{str(exc).removeprefix(f'{file}: ')} ({revs:.2f} wheel revolutions; at least 2 are needed)",
-            source=str(file),
-        ) from exc
 
 
 def _inputs(file: Path, *others: Path | None) -> list[Path]:
@@ -237,9 +147,8 @@ def register(app: typer.Typer) -> None:
         A CSV with columns time_s, speed_kmh and acceleration columns in m/s²
         needs no other option.
         """
-        from polywheel.detect import analyze
-        from polywheel.detect.findings import SEVERITY_CLASSES
-        from polywheel.io import read_recording
+        from polywheel.detect import SEVERITY_CLASSES, analyze
+        from polywheel.io import load_for_analysis
 
         if speed_kmh is not None and speed_column is not None:
             raise ValueError("give --speed-kmh or --speed-column, not both")
@@ -278,14 +187,11 @@ def register(app: typer.Typer) -> None:
             options["units"] = units
         if channel_map is not None:
             options["channel_map"] = channel_map
-        rec = read_recording(file, **options)
-        if speed_column is not None:
-            rec = _split_speed_column(rec, speed_column)
-        if rec.speed is None:
-            raise ValueError(
-                f"{file}: no speed in the file; give --speed-kmh V or --speed-column NAME"
-            )
-        input_warnings = _check_input(rec, cfg, file)
+        # refuses (exit 2, nothing written) what cannot be analysed; a long clipped record
+        # is analysed with a warning (amplitudes are lower bounds)
+        rec, input_warnings = load_for_analysis(
+            file, max_order=cfg.max_order, speed_column=speed_column, **options
+        )
         names = list(channel) if channel else None
         from dataclasses import replace
 

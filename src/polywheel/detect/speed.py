@@ -19,6 +19,7 @@ import numpy as np
 
 from polywheel.detect.lines import angle_spectrum, refine_peak
 from polywheel.detect.orders import OrderSpectrum, fastener_order
+from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
 if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
@@ -38,8 +39,6 @@ __all__ = [
 
 #: Below this speed (m/s) the angle domain is not built (a stop).
 MIN_SPEED_MS = 2.0
-#: Above this speed (km/h) a recording's speed is taken for a unit error (km/h read as m/s).
-MAX_PLAUSIBLE_SPEED_KMH = 450.0
 #: Orders are judged only below this fraction of the sampling rate (anti-alias roll-off).
 OBSERVABLE_FRACTION_OF_FS = 0.4
 #: A record shorter than this many persistence segments gets the "short record" warning.

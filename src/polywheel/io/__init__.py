@@ -1,7 +1,8 @@
 """Recordings and the files they come from.
 
 :class:`Recording` is the one type that measured files and the simulator both
-produce. ``read_recording`` / ``write_recording`` pick a format by suffix.
+produce. ``read_recording`` / ``write_recording`` pick a format by suffix;
+``load_for_analysis`` reads and checks a recording for an analysis in one call.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ __all__ = [
     "parse_wheel_position",
     "read_recording",
     "write_recording",
+    "load_for_analysis",
     "require_regular_file",
 ]
 
@@ -27,4 +29,8 @@ def __getattr__(name: str) -> Any:
         from polywheel.io import formats
 
         return getattr(formats, name)
+    if name == "load_for_analysis":
+        from polywheel.io import loading
+
+        return loading.load_for_analysis
     raise AttributeError(f"module 'polywheel.io' has no attribute {name!r}")

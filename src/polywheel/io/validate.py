@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -44,13 +43,14 @@ __all__ = [
     "check_time_axis",
     "check_finite",
     "check_for_analysis",
-    "load_for_analysis",
     "characteristic_frequency",
     "highest_order",
     "clipping_fraction",
     "MAX_JITTER",
     "WARN_JITTER",
     "MAX_PLAUSIBLE_MS2",
+    "MAX_PLAUSIBLE_SPEED_KMH",
+    "MIN_REVOLUTIONS_CLIPPED",
 ]
 
 #: Time stamps may stray this fraction of a sample interval from a regular grid (else an error).
@@ -63,6 +63,12 @@ MAX_PLAUSIBLE_MS2 = 2.0e4
 MIN_PLAUSIBLE_PEAK_MS2 = 1.0e-3
 #: Fraction of clipped samples above which a channel is refused.
 MAX_CLIPPED_FRACTION = 0.01
+#: Above this speed (km/h) a recording's speed is taken for a unit error (km/h read as m/s).
+MAX_PLAUSIBLE_SPEED_KMH = 450.0
+#: A clipped record at least this long (wheel revolutions) still gives the orders: its many
+#: revolutions average the flat tops out of the order lines, whose amplitudes are then lower
+#: bounds; a shorter clipped excerpt is refused (what ``polywheel analyze`` does).
+MIN_REVOLUTIONS_CLIPPED = 32.0
 
 
 def check_time_axis(
@@ -205,6 +211,7 @@ def check_for_analysis(
     min_revolutions: float = 2.0,
     sensor_range: float | None = None,
     source: str | Path | None = None,
+    min_revolutions_clipped: float | None = None,
 ) -> list[str]:
     """Check that a recording can give the requested analysis; return warnings.
 
@@ -224,6 +231,12 @@ def check_for_analysis(
         Full-scale range of the accelerometer in m/s², for the clipping check.
     source : str or Path, optional
         Name for messages (default: the recording's ``provenance["source"]``).
+    min_revolutions_clipped : float, optional
+        A channel clipped beyond 1 % of its samples is refused, unless the record
+        holds at least this many wheel revolutions: then it is analysed with a
+        warning that its line amplitudes are lower bounds (default ``None``:
+        always refused; :func:`polywheel.io.load_for_analysis` uses
+        :data:`MIN_REVOLUTIONS_CLIPPED`).
 
     Returns
     -------
@@ -236,9 +249,11 @@ def check_for_analysis(
     ------
     AnalysisInputError
         With every problem found, joined by ``"; "``: no speed or zero speed;
-        sampling too low for ``max_order`` (the message names the Nyquist limit
-        and the highest order reachable at that speed); a record too short for the
-        resolution; clipped channels; absurd magnitudes.
+        a speed above :data:`MAX_PLAUSIBLE_SPEED_KMH` (a km/h column read as
+        m/s); sampling too low for ``max_order`` (the message names the Nyquist
+        limit and the highest order reachable at that speed); a record too short
+        for the resolution (with its number of wheel revolutions); clipped
+        channels; absurd magnitudes.
     """
     if not isinstance(max_order, int) or isinstance(max_order, bool) or max_order < 1:
         raise ValueError(f"max_order must be an integer >= 1, was {max_order!r}")
@@ -246,10 +261,12 @@ def check_for_analysis(
     warnings: list[str] = [str(w) for w in recording.provenance.get("warnings", [])]
     problems: list[str] = []
     prefix = f"{src}: " if src else ""
+    revolutions: float | None = None  # wheel revolutions in the record, once the speed is known
 
     if recording.speed is None:
         problems.append(
-            "no speed: the file has no speed column or attribute; give one (speed_kmh / --speed-kmh)"
+            "no speed: the file has no speed column or attribute; give one "
+            "(speed_kmh / --speed-kmh, or speed_column / --speed-column)"
         )
     else:
         speed = recording.speed_series()
@@ -257,6 +274,11 @@ def check_for_analysis(
         v_max = float(np.max(speed))
         if v_max <= 0:
             problems.append("speed is 0 km/h throughout: a standing train shows no polygon")
+        elif 3.6 * v_max > MAX_PLAUSIBLE_SPEED_KMH:
+            problems.append(
+                f"implausible speed {3.6 * v_max:.0f} km/h (above {MAX_PLAUSIBLE_SPEED_KMH:g} km/h): a column "
+                "in km/h read as m/s? Name it speed_kmh, or give --speed-column / --speed-kmh"
+            )
         else:
             if isinstance(recording.speed, np.ndarray) and v_mean > 0:
                 spread = (float(np.max(speed)) - float(np.min(speed))) / v_mean
@@ -286,12 +308,15 @@ def check_for_analysis(
             if v_mean > 0:
                 radius_max = max(recording.wheel_radius.values())  # type: ignore[union-attr]
                 revolution = 2.0 * math.pi * radius_max / v_mean
+                revolutions = recording.duration / revolution
                 needed = min_duration if min_duration is not None else min_revolutions * revolution
                 if recording.duration < needed:
+                    needed_revs = "" if min_duration is not None else f"; at least {min_revolutions:g} are needed"
                     problems.append(
                         f"record too short: {recording.duration:.4g} s, but {needed:.4g} s are needed for a "
                         f"frequency resolution 1/T finer than the order spacing "
-                        f"{1 / revolution:.3g} Hz at {3.6 * v_mean:.1f} km/h"
+                        f"{1 / revolution:.3g} Hz at {3.6 * v_mean:.1f} km/h "
+                        f"({revolutions:.2f} wheel revolutions{needed_revs})"
                     )
                 elif recording.duration < 5 * needed:
                     warnings.append(
@@ -329,7 +354,17 @@ def check_for_analysis(
                 f"{prefix}channel {name!r}: implausibly quiet (peak {peak:.3g} m/s^2); check units and sensor"
             )
         clipped = clipping_fraction(values, sensor_range=sensor_range)
-        if clipped > MAX_CLIPPED_FRACTION:
+        long_enough = (
+            min_revolutions_clipped is not None
+            and revolutions is not None
+            and revolutions >= min_revolutions_clipped
+        )
+        if clipped > MAX_CLIPPED_FRACTION and long_enough:
+            warnings.append(
+                f"{prefix}channel {name!r}: clipping, {100 * clipped:.1f} % of samples sit flat at the "
+                "range: line amplitudes are lower bounds and harmonics of a clipped line may appear"
+            )
+        elif clipped > MAX_CLIPPED_FRACTION:
             problems.append(
                 f"channel {name!r}: clipping, {100 * clipped:.1f} % of samples sit flat at the range "
                 f"(+/-{peak:.4g} m/s^2)"
@@ -342,45 +377,3 @@ def check_for_analysis(
         raise AnalysisInputError("; ".join(problems), source=src)
     return warnings
 
-
-def load_for_analysis(
-    path: str | Path,
-    *,
-    max_order: int = 25,
-    min_duration: float | None = None,
-    min_revolutions: float = 2.0,
-    sensor_range: float | None = None,
-    **read_options: Any,
-) -> tuple[Recording, list[str]]:
-    """Read a recording and check it for an analysis in one call (what ``polywheel analyze`` needs).
-
-    Parameters
-    ----------
-    path : str or Path
-        The recording file.
-    max_order, min_duration, min_revolutions, sensor_range
-        As in :func:`check_for_analysis`.
-    **read_options
-        Passed to :func:`polywheel.io.read_recording` (``speed_kmh``, ``units``, ``fs`` ...).
-
-    Returns
-    -------
-    (Recording, list of str)
-        The recording and the warnings to put into the results.
-
-    Raises
-    ------
-    RecordingError
-        Anything :func:`~polywheel.io.read_recording` or :func:`check_for_analysis` raises.
-    """
-    from polywheel.io.formats import read_recording
-
-    recording = read_recording(path, **read_options)
-    warnings = check_for_analysis(
-        recording,
-        max_order=max_order,
-        min_duration=min_duration,
-        min_revolutions=min_revolutions,
-        sensor_range=sensor_range,
-    )
-    return recording, warnings

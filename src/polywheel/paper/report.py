@@ -29,7 +29,7 @@ from polywheel.paper.formatting import markdown_table
 if TYPE_CHECKING:
     from polywheel.paper.reproduce import Plan
 
-__all__ = ["write_report", "write_table_csv", "markdown_table", "kinematic_slope"]
+__all__ = ["write_report", "write_table_csv", "markdown_table", "kinematic_slope", "headline_numbers"]
 
 
 def write_table_csv(path: Path, row_label: str, row_values: list[Any], cols: list[Any], table: np.ndarray) -> Path:

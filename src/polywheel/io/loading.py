@@ -1,0 +1,155 @@
+"""Read a recording and check it for an analysis in one call (what ``polywheel analyze`` does).
+
+Kept apart from :mod:`polywheel.io.validate` because it needs the format readers,
+which themselves use the validation helpers (one way: loading -> formats -> validate).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from polywheel.io.errors import DataError
+from polywheel.io.recording import Recording
+from polywheel.io.units import acceleration_factor, speed_to_ms
+from polywheel.io.validate import MIN_REVOLUTIONS_CLIPPED, check_for_analysis
+
+__all__ = ["load_for_analysis", "split_speed_column"]
+
+#: Name endings that say a speed column is in m/s (anything else given as the speed column is km/h).
+_MS_SUFFIXES = ("_ms", "_m_s", "[m/s]", "(m/s)", "mps")
+
+
+def _speed_unit_of(name: str) -> str:
+    return "m/s" if name.lower().replace(" ", "").endswith(_MS_SUFFIXES) else "km/h"
+
+
+def split_speed_column(
+    recording: Recording, name: str, *, speed_units: str | None = None
+) -> Recording:
+    """The recording with its column ``name`` taken as the speed instead of an acceleration channel.
+
+    Parameters
+    ----------
+    recording : Recording
+        As read (the column is among its channels, converted as an acceleration;
+        a ``scale`` given to the reader applies to it too).
+    name : str
+        The column holding the speed.
+    speed_units : str, optional
+        Its unit (``"km/h"``, ``"m/s"``, ``"mph"``); default: m/s when the name ends in
+        ``_ms``/``_m_s``/``mps``/``[m/s]``, else km/h.
+
+    Returns
+    -------
+    Recording
+        Without the column among its channels, with its values (in m/s) as ``speed``.
+        A recording whose reader already took ``name`` as its speed column comes back as it is.
+
+    Raises
+    ------
+    DataError
+        If there is no such column, or no acceleration channel is left.
+    """
+    from polywheel.io.formats._common import classify_column
+
+    src = recording.provenance.get("source")
+    if name not in recording.channels:
+        if recording.speed is not None and classify_column(name)[0] == "speed":
+            return recording  # the reader already took it as the speed column
+        raise DataError(
+            f"speed column {name!r}: no such column (columns: {', '.join(recording.channel_names)})",
+            source=src,
+        )
+    rest = [n for n in recording.channel_names if n != name]
+    if not rest:
+        raise DataError(f"speed column {name!r}: no acceleration channel left", source=src)
+    # the reader converted the column as an acceleration: undo that unit before reading it as a speed
+    file_units = recording.provenance.get("units")
+    accel_unit = file_units.get(name) if isinstance(file_units, dict) else None
+    raw = recording.channels[name] / acceleration_factor(accel_unit, source=src, channel=name)
+    unit = speed_units if speed_units is not None else _speed_unit_of(name)
+    speed = speed_to_ms(raw, unit, source=src)
+    provenance = dict(recording.provenance)
+    provenance["speed_column"] = name
+    if isinstance(file_units, dict):
+        provenance["units"] = {n: u for n, u in file_units.items() if n != name}
+    return Recording(
+        channels={n: recording.channels[n] for n in rest},
+        fs=recording.fs,
+        speed=speed,
+        wheel_radius={n: recording.wheel_radius[n] for n in rest},  # type: ignore[index]
+        positions={n: p for n, p in recording.positions.items() if n in rest and p is not None},
+        metadata=recording.metadata,
+        provenance=provenance,
+        start_time=recording.start_time,
+    )
+
+
+def load_for_analysis(
+    path: str | os.PathLike[str],
+    *,
+    max_order: int = 25,
+    min_duration: float | None = None,
+    min_revolutions: float = 2.0,
+    sensor_range: float | None = None,
+    speed_column: str | None = None,
+    min_revolutions_clipped: float | None = MIN_REVOLUTIONS_CLIPPED,
+    **read_options: Any,
+) -> tuple[Recording, list[str]]:
+    """Read a recording and check it for an analysis in one call (what ``polywheel analyze`` does).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The recording file.
+    max_order, min_duration, min_revolutions, sensor_range
+        As in :func:`polywheel.io.validate.check_for_analysis`.
+    speed_column : str, optional
+        A column holding the speed whose name the reader does not recognise
+        (``"tacho"``): taken out of the channels and used as the speed, in
+        ``read_options["speed_units"]`` or, by default, km/h (m/s when named ``*_ms``).
+        Not together with ``speed_kmh``.
+    min_revolutions_clipped : float or None
+        A clipped record at least this many wheel revolutions long is analysed with
+        a warning (amplitudes are lower bounds) instead of refused (default
+        :data:`~polywheel.io.validate.MIN_REVOLUTIONS_CLIPPED`, 32; ``None``: always refused).
+    **read_options
+        Passed to :func:`polywheel.io.read_recording` (``speed_kmh``, ``units``, ``fs`` ...).
+
+    Returns
+    -------
+    (Recording, list of str)
+        The recording and the warnings to put into the results.
+
+    Raises
+    ------
+    ValueError
+        ``speed_column`` together with ``speed_kmh``.
+    RecordingError
+        Anything :func:`~polywheel.io.read_recording` or
+        :func:`~polywheel.io.validate.check_for_analysis` raises (an
+        :class:`~polywheel.io.errors.AnalysisInputError` lists every problem: no
+        speed, an implausible speed, too low a sampling rate, too short a record,
+        clipping, absurd units), or no such speed column.
+    """
+    from polywheel.io.formats import read_recording
+
+    if speed_column is not None and read_options.get("speed_kmh") is not None:
+        raise ValueError("give speed_kmh or speed_column, not both")
+    speed_units = read_options.get("speed_units") if speed_column is not None else None
+    options = {k: v for k, v in read_options.items() if not (k == "speed_units" and speed_column is not None)}
+    recording = read_recording(path, **options)
+    if speed_column is not None:
+        recording = split_speed_column(recording, speed_column, speed_units=speed_units)
+    warnings = check_for_analysis(
+        recording,
+        max_order=max_order,
+        min_duration=min_duration,
+        min_revolutions=min_revolutions,
+        sensor_range=sensor_range,
+        source=recording.provenance.get("source", str(Path(path))),
+        min_revolutions_clipped=min_revolutions_clipped,
+    )
+    return recording, warnings
