@@ -41,6 +41,14 @@ File (``--config run.toml``, or the path in ``POLYWHEEL_CONFIG``)::
 A default that is itself a mapping is a sub-table (``[analysis.speed]``); its
 keys are dotted in sources and flags (``analysis.speed.min_kmh``).
 
+Aliases. A section whose values are flat (the detector's: ``max_order``) may
+also be written nested by stage (``[analysis.lines] max_order = 30``,
+``POLYWHEEL_ANALYSIS__LINES__MAX_ORDER=30``, flag ``analysis.lines.max_order``)
+when the caller passes ``aliases={"analysis": {"lines.max_order": "max_order",
+...}}``: each nested key is read as the flat key it names, and the value and
+its source are recorded under the flat key. Giving one setting both ways in
+the same file (or environment) is an error.
+
 Environment: ``POLYWHEEL_<SECTION>__<KEY>`` (``__`` between the levels of a
 sub-table), value in TOML syntax (a bare word is a string):
 ``POLYWHEEL_ANALYSIS__MAX_ORDER=30``, ``POLYWHEEL_IO__UNITS=g``. Variables
@@ -273,6 +281,76 @@ def _merge(into: dict[str, Any], other: Mapping[str, Any]) -> None:
             into[k] = v
 
 
+def _unalias(
+    data: Mapping[str, Any],
+    aliases: Mapping[str, Mapping[str, str]],
+    base: Mapping[str, Any],
+    where: str,
+) -> dict[str, Any]:
+    """``data`` with the nested keys of aliased sections replaced by the flat keys they name."""
+    out = dict(data)
+    for section, names in aliases.items():
+        table = data.get(section)
+        if isinstance(table, Mapping):
+            out[section] = _unalias_section(section, table, names, base.get(section, {}), where)
+    return out
+
+
+def _unalias_section(
+    section: str,
+    table: Mapping[str, Any],
+    names: Mapping[str, str],
+    defaults: Mapping[str, Any],
+    where: str,
+) -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    given: dict[str, str] = {}  # flat key -> how it was written, for the "given twice" error
+
+    def put(key: str, value: Any, written: str) -> None:
+        if key in given:
+            raise ConfigError(
+                f"{where}: {section}.{key} is given twice ({section}.{given[key]} and {section}.{written})"
+            )
+        given[key] = written
+        flat[key] = value
+
+    def walk(prefix: str, node: Mapping[str, Any]) -> None:
+        for key, value in node.items():
+            dotted = f"{prefix}{key}"
+            if isinstance(value, Mapping) and any(a.startswith(dotted + ".") for a in names):
+                walk(dotted + ".", value)  # a stage's table ("preprocess" is a flat key too)
+            elif dotted in names:
+                put(names[dotted], value, dotted)
+            elif not prefix:
+                put(key, value, key)
+            else:
+                known = sorted({a[len(prefix) :].split(".")[0] for a in names if a.startswith(prefix)})
+                raise ConfigError(
+                    f"{where}: unknown setting {section}.{dotted} "
+                    f"(known in [{section}.{prefix[:-1]}]: {', '.join(known)})"
+                )
+
+    walk("", table)
+    unknown = [k for k in flat if k not in defaults]
+    if unknown:
+        tables = sorted({a.split(".")[0] for a in names})
+        raise ConfigError(
+            f"{where}: unknown setting {section}.{unknown[0]} (known: {', '.join(sorted(defaults))}; "
+            f"tables: {', '.join(f'[{section}.{t}]' for t in tables)})"
+        )
+    return flat
+
+
+def _leaves(table: Mapping[str, Any], prefix: str = "") -> list[str]:
+    out: list[str] = []
+    for key, value in table.items():
+        if isinstance(value, Mapping):
+            out.extend(_leaves(value, f"{prefix}{key}."))
+        else:
+            out.append(f"{prefix}{key}")
+    return out
+
+
 def _parse_env_value(text: str) -> Any:
     try:
         return tomllib.loads(f"v = {text}")["v"]
@@ -287,6 +365,7 @@ def load_config(
     flags: Mapping[str, Any] | None = None,
     env: Mapping[str, str] | None = None,
     defaults: Mapping[str, Mapping[str, Any]] | None = None,
+    aliases: Mapping[str, Mapping[str, str]] | None = None,
 ) -> EffectiveConfig:
     """Resolve the settings: defaults < file < environment < flags, with each value's source.
 
@@ -304,6 +383,11 @@ def load_config(
     defaults : mapping, optional
         All sections and their defaults, replacing :func:`default_settings`
         (``sections`` are still added).
+    aliases : mapping, optional
+        Per section, nested dotted keys and the flat key each names
+        (``{"analysis": {"lines.max_order": "max_order"}}``): a file table
+        ``[analysis.lines]``, a variable ``POLYWHEEL_ANALYSIS__LINES__MAX_ORDER`` or a flag
+        ``analysis.lines.max_order`` sets the flat ``analysis.max_order``.
 
     Returns
     -------
@@ -314,8 +398,9 @@ def load_config(
     Raises
     ------
     ConfigError
-        On a missing or invalid file, an unknown section or key, or a value of the
-        wrong type; the message names the file / variable / flag and the key.
+        On a missing or invalid file, an unknown section or key, a value of the
+        wrong type, or a setting given both flat and nested in one file; the message
+        names the file / variable / flag and the key.
     TypeError
         If a ``sections`` entry is neither a mapping nor has ``to_dict()``.
     """
@@ -338,8 +423,10 @@ def load_config(
             raise ConfigError(f"config file {p}: not valid TOML ({exc})") from exc
         except UnicodeDecodeError as exc:
             raise ConfigError(f"config file {p}: not UTF-8 text") from exc
-        _apply(values, sources, base, data, f"config file {p}", f"file:{p}")
+        where = f"config file {p}"
+        _apply(values, sources, base, _unalias(data, aliases or {}, base, where), where, f"file:{p}")
         config_file = str(p)
+    env_keys: dict[str, str] = {}  # setting -> the variable that set it (one setting, one variable)
     for name in sorted(env):
         rest = name[len(ENV_PREFIX) :]
         if not name.startswith(ENV_PREFIX) or "__" not in rest or name == CONFIG_ENV:
@@ -348,14 +435,13 @@ def load_config(
         if not all(path_parts):
             raise ConfigError(f"environment variable {name}: expected POLYWHEEL_<SECTION>__<KEY>")
         value = _parse_env_value(env[name])
-        _apply(
-            values,
-            sources,
-            base,
-            _nest(path_parts, value),
-            f"environment variable {name}",
-            f"env:{name}",
-        )
+        where = f"environment variable {name}"
+        data = _unalias(_nest(path_parts, value), aliases or {}, base, where)
+        for key in _leaves(data):
+            if key in env_keys:
+                raise ConfigError(f"{where}: sets {key}, which {env_keys[key]} sets too; keep one")
+            env_keys[key] = name
+        _apply(values, sources, base, data, where, f"env:{name}")
     if flags:
         nested: dict[str, Any] = {}
         for key, value in flags.items():
@@ -372,5 +458,6 @@ def load_config(
             raise ConfigError(
                 f"command-line flag: unknown section [{unread[0]}] (known: {', '.join(sorted(base))})"
             )
-        _apply(values, sources, base, nested, "command-line flag", "flag")
+        where = "command-line flag"
+        _apply(values, sources, base, _unalias(nested, aliases or {}, base, where), where, "flag")
     return EffectiveConfig(values=values, sources=sources, config_file=config_file)

@@ -117,3 +117,67 @@ def test_toml_written_by_tomli_w_reads_back_equal(tmp_path):
     assert "speed_units" not in data["io"]  # None (unset) is left out: TOML has no null
     again = load_config(_file(tmp_path, text), sections={"analysis": _Stage()}, env={})
     assert again.values == cfg.values
+
+
+@dataclass(frozen=True)
+class _Flat:
+    """Stands for a config whose values are flat but may be written nested by stage."""
+
+    max_order: int = 25
+    preprocess: str = "none"
+    margin: float = 0.5
+
+    def to_dict(self) -> dict[str, object]:
+        return {"max_order": self.max_order, "preprocess": self.preprocess, "margin": self.margin}
+
+
+#: nested dotted key -> the flat key it names ("preprocess" is a flat key and a stage's table)
+_ALIASES = {"analysis": {"lines.max_order": "max_order", "preprocess.method": "preprocess",
+                         "rules.crosstalk.margin": "margin"}}
+
+
+def _aliased(path=None, **kwargs):
+    kwargs.setdefault("env", {})
+    return load_config(path, sections={"analysis": _Flat()}, aliases=_ALIASES, **kwargs)
+
+
+def test_nested_tables_set_the_flat_keys_they_name(tmp_path):
+    path = _file(tmp_path, "[analysis.lines]\nmax_order = 20\n[analysis.preprocess]\nmethod = 'anc'\n"
+                           "[analysis.rules.crosstalk]\nmargin = 0.25\n")
+    cfg = _aliased(path)
+    assert cfg.section("analysis") == {"max_order": 20, "preprocess": "anc", "margin": 0.25}
+    assert {k: v for k, v in cfg.sources.items() if k.startswith("analysis.")} == {
+        "analysis.max_order": f"file:{path}", "analysis.preprocess": f"file:{path}",
+        "analysis.margin": f"file:{path}"}
+    flat = _aliased(_file(tmp_path, "[analysis]\nmax_order = 20\npreprocess = 'anc'\nmargin = 0.25\n"))
+    assert flat.values == cfg.values  # the flat form still reads, to the same values
+
+
+def test_nested_environment_and_flags_beat_the_file(tmp_path):
+    path = _file(tmp_path, "[analysis]\nmax_order = 20\nmargin = 0.25\n")
+    cfg = _aliased(path, env={"POLYWHEEL_ANALYSIS__LINES__MAX_ORDER": "22",
+                              "POLYWHEEL_ANALYSIS__RULES__CROSSTALK__MARGIN": "0.3"},
+                   flags={"analysis.rules.crosstalk.margin": 0.4})
+    assert cfg.get("analysis.max_order") == 22 and cfg.get("analysis.margin") == 0.4
+    assert cfg.sources["analysis.max_order"] == "env:POLYWHEEL_ANALYSIS__LINES__MAX_ORDER"
+    assert cfg.sources["analysis.margin"] == "flag"
+
+
+@pytest.mark.parametrize(
+    ("text", "env", "message"),
+    [
+        ("[analysis]\nmax_order = 20\n[analysis.lines]\nmax_order = 21\n", {},
+         r"analysis.max_order is given twice \(analysis.max_order and analysis.lines.max_order\)"),
+        ("[analysis.lines]\nmax_ordr = 21\n", {},
+         r"unknown setting analysis.lines.max_ordr \(known in \[analysis.lines\]: max_order\)"),
+        ("[analysis.rules]\nfastener = 1\n", {},
+         r"unknown setting analysis.rules.fastener \(known in \[analysis.rules\]: crosstalk\)"),
+        ("[analysis.linez]\nmax_order = 21\n", {}, r"unknown setting analysis.linez .*tables: \[analysis.lines\]"),
+        ("", {"POLYWHEEL_ANALYSIS__MAX_ORDER": "20", "POLYWHEEL_ANALYSIS__LINES__MAX_ORDER": "21"},
+         "sets analysis.max_order, which POLYWHEEL_ANALYSIS__LINES__MAX_ORDER sets too"),
+        ("[analysis.lines]\nmax_order = 2.5\n", {}, "analysis.max_order must be an integer, was 2.5"),
+    ],
+)
+def test_nested_mistakes_are_clear_errors(tmp_path, text, env, message):
+    with pytest.raises(ConfigError, match=message):
+        _aliased(_file(tmp_path, text), env=env)

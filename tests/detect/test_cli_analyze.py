@@ -125,6 +125,43 @@ def test_config_file_changes_thresholds(polygon_csv, tmp_path):
     assert json.loads(res.stdout)["channels"][0]["orders"][0]["severity"] == "critical"
 
 
+@pytest.mark.parametrize(
+    "text",
+    [
+        "[analysis]\nseverity_thresholds_db = [10.0, 12.0, 14.0]\nmax_order = 22\n",
+        "[analysis.severity]\nthresholds_db = [10.0, 12.0, 14.0]\n[analysis.lines]\nmax_order = 22\n",
+    ],
+    ids=["flat", "nested"],
+)
+def test_config_file_flat_or_nested_with_sources_in_the_json(polygon_csv, tmp_path, monkeypatch, text):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(text)
+    monkeypatch.setenv("POLYWHEEL_ANALYSIS__RULES__CROSSTALK__MARGIN", "0.4")
+    res = runner.invoke(app, ["analyze", str(polygon_csv), "--config", str(cfg), "--json", "-"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["channels"][0]["orders"][0]["severity"] == "critical"  # 26.5 dB >= 14 dB
+    settings = doc["settings"]
+    assert settings["lines"]["max_order"] == 22 and settings["severity"]["thresholds_db"] == [10.0, 12.0, 14.0]
+    assert settings["rules"]["crosstalk"]["margin"] == 0.4
+    effective = settings["effective_config"]
+    assert effective["config_file"] == str(cfg)
+    assert effective["values"]["analysis"]["max_order"] == 22
+    changed = {k: v for k, v in effective["sources"].items() if v != "default"}
+    assert changed == {
+        "analysis.max_order": f"file:{cfg}",
+        "analysis.severity_thresholds_db": f"file:{cfg}",
+        "analysis.crosstalk_margin": "env:POLYWHEEL_ANALYSIS__RULES__CROSSTALK__MARGIN",
+    }
+
+
+def test_config_setting_given_flat_and_nested_exits_2(polygon_csv, tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[analysis]\nmax_order = 22\n[analysis.lines]\nmax_order = 23\n")
+    res = runner.invoke(app, ["analyze", str(polygon_csv), "--config", str(cfg)])
+    assert res.exit_code == 2 and "given twice" in res.output and "Traceback" not in res.output
+
+
 def test_calibrate_command_quick(tmp_path):
     out = tmp_path / "cal.json"
     res = runner.invoke(app, ["calibrate", "--out", str(out), "--speeds", "250,300", "--max-order", "3",

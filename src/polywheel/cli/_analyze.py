@@ -24,6 +24,10 @@ def load_analysis_config(path: Path | None, overrides: dict[str, Any] | None = N
 
     Uses :func:`polywheel.config.load_config` (``POLYWHEEL_ANALYSIS__<KEY>`` variables,
     ``POLYWHEEL_CONFIG`` for the file); ``overrides`` are flags (``{"calibration": path}``).
+    Settings may be flat (``[analysis] max_order = 30``) or nested by stage as in
+    :data:`polywheel.detect.config.SECTIONS` (``[analysis.lines] max_order = 30``,
+    ``POLYWHEEL_ANALYSIS__LINES__MAX_ORDER``); values and sources are recorded
+    under the flat names. ``polywheel fleet analyze`` reads its settings here too.
 
     Raises
     ------
@@ -33,9 +37,11 @@ def load_analysis_config(path: Path | None, overrides: dict[str, Any] | None = N
     """
     from polywheel.config import load_config
     from polywheel.detect import AnalysisConfig
+    from polywheel.detect.config import SECTIONS
 
+    nested = {f"{stage}.{leaf}": flat for stage, leaves in SECTIONS.items() for leaf, flat in leaves.items()}
     flags = {f"analysis.{k}": v for k, v in (overrides or {}).items()}
-    eff = load_config(path, sections={"analysis": AnalysisConfig()}, flags=flags)
+    eff = load_config(path, sections={"analysis": AnalysisConfig()}, flags=flags, aliases={"analysis": nested})
     try:
         return AnalysisConfig.from_dict(eff.section("analysis")), eff
     except ValueError as exc:

@@ -39,18 +39,13 @@ def _store_target(store: str | None) -> str:
 def _analysis_settings(path: Path | None) -> dict[str, Any]:
     """The ``[analysis]`` settings: defaults < file < ``POLYWHEEL_ANALYSIS__*`` environment.
 
-    The same loader as the single-file ``analyze`` (:func:`polywheel.config.load_config`;
+    The same loader as the single-file ``analyze``
+    (:func:`polywheel.cli._analyze.load_analysis_config`: flat or nested keys;
     ``POLYWHEEL_CONFIG`` names the file when ``--config`` is not given).
     """
-    from polywheel.config import load_config
-    from polywheel.detect import AnalysisConfig
+    from polywheel.cli._analyze import load_analysis_config
 
-    effective = load_config(path, sections={"analysis": AnalysisConfig()})
-    try:
-        return AnalysisConfig.from_dict(effective.section("analysis")).to_flat_dict()
-    except ValueError as exc:
-        where = f"config file {effective.config_file}: " if effective.config_file else ""
-        raise ValueError(f"{where}{exc}") from exc
+    return load_analysis_config(path)[0].to_flat_dict()
 
 
 class _Progress:
