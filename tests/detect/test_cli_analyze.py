@@ -206,3 +206,22 @@ def test_summary_line_of_a_not_judged_channel_is_not_a_round_wheel():
         "wheel 2L: no polygon (300 km/h)",
         "wheel 2R: not judged: dead sensor (rms 0 m/s^2) (300 km/h)",
     ]
+
+
+def test_simulate_then_analyze_method_eemd_wvd_seed_fig7_8(tmp_path):
+    """The seed's Fig. 7-8 case through both commands: order 24 at 24 v / (2 pi R) = 691.98 Hz on 1L only."""
+    rec = tmp_path / "fig78.csv"
+    res = runner.invoke(app, ["simulate", "--order", "24", "--amplitude-mm", "0.02", "--wheel", "1L",
+                              "--speed-kmh", "300", "--duration", "1", "--out", str(rec)])
+    assert res.exit_code == 0, res.output
+    res = runner.invoke(app, ["analyze", str(rec), "--method", "eemd-wvd", "--json", "-"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["settings"]["lines"]["method"] == "eemd-wvd"
+    found = {c["channel"]: c["orders"] for c in doc["channels"] if c["orders"]}
+    assert list(found) == ["axlebox_1L"]
+    (o,) = found["axlebox_1L"]
+    assert o["order"] == 24
+    assert o["frequency_hz"] == pytest.approx(24 * (300 / 3.6) / (2 * math.pi * 0.46), abs=0.5)
+    assert o["frequency_hz"] == pytest.approx(691.9, abs=0.5)  # the seed's Fig. 8
+    assert o["amplitude_mm"] == pytest.approx(0.02, rel=0.1)
