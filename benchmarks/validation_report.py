@@ -13,11 +13,17 @@ against the amplitude put in. Amplitude errors outside the calibration's
 physics (other vehicle, other track, worn radius) are *reported*, not
 judged: the shipped calibration belongs to the default vehicle.
 
+With ``--method both`` every recording is analysed by both line extractors
+(``order-spectrum``, the default, and the seed's ``eemd-wvd``, through the same
+rules and severity) and each condition row shows both, with the seconds per
+recording of each (simulation excluded, after one untimed warm-up per method).
+
 Usage::
 
     python benchmarks/validation_report.py            # full grid (~10 min on 2 busy cores)
     python benchmarks/validation_report.py --quick    # a few cases per condition
     python benchmarks/validation_report.py --only indep
+    python benchmarks/validation_report.py --quick --method both
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import argparse
 import math
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +46,7 @@ from polywheel.detect import AnalysisConfig, analyze  # noqa: E402
 from polywheel.io import Recording  # noqa: E402
 
 CFG = AnalysisConfig(tf_picture=False)
+METHODS = ("order-spectrum", "eemd-wvd")
 ORDERS = (2, 5, 9, 14, 19, 24)
 SPEEDS = (160.0, 250.0, 300.0, 380.0)
 AMP_MM = 0.03
@@ -52,6 +60,7 @@ class Tally:
         self.extra = 0
         self.errors: list[float] = []
         self.failures: list[str] = []
+        self.seconds: list[float] = []
 
     def add(self, findings, truth: dict[str, dict[int, float]], label: str) -> None:
         for c in findings.channels:
@@ -71,18 +80,30 @@ class Tally:
                 else:
                     self.failures.append(f"{label} {w}: missed {n}")
 
+    def detected(self) -> str:
+        return f"{self.found}/{self.wanted}" if self.wanted else "-"
+
     def row(self, name: str) -> str:
         e = np.asarray(self.errors)
-        det = f"{self.found}/{self.wanted}" if self.wanted else "-"
         if e.size:
             amp = (f"{100 * np.median(e):+.1f} | {100 * np.median(np.abs(e)):.1f} | "
                    f"{100 * np.percentile(np.abs(e), 90):.1f}")
         else:
             amp = "- | - | -"
-        return f"| {name} | {det} | {self.extra}/{self.channels} | {amp} |"
+        return f"| {name} | {self.detected()} | {self.extra}/{self.channels} | {amp} |"
+
+    def cells(self) -> str:
+        """Detected | extra | amplitude error median signed / 90th pct abs | s per recording."""
+        e = np.asarray(self.errors)
+        amp = f"{100 * np.median(e):+.1f} / {100 * np.percentile(np.abs(e), 90):.1f}" if e.size else "-"
+        sec = f"{np.mean(self.seconds):.2f}" if self.seconds else "-"
+        return f"{self.detected()} | {self.extra}/{self.channels} | {amp} | {sec}"
 
 
-def _indep(tally: Tally, cond: str, quick: bool) -> None:
+Case = tuple[Recording, dict[str, dict[int, float]], str]
+
+
+def _indep(cond: str, quick: bool) -> Iterator[Case]:
     orders = ORDERS[::2] if quick else ORDERS
     speeds = SPEEDS[::2] if quick else SPEEDS
     seed = 0
@@ -118,7 +139,7 @@ def _indep(tally: Tally, cond: str, quick: bool) -> None:
                 kw["gain"] = 1.2
             sig = generate(polygon_mm=truth, radius=radius, **kw)
             rec = recording(sig, radius=radius, speed_channel=cond != "ramp +-15 % (mean speed only)")
-            tally.add(analyze(rec, config=CFG), {"1L": truth}, f"n={n} v={v:.0f}")
+            yield rec, {"1L": truth}, f"n={n} v={v:.0f}"
 
 
 INDEP_CONDITIONS = (
@@ -129,7 +150,7 @@ INDEP_CONDITIONS = (
 )
 
 
-def _sim(tally: Tally, cond: str, quick: bool) -> None:
+def _sim(cond: str, quick: bool) -> Iterator[Case]:
     from polywheel.dynamics import Scenario, simulate
     from polywheel.params import Harmonic, ParameterSet, TrackParams, VehicleParams
 
@@ -166,7 +187,7 @@ def _sim(tally: Tally, cond: str, quick: bool) -> None:
                         for w, hs in polys.items()}
             rec: Recording = simulate(Scenario(speed_kmh=v, duration=2.0, polygons=polygons, noise_rms=0.5,
                                                seed=seed, **kw))
-            tally.add(analyze(rec, config=CFG), polys, f"v={v:.0f} 1L:{a} 3R:{b}")
+            yield rec, polys, f"v={v:.0f} 1L:{a} 3R:{b}"
 
 
 SIM_CONDITIONS = (
@@ -181,23 +202,45 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--only", choices=("indep", "sim"))
+    ap.add_argument("--method", choices=(*METHODS, "both"), default="order-spectrum",
+                    help="line extractor of analyze(); both: each recording through both (default order-spectrum)")
     ap.add_argument("--failures", action="store_true", help="list every miss and extra order")
     args = ap.parse_args(argv)
+    methods = METHODS if args.method == "both" else (args.method,)
     t0 = time.time()
-    print(f"amplitude put in: {AMP_MM} mm; error = found / true - 1 (%)\n")
-    print("| condition | detected | extra orders / channels | amp. err. median signed | median abs | 90th pct abs |")
-    print("|---|---|---|---|---|---|")
+    print(f"amplitude put in: {AMP_MM} mm; error = found / true - 1 (%); methods: {', '.join(methods)}\n")
+    if len(methods) == 1:
+        print("| condition | detected | extra orders / channels | amp. err. median signed | median abs | 90th pct abs |")
+        print("|---|---|---|---|---|---|")
+    else:
+        head = " | ".join(f"{m}: detected | extra / channels | amp. err. median / 90th pct abs | s / rec."
+                          for m in methods)
+        print(f"| condition | {head} |")
+        print("|---|" + "---|" * 4 * len(methods))
     fails: list[str] = []
     groups = []
     if args.only in (None, "indep"):
         groups += [("indep: " + c, _indep, c) for c in INDEP_CONDITIONS]
     if args.only in (None, "sim"):
         groups += [("sim: " + c, _sim, c) for c in SIM_CONDITIONS]
+    warm = False
     for name, fn, cond in groups:
-        t = Tally()
-        fn(t, cond, args.quick)
-        print(t.row(name), flush=True)
-        fails += [f"{name}: {f}" for f in t.failures]
+        tallies = {m: Tally() for m in methods}
+        for rec, truth, label in fn(cond, args.quick):
+            if not warm:  # imports and numba compilation out of the timings
+                for m in methods:
+                    analyze(rec, config=CFG, method=m)
+                warm = True
+            for m in methods:
+                start = time.perf_counter()
+                findings = analyze(rec, config=CFG, method=m)
+                tallies[m].seconds.append(time.perf_counter() - start)
+                tallies[m].add(findings, truth, label)
+        if len(methods) == 1:
+            print(tallies[methods[0]].row(name), flush=True)
+        else:
+            print(f"| {name} | " + " | ".join(tallies[m].cells() for m in methods) + " |", flush=True)
+        fails += [f"{name} [{m}]: {f}" for m in methods for f in tallies[m].failures]
     print(f"\n{time.time() - t0:.0f} s wall")
     if args.failures and fails:
         print("\n" + "\n".join(fails))

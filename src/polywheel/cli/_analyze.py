@@ -131,7 +131,7 @@ def register(app: typer.Typer) -> None:
         ),
         report: Path | None = typer.Option(None, "--report", help="Write an HTML report into this folder."),
         config: Path | None = typer.Option(
-            None, "--config", help="TOML file with analysis settings ([analysis] table)."
+            None, "--config", help="TOML file with analysis settings ([analysis] table, or nested by stage: [analysis.lines] ...)."
         ),
         calibration: Path | None = typer.Option(
             None, "--calibration", help="Calibration file from 'polywheel calibrate' (default: shipped)."
