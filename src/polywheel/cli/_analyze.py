@@ -161,7 +161,7 @@ def register(app: typer.Typer) -> None:
         needs no other option.
         """
         from polywheel.detect import SEVERITY_CLASSES, analyze
-        from polywheel.io import load_for_analysis
+        from polywheel.io import load_for_analysis, require_regular_file
 
         if speed_kmh is not None and speed_column is not None:
             raise ValueError("give --speed-kmh or --speed-column, not both")
@@ -183,6 +183,8 @@ def register(app: typer.Typer) -> None:
                 raise ValueError(f"--method must be one of {', '.join(EXTRACTORS)}, was {method!r}")
             overrides["line_method"] = method
         cfg, effective = load_analysis_config(config, overrides)
+        # a FIFO, a directory or a symlink loop is refused before any output is looked at
+        require_regular_file(file, what="recording")
         inputs = _inputs(file, channel_map, config, calibration)
         if json_out is not None:
             check_json_output(json_out, inputs)

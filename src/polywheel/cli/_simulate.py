@@ -47,7 +47,7 @@ def register(app: typer.Typer) -> None:
         from polywheel.dynamics import Scenario, simulate
         from polywheel.excitation import axle_polygons, load_profile
         from polywheel.io import write_recording
-        from polywheel.io.formats._common import is_polywheel_recording
+        from polywheel.io.formats import is_polywheel_recording
         from polywheel.params import Harmonic, default_parameters, load_parameters
 
         if len(order) != len(amplitude_mm):

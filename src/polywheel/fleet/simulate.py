@@ -324,7 +324,7 @@ def simulate_fleet(
 
 def _check_outputs_replaceable(root: Path, trains: int, days: int, file_format: str) -> None:
     """Refuse, before any simulation, a fleet folder holding files of those names that polywheel did not write."""
-    from polywheel.io.formats._common import is_polywheel_recording
+    from polywheel.io.formats import is_polywheel_recording
 
     if not root.is_dir():
         return  # created; a file there makes mkdir say so

@@ -26,7 +26,12 @@ from polywheel.io.errors import (
     RecordingError,
     UnknownFormatError,
 )
-from polywheel.io.formats._common import RawRecording, assemble, missing_extra
+from polywheel.io.formats._common import (
+    RawRecording,
+    assemble,
+    is_polywheel_recording,
+    missing_extra,
+)
 from polywheel.io.paths import require_regular_file
 from polywheel.io.recording import Recording
 from polywheel.io.validate import MAX_JITTER
@@ -39,6 +44,7 @@ __all__ = [
     "readers",
     "writers",
     "RawRecording",
+    "is_polywheel_recording",
 ]
 
 Reader = Callable[..., "RawRecording | Recording"]
