@@ -72,7 +72,13 @@ class TestStore:
         assert len(obs) == 1 and obs[0]["wheel_position"] == "2L"
         assert [o["order"] for o in obs[0]["orders"]] == [20, 21]
         assert obs[0]["orders"][1]["amplitude_mm"] == pytest.approx(0.02)
-        assert store.counts() == {"runs": 1, "recordings": 1, "channel_results": 1, "findings": 2}
+        assert store.counts() == {
+            "runs": 1,
+            "recordings": 1,
+            "channel_results": 1,
+            "findings": 2,
+            "excluded_lines": 0,
+        }
 
     def test_unique_by_content_and_settings(self, store):
         run = _run(store)
@@ -163,8 +169,14 @@ def test_migration_from_version_1(kind, tmp_path, store_factory):
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 3
-        assert st.counts() == {"runs": 1, "recordings": 1, "channel_results": 2, "findings": 1}
+        assert st.schema_version() == SCHEMA_VERSION == 4
+        assert st.counts() == {
+            "runs": 1,
+            "recordings": 1,
+            "channel_results": 2,
+            "findings": 1,
+            "excluded_lines": 0,
+        }
         names = {ix["name"] for ix in sa.inspect(st.engine).get_indexes("findings")}
         assert "ix_findings_channel_result" in names
         names = {ix["name"] for ix in sa.inspect(st.engine).get_indexes("channel_results")}
@@ -188,7 +200,7 @@ def test_newer_schema_is_refused(tmp_path):
     path = tmp_path / "new.db"
     with open_store(path) as st, st.engine.begin() as conn:
         conn.execute(sa.text("UPDATE schema_version SET version = 99"))
-    with pytest.raises(ValueError, match="schema version 99, newer than this polywheel's 3"):
+    with pytest.raises(ValueError, match="schema version 99, newer than this polywheel's 4"):
         open_store(path)
 
 
@@ -258,3 +270,156 @@ class TestStaleRuns:
         finally:
             beat.stop()
         assert row["heartbeat_at"].year > 2020
+
+
+#: Excluded lines of the detector's layout (ExcludedLine), with codes of docs/architecture.md.
+_EXCLUDED = [
+    {"frequency_hz": 150.0, "order_estimate": None, "acceleration_ms2": 0.5,
+     "rule": "fastener", "reason": "fastener passing"},
+    {"frequency_hz": 412.5, "order_estimate": 14.3, "acceleration_ms2": 0.25,
+     "rule": "non_integer", "reason": "non-integer order 14.3"},
+    {"frequency_hz": 300.0, "order_estimate": 10.0, "acceleration_ms2": 0.125,
+     "rule": "fastener", "reason": "fastener passing (2nd harmonic)"},
+    {"frequency_hz": 90.0, "order_estimate": None, "acceleration_ms2": 2.0,
+     "rule": "", "reason": "from an analysis without rule codes"},
+]
+
+
+def _with_excluded(content_hash: str, lines=_EXCLUDED, **extra):
+    record = _record(content_hash, **extra)
+    record["channels"][0]["excluded_lines"] = [dict(e) for e in lines]
+    return record
+
+
+class TestExcludedLines:
+    def test_round_trip_with_codes(self, store):
+        run = _run(store)
+        assert store.write_result(_with_excluded("sha256:e1"), run_id=run)
+        assert store.write_result(_with_excluded("sha256:e2", lines=_EXCLUDED[:1]), run_id=run)
+        first, second = store.recordings()
+        got = store.excluded_lines(recording_id=first.id)
+        keys = ("frequency_hz", "order_estimate", "acceleration_ms2", "rule", "reason")
+        assert [{k: e[k] for k in keys} for e in got] == _EXCLUDED
+        assert {(e["channel"], e["wheel_position"], e["recording_id"]) for e in got} == {
+            ("axlebox_2L", "2L", first.id)
+        }
+        assert len(store.excluded_lines()) == 5
+        fasteners = store.excluded_lines(rule="fastener")
+        assert [(e["recording_id"], e["frequency_hz"]) for e in fasteners] == [
+            (first.id, 150.0),
+            (first.id, 300.0),
+            (second.id, 150.0),
+        ]
+        assert [e["reason"] for e in store.excluded_lines(rule="")] == [_EXCLUDED[3]["reason"]]
+        assert store.excluded_lines(recording_id=second.id, rule="non_integer") == []
+        assert store.counts()["excluded_lines"] == 5
+        # The history reads them with the channel they belong to.
+        obs = {o["recording_id"]: o for o in store.observations()}
+        assert [e["rule"] for e in obs[first.id]["excluded_lines"]] == [e["rule"] for e in _EXCLUDED]
+        assert [e["rule"] for e in obs[second.id]["excluded_lines"]] == ["fastener"]
+
+    def test_a_channel_without_excluded_lines_has_none_stored(self, store):
+        """Zero lines is a stored answer ([]), unlike a channel of an old store (None)."""
+        run = _run(store)
+        assert store.write_result(_record("sha256:e3"), run_id=run)
+        (obs,) = store.observations()
+        assert obs["excluded_lines"] == []
+
+    def test_cascade_on_delete(self, store):
+        run = _run(store)
+        assert store.write_result(_with_excluded("sha256:e4"), run_id=run)
+        assert store.write_result(_with_excluded("sha256:e5"), run_id=run)
+        keep, drop = store.recordings()
+        with store.engine.begin() as conn:
+            conn.execute(sa.text("DELETE FROM recordings WHERE id = :id"), {"id": drop.id})
+        assert {e["recording_id"] for e in store.excluded_lines()} == {keep.id}
+        assert store.counts()["excluded_lines"] == len(_EXCLUDED)
+        # Replacing a failed recording does not leave lines behind either.
+        assert store.write_result(_record("sha256:e6", status="failed"), run_id=run)
+        assert store.write_result(_with_excluded("sha256:e6"), run_id=run, replace_failed=True)
+        assert store.counts()["excluded_lines"] == 2 * len(_EXCLUDED)
+
+    @pytest.mark.parametrize(
+        ("line", "message"),
+        [
+            ({"frequency_hz": float("nan")}, "frequency_hz must be a finite number, was nan"),
+            ({"acceleration_ms2": None}, "acceleration_ms2 must be a finite number, was None"),
+            ({"order_estimate": float("inf")}, "order_estimate must be a finite number or None"),
+            ({"rule": "x" * 40}, "rule must be a code of at most 32 characters"),
+            ({"rule": 3}, "rule must be a code of at most 32 characters, was 3"),
+            ({"reason": None}, "reason must be text, was None"),
+        ],
+    )
+    def test_bad_line_is_refused_and_nothing_written(self, store, line, message):
+        run = _run(store)
+        bad = {**_EXCLUDED[0], **line}
+        with pytest.raises(ValueError, match="channel 'axlebox_2L': excluded line.*" + message[:30]):
+            store.write_result(_with_excluded("sha256:e7", lines=[_EXCLUDED[1], bad]), run_id=run)
+        assert store.counts()["recordings"] == 0 and store.counts()["excluded_lines"] == 0
+
+
+@pytest.mark.parametrize("kind", STORE_KINDS)
+def test_migration_from_version_3_keeps_rows_and_adds_the_table(kind, tmp_path, store_factory):
+    """A schema-3 store: its rows are kept, ``excluded_lines`` is added empty and indexed, and the
+    channels analysed before read as "excluded lines not kept" (None), not as "none excluded"."""
+    from polywheel.fleet.history import fleet_histories
+
+    url = store_url(tmp_path / "v3.db") if kind == "sqlite" else POSTGRES_URL
+    if kind == "postgres":
+        store_factory("postgres").drop_all()
+    engine = sa.create_engine(url)
+    try:
+        assert migrate(engine, target=1) == 1
+        _write_v1_rows(engine)
+        with engine.begin() as conn:
+            conn.execute(sa.text("UPDATE recordings SET train = 'T01', car = '1'"))
+            conn.execute(sa.text("UPDATE channel_results SET wheel_position = channel || '1'"))
+        assert migrate(engine, target=3) == 3
+        assert not sa.inspect(engine).has_table("excluded_lines")
+    finally:
+        engine.dispose()
+    with open_store(url) as st:
+        assert st.schema_version() == 4
+        assert st.counts() == {
+            "runs": 1,
+            "recordings": 1,
+            "channel_results": 2,
+            "findings": 1,
+            "excluded_lines": 0,
+        }
+        inspector = sa.inspect(st.engine)
+        columns = {c["name"]: c for c in inspector.get_columns("excluded_lines")}
+        assert set(columns) == {
+            "id", "channel_result_id", "frequency_hz", "order_estimate", "acceleration_ms2",
+            "rule", "reason",
+        }
+        assert columns["order_estimate"]["nullable"] and not columns["rule"]["nullable"]
+        indexes = {ix["name"]: ix["column_names"] for ix in inspector.get_indexes("excluded_lines")}
+        assert indexes == {
+            "ix_excluded_lines_channel_result": ["channel_result_id"],
+            "ix_excluded_lines_rule": ["rule"],
+        }
+        (fk,) = inspector.get_foreign_keys("excluded_lines")
+        assert fk["referred_table"] == "channel_results"
+        assert (fk.get("options") or {}).get("ondelete", "").upper() == "CASCADE"
+        obs = {o["channel"]: o for o in st.observations()}
+        assert {k: (len(o["orders"]), o["excluded_lines"]) for k, o in obs.items()} == {
+            "a": (1, None),
+            "b": (0, None),
+        }
+        assert fleet_histories(st)["T01/1/a1"].latest_excluded is None
+        # New results are written with their lines next to the old ones.
+        if kind == "postgres":  # the old rows were inserted with explicit ids
+            with st.engine.begin() as conn:
+                for table in ("runs", "recordings", "channel_results", "findings"):
+                    conn.execute(
+                        sa.text(
+                            f"SELECT setval(pg_get_serial_sequence('{table}', 'id'), "
+                            f"(SELECT max(id) FROM {table}))"
+                        )
+                    )
+        run = _run(st)
+        assert st.write_result(_with_excluded("sha256:new"), run_id=run)
+        assert [e["rule"] for e in st.excluded_lines()] == [e["rule"] for e in _EXCLUDED]
+        if kind == "postgres":
+            st.drop_all()

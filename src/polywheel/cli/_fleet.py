@@ -14,11 +14,14 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 from polywheel.cli._common import EXIT_ERROR, fail, guarded, print_json
+
+if TYPE_CHECKING:
+    from polywheel.fleet.history import WheelHistory
 
 __all__ = ["fleet_app", "register", "DEFAULT_STORE"]
 
@@ -203,6 +206,19 @@ def _date(text: str | None) -> str:
     return "-" if text is None else text[:10]
 
 
+def _excluded_line(hist: WheelHistory) -> str:
+    """``excluded (latest, 2026-01-06): fastener 6, sideband 2``: lines each rule excluded."""
+    when = f", {_date(hist.latest_recorded_at.isoformat())}" if hist.latest_recorded_at else ""
+    head = f"excluded (latest recording{when}): "
+    if hist.latest_excluded is None:
+        return head + "not stored (analysed before the store kept excluded lines)"
+    if not hist.latest_excluded:
+        return head + "none"
+    return head + ", ".join(
+        f"{rule or 'uncoded'} {n}" for rule, n in hist.latest_excluded.items()
+    )
+
+
 @fleet_app.command("history")
 @guarded
 def fleet_history_command(
@@ -243,6 +259,8 @@ def fleet_history_command(
             markup=False,
             highlight=False,
         )
+    if hist.judged:
+        console.print(_excluded_line(hist), markup=False, highlight=False)
     if not hist.judged:
         console.print("no judged recording: nothing is known about this wheel", markup=False)
     elif not hist.trends:

@@ -22,6 +22,8 @@ are counted in ``n_untimed``. A channel that was *not judged* (a dead sensor:
 ``status == "not_judged"``) says nothing about the wheel: it is counted in
 ``n_not_judged`` with its reason, never as a non-detection, and a wheel with
 no judged recording is listed apart (``not_judged_wheels``), never as round.
+Each wheel also carries, by rule code, how many spectral lines its latest
+judged recording's analysis excluded (``latest_excluded``).
 
 Wheels are ranked for re-profiling by the predicted crossing date (already
 crossed first, then soonest), then by the current level.
@@ -30,7 +32,7 @@ crossed first, then soonest), then by the current level.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timedelta
 from typing import Any
@@ -282,6 +284,12 @@ class WheelHistory:
     #: Recordings in which the wheel was not judged (dead sensor), and why.
     n_not_judged: int = 0
     not_judged_reasons: list[str] = field(default_factory=list)
+    #: Time of the latest judged recording (the latest stored one when none has a time).
+    latest_recorded_at: datetime | None = None
+    #: Rule code -> lines that rule excluded in the latest judged recording (``""``: lines
+    #: without a code); ``None`` when that recording's excluded lines were not kept (stored
+    #: before schema 4) or no recording judged the wheel.
+    latest_excluded: dict[str, int] | None = None
 
     @property
     def judged(self) -> bool:
@@ -307,6 +315,10 @@ class WheelHistory:
             "n_not_judged": self.n_not_judged,
             "not_judged_reasons": list(self.not_judged_reasons),
             "last_seen": _iso(self.last_seen),
+            "latest_recorded_at": _iso(self.latest_recorded_at),
+            "latest_excluded_by_rule": None
+            if self.latest_excluded is None
+            else dict(self.latest_excluded),
             "orders": [self.trends[k].to_dict() for k in sorted(self.trends)],
         }
 
@@ -444,6 +456,12 @@ def fleet_histories(
             continue
         hist.n_recordings += 1
         when = obs["recorded_at"]
+        # Observations come by time, then as stored (untimed ones first or last by database):
+        # the last timed one is the latest; an untimed one only while none had a time.
+        if when is not None or hist.latest_recorded_at is None:
+            hist.latest_recorded_at = when
+            lines = obs.get("excluded_lines")
+            hist.latest_excluded = None if lines is None else _count_rules(lines)
         if when is None:
             hist.n_untimed += 1
             continue
@@ -483,6 +501,15 @@ def fleet_histories(
             trend.severity = [trend.severity[i] for i in order_idx]
             _analyse_trend(trend)
     return wheels
+
+
+def _count_rules(lines: Sequence[Mapping[str, Any]]) -> dict[str, int]:
+    """Rule code -> number of lines, most lines first (then by code)."""
+    counts: dict[str, int] = {}
+    for line in lines:
+        rule = str(line.get("rule") or "")
+        counts[rule] = counts.get(rule, 0) + 1
+    return dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
 
 
 def wheel_history(store: Store, wheel: str, **kwargs: Any) -> WheelHistory:

@@ -32,6 +32,7 @@ import numpy as np
 
 from polywheel._checks import count, positive
 from polywheel._files import atomic_output, check_file_replaceable
+from polywheel._json import dumps
 
 if TYPE_CHECKING:
     from polywheel.io import Recording
@@ -310,7 +311,7 @@ def simulate_fleet(
         "growth_model": _GROWTH_MODEL,
         "wheels": wheels,
     }
-    text = json.dumps(document, indent=2) + "\n"
+    text = dumps(document, indent=2) + "\n"
     atomic_output(
         truth, lambda tmp: tmp.write_text(text, encoding="utf-8"), replaceable=is_simulated_truth
     )

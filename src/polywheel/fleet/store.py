@@ -25,9 +25,16 @@ Tables
     whether a polygon was found, the worst severity. A round wheel has a row
     here and none in ``findings``; a channel that was not judged (a dead
     sensor) has ``polygon_detected`` NULL: it is neither round nor polygonised.
+    ``n_excluded_lines`` (schema 4) counts its rows in ``excluded_lines``; it
+    is NULL for a channel stored before schema 4, whose excluded lines were not kept.
 ``findings``
     One row per polygon order found on a channel: order, frequency, amplitude
     (mm), roughness (dB re 1 µm), acceleration (m/s²), severity, confidence.
+``excluded_lines`` (schema 4)
+    One row per spectral line a channel's analysis saw but did not report as a
+    polygon: frequency, order estimate (NULL when none), acceleration (m/s²),
+    the stable ``rule`` code that excluded it (``fastener``, ``sideband``, ...;
+    ``""`` for an analysis that gave none) and the human ``reason``.
 
 Times are stored as naive UTC datetimes and returned as aware UTC datetimes.
 Creating and migrating a store is safe when several processes open a new store
@@ -41,6 +48,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -52,6 +60,7 @@ from typing import Any
 import sqlalchemy as sa
 from sqlalchemy.engine import Connection, Engine
 
+from polywheel._json import dumps as json_dumps
 from polywheel.fleet._files import require_regular_file
 
 __all__ = [
@@ -72,7 +81,10 @@ _metadata_v1 = sa.MetaData()
 
 
 def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
-    """The tables of schema ``version`` (1 or the current one) on ``md``."""
+    """The five base tables of schema ``version`` (1, 3 or 4) on ``md``.
+
+    ``excluded_lines`` (schema 4) is defined on its own, on :data:`metadata` only.
+    """
     current = version >= 3
     run_extra: list[sa.schema.SchemaItem] = (
         [sa.Column("pid", sa.Integer), sa.Column("heartbeat_at", sa.DateTime)] if current else []
@@ -85,6 +97,8 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
         if current
         else []
     )
+    if version >= 4:
+        channel_extra.append(sa.Column("n_excluded_lines", sa.Integer))
     schema_version = sa.Table(
         "schema_version",
         md,
@@ -182,8 +196,32 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
     recordings_table,
     channel_results_table,
     findings_table,
-) = _define_tables(metadata, version=3)
+) = _define_tables(metadata, version=4)
 _V1_TABLES = _define_tables(_metadata_v1, version=1)
+#: The version-3 tables (migration 3 rebuilds ``channel_results`` on SQLite as schema 3 had it).
+_V3_TABLES = _define_tables(sa.MetaData(), version=3)
+
+#: Length of ``excluded_lines.rule`` (the detector's codes are short words).
+RULE_CODE_CHARS = 32
+
+excluded_lines_table = sa.Table(
+    "excluded_lines",
+    metadata,
+    sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+    sa.Column(
+        "channel_result_id",
+        sa.Integer,
+        sa.ForeignKey("channel_results.id", ondelete="CASCADE"),
+        nullable=False,
+    ),
+    sa.Column("frequency_hz", sa.Float, nullable=False),
+    sa.Column("order_estimate", sa.Float),
+    sa.Column("acceleration_ms2", sa.Float, nullable=False),
+    sa.Column("rule", sa.String(RULE_CODE_CHARS), nullable=False, server_default=""),
+    sa.Column("reason", sa.Text, nullable=False),
+    sa.Index("ix_excluded_lines_channel_result", "channel_result_id"),
+    sa.Index("ix_excluded_lines_rule", "rule"),
+)
 
 # Added by migration 2 (indexes for the history queries); plain DDL, valid on SQLite and PostgreSQL,
 # kept off the Table objects so that migration 1 creates the version-1 schema exactly.
@@ -244,7 +282,7 @@ def _migration_3(conn: Connection) -> None:
         return
     # SQLite cannot drop a NOT NULL: rebuild the table (foreign keys are off during migrations,
     # see _locked, so dropping the old table does not cascade into findings).
-    ddl = str(sa.schema.CreateTable(channel_results_table).compile(dialect=dialect)).strip()
+    ddl = str(sa.schema.CreateTable(_V3_TABLES[3]).compile(dialect=dialect)).strip()
     prefix = "CREATE TABLE channel_results "
     if not ddl.startswith(prefix):  # pragma: no cover - SQLAlchemy's DDL layout
         raise RuntimeError(f"unexpected DDL for channel_results: {ddl[:60]!r}")
@@ -266,13 +304,25 @@ def _migration_3(conn: Connection) -> None:
         raise RuntimeError(f"migration 3 broke {len(problems)} foreign key(s)")
 
 
+def _migration_4(conn: Connection) -> None:
+    """The excluded lines of each channel with their rule code (``excluded_lines``, indexed by
+    channel and by rule), and ``channel_results.n_excluded_lines`` (NULL on older rows: not kept)."""
+    conn.execute(sa.text("ALTER TABLE channel_results ADD COLUMN n_excluded_lines INTEGER"))
+    excluded_lines_table.create(conn, checkfirst=True)
+
+
 #: Statuses of a run that has ended (``aborted``: its coordinator died; set by the next run).
 FINAL_RUN_STATUSES = ("finished", "interrupted", "failed", "aborted")
 #: A running run of another host whose heartbeat is older than this (s) is taken as dead.
 STALE_HEARTBEAT_S = 600.0
 
 #: Schema migrations in order; migration ``i`` (1-based) brings a store from version ``i-1`` to ``i``.
-MIGRATIONS: tuple[Callable[[Connection], None], ...] = (_migration_1, _migration_2, _migration_3)
+MIGRATIONS: tuple[Callable[[Connection], None], ...] = (
+    _migration_1,
+    _migration_2,
+    _migration_3,
+    _migration_4,
+)
 #: The schema version this code writes.
 SCHEMA_VERSION = len(MIGRATIONS)
 
@@ -415,7 +465,7 @@ class Store:
                 runs_table.insert().values(
                     started_at=_now(),
                     status="running",
-                    settings_json=json.dumps(settings, sort_keys=True),
+                    settings_json=json_dumps(settings, sort_keys=True),
                     settings_hash=settings_hash,
                     polywheel_version=version,
                     engine=engine,
@@ -520,7 +570,9 @@ class Store:
             A result record (see :mod:`polywheel.fleet.worker`): ``content_hash``,
             ``settings_hash``, ``source``, ``status``, ``error``, ``recorded_at``
             (datetime or ISO text or None), ``train``, ``car``, ``wheel`` and
-            ``channels`` (list of channel dicts with ``orders``), optionally
+            ``channels`` (list of channel dicts with ``orders`` and optionally
+            ``excluded_lines``: dicts with ``frequency_hz``, ``order_estimate``,
+            ``acceleration_ms2``, ``rule`` and ``reason``), optionally
             ``retryable`` (a failure of the workers, not of the recording).
         run_id : int
             The run that produced it.
@@ -536,7 +588,8 @@ class Store:
         Raises
         ------
         ValueError
-            If the record lacks a required key or has an unknown status.
+            If the record lacks a required key, has an unknown status or a
+            malformed excluded line (non-finite value, rule code not a short string).
         """
         for key in ("content_hash", "settings_hash", "source", "status"):
             if not record.get(key):
@@ -551,6 +604,8 @@ class Store:
                 raise ValueError(
                     f"channel {ch.get('channel')!r}: a not_judged channel needs a status_reason and no orders"
                 )
+            for line in ch.get("excluded_lines") or []:
+                _check_excluded_line(line, ch.get("channel"))
         if record["status"] not in ("ok", "failed"):
             raise ValueError(
                 f"result record status must be 'ok' or 'failed', was {record['status']!r}"
@@ -588,6 +643,7 @@ class Store:
                 ).inserted_primary_key[0]  # type: ignore[index]
                 for ch in channels:
                     orders = ch.get("orders") or []
+                    excluded = ch.get("excluded_lines") or []
                     judged = ch.get("status", "judged") == "judged"
                     ch_id = conn.execute(
                         channel_results_table.insert().values(
@@ -600,8 +656,26 @@ class Store:
                             worst_severity=ch.get("worst_severity"),
                             status="judged" if judged else "not_judged",
                             status_reason=None if judged else ch.get("status_reason"),
+                            n_excluded_lines=len(excluded),
                         )
                     ).inserted_primary_key[0]  # type: ignore[index]
+                    if excluded:
+                        conn.execute(
+                            excluded_lines_table.insert(),
+                            [
+                                {
+                                    "channel_result_id": ch_id,
+                                    "frequency_hz": float(e["frequency_hz"]),
+                                    "order_estimate": None
+                                    if e.get("order_estimate") is None
+                                    else float(e["order_estimate"]),
+                                    "acceleration_ms2": float(e["acceleration_ms2"]),
+                                    "rule": e.get("rule") or "",
+                                    "reason": str(e["reason"]),
+                                }
+                                for e in excluded
+                            ],
+                        )
                     if orders:
                         conn.execute(
                             findings_table.insert(),
@@ -661,7 +735,13 @@ class Store:
         """Row counts of every table (for checks and ``status``)."""
         out = {}
         with self.engine.connect() as conn:
-            for table in (runs_table, recordings_table, channel_results_table, findings_table):
+            for table in (
+                runs_table,
+                recordings_table,
+                channel_results_table,
+                findings_table,
+                excluded_lines_table,
+            ):
                 out[table.name] = int(
                     conn.execute(sa.select(sa.func.count()).select_from(table)).scalar_one()
                 )
@@ -695,6 +775,7 @@ class Store:
                 c.c.speed_kmh,
                 c.c.status,
                 c.c.status_reason,
+                c.c.n_excluded_lines,
             )
             .select_from(r.join(c, c.c.recording_id == r.c.id))
             .where(r.c.status == "ok")
@@ -703,9 +784,16 @@ class Store:
         if settings_hash is not None:
             query = query.where(r.c.settings_hash == settings_hash)
         fquery = sa.select(f).order_by(f.c.id)
+        e = excluded_lines_table
+        equery = sa.select(e.c.channel_result_id, *_excluded_columns(e)).order_by(e.c.id)
         with self.engine.connect() as conn:
             channel_rows = conn.execute(query).mappings().all()
             finding_rows = conn.execute(fquery).mappings().all()
+            excluded_rows = conn.execute(equery).mappings().all()
+        excluded_by_channel: dict[int, list[dict[str, Any]]] = {}
+        for row in excluded_rows:
+            item = dict(row)
+            excluded_by_channel.setdefault(item.pop("channel_result_id"), []).append(item)
         by_channel: dict[int, list[dict[str, Any]]] = {}
         for row in finding_rows:
             by_channel.setdefault(row["channel_result_id"], []).append(
@@ -723,9 +811,53 @@ class Store:
         for row in channel_rows:
             item = dict(row)
             item["recorded_at"] = _from_db_time(item["recorded_at"])
-            item["orders"] = by_channel.get(item.pop("channel_result_id"), [])
+            ch_id = item.pop("channel_result_id")
+            item["orders"] = by_channel.get(ch_id, [])
+            # NULL count: stored before schema 4, the excluded lines were not kept.
+            kept = item.pop("n_excluded_lines") is not None
+            item["excluded_lines"] = excluded_by_channel.get(ch_id, []) if kept else None
             out.append(item)
         return out
+
+    def excluded_lines(
+        self, *, recording_id: int | None = None, rule: str | None = None
+    ) -> list[dict[str, Any]]:
+        """The stored excluded lines, in the order written, optionally of one recording or rule.
+
+        Parameters
+        ----------
+        recording_id : int, optional
+            Only the lines of this recording (:attr:`StoredRecording.id`).
+        rule : str, optional
+            Only the lines excluded by this rule code (``"fastener"``, ...; ``""``
+            for lines whose analysis gave no code).
+
+        Returns
+        -------
+        list of dict
+            ``id``, ``recording_id``, ``channel_result_id``, ``channel``,
+            ``wheel_position``, ``frequency_hz`` (Hz), ``order_estimate`` (None
+            when none), ``acceleration_ms2`` (m/s²), ``rule`` and ``reason``.
+        """
+        e, c = excluded_lines_table, channel_results_table
+        query = (
+            sa.select(
+                e.c.id,
+                c.c.recording_id,
+                e.c.channel_result_id,
+                c.c.channel,
+                c.c.wheel_position,
+                *_excluded_columns(e),
+            )
+            .select_from(e.join(c, c.c.id == e.c.channel_result_id))
+            .order_by(e.c.id)
+        )
+        if recording_id is not None:
+            query = query.where(c.c.recording_id == recording_id)
+        if rule is not None:
+            query = query.where(e.c.rule == rule)
+        with self.engine.connect() as conn:
+            return [dict(row) for row in conn.execute(query).mappings().all()]
 
     def drop_all(self) -> None:
         """Drop every polywheel table (tests and ``--reset`` only)."""
@@ -753,6 +885,35 @@ def _process_alive(pid: int, started_at: datetime | None) -> bool:
         return True
     # Some slack: create_time has a coarse clock; a reused pid started after the run did.
     return created.replace(tzinfo=None) <= started_at + timedelta(seconds=5)
+
+
+def _excluded_columns(e: sa.Table) -> tuple[sa.ColumnElement[Any], ...]:
+    return (e.c.frequency_hz, e.c.order_estimate, e.c.acceleration_ms2, e.c.rule, e.c.reason)
+
+
+def _check_excluded_line(line: Any, channel: Any) -> None:
+    """Refuse an excluded line the table cannot hold as it is (before anything is written)."""
+    where = f"channel {channel!r}: excluded line"
+    if not isinstance(line, dict):
+        raise ValueError(f"{where} must be a dict, was {type(line).__name__}")
+    for key in ("frequency_hz", "acceleration_ms2"):
+        value = line.get(key)
+        if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
+            raise ValueError(f"{where}: {key} must be a finite number, was {value!r}")
+    order = line.get("order_estimate")
+    if order is not None and (
+        not isinstance(order, int | float) or isinstance(order, bool) or not math.isfinite(order)
+    ):
+        raise ValueError(f"{where}: order_estimate must be a finite number or None, was {order!r}")
+    rule = line.get("rule", "")
+    if rule is None:
+        rule = ""
+    if not isinstance(rule, str) or len(rule) > RULE_CODE_CHARS:
+        raise ValueError(
+            f"{where}: rule must be a code of at most {RULE_CODE_CHARS} characters, was {rule!r:.60}"
+        )
+    if not isinstance(line.get("reason"), str):
+        raise ValueError(f"{where}: reason must be text, was {line.get('reason')!r:.60}")
 
 
 def _opt_str(value: Any) -> str | None:

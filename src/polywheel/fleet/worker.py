@@ -13,7 +13,10 @@ packs the findings into a record the coordinator writes:
                    "status": "judged" | "not_judged", "status_reason": None | "dead sensor (…)",
                    "worst_severity": "medium",
                    "orders": [{"order": 20, "frequency_hz": …, "amplitude_mm": …,
-                               "roughness_db": …, "acceleration_ms2": …, "severity": …}]}],
+                               "roughness_db": …, "acceleration_ms2": …, "severity": …}],
+                   "excluded_lines": [{"frequency_hz": …, "order_estimate": … | None,
+                                       "acceleration_ms2": …, "rule": "fastener",
+                                       "reason": "…"}]}],
      "elapsed_s": 0.4, "worker": "host:pid"}
 
 Errors are split in two. A *bad recording* (``ValueError`` — every
@@ -27,14 +30,16 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import re
 import socket
 import time
 from collections.abc import Callable, Mapping
-from datetime import UTC, datetime
+from datetime import UTC, date, datetime
 from typing import Any
 
+from polywheel._json import to_jsonable
 from polywheel.fleet._files import EXCERPT_CHARS, require_regular_file, short_repr
 
 __all__ = [
@@ -85,7 +90,9 @@ def settings_hash(settings: Mapping[str, Any]) -> str:
         If the settings are not JSON-serialisable.
     """
     try:
-        text = json.dumps(settings, sort_keys=True, separators=(",", ":"), allow_nan=False)
+        # The one JSON encoding (NumPy values as numbers); NaN kept so that it is refused.
+        plain = to_jsonable(settings, non_finite="keep")
+        text = json.dumps(plain, sort_keys=True, separators=(",", ":"), allow_nan=False)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"analysis settings must be JSON-serialisable: {exc}") from exc
     return hashlib.sha256(text.encode()).hexdigest()
@@ -154,23 +161,32 @@ def default_analyze_file(path: str, settings: Mapping[str, Any]) -> dict[str, An
     config = AnalysisConfig.from_dict(dict(settings.get("config") or {}))
     findings = analyze(recording, config=config, channels=settings.get("channels"))
     out = findings.to_dict()
-    out["metadata"] = _json_safe(dict(recording.metadata))
+    out["metadata"] = _plain_metadata(recording.metadata, path)
     return out
 
 
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    if value is None or isinstance(value, bool | int | float | str):
-        return value
-    if hasattr(value, "item"):
-        try:
-            return value.item()
-        except (TypeError, ValueError):
-            pass
-    return str(value)
+def _metadata_value(value: Any) -> Any:
+    """The JSON form of the metadata values readers give that JSON has none for."""
+    if isinstance(value, bytes):  # HDF5 attributes
+        return value.decode("utf-8", errors="replace")
+    if isinstance(value, datetime | date):  # read back by parse_timestamp
+        return value.isoformat()
+    return NotImplemented
+
+
+def _plain_metadata(metadata: Mapping[str, Any], path: str) -> dict[str, Any]:
+    """``metadata`` as plain JSON values (:func:`polywheel._json.to_jsonable`, NaN -> None).
+
+    Raises
+    ------
+    ValueError
+        If a value has no JSON form (the recording is stored as failed, naming it).
+    """
+    try:
+        plain = to_jsonable(dict(metadata), default=_metadata_value)
+    except TypeError as exc:
+        raise ValueError(f"{path}: metadata: {exc}") from None
+    return dict(plain)
 
 
 _TRAIN_KEYS = ("train", "vehicle", "train_id", "vehicle_id", "unit")
@@ -200,6 +216,7 @@ def _channel_record(ch: Mapping[str, Any], severities: tuple[str, ...]) -> dict[
         }
         for o in ch.get("orders", [])
     ]
+    excluded = [_excluded_record(e, ch["channel"]) for e in ch.get("excluded_lines") or []]
     worst = max((o["severity"] for o in orders), key=severities.index, default=None)
     status = str(ch.get("status", "judged"))
     reason = ch.get("status_reason")
@@ -217,6 +234,37 @@ def _channel_record(ch: Mapping[str, Any], severities: tuple[str, ...]) -> dict[
         "status_reason": None if status == "judged" else str(reason),
         "worst_severity": worst,
         "orders": orders,
+        "excluded_lines": excluded,
+    }
+
+
+def _excluded_record(line: Mapping[str, Any], channel: Any) -> dict[str, Any]:
+    """One excluded line of :meth:`ExcludedLine` layout as the store keeps it (plain floats).
+
+    Raises
+    ------
+    ValueError
+        If its frequency, acceleration or order estimate is not a finite number.
+    """
+
+    def number(key: str, *, optional: bool = False) -> float | None:
+        value = line.get(key)
+        if value is None and optional:
+            return None
+        try:
+            out = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            out = math.nan
+        if not math.isfinite(out):
+            raise ValueError(f"channel {channel!r}: excluded line {key} must be finite, was {value!r}")
+        return out
+
+    return {
+        "frequency_hz": number("frequency_hz"),
+        "order_estimate": number("order_estimate", optional=True),
+        "acceleration_ms2": number("acceleration_ms2"),
+        "rule": str(line.get("rule") or ""),
+        "reason": str(line.get("reason", "")),
     }
 
 
