@@ -67,6 +67,23 @@ def test_end_to_end(tmp_path):
     assert trend["rate_mm_per_day"] == pytest.approx(wheel["rate_mm_per_day"], rel=0.2)
     assert png.stat().st_size > 1000
 
+    # The lines each rule excluded in the wheel's latest recording, as the single-file analysis
+    # of that recording gives them (analysed on its own, not through the fleet store).
+    latest = out / "T01" / "day002" / "T01_1_2R.h5"
+    alone = _json(_run("analyze", str(latest), "--json", "-"))
+    (channel,) = alone["channels"]
+    by_rule: dict[str, int] = {}
+    for line in channel["excluded_lines"]:
+        by_rule[line["rule"]] = by_rule.get(line["rule"], 0) + 1
+    assert by_rule and "" not in by_rule  # the detector gives every line a code
+    assert hist["latest_excluded_by_rule"] == by_rule
+    shown = _run("fleet", "history", "T01/1/2R", "--store", store)
+    assert shown.returncode == 0, shown.stderr
+    (line,) = [x for x in shown.stdout.splitlines() if x.startswith("excluded")]
+    head, _, listed = line.partition("): ")
+    assert head == "excluded (latest recording, 2026-01-03"
+    assert {k: int(n) for k, n in (item.rsplit(" ", 1) for item in listed.split(", "))} == by_rule
+
     table = _run("fleet", "status", "--store", store, "--top", "3")
     assert table.returncode == 0 and status["ranking"][0]["wheel"] in table.stdout
     assert status["ranking"][3]["wheel"] not in table.stdout

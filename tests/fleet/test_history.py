@@ -304,3 +304,42 @@ def test_not_judged_record_must_be_consistent(store):
     rec["channels"][0]["status_reason"] = None
     with pytest.raises(ValueError, match="a not_judged channel needs a status_reason"):
         store.write_result(rec, run_id=run)
+
+
+def _lines(*rules):
+    return [
+        {"frequency_hz": 100.0 + k, "order_estimate": None, "acceleration_ms2": 0.1,
+         "rule": rule, "reason": f"excluded by {rule or 'nothing'}"}
+        for k, rule in enumerate(rules)
+    ]
+
+
+def test_latest_recordings_excluded_lines_by_rule(store):
+    """The counts are those of the latest judged recording, stored in any order; dead days skipped."""
+    from polywheel.cli._fleet import _excluded_line
+
+    run = store.start_run(
+        settings={}, settings_hash="s" * 64, engine="local", workers=1, n_total=4, version="0"
+    )
+    day2 = _channel_record("sha256:d2", 2, "axlebox_1L", amplitude=0.02)
+    day2["channels"][0]["excluded_lines"] = _lines("sideband", "fastener", "fastener", "", "fastener")
+    day0 = _channel_record("sha256:d0", 0, "axlebox_1L", amplitude=0.01)
+    day0["channels"][0]["excluded_lines"] = _lines("threshold")
+    dead = _channel_record("sha256:d3", 3, "axlebox_1L", dead=True)
+    untimed = _channel_record("sha256:d9", 9, "axlebox_1L", amplitude=0.02)
+    untimed["recorded_at"] = None
+    untimed["channels"][0]["excluded_lines"] = _lines("crosstalk")
+    for rec in (day2, day0, dead, untimed):  # the latest is not the last written
+        assert store.write_result(rec, run_id=run)
+    hist = fleet_histories(store)["T01/1/1L"]
+    assert hist.latest_recorded_at == datetime(2026, 1, 3, 8, tzinfo=UTC)
+    assert hist.latest_excluded == {"fastener": 3, "": 1, "sideband": 1}
+    assert hist.to_dict()["latest_excluded_by_rule"] == {"fastener": 3, "": 1, "sideband": 1}
+    assert _excluded_line(hist) == (
+        "excluded (latest recording, 2026-01-03): fastener 3, uncoded 1, sideband 1"
+    )
+    # A wheel whose latest judged recording excluded nothing says so.
+    assert store.write_result(_channel_record("sha256:e0", 0, "axlebox_3L"), run_id=run)
+    round_wheel = fleet_histories(store)["T01/1/3L"]
+    assert round_wheel.latest_excluded == {}
+    assert _excluded_line(round_wheel) == "excluded (latest recording, 2026-01-01): none"

@@ -362,6 +362,7 @@ class TestExcludedLines:
 def test_migration_from_version_3_keeps_rows_and_adds_the_table(kind, tmp_path, store_factory):
     """A schema-3 store: its rows are kept, ``excluded_lines`` is added empty and indexed, and the
     channels analysed before read as "excluded lines not kept" (None), not as "none excluded"."""
+    from polywheel.cli._fleet import _excluded_line
     from polywheel.fleet.history import fleet_histories
 
     url = store_url(tmp_path / "v3.db") if kind == "sqlite" else POSTGRES_URL
@@ -407,7 +408,11 @@ def test_migration_from_version_3_keeps_rows_and_adds_the_table(kind, tmp_path, 
             "a": (1, None),
             "b": (0, None),
         }
-        assert fleet_histories(st)["T01/1/a1"].latest_excluded is None
+        old = fleet_histories(st)["T01/1/a1"]
+        assert old.latest_excluded is None
+        assert _excluded_line(old) == (
+            "excluded (latest recording): not stored (analysed before the store kept excluded lines)"
+        )
         # New results are written with their lines next to the old ones.
         if kind == "postgres":  # the old rows were inserted with explicit ids
             with st.engine.begin() as conn:
