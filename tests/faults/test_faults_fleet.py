@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from polywheel.fleet.store import SCHEMA_VERSION
+
 POSTGRES_URL = os.environ.get("POLYWHEEL_TEST_POSTGRES_URL")
 SECRET = "sk-LIVE-" + "Q7w9e2r4t6y8u1i3o5p7a9s2d4f6g8h1j3k5l7z9x2c4v6b8n1m3"
 
@@ -228,7 +230,7 @@ def test_concurrent_creation_sqlite(tmp_path):
         results = _race(target, tmp_path)
         for r in results:
             assert r.returncode == 0, r.stderr
-            assert "Traceback" not in r.stderr and r.stdout.strip() == "3"
+            assert "Traceback" not in r.stderr and r.stdout.strip() == str(SCHEMA_VERSION)
         _assert_schema(target)
 
 
@@ -243,7 +245,7 @@ def test_concurrent_creation_postgres(tmp_path):
         results = _race(POSTGRES_URL, tmp_path)
         for r in results:
             assert r.returncode == 0, r.stderr
-            assert "Traceback" not in r.stderr and r.stdout.strip() == "3"
+            assert "Traceback" not in r.stderr and r.stdout.strip() == str(SCHEMA_VERSION)
         _assert_schema(POSTGRES_URL)
     with open_store(POSTGRES_URL) as st:
         st.drop_all()
