@@ -2,7 +2,10 @@
 
 SQLite is opened through an ``file:...?mode=ro`` URI, so even a bug in the
 server cannot change the file; PostgreSQL sessions start with
-``default_transaction_read_only=on``, so every transaction refuses writes.
+``default_transaction_read_only=on``, so every transaction refuses writes;
+the setting is appended to the ``options`` the URL gives (``search_path``, ...),
+so the server reads the schema the writers were told to use, and the URL
+cannot switch the read-only setting off (the last ``-c`` wins).
 The schema is never created or migrated here: a store of another schema
 version is an error, as with ``open_store(..., create=False)``.
 """
@@ -44,6 +47,16 @@ def _sqlite_path(url: str) -> str:
     return str(Path(path).expanduser().absolute())
 
 
+_READ_ONLY_OPTION = "-c default_transaction_read_only=on"
+
+
+def _postgres_options(url: str) -> str:
+    """The URL's libpq ``options`` with the read-only setting last (so it wins)."""
+    given = sa.engine.make_url(url).query.get("options", ())
+    parts = [given] if isinstance(given, str) else list(given)
+    return " ".join([*(p for p in parts if p.strip()), _READ_ONLY_OPTION])
+
+
 def open_store_readonly(target: str | os.PathLike[str]) -> ReadOnlyStore:
     """Open an existing store so that nothing can write to it.
 
@@ -60,8 +73,9 @@ def open_store_readonly(target: str | os.PathLike[str]) -> ReadOnlyStore:
     Raises
     ------
     ValueError
-        If the URL is unsupported, the SQLite file does not exist, or the
-        store's schema version is not this polywheel's.
+        If the URL is unsupported, the SQLite file does not exist, the
+        database holds no store, or the store's schema version is not this
+        polywheel's.
     """
     url = store_url(target)
     if url.startswith("sqlite"):
@@ -84,7 +98,8 @@ def open_store_readonly(target: str | os.PathLike[str]) -> ReadOnlyStore:
             url,
             future=True,
             pool_pre_ping=True,
-            connect_args={"options": "-c default_transaction_read_only=on"},
+            # connect_args replaces the URL's own "options": merge them.
+            connect_args={"options": _postgres_options(url)},
         )
     shown = sa.engine.make_url(url).render_as_string(hide_password=True)
     store = ReadOnlyStore(engine, f"{shown} (read-only)")
@@ -95,6 +110,11 @@ def open_store_readonly(target: str | os.PathLike[str]) -> ReadOnlyStore:
         raise ValueError(
             f"cannot read store {store.url}: {exc.__class__.__name__}: {exc}"
         ) from None
+    if version == 0:
+        store.close()
+        raise ValueError(
+            f"store {store.url} holds no polywheel results (run 'polywheel fleet analyze' first)"
+        )
     if version != SCHEMA_VERSION:
         store.close()
         raise ValueError(

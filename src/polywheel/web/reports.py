@@ -98,7 +98,9 @@ class ReportMaker:
             if recording.speed is None and settings.get("speed_kmh") is not None:
                 recording = recording.with_speed(float(settings["speed_kmh"]) / 3.6)
             config = AnalysisConfig.from_dict(dict(settings.get("config") or {}))
-            findings = analyze(recording, config=config, channels=settings.get("channels"), pictures=True)
+            findings = analyze(
+                recording, config=config, channels=settings.get("channels"), pictures=True
+            )
         except ValueError as exc:
             raise ReportUnavailable(f"the recording cannot be analysed again: {exc}", 409) from None
         with tempfile.TemporaryDirectory(prefix="polywheel-web-") as tmp:
