@@ -45,7 +45,12 @@ from polywheel.detect.findings import (
 )
 from polywheel.detect.grouping import radius_of
 from polywheel.detect.lines import LineCandidate, LineTable, extract_lines
-from polywheel.detect.orders import fastener_order, harmonic_frequencies
+from polywheel.detect.orders import (
+    AngleSignal,
+    angle_resample,
+    fastener_order,
+    harmonic_frequencies,
+)
 from polywheel.detect.pictures import anc, pictures
 from polywheel.detect.rules import RULES, Rule
 from polywheel.detect.rules.non_integer import radius_hints
@@ -183,7 +188,7 @@ def analyze(
             channel=name,
             wheel_position=None if pos is None else str(pos),
             reference=reference,
-            track=tracks.get(name),
+            track=tracks.pop(name, None),  # not needed after its channel
             want_pictures=pictures,
             method=method,
         )
@@ -295,6 +300,7 @@ def _analyze_channel(
     method: str,
 ) -> tuple[ChannelFindings, ChannelAnalysis, ChannelEvidence | None]:
     # 1. check the samples, keep the stretch at speed
+    given = x
     x = np.asarray(x, dtype=np.float64)
     v = np.broadcast_to(np.asarray(speed_ms, dtype=np.float64), x.shape).copy()
     warnings: list[str] = []
@@ -314,7 +320,8 @@ def _analyze_channel(
     x = x - x.mean()
 
     # 2. preprocess
-    if cfg.preprocess == "anc" and reference is not None:
+    preprocessed = cfg.preprocess == "anc" and reference is not None
+    if preprocessed:
         x = anc(x, np.asarray(reference, dtype=np.float64), cfg)
 
     # 3. speed
@@ -394,7 +401,10 @@ def _analyze_channel(
 
     # 7. pictures
     findings, analysis = _channel_analysis(findings, table, x, fs, v, radius_m, cfg, want_pictures)
-    return findings, analysis, _evidence(table, x, fs, speed_ms, v, mean_speed_kmh, f_rev_mean, cfg)
+    samples = x if preprocessed else _rebuild_samples(given, start, stop, trimmed is not None)
+    return findings, analysis, _evidence(
+        table, samples, x.size, fs, speed_ms, v, radius_m, method, mean_speed_kmh, f_rev_mean, cfg
+    )
 
 
 # -- helpers of the stages ------------------------------------------------------
@@ -539,17 +549,56 @@ def _channel_analysis(
     return findings, analysis
 
 
+#: Extractors whose ``LineTable.signal`` is ``angle_resample(x, fs, speed, radius)`` of their input,
+#: so the record rules can rebuild it instead of keeping it.
+_REBUILDABLE_SIGNAL = frozenset({"order-spectrum", "eemd-wvd"})
+
+
+def _rebuild_samples(given: np.ndarray, start: int, stop: int, trimmed: bool) -> Callable[[], np.ndarray]:
+    """A function giving the channel's analysed record again: the same operations, the same values."""
+
+    def samples() -> np.ndarray:
+        x = np.asarray(given, dtype=np.float64)
+        if trimmed:
+            x = x[start:stop]
+        return x - x.mean()
+
+    return samples
+
+
+def _rebuild_signal(
+    samples: np.ndarray | Callable[[], np.ndarray], fs: float, v: np.ndarray, radius_m: float
+) -> Callable[[], AngleSignal]:
+    # a constant speed is kept as one number: angle_resample broadcasts it to the same values
+    speed: float | np.ndarray = float(v[0]) if v.size and float(np.ptp(v)) == 0.0 else v
+
+    def signal() -> AngleSignal:
+        return angle_resample(samples() if callable(samples) else samples, fs, speed, radius_m)
+
+    return signal
+
+
 def _evidence(
     table: LineTable,
-    x: np.ndarray,
+    samples: np.ndarray | Callable[[], np.ndarray],
+    n_samples: int,
     fs: float,
     given_speed: float | np.ndarray,
     v: np.ndarray,
+    radius_m: float,
+    method: str,
     mean_speed_kmh: float,
     f_rev_mean: float,
     cfg: AnalysisConfig,
 ) -> ChannelEvidence | None:
-    """What this channel leaves for the record rules (``None`` without a complex spectrum)."""
+    """What this channel leaves for the record rules (``None`` without a complex spectrum).
+
+    The time record and the angle signal are left as functions that rebuild
+    them (a trimmed view of the recording's samples, then the angle
+    resampling), so only this channel's line table stays in memory; an ANC
+    output and the signal of an extractor not known to resample its input
+    plainly are kept as they are.
+    """
     spec, floor, cancelled = table.spectrum, table.floor, table.cancelled
     if spec.complex_amplitude is None:
         return None
@@ -564,8 +613,9 @@ def _evidence(
     return ChannelEvidence(
         lines=lines,
         mean_speed_kmh=mean_speed_kmh,
-        signal=table.signal,
-        samples=x,
+        signal=_rebuild_signal(samples, fs, v, radius_m) if method in _REBUILDABLE_SIGNAL else table.signal,
+        samples=samples,
+        n_samples=n_samples,
         fs=fs,
         rev_rate_hz=f_rev_mean,
         refined_orders={c.nearest: c.order for c in table.candidates},

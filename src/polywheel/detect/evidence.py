@@ -3,15 +3,15 @@
 :class:`ChannelContext` is one channel on its way through the rules (its
 samples, speed, lines and the fastener orders); :class:`ChannelEvidence` is
 what a channel leaves for the cross-channel rules (its complex integer-order
-lines, refined orders, angle signal); :class:`RecordEvidence` holds those of
-every channel with the record's wheel positions, radii, measured axle
-positions and calibration.
+lines, refined orders, and how to rebuild its time and angle records);
+:class:`RecordEvidence` holds those of every channel with the record's wheel
+positions, radii, measured axle positions and calibration.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -86,10 +86,12 @@ class ChannelEvidence:
         Complex amplitude (m/s², phase at the record's start) and noise floor
         of every integer order (the track-cancelled view's for the orders it covers).
     mean_speed_kmh : float
-    signal : AngleSignal
-        The whole record in the angle domain.
-    samples : 1-D array
-        The record in time (m/s²), as analysed.
+    signal : AngleSignal or callable
+        The whole record in the angle domain, or a function that rebuilds it
+        (same values); read it through :meth:`angle_signal`.
+    samples : 1-D array or callable
+        The record in time (m/s²), as analysed, or a function that rebuilds
+        it (same values); read it through :meth:`time_samples`.
     fs : float
     rev_rate_hz : float
         Mean revolutions per second.
@@ -99,17 +101,42 @@ class ChannelEvidence:
         Orders up to this were read from the track-cancelled record (0: none).
     distance_scale : float or None
         Used / given speed when one constant factor relates them (else ``None``).
+    n_samples : int or None
+        Length of the time record when ``samples`` is a function (else its size is used).
+
+    Notes
+    -----
+    The cross-channel rules run after every channel is analysed; keeping each
+    channel's records until then made the memory grow with the channel count
+    (one time record and four angle-grid arrays per channel). :func:`~polywheel.detect.analyze`
+    passes functions that rebuild them one channel at a time instead.
     """
 
     lines: dict[int, tuple[complex, float]]
     mean_speed_kmh: float
-    signal: AngleSignal
-    samples: np.ndarray
+    signal: AngleSignal | Callable[[], AngleSignal] = field(repr=False)
+    samples: np.ndarray | Callable[[], np.ndarray] = field(repr=False)
     fs: float
     rev_rate_hz: float
     refined_orders: dict[int, float]
     cancelled_max_order: int
     distance_scale: float | None
+    n_samples: int | None = None
+
+    def time_samples(self) -> np.ndarray:
+        """The record in time (m/s², as analysed); rebuilt on each call when stored as a function."""
+        return self.samples() if callable(self.samples) else self.samples
+
+    def angle_signal(self) -> AngleSignal:
+        """The record in the angle domain; rebuilt on each call when stored as a function."""
+        return self.signal() if callable(self.signal) else self.signal
+
+    @property
+    def sample_count(self) -> int:
+        """Length of the time record, without rebuilding it."""
+        if self.n_samples is not None:
+            return self.n_samples
+        return int(self.time_samples().size)
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ __all__ = [
     "fastener_speed_ratio",
     "fastener_speed_profile",
     "smeared_lines",
+    "band_peak",
     "distance_scale",
 ]
 
@@ -285,27 +286,101 @@ def smeared_lines(
     if seg < 256:
         return None
     f_hi = OBSERVABLE_FRACTION_OF_FS * fs
+    seg_peaks = []
+    for i in range(n_segments):
+        p, med = band_peak(x[i * seg : (i + 1) * seg], fs, f_lo, f_hi)
+        if med > 0 and p >= min_snr * med:
+            seg_peaks.append(p)
+    if len(seg_peaks) < 4:
+        return None
+    whole, _ = band_peak(x[: n_segments * seg], fs, f_lo, f_hi, median=False)
+    ratio = whole / float(np.median(seg_peaks))
+    return 100.0 * (1.0 - ratio) if ratio < max_ratio else None
 
-    def peak(xs: np.ndarray) -> tuple[float, float]:
-        nfft = 1 << int(math.ceil(math.log2(4 * xs.size)))
+
+#: Above this many points the padded spectrum of :func:`band_peak` is computed in pieces of
+#: at most ``max(_DIRECT_FFT_MAX, nfft // _MAX_PIECES)`` points (a whole hour's 4x padded
+#: record is a 2**29-point FFT: over 15 GB at once).
+_DIRECT_FFT_MAX = 1 << 20
+_MAX_PIECES = 64
+
+
+def band_peak(
+    xs: np.ndarray, fs: float, f_lo: float, f_hi: float, *, median: bool = True
+) -> tuple[float, float]:
+    """Largest and median peak amplitude of ``xs``'s spectrum between ``f_lo`` and ``f_hi`` (Hz).
+
+    The spectrum is Hann-windowed (mean removed, amplitude-corrected:
+    ``2 |X| / sum(w)``) and zero-padded to the power of two at or above
+    ``4 xs.size``. ``(0, inf)`` when no bin lies in the band; the median is
+    ``nan`` when ``median`` is false (not computed).
+
+    Up to :data:`_DIRECT_FFT_MAX` points this is one ``rfft``. Above, the
+    same bins come from the four-step decomposition ``nfft = P Q`` (bin
+    ``k1 + P k2`` of the padded record is bin ``k2`` of the ``Q``-point FFT of
+    ``sum_n1 x[n2 + Q n1] exp(-2 pi i (n1 k1 / P + n2 k1 / nfft))``), one
+    ``k1`` at a time: the values agree with the one-piece FFT to rounding,
+    and at most a few ``Q``-point arrays exist besides the windowed record.
+    """
+    nfft = 1 << int(math.ceil(math.log2(4 * xs.size)))
+    val = 1.0 / (nfft * (1.0 / fs))  # the bin spacing as np.fft.rfftfreq computes it
+    if nfft <= _DIRECT_FFT_MAX:
         w = np.hanning(xs.size)
         a = 2.0 * np.abs(np.fft.rfft((xs - xs.mean()) * w, nfft)) / w.sum()
         f = np.fft.rfftfreq(nfft, 1.0 / fs)
         sel = (f >= f_lo) & (f <= f_hi)
         if not sel.any():
             return 0.0, math.inf
-        return float(a[sel].max()), float(np.median(a[sel]))
+        return float(a[sel].max()), float(np.median(a[sel])) if median else math.nan
+    k_lo, k_hi = _band_bins(val, nfft // 2, f_lo, f_hi)
+    if k_hi < k_lo:
+        return 0.0, math.inf
+    q = max(_DIRECT_FFT_MAX, nfft // _MAX_PIECES)
+    p = nfft // q
+    rows = -(-xs.size // q)  # rows of the record as a (rows, q) matrix; the padding beyond is zero
+    xw = np.zeros(rows * q)
+    np.subtract(xs, xs.mean(), out=xw[: xs.size])
+    w = np.hanning(xs.size)
+    xw[: xs.size] *= w
+    scale = 2.0 / w.sum()
+    del w
+    matrix = xw.reshape(rows, q)
+    n2 = np.arange(q)
+    n1 = np.arange(rows)
+    amp = np.empty(k_hi - k_lo + 1) if median else None
+    peak = -math.inf
+    z = np.empty(q, dtype=np.complex128)
+    for k1 in range(p):
+        first = max(0, -(-(k_lo - k1) // p))  # k2 range whose bins k1 + p k2 lie in the band
+        last = min(q - 1, (k_hi - k1) // p)
+        if last < first:
+            continue
+        c = np.exp(n1 * (-2j * math.pi * k1 / p))
+        z.real = c.real @ matrix
+        z.imag = c.imag @ matrix
+        z *= np.exp(n2 * (-2j * math.pi * k1 / nfft))
+        a = np.abs(np.fft.fft(z)[first : last + 1])
+        a *= scale
+        peak = max(peak, float(a.max()))
+        if amp is not None:
+            start = k1 + p * first - k_lo
+            amp[start : start + p * a.size : p] = a
+    return peak, float(np.median(amp)) if amp is not None else math.nan
 
-    seg_peaks = []
-    for i in range(n_segments):
-        p, med = peak(x[i * seg : (i + 1) * seg])
-        if med > 0 and p >= min_snr * med:
-            seg_peaks.append(p)
-    if len(seg_peaks) < 4:
-        return None
-    whole, _ = peak(x[: n_segments * seg])
-    ratio = whole / float(np.median(seg_peaks))
-    return 100.0 * (1.0 - ratio) if ratio < max_ratio else None
+
+def _band_bins(val: float, k_max: int, f_lo: float, f_hi: float) -> tuple[int, int]:
+    """First and last bin ``k <= k_max`` with ``f_lo <= k * val <= f_hi`` (as ``rfftfreq`` rounds)."""
+    lo = max(0, int(math.ceil(f_lo / val)))
+    while lo > 0 and (lo - 1) * val >= f_lo:
+        lo -= 1
+    while lo * val < f_lo:
+        lo += 1
+    hi = min(k_max, int(math.floor(f_hi / val)))
+    while hi < k_max and (hi + 1) * val <= f_hi:
+        hi += 1
+    while hi >= 0 and hi * val > f_hi:
+        hi -= 1
+    return lo, hi
 
 
 def distance_scale(given: float | np.ndarray, used: np.ndarray) -> float | None:

@@ -39,29 +39,32 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Analysi
     if len(names) < MIN_CHANNELS:
         return results
     first = ev[names[0]]
-    if any(ev[n].samples.size != first.samples.size or ev[n].fs != first.fs for n in names):
+    if any(ev[n].sample_count != first.sample_count or ev[n].fs != first.fs for n in names):
         return results  # records of different spans or rates: no common time axis
     fs = float(first.fs)
-    size = int(first.samples.size)
+    size = int(first.sample_count)
+    # each order once, at the refined order of the first channel reporting it
+    lines: list[tuple[int, float, float]] = []
+    for c in results:
+        for o in c.orders:
+            if all(o.order != order for order, _, _ in lines):
+                refined = float(ev[c.channel].refined_orders.get(o.order, o.order))
+                lines.append((o.order, refined, refined * float(ev[c.channel].rev_rate_hz)))
+    if not lines:
+        return results
     window = np.hanning(size + 1)[:-1]
     times = np.arange(size) / fs
     by_name = {c.channel: c for c in results}
-    done: set[int] = set()
-    for c in results:
-        for o in c.orders:
-            if o.order in done:
-                continue
-            done.add(o.order)
-            refined = float(ev[c.channel].refined_orders.get(o.order, o.order))
-            freq = refined * float(ev[c.channel].rev_rate_hz)
-            phasor = np.exp(-2j * math.pi * freq * times) * window
-            z = np.array([np.dot(ev[n].samples, phasor) for n in names])
-            if not in_phase_and_alike(z, cfg.track_line_amplitude_ratio, cfg.track_line_phase_tolerance):
-                continue
-            reason = (
-                f"common to all {len(names)} channels, in phase in time (electrical interference or a "
-                "source outside the wheels)"
-            )
-            exclude_order(by_name, names, o.order, reason, rule=CODE, order_estimate=round(refined, 3),
-                          frequency_hz=round(freq, 3))
+    for order, refined, freq in lines:
+        phasor = np.exp(-2j * math.pi * freq * times) * window
+        # one channel's record at a time (the evidence rebuilds them)
+        z = np.array([np.dot(ev[n].time_samples(), phasor) for n in names])
+        if not in_phase_and_alike(z, cfg.track_line_amplitude_ratio, cfg.track_line_phase_tolerance):
+            continue
+        reason = (
+            f"common to all {len(names)} channels, in phase in time (electrical interference or a "
+            "source outside the wheels)"
+        )
+        exclude_order(by_name, names, order, reason, rule=CODE, order_estimate=round(refined, 3),
+                      frequency_hz=round(freq, 3))
     return [by_name[c.channel] for c in results]

@@ -66,15 +66,24 @@ def apply_measured(
             continue  # orders differ from wheel to wheel, or the distances are not one scale of the measured ones
         scale = float(scales[0])
         reported = sorted({o.order for n in names for o in by_name[n].orders})
+        judged: dict[int, float] = {}  # integer order -> the mean refined order its line is read at
         for n_ord in reported:
             if any(n_ord <= ev[n].cancelled_max_order for n in names):
                 continue
             refined = [ev[n].refined_orders[n_ord] for n in names if n_ord in ev[n].refined_orders]
-            if not refined:
-                continue
-            o = float(np.mean(refined))
+            if refined:
+                judged[n_ord] = float(np.mean(refined))
+        if not judged:
+            continue
+        # one channel's angle signal at a time (the evidence rebuilds it), every order read on it
+        lines: dict[str, dict[int, complex]] = {}
+        for n in names:
+            sig = ev[n].angle_signal()
+            lines[n] = {n_ord: dft_complex(sig, o) for n_ord, o in judged.items()}
+            del sig
+        for n_ord, o in judged.items():
             z = np.array([
-                dft_complex(ev[n].signal, o) * np.exp(-1j * o * scale * positions[n] / r)
+                lines[n][n_ord] * np.exp(-1j * o * scale * positions[n] / r)
                 for n, r in zip(names, radii, strict=True)
             ])
             if not in_phase_and_alike(z, cfg.track_line_amplitude_ratio, cfg.track_line_phase_tolerance):

@@ -1,0 +1,96 @@
+"""The analysis' bounded-memory paths give the values of the one-piece computations (issue 15, item 12)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import polywheel.detect.speed as speed
+from polywheel.detect import analyze
+from polywheel.detect.orders import angle_resample
+from polywheel.io import Recording
+
+FS = 10_000.0
+
+
+def _reference_band_peak(xs: np.ndarray, fs: float, f_lo: float, f_hi: float) -> tuple[float, float]:
+    """The definition: one Hann-windowed rfft zero-padded to the power of two >= 4 N."""
+    nfft = 1 << int(math.ceil(math.log2(4 * xs.size)))
+    w = np.hanning(xs.size)
+    a = 2.0 * np.abs(np.fft.rfft((xs - xs.mean()) * w, nfft)) / w.sum()
+    f = np.fft.rfftfreq(nfft, 1.0 / fs)
+    sel = (f >= f_lo) & (f <= f_hi)
+    return float(a[sel].max()), float(np.median(a[sel]))
+
+
+@pytest.mark.parametrize("n", [3_001, 40_000, 65_536])
+def test_band_peak_in_pieces_matches_one_fft(monkeypatch, n):
+    rng = np.random.default_rng(n)
+    t = np.arange(n) / FS
+    x = 2.0 * np.sin(2 * np.pi * (300.0 + 40.0 * t) * t) + rng.standard_normal(n)  # a moving line in noise
+    want = _reference_band_peak(x, FS, 20.0, 0.4 * FS)
+    monkeypatch.setattr(speed, "_DIRECT_FFT_MAX", 1 << 12)  # force many pieces
+    got = speed.band_peak(x, FS, 20.0, 0.4 * FS)
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+    assert speed.band_peak(x, FS, 20.0, 0.4 * FS, median=False)[0] == got[0]
+    # a band without a bin
+    assert speed.band_peak(x, FS, 301.0, 301.0 + 1e-6) == (0.0, math.inf)
+
+
+def test_band_peak_band_edges_follow_rfftfreq(monkeypatch):
+    x = np.random.default_rng(0).standard_normal(5_000)
+    nfft = 1 << 15
+    f = np.fft.rfftfreq(nfft, 1.0 / FS)
+    # edges exactly on bins, between bins and beyond Nyquist
+    for lo, hi in [(f[100], f[200]), (f[100] + 1e-9, f[200] - 1e-9), (f[3], 2 * FS)]:
+        want = _reference_band_peak(x, FS, lo, hi)
+        monkeypatch.setattr(speed, "_DIRECT_FFT_MAX", 1 << 10)
+        got = speed.band_peak(x, FS, lo, hi)
+        monkeypatch.setattr(speed, "_DIRECT_FFT_MAX", 1 << 20)
+        np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+def _ring(n: int) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(3)
+    t = np.arange(n) / FS
+    f_rev = (250 / 3.6) / (2 * np.pi * 0.46)
+    names = ["axlebox_1L", "axlebox_1R", "axlebox_2L", "axlebox_2R"]
+    return {m: 1.5 * np.sin(2 * np.pi * 12 * f_rev * t + i) + 0.3 * rng.standard_normal(n) for i, m in enumerate(names)}
+
+
+def test_evidence_rebuilds_the_analysed_records(monkeypatch):
+    """The cross-channel rules read records rebuilt on demand: the same values as the analysed ones."""
+    from polywheel.detect import analysis
+
+    rec = Recording(channels=_ring(40_000), fs=FS, speed=250 / 3.6)
+    kept: dict[str, object] = {}
+    real = analysis._evidence
+
+    def spy(table, samples, *args, **kwargs):
+        ev = real(table, samples, *args, **kwargs)
+        kept[len(kept)] = (table.signal, ev)
+        return ev
+
+    monkeypatch.setattr(analysis, "_evidence", spy)
+    findings = analyze(rec)
+    assert len(findings.channels) == 4 and len(kept) == 4
+    for (signal, ev), name in zip(kept.values(), rec.channel_names, strict=True):
+        assert callable(ev.samples) and callable(ev.signal)  # nothing whole-record kept
+        x = np.asarray(rec.channels[name], dtype=np.float64)
+        np.testing.assert_array_equal(ev.time_samples(), x - x.mean())
+        assert ev.sample_count == x.size
+        rebuilt = ev.angle_signal()
+        np.testing.assert_array_equal(rebuilt.values, signal.values)
+        np.testing.assert_array_equal(rebuilt.revs, signal.revs)
+        assert rebuilt.samples_per_rev == signal.samples_per_rev
+
+
+def test_constant_speed_as_one_number_resamples_alike():
+    x = _ring(20_000)["axlebox_1L"]
+    v = 250 / 3.6
+    a = angle_resample(x, FS, np.full(x.size, v), 0.46)
+    b = angle_resample(x, FS, v, 0.46)
+    np.testing.assert_array_equal(a.values, b.values)
+    np.testing.assert_array_equal(a.times, b.times)
