@@ -94,3 +94,25 @@ def test_constant_speed_as_one_number_resamples_alike():
     b = angle_resample(x, FS, v, 0.46)
     np.testing.assert_array_equal(a.values, b.values)
     np.testing.assert_array_equal(a.times, b.times)
+
+
+@pytest.mark.parametrize("m", [5_003, 40_000])  # 2 m with a large prime factor, and a smooth one
+def test_delay_correlation_in_band_matches_irfft(monkeypatch, m):
+    from polywheel.detect import track_cancel
+
+    rng = np.random.default_rng(m)
+    a = rng.standard_normal(m)
+    b = np.roll(a, 37) + 0.5 * rng.standard_normal(m)
+    f = np.fft.rfftfreq(2 * m)
+    keep = (f > 0.01) & (f < 0.05) & (np.abs(f - 0.03) > 0.001)
+    fa, fb = np.fft.rfft(a, 2 * m) * keep, np.fft.rfft(b, 2 * m) * keep
+    corr = np.fft.irfft(fa * fb.conj(), 2 * m)
+    want = np.concatenate((corr[-60:], corr[:61]))
+    want_norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / (2 * m)
+    monkeypatch.setattr(track_cancel, "_DIRECT_CORRELATION_MAX", 1)
+    got, norm = track_cancel._band_correlation(a, b, keep, 60)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * float(np.abs(want).max()))
+    assert norm == pytest.approx(want_norm, rel=1e-12)
+    assert int(np.argmax(got)) == 60 - 37  # b lags a by 37 samples
+    np.testing.assert_allclose(track_cancel._dft_bins(a, 2 * m, 100, 200), np.fft.fft(a, 2 * m)[100:300],
+                               rtol=0, atol=1e-12 * float(np.abs(fa).max()))

@@ -343,6 +343,74 @@ def _consensus_common(z: np.ndarray, h: np.ndarray, level: np.ndarray) -> np.nda
     return np.where(partners[best, cols] > 0, t, 0.0)
 
 
+#: Up to this FFT length the delay correlation is one rfft / irfft; above, only the kept band is
+#: computed (an rfft of a length with a large prime factor takes ~150x its input in work space).
+_DIRECT_CORRELATION_MAX = 1 << 19
+
+
+def _band_correlation(a: np.ndarray, b: np.ndarray, keep: np.ndarray, lags: int) -> tuple[np.ndarray, float]:
+    """Circular cross-correlation at lags ``-lags..lags`` of ``a`` and ``b`` zero-padded to ``2 a.size``,
+    through the spectral bins ``keep``, and its normaliser ``sqrt(E_a E_b)`` (as ``irfft`` scales).
+
+    For long records only the bins between the first and last kept one are
+    computed (:func:`_dft_bins`), and the few lags are summed from them
+    directly: the values agree with the one-piece ``irfft`` to rounding.
+    """
+    n = 2 * a.size
+    if n <= _DIRECT_CORRELATION_MAX:
+        fa = np.fft.rfft(a, n) * keep
+        fb = np.fft.rfft(b, n) * keep
+        corr = np.fft.irfft(fa * fb.conj(), n)
+        norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / n
+        return np.concatenate((corr[-lags:], corr[: lags + 1])), norm
+    kept = np.flatnonzero(keep)
+    if kept.size == 0:
+        return np.zeros(2 * lags + 1), 0.0
+    if kept[0] == 0 or kept[-1] >= n // 2:
+        raise ValueError("the correlation band must exclude the DC and Nyquist bins")
+    k0, k1 = int(kept[0]), int(kept[-1])
+    band = keep[k0 : k1 + 1]
+    fa = _dft_bins(a, n, k0, k1 - k0 + 1) * band
+    fb = _dft_bins(b, n, k0, k1 - k0 + 1) * band
+    norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / n
+    cross = fa * fb.conj()
+    k = np.arange(k0, k1 + 1, dtype=np.int64)
+    # irfft: (1/n) (X_0 + 2 Re sum_{0<k<n/2} X_k e^{2 pi i k t / n}); only kept bins are non-zero
+    corr = np.array([
+        2.0 * float(np.sum((cross * np.exp(2j * math.pi * ((k * t) % n) / n)).real)) / n
+        for t in range(-lags, lags + 1)
+    ])
+    return corr, norm
+
+
+def _dft_bins(x: np.ndarray, n: int, k0: int, count: int) -> np.ndarray:
+    """Bins ``k0 .. k0 + count - 1`` of the ``n``-point DFT of ``x`` zero-padded (chirp-z transform).
+
+    ``n k = (n^2 + k^2 - (k - n)^2) / 2`` turns the partial DFT into one
+    convolution, done by FFTs of a length with small factors; the chirp phases
+    are reduced modulo ``2 n`` in integers, so they stay exact for long records.
+    """
+    import scipy.fft
+
+    m = x.size
+
+    def chirp(t: np.ndarray) -> np.ndarray:  # exp(-i pi t^2 / n)
+        return np.exp(-1j * math.pi * ((t * t) % (2 * n)) / n)
+
+    idx = np.arange(m, dtype=np.int64)
+    y = x * np.exp(-2j * math.pi * ((idx * k0) % n) / n)
+    y *= chirp(idx)
+    del idx
+    size = scipy.fft.next_fast_len(m + count - 1)
+    kernel = np.conj(chirp(np.arange(-(m - 1), count, dtype=np.int64)))
+    spectrum = scipy.fft.fft(y, size)
+    del y
+    spectrum *= scipy.fft.fft(kernel, size)
+    del kernel
+    out = scipy.fft.ifft(spectrum, overwrite_x=True)[m - 1 : m - 1 + count]
+    return out * chirp(np.arange(count, dtype=np.int64))
+
+
 def _refine_positions(
     records: list[np.ndarray],
     positions: list[float],
@@ -389,14 +457,11 @@ def _refine_positions(
         o_fast = per_order / fastener_spacing_m
         for h in range(1, int(_DELAY_BAND_ORDERS[1] / o_fast) + 1):
             keep &= np.abs(orders - h * o_fast) > 2 * notch
-        fa = np.fft.rfft(a - a.mean(), 2 * m) * keep
-        fb = np.fft.rfft(b - b.mean(), 2 * m) * keep
-        corr = np.fft.irfft(fa * fb.conj(), 2 * m)
-        norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / (2 * m)
+        lags = int(math.ceil(search_m / step))
+        corr, norm = _band_correlation(a - a.mean(), b - b.mean(), keep, lags)
         if norm <= 0:
             return None
-        lags = int(math.ceil(search_m / step))
-        window = np.concatenate((corr[-lags:], corr[: lags + 1])) / norm
+        window = corr / norm
         i = int(np.argmax(window))
         inner = window[1:-1]
         peaks = np.flatnonzero((inner > window[:-2]) & (inner >= window[2:])) + 1
