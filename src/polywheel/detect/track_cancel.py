@@ -344,7 +344,7 @@ def _consensus_common(z: np.ndarray, h: np.ndarray, level: np.ndarray) -> np.nda
 
 
 #: Up to this FFT length the delay correlation is one rfft / irfft; above, only the kept band is
-#: computed (an rfft of a length with a large prime factor takes ~150x its input in work space).
+#: computed (an rfft of a length with a large prime factor takes ~18x its input in work space).
 _DIRECT_CORRELATION_MAX = 1 << 19
 
 
