@@ -68,8 +68,16 @@ def run(cache: Path, out: Path, *, quick: bool) -> int:
         tmp.replace(path)
         return rec
 
+    last_call: list[Any] = [None]
+
     def recording_analyze(recording: Any, **kw: Any) -> Any:
         findings = real_analyze(recording, **kw)
+        # a benchmark's untimed warm-up analyses the same recording the same way just before:
+        # one line per distinct call, so that a warm-up added to a script changes nothing here
+        call = (id(recording), repr(sorted(kw.items())))
+        if call == last_call[0]:
+            return findings
+        last_call[0] = call
         doc = findings.to_dict()
         lines.append(json.dumps({"case": label[0], "n": len(lines), "findings": _strip(doc, ())},
                                 sort_keys=True))
