@@ -74,8 +74,8 @@ def run(cache: Path, out: Path, *, quick: bool) -> int:
         findings = real_analyze(recording, **kw)
         # a benchmark's untimed warm-up analyses the same recording the same way just before:
         # one line per distinct call, so that a warm-up added to a script changes nothing here
-        call = (id(recording), repr(sorted(kw.items())))
-        if call == last_call[0]:
+        call = (recording, repr(sorted(kw.items())))  # the object itself: no reused id()
+        if last_call[0] is not None and last_call[0][0] is recording and last_call[0][1] == call[1]:
             return findings
         last_call[0] = call
         doc = findings.to_dict()
