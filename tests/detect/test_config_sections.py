@@ -82,3 +82,50 @@ def test_geometry_from_config_then_recording_then_params():
         AnalysisConfig().with_geometry({"wheelbase_m": "long"})
     with pytest.raises(ValueError, match="must exceed wheelbase_m"):
         AnalysisConfig(wheelbase_m=20.0)
+
+
+# -- the typed sections -------------------------------------------------------------
+def _typed_sections(cfg):
+    return {path: cfg.section_config(path) for path in SECTIONS}
+
+
+def test_every_typed_value_equals_its_flat_field():
+    cfg = AnalysisConfig.from_dict(FLAT)
+    for path, obj in _typed_sections(cfg).items():
+        for leaf, flat in SECTIONS[path].items():
+            assert getattr(obj, leaf) == getattr(cfg, flat), (path, leaf)
+    # the attribute paths reach the same objects
+    assert cfg.lines.max_order == 30 and cfg.lines.detection_snr == 5.0
+    assert cfg.rules.crosstalk.margin == 0.4 and cfg.rules.fastener.harmonics == 6
+    assert cfg.rules.resonance.resonances_hz == (60.0,)
+    assert cfg.pictures.enabled is False
+    assert cfg.preprocessing.method == "anc" and cfg.preprocessing.reference_channel == "ref"
+    assert cfg.rules.crosstalk is cfg.section_config("rules.crosstalk")
+    with pytest.raises(KeyError, match="no analysis section 'rules.nope'"):
+        cfg.section_config("rules.nope")
+
+
+def test_sections_are_frozen_and_follow_replace():
+    cfg = AnalysisConfig()
+    for obj in (*_typed_sections(cfg).values(), cfg.rules, cfg.geometry):
+        name = next(iter(vars(obj)))
+        with pytest.raises(AttributeError):
+            setattr(obj, name, None)
+    # a section is derived from the flat fields: a changed copy has a changed section, the original not
+    changed = cfg.replace(crosstalk_margin=0.25, max_order=12)
+    assert changed.rules.crosstalk.margin == 0.25 and changed.lines.max_order == 12
+    assert cfg.rules.crosstalk.margin == 0.5 and cfg.lines.max_order == 25
+    assert changed == AnalysisConfig(crosstalk_margin=0.25, max_order=12)
+
+
+def test_nested_typed_sections_equal_flat_ones():
+    flat, nested = AnalysisConfig.from_dict(FLAT), AnalysisConfig.from_dict(NESTED)
+    assert _typed_sections(flat) == _typed_sections(nested)
+    assert flat.rules == nested.rules
+
+
+def test_geometry_attribute_fills_the_given_none():
+    cfg = AnalysisConfig(wheelbase_m=2.6)
+    assert cfg.section_config("geometry").bogie_distance_m is None
+    assert cfg.geometry.wheelbase_m == 2.6
+    assert cfg.geometry.bogie_distance_m == 2 * VehicleParams().half_bogie_distance

@@ -210,7 +210,7 @@ def analyze(
         wheelbase_m=cfg.geometry.wheelbase_m,
     )
     for rule in _rules("record", cfg):
-        results = rule.run(results, record, cfg)
+        results = rule.apply(results, record, config=cfg)
 
     settings = cfg.to_dict()
     settings["calibration_source"] = calibration.metadata.get("source", cfg.calibration or "default")
@@ -384,7 +384,7 @@ def _analyze_channel(
                 )
             )
     for rule in _rules("channel", cfg):
-        excluded.extend(rule.run(ctx, cfg))
+        excluded.extend(rule.apply(ctx, config=cfg))
     excluded = _dedupe(excluded)[:MAX_EXCLUDED_LINES]
     warnings.extend(radius_hints(excluded, table.spectrum, table.floor, radius_m))
 
@@ -435,9 +435,9 @@ def _first_exclusion(c: LineCandidate, rules: list[Rule], ctx: ChannelContext, c
     """Run ``rules`` on ``c`` in order; the first reason excludes it (True). Warning-only rules add notes."""
     for rule in rules:
         if rule.warning_only:
-            c.notes.extend(rule.run(c, ctx, cfg))
+            c.notes.extend(rule.apply(c, ctx, config=cfg))
             continue
-        reason = rule.run(c, ctx, cfg)
+        reason = rule.apply(c, ctx, config=cfg)
         if reason is not None:
             c.reason, c.rule = reason, rule.code
             return True

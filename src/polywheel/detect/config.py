@@ -5,6 +5,22 @@ It is built from defaults, a TOML table (``[analysis]`` of a config file, via
 :meth:`AnalysisConfig.from_dict`) or keyword arguments, and it is written into
 every :class:`~polywheel.detect.Findings` (``settings``) so a result always
 says how it was obtained.
+
+Nesting by stage. The flat fields of :class:`AnalysisConfig` (``max_order``,
+``crosstalk_margin``, ...) are the single source of truth: config files,
+``POLYWHEEL_ANALYSIS__<KEY>`` variables, ``replace`` and validation use them.
+Each stage's settings are also reachable as a small frozen dataclass, derived
+from those fields through :data:`SECTIONS` and cached on first use:
+``cfg.lines.max_order``, ``cfg.speed.speed_uncertainty``,
+``cfg.rules.crosstalk.margin`` (:data:`SECTION_TYPES` lists the classes;
+:meth:`AnalysisConfig.section_config` finds one by its nested name). Two
+names differ from the section's: the ``preprocess`` section is
+``cfg.preprocessing`` (``cfg.preprocess`` stays the method's name) and
+``cfg.geometry`` is the geometry *in force*, ``None`` fields filled from
+:mod:`polywheel.params` (``section_config("geometry")`` keeps the ``None``).
+Deriving the sections instead of storing them keeps every flat call site and
+key working unchanged; a section cannot drift from its flat fields because it
+is built from them and cannot be assigned to.
 """
 
 from __future__ import annotations
@@ -13,7 +29,8 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any
+from functools import cached_property
+from typing import Any, TypeVar
 
 from polywheel._checks import count, non_negative, positive
 from polywheel.params import TrackParams, VehicleParams
@@ -21,7 +38,22 @@ from polywheel.params import TrackParams, VehicleParams
 __all__ = [
     "AnalysisConfig",
     "GeometryConfig",
+    "LinesConfig",
+    "SpeedConfig",
+    "PreprocessConfig",
+    "TrackConfig",
+    "SeverityConfig",
+    "PicturesConfig",
+    "FastenerRuleConfig",
+    "FixedFrequencyRuleConfig",
+    "ResonanceRuleConfig",
+    "CorrugationStretchRuleConfig",
+    "ThresholdRuleConfig",
+    "TrackFixedRuleConfig",
+    "CrosstalkRuleConfig",
+    "RulesConfig",
     "SECTIONS",
+    "SECTION_TYPES",
     "GEOMETRY_FIELDS",
     "DEFAULT_SEVERITY_THRESHOLDS_DB",
     "DEFAULT_RESONANCES_HZ",
@@ -113,6 +145,172 @@ class GeometryConfig:
     wheelbase_m: float
     bogie_distance_m: float
     fastener_spacing_m: float
+
+
+# The section dataclasses: one per entry of SECTIONS, fields named as the section's
+# leaves, types as the flat fields of AnalysisConfig (whose docstring says what each means).
+@dataclass(frozen=True)
+class LinesConfig:
+    """Line extraction settings (``[analysis.lines]``)."""
+
+    method: str
+    max_order: int
+    detection_snr: float
+    floor_window_orders: float
+    order_tolerance_bins: float
+    max_order_tolerance: float
+
+
+@dataclass(frozen=True)
+class SpeedConfig:
+    """Speed settings (``[analysis.speed]``)."""
+
+    from_fastener: bool
+    profile_from_fastener: bool
+    speed_uncertainty: float
+    radius_uncertainty: float
+
+
+@dataclass(frozen=True)
+class PreprocessConfig:
+    """Preprocessing settings (``[analysis.preprocess]``)."""
+
+    method: str
+    reference_channel: str | None
+
+
+@dataclass(frozen=True)
+class _GivenGeometryConfig:
+    """The geometry as given (``None``: from the recording or :mod:`polywheel.params`)."""
+
+    wheelbase_m: float | None
+    bogie_distance_m: float | None
+    fastener_spacing_m: float | None
+
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """Track-irregularity cancellation settings (``[analysis.track]``)."""
+
+    cancellation: bool
+    coherence: float
+    delay_search_m: float
+    cancel_max_order: float
+
+
+@dataclass(frozen=True)
+class SeverityConfig:
+    """Severity settings (``[analysis.severity]``)."""
+
+    thresholds_db: tuple[float, float, float]
+    calibration: str | None
+
+
+@dataclass(frozen=True)
+class PicturesConfig:
+    """Time-frequency picture settings (``[analysis.pictures]``)."""
+
+    enabled: bool
+    max_seconds: float
+    max_frequency_hz: float
+    n_freq: int
+    n_times: int
+    ensemble_size: int
+    noise_width: float
+
+
+@dataclass(frozen=True)
+class FastenerRuleConfig:
+    """Rule ``fastener`` (``[analysis.rules.fastener]``)."""
+
+    harmonics: int
+
+
+@dataclass(frozen=True)
+class FixedFrequencyRuleConfig:
+    """Rule ``fixed_frequency`` (``[analysis.rules.fixed_frequency]``)."""
+
+    ratio: float
+
+
+@dataclass(frozen=True)
+class ResonanceRuleConfig:
+    """Rule ``resonance`` (``[analysis.rules.resonance]``)."""
+
+    resonances_hz: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class CorrugationStretchRuleConfig:
+    """Rule ``corrugation_stretch`` (``[analysis.rules.corrugation_stretch]``)."""
+
+    persistence_threshold: float
+    segment_revolutions: int
+    segment_snr: float
+
+
+@dataclass(frozen=True)
+class ThresholdRuleConfig:
+    """Rule ``threshold`` (``[analysis.rules.threshold]``)."""
+
+    min_amplitude_mm: float
+
+
+@dataclass(frozen=True)
+class TrackFixedRuleConfig:
+    """Rules ``track_fixed`` and ``common_mode`` (``[analysis.rules.track_fixed]``)."""
+
+    pair_tolerance: float
+    phase_tolerance: float
+    amplitude_ratio: float
+
+
+@dataclass(frozen=True)
+class CrosstalkRuleConfig:
+    """Rules ``crosstalk`` and ``crosstalk_residue`` (``[analysis.rules.crosstalk]``)."""
+
+    enabled: bool
+    margin: float
+    floor_ratio: float
+    neighbour_ratio: float
+
+
+@dataclass(frozen=True)
+class RulesConfig:
+    """The exclusion rules' sections (``[analysis.rules.<code>]``)."""
+
+    fastener: FastenerRuleConfig
+    fixed_frequency: FixedFrequencyRuleConfig
+    resonance: ResonanceRuleConfig
+    corrugation_stretch: CorrugationStretchRuleConfig
+    threshold: ThresholdRuleConfig
+    track_fixed: TrackFixedRuleConfig
+    crosstalk: CrosstalkRuleConfig
+
+
+#: The dataclass of each section of :data:`SECTIONS` (its fields are the section's leaves).
+SECTION_TYPES: dict[str, type] = {
+    "lines": LinesConfig,
+    "speed": SpeedConfig,
+    "preprocess": PreprocessConfig,
+    "geometry": _GivenGeometryConfig,
+    "track": TrackConfig,
+    "rules.fastener": FastenerRuleConfig,
+    "rules.fixed_frequency": FixedFrequencyRuleConfig,
+    "rules.resonance": ResonanceRuleConfig,
+    "rules.corrugation_stretch": CorrugationStretchRuleConfig,
+    "rules.threshold": ThresholdRuleConfig,
+    "rules.track_fixed": TrackFixedRuleConfig,
+    "rules.crosstalk": CrosstalkRuleConfig,
+    "severity": SeverityConfig,
+    "pictures": PicturesConfig,
+}
+if set(SECTION_TYPES) != set(SECTIONS) or any(
+    [f.name for f in fields(cls)] != list(SECTIONS[path]) for path, cls in SECTION_TYPES.items()
+):  # pragma: no cover - a programming error, caught at import
+    raise RuntimeError("SECTION_TYPES does not match SECTIONS")
+
+_S = TypeVar("_S")
 
 
 @dataclass(frozen=True)
@@ -400,6 +598,61 @@ class AnalysisConfig:
             wheelbase_m=_or(self.wheelbase_m, _DEFAULT_GEOMETRY["wheelbase_m"]),
             bogie_distance_m=_or(self.bogie_distance_m, _DEFAULT_GEOMETRY["bogie_distance_m"]),
             fastener_spacing_m=_or(self.fastener_spacing_m, _DEFAULT_GEOMETRY["fastener_spacing_m"]),
+        )
+
+    def section_config(self, path: str) -> Any:
+        """One stage's settings as its frozen dataclass (:data:`SECTION_TYPES`), by nested name.
+
+        Raises
+        ------
+        KeyError
+            On an unknown section.
+        """
+        if path not in SECTIONS:
+            raise KeyError(f"no analysis section {path!r} (sections: {', '.join(SECTIONS)})")
+        return self._typed(path, SECTION_TYPES[path])
+
+    def _typed(self, path: str, cls: type[_S]) -> _S:
+        cache: dict[str, Any] = self.__dict__.setdefault("_section_cache", {})
+        if path not in cache:
+            cache[path] = cls(**{leaf: getattr(self, flat) for leaf, flat in SECTIONS[path].items()})
+        return cache[path]
+
+    @property
+    def lines(self) -> LinesConfig:
+        """Line extraction settings (section ``lines``)."""
+        return self._typed("lines", LinesConfig)
+
+    @property
+    def speed(self) -> SpeedConfig:
+        """Speed settings (section ``speed``)."""
+        return self._typed("speed", SpeedConfig)
+
+    @property
+    def preprocessing(self) -> PreprocessConfig:
+        """Preprocessing settings (section ``preprocess``; ``preprocess`` is the method's flat name)."""
+        return self._typed("preprocess", PreprocessConfig)
+
+    @property
+    def track(self) -> TrackConfig:
+        """Track-irregularity cancellation settings (section ``track``)."""
+        return self._typed("track", TrackConfig)
+
+    @property
+    def severity(self) -> SeverityConfig:
+        """Severity settings (section ``severity``)."""
+        return self._typed("severity", SeverityConfig)
+
+    @property
+    def pictures(self) -> PicturesConfig:
+        """Picture settings (section ``pictures``)."""
+        return self._typed("pictures", PicturesConfig)
+
+    @cached_property
+    def rules(self) -> RulesConfig:
+        """The rules' sections: ``cfg.rules.crosstalk.margin``."""
+        return RulesConfig(
+            **{f.name: self._typed(f"rules.{f.name}", SECTION_TYPES[f"rules.{f.name}"]) for f in fields(RulesConfig)}
         )
 
     def section(self, path: str) -> dict[str, Any]:

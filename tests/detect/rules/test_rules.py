@@ -14,10 +14,11 @@ import numpy as np
 import pytest
 
 from polywheel.detect import AnalysisConfig
+from polywheel.detect.config import SECTIONS, ThresholdRuleConfig
 from polywheel.detect.evidence import ChannelContext, ChannelEvidence, RecordEvidence
 from polywheel.detect.findings import ChannelFindings, OrderFinding
 from polywheel.detect.lines import LineCandidate, order_spectrum_lines
-from polywheel.detect.rules import RULE_CODES, RULES, rule
+from polywheel.detect.rules import RULE_CODES, RULES, Rule, rule
 from polywheel.io.recording import WheelPosition
 
 from .._synth import flat_calibration, synth
@@ -46,7 +47,7 @@ def _line(order, nearest=None, amplitude=5.0, tolerance=0.1, **kw):
 
 
 def _check(code, line, ctx, cfg=CFG):
-    return rule(code).run(line, ctx, cfg)
+    return rule(code).apply(line, ctx, config=cfg)
 
 
 def test_observable_band():
@@ -115,9 +116,9 @@ def test_threshold():
 def test_non_integer_names_fastener_and_sideband_by_their_codes():
     ctx = _ctx(candidates=[_line(20.0, amplitude=30.0)],
                others=[_line(12.5, tolerance=0.05), _line(8.9, tolerance=0.05), _line(15.55, tolerance=0.05)])
-    codes = {e.order_estimate: e.rule for e in rule("non_integer").run(ctx, CFG)}
+    codes = {e.order_estimate: e.rule for e in rule("non_integer").apply(ctx, config=CFG)}
     assert codes == {12.5: "non_integer", 8.9: "fastener", 15.55: "sideband"}
-    assert rule("non_integer").run(_ctx(candidates=[_line(20.0)]), CFG) == []
+    assert rule("non_integer").apply(_ctx(candidates=[_line(20.0)]), config=CFG) == []
 
 
 # -- cross-channel rules ----------------------------------------------------------
@@ -152,10 +153,10 @@ def test_track_fixed_two_axles_of_a_rail():
     y_f = 2.0 + 1.0j
     track = {"axlebox_1L": {n: (y_f, 0.01)}, "axlebox_2L": {n: (y_f * np.exp(-1j * n * 2.5 / R), 0.01)}}
     results = [_channel("axlebox_1L", _finding(n)), _channel("axlebox_2L", _finding(n))]
-    out = rule("track_fixed").run(results, _evidence(track), CFG)
+    out = rule("track_fixed").apply(results, _evidence(track), config=CFG)
     assert _codes(out) == {"axlebox_1L": ["track_fixed"], "axlebox_2L": ["track_fixed"]}
     polygons = {"axlebox_1L": {n: (y_f, 0.01)}, "axlebox_2L": {n: (y_f * np.exp(2.0j), 0.01)}}
-    out = rule("track_fixed").run(results, _evidence(polygons), CFG)
+    out = rule("track_fixed").apply(results, _evidence(polygons), config=CFG)
     assert all(c.orders and not c.excluded for c in out)
 
 
@@ -169,11 +170,11 @@ def test_common_mode():
     results = [_channel(n, _finding(20)) for n in names]
     lines = {n: {20: (1.0 + 0j, 0.01)} for n in names}
     same = _evidence(lines, samples=_tone_samples(names, [0.3] * 4))
-    assert all(codes == ["common_mode"] for codes in _codes(rule("common_mode").run(results, same, CFG)).values())
+    assert all(codes == ["common_mode"] for codes in _codes(rule("common_mode").apply(results, same, config=CFG)).values())
     own = _evidence(lines, samples=_tone_samples(names, [0.3, 2.0, 4.0, 5.5]))
-    assert all(not codes for codes in _codes(rule("common_mode").run(results, own, CFG)).values())
+    assert all(not codes for codes in _codes(rule("common_mode").apply(results, own, config=CFG)).values())
     three = _evidence({n: lines[n] for n in names[:3]}, samples=_tone_samples(names[:3], [0.3] * 3))
-    assert all(not codes for codes in _codes(rule("common_mode").run(results[:3], three, CFG)).values())
+    assert all(not codes for codes in _codes(rule("common_mode").apply(results[:3], three, config=CFG)).values())
 
 
 def _crosstalk_calibration(ratio=0.2):
@@ -189,21 +190,21 @@ def test_crosstalk_separation():
     names = ["axlebox_1L", "axlebox_1R", "axlebox_2L", "axlebox_2R"]
     results = [_channel(n, _finding(20)) for n in names]
     one_source = {n: {20: (1.0 if n == "axlebox_1L" else 0.2, 1e-3)} for n in names}
-    out = rule("crosstalk").run(results, _evidence(one_source, calibration=_crosstalk_calibration()), CFG)
+    out = rule("crosstalk").apply(results, _evidence(one_source, calibration=_crosstalk_calibration()), config=CFG)
     assert _codes(out) == {"axlebox_1L": [], "axlebox_1R": ["crosstalk"], "axlebox_2L": ["crosstalk"],
                            "axlebox_2R": ["crosstalk"]}
     four_sources = {n: {20: (1.0 + 0j, 1e-3)} for n in names}
-    out = rule("crosstalk").run(results, _evidence(four_sources, calibration=_crosstalk_calibration()), CFG)
+    out = rule("crosstalk").apply(results, _evidence(four_sources, calibration=_crosstalk_calibration()), config=CFG)
     assert all(c.orders and not c.excluded for c in out)
 
 
 def test_crosstalk_residue():
     results = [_channel("axlebox_1L", _finding(20, acc=5.0)), _channel("axlebox_1R", _finding(20, acc=0.1))]
     ev = _evidence({"axlebox_1L": {}, "axlebox_1R": {}})
-    assert _codes(rule("crosstalk_residue").run(results, ev, CFG)) == {"axlebox_1L": [],
+    assert _codes(rule("crosstalk_residue").apply(results, ev, config=CFG)) == {"axlebox_1L": [],
                                                                         "axlebox_1R": ["crosstalk_residue"]}
     results[1] = _channel("axlebox_1R", _finding(20, acc=2.0))
-    assert _codes(rule("crosstalk_residue").run(results, ev, CFG)) == {"axlebox_1L": [], "axlebox_1R": []}
+    assert _codes(rule("crosstalk_residue").apply(results, ev, config=CFG)) == {"axlebox_1L": [], "axlebox_1R": []}
 
 
 # -- the registry -------------------------------------------------------------------
@@ -223,3 +224,41 @@ def test_every_code_is_documented():
     doc = (Path(__file__).resolve().parents[3] / "docs" / "architecture.md").read_text(encoding="utf-8")
     for code in RULE_CODES:
         assert f"`{code}`" in doc, code
+
+
+def test_every_rule_gets_only_its_declared_section():
+    for r in RULES:
+        section, needs = r.settings(CFG)
+        if r.section is None:
+            assert section == ()
+        else:
+            assert r.section in SECTIONS, r.code
+            assert section == (CFG.section_config(r.section),)
+            assert r.code in r.section or r.section in ("rules.track_fixed", "rules.crosstalk"), r.code
+        assert set(needs) == set(r.needs) and all(hasattr(CFG, n) for n in r.needs)
+        # a rule never reads a stage through the section it did not declare
+        assert not any(n in SECTIONS.get(r.section or "", {}).values() for n in r.needs), r.code
+
+
+def test_the_registry_passes_the_section_and_the_needs():
+    seen = []
+
+    def fake(line, ctx, settings, *, detection_snr):
+        seen.append((line, ctx, settings, detection_snr))
+        return "fake reason"
+
+    fake_rule = Rule("fake", "line", fake, "test", section="rules.threshold", needs=("detection_snr",))
+    cfg = AnalysisConfig.from_dict({"rules": {"threshold": {"min_amplitude_mm": 0.01}}, "detection_snr": 6.0})
+    assert fake_rule.apply("L", "C", config=cfg) == "fake reason"
+    assert seen == [("L", "C", ThresholdRuleConfig(min_amplitude_mm=0.01), 6.0)]
+    with pytest.raises(ValueError, match="no config section 'rules.nope'"):
+        Rule("bad", "line", fake, "test", section="rules.nope")
+
+
+def test_a_rule_follows_its_section():
+    line = _line(20.0)
+    line.amplitude_mm = 0.005
+    ctx = _ctx()
+    assert _check("threshold", line, ctx) is None  # 0.005 mm >= default 0.003 mm
+    strict = AnalysisConfig.from_dict({"rules": {"threshold": {"min_amplitude_mm": 0.01}}, "tf_picture": False})
+    assert "0.0050 mm < 0.01 mm" in _check("threshold", line, ctx, strict)

@@ -5,15 +5,24 @@ them; :func:`rule` finds one by code. Each rule is a module of this package
 with its code (``CODE``), a docstring saying why such a line is not a polygon
 with a case that triggers it and one that must not, and one function:
 
-- ``scope="line"``: ``check(line, ctx, config) -> reason | None`` on each
+- ``scope="line"``: ``check(line, ctx, settings) -> reason | None`` on each
   candidate line of a channel, in registry order, the first reason wins;
   a ``warning_only`` rule returns notes instead (warnings of a kept line);
 - ``scope="sized_line"``: the same, after the line is sized
   (:mod:`polywheel.detect.sizing`: persistence, mm, m/s²);
-- ``scope="channel"``: ``apply(ctx, config) -> [ExcludedLine]`` on the lines
+- ``scope="channel"``: ``apply(ctx, settings) -> [ExcludedLine]`` on the lines
   away from integer orders;
-- ``scope="record"``: ``apply(findings, evidence, config) -> findings`` across
+- ``scope="record"``: ``apply(findings, evidence, settings) -> findings`` across
   channels (:class:`~polywheel.detect.evidence.RecordEvidence`).
+
+A rule never sees the whole :class:`~polywheel.detect.config.AnalysisConfig`.
+Its entry declares its ``section`` (``"rules.crosstalk"``) and the function
+receives that section's frozen dataclass
+(:data:`~polywheel.detect.config.SECTION_TYPES`) as ``settings``; a rule with
+no settings of its own (``section=None``) gets no ``settings`` argument.
+What it needs from other stages is declared in ``needs`` (flat setting
+names, e.g. ``detection_snr``) and passed as keyword arguments of those names.
+:meth:`Rule.apply` does this; the pipeline calls it with the config.
 
 The table of codes is in ``docs/architecture.md``.
 """
@@ -42,6 +51,8 @@ from polywheel.detect.rules import (
 if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
 
+from polywheel.detect.config import SECTIONS
+
 __all__ = ["Rule", "RULES", "RULE_CODES", "rule", "Scope"]
 
 Scope = Literal["line", "sized_line", "channel", "record"]
@@ -52,7 +63,7 @@ def _always(cfg: AnalysisConfig) -> bool:
 
 
 def _crosstalk_on(cfg: AnalysisConfig) -> bool:
-    return bool(cfg.crosstalk_correction)
+    return bool(cfg.rules.crosstalk.enabled)
 
 
 @dataclass(frozen=True)
@@ -73,6 +84,11 @@ class Rule:
         It only adds warnings to kept lines (never excludes).
     enabled : callable
         ``enabled(config)``: whether it runs under this config.
+    section : str or None
+        The config section (a key of :data:`~polywheel.detect.config.SECTIONS`)
+        whose dataclass ``run`` receives as ``settings``; ``None``: no settings.
+    needs : tuple of str
+        Flat settings of other stages ``run`` receives as keyword arguments.
     """
 
     code: str
@@ -81,26 +97,49 @@ class Rule:
     summary: str
     warning_only: bool = False
     enabled: Callable[[AnalysisConfig], bool] = _always
+    section: str | None = None
+    needs: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.section is not None and self.section not in SECTIONS:
+            raise ValueError(f"rule {self.code!r}: no config section {self.section!r}")
+
+    def settings(self, config: AnalysisConfig) -> tuple[tuple[Any, ...], dict[str, Any]]:
+        """The arguments ``run`` takes from ``config``: ``((section,) or (), {need: value})``."""
+        section = () if self.section is None else (config.section_config(self.section),)
+        return section, {name: getattr(config, name) for name in self.needs}
+
+    def apply(self, *inputs: Any, config: AnalysisConfig) -> Any:
+        """Run the rule on ``inputs`` (line and context, context, or findings and evidence) under ``config``."""
+        section, needs = self.settings(config)
+        return self.run(*inputs, *section, **needs)
 
 
 #: Every rule, in the order it runs.
 RULES: tuple[Rule, ...] = (
     Rule(observable_band.CODE, "line", observable_band.check, "orders above 0.4 fs at the top speed"),
     Rule(sideband.CODE, "line", sideband.check, "a stronger line ± a fastener harmonic"),
-    Rule(fastener.CODE, "line", fastener.check, "fastener passing line and its harmonics"),
-    Rule(fixed_frequency.CODE, "line", fixed_frequency.check, "a line that does not move with the speed"),
+    Rule(fastener.CODE, "line", fastener.check, "fastener passing line and its harmonics",
+         section="rules.fastener"),
+    Rule(fixed_frequency.CODE, "line", fixed_frequency.check, "a line that does not move with the speed",
+         section="rules.fixed_frequency"),
     Rule(resonance.CODE, "line", resonance.notes, "a line on a known resonance at constant speed (warning)",
-         warning_only=True),
+         warning_only=True, section="rules.resonance"),
     Rule(corrugation_stretch.CODE, "sized_line", corrugation_stretch.check,
-         "a line present over a stretch of the record only"),
-    Rule(threshold.CODE, "sized_line", threshold.check, "a polygon under min_amplitude_mm"),
+         "a line present over a stretch of the record only", section="rules.corrugation_stretch"),
+    Rule(threshold.CODE, "sized_line", threshold.check, "a polygon under min_amplitude_mm",
+         section="rules.threshold"),
     Rule(non_integer.CODE, "channel", non_integer.apply, "a significant line away from integer orders"),
-    Rule(track_fixed.CODE, "record", track_fixed.apply, "a line fixed to the track, seen by the axles of a rail"),
-    Rule(common_mode.CODE, "record", common_mode.apply, "a line in phase in time on every channel"),
+    Rule(track_fixed.CODE, "record", track_fixed.apply, "a line fixed to the track, seen by the axles of a rail",
+         section="rules.track_fixed"),
+    Rule(common_mode.CODE, "record", common_mode.apply, "a line in phase in time on every channel",
+         section="rules.track_fixed"),
     Rule(crosstalk.CODE, "record", crosstalk.apply, "another wheel's line through the wheelset or the rail",
-         enabled=_crosstalk_on),
+         enabled=_crosstalk_on, section="rules.crosstalk",
+         needs=("detection_snr", "min_amplitude_mm", "severity_thresholds_db")),
     Rule(crosstalk_residue.CODE, "record", crosstalk_residue.apply,
-         "a line far weaker than the same frequency on another channel", enabled=_crosstalk_on),
+         "a line far weaker than the same frequency on another channel", enabled=_crosstalk_on,
+         section="rules.crosstalk", needs=("speed_uncertainty", "radius_uncertainty", "max_order_tolerance")),
 )
 
 #: The codes, in registry order.

@@ -25,14 +25,14 @@ from polywheel.detect.evidence import RecordEvidence, exclude_order, in_phase_an
 from polywheel.detect.findings import ChannelFindings
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.config import TrackFixedRuleConfig
 
 CODE = "common_mode"
 #: Channels needed before a line common to all of them in time is judged not a wheel's.
 MIN_CHANNELS = 4
 
 
-def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig) -> list[ChannelFindings]:
+def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: TrackFixedRuleConfig) -> list[ChannelFindings]:
     """Exclude, on every channel, each order line common to all of them in phase in time."""
     ev = evidence.channels
     names = [c.channel for c in results if c.channel in ev]
@@ -59,7 +59,7 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Analysi
         phasor = np.exp(-2j * math.pi * freq * times) * window
         # one channel's record at a time (the evidence rebuilds them)
         z = np.array([np.dot(ev[n].time_samples(), phasor) for n in names])
-        if not in_phase_and_alike(z, cfg.track_line_amplitude_ratio, cfg.track_line_phase_tolerance):
+        if not in_phase_and_alike(z, cfg.amplitude_ratio, cfg.phase_tolerance):
             continue
         reason = (
             f"common to all {len(names)} channels, in phase in time (electrical interference or a "

@@ -15,13 +15,13 @@ from typing import TYPE_CHECKING
 from polywheel.detect.lines import LineCandidate
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.config import CorrugationStretchRuleConfig
     from polywheel.detect.evidence import ChannelContext
 
 CODE = "corrugation_stretch"
 
 
-def check(line: LineCandidate, ctx: ChannelContext, cfg: AnalysisConfig) -> str | None:
+def check(line: LineCandidate, ctx: ChannelContext, cfg: CorrugationStretchRuleConfig) -> str | None:
     """The reason when the (sized) line's persistence is below ``persistence_threshold``."""
     if line.persistence >= cfg.persistence_threshold:
         return None

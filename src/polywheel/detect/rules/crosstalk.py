@@ -30,7 +30,7 @@ from polywheel.detect.severity import Calibration, roughness_level_db, severity_
 from polywheel.detect.sizing import calibration_order
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.config import CrosstalkRuleConfig
 
 CODE = "crosstalk"
 #: A kept line is resized when its own part differs from the measured line by more than this (relative).
@@ -80,7 +80,15 @@ def separation_groups(names: list[str], evidence: RecordEvidence) -> list[list[s
     return groups
 
 
-def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig) -> list[ChannelFindings]:
+def apply(
+    results: list[ChannelFindings],
+    evidence: RecordEvidence,
+    cfg: CrosstalkRuleConfig,
+    *,
+    detection_snr: float,
+    min_amplitude_mm: float,
+    severity_thresholds_db: tuple[float, float, float],
+) -> list[ChannelFindings]:
     """Attribute each order line to the wheel(s) it comes from, within each bogie."""
     cal = evidence.calibration
     table = crosstalk_table(cal)
@@ -138,9 +146,9 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Analysi
                 scale = own / y_abs if y_abs > 0 else 0.0
                 amp_mm = o.amplitude_mm * scale
                 if (
-                    own < cfg.detection_snr * floor
-                    or amp_mm < cfg.min_amplitude_mm
-                    or own < cfg.crosstalk_margin * received
+                    own < detection_snr * floor
+                    or amp_mm < min_amplitude_mm
+                    or own < cfg.margin * received
                 ):
                     reason = (
                         f"cross-talk from wheel {pos[strongest]} (own part {own:.3g} m/s²)"
@@ -158,7 +166,7 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Analysi
                                  excluded=(ex, *cf.excluded))
                 elif abs(scale - 1.0) > RESIZE_TOLERANCE:
                     level = roughness_level_db(amp_mm)
-                    sev = severity_class(level, cfg.severity_thresholds_db)
+                    sev = severity_class(level, severity_thresholds_db)
                     if o.severity == "critical" and _SEVERITY_RANK(o.severity) > _SEVERITY_RANK(sev):
                         sev = o.severity  # kept critical for contact loss
                     new = replace(o, amplitude_mm=round(amp_mm, 5), roughness_db=round(level, 2),

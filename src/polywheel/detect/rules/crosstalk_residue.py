@@ -23,21 +23,29 @@ from polywheel.detect.findings import ChannelFindings, ExcludedLine, OrderFindin
 from polywheel.detect.grouping import bogie_of
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.config import CrosstalkRuleConfig
 
 CODE = "crosstalk_residue"
 #: Lines of two channels are at the same frequency within the order tolerance, at least this (orders).
 MIN_MATCH_ORDERS = 0.05
 
 
-def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig) -> list[ChannelFindings]:
+def apply(
+    results: list[ChannelFindings],
+    evidence: RecordEvidence,
+    cfg: CrosstalkRuleConfig,
+    *,
+    speed_uncertainty: float,
+    radius_uncertainty: float,
+    max_order_tolerance: float,
+) -> list[ChannelFindings]:
     """Drop lines far weaker than a line at the same frequency on another channel of the recording."""
     pos = {c.channel: evidence.positions.get(c.channel) for c in results}
-    rel = math.hypot(cfg.speed_uncertainty, cfg.radius_uncertainty)
+    rel = math.hypot(speed_uncertainty, radius_uncertainty)
 
     def near(a: OrderFinding, b: OrderFinding) -> bool:
         f_rev = a.frequency_hz / a.order
-        tol = min(cfg.max_order_tolerance, max(MIN_MATCH_ORDERS, a.order * rel)) * f_rev
+        tol = min(max_order_tolerance, max(MIN_MATCH_ORDERS, a.order * rel)) * f_rev
         return abs(a.frequency_hz - b.frequency_hz) <= tol
 
     def neighbours(m: str, k: str) -> bool:
@@ -53,8 +61,8 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Analysi
             for other in results:
                 if other.channel == cf.channel:
                     continue
-                ratio = cfg.crosstalk_neighbour_ratio if neighbours(cf.channel, other.channel) else (
-                    cfg.crosstalk_floor_ratio
+                ratio = cfg.neighbour_ratio if neighbours(cf.channel, other.channel) else (
+                    cfg.floor_ratio
                 )
                 src = [p for p in other.orders if near(o, p) and o.acceleration_ms2 < ratio * p.acceleration_ms2]
                 if src:

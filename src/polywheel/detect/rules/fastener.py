@@ -19,7 +19,7 @@ import numpy as np
 from polywheel.detect.lines import LineCandidate
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.config import FastenerRuleConfig
     from polywheel.detect.evidence import ChannelContext
 
 CODE = "fastener"
@@ -45,7 +45,10 @@ def reason(k: int, fast_orders: np.ndarray) -> str:
     return f"fastener passing (harmonic {k + 1} of order {fast_orders[0]:.2f})"
 
 
-def check(line: LineCandidate, ctx: ChannelContext, cfg: AnalysisConfig) -> str | None:
-    """The reason when ``line`` is nearer a fastener harmonic than its integer order, else ``None``."""
+def check(line: LineCandidate, ctx: ChannelContext, cfg: FastenerRuleConfig) -> str | None:
+    """The reason when ``line`` is nearer a fastener harmonic than its integer order, else ``None``.
+
+    ``cfg.harmonics`` is already in ``ctx.fast_orders`` (the harmonics searched).
+    """
     k = fastener_harmonic(line.order, ctx.fast_orders, line.tolerance, abs(line.order - line.nearest))
     return None if k is None else reason(k, ctx.fast_orders)

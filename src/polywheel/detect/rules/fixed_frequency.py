@@ -20,7 +20,7 @@ import numpy as np
 from polywheel.detect.lines import LineCandidate
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.config import FixedFrequencyRuleConfig
     from polywheel.detect.evidence import ChannelContext
 
 CODE = "fixed_frequency"
@@ -54,7 +54,7 @@ def _band_max(spec: tuple[np.ndarray, np.ndarray], f_lo: float, f_hi: float) -> 
     return float(a[sel].max()) if sel.any() else 0.0
 
 
-def check(line: LineCandidate, ctx: ChannelContext, cfg: AnalysisConfig) -> str | None:
+def check(line: LineCandidate, ctx: ChannelContext, cfg: FixedFrequencyRuleConfig) -> str | None:
     """The reason when ``line`` is ``fixed_line_ratio`` stronger in the time spectrum, else ``None``."""
     if not speed_moves_line(line, ctx):
         return None
@@ -70,7 +70,7 @@ def check(line: LineCandidate, ctx: ChannelContext, cfg: AnalysisConfig) -> str 
         line.nearest * f_rev.min() - BAND_MARGIN_BINS / duration,
         line.nearest * f_rev.max() + BAND_MARGIN_BINS / duration,
     )
-    if a_f < cfg.fixed_line_ratio * line.amplitude:
+    if a_f < cfg.ratio * line.amplitude:
         return None
     return (
         "fixed-frequency resonance (does not move with speed: "

@@ -21,13 +21,12 @@ from polywheel.detect.orders import OrderSpectrum
 from polywheel.detect.rules import fastener, sideband
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
     from polywheel.detect.evidence import ChannelContext
 
 CODE = "non_integer"
 
 
-def apply(ctx: ChannelContext, cfg: AnalysisConfig) -> list[ExcludedLine]:
+def apply(ctx: ChannelContext) -> list[ExcludedLine]:
     """Every line away from integer orders, named fastener passing, sideband or non-integer."""
     out = []
     f_rev_mean = ctx.rev_rate_mean_hz

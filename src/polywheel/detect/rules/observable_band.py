@@ -16,13 +16,12 @@ from polywheel.detect.lines import LineCandidate
 from polywheel.detect.speed import OBSERVABLE_FRACTION_OF_FS
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
     from polywheel.detect.evidence import ChannelContext
 
 CODE = "observable_band"
 
 
-def check(line: LineCandidate, ctx: ChannelContext, cfg: AnalysisConfig) -> str | None:
+def check(line: LineCandidate, ctx: ChannelContext) -> str | None:
     """The reason when ``line``'s order lies above the observable band, else ``None``."""
     if line.nearest <= ctx.observable_order:
         return None

@@ -16,7 +16,7 @@ from polywheel.detect.lines import LineCandidate
 from polywheel.detect.rules.fixed_frequency import speed_moves_line
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.config import ResonanceRuleConfig
     from polywheel.detect.evidence import ChannelContext
 
 CODE = "resonance"
@@ -24,7 +24,7 @@ CODE = "resonance"
 RESONANCE_BAND = 0.01
 
 
-def notes(line: LineCandidate, ctx: ChannelContext, cfg: AnalysisConfig) -> list[str]:
+def notes(line: LineCandidate, ctx: ChannelContext, cfg: ResonanceRuleConfig) -> list[str]:
     """The warnings for a line near a configured resonance at constant speed (none on a ramp)."""
     if speed_moves_line(line, ctx):
         return []

@@ -26,7 +26,6 @@ import numpy as np
 from polywheel.detect.lines import LineCandidate
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
     from polywheel.detect.evidence import ChannelContext
 
 CODE = "sideband"
@@ -57,7 +56,7 @@ def find_sideband(
     return None
 
 
-def check(line: LineCandidate, ctx: ChannelContext, cfg: AnalysisConfig) -> str | None:
+def check(line: LineCandidate, ctx: ChannelContext) -> str | None:
     """An integer-order candidate nearer a 3x stronger candidate ± a fastener harmonic than its integer."""
     parents = (
         (m.nearest, m.order)

@@ -13,13 +13,13 @@ from typing import TYPE_CHECKING
 from polywheel.detect.lines import LineCandidate
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.config import ThresholdRuleConfig
     from polywheel.detect.evidence import ChannelContext
 
 CODE = "threshold"
 
 
-def check(line: LineCandidate, ctx: ChannelContext, cfg: AnalysisConfig) -> str | None:
+def check(line: LineCandidate, ctx: ChannelContext, cfg: ThresholdRuleConfig) -> str | None:
     """The reason when the (sized) line is under ``min_amplitude_mm``."""
     if line.amplitude_mm >= cfg.min_amplitude_mm:
         return None

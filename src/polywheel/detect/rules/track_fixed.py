@@ -39,7 +39,7 @@ from polywheel.detect.lines import dft_complex
 from polywheel.detect.track_cancel import MIN_AXLES
 
 if TYPE_CHECKING:
-    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.config import TrackFixedRuleConfig
 
 CODE = "track_fixed"
 #: Distance scales of the channels of a rail must agree within this (absolute) to compare phases.
@@ -47,7 +47,7 @@ _SCALE_TOLERANCE = 1e-6
 
 
 def apply_measured(
-    results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig
+    results: list[ChannelFindings], evidence: RecordEvidence, cfg: TrackFixedRuleConfig
 ) -> list[ChannelFindings]:
     """The measured-positions case: every axle box of a rail in phase once the axle delays are removed."""
     positions = evidence.axle_positions
@@ -86,7 +86,7 @@ def apply_measured(
                 lines[n][n_ord] * np.exp(-1j * o * scale * positions[n] / r)
                 for n, r in zip(names, radii, strict=True)
             ])
-            if not in_phase_and_alike(z, cfg.track_line_amplitude_ratio, cfg.track_line_phase_tolerance):
+            if not in_phase_and_alike(z, cfg.amplitude_ratio, cfg.phase_tolerance):
                 continue
             axles = ", ".join(str(p.axle) for n in names if (p := evidence.positions[n]) is not None)
             reason = (
@@ -98,7 +98,7 @@ def apply_measured(
 
 
 def apply_pairs(
-    results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig
+    results: list[ChannelFindings], evidence: RecordEvidence, cfg: TrackFixedRuleConfig
 ) -> list[ChannelFindings]:
     """The two-axle case: both axles of one rail in a bogie see the same profile ``wheelbase_m`` apart."""
     by_name = {c.channel: c for c in results}
@@ -122,7 +122,7 @@ def apply_pairs(
             if y_f == 0:
                 continue
             expected = complex(np.exp(-1j * n * wheelbase / r_f))
-            if abs(y_r / y_f - expected) > cfg.track_line_tolerance:
+            if abs(y_r / y_f - expected) > cfg.pair_tolerance:
                 continue
             reason = (
                 f"track irregularity (same line on axles {pf.axle} and {pf.axle + 1} "
@@ -132,7 +132,7 @@ def apply_pairs(
     return [by_name[c.channel] for c in results]
 
 
-def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig) -> list[ChannelFindings]:
+def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: TrackFixedRuleConfig) -> list[ChannelFindings]:
     """Both cases: measured positions on three or more axles of a rail, then the axle pairs of a bogie."""
     results = apply_measured(results, evidence, cfg)
     return apply_pairs(results, evidence, cfg)
