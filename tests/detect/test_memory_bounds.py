@@ -116,3 +116,58 @@ def test_delay_correlation_in_band_matches_irfft(monkeypatch, m):
     assert int(np.argmax(got)) == 60 - 37  # b lags a by 37 samples
     np.testing.assert_allclose(track_cancel._dft_bins(a, 2 * m, 100, 200), np.fft.fft(a, 2 * m)[100:300],
                                rtol=0, atol=1e-12 * float(np.abs(fa).max()))
+
+
+def _long_angle_signal(n: int, seed: int):
+    from polywheel.detect.orders import AngleSignal
+
+    rng = np.random.default_rng(seed)
+    spr = 64
+    revs = np.arange(n) / spr
+    values = 1.5 * np.sin(2 * np.pi * 7.0 * revs + 0.3) + rng.standard_normal(n) + 0.2
+    return AngleSignal(values=values, revs=revs, times=revs / 50.0, speed=np.full(n, 80.0),
+                       samples_per_rev=spr, n_revs=n // spr)
+
+
+def test_dft_complex_in_chunks_matches_one_piece(monkeypatch):
+    import polywheel.detect.lines as lines
+
+    sig = _long_angle_signal(300_001, 1)
+    for order in (7.0, 7.013, 0.51):
+        want = lines.dft_complex(sig, order)  # below the threshold: the one-piece sums
+        monkeypatch.setattr(lines, "_DFT_DIRECT_MAX", 1 << 12)
+        monkeypatch.setattr(lines, "_DFT_CHUNK", 1 << 13)
+        got = lines.dft_complex(sig, order)
+        monkeypatch.undo()
+        assert abs(got - want) <= 1e-12 * abs(want)
+    assert abs(abs(lines.dft_complex(sig, 7.0)) - 1.5) < 0.05  # the line's peak amplitude
+
+
+def test_segment_amplitudes_in_blocks_match_one_piece(monkeypatch):
+    import polywheel.detect.orders as orders
+
+    sig = _long_angle_signal(300_000, 2)
+    want = orders.segment_amplitudes(sig, 7.0, segment_revs=40)
+    for limit in (1 << 16, 1 << 12):  # blocks of rows with and without precomputed kernels
+        monkeypatch.setattr(orders, "_SEGMENT_DIRECT_MAX", limit)
+        got = orders.segment_amplitudes(sig, 7.0, segment_revs=40)
+        for g, w in zip(got, want, strict=True):
+            np.testing.assert_allclose(g, w, rtol=1e-13, atol=0)
+    assert want[0].size == 300_000 // (40 * 64)
+    np.testing.assert_allclose(want[0], 1.5, rtol=0.2)
+
+
+def test_angle_resample_constant_speed_long_path_is_the_one_piece(monkeypatch):
+    import polywheel.detect.orders as orders
+
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(200_000)
+    want = angle_resample(x, FS, 31.0, 0.46)  # below the threshold: speed broadcast to an array
+    monkeypatch.setattr(orders, "_RESAMPLE_DIRECT_MAX", 1 << 12)
+    got = angle_resample(x, FS, 31.0, 0.46)
+    for name in ("values", "revs", "times", "speed"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
+    assert (got.samples_per_rev, got.n_revs) == (want.samples_per_rev, want.n_revs)
+    # and the per-sample speed at the same constant value gives the same signal
+    per_sample = angle_resample(x, FS, np.full(x.size, 31.0), 0.46)
+    np.testing.assert_array_equal(per_sample.values, got.values)

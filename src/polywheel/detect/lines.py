@@ -200,12 +200,38 @@ def refine_peak(amp: np.ndarray, k: int, resolution: float) -> float:
     return k * resolution
 
 
+# Above this many samples :func:`dft_complex` sums chunks of this size instead of building
+# whole-record window, phasor and complex temporaries (~5 GB for one hour at 25.6 kHz).
+_DFT_DIRECT_MAX = 1 << 22
+_DFT_CHUNK = 1 << 20
+
+
 def dft_complex(sig: AngleSignal, order: float) -> complex:
-    """Hann-weighted single-order DFT over the whole angle signal (|.| = peak amplitude, no scalloping)."""
-    x = sig.values - sig.values.mean()
-    w = np.hanning(x.size + 1)[:-1]
-    ph = np.exp(-2j * math.pi * order * sig.revs)
-    return complex(2.0 * np.dot(x * w, ph) / w.sum())
+    """Hann-weighted single-order DFT over the whole angle signal (|.| = peak amplitude, no scalloping).
+
+    Above ``_DFT_DIRECT_MAX`` samples the sums are taken over chunks of
+    ``_DFT_CHUNK`` samples (the same terms, summed in another order: equal to
+    rounding, see ``tests/detect/test_memory_bounds.py``).
+    """
+    n = sig.values.size
+    if n <= _DFT_DIRECT_MAX:
+        x = sig.values - sig.values.mean()
+        w = np.hanning(x.size + 1)[:-1]
+        ph = np.exp(-2j * math.pi * order * sig.revs)
+        return complex(2.0 * np.dot(x * w, ph) / w.sum())
+    mean = float(sig.values.mean())
+    total = 0j
+    wsum = 0.0
+    for start in range(0, n, _DFT_CHUNK):
+        stop = min(n, start + _DFT_CHUNK)
+        # np.hanning(n + 1)[:-1]: 0.5 - 0.5 cos(2 pi k / n), k = 0 .. n - 1
+        w = 0.5 - 0.5 * np.cos((2.0 * math.pi / n) * np.arange(start, stop))
+        wsum += float(w.sum())
+        xw = sig.values[start:stop] - mean
+        xw *= w
+        ph = np.exp(-2j * math.pi * order * sig.revs[start:stop])
+        total += complex(np.dot(xw, ph))
+    return complex(2.0 * total / wsum)
 
 
 def dft_amplitude(sig: AngleSignal, order: float) -> float:

@@ -99,6 +99,10 @@ class AngleSignal:
     n_revs: int
 
 
+#: Above this many samples :func:`angle_resample` keeps a constant speed as one number.
+_RESAMPLE_DIRECT_MAX = 1 << 22
+
+
 def angle_resample(
     x: np.ndarray,
     fs: float,
@@ -144,8 +148,14 @@ def angle_resample(
     v = np.broadcast_to(np.asarray(speed_ms, dtype=np.float64), x.shape)
     if not np.all(np.isfinite(v)) or np.any(v <= 0):
         raise ValueError("speed must be finite and > 0 m/s for the angle domain")
+    # a long record at one constant speed keeps the speed and revolution rate as one number
+    # (broadcast views: the same values, without two whole-record arrays)
+    constant = np.ndim(speed_ms) == 0 and x.size > _RESAMPLE_DIRECT_MAX
     t = np.arange(x.size) / fs
-    rate = v / (2.0 * math.pi * radius_m)  # rev/s
+    if constant:
+        rate = np.broadcast_to(np.float64(v[0]) / (2.0 * math.pi * radius_m), x.shape)
+    else:
+        rate = v / (2.0 * math.pi * radius_m)  # rev/s
     # revs = [0, cumsum(0.5 * (rate[1:] + rate[:-1]) / fs)], built in place (same operations, same bits)
     step = rate[1:] + rate[:-1]
     step *= 0.5
@@ -170,7 +180,11 @@ def angle_resample(
     t_grid = np.interp(grid, revs, t)
     del revs
     values = _spline(t, x, t_grid)
-    v_grid = np.interp(t_grid, t, v)
+    if constant:
+        del t
+        v_grid = np.full(t_grid.size, v[0])  # what interp of a constant gives
+    else:
+        v_grid = np.interp(t_grid, t, v)
     return AngleSignal(
         values=values,
         revs=grid,
@@ -258,6 +272,10 @@ def harmonic_amplitude(values: np.ndarray, revs: np.ndarray, order: float) -> fl
     return float(math.hypot(coef[0], coef[1]))
 
 
+# above this many samples :func:`segment_amplitudes` works on blocks of segments
+_SEGMENT_DIRECT_MAX = 1 << 22
+
+
 def segment_amplitudes(
     signal: AngleSignal,
     order: float,
@@ -280,18 +298,26 @@ def segment_amplitudes(
             f"record holds {signal.n_revs} revolutions, fewer than one segment of {segment_revs}"
         )
     m = segment_revs * spr
-    vals = signal.values[: n_seg * m].reshape(n_seg, m)
-    vals = vals - vals.mean(axis=1, keepdims=True)
+    all_vals = signal.values[: n_seg * m].reshape(n_seg, m)
     r = (np.arange(m) / spr)[None, :]
     w = np.hanning(m + 1)[:-1]
     wsum = w.sum()
-
-    def amp_at(o: float) -> np.ndarray:
-        k = np.exp(-2j * math.pi * o * r) * w
-        return 2.0 * np.abs((vals * k).sum(axis=1)) / wsum
-
-    amp = amp_at(order)
-    others = np.array([amp_at(order + d) for d in floor_offsets if order + d > 0])
+    orders = [order] + [order + d for d in floor_offsets if order + d > 0]
+    # a long record's segments are taken a block of rows at a time (each row's sums are the
+    # same), so that no whole-record mean-removed or complex temporary is built
+    rows = n_seg if n_seg * m <= _SEGMENT_DIRECT_MAX else max(1, _SEGMENT_DIRECT_MAX // (4 * m))
+    amps = np.empty((len(orders), n_seg))
+    precompute = rows < n_seg and len(orders) * m <= _SEGMENT_DIRECT_MAX
+    kernels = [np.exp(-2j * math.pi * o * r) * w for o in orders] if precompute else None
+    for lo in range(0, n_seg, rows):
+        vals = all_vals[lo : lo + rows]
+        vals = vals - vals.mean(axis=1, keepdims=True)
+        for i, o in enumerate(orders):
+            k = np.exp(-2j * math.pi * o * r) * w if kernels is None else kernels[i]
+            amps[i, lo : lo + rows] = 2.0 * np.abs((vals * k).sum(axis=1)) / wsum
+        del vals
+    amp = amps[0]
+    others = amps[1:]
     floor = np.median(others, axis=0) if others.size else np.zeros(n_seg)
     t = signal.times[: n_seg * m].reshape(n_seg, m).mean(axis=1)
     v = signal.speed[: n_seg * m].reshape(n_seg, m).mean(axis=1)
