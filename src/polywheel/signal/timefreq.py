@@ -133,7 +133,10 @@ def _window(window, length, name: str, default_length: int, limit: int) -> np.nd
         length = as_int(length, length_name, minimum=1)
         if length % 2 == 0:
             raise ValueError(f"`{length_name}` must be odd, was {length}")
-        w = scipy.signal.get_window(window, length, fftbins=False)
+        try:
+            w = scipy.signal.get_window(window, length, fftbins=False)
+        except ValueError as exc:  # older SciPy does not name the window in its message
+            raise ValueError(f"`{name}` {window!r} is not a scipy.signal window ({exc})") from exc
     else:
         w = np.asarray(window, dtype=np.float64)
         if w.ndim != 1 or w.size % 2 == 0:
