@@ -153,7 +153,8 @@ def array(draw, allow_2d=True):
 attribute = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
     st.integers(-10, 10**6),
-    st.text(max_size=12),
+    # h5py cannot store a NUL inside a string attribute, so no HDF5 file holds one
+    st.text(st.characters(exclude_characters="\x00"), max_size=12),
     st.sampled_from(["g", "m/s^2", "ms", "min", "furlong", "km/h"]),
 )
 
