@@ -118,27 +118,34 @@ CASES = [
 ]
 
 
-def accuracy_section(duration: float = 3.0, quick: bool = False):
-    from polywheel.detect import AnalysisConfig, analyze
+def case_recording(case: tuple, i: int, duration: float):
+    """Simulate case ``i`` (label, polygons, speed_kmh, extra) of :data:`CASES`: (recording, truth)."""
     from polywheel.dynamics import Scenario, simulate
     from polywheel.excitation.track import Corrugation
     from polywheel.params import Harmonic
 
+    _, polys, speed, extra = case
+    kw: dict = {}
+    if extra.get("corrugation"):
+        kw["corrugation"] = Corrugation(wavelength=2 * math.pi * 0.46 / 19.97, amplitude=0.02e-3,
+                                        start=100.0, length=25.0)
+    if extra.get("ramp"):
+        kw["speed_profile_kmh"] = ((0.0, 270.0), (duration, 330.0))
+    sc = Scenario(speed_kmh=speed, duration=duration, track_irregularity="chinese", noise_rms=0.5,
+                  seed=100 + i, polygons={w: tuple(Harmonic(n, a * 1e-3, 0.3 * n) for n, a in hs)
+                                          for w, hs in polys.items()}, **kw)
+    truth = {f"axlebox_{w}": dict(hs) for w, hs in polys.items()}
+    return simulate(sc), truth
+
+
+def accuracy_section(duration: float = 3.0, quick: bool = False):
+    from polywheel.detect import AnalysisConfig, analyze
+
     rows = []
     cases = CASES[:4] if quick else CASES
-    for i, (label, polys, speed, extra) in enumerate(cases):
-        kw = {}
-        if extra.get("corrugation"):
-            kw["corrugation"] = Corrugation(wavelength=2 * math.pi * 0.46 / 19.97, amplitude=0.02e-3,
-                                            start=100.0, length=25.0)
-        if extra.get("ramp"):
-            kw["speed_profile_kmh"] = ((0.0, 270.0), (duration, 330.0))
-        sc = Scenario(speed_kmh=speed, duration=duration, track_irregularity="chinese", noise_rms=0.5,
-                      seed=100 + i, polygons={w: tuple(Harmonic(n, a * 1e-3, 0.3 * n) for n, a in hs)
-                                              for w, hs in polys.items()}, **kw)
-        rec = simulate(sc)
-        truth = {f"axlebox_{w}": dict(hs) for w, hs in polys.items()}
-        res = {"case": label}
+    for i, case in enumerate(cases):
+        rec, truth = case_recording(case, i, duration)
+        res = {"case": case[0]}
         t0 = time.perf_counter()
         f = analyze(rec, config=AnalysisConfig(tf_picture=False))
         res["t_polywheel"] = time.perf_counter() - t0

@@ -29,14 +29,13 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
-import math
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from bench_detect import CASES  # noqa: E402
+from bench_detect import CASES, case_recording  # noqa: E402
 
 #: The seed's own cases (label, polygons {wheel: [(order, mm)]}, speed_kmh, extra).
 SEED_CASES = [
@@ -47,22 +46,7 @@ ALL_CASES = CASES + SEED_CASES
 
 
 def _recording(i: int, duration: float):
-    from polywheel.dynamics import Scenario, simulate
-    from polywheel.excitation.track import Corrugation
-    from polywheel.params import Harmonic
-
-    _, polys, speed, extra = ALL_CASES[i]
-    kw: dict = {}
-    if extra.get("corrugation"):
-        kw["corrugation"] = Corrugation(wavelength=2 * math.pi * 0.46 / 19.97, amplitude=0.02e-3,
-                                        start=100.0, length=25.0)
-    if extra.get("ramp"):
-        kw["speed_profile_kmh"] = ((0.0, 270.0), (duration, 330.0))
-    sc = Scenario(speed_kmh=speed, duration=duration, track_irregularity="chinese", noise_rms=0.5,
-                  seed=100 + i, polygons={w: tuple(Harmonic(n, a * 1e-3, 0.3 * n) for n, a in hs)
-                                          for w, hs in polys.items()}, **kw)
-    truth = {f"axlebox_{w}": dict(hs) for w, hs in polys.items()}
-    return simulate(sc), truth
+    return case_recording(ALL_CASES[i], i, duration)
 
 
 def _has_method() -> bool:
