@@ -337,7 +337,7 @@ def _analyze_channel(
     _calibration_warnings(cal, mean_speed_kmh, radius_m, warnings)
 
     # 4. lines
-    table = extract_lines(method, x, fs, v, radius_m, cfg, track=track)
+    table = extract_lines(method, x, fs, v, radius_m, cfg, track=track, angle=estimate.angle)
     f_obs = OBSERVABLE_FRACTION_OF_FS * fs
     n_obs = int(f_obs // float(f_rev.max()))
     if n_obs < cfg.max_order:

@@ -74,6 +74,7 @@ from polywheel.detect.orders import order_tolerance
 if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
     from polywheel.detect.lines import LineTable
+    from polywheel.detect.orders import AngleSignal, OrderSpectrum
     from polywheel.detect.track_cancel import TrackCancelled
 
 __all__ = [
@@ -664,6 +665,7 @@ def eemd_wvd_line_table(
     config: AnalysisConfig,
     *,
     track: TrackCancelled | None = None,
+    angle: tuple[AngleSignal, OrderSpectrum, np.ndarray] | None = None,
 ) -> LineTable:
     """The ``"eemd-wvd"`` line extractor of :mod:`polywheel.detect.lines` (``analyze(method="eemd-wvd")``).
 
@@ -674,7 +676,7 @@ def eemd_wvd_line_table(
 
     Parameters
     ----------
-    x, fs, speed_ms, radius_m, config, track
+    x, fs, speed_ms, radius_m, config, track, angle
         As every extractor (:class:`polywheel.detect.lines.Extractor`).
 
     Returns
@@ -694,7 +696,7 @@ def eemd_wvd_line_table(
         angle_spectrum,
     )
 
-    sig, spec, floor = angle_spectrum(x, fs, speed_ms, radius_m, config)
+    sig, spec, floor = angle if angle is not None else angle_spectrum(x, fs, speed_ms, radius_m, config)
     res = eemd_wvd_lines(
         x, fs=fs, speed_ms=speed_ms, radius_m=radius_m, max_order=config.max_order,
         config=config_from_analysis(config),

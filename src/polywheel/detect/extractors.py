@@ -19,6 +19,7 @@ from polywheel.detect.lines import Extractor, LineTable, order_spectrum_lines
 
 if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.orders import AngleSignal, OrderSpectrum
     from polywheel.detect.track_cancel import TrackCancelled
 
 __all__ = ["EXTRACTORS", "register_extractor", "extract_lines"]
@@ -49,8 +50,13 @@ def extract_lines(
     config: AnalysisConfig,
     *,
     track: TrackCancelled | None = None,
+    angle: tuple[AngleSignal, OrderSpectrum, np.ndarray] | None = None,
 ) -> LineTable:
     """Run the extractor registered as ``method``.
+
+    ``angle`` is ``angle_spectrum(x, fs, speed_ms, radius_m, config)`` when the speed stage
+    already computed it (:attr:`polywheel.detect.speed.SpeedEstimate.angle`), so that an
+    extractor reading the order spectrum does not resample the record a second time.
 
     Raises
     ------
@@ -61,4 +67,4 @@ def extract_lines(
         extractor = EXTRACTORS[method]
     except KeyError:
         raise ValueError(f"unknown line extraction method {method!r} (known: {', '.join(EXTRACTORS)})") from None
-    return extractor(x, fs, speed_ms, radius_m, config, track=track)
+    return extractor(x, fs, speed_ms, radius_m, config, track=track, angle=angle)

@@ -179,6 +179,7 @@ class Extractor(Protocol):
         config: AnalysisConfig,
         *,
         track: TrackCancelled | None = None,
+        angle: tuple[AngleSignal, OrderSpectrum, np.ndarray] | None = None,
     ) -> LineTable: ...
 
 
@@ -351,6 +352,7 @@ def order_spectrum_lines(
     config: AnalysisConfig,
     *,
     track: TrackCancelled | None = None,
+    angle: tuple[AngleSignal, OrderSpectrum, np.ndarray] | None = None,
 ) -> LineTable:
     """The ``"order-spectrum"`` extractor: lines of the Hann-windowed order spectrum.
 
@@ -364,7 +366,7 @@ def order_spectrum_lines(
     ValueError
         When the record cannot be angle-resampled (too slow, too short).
     """
-    sig, spec, floor = angle_spectrum(x, fs, speed_ms, radius_m, config)
+    sig, spec, floor = angle if angle is not None else angle_spectrum(x, fs, speed_ms, radius_m, config)
     candidates = integer_order_candidates(spec, floor, config, sig)
     cancelled = cancelled_view(track, fs, speed_ms, radius_m, config) if track is not None else None
     if cancelled is not None:

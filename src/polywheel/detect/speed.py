@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from polywheel.detect.lines import angle_spectrum, refine_peak
-from polywheel.detect.orders import OrderSpectrum, fastener_order
+from polywheel.detect.orders import AngleSignal, OrderSpectrum, fastener_order
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
 if TYPE_CHECKING:
@@ -59,6 +59,9 @@ class SpeedEstimate:
 
     speed_ms: np.ndarray
     warnings: tuple[str, ...]
+    #: ``angle_spectrum(x, fs, speed_ms, radius_m, cfg)`` as this stage computed it, handed to the
+    #: line extractor so that the record is not resampled twice; ``None`` after a correction.
+    angle: tuple[AngleSignal, OrderSpectrum, np.ndarray] | None = None
 
 
 def running_stretch(v: np.ndarray, fs: float, channel: str) -> tuple[int, int, str | None]:
@@ -134,6 +137,7 @@ def estimate_speed(
         sig, spec, floor = angle_spectrum(x, fs, v, radius_m, cfg)
     except ValueError as exc:
         raise ValueError(f"channel {channel!r}: {exc}") from exc
+    angle: tuple[AngleSignal, OrderSpectrum, np.ndarray] | None = (sig, spec, floor)
     if sig.n_revs < SHORT_RECORD_SEGMENTS * cfg.segment_revolutions:
         warnings.append(
             f"short record ({sig.n_revs} revolutions): persistence (corrugation) test is weak"
@@ -142,6 +146,7 @@ def estimate_speed(
         ratio = fastener_speed_ratio(spec, floor, fastener_order(radius_m, spacing))
         if ratio is not None:
             v = v * ratio
+            angle = None  # read at the given speed, not the corrected one
             warnings.append(
                 f"speed corrected by {100 * (ratio - 1):+.2f}% from the fastener passing line "
                 f"(v = f x {spacing:g} m)"
@@ -151,7 +156,7 @@ def estimate_speed(
             f"implausible speed {3.6 * float(v.max()):.0f} km/h (above {MAX_PLAUSIBLE_SPEED_KMH:g} km/h): "
             "a km/h column read as m/s? The orders and amplitudes are not trustworthy"
         )
-    return SpeedEstimate(speed_ms=v, warnings=tuple(warnings))
+    return SpeedEstimate(speed_ms=v, warnings=tuple(warnings), angle=angle)
 
 
 def fastener_speed_ratio(
