@@ -62,7 +62,7 @@ from polywheel.detect.severity import (
     roughness_level_db,
     severity_class,
 )
-from polywheel.detect.sizing import calibration_order, size_line
+from polywheel.detect.sizing import amplitude_uncertainty, calibration_order, size_line
 from polywheel.detect.speed import (
     MAX_PLAUSIBLE_SPEED_KMH,
     MIN_SPEED_MS,
@@ -223,6 +223,7 @@ def analyze(
         source=str(source) if source else None,
         version=__version__,
         pictures=details,
+        calibration=calibration.provenance,
     )
 
 
@@ -479,7 +480,7 @@ def _graded(
     warnings: list[str],
 ) -> OrderFinding:
     """The severity stage for one kept line: level, class, critical at loss of contact."""
-    level = roughness_level_db(c.amplitude_mm)
+    level = round(roughness_level_db(c.amplitude_mm), 2)  # the class of the level as stored and shown
     sev = severity_class(level, cfg.severity_thresholds_db)
     n_cal = calibration_order(c.nearest, radius_m, cal)
     limit = cal.contact_loss_at(n_cal, mean_speed_kmh)
@@ -495,15 +496,20 @@ def _graded(
                 f"order {c.nearest}: {c.amplitude:.1f} m/s² beyond loss of contact (from {limit:.1f} m/s²); "
                 "amplitude_mm read from the calibration's large-amplitude table"
             )
+    unc = amplitude_uncertainty(c.amplitude_mm, sev, c.nearest, radius_m, mean_speed_kmh, cal,
+                                cfg.severity_thresholds_db)
     return OrderFinding(
         order=c.nearest,
         frequency_hz=round(c.nearest * f_rev_mean, 3),
         amplitude_mm=round(c.amplitude_mm, 5),
-        roughness_db=round(level, 2),
+        roughness_db=level,
         acceleration_ms2=round(c.amplitude, 4),
         severity=sev,
         confidence=round(float(min(1.0, 1.0 - 1.0 / max(c.snr, 1.0) ** 2)), 4),
         persistence=round(c.persistence, 3),
+        amplitude_uncertainty_db=unc.uncertainty_db,
+        amplitude_range_mm=unc.range_mm,
+        possible_severities=unc.possible_severities,
     )
 
 

@@ -9,7 +9,12 @@ document of ``polywheel analyze --json``::
                    "wheel_radius_m": 0.46, "polygon_detected": true,
                    "orders": [{"order": 24, "frequency_hz": 691.9,
                                "amplitude_mm": 0.02, "roughness_db": 23.0,
-                               "acceleration_ms2": 34.1, "severity": "medium"}]}]}
+                               "acceleration_ms2": 34.1, "severity": "medium",
+                               "amplitude_uncertainty_db": 6.0,
+                               "amplitude_range_mm": [0.01, 0.04],
+                               "possible_severities": ["low", "medium", "high", "critical"]}]}],
+     "calibration": {"kind": "shipped-default", "calibrated_for_this_vehicle": false,
+                     "uncertainty_db": 6.0, ...}}
 """
 
 from __future__ import annotations
@@ -42,6 +47,12 @@ class OrderFinding:
     ``acceleration_ms2`` is the line's axle-box acceleration amplitude (m/s²)
     that the calibration inverts into ``amplitude_mm`` (radius deviation
     amplitude, mm) and ``roughness_db`` (dB re 1 µm, RMS).
+
+    ``amplitude_uncertainty_db`` is the calibration's RMS error (dB) at this
+    order and speed (:meth:`polywheel.detect.severity.Calibration.uncertainty_db`),
+    ``amplitude_range_mm`` the amplitude within that many dB either side, and
+    ``possible_severities`` the classes that range touches (``severity``
+    among them); ``None`` / ``()`` in findings made before they existed.
     """
 
     order: int
@@ -52,10 +63,22 @@ class OrderFinding:
     severity: str
     confidence: float = 1.0
     persistence: float = 1.0  # fraction of the record's time frames in which the line is present
+    amplitude_uncertainty_db: float | None = None
+    amplitude_range_mm: tuple[float, float] | None = None
+    possible_severities: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.severity not in SEVERITY_CLASSES:
             raise ValueError(f"severity must be one of {SEVERITY_CLASSES}, was {self.severity!r}")
+        # JSON gives lists: kept as tuples so that findings read back compare equal
+        if self.amplitude_range_mm is not None:
+            lo, hi = (float(x) for x in self.amplitude_range_mm)
+            object.__setattr__(self, "amplitude_range_mm", (lo, hi))
+        possible = tuple(self.possible_severities)
+        unknown = [s for s in possible if s not in SEVERITY_CLASSES]
+        if unknown:
+            raise ValueError(f"possible_severities must be among {SEVERITY_CLASSES}, got {unknown!r}")
+        object.__setattr__(self, "possible_severities", possible)
 
 
 @dataclass(frozen=True)
@@ -135,6 +158,11 @@ class Findings:
     source: str | None = None
     version: str = ""
     warnings: tuple[str, ...] = ()
+    #: The calibration's provenance (:attr:`polywheel.detect.severity.Calibration.provenance`):
+    #: ``kind`` ("shipped-default" | "simulated" | "measured"), ``vehicle``,
+    #: ``calibrated_for_this_vehicle``, ``uncertainty_db``, ``cv_error_db``, ``coverage``;
+    #: empty in findings made before it existed.
+    calibration: dict[str, Any] = field(default_factory=dict)
     #: Per-channel pictures (:class:`ChannelAnalysis`) when asked for (``analyze(..., pictures=True)``);
     #: not part of the findings' value nor of :meth:`to_dict`.
     pictures: Mapping[str, ChannelAnalysis] = field(default_factory=dict, compare=False, repr=False)
@@ -165,6 +193,7 @@ class Findings:
             "source": self.source,
             "version": self.version,
             "warnings": list(self.warnings),
+            "calibration": dict(self.calibration),
         }
 
     @classmethod
@@ -191,6 +220,7 @@ class Findings:
             source=data.get("source"),
             version=data.get("version", ""),
             warnings=tuple(data.get("warnings", [])),
+            calibration=dict(data.get("calibration") or {}),
         )
 
 

@@ -63,6 +63,11 @@ from polywheel.detect.findings import SEVERITY_CLASSES
 
 __all__ = [
     "Calibration",
+    "SHIPPED_UNCERTAINTY_DB",
+    "SHIPPED_UNCERTAINTY_DB_BY_ORDER",
+    "SIMULATED_UNCERTAINTY_DB",
+    "EXTRAPOLATION_DB_PER_OCTAVE",
+    "PROVENANCE_KINDS",
     "LargeAmplitudeTable",
     "default_calibration",
     "load_calibration",
@@ -76,6 +81,33 @@ _FORMAT = "polywheel-calibration/1"  # the large-amplitude table is an optional 
 #: Smallest faithful elasticity ``d ln A / d ln a`` of a large-amplitude curve: below it a
 #: 1 % error in the line amplitude would become more than 5 % in the OOR amplitude.
 MIN_ELASTICITY = 0.2
+
+
+#: Where a calibration comes from (``metadata["provenance"]["kind"]``).
+PROVENANCE_KINDS: tuple[str, ...] = ("shipped-default", "simulated", "measured")
+
+#: RMS error (dB) of an amplitude read with the shipped calibration on a vehicle and track it was
+#: not built for, inside its speeds (150-400 km/h): ``benchmarks/amplitude_uncertainty.py``
+#: (``benchmarks/RESULTS.md``, "Amplitude uncertainty of the shipped calibration", 2026-12-13):
+#: 16 random independent-model vehicles x 7 orders + 5 simulator parameter variants, 147 amplitudes,
+#: RMS 4.4 dB (68 % of |error| under 3.5 dB, 95 % under 9.0 dB, worst +14.9 dB).
+SHIPPED_UNCERTAINTY_DB = 4.4
+#: The same by order band ``(highest order of the band, RMS dB)``: the low orders, near the P2
+#: resonance that the unsprung mass and the pads move, are the least transferable.
+SHIPPED_UNCERTAINTY_DB_BY_ORDER: tuple[tuple[int, float], ...] = ((8, 6.1), (17, 3.5), (30, 3.4))
+#: RMS error (dB) of a simulated calibration (``polywheel calibrate --params``) on the vehicle its
+#: parameters describe: the nominal vehicle read through another model of it (same benchmark: 0.9 dB).
+SIMULATED_UNCERTAINTY_DB = 0.9
+#: Extra error (dB, added in quadrature) per octave of speed or order outside a calibration's coverage
+#: (same benchmark: flat extrapolation of the shipped table to 60-140 km/h, 7.3 dB per octave).
+EXTRAPOLATION_DB_PER_OCTAVE = 7.3
+
+_SHIPPED_PROVENANCE = {
+    "kind": "shipped-default",
+    "vehicle": "the seed paper's Table 1 vehicle on its CRTS II slab track",
+    "description": "shipped with polywheel (data/calibration_default.json); built with polywheel calibrate "
+    "for that vehicle, not for the one recorded",
+}
 
 
 def roughness_level_db(amplitude_mm: float) -> float:
@@ -302,6 +334,79 @@ class Calibration:
             return None
         return self._interp(self.contact_loss_ms2, order, speed_kmh)
 
+    # -- provenance and uncertainty ----------------------------------------
+    @property
+    def provenance(self) -> dict[str, Any]:
+        """Where the calibration comes from and how far its amplitudes can be trusted.
+
+        Read from ``metadata`` (``provenance``, ``uncertainty_db``, ``cv_error_db``,
+        ``coverage``); a calibration without a ``provenance`` counts as
+        ``"simulated"`` (built by ``polywheel calibrate --params``) with
+        :data:`SIMULATED_UNCERTAINTY_DB`, the shipped one as ``"shipped-default"``
+        with :data:`SHIPPED_UNCERTAINTY_DB` unless its file says otherwise.
+
+        Returns
+        -------
+        dict
+            ``kind``, ``vehicle``, ``description``, ``calibrated_for_this_vehicle``
+            (True only for ``"measured"``), ``uncertainty_db``, ``cv_error_db``
+            (``None`` unless cross-validated) and ``coverage`` (``orders``,
+            ``speeds_kmh`` and, when given, ``frequency_hz`` as ``[lo, hi]``).
+        """
+        meta = self.metadata
+        given = meta.get("provenance")
+        prov: dict[str, Any] = dict(given) if isinstance(given, dict) else {}
+        kind = prov.get("kind", "simulated")
+        if kind not in PROVENANCE_KINDS:
+            raise ValueError(f"calibration provenance kind must be one of {PROVENANCE_KINDS}, was {kind!r}")
+        fallback = SHIPPED_UNCERTAINTY_DB if kind == "shipped-default" else SIMULATED_UNCERTAINTY_DB
+        cv = meta.get("cv_error_db")
+        u = meta.get("uncertainty_db", cv if cv is not None else fallback)
+        coverage = dict(meta.get("coverage") or {})
+        coverage.setdefault("orders", [int(self.orders[0]), int(self.orders[-1])])
+        coverage.setdefault("speeds_kmh", [float(self.speeds_kmh[0]), float(self.speeds_kmh[-1])])
+        return {
+            "kind": kind,
+            "vehicle": prov.get("vehicle", "the vehicle of the calibration's parameters"
+                                if kind == "simulated" else "not named"),
+            "description": prov.get("description", ""),
+            "calibrated_for_this_vehicle": kind == "measured",
+            "uncertainty_db": float(u),
+            "cv_error_db": None if cv is None else float(cv),
+            "coverage": coverage,
+        }
+
+    def uncertainty_db(self, order: float, speed_kmh: float) -> float:
+        """RMS error (dB) of an amplitude read at ``order`` and ``speed_kmh``.
+
+        The calibration's ``uncertainty_db`` inside its coverage (the shipped
+        calibration's by order band, :data:`SHIPPED_UNCERTAINTY_DB_BY_ORDER`,
+        unless its file gives one); outside it
+        (speed, order or frequency ``order v / (2 pi R)`` beyond the covered
+        range, the table read flat or clipped there) widened in quadrature by
+        :data:`EXTRAPOLATION_DB_PER_OCTAVE` per octave beyond the range (the
+        largest of the three distances).
+
+        Raises
+        ------
+        ValueError
+            If ``order`` or ``speed_kmh`` is not finite and > 0.
+        """
+        o, v = float(order), float(speed_kmh)
+        if not (math.isfinite(o) and o > 0 and math.isfinite(v) and v > 0):
+            raise ValueError(f"order and speed_kmh must be finite and > 0, were {order!r}, {speed_kmh!r}")
+        prov = self.provenance
+        base = prov["uncertainty_db"]
+        if prov["kind"] == "shipped-default" and "uncertainty_db" not in self.metadata:
+            base = next((u for top, u in SHIPPED_UNCERTAINTY_DB_BY_ORDER if o <= top + 0.5),
+                        SHIPPED_UNCERTAINTY_DB_BY_ORDER[-1][1])
+        cov = prov["coverage"]
+        octaves = max(_octaves_outside(o, cov["orders"]), _octaves_outside(v, cov["speeds_kmh"]))
+        if "frequency_hz" in cov:
+            f = o * v / 3.6 / (2.0 * math.pi * self.wheel_radius_m)
+            octaves = max(octaves, _octaves_outside(f, cov["frequency_hz"]))
+        return float(math.hypot(base, EXTRAPOLATION_DB_PER_OCTAVE * octaves))
+
     def in_speed_range(self, speed_kmh: float) -> bool:
         """True when ``speed_kmh`` lies within the table's speeds."""
         return bool(self.speeds_kmh[0] <= speed_kmh <= self.speeds_kmh[-1])
@@ -436,6 +541,16 @@ class Calibration:
         return path
 
 
+def _octaves_outside(x: float, bounds: Any) -> float:
+    """How many octaves ``x`` lies outside ``[lo, hi]`` (0 inside)."""
+    lo, hi = float(bounds[0]), float(bounds[1])
+    if x < lo:
+        return math.log2(lo / x)
+    if x > hi:
+        return math.log2(x / hi)
+    return 0.0
+
+
 def _faithful_part(amps: np.ndarray, acc: np.ndarray) -> tuple[int, float]:
     """Last index of a curve's faithful part, and the acceleration from which inversion is ambiguous.
 
@@ -493,5 +608,8 @@ def default_calibration() -> Calibration:
     global _DEFAULT
     if _DEFAULT is None:
         ref = resources.files("polywheel").joinpath("data/calibration_default.json")
-        _DEFAULT = Calibration.from_dict(json.loads(ref.read_text(encoding="utf-8")))
+        cal = Calibration.from_dict(json.loads(ref.read_text(encoding="utf-8")))
+        if "provenance" not in cal.metadata:
+            cal.metadata["provenance"] = dict(_SHIPPED_PROVENANCE)
+        _DEFAULT = cal
     return _DEFAULT

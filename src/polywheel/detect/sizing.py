@@ -8,18 +8,25 @@ judge by size (corrugation stretch, threshold).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from polywheel.detect.lines import LineCandidate
 from polywheel.detect.orders import AngleSignal, segment_amplitudes
-from polywheel.detect.severity import Calibration
+from polywheel.detect.findings import SEVERITY_CLASSES
+from polywheel.detect.severity import Calibration, roughness_level_db, severity_class
 
 if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
 
-__all__ = ["calibration_order", "persistence_and_size", "RAYLEIGH_POWER_PER_MEDIAN2"]
+__all__ = [
+    "calibration_order",
+    "persistence_and_size",
+    "amplitude_uncertainty",
+    "AmplitudeUncertainty",
+    "RAYLEIGH_POWER_PER_MEDIAN2",
+]
 
 #: E[|noise amplitude|^2] / median(|noise amplitude|)^2 for a Rayleigh variable (1 / ln 2).
 RAYLEIGH_POWER_PER_MEDIAN2 = 1.0 / math.log(2.0)
@@ -95,3 +102,43 @@ def size_line(c: LineCandidate, signal: AngleSignal, cfg: AnalysisConfig, cal: C
     c.persistence = persistence
     c.amplitude_mm = amp_mm
     c.amplitude = acc
+
+
+class AmplitudeUncertainty(NamedTuple):
+    """How far an amplitude can be off: RMS dB, the mm range within it, the classes that range touches."""
+
+    uncertainty_db: float
+    range_mm: tuple[float, float]
+    possible_severities: tuple[str, ...]
+
+
+def amplitude_uncertainty(
+    amplitude_mm: float,
+    severity: str,
+    order: int,
+    radius_m: float,
+    speed_kmh: float,
+    cal: Calibration,
+    thresholds_db: tuple[float, float, float],
+) -> AmplitudeUncertainty:
+    """The uncertainty of an amplitude read with ``cal`` (see :meth:`Calibration.uncertainty_db`).
+
+    The calibration is read at the order of the same frequency on its own
+    wheel (``order R_cal / R``, not clipped: beyond the table widens it).
+    ``range_mm`` is ``amplitude_mm`` times ``10^(-+u/20)``;
+    ``possible_severities`` the classes of the levels in that range, in class
+    order, always holding ``severity`` (a ``critical`` from loss of contact
+    stays whatever the level).
+    """
+    u = cal.uncertainty_db(order * cal.wheel_radius_m / radius_m, speed_kmh)
+    factor = 10.0 ** (u / 20.0)
+    lo, hi = amplitude_mm / factor, amplitude_mm * factor
+    if amplitude_mm > 0:
+        level = roughness_level_db(amplitude_mm)
+        first = SEVERITY_CLASSES.index(severity_class(level - u, thresholds_db))
+        last = SEVERITY_CLASSES.index(severity_class(level + u, thresholds_db))
+        classes = set(SEVERITY_CLASSES[first:last + 1]) | {severity}
+    else:
+        classes = {severity}
+    possible = tuple(s for s in SEVERITY_CLASSES if s in classes)
+    return AmplitudeUncertainty(round(u, 2), (round(lo, 5), round(hi, 5)), possible)

@@ -1,0 +1,148 @@
+"""How findings read as text: amplitudes, levels and classes that agree, the uncertainty, the headline.
+
+Shared by the terminal (``polywheel analyze``), the HTML and Markdown reports
+and the fleet tables, so that a value and its class never contradict each
+other: a level or amplitude is shown with the fewest digits (from a default)
+whose shown value falls in the class given (``19.95 dB`` is ``19.95 dB, low``,
+not ``20 dB, low``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+from polywheel.detect.config import DEFAULT_SEVERITY_THRESHOLDS_DB
+from polywheel.detect.findings import SEVERITY_CLASSES
+from polywheel.detect.severity import amplitude_from_level_db, roughness_level_db, severity_class
+
+if TYPE_CHECKING:
+    from polywheel.detect.findings import ChannelFindings, Findings, OrderFinding
+
+__all__ = [
+    "level_text",
+    "amplitude_text",
+    "severity_text",
+    "uncertainty_text",
+    "order_text",
+    "worst_finding",
+    "headline",
+    "calibration_note",
+    "class_bounds_mm",
+]
+
+_MAX_EXTRA_DIGITS = 3
+
+
+def _agreeing(value: float, decimals: int, severity: str | None, class_of: Any) -> str:
+    """``value`` with ``decimals`` or more decimals, the fewest whose shown number has class ``severity``."""
+    if not math.isfinite(value):
+        return "-"
+    text = f"{value:.{decimals}f}"
+    if severity is None or class_of(value) != severity:
+        return text  # nothing to agree with (a critical from loss of contact, whatever its level)
+    for extra in range(_MAX_EXTRA_DIGITS + 1):
+        text = f"{value:.{decimals + extra}f}"
+        if class_of(float(text)) == severity:
+            return text
+    return text
+
+
+def level_text(
+    level_db: float,
+    severity: str | None = None,
+    thresholds_db: Sequence[float] = DEFAULT_SEVERITY_THRESHOLDS_DB,
+    decimals: int = 1,
+) -> str:
+    """A roughness level (dB re 1 µm) whose shown digits fall in ``severity``: ``"19.95"``, ``"23.0"``."""
+    th = (float(thresholds_db[0]), float(thresholds_db[1]), float(thresholds_db[2]))
+    return _agreeing(float(level_db), decimals, severity, lambda v: severity_class(v, th))
+
+
+def amplitude_text(
+    amplitude_mm: float,
+    severity: str | None = None,
+    thresholds_db: Sequence[float] = DEFAULT_SEVERITY_THRESHOLDS_DB,
+    decimals: int = 3,
+) -> str:
+    """An amplitude (mm) whose shown digits fall in ``severity``: ``"0.0141"`` (low), ``"0.020"``."""
+    th = (float(thresholds_db[0]), float(thresholds_db[1]), float(thresholds_db[2]))
+
+    def class_of(mm: float) -> str:
+        return severity_class(round(roughness_level_db(mm), 2), th) if mm > 0 else SEVERITY_CLASSES[0]
+
+    return _agreeing(float(amplitude_mm), decimals, severity, class_of)
+
+
+def class_bounds_mm(thresholds_db: Sequence[float] = DEFAULT_SEVERITY_THRESHOLDS_DB) -> list[str]:
+    """The thresholds as amplitudes (mm), 4 significant digits: ``["0.01414", "0.03167", "0.04959"]``."""
+    return [f"{amplitude_from_level_db(float(t)):.4g}" for t in thresholds_db]
+
+
+def severity_text(o: OrderFinding) -> str:
+    """The class with the others its amplitude range touches: ``"medium, possibly low or high"``."""
+    others = [s for s in getattr(o, "possible_severities", ()) or () if s != o.severity]
+    if not others:
+        return o.severity
+    return f"{o.severity}, possibly {' or '.join(others)}"
+
+
+def uncertainty_text(o: OrderFinding) -> str:
+    """``"+-6.0 dB, 0.015-0.061 mm"``, or ``""`` for findings without an uncertainty."""
+    u = getattr(o, "amplitude_uncertainty_db", None)
+    rng = getattr(o, "amplitude_range_mm", None)
+    if u is None or rng is None:
+        return ""
+    return f"+-{u:.1f} dB, {rng[0]:.3g}-{rng[1]:.3g} mm"
+
+
+def order_text(o: OrderFinding, thresholds_db: Sequence[float] = DEFAULT_SEVERITY_THRESHOLDS_DB) -> str:
+    """``"order 24, 0.020 mm, 23.0 dB (+-6.0 dB, 0.010-0.040 mm), severity medium, possibly high"``."""
+    unc = uncertainty_text(o)
+    return (
+        f"order {o.order}, {amplitude_text(o.amplitude_mm, o.severity, thresholds_db)} mm, "
+        f"{level_text(o.roughness_db, o.severity, thresholds_db)} dB"
+        + (f" ({unc})" if unc else "")
+        + f", severity {severity_text(o)}"
+    )
+
+
+def worst_finding(findings: Findings) -> tuple[ChannelFindings, OrderFinding] | None:
+    """The most severe order of all channels (the larger amplitude among equals), with its channel."""
+    best: tuple[ChannelFindings, OrderFinding] | None = None
+    for c in findings.channels:
+        for o in c.orders:
+            key = (SEVERITY_CLASSES.index(o.severity), o.amplitude_mm)
+            if best is None or key > (SEVERITY_CLASSES.index(best[1].severity), best[1].amplitude_mm):
+                best = (c, o)
+    return best
+
+
+def headline(findings: Findings, thresholds_db: Sequence[float] = DEFAULT_SEVERITY_THRESHOLDS_DB) -> str | None:
+    """``"worst: wheel 1L (axlebox_1L), order 24, 0.020 mm, 23.0 dB (...), severity medium"``; None if round."""
+    worst = worst_finding(findings)
+    if worst is None:
+        return None
+    c, o = worst
+    who = f"wheel {c.wheel_position} ({c.channel})" if c.wheel_position else c.channel
+    return f"worst: {who}, {order_text(o, thresholds_db)}"
+
+
+def calibration_note(calibration: Mapping[str, Any] | None) -> str | None:
+    """The one line saying that the vehicle is not calibrated, or ``None`` when it is (or unknown)."""
+    if not calibration or calibration.get("calibrated_for_this_vehicle", True):
+        return None
+    u = calibration.get("uncertainty_db")
+    spread = f"+-{float(u):.1f} dB" if isinstance(u, int | float) else "an unknown error"
+    if calibration.get("kind") == "shipped-default":
+        what = "the shipped calibration of the seed's vehicle"
+        where = "on another vehicle"
+    else:
+        what = f"a {calibration.get('kind', 'simulated')} calibration"
+        where = "(not checked against measured wheels)"
+    return (
+        f"vehicle not calibrated: amplitudes use {what}: {spread} {where}; run "
+        "`polywheel calibrate --measured MEASUREMENTS.csv --out CAL.json` with workshop measurements "
+        "of some wheels and analyse with --calibration CAL.json"
+    )
