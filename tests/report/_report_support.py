@@ -25,7 +25,10 @@ def make_findings() -> Findings:
                 wheel_radius_m=0.46,
                 wheel_position="1L",
                 orders=(
-                    OrderFinding(24, 691.9, 0.02, 23.0, 34.1, "medium", 0.9, 1.0),
+                    # 23.0 dB +- 3.4 dB reaches 19.6 dB: low is possible too
+                    OrderFinding(24, 691.9, 0.02, 23.0, 34.1, "medium", 0.9, 1.0,
+                                 amplitude_uncertainty_db=3.4, amplitude_range_mm=(0.0135, 0.0296),
+                                 possible_severities=("low", "medium")),
                     OrderFinding(3, 86.5, 0.12, 41.6, 2.0, "critical"),
                 ),
                 excluded=(ExcludedLine(577.0, 3.2, "fastener passing", 20.0, rule="fastener"),),
@@ -43,6 +46,8 @@ def make_findings() -> Findings:
         source="run1.csv",
         version="0.1.0",
         warnings=("speed varies",),
+        calibration={"kind": "shipped-default", "vehicle": "seed Table 1", "calibrated_for_this_vehicle": False,
+                     "uncertainty_db": 4.4, "cv_error_db": None},
     )
 
 

@@ -164,9 +164,9 @@ def test_markdown_summary(tmp_path):
     findings_part, excluded_part = md.split("Lines seen but not reported as polygons:")
     rows = [line for line in findings_part.splitlines() if line.startswith("| axlebox")]
     assert rows == [
-        "| axlebox_1L | 1L | 300.0 | 3 | 0.1200 | 41.6 | critical |",
-        "| axlebox_1L | 1L | 300.0 | 24 | 0.0200 | 23.0 | medium |",
-        "| axlebox_1R <&> | 1R | 300.0 | — | — | — | none |",
+        "| axlebox_1L | 1L | 300.0 | 3 | 0.1200 | 41.6 | — | critical |",
+        "| axlebox_1L | 1L | 300.0 | 24 | 0.0200 | 23.0 | +-3.4 dB, 0.0135-0.0296 mm | medium, possibly low |",
+        "| axlebox_1R <&> | 1R | 300.0 | — | — | — | — | none |",
     ]
     assert "- speed varies" in md and "`max_order=25`" in md
     excluded = [line for line in excluded_part.splitlines() if line.startswith("| axlebox")]

@@ -57,11 +57,16 @@ def load_analysis_config(
 
 
 def summary_lines(findings: Findings) -> list[str]:
-    """One line per channel: ``wheel 1L: order 24, 0.020 mm, 23 dB, severity medium``.
+    """One line per channel: ``wheel 1L: order 24, 0.020 mm, 23.0 dB (+-3.4 dB, ...), severity medium``.
 
     A round wheel reads ``no polygon``; a channel that could not be judged
     (``status == "not_judged"``, a dead sensor) reads ``not judged: <reason>``.
+    Shown values agree with their class (:mod:`polywheel.report.text`). When the
+    vehicle is not calibrated one line says so, once, after the channels.
     """
+    from polywheel.report.text import calibration_note, order_text
+
+    thresholds = _thresholds(findings)
     lines = []
     for c in findings.channels:
         who = f"wheel {c.wheel_position}" if c.wheel_position else c.channel
@@ -71,12 +76,26 @@ def summary_lines(findings: Findings) -> list[str]:
         if not c.orders:
             lines.append(f"{who}: no polygon ({c.speed_kmh:.0f} km/h)")
             continue
-        parts = [
-            f"order {o.order}, {o.amplitude_mm:.3f} mm, {o.roughness_db:.0f} dB, severity {o.severity}"
-            for o in sorted(c.orders, key=lambda o: -o.amplitude_mm)
-        ]
+        parts = [order_text(o, thresholds) for o in sorted(c.orders, key=lambda o: -o.amplitude_mm)]
         lines.append(f"{who}: " + "; ".join(parts))
+    note = calibration_note(getattr(findings, "calibration", None))
+    if note is not None and findings.polygon_detected:
+        lines.append(note)
     return lines
+
+
+def _thresholds(findings: Findings) -> tuple[float, float, float]:
+    """The severity thresholds the findings were classed with (the default when not recorded)."""
+    from polywheel.detect.config import DEFAULT_SEVERITY_THRESHOLDS_DB
+
+    sev = (findings.settings or {}).get("severity")
+    given = sev.get("thresholds_db") if isinstance(sev, dict) else None
+    given = given if given is not None else (findings.settings or {}).get("severity_thresholds_db")
+    try:
+        lo, mid, hi = (float(t) for t in given)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        return DEFAULT_SEVERITY_THRESHOLDS_DB
+    return (lo, mid, hi)
 
 
 def _inputs(file: Path, *others: Path | None) -> list[Path]:

@@ -15,12 +15,22 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from polywheel._json import dumps as json_dumps
+from polywheel.detect.config import DEFAULT_SEVERITY_THRESHOLDS_DB
 from polywheel.report.plots import (
     figure_png,
     new_figure,
     plot_order_spectrum,
     plot_recording,
     plot_time_frequency,
+)
+from polywheel.report.text import (
+    amplitude_text,
+    calibration_note,
+    class_bounds_mm,
+    level_text,
+    severity_text,
+    uncertainty_text,
+    worst_finding,
 )
 
 if TYPE_CHECKING:
@@ -39,13 +49,27 @@ SEVERITY_COLOURS = {
     "critical": "#ef9a9a",
 }
 
-_SEVERITY_TEXT = {
-    "low": "below about 0.014 mm (L < 20 dB): within what fresh re-profiling leaves",
-    "medium": "about 0.014-0.032 mm (20-27 dB): monitor it and watch the trend",
-    "high": "about 0.032-0.05 mm (27-30.9 dB): plan re-profiling",
-    "critical": "0.05 mm or more (>= 30.9 dB), or loss of wheel-rail contact: re-profile before further "
-    "high-speed service",
+_SEVERITY_MEANING = {
+    "low": "within what fresh re-profiling leaves",
+    "medium": "monitor it and watch the trend",
+    "high": "plan re-profiling",
+    "critical": "or loss of wheel-rail contact: re-profile before further high-speed service",
 }
+
+
+def _severity_legend(thresholds_db: tuple[float, float, float]) -> dict[str, str]:
+    """Class -> its range in mm and dB (from the thresholds in force) and what to do."""
+    mm = class_bounds_mm(thresholds_db)
+    db = [f"{t:g}" for t in thresholds_db]
+    ranges = {
+        "low": f"below {mm[0]} mm (L < {db[0]} dB)",
+        "medium": f"{mm[0]}-{mm[1]} mm ({db[0]} <= L < {db[1]} dB)",
+        "high": f"{mm[1]}-{mm[2]} mm ({db[1]} <= L < {db[2]} dB)",
+        "critical": f"{mm[2]} mm or more (L >= {db[2]} dB)",
+    }
+    return {k: f"{ranges[k]}: {_SEVERITY_MEANING[k]}" if k != "critical" else f"{ranges[k]}, {_SEVERITY_MEANING[k]}"
+            for k in ranges}
+
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em;color:#222;max-width:1200px}
@@ -55,6 +79,7 @@ th{background:#f0f0f0}td.num{text-align:right;font-variant-numeric:tabular-nums}
 .verdict{font-size:1.2em;padding:.5em 1em;border-radius:4px;display:inline-block}
 img{max-width:100%;height:auto}.pair{display:flex;gap:1em;flex-wrap:wrap}
 .warn{color:#8a4b00}code{background:#f4f4f4;padding:0 3px}
+.calibration{color:#8a4b00;font-weight:600}
 tr.not-judged{background:#e0e0e0;font-style:italic}
 """
 
@@ -220,13 +245,78 @@ def render_html(
         "<h1>Wheel polygon report</h1>",
     ]
     worst = _worst(findings)
-    verdict = _verdict(findings)
+    thresholds = _thresholds(settings, getattr(findings, "settings", None))
+    verdict = _verdict(findings, thresholds=thresholds)
     colour = NOT_JUDGED_COLOUR if worst is None and _not_judged(findings) else SEVERITY_COLOURS[worst or "none"]
     parts.append(f'<p id="verdict" class="verdict" style="background:{colour}">{_e(verdict)}</p>')
+    note = calibration_note(getattr(findings, "calibration", None))
+    if note is not None and findings.polygon_detected:
+        parts.append(f'<p id="calibration-note" class="calibration">{_e(note)}</p>')
     parts.append(
         f"<p>Source: <code>{_e(getattr(findings, 'source', None) or '(not given)')}</code>. "
         f"polywheel {_e(version)}. Generated {_e(generated or '')}.</p>"
     )
+
+    # findings table
+    parts.append('<h2 id="findings">Findings</h2>')
+    parts.append(
+        '<table id="findings-table"><thead><tr><th>channel</th><th>wheel</th><th>speed (km/h)</th>'
+        "<th>order</th><th>frequency (Hz)</th><th>amplitude (mm)</th><th>roughness (dB re 1 µm)</th>"
+        "<th>uncertainty</th><th>acceleration (m/s²)</th><th>severity</th><th>confidence</th></tr></thead><tbody>"
+    )
+    for c in findings.channels:
+        common = (
+            f"<td>{_e(c.channel)}</td><td>{_e(c.wheel_position or '')}</td>"
+            f"<td class=num>{_num(c.speed_kmh, '.1f')}</td>"
+        )
+        if not _judged(c):
+            parts.append(
+                f'<tr class="not-judged" data-channel="{_e(c.channel)}" data-status="not_judged">{common}'
+                f'<td colspan="8">not judged: {_e(c.status_reason)}</td></tr>'
+            )
+            continue
+        if not c.orders:
+            parts.append(
+                f'<tr class="sev-none" data-channel="{_e(c.channel)}" data-severity="none">{common}'
+                '<td colspan="8">no polygon</td></tr>'
+            )
+            continue
+        for o in sorted(c.orders, key=lambda o: o.order):
+            parts.append(
+                f'<tr class="sev-{_e(o.severity)}" data-channel="{_e(c.channel)}" data-order="{int(o.order)}" '
+                f'data-severity="{_e(o.severity)}">{common}<td class=num>{int(o.order)}</td>'
+                f"<td class=num>{_num(o.frequency_hz, '.1f')}</td>"
+                f"<td class=num>{_e(amplitude_text(o.amplitude_mm, o.severity, thresholds, 4))}</td>"
+                f"<td class=num>{_e(level_text(o.roughness_db, o.severity, thresholds))}</td>"
+                f"<td>{_e(uncertainty_text(o) or '-')}</td><td class=num>{_num(o.acceleration_ms2, '.3g')}</td>"
+                f"<td>{_e(severity_text(o))}</td><td class=num>{_num(o.confidence, '.2f')}</td></tr>"
+            )
+    parts.append("</tbody></table>")
+    parts.append(
+        '<table id="severity-legend"><tr><th>severity</th><th>meaning</th></tr>'
+        + "".join(
+            f'<tr class="sev-{k}"><td>{k}</td><td>{_e(v)}</td></tr>'
+            for k, v in _severity_legend(thresholds).items()
+        )
+        + "</table>"
+    )
+    given = _setting("severity_thresholds_db", settings, getattr(findings, "settings", None))
+    if given is not None:
+        parts.append(
+            f"<p>Classes by roughness level, thresholds {_e(given)} dB re 1 µm "
+            "(low | medium | high | critical). The uncertainty is the calibration's RMS error; "
+            "the class is stated with the others its amplitude range reaches.</p>"
+        )
+
+    warnings = list(getattr(findings, "warnings", ()) or ())
+    for c in findings.channels:
+        warnings.extend(f"{c.channel}: {w}" for w in getattr(c, "warnings", ()) or ())
+    if warnings:
+        parts.append(
+            '<h2 id="warnings">Warnings</h2><ul id="warnings-list">'
+            + "".join(f'<li class="warn">{_e(w)}</li>' for w in warnings)
+            + "</ul>"
+        )
 
     # recording summary
     parts.append('<h2 id="recording">Recording</h2>')
@@ -270,64 +360,6 @@ def render_html(
             )
     else:
         parts.append("<p>(recording not given)</p>")
-
-    # findings table
-    parts.append('<h2 id="findings">Findings</h2>')
-    parts.append(
-        '<table id="findings-table"><thead><tr><th>channel</th><th>wheel</th><th>speed (km/h)</th>'
-        "<th>order</th><th>frequency (Hz)</th><th>amplitude (mm)</th><th>roughness (dB re 1 µm)</th>"
-        "<th>acceleration (m/s²)</th><th>severity</th><th>confidence</th></tr></thead><tbody>"
-    )
-    for c in findings.channels:
-        common = (
-            f"<td>{_e(c.channel)}</td><td>{_e(c.wheel_position or '')}</td>"
-            f"<td class=num>{_num(c.speed_kmh, '.1f')}</td>"
-        )
-        if not _judged(c):
-            parts.append(
-                f'<tr class="not-judged" data-channel="{_e(c.channel)}" data-status="not_judged">{common}'
-                f'<td colspan="7">not judged: {_e(c.status_reason)}</td></tr>'
-            )
-            continue
-        if not c.orders:
-            parts.append(
-                f'<tr class="sev-none" data-channel="{_e(c.channel)}" data-severity="none">{common}'
-                '<td colspan="7">no polygon</td></tr>'
-            )
-            continue
-        for o in sorted(c.orders, key=lambda o: o.order):
-            parts.append(
-                f'<tr class="sev-{_e(o.severity)}" data-channel="{_e(c.channel)}" data-order="{int(o.order)}" '
-                f'data-severity="{_e(o.severity)}">{common}<td class=num>{int(o.order)}</td>'
-                f"<td class=num>{_num(o.frequency_hz, '.1f')}</td><td class=num>{_num(o.amplitude_mm, '.4f')}</td>"
-                f"<td class=num>{_num(o.roughness_db, '.1f')}</td><td class=num>{_num(o.acceleration_ms2, '.3g')}</td>"
-                f"<td>{_e(o.severity)}</td><td class=num>{_num(o.confidence, '.2f')}</td></tr>"
-            )
-    parts.append("</tbody></table>")
-    parts.append(
-        '<table id="severity-legend"><tr><th>severity</th><th>meaning</th></tr>'
-        + "".join(
-            f'<tr class="sev-{k}"><td>{k}</td><td>{_e(v)}</td></tr>'
-            for k, v in _SEVERITY_TEXT.items()
-        )
-        + "</table>"
-    )
-    thresholds = _setting("severity_thresholds_db", settings, getattr(findings, "settings", None))
-    if thresholds is not None:
-        parts.append(
-            f"<p>Classes by roughness level, thresholds {_e(thresholds)} dB re 1 µm "
-            "(low | medium | high | critical).</p>"
-        )
-
-    warnings = list(getattr(findings, "warnings", ()) or ())
-    for c in findings.channels:
-        warnings.extend(f"{c.channel}: {w}" for w in getattr(c, "warnings", ()) or ())
-    if warnings:
-        parts.append(
-            '<h2 id="warnings">Warnings</h2><ul id="warnings-list">'
-            + "".join(f'<li class="warn">{_e(w)}</li>' for w in warnings)
-            + "</ul>"
-        )
 
     # per channel pictures
     for c in findings.channels:
@@ -374,31 +406,36 @@ def render_html(
 
 def render_markdown(findings: Findings, *, settings: Mapping[str, Any] | None = None) -> str:
     """A plain-text (Markdown) summary of the findings, for an e-mail or a ticket."""
+    thresholds = _thresholds(settings, getattr(findings, "settings", None))
+    note = calibration_note(getattr(findings, "calibration", None))
     lines = [
         "# Wheel polygon report",
         "",
         f"Source: `{getattr(findings, 'source', None) or '(not given)'}`; "
         f"polywheel {getattr(findings, 'version', '') or _package_version()}.",
         "",
-        f"**{_capitalised(_verdict(findings, sep=', '))}**",
+        f"**{_capitalised(_verdict(findings, sep=', ', thresholds=thresholds))}**",
         "",
-        "| channel | wheel | speed (km/h) | order | amplitude (mm) | roughness (dB) | severity |",
-        "|---|---|---|---|---|---|---|",
+        *([note, ""] if note is not None and findings.polygon_detected else []),
+        "| channel | wheel | speed (km/h) | order | amplitude (mm) | roughness (dB) | uncertainty | severity |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for c in findings.channels:
         if not _judged(c):
             lines.append(
-                f"| {c.channel} | {c.wheel_position or ''} | {c.speed_kmh:.1f} | — | — | — | "
+                f"| {c.channel} | {c.wheel_position or ''} | {c.speed_kmh:.1f} | — | — | — | — | "
                 f"not judged: {c.status_reason} |"
             )
         elif not c.orders:
             lines.append(
-                f"| {c.channel} | {c.wheel_position or ''} | {c.speed_kmh:.1f} | — | — | — | none |"
+                f"| {c.channel} | {c.wheel_position or ''} | {c.speed_kmh:.1f} | — | — | — | — | none |"
             )
         for o in sorted(c.orders, key=lambda o: o.order):
             lines.append(
                 f"| {c.channel} | {c.wheel_position or ''} | {c.speed_kmh:.1f} | {o.order} | "
-                f"{o.amplitude_mm:.4f} | {o.roughness_db:.1f} | {o.severity} |"
+                f"{amplitude_text(o.amplitude_mm, o.severity, thresholds, 4)} | "
+                f"{level_text(o.roughness_db, o.severity, thresholds)} | {uncertainty_text(o) or '—'} | "
+                f"{severity_text(o)} |"
             )
     warnings = list(getattr(findings, "warnings", ()) or ())
     for c in findings.channels:
@@ -451,12 +488,25 @@ def _not_judged(findings: Findings) -> list[ChannelFindings]:
     return [c for c in findings.channels if not _judged(c)]
 
 
-def _verdict(findings: Findings, sep: str = " — ") -> str:
-    """``polygon found — worst severity: high``; says when channels could not be judged."""
-    worst = _worst(findings)
+def _verdict(
+    findings: Findings, sep: str = " — ", thresholds: tuple[float, float, float] = DEFAULT_SEVERITY_THRESHOLDS_DB
+) -> str:
+    """``polygon found — worst severity: medium, possibly high — wheel 1L (axlebox_1L), order 24, ...``.
+
+    Names the worst wheel, order, amplitude and level with its uncertainty; says
+    when channels could not be judged.
+    """
+    worst = worst_finding(findings)
     skipped = _not_judged(findings)
     if worst is not None:
-        verdict = f"polygon found{sep}worst severity: {worst}"
+        c, o = worst
+        who = f"wheel {c.wheel_position} ({c.channel})" if c.wheel_position else c.channel
+        unc = uncertainty_text(o)
+        verdict = (
+            f"polygon found{sep}worst severity: {severity_text(o)}{sep}{who}, order {o.order}, "
+            f"{amplitude_text(o.amplitude_mm, o.severity, thresholds)} mm, "
+            f"{level_text(o.roughness_db, o.severity, thresholds)} dB" + (f" ({unc})" if unc else "")
+        )
     elif skipped and len(skipped) == len(findings.channels):
         return "not judged: " + "; ".join(f"{c.channel}: {c.status_reason}" for c in skipped)
     else:
@@ -464,6 +514,16 @@ def _verdict(findings: Findings, sep: str = " — ") -> str:
     if skipped:
         verdict += f" ({len(skipped)} channel(s) not judged: " + ", ".join(c.channel for c in skipped) + ")"
     return verdict
+
+
+def _thresholds(*sources: Mapping[str, Any] | None) -> tuple[float, float, float]:
+    """The severity thresholds in force (the default when no source has valid ones)."""
+    given = _setting("severity_thresholds_db", *sources)
+    try:
+        lo, mid, hi = (float(t) for t in given)
+    except (TypeError, ValueError):
+        return DEFAULT_SEVERITY_THRESHOLDS_DB
+    return (lo, mid, hi) if lo < mid < hi else DEFAULT_SEVERITY_THRESHOLDS_DB
 
 
 def _worst(findings: Findings) -> str | None:

@@ -77,6 +77,7 @@ def plot_time_frequency(
     cmap: str = "viridis",
     harmonics_hz: Sequence[float] | None = None,
     colorbar: bool = True,
+    colorbar_label: str | None = None,
 ) -> AxesImage:
     """Draw a time-frequency picture ``W[f, t]`` (WVD, EEMD-WVD ...).
 
@@ -104,6 +105,9 @@ def plot_time_frequency(
         Frequencies to mark with thin dashed lines (e.g. ``f_n``, n = 1..25).
     colorbar : bool
         Add a colour bar.
+    colorbar_label : str, optional
+        What the colour shows; default ``"energy density ((m/s²)²/Hz)"`` (a
+        WVD of an acceleration in m/s²), ``"dB re the picture's maximum"`` with ``db``.
 
     Returns
     -------
@@ -124,11 +128,12 @@ def plot_time_frequency(
     f, picture = _thin(f, picture, 0)
     t, picture = _thin(t, picture, 1)
     shown = np.clip(np.nan_to_num(picture, nan=0.0, posinf=0.0, neginf=0.0), 0.0, None)
-    label = "amplitude"
+    label = "energy density ((m/s²)²/Hz)"
     if db:
         peak = shown.max() if shown.size and shown.max() > 0 else 1.0
         shown = 10.0 * np.log10(np.maximum(shown / peak, 10 ** (-dynamic_range_db / 10)))
-        label = "dB re max"
+        label = "dB re the picture's maximum"
+    label = label if colorbar_label is None else colorbar_label
     extent = (
         float(t[0]) if t.size else 0.0,
         float(t[-1]) if t.size > 1 else 1.0,
@@ -206,12 +211,18 @@ def plot_order_spectrum(
                     va="top", fontsize=7, color="#1f4e79")
     for n in range(1, max_order + 1):
         ax.axvline(n, color="#999999", lw=0.5, ls=":", zorder=0)
-    top = float(np.nanmax(y)) if y.size else 1.0
+    finite = y[np.isfinite(y)]
+    top = float(finite.max()) if finite.size else 1.0
+    bottom = float(min(0.0, finite.min())) if finite.size else 0.0
+    if found:
+        # room above the highest line for the order labels, inside the axes (not under the title)
+        ax.set_ylim(bottom, top + 0.15 * (top - bottom or 1.0))
     for order, severity in found:
         colour = SEVERITY_PLOT_COLOURS.get(severity, "black")
         ax.axvline(order, color=colour, lw=1.5, alpha=0.8)
-        ax.annotate(f"{order}", (order, top), color=colour, ha="center", va="bottom", fontsize=8)
-    ax.set_xlim(0, max_order + 1)
+        ax.annotate(f"{order}", (order, top + 0.02 * (top - bottom or 1.0)), color=colour, ha="center",
+                    va="bottom", fontsize=8)
+    ax.set_xlim(0, max(max_order, *(o for o, _ in found), 0) + 1)
     ax.set_xticks(range(0, max_order + 1, 5))
     ax.set_xlabel(xlabel)
     ax.set_ylabel("amplitude (m/s²)")
