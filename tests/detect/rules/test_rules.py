@@ -65,9 +65,25 @@ def test_fastener():
 def test_sideband():
     line = _line(15.84, nearest=16, amplitude=5.0)
     strong = _ctx(candidates=[_line(20.0, amplitude=30.0), line], fast_orders=(4.16, 8.32))
-    assert "order 20 - fastener" in _check("sideband", line, strong)
+    assert "order 15.84 = the line at order 20.00 (30 m/s²) - fastener passing 4.16" in _check("sideband", line, strong)
     weak = _ctx(candidates=[_line(20.0, amplitude=5.0), line], fast_orders=(4.16, 8.32))
     assert _check("sideband", line, weak) is None
+
+
+def test_sideband_of_a_line_away_from_integers_names_the_strongest_real_parent():
+    from polywheel.detect.rules import sideband
+
+    # 14.5 is 11 + 3.5 and 18 - 3.5: of the two parents the stronger is named, at its measured order
+    other = _line(14.5, nearest=14, amplitude=2.0)
+    weak_11 = _line(11.02, nearest=11, amplitude=1.0)
+    weak_11.reason = "fastener passing"
+    strong_18 = _line(18.03, nearest=18, amplitude=9.0)
+    ctx = _ctx(candidates=[weak_11, strong_18], fast_orders=(3.5, 7.0), others=[other])
+    reason = sideband.check_other(other, ctx)
+    assert reason is not None and "the line at order 18.03 (9 m/s²) - fastener passing 3.50" in reason
+    ctx = _ctx(candidates=[weak_11], fast_orders=(3.5, 7.0), others=[other])
+    assert "the line at order 11.02 (1 m/s², itself excluded: fastener passing) + fastener passing 3.50" in \
+        sideband.check_other(other, ctx)
 
 
 def _ramp_ctx(**synth_kw):

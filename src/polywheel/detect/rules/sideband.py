@@ -37,29 +37,43 @@ MIN_PARENT_RATIO = 3.0
 
 def find_sideband(
     order: float,
-    parents: Iterable[tuple[int, float]],
+    parents: Iterable[tuple[LineCandidate, float]],
     fast_orders: np.ndarray,
     matches: Callable[[float], bool],
 ) -> str | None:
     """The reason when ``order`` sits at a parent line ± a fastener harmonic, else ``None``.
 
-    ``parents`` gives ``(integer order, position)`` of the possible parent
-    lines; ``matches(distance)`` says whether ``order`` is close enough to
-    ``position ± harmonic``.
+    ``parents`` gives ``(line, position)`` of the possible parent lines (the
+    position the sideband is measured from); ``matches(distance)`` says whether
+    ``order`` is close enough to ``position ± harmonic``. Of several parents that
+    match, the reason names the strongest, by its measured order and amplitude
+    (and says when that line was itself excluded), so that the order named is
+    a line of the record.
     """
-    for nearest, position in parents:
+    found: list[tuple[LineCandidate, int, float, str]] = []
+    for parent, position in parents:
         for k, of in enumerate(fast_orders[:SIDEBAND_HARMONICS]):
             for sign in (1.0, -1.0):
                 if matches(abs(order - (position + sign * of))):
-                    op = "+" if sign > 0 else "-"
-                    return f"sideband: order {nearest} {op} fastener passing (harmonic {k + 1})"
-    return None
+                    found.append((parent, k, float(of), "+" if sign > 0 else "-"))
+                    break
+            else:
+                continue
+            break
+    if not found:
+        return None
+    parent, k, of, op = max(found, key=lambda f: f[0].amplitude)
+    own = f", itself excluded: {parent.reason}" if parent.reason else ""
+    return (
+        f"sideband: order {order:.2f} = the line at order {parent.order:.2f} ({parent.amplitude:.3g} m/s²{own}) "
+        f"{op} fastener passing {of:.2f} (harmonic {k + 1})"
+    )
 
 
 def check(line: LineCandidate, ctx: ChannelContext) -> str | None:
     """An integer-order candidate nearer a 3x stronger candidate ± a fastener harmonic than its integer."""
     parents = (
-        (m.nearest, m.order)
+        (m, m.order)
         for m in ctx.table.candidates
         if m is not line and m.amplitude >= MIN_PARENT_RATIO * line.amplitude
     )
@@ -69,5 +83,5 @@ def check(line: LineCandidate, ctx: ChannelContext) -> str | None:
 
 def check_other(line: LineCandidate, ctx: ChannelContext) -> str | None:
     """A line away from integer orders within its tolerance of a candidate's integer order ± a harmonic."""
-    parents = ((c.nearest, float(c.nearest)) for c in ctx.table.candidates)
+    parents = ((c, float(c.nearest)) for c in ctx.table.candidates)
     return find_sideband(line.order, parents, ctx.fast_orders, lambda d: d <= line.tolerance)
