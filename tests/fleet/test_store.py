@@ -169,7 +169,7 @@ def test_migration_from_version_1(kind, tmp_path, store_factory):
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 4
+        assert st.schema_version() == SCHEMA_VERSION == 5
         assert st.counts() == {
             "runs": 1,
             "recordings": 1,
@@ -200,7 +200,7 @@ def test_newer_schema_is_refused(tmp_path):
     path = tmp_path / "new.db"
     with open_store(path) as st, st.engine.begin() as conn:
         conn.execute(sa.text("UPDATE schema_version SET version = 99"))
-    with pytest.raises(ValueError, match="schema version 99, newer than this polywheel's 4"):
+    with pytest.raises(ValueError, match="schema version 99, newer than this polywheel's 5"):
         open_store(path)
 
 
@@ -380,7 +380,7 @@ def test_migration_from_version_3_keeps_rows_and_adds_the_table(kind, tmp_path, 
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == 4
+        assert st.schema_version() == 5
         assert st.counts() == {
             "runs": 1,
             "recordings": 1,
@@ -428,3 +428,39 @@ def test_migration_from_version_3_keeps_rows_and_adds_the_table(kind, tmp_path, 
         assert [e["rule"] for e in st.excluded_lines()] == [e["rule"] for e in _EXCLUDED]
         if kind == "postgres":
             st.drop_all()
+
+
+def test_migration_5_keeps_old_findings_without_an_uncertainty_and_stores_new_ones(tmp_path):
+    url = store_url(tmp_path / "v4.db")
+    engine = sa.create_engine(url)
+    try:
+        assert migrate(engine, target=1) == 1
+        _write_v1_rows(engine)
+        assert migrate(engine, target=4) == 4
+    finally:
+        engine.dispose()
+    with open_store(url) as st:
+        assert st.schema_version() == 5
+        (old,) = [o for ob in st.observations() for o in ob["orders"]]
+        assert old["amplitude_uncertainty_db"] is None and old["amplitude_range_mm"] is None
+        assert old["possible_severities"] == ()
+        run = st.start_run(settings={}, settings_hash="s", engine="local", workers=1, n_total=1, version="0")
+        st.write_result(run_id=run, record={
+            "content_hash": "h2", "settings_hash": "s", "source": "new.csv", "status": "ok",
+            "calibration_kind": "shipped-default",
+            "channels": [{"channel": "c", "wheel_position": "1L", "speed_kmh": 300.0, "status": "judged",
+                          "worst_severity": "medium", "excluded_lines": [],
+                          "orders": [{"order": 24, "frequency_hz": 691.9, "amplitude_mm": 0.02,
+                                      "roughness_db": 23.0, "acceleration_ms2": 34.0, "severity": "medium",
+                                      "confidence": 1.0, "amplitude_uncertainty_db": 3.4,
+                                      "amplitude_range_mm": [0.0135, 0.0296],
+                                      "possible_severities": ["low", "medium"]}]}],
+        })
+        new = [o for ob in st.observations() if ob["source"] == "new.csv" for o in ob["orders"]]
+        assert new[0]["amplitude_uncertainty_db"] == 3.4
+        assert new[0]["amplitude_range_mm"] == (0.0135, 0.0296)
+        assert new[0]["possible_severities"] == ("low", "medium")
+        with st.engine.connect() as conn:
+            kinds = conn.execute(sa.text("SELECT source, calibration_kind FROM recordings ORDER BY id")).all()
+        assert [tuple(k) for k in kinds][-1] == ("new.csv", "shipped-default")
+        assert kinds[0][1] is None

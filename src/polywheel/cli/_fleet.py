@@ -11,6 +11,7 @@ file path), else ``$POLYWHEEL_STORE``, else ``polywheel_fleet.db`` here.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from pathlib import Path
@@ -192,9 +193,14 @@ def fleet_analyze_command(
 
 
 def _fmt(value: float | None, spec: str) -> str:
-    if value is None:
+    """``value`` formatted, or ``-`` when unknown (None, or nan: a rate from two points has no error)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     return format(value, spec)
+
+
+def _unc(value: float | None) -> str:
+    return "-" if value is None else f"+-{value:.1f}"
 
 
 def _date(text: str | None) -> str:
@@ -229,6 +235,7 @@ def fleet_history_command(
     """One wheel's amplitude over time per order, growth rate ± standard error, predicted crossing."""
     from polywheel.fleet import open_store
     from polywheel.fleet.history import plot_history, wheel_history
+    from polywheel.report.text import amplitude_text, level_text
 
     with open_store(_store_target(store), create=False) as st:
         hist = wheel_history(st, wheel, severity=severity, threshold_db=threshold_db)
@@ -263,10 +270,12 @@ def fleet_history_command(
     for order in sorted(hist.trends):
         tr = hist.trends[order]
         table = Table(title=f"order {order}", title_justify="left")
-        for col in ("time", "amplitude (mm)", "level (dB)", "severity"):
+        for col in ("time", "amplitude (mm)", "level (dB)", "uncertainty (dB)", "severity"):
             table.add_column(col)
-        for t, a, d, s in zip(tr.times, tr.amplitude_mm, tr.roughness_db, tr.severity, strict=True):
-            table.add_row(t.isoformat(timespec="minutes"), f"{a:.4f}", f"{d:.1f}", s)
+        for t, a, d, u, s in zip(tr.times, tr.amplitude_mm, tr.roughness_db, tr.uncertainties(), tr.severity,
+                                 strict=True):
+            table.add_row(t.isoformat(timespec="minutes"), amplitude_text(a, s, decimals=4), level_text(d, s),
+                          _unc(u), s)
         console.print(table)
         rate = tr.rate_mm_per_day
         se = tr.rate_se_mm_per_day
@@ -326,7 +335,8 @@ def fleet_status_command(
         ),
         title_justify="left",
     )
-    for col in ("#", "wheel", "order", "now (mm)", "growth (mm/day)", "crossing", "days", "status"):
+    for col in ("#", "wheel", "order", "now (mm)", "uncertainty (dB)", "growth (mm/day)", "crossing",
+                "days to crossing", "status"):
         table.add_column(col)
     for e in status["ranking"]:
         table.add_row(
@@ -334,6 +344,7 @@ def fleet_status_command(
             e["wheel"],
             str(e["order"]),
             _fmt(e["current_amplitude_mm"], ".4f"),
+            _unc(e.get("amplitude_uncertainty_db")),
             f"{_fmt(e['rate_mm_per_day'], '.3g')} ± {_fmt(e['rate_se_mm_per_day'], '.2g')}",
             _date(e["predicted_crossing"]),
             _fmt(e["days_to_threshold"], ".0f"),

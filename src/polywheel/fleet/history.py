@@ -219,6 +219,8 @@ class OrderTrend:
     predicted_crossing: datetime | None = None
     crossing_early: datetime | None = None
     crossing_late: datetime | None = None
+    #: Per point: the amplitude's uncertainty (RMS dB of its calibration), ``None`` where not stored.
+    uncertainty_db: list[float | None] = field(default_factory=list)
 
     @property
     def threshold_mm(self) -> float:
@@ -244,15 +246,21 @@ class OrderTrend:
             return math.inf
         return (self.predicted_crossing - now).total_seconds() / _SECONDS_PER_DAY
 
+    def uncertainties(self) -> list[float | None]:
+        """The uncertainty (dB) of each point, ``None`` where the store has none."""
+        return [*self.uncertainty_db, *([None] * (len(self.times) - len(self.uncertainty_db)))][: len(self.times)]
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (times in ISO-8601)."""
         return {
             "wheel": self.wheel,
             "order": self.order,
             "points": [
-                {"time": t.isoformat(), "amplitude_mm": a, "roughness_db": d, "severity": s}
-                for t, a, d, s in zip(
-                    self.times, self.amplitude_mm, self.roughness_db, self.severity, strict=True
+                {"time": t.isoformat(), "amplitude_mm": a, "roughness_db": d, "severity": s,
+                 "amplitude_uncertainty_db": u}
+                for t, a, d, s, u in zip(
+                    self.times, self.amplitude_mm, self.roughness_db, self.severity,
+                    self.uncertainties(), strict=True
                 )
             ],
             "n_not_detected": self.n_not_detected,
@@ -483,6 +491,8 @@ def fleet_histories(
             trend.amplitude_mm.append(float(o["amplitude_mm"]))
             trend.roughness_db.append(float(o["roughness_db"]))
             trend.severity.append(str(o["severity"]))
+            u = o.get("amplitude_uncertainty_db")
+            trend.uncertainty_db.append(None if u is None else float(u))
         timed.setdefault(wid, []).append(found)
     if n_anonymous:
         logging.getLogger(__name__).warning(
@@ -499,6 +509,8 @@ def fleet_histories(
             trend.amplitude_mm = [trend.amplitude_mm[i] for i in order_idx]
             trend.roughness_db = [trend.roughness_db[i] for i in order_idx]
             trend.severity = [trend.severity[i] for i in order_idx]
+            given = trend.uncertainties()
+            trend.uncertainty_db = [given[i] for i in order_idx]
             _analyse_trend(trend)
     return wheels
 
@@ -599,6 +611,7 @@ def fleet_status(
                 "order": worst.order,
                 "status": worst.status,
                 "current_amplitude_mm": worst.current_amplitude_mm,
+                "amplitude_uncertainty_db": worst.uncertainties()[-1] if worst.times else None,
                 "rate_mm_per_day": worst.rate_mm_per_day,
                 "rate_se_mm_per_day": _finite_or_none(worst.rate_se_mm_per_day),
                 "predicted_crossing": _iso(worst.predicted_crossing),

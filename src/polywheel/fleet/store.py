@@ -30,6 +30,11 @@ Tables
 ``findings``
     One row per polygon order found on a channel: order, frequency, amplitude
     (mm), roughness (dB re 1 µm), acceleration (m/s²), severity, confidence.
+    Schema 5 adds each amplitude's uncertainty: ``amplitude_uncertainty_db``
+    (the calibration's RMS error there), ``amplitude_lo_mm`` / ``amplitude_hi_mm``
+    and ``possible_severities`` (comma-separated classes the range reaches);
+    NULL on rows stored before. ``recordings.calibration_kind`` (schema 5) is the
+    calibration's provenance (``shipped-default``, ``simulated``, ``measured``).
 ``excluded_lines`` (schema 4)
     One row per spectral line a channel's analysis saw but did not report as a
     polygon: frequency, order estimate (NULL when none), acceleration (m/s²),
@@ -75,6 +80,9 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
+#: Length of ``findings.possible_severities`` ("low,medium,high,critical" and room).
+POSSIBLE_SEVERITIES_CHARS = 64
+
 metadata = sa.MetaData()
 #: The version-1 tables, created by migration 1 exactly as they were (later migrations alter them).
 _metadata_v1 = sa.MetaData()
@@ -97,6 +105,16 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
         if current
         else []
     )
+    finding_extra: list[sa.schema.SchemaItem] = []
+    recording_extra: list[sa.schema.SchemaItem] = []
+    if version >= 5:
+        finding_extra = [
+            sa.Column("amplitude_uncertainty_db", sa.Float),
+            sa.Column("amplitude_lo_mm", sa.Float),
+            sa.Column("amplitude_hi_mm", sa.Float),
+            sa.Column("possible_severities", sa.String(POSSIBLE_SEVERITIES_CHARS)),
+        ]
+        recording_extra = [sa.Column("calibration_kind", sa.String(32))]
     if version >= 4:
         channel_extra.append(sa.Column("n_excluded_lines", sa.Integer))
     schema_version = sa.Table(
@@ -142,6 +160,7 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
         sa.Column("run_id", sa.Integer, sa.ForeignKey("runs.id"), nullable=False),
         sa.Column("analysed_at", sa.DateTime, nullable=False),
         sa.Column("n_channels", sa.Integer, nullable=False, default=0),
+        *recording_extra,
         sa.UniqueConstraint("content_hash", "settings_hash", name="uq_recordings_hash_settings"),
     )
     channel_results = sa.Table(
@@ -186,6 +205,7 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
         sa.Column("acceleration_ms2", sa.Float, nullable=False),
         sa.Column("severity", sa.String(16), nullable=False),
         sa.Column("confidence", sa.Float),
+        *finding_extra,
     )
     return schema_version, runs, recordings, channel_results, findings
 
@@ -196,7 +216,7 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
     recordings_table,
     channel_results_table,
     findings_table,
-) = _define_tables(metadata, version=4)
+) = _define_tables(metadata, version=5)
 _V1_TABLES = _define_tables(_metadata_v1, version=1)
 #: The version-3 tables (migration 3 rebuilds ``channel_results`` on SQLite as schema 3 had it).
 _V3_TABLES = _define_tables(sa.MetaData(), version=3)
@@ -249,6 +269,18 @@ def _from_db_time(value: datetime | None) -> datetime | None:
     if value is None:
         return None
     return value.replace(tzinfo=UTC)
+
+
+def _uncertainty_columns(o: dict[str, Any]) -> dict[str, Any]:
+    """The schema-5 columns of one finding (NULL where the finding has no uncertainty)."""
+    rng = o.get("amplitude_range_mm")
+    u = o.get("amplitude_uncertainty_db")
+    return {
+        "amplitude_uncertainty_db": None if u is None else float(u),
+        "amplitude_lo_mm": None if rng is None else float(rng[0]),
+        "amplitude_hi_mm": None if rng is None else float(rng[1]),
+        "possible_severities": ",".join(o.get("possible_severities") or ()) or None,
+    }
 
 
 # -- migrations --------------------------------------------------------------
@@ -311,6 +343,16 @@ def _migration_4(conn: Connection) -> None:
     excluded_lines_table.create(conn, checkfirst=True)
 
 
+def _migration_5(conn: Connection) -> None:
+    """Each amplitude's uncertainty on ``findings`` (RMS dB, mm range, the classes it reaches) and
+    the calibration's provenance on ``recordings`` (NULL on older rows: not known)."""
+    conn.execute(sa.text("ALTER TABLE findings ADD COLUMN amplitude_uncertainty_db FLOAT"))
+    conn.execute(sa.text("ALTER TABLE findings ADD COLUMN amplitude_lo_mm FLOAT"))
+    conn.execute(sa.text("ALTER TABLE findings ADD COLUMN amplitude_hi_mm FLOAT"))
+    conn.execute(sa.text(f"ALTER TABLE findings ADD COLUMN possible_severities VARCHAR({POSSIBLE_SEVERITIES_CHARS})"))
+    conn.execute(sa.text("ALTER TABLE recordings ADD COLUMN calibration_kind VARCHAR(32)"))
+
+
 #: Statuses of a run that has ended (``aborted``: its coordinator died; set by the next run).
 FINAL_RUN_STATUSES = ("finished", "interrupted", "failed", "aborted")
 #: A running run of another host whose heartbeat is older than this (s) is taken as dead.
@@ -322,6 +364,7 @@ MIGRATIONS: tuple[Callable[[Connection], None], ...] = (
     _migration_2,
     _migration_3,
     _migration_4,
+    _migration_5,
 )
 #: The schema version this code writes.
 SCHEMA_VERSION = len(MIGRATIONS)
@@ -639,6 +682,7 @@ class Store:
                         run_id=run_id,
                         analysed_at=_now(),
                         n_channels=len(channels),
+                        calibration_kind=_opt_str(record.get("calibration_kind")),
                     )
                 ).inserted_primary_key[0]  # type: ignore[index]
                 for ch in channels:
@@ -690,6 +734,7 @@ class Store:
                                     "acceleration_ms2": float(o["acceleration_ms2"]),
                                     "severity": o["severity"],
                                     "confidence": o.get("confidence"),
+                                    **_uncertainty_columns(o),
                                 }
                                 for o in orders
                             ],
@@ -805,6 +850,11 @@ class Store:
                     "acceleration_ms2": row["acceleration_ms2"],
                     "severity": row["severity"],
                     "confidence": row["confidence"],
+                    "amplitude_uncertainty_db": row["amplitude_uncertainty_db"],
+                    "amplitude_range_mm": None
+                    if row["amplitude_lo_mm"] is None or row["amplitude_hi_mm"] is None
+                    else (row["amplitude_lo_mm"], row["amplitude_hi_mm"]),
+                    "possible_severities": tuple(filter(None, (row["possible_severities"] or "").split(","))),
                 }
             )
         out = []

@@ -203,6 +203,10 @@ def _first(meta: Mapping[str, Any], keys: tuple[str, ...]) -> Any:
     return None
 
 
+def _opt_float(value: Any) -> float | None:
+    return None if value is None else float(value)
+
+
 def _channel_record(ch: Mapping[str, Any], severities: tuple[str, ...]) -> dict[str, Any]:
     orders = [
         {
@@ -213,6 +217,10 @@ def _channel_record(ch: Mapping[str, Any], severities: tuple[str, ...]) -> dict[
             "acceleration_ms2": float(o["acceleration_ms2"]),
             "severity": str(o["severity"]),
             "confidence": float(o.get("confidence", 1.0)),
+            "amplitude_uncertainty_db": _opt_float(o.get("amplitude_uncertainty_db")),
+            "amplitude_range_mm": None if o.get("amplitude_range_mm") is None
+            else [float(x) for x in o["amplitude_range_mm"]],
+            "possible_severities": [str(x) for x in o.get("possible_severities") or []],
         }
         for o in ch.get("orders", [])
     ]
@@ -340,6 +348,9 @@ def analyze_task(
                     found = ", ".join(f"{c['channel']}={c['wheel_position']}" for c in channels)
                     raise ValueError(f"{path}: no channel for wheel {wheel!r} (channels: {found})")
                 channels = chosen
+        calibration = result.get("calibration")
+        if isinstance(calibration, Mapping) and calibration.get("kind"):
+            record["calibration_kind"] = str(calibration["kind"])
         meta = result.get("metadata") or {}
         if not record["train"]:
             record["train"] = _opt_text(_first(meta, _TRAIN_KEYS))
