@@ -185,7 +185,7 @@ def test_report_folder(polygon_csv, tmp_path):
 def test_demo_finds_the_seed_polygon(tmp_path):
     res = runner.invoke(app, ["demo", "--out", str(tmp_path / "demo")])
     assert res.exit_code == 0, res.output
-    assert "wheel 1L: order 24, 0.020 mm, 23 dB, severity medium" in res.stdout
+    assert "wheel 1L: order 24, 0.020 mm, 23.0 dB (+-3.4 dB" in res.stdout  # with its uncertainty
     # the other wheels are round: the 1L line they also see is cross-talk
     assert res.stdout.count("no polygon") == 7
     doc = json.loads((tmp_path / "demo" / "findings.json").read_text())

@@ -335,9 +335,9 @@ def fleet_status_command(
         ),
         title_justify="left",
     )
-    for col in ("#", "wheel", "order", "now (mm)", "uncertainty (dB)", "growth (mm/day)", "crossing",
+    for col in ("#", "wheel", "order", "now (mm)", "+- (dB)", "growth (mm/day)", "crossing",
                 "days to crossing", "status"):
-        table.add_column(col)
+        table.add_column(col, no_wrap=col in ("#", "wheel", "order"))
     for e in status["ranking"]:
         table.add_row(
             str(e["rank"]),

@@ -1,0 +1,154 @@
+"""Every amplitude carries an uncertainty; shown values agree with their class (issues 12.3, 17.5)."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from polywheel.detect import default_calibration
+from polywheel.detect.severity import (
+    EXTRAPOLATION_DB_PER_OCTAVE,
+    SHIPPED_UNCERTAINTY_DB,
+    SHIPPED_UNCERTAINTY_DB_BY_ORDER,
+    Calibration,
+)
+from polywheel.detect.sizing import amplitude_uncertainty
+from polywheel.report.text import amplitude_text, calibration_note, level_text, severity_text
+
+TH = (20.0, 27.0, 30.9)
+
+
+def _measured(**meta) -> Calibration:
+    cal = default_calibration()
+    return Calibration(cal.orders, cal.speeds_kmh, cal.sensitivity, metadata=meta)
+
+
+def test_shipped_default_is_not_this_vehicles_and_says_its_measured_error():
+    prov = default_calibration().provenance
+    assert prov["kind"] == "shipped-default" and prov["calibrated_for_this_vehicle"] is False
+    assert prov["uncertainty_db"] == SHIPPED_UNCERTAINTY_DB
+    assert prov["coverage"] == {"orders": [1, 30], "speeds_kmh": [150.0, 400.0]}
+    low_band, mid_band = SHIPPED_UNCERTAINTY_DB_BY_ORDER[0][1], SHIPPED_UNCERTAINTY_DB_BY_ORDER[1][1]
+    assert default_calibration().uncertainty_db(3, 300.0) == pytest.approx(low_band)
+    assert default_calibration().uncertainty_db(12, 300.0) == pytest.approx(mid_band)
+
+
+def test_uncertainty_widens_outside_the_coverage_by_octaves():
+    cal = _measured(provenance={"kind": "measured", "vehicle": "EMU 7"}, uncertainty_db=1.5, cv_error_db=1.2,
+                    coverage={"orders": [10, 20], "speeds_kmh": [150.0, 300.0]})
+    assert cal.provenance["calibrated_for_this_vehicle"] is True and cal.provenance["cv_error_db"] == 1.2
+    assert cal.uncertainty_db(15, 200.0) == pytest.approx(1.5)
+    # 75 km/h is one octave below 150 km/h; order 40 one octave above 20; order 5 one below 10
+    one_octave = math.hypot(1.5, EXTRAPOLATION_DB_PER_OCTAVE)
+    assert cal.uncertainty_db(15, 75.0) == pytest.approx(one_octave)
+    assert cal.uncertainty_db(40, 200.0) == pytest.approx(one_octave)
+    assert cal.uncertainty_db(5, 200.0) == pytest.approx(one_octave)
+    assert cal.uncertainty_db(5, 600.0) == pytest.approx(one_octave)  # the larger distance, not the sum
+    with pytest.raises(ValueError, match="finite and > 0"):
+        cal.uncertainty_db(15, math.nan)
+    with pytest.raises(ValueError, match="provenance kind"):
+        _ = _measured(provenance={"kind": "guessed"}).provenance
+
+
+def test_range_and_possible_classes_from_the_uncertainty():
+    cal = _measured(provenance={"kind": "measured"}, uncertainty_db=3.4)
+    # 0.02 mm is 23.01 dB; -3.4 dB reaches 19.6 (low), +3.4 dB 26.4 (still medium)
+    u = amplitude_uncertainty(0.02, "medium", 24, 0.46, 300.0, cal, TH)
+    assert u.uncertainty_db == 3.4
+    assert u.range_mm == pytest.approx((0.02 / 10 ** (3.4 / 20), 0.02 * 10 ** (3.4 / 20)), abs=1e-5)
+    assert u.possible_severities == ("low", "medium")
+    # a worn wheel (R 0.42) reads the table at order 24 x 0.46 / 0.42 = 26.3: still inside 1-30
+    assert amplitude_uncertainty(0.04, "high", 24, 0.42, 300.0, cal, TH).possible_severities == \
+        ("medium", "high", "critical")
+    # a critical from loss of contact stays possible whatever the level
+    assert "critical" in amplitude_uncertainty(0.001, "critical", 24, 0.46, 300.0, cal, TH).possible_severities
+
+
+@pytest.mark.parametrize(("level", "severity", "shown"), [
+    (19.95, "low", "19.9"),     # issue 17: "20 dB, severity low"
+    (19.96, "low", "19.96"),    # 20.0 would read medium
+    (26.96, "medium", "26.96"),  # issue 17: "27 dB, severity medium"
+    (23.04, "medium", "23.0"),
+    (27.0, "high", "27.0"),
+])
+def test_shown_level_agrees_with_its_class(level, severity, shown):
+    assert level_text(level, severity, TH) == shown
+
+
+def test_shown_amplitude_agrees_with_its_class():
+    # 0.01414 mm is the low / medium boundary (20 dB): 0.014 mm is 19.9 dB (low)
+    assert amplitude_text(0.01413, "low") == "0.014"
+    # 0.0316 mm is 26.98 dB (medium), but 0.032 mm would be 27.1 dB (high)
+    assert amplitude_text(0.0316, "medium") == "0.0316"
+    assert amplitude_text(0.12, "critical") == "0.120"
+
+
+def test_class_is_stated_with_the_others_it_may_be():
+    from polywheel.detect.findings import OrderFinding
+
+    o = OrderFinding(24, 691.9, 0.02, 23.0, 34.1, "medium", possible_severities=("low", "medium", "high"))
+    assert severity_text(o) == "medium, possibly low or high"
+    assert severity_text(OrderFinding(24, 691.9, 0.02, 23.0, 34.1, "medium")) == "medium"
+
+
+def test_calibration_note_only_when_not_calibrated():
+    note = calibration_note(default_calibration().provenance)
+    assert note is not None and "shipped calibration of the seed's vehicle" in note
+    assert f"+-{SHIPPED_UNCERTAINTY_DB:.1f} dB on another vehicle" in note and "calibrate --measured" in note
+    assert calibration_note(_measured(provenance={"kind": "measured"}).provenance) is None
+    assert calibration_note({}) is None
+
+
+POLYWHEEL = shutil.which("polywheel")
+
+
+@pytest.fixture(scope="module")
+def polygon_csv(tmp_path_factory):
+    # a pure order-20 line of the shipped calibration's acceleration for 0.03 mm at 300 km/h
+    fs, v, r = 10_000.0, 300.0 / 3.6, 0.46
+    t = np.arange(int(2.0 * fs)) / fs
+    acc = default_calibration().sensitivity_at(20, 300.0) * 0.03
+    x = acc * np.sin(20 * v * t / r + 0.3) + np.random.default_rng(1).normal(0, 0.5, t.size)
+    path = tmp_path_factory.mktemp("cli") / "rec.csv"
+    np.savetxt(path, np.column_stack([t, np.full(t.size, 300.0), x]), delimiter=",",
+               header="time_s,speed_kmh,axlebox_1L", comments="", fmt="%.9g")
+    return path
+
+
+@pytest.mark.skipif(POLYWHEEL is None, reason="needs the installed polywheel command")
+def test_cli_shows_uncertainty_class_and_one_calibration_note(polygon_csv, tmp_path):
+    out = tmp_path / "f.json"
+    res = subprocess.run([POLYWHEEL, "analyze", str(polygon_csv), "--json", str(out)],
+                         capture_output=True, text=True, timeout=600, check=False)
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(out.read_text())
+    (o,) = doc["channels"][0]["orders"]
+    assert o["order"] == 20 and o["amplitude_uncertainty_db"] == pytest.approx(3.4)  # orders 18-30 band
+    lo, hi = o["amplitude_range_mm"]
+    assert lo < o["amplitude_mm"] < hi and hi / lo == pytest.approx(10 ** (2 * 3.4 / 20), rel=1e-3)
+    assert o["severity"] in o["possible_severities"]
+    assert doc["calibration"]["kind"] == "shipped-default"
+    assert doc["calibration"]["calibrated_for_this_vehicle"] is False
+    line = next(ln for ln in res.stdout.splitlines() if ln.startswith("wheel 1L: order 20"))
+    assert "+-3.4 dB" in line and f"severity {o['severity']}" in line
+    assert res.stdout.count("vehicle not calibrated: amplitudes use the shipped calibration") == 1
+
+
+@pytest.mark.skipif(POLYWHEEL is None, reason="needs the installed polywheel command")
+def test_cli_report_headline_and_markdown_name_the_worst(polygon_csv, tmp_path):
+    rep = tmp_path / "rep"
+    res = subprocess.run([POLYWHEEL, "analyze", str(polygon_csv), "--report", str(rep)],
+                         capture_output=True, text=True, timeout=600, check=False)
+    assert res.returncode == 0, res.stderr
+    page = (rep / "index.html").read_text()
+    verdict = page[page.index('id="verdict"'):].split("</p>", 1)[0]
+    assert "wheel 1L (axlebox_1L), order 20" in verdict and "worst severity: " in verdict and "+-3.4 dB" in verdict
+    assert page.index('id="findings-table"') < page.index('id="img-summary"')
+    assert page.count('id="calibration-note"') == 1
+    md = (rep / "report.md").read_text()
+    assert "wheel 1L (axlebox_1L), order 20" in md and "vehicle not calibrated" in md
