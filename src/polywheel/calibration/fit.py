@@ -1,0 +1,391 @@
+"""Fit the vehicle-track transfer to measured pairs and build a Calibration from it.
+
+The physical fit: the few quantities of :class:`~polywheel.calibration.receptance.PhysicalParameters`
+named in ``fit_parameters`` are fitted, as log-ratios to their values in the starting
+:class:`~polywheel.params.ParameterSet` (bounded to a factor :data:`BOUND_FACTOR` either way,
+with a weak prior of a factor :data:`PRIOR_FACTOR` at one standard deviation), by least squares
+of the dB error ``20 log10(s_model(n, v) · a_measured / A_line)`` of every measured pair
+(:func:`scipy.optimize.least_squares`). The standard uncertainty of each fitted value is from
+the Jacobian at the solution, ``s² (JᵀJ)⁻¹`` with ``s²`` the residual variance.
+
+The correction: where the physical model leaves structured residuals over frequency, a
+quadratic B-spline in log frequency over the measured range (:data:`CORRECTION_COEFFICIENTS`
+coefficients, each bounded to ±:data:`CORRECTION_BOUND_DB`, a Gaussian prior of
+:data:`CORRECTION_PRIOR_DB` and a second-difference smoothness penalty), held constant
+outside the measured range. It is kept only when it lowers the leave-one-recording-out
+cross-validation error.
+
+The cross-validation: each recording is left out in turn, the fit (physical and correction)
+done on the rest, and the left-out pairs predicted; ``cv_error_db`` is the RMS of those
+prediction errors. It is the calibration's ``uncertainty_db``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from polywheel.calibration.pairs import MeasuredPair
+from polywheel.calibration.receptance import (
+    FIT_PARAMETER_UNITS,
+    WHEEL_NAMES,
+    PhysicalParameters,
+    sensitivity_table,
+    transfer_matrix,
+)
+from polywheel.detect.severity import Calibration
+from polywheel.params import ParameterSet, default_parameters
+
+__all__ = [
+    "fit_calibration",
+    "FitReport",
+    "DEFAULT_FIT_PARAMETERS",
+    "TABLE_ORDERS",
+    "TABLE_SPEEDS_KMH",
+    "min_pairs",
+]
+
+#: The quantities fitted by default.
+DEFAULT_FIT_PARAMETERS: tuple[str, ...] = (
+    "unsprung_mass", "contact_stiffness", "pad_stiffness", "pad_damping", "rail_mass", "slab_mass",
+)
+#: Orders of the calibration table built from the fit.
+TABLE_ORDERS: tuple[int, ...] = tuple(range(1, 41))
+#: Speeds (km/h) of the calibration table built from the fit: metro to high speed.
+TABLE_SPEEDS_KMH: tuple[float, ...] = (
+    30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0, 140.0, 160.0, 180.0, 200.0,
+    225.0, 250.0, 275.0, 300.0, 325.0, 350.0, 375.0, 400.0,
+)
+#: A fitted quantity stays within this factor of its starting value.
+BOUND_FACTOR = 5.0
+#: Weak prior: one standard deviation is this factor from the starting value (against 1 dB of misfit).
+PRIOR_FACTOR = 3.0
+CORRECTION_COEFFICIENTS = 5
+CORRECTION_BOUND_DB = 6.0
+CORRECTION_PRIOR_DB = 3.0
+#: The model's wavenumber grid in the fit and the table (a 12 times finer, twice longer grid changes
+#: the table by < 0.005 dB at orders 1-40, 30-400 km/h).
+_GRID: dict[str, float] = {"du": 0.024, "kmax": 60.0}
+
+
+def min_pairs(n_parameters: int) -> int:
+    """Measured pairs needed to fit ``n_parameters`` quantities: two per quantity, at least 4."""
+    return max(4, 2 * n_parameters)
+
+
+@dataclass
+class FitReport:
+    """What the fit found (all dB values are 20 log10 of amplitude ratios)."""
+
+    parameters: dict[str, dict[str, Any]]
+    residuals: list[dict[str, Any]]
+    rms_db: float
+    cv_error_db: float
+    cv_error_physical_db: float
+    cv_error_corrected_db: float | None
+    correction: dict[str, Any]
+    coverage: dict[str, list[float]]
+    n_pairs: int
+    n_recordings: int
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return dataclasses.asdict(self)
+
+    def lines(self) -> list[str]:
+        """Terminal summary."""
+        out = [f"fit: {self.n_pairs} measured pairs from {self.n_recordings} recordings, "
+               f"residual RMS {self.rms_db:.2f} dB, leave-one-recording-out error {self.cv_error_db:.2f} dB"]
+        for name, p in self.parameters.items():
+            if p["fitted"]:
+                out.append(
+                    f"  {name}: {p['value']:.4g} +- {p['uncertainty']:.2g} {p['unit'].split(' ')[0]} "
+                    f"(start {p['start']:.4g}, x{p['value'] / p['start']:.3f})"
+                )
+        c = self.correction
+        if c.get("applied"):
+            out.append("  correction over frequency (dB): " + ", ".join(
+                f"{f:.0f} Hz {v:+.2f}" for f, v in zip(c["at_hz"], c["values_db"], strict=True)))
+        else:
+            out.append(f"  no correction over frequency ({c.get('why', '')})")
+        cov = self.coverage
+        out.append(f"  covered: orders {cov['orders'][0]:g}-{cov['orders'][1]:g}, speeds "
+                   f"{cov['speeds_kmh'][0]:.0f}-{cov['speeds_kmh'][1]:.0f} km/h, "
+                   f"{cov['frequency_hz'][0]:.0f}-{cov['frequency_hz'][1]:.0f} Hz")
+        worst = sorted(self.residuals, key=lambda r: -abs(r["residual_db"]))[:5]
+        out.append("  largest residuals: " + "; ".join(
+            f"{r['recording']} {r['wheel']} order {r['order']}: {r['residual_db']:+.1f} dB" for r in worst))
+        return out
+
+
+@dataclass(frozen=True)
+class _Data:
+    orders: np.ndarray
+    speeds: np.ndarray
+    radii: np.ndarray
+    wheels: np.ndarray
+    target_db: np.ndarray  # 20 log10(A / a)
+    freq: np.ndarray
+    groups: np.ndarray
+
+
+def _data(pairs: Sequence[MeasuredPair]) -> _Data:
+    recs = [str(p[0]) for p in pairs]
+    names = list(dict.fromkeys(recs))
+    wheels = []
+    for p in pairs:
+        w = str(p[1]).upper()
+        if w not in WHEEL_NAMES:
+            raise ValueError(f"pair {p[0]} {p[1]} order {p[2]}: wheel must be a position 1L-4R, was {p[1]!r}")
+        wheels.append(WHEEL_NAMES.index(w))
+    arr = np.asarray([[float(p[2]), float(p[3]), float(p[4]), float(p[5]), float(p[6])] for p in pairs])
+    order, speed, radius, acc, amp = arr.T
+    bad = ~np.isfinite(arr).all(axis=1) | (order < 1) | (speed <= 0) | (radius <= 0) | (acc <= 0) | (amp <= 0)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"pair {pairs[i]!r}: order >= 1, speed, radius, acceleration and amplitude must be > 0")
+    return _Data(order, speed, radius, np.asarray(wheels), 20 * np.log10(acc / amp),
+                 order * speed / 3.6 / (2 * math.pi * radius), np.asarray([names.index(r) for r in recs]))
+
+
+def _phys(x: np.ndarray, start: PhysicalParameters, names: Sequence[str]) -> PhysicalParameters:
+    values = start.as_dict()
+    for name, xi in zip(names, x, strict=True):
+        values[name] = values[name] * math.exp(float(xi))
+    return PhysicalParameters(**values)
+
+
+def _model_db(x: np.ndarray, d: _Data, params: ParameterSet, start: PhysicalParameters,
+              names: Sequence[str]) -> np.ndarray:
+    acc, _ = transfer_matrix(d.orders, d.speeds, params, _phys(x, start, names), radius_m=d.radii, **_GRID)
+    own = np.abs(acc[np.arange(d.orders.size), d.wheels, d.wheels])
+    return 20 * np.log10(own)
+
+
+def _fit_physical(d: _Data, params: ParameterSet, start: PhysicalParameters, names: Sequence[str],
+                  x0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fitted log-ratios, their covariance, and the pair residuals (model - measured, dB)."""
+    from scipy.optimize import least_squares
+
+    sigma_prior = math.log(PRIOR_FACTOR)
+
+    def resid(x: np.ndarray) -> np.ndarray:
+        return np.concatenate((_model_db(x, d, params, start, names) - d.target_db, x / sigma_prior))
+
+    lim = math.log(BOUND_FACTOR)
+    x_init = np.zeros(len(names)) if x0 is None else np.clip(x0, -lim * 0.999, lim * 0.999)
+    sol = least_squares(resid, x_init, bounds=(-lim, lim), x_scale=0.3, diff_step=1e-3, xtol=1e-6, ftol=1e-8)
+    r = sol.fun[: d.orders.size]
+    dof = max(d.orders.size - len(names), 1)
+    s2 = max(float(np.sum(r**2) / dof), 1e-6)
+    jac = sol.jac
+    cov = s2 * np.linalg.pinv(jac.T @ jac)
+    return sol.x, cov, r
+
+
+def _basis(freq: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Quadratic B-spline basis in log frequency on [lo, hi], held constant outside."""
+    from scipy.interpolate import BSpline
+
+    deg = 2
+    inner = np.linspace(math.log(lo), math.log(hi), CORRECTION_COEFFICIENTS - deg + 1)
+    knots = np.concatenate(([inner[0]] * deg, inner, [inner[-1]] * deg))
+    u = np.clip(np.log(freq), inner[0], inner[-1])
+    return BSpline.design_matrix(u, knots, deg).toarray()
+
+
+def _fit_correction(freq: np.ndarray, resid: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Coefficients (dB) of the smooth bounded correction that removes ``resid`` (model - measured)."""
+    from scipy.optimize import lsq_linear
+
+    b = _basis(freq, lo, hi)
+    sigma = max(float(np.sqrt(np.mean(resid**2))), 0.3)
+    n = CORRECTION_COEFFICIENTS
+    second = np.diff(np.eye(n), 2, axis=0)
+    a = np.vstack((b / sigma, np.eye(n) / CORRECTION_PRIOR_DB, second / (CORRECTION_PRIOR_DB / 2)))
+    rhs = np.concatenate((-resid / sigma, np.zeros(n), np.zeros(n - 2)))
+    return np.asarray(lsq_linear(a, rhs, bounds=(-CORRECTION_BOUND_DB, CORRECTION_BOUND_DB)).x)
+
+
+def _fold(job: tuple[_Data, int, ParameterSet, PhysicalParameters, tuple[str, ...], np.ndarray, float, float]
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    d, g, params, start, names, x0, lo, hi = job
+    keep = d.groups != g
+    train = _Data(*(getattr(d, f.name)[keep] for f in dataclasses.fields(d)))
+    test = _Data(*(getattr(d, f.name)[~keep] for f in dataclasses.fields(d)))
+    x, _, r = _fit_physical(train, params, start, names, x0)
+    pred = _model_db(x, test, params, start, names) - test.target_db
+    coef = _fit_correction(train.freq, r, lo, hi)
+    return np.flatnonzero(~keep), pred, pred + _basis(test.freq, lo, hi) @ coef
+
+
+def fit_calibration(
+    pairs: Sequence[MeasuredPair] | Sequence[tuple[Any, ...]],
+    params: ParameterSet | None = None,
+    *,
+    fit_parameters: Sequence[str] = DEFAULT_FIT_PARAMETERS,
+    correction: bool = True,
+    orders: Sequence[int] = TABLE_ORDERS,
+    speeds_kmh: Sequence[float] = TABLE_SPEEDS_KMH,
+    workers: int = 1,
+    vehicle: str = "",
+) -> tuple[Calibration, FitReport]:
+    """Fit the vehicle-track transfer to measured pairs; the calibration table from the fitted model.
+
+    Parameters
+    ----------
+    pairs : sequence of MeasuredPair or plain tuples
+        ``(recording id, wheel position 1L-4R, order, speed_kmh, radius_m, line acceleration m/s²,
+        measured amplitude mm)`` each.
+    params : ParameterSet, optional
+        The starting vehicle and track (default: the seed's Table 1); what is not fitted is kept.
+    fit_parameters : sequence of str
+        Quantities of :class:`PhysicalParameters` to fit.
+    correction : bool
+        Allow the smooth correction over frequency (kept only where it lowers the CV error).
+    orders, speeds_kmh : sequences
+        The table's grid.
+    workers : int
+        Processes for the cross-validation folds.
+    vehicle : str
+        Name of the vehicle, for the provenance.
+
+    Returns
+    -------
+    (Calibration, FitReport)
+
+    Raises
+    ------
+    ValueError
+        Too few pairs for the parameters (or fewer than 2 recordings), an unknown parameter,
+        a malformed pair.
+    """
+    p = params or default_parameters()
+    names = tuple(fit_parameters)
+    unknown = [n for n in names if n not in FIT_PARAMETER_UNITS]
+    if unknown or not names or len(set(names)) != len(names):
+        raise ValueError(f"fit_parameters must be distinct names of {', '.join(FIT_PARAMETER_UNITS)}, was {names!r}")
+    need = min_pairs(len(names))
+    if len(pairs) < need:
+        raise ValueError(
+            f"too few measurements: {len(pairs)} usable measured pairs, {need} needed to fit "
+            f"{len(names)} parameters ({', '.join(names)})"
+        )
+    d = _data(pairs)
+    n_rec = int(d.groups.max()) + 1
+    if n_rec < 2:
+        raise ValueError("too few measurements: all pairs come from one recording; 2 or more are needed "
+                         "(the error is cross-validated leaving one recording out)")
+    start = PhysicalParameters.from_parameters(p)
+    x, cov, r = _fit_physical(d, p, start, names)
+    lo, hi = float(d.freq.min()), float(d.freq.max())
+    jobs = [(d, g, p, start, names, x, lo, hi) for g in range(n_rec)]
+    if workers > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            folds = list(pool.map(_fold, jobs))
+    else:
+        folds = [_fold(j) for j in jobs]
+    cv_phys = np.zeros(d.orders.size)
+    cv_corr = np.zeros(d.orders.size)
+    for idx, a, b in folds:
+        cv_phys[idx], cv_corr[idx] = a, b
+    err_phys = float(np.sqrt(np.mean(cv_phys**2)))
+    err_corr = float(np.sqrt(np.mean(cv_corr**2)))
+    coef = _fit_correction(d.freq, r, lo, hi) if correction and hi > lo else np.zeros(CORRECTION_COEFFICIENTS)
+    applied = bool(correction and hi > lo and err_corr < err_phys)
+    if not applied:
+        why = "not asked for" if not correction else (
+            "one frequency only" if hi <= lo else
+            f"it does not lower the cross-validation error ({err_corr:.2f} vs {err_phys:.2f} dB)")
+        coef_used = np.zeros(CORRECTION_COEFFICIENTS)
+    else:
+        why = ""
+        coef_used = coef
+    r_final = r + _basis(d.freq, lo, hi) @ coef_used
+    cv_error = err_corr if applied else err_phys
+
+    phys = _phys(x, start, names)
+    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    parameters: dict[str, dict[str, Any]] = {}
+    for name, v0 in start.as_dict().items():
+        fitted = name in names
+        value = phys.as_dict()[name]
+        rel = float(sd[names.index(name)]) if fitted else 0.0
+        parameters[name] = {"value": value, "start": v0, "fitted": fitted, "unit": FIT_PARAMETER_UNITS[name],
+                            "uncertainty": value * rel, "relative_uncertainty": rel}
+
+    o = np.asarray(orders, dtype=np.int64)
+    s = np.asarray(speeds_kmh, dtype=np.float64)
+    sens, force, crosstalk = sensitivity_table(o, s, p, phys, **_GRID)
+    radius = p.vehicle.wheel_radius
+    grid_f = o[:, None] * s[None, :] / 3.6 / (2 * math.pi * radius)
+    corr_db = (_basis(grid_f.ravel(), lo, hi) @ coef_used).reshape(grid_f.shape) if hi > lo else 0.0 * grid_f
+    sens = sens * 10 ** (corr_db / 20)
+    v = p.vehicle
+    scale = phys.unsprung_mass / (v.wheelset_mass + 2 * v.axlebox_mass)
+    static = v.static_wheel_load + (scale - 1) * (v.wheelset_mass + 2 * v.axlebox_mass) * 9.81 / 2
+    contact_loss = sens * static / np.maximum(force * 10 ** (corr_db / 20), 1e-9)
+
+    coverage = {
+        "orders": [float(d.orders.min()), float(d.orders.max())],
+        "speeds_kmh": [float(d.speeds.min()), float(d.speeds.max())],
+        "frequency_hz": [lo, hi],
+    }
+    at_hz = np.geomspace(lo, hi, 5) if hi > lo else np.asarray([lo])
+    corr_info = {
+        "applied": applied,
+        "why": why,
+        "form": f"quadratic B-spline in log frequency, {CORRECTION_COEFFICIENTS} coefficients bounded "
+                f"+-{CORRECTION_BOUND_DB:g} dB, prior {CORRECTION_PRIOR_DB:g} dB, constant outside the measured range",
+        "range_hz": [lo, hi],
+        "coefficients_db": [round(float(c), 4) for c in coef_used],
+        "at_hz": [round(float(f), 2) for f in at_hz],
+        "values_db": [round(float(c), 3) for c in (_basis(at_hz, lo, hi) @ coef_used if hi > lo else [0.0])],
+    }
+    residuals = [
+        {"recording": str(pp[0]), "wheel": str(pp[1]), "order": int(pp[2]), "speed_kmh": round(float(pp[3]), 2),
+         "frequency_hz": round(float(f), 2), "measured_mm": float(pp[6]),
+         "predicted_mm": float(pp[6]) * 10 ** (-float(res) / 20),
+         "residual_db": round(float(res), 3), "cv_residual_db": round(float(cvr), 3)}
+        for pp, f, res, cvr in zip(pairs, d.freq, r_final, cv_corr if applied else cv_phys, strict=True)
+    ]
+    report = FitReport(
+        parameters=parameters, residuals=residuals, rms_db=float(np.sqrt(np.mean(r_final**2))),
+        cv_error_db=cv_error, cv_error_physical_db=err_phys,
+        cv_error_corrected_db=err_corr if correction else None, correction=corr_info, coverage=coverage,
+        n_pairs=int(d.orders.size), n_recordings=n_rec,
+    )
+    for name, prm in parameters.items():
+        if prm["fitted"] and abs(math.log(prm["value"] / prm["start"])) > 0.98 * math.log(BOUND_FACTOR):
+            report.warnings.append(f"{name} stopped at its bound (x{prm['value'] / prm['start']:.2f} of the start)")
+    from polywheel import __version__
+    from polywheel.params import parameters_to_dict
+
+    meta: dict[str, Any] = {
+        "source": "polywheel calibrate --measured",
+        "model": "polywheel.calibration.receptance (frequency domain), fitted to measured wheels",
+        "provenance": {"kind": "measured", "vehicle": vehicle or "measured vehicle",
+                       "description": f"fitted to {report.n_pairs} measured wheel orders in {n_rec} recordings"},
+        "uncertainty_db": cv_error,
+        "cv_error_db": cv_error,
+        "coverage": coverage,
+        "fit": report.to_dict(),
+        "static_wheel_load_n": static,
+        "polywheel_version": __version__,
+        "params": parameters_to_dict(p),
+        "crosstalk": {
+            src: {name: {"re": np.round(r_.real, 5).tolist(), "im": np.round(r_.imag, 5).tolist()}
+                  for name, r_ in table.items()}
+            for src, table in crosstalk.items()
+        },
+    }
+    cal = Calibration(orders=o, speeds_kmh=s, sensitivity=sens, contact_loss_ms2=contact_loss,
+                      wheel_radius_m=radius, metadata=meta)
+    return cal, report

@@ -1,0 +1,157 @@
+"""Measured pairs: a wheel's measured OOR amplitude beside the line the detector finds for it.
+
+For every recording named in the measurement file, the recording is read and
+analysed exactly as ``polywheel analyze FILE`` does (:func:`polywheel.io.loading.load_for_analysis`,
+:func:`polywheel.detect.analyze` with the analysis configuration in force). For each measured
+(wheel, order) the finding of that order on the wheel's channel gives the line acceleration:
+its own part, after the detector's cross-talk separation (the finding's acceleration scaled by
+the ratio of its amplitude to the inverse of its raw acceleration). A measured order without a
+finding is left out with a warning that names it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from polywheel.calibration.measurements import MeasurementRow
+
+__all__ = ["MeasuredPair", "collect_pairs"]
+
+
+class MeasuredPair(NamedTuple):
+    """One measured order of one wheel and the line the detector measures for it (SI but mm)."""
+
+    recording: str
+    wheel: str
+    order: int
+    speed_kmh: float
+    radius_m: float
+    acceleration_ms2: float
+    amplitude_mm: float
+
+
+def _analyse(job: tuple[Path, Any]) -> tuple[Any, dict[str, tuple[str, float]]]:
+    """Findings of one recording, and channel -> (wheel position, radius)."""
+    from polywheel.detect import analyze
+    from polywheel.io.loading import load_for_analysis
+
+    path, cfg = job
+    rec, _warnings = load_for_analysis(path, max_order=cfg.max_order)
+    findings = analyze(rec, config=cfg)
+    info = {c.channel: (c.wheel_position or "", float(c.wheel_radius_m)) for c in findings.channels}
+    return findings, info
+
+
+def collect_pairs(
+    rows: Sequence[MeasurementRow],
+    *,
+    config: Any = None,
+    source: str | Path = "measurements",
+    workers: int = 1,
+    warn: Callable[[str], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[MeasuredPair]:
+    """Analyse each recording once and pair every measured order with its line.
+
+    Parameters
+    ----------
+    rows : sequence of MeasurementRow
+        From :func:`polywheel.calibration.measurements.read_measurements`.
+    config : AnalysisConfig, optional
+        The analysis configuration (default ``AnalysisConfig()``).
+    source : str or path
+        The measurement file, for messages.
+    workers : int
+        Processes analysing recordings.
+    warn : callable, optional
+        Receives one line per measured order left out (no line in its recording).
+    progress : callable, optional
+        ``progress(done, total)`` after each recording.
+
+    Returns
+    -------
+    list of MeasuredPair
+
+    Raises
+    ------
+    ValueError
+        On a wheel that is neither a position nor a channel of its recording, or a spectrum
+        wavelength that is no integer order of the wheel; what reading a recording raises.
+    """
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.severity import default_calibration, load_calibration
+
+    cfg = config or AnalysisConfig()
+    cal = load_calibration(cfg.calibration) if cfg.calibration else default_calibration()
+    paths = list(dict.fromkeys(r.recording for r in rows))
+    jobs = [(p, cfg) for p in paths]
+    results: list[tuple[Any, dict[str, tuple[str, float]]]] = []
+    if workers <= 1 or len(jobs) == 1:
+        for i, job in enumerate(jobs):
+            results.append(_analyse(job))
+            if progress is not None:
+                progress(i + 1, len(jobs))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for i, res in enumerate(pool.map(_analyse, jobs)):
+                results.append(res)
+                if progress is not None:
+                    progress(i + 1, len(jobs))
+    by_path = dict(zip(paths, results, strict=True))
+    pairs: list[MeasuredPair] = []
+    seen: dict[tuple[Path, str, int], int] = {}
+    for r in rows:
+        findings, info = by_path[r.recording]
+        channel = _channel_of(r, info, source)
+        position, radius = info[channel]
+        row = r.resolved(radius, source)
+        assert row.order is not None and row.amplitude_mm is not None
+        key = (r.recording, channel, row.order)
+        if key in seen:
+            raise ValueError(
+                f"{r.where(source)}: duplicate row: recording {r.recording_text}, wheel {r.wheel} "
+                f"(channel {channel}), order {row.order} already on line {seen[key]}"
+            )
+        seen[key] = r.line
+        ch = findings.channel(channel)
+        found = next((o for o in ch.orders if o.order == row.order), None)
+        if found is None:
+            if warn is not None:
+                excluded = next(
+                    (e for e in ch.excluded if e.order_estimate is not None and round(e.order_estimate) == row.order),
+                    None,
+                )
+                why = "no line" if excluded is None else f"its line was excluded ({excluded.rule or excluded.reason})"
+                warn(
+                    f"{r.where(source)}: recording {r.recording_text} wheel {r.wheel} order {row.order}: "
+                    f"{why} in the recording; pair left out"
+                )
+            continue
+        acc = float(found.acceleration_ms2)
+        raw_mm = cal.amplitude_mm(acc, row.order, ch.speed_kmh) if cal.orders[-1] >= row.order else 0.0
+        own = acc * (found.amplitude_mm / raw_mm) if raw_mm > 0 else acc
+        pairs.append(MeasuredPair(
+            recording=r.recording_text, wheel=position or channel, order=int(row.order),
+            speed_kmh=float(ch.speed_kmh), radius_m=float(radius), acceleration_ms2=own,
+            amplitude_mm=float(row.amplitude_mm),
+        ))
+    return pairs
+
+
+def _channel_of(row: MeasurementRow, info: dict[str, tuple[str, float]], source: str | Path) -> str:
+    if row.wheel in info:
+        return row.wheel
+    hits = [name for name, (pos, _r) in info.items() if pos and pos == row.wheel.upper()]
+    if len(hits) == 1:
+        return hits[0]
+    known = ", ".join(f"{name} ({pos})" if pos else name for name, (pos, _r) in info.items())
+    if not hits:
+        raise ValueError(
+            f"{row.where(source)}: unknown wheel {row.wheel!r} in recording {row.recording_text} "
+            f"(its channels: {known})"
+        )
+    raise ValueError(f"{row.where(source)}: wheel {row.wheel!r} is on several channels of {row.recording_text}: "
+                     f"{', '.join(hits)}")
