@@ -14,7 +14,7 @@ from __future__ import annotations
 import typer
 
 from polywheel import __version__
-from polywheel.cli import _analyze, _calibrate, _demo, _fleet, _paper, _serve, _simulate
+from polywheel.cli import _analyze, _calibrate, _demo, _fleet, _paper, _params, _serve, _simulate
 from polywheel.cli._common import state
 
 app = typer.Typer(
@@ -51,6 +51,7 @@ _demo.register(app)
 _paper.register(app)
 _fleet.register(app)
 _serve.register(app)
+_params.register(app)
 
 
 def main() -> None:

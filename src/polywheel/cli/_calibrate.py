@@ -68,6 +68,14 @@ def register(app: typer.Typer) -> None:
             help="Add the large-amplitude curves to this existing calibration file instead of rebuilding "
             "it (its linear table, orders, speeds and model are kept); --params must be those it was built with.",
         ),
+        measured: Path | None = typer.Option(
+            None, "--measured",
+            help="Fit the calibration to workshop measurements of wheels instead of simulating: a CSV "
+            "recording,wheel,order,amplitude_mm (or recording,wheel,wavelength_m,level_db); --params is the start.",
+        ),
+        report_json: Path | None = typer.Option(
+            None, "--report-json", help="With --measured: also write the fit report (JSON) here."
+        ),
     ) -> None:
         """Simulate the axle-box acceleration per mm of OOR by order and speed (the seed's Table 2).
 
@@ -86,6 +94,19 @@ def register(app: typer.Typer) -> None:
         from polywheel.detect.severity import load_calibration
         from polywheel.params import default_parameters, load_parameters
 
+        if measured is not None:
+            given = [name for name, value in (
+                ("--speeds", speeds), ("--extend", extend), ("--large-amplitudes", large_amplitudes),
+            ) if value is not None] + [name for name, on in (
+                ("--large-amplitude", large_amplitude), ("--model", model != "full"), ("--max-order", max_order != 30),
+            ) if on]
+            if given:
+                raise ValueError(f"--measured cannot be combined with {', '.join(given)} "
+                                 "(the fitted table covers orders 1-40 at 30-400 km/h)")
+            _calibrate_measured(measured, out, params, workers, report_json)
+            return
+        if report_json is not None:
+            raise ValueError("--report-json needs --measured")
         if workers < 1:
             raise ValueError(f"--workers must be >= 1, was {workers}")
         if model not in ("full", "wheelset"):
@@ -147,3 +168,65 @@ def register(app: typer.Typer) -> None:
             f"wrote {out}: orders 1-{cal.orders[-1]}, speeds {cal.speeds_kmh[0]:g}-{cal.speeds_kmh[-1]:g} km/h"
             + curves
         )
+
+
+def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers: int,
+                        report_json: Path | None) -> None:
+    """``polywheel calibrate --measured``: pairs from the recordings, the fit, the files."""
+    from polywheel._files import atomic_output, check_file_replaceable
+    from polywheel.calibration.fit import DEFAULT_FIT_PARAMETERS, fit_calibration, min_pairs
+    from polywheel.calibration.measurements import read_measurements
+    from polywheel.calibration.pairs import collect_pairs
+    from polywheel.cli._analyze import load_analysis_config
+    from polywheel.cli._common import check_json_output, write_json_output
+    from polywheel.params import default_parameters, load_parameters
+
+    if workers < 1:
+        raise ValueError(f"--workers must be >= 1, was {workers}")
+    if not measured.is_file():
+        raise FileNotFoundError(f"measurement file not found: {measured}")
+    if params is not None and not params.is_file():
+        raise FileNotFoundError(f"parameter file not found: {params}")
+    p = load_parameters(params) if params is not None else default_parameters()
+    out = Path(out)
+    if not out.parent.exists():
+        raise ValueError(f"--out {out}: folder {out.parent} does not exist")
+    check_file_replaceable(out, is_polywheel_calibration)
+    if report_json is not None:
+        check_json_output(str(report_json), [measured], option="--report-json")
+    rows, form = read_measurements(measured)
+    need = min_pairs(len(DEFAULT_FIT_PARAMETERS))
+    if len(rows) < need:
+        raise ValueError(
+            f"too few measurements: {len(rows)} rows in {measured}, {need} measured orders needed to fit "
+            f"{len(DEFAULT_FIT_PARAMETERS)} parameters ({', '.join(DEFAULT_FIT_PARAMETERS)})"
+        )
+    cfg, _effective = load_analysis_config(None, {})
+    left_out: list[str] = []
+
+    def warn(message: str) -> None:
+        left_out.append(message)
+        typer.echo(f"warning: {message}", err=True)
+
+    def progress(done: int, total: int) -> None:
+        typer.echo(f"calibrate: analysed recording {done}/{total}", err=True)
+
+    pairs = collect_pairs(rows, config=cfg, source=measured, workers=workers, warn=warn, progress=progress)
+    cal, report = fit_calibration(pairs, p, workers=workers, vehicle=params.stem if params is not None else "")
+    report.warnings[:0] = left_out
+    cal.metadata["measurements"] = {"file": str(measured), "form": form, "rows": len(rows),
+                                    "pairs_used": report.n_pairs, "left_out": left_out}
+    cal.metadata["fit"] = report.to_dict()
+    if params is not None:
+        cal.metadata["params_file"] = str(params)
+    atomic_output(out, cal.save, replaceable=is_polywheel_calibration)
+    if report_json is not None:
+        write_json_output(report.to_dict(), str(report_json), [measured], option="--report-json")
+    for line in report.lines():
+        typer.echo(line)
+    for w in report.warnings[len(left_out):]:
+        typer.echo(f"warning: {w}", err=True)
+    typer.echo(
+        f"wrote {out}: orders 1-{cal.orders[-1]}, speeds {cal.speeds_kmh[0]:g}-{cal.speeds_kmh[-1]:g} km/h, "
+        f"measured calibration, uncertainty {report.cv_error_db:.2f} dB (leave-one-recording-out)"
+    )
