@@ -66,6 +66,11 @@ TABLE_SPEEDS_KMH: tuple[float, ...] = (
 BOUND_FACTOR = 5.0
 #: Weak prior: one standard deviation is this factor from the starting value (against 1 dB of misfit).
 PRIOR_FACTOR = 3.0
+#: RMS difference (dB) of the frequency-domain model from the full simulator over the shipped table
+#: (orders 1-30, 150-400 km/h; ``tests/calibrate/test_receptance.py``): the residual variance of a fit
+#: is not taken below it (the fitted parameters absorb that model error, their uncertainty must not
+#: hide it), and the calibration's ``uncertainty_db`` is not below it either.
+MODEL_ERROR_DB = 0.25
 CORRECTION_COEFFICIENTS = 5
 CORRECTION_BOUND_DB = 6.0
 CORRECTION_PRIOR_DB = 3.0
@@ -184,7 +189,7 @@ def _fit_physical(d: _Data, params: ParameterSet, start: PhysicalParameters, nam
     sol = least_squares(resid, x_init, bounds=(-lim, lim), x_scale=0.3, diff_step=1e-3, xtol=1e-6, ftol=1e-8)
     r = sol.fun[: d.orders.size]
     dof = max(d.orders.size - len(names), 1)
-    s2 = max(float(np.sum(r**2) / dof), 1e-6)
+    s2 = max(float(np.sum(r**2) / dof), MODEL_ERROR_DB**2)
     jac = sol.jac
     cov = s2 * np.linalg.pinv(jac.T @ jac)
     return sol.x, cov, r
@@ -373,7 +378,7 @@ def fit_calibration(
         "model": "polywheel.calibration.receptance (frequency domain), fitted to measured wheels",
         "provenance": {"kind": "measured", "vehicle": vehicle or "measured vehicle",
                        "description": f"fitted to {report.n_pairs} measured wheel orders in {n_rec} recordings"},
-        "uncertainty_db": cv_error,
+        "uncertainty_db": max(cv_error, MODEL_ERROR_DB),
         "cv_error_db": cv_error,
         "coverage": coverage,
         "fit": report.to_dict(),

@@ -33,16 +33,29 @@ class MeasuredPair(NamedTuple):
     amplitude_mm: float
 
 
-def _analyse(job: tuple[Path, Any]) -> tuple[Any, dict[str, tuple[str, float]]]:
-    """Findings of one recording, and channel -> (wheel position, radius)."""
+def _analyse(job: tuple[Path, Any]) -> Any:
+    """Findings of one recording, read and analysed as ``polywheel analyze`` does."""
     from polywheel.detect import analyze
     from polywheel.io.loading import load_for_analysis
 
     path, cfg = job
     rec, _warnings = load_for_analysis(path, max_order=cfg.max_order)
-    findings = analyze(rec, config=cfg)
-    info = {c.channel: (c.wheel_position or "", float(c.wheel_radius_m)) for c in findings.channels}
-    return findings, info
+    return analyze(rec, config=cfg)
+
+
+def _channels(path: Path, cfg: Any) -> dict[str, tuple[str, float]]:
+    """Channel -> (wheel position or "", rolling radius) of a recording (read, not analysed)."""
+    from collections.abc import Mapping
+
+    from polywheel.io.loading import load_for_analysis
+
+    rec, _warnings = load_for_analysis(path, max_order=cfg.max_order)
+    radius = rec.wheel_radius
+    return {
+        name: (str(rec.positions[name]) if name in rec.positions else "",
+               float(radius[name]) if isinstance(radius, Mapping) else float(radius))
+        for name in rec.channel_names
+    }
 
 
 def collect_pairs(
@@ -87,8 +100,29 @@ def collect_pairs(
     cfg = config or AnalysisConfig()
     cal = load_calibration(cfg.calibration) if cfg.calibration else default_calibration()
     paths = list(dict.fromkeys(r.recording for r in rows))
+    # every row checked (wheel, order of a spectrum wavelength, duplicates) before the slow analyses
+    infos = {p: _channels(p, cfg) for p in paths}
+    resolved: list[tuple[MeasurementRow, MeasurementRow, str, str]] = []
+    seen: dict[tuple[Path, str, int], int] = {}
+    for r in rows:
+        info = infos[r.recording]
+        channel = _channel_of(r, info, source)
+        position, radius = info[channel]
+        if not position:
+            raise ValueError(f"{r.where(source)}: channel {channel} of {r.recording_text} has no wheel position "
+                             "(name it 1L-4R in the recording's channel map)")
+        row = r.resolved(radius, source)
+        assert row.order is not None
+        key = (r.recording, channel, row.order)
+        if key in seen:
+            raise ValueError(
+                f"{r.where(source)}: duplicate row: recording {r.recording_text}, wheel {r.wheel} "
+                f"(channel {channel}), order {row.order} already on line {seen[key]}"
+            )
+        seen[key] = r.line
+        resolved.append((r, row, channel, position))
     jobs = [(p, cfg) for p in paths]
-    results: list[tuple[Any, dict[str, tuple[str, float]]]] = []
+    results: list[Any] = []
     if workers <= 1 or len(jobs) == 1:
         for i, job in enumerate(jobs):
             results.append(_analyse(job))
@@ -102,20 +136,9 @@ def collect_pairs(
                     progress(i + 1, len(jobs))
     by_path = dict(zip(paths, results, strict=True))
     pairs: list[MeasuredPair] = []
-    seen: dict[tuple[Path, str, int], int] = {}
-    for r in rows:
-        findings, info = by_path[r.recording]
-        channel = _channel_of(r, info, source)
-        position, radius = info[channel]
-        row = r.resolved(radius, source)
+    for r, row, channel, position in resolved:
         assert row.order is not None and row.amplitude_mm is not None
-        key = (r.recording, channel, row.order)
-        if key in seen:
-            raise ValueError(
-                f"{r.where(source)}: duplicate row: recording {r.recording_text}, wheel {r.wheel} "
-                f"(channel {channel}), order {row.order} already on line {seen[key]}"
-            )
-        seen[key] = r.line
+        findings = by_path[r.recording]
         ch = findings.channel(channel)
         found = next((o for o in ch.orders if o.order == row.order), None)
         if found is None:
@@ -134,8 +157,8 @@ def collect_pairs(
         raw_mm = cal.amplitude_mm(acc, row.order, ch.speed_kmh) if cal.orders[-1] >= row.order else 0.0
         own = acc * (found.amplitude_mm / raw_mm) if raw_mm > 0 else acc
         pairs.append(MeasuredPair(
-            recording=r.recording_text, wheel=position or channel, order=int(row.order),
-            speed_kmh=float(ch.speed_kmh), radius_m=float(radius), acceleration_ms2=own,
+            recording=r.recording_text, wheel=position, order=int(row.order),
+            speed_kmh=float(ch.speed_kmh), radius_m=float(ch.wheel_radius_m), acceleration_ms2=own,
             amplitude_mm=float(row.amplitude_mm),
         ))
     return pairs
