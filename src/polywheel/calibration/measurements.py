@@ -133,15 +133,15 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
         )
     form = "spectrum" if has_spec else "amplitude"
     need = _BASE + (_SPECTRUM if form == "spectrum" else _AMPLITUDE)
-    missing = [c for c in need if c not in header]
-    if missing:
-        raise ValueError(f"{path}: missing column {', '.join(missing)} (the header needs {','.join(need)})")
     unknown = [c for c in header if c not in need + _OPTIONAL]
     if unknown:
         raise ValueError(
             f"{path}: unknown column {', '.join(repr(c) for c in unknown)} (known: {','.join(need + _OPTIONAL)}; "
             "amplitudes in mm, wavelengths in m, levels in dB re 1 um)"
         )
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise ValueError(f"{path}: missing column {', '.join(missing)} (the header needs {','.join(need)})")
     if not raw_rows:
         raise ValueError(f"{path}: no measurement rows")
     rows: list[MeasurementRow] = []
