@@ -15,13 +15,13 @@ import math
 
 import numpy as np
 import pytest
+from tests.validation.independent_car import HIDDEN, car_recording
 from typer.testing import CliRunner
 
 from polywheel.cli import app
 from polywheel.detect import analyze
 from polywheel.detect.severity import load_calibration
 from polywheel.io.formats import write_recording
-from tests.validation.independent_car import HIDDEN, car_recording
 
 WHEELS = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
 

@@ -76,7 +76,7 @@ CORRECTION_BOUND_DB = 6.0
 CORRECTION_PRIOR_DB = 3.0
 #: The model's wavenumber grid in the fit and the table (a 12 times finer, twice longer grid changes
 #: the table by < 0.005 dB at orders 1-40, 30-400 km/h).
-_GRID: dict[str, float] = {"du": 0.024, "kmax": 60.0}
+_GRID: dict[str, Any] = {"du": 0.024, "kmax": 60.0}
 
 
 def min_pairs(n_parameters: int) -> int:
@@ -141,7 +141,7 @@ class _Data:
     groups: np.ndarray
 
 
-def _data(pairs: Sequence[MeasuredPair]) -> _Data:
+def _data(pairs: Sequence[MeasuredPair] | Sequence[tuple[Any, ...]]) -> _Data:
     recs = [str(p[0]) for p in pairs]
     names = list(dict.fromkeys(recs))
     wheels = []
