@@ -111,7 +111,7 @@ class FitReport:
         for name, p in self.parameters.items():
             if p["fitted"]:
                 out.append(
-                    f"  {name}: {p['value']:.4g} +- {p['uncertainty']:.2g} {p['unit'].split(' ')[0]} "
+                    f"  {name}: {p['value']:.4g} +- {p['uncertainty']:.2g} {p['unit'].split(' (')[0]} "
                     f"(start {p['start']:.4g}, x{p['value'] / p['start']:.3f})"
                 )
         c = self.correction

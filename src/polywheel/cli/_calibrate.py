@@ -228,5 +228,6 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
         typer.echo(f"warning: {w}", err=True)
     typer.echo(
         f"wrote {out}: orders 1-{cal.orders[-1]}, speeds {cal.speeds_kmh[0]:g}-{cal.speeds_kmh[-1]:g} km/h, "
-        f"measured calibration, uncertainty {report.cv_error_db:.2f} dB (leave-one-recording-out)"
+        f"measured calibration, uncertainty {cal.metadata['uncertainty_db']:.2f} dB "
+        f"(leave-one-recording-out {report.cv_error_db:.2f} dB, not below the model's own error)"
     )
