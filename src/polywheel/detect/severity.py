@@ -88,7 +88,7 @@ PROVENANCE_KINDS: tuple[str, ...] = ("shipped-default", "simulated", "measured")
 
 #: RMS error (dB) of an amplitude read with the shipped calibration on a vehicle and track it was
 #: not built for, inside its speeds (150-400 km/h): ``benchmarks/amplitude_uncertainty.py``
-#: (``benchmarks/RESULTS.md``, "Amplitude uncertainty of the shipped calibration", 2026-12-13):
+#: (``benchmarks/RESULTS.md``, "Amplitude uncertainty of the shipped calibration", 2026-12-16):
 #: 16 random independent-model vehicles x 7 orders + 5 simulator parameter variants, 147 amplitudes,
 #: RMS 4.4 dB (68 % of |error| under 3.5 dB, 95 % under 9.0 dB, worst +14.9 dB).
 SHIPPED_UNCERTAINTY_DB = 4.4
