@@ -35,6 +35,9 @@ File (``--config run.toml``, or the path in ``POLYWHEEL_CONFIG``)::
     [io]
     units = "g"         # acceleration unit when the files do not say
     max_jitter = 0.1
+    decimal = ","       # also format, fs, scale, time_units, speed_units, delimiter,
+                        # group, variable, wheel_radius_m: the reader options, each
+                        # also a flag (--decimal ...) of analyze / fleet analyze / calibrate
     [report]
     dpi = 120
 
@@ -95,7 +98,21 @@ SECTION_NAMES: tuple[str, ...] = ("analysis", "io", "report")
 _EXTRA_SECTIONS: dict[str, dict[str, Any]] = {}
 
 _BUILTIN: dict[str, dict[str, Any]] = {
-    "io": {"units": None, "speed_units": None, "max_jitter": 0.1, "wheel_radius_m": None},
+    # the reader options (polywheel.io.loading.IO_SETTINGS); None: not set (the file's or the reader's)
+    "io": {
+        "units": None,
+        "speed_units": None,
+        "max_jitter": 0.1,
+        "wheel_radius_m": None,
+        "format": None,
+        "fs": None,
+        "scale": None,
+        "time_units": None,
+        "decimal": None,
+        "delimiter": None,
+        "group": None,
+        "variable": None,
+    },
     "report": {"dpi": 100},
 }
 

@@ -41,6 +41,9 @@ def test_each_layer_overrides_the_one_below_and_is_named(tmp_path):
         "io.speed_units": "default",  # a None flag is an option not given
         "io.max_jitter": f"file:{path}",
         "io.wheel_radius_m": "default",
+        # the reader options added to [io] for the command line (issue 17), none set here
+        **{f"io.{k}": "default" for k in ("format", "fs", "scale", "time_units", "decimal", "delimiter",
+                                          "group", "variable")},
         "report.dpi": "default",
     }
     assert cfg.config_file == str(path) and cfg.to_dict()["sources"] == cfg.sources

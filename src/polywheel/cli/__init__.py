@@ -23,6 +23,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts are plain: "[analysis]" and "[env ...]" stay as written
 )
 
 
@@ -38,9 +39,13 @@ def _root(
         False, "--version", callback=_version_callback, is_eager=True, help="Print the version and exit."
     ),
     verbose: int = typer.Option(0, "-v", "--verbose", count=True, help="More log output (-v info, -vv debug)."),
+    quiet: bool = typer.Option(
+        False, "-q", "--quiet", help="No warnings on stderr (JSON output and reports still hold them)."
+    ),
 ) -> None:
     """Detect polygonised railway wheels from axle-box acceleration and size each polygon."""
     state.verbose = verbose
+    state.quiet = quiet
     state.configure_logging()
 
 

@@ -10,9 +10,15 @@ import typer
 
 from polywheel.cli._common import (
     EXIT_FAIL_ON,
+    QUIET_OPTION,
+    ReaderFlags,
     check_json_output,
+    check_reader_options_apply,
+    echo_warnings,
+    findings_warning_lines,
     guarded,
     output_errors,
+    with_reader_options,
     write_json_output,
 )
 
@@ -21,16 +27,17 @@ if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
     from polywheel.detect.findings import Findings
 
-__all__ = ["register", "load_analysis_config", "summary_lines"]
+__all__ = ["register", "load_analysis_config", "summary_lines", "read_options_of"]
 
 
 def load_analysis_config(
-    path: Path | None, overrides: dict[str, Any] | None = None
+    path: Path | None, overrides: dict[str, Any] | None = None, io_flags: dict[str, Any] | None = None
 ) -> tuple[AnalysisConfig, EffectiveConfig]:
     """``(AnalysisConfig, EffectiveConfig)``: defaults < file ``[analysis]`` < environment < flags.
 
     Uses :func:`polywheel.config.load_config` (``POLYWHEEL_ANALYSIS__<KEY>`` variables,
-    ``POLYWHEEL_CONFIG`` for the file); ``overrides`` are flags (``{"calibration": path}``).
+    ``POLYWHEEL_CONFIG`` for the file); ``overrides`` are flags (``{"calibration": path}``),
+    ``io_flags`` reader flags as ``{"io.units": "g"}`` (:meth:`ReaderFlags.as_io_flags`).
     Settings may be flat (``[analysis] max_order = 30``) or nested by stage as in
     :data:`polywheel.detect.config.SECTIONS` (``[analysis.lines] max_order = 30``,
     ``POLYWHEEL_ANALYSIS__LINES__MAX_ORDER``); values and sources are recorded
@@ -48,12 +55,27 @@ def load_analysis_config(
 
     nested = {f"{stage}.{leaf}": flat for stage, leaves in SECTIONS.items() for leaf, flat in leaves.items()}
     flags = {f"analysis.{k}": v for k, v in (overrides or {}).items()}
+    flags.update(io_flags or {})
     eff = load_config(path, sections={"analysis": AnalysisConfig()}, flags=flags, aliases={"analysis": nested})
     try:
         return AnalysisConfig.from_dict(eff.section("analysis")), eff
     except ValueError as exc:
         where = f"config file {eff.config_file}: " if eff.config_file else ""
         raise ValueError(f"{where}{exc}") from exc
+
+
+def read_options_of(effective: EffectiveConfig, file: Path) -> dict[str, Any]:
+    """The reader options for ``file``: its ``[io]`` settings (file < environment < flags).
+
+    Raises
+    ------
+    ValueError
+        A bad ``[io]`` value, or a reader flag that ``file``'s format does not take.
+    """
+    from polywheel.io.loading import read_options_from_settings
+
+    options = read_options_from_settings(effective.section("io"), effective.sources)
+    return check_reader_options_apply(file, options, effective.sources)
 
 
 def summary_lines(findings: Findings) -> list[str]:
@@ -108,6 +130,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("analyze")
     @guarded
+    @with_reader_options
     def analyze_command(
         file: Path = typer.Argument(..., help="Recording (CSV/TSV, HDF5, MAT, TDMS, WAV, Parquet)."),
         speed_kmh: float | None = typer.Option(
@@ -121,12 +144,6 @@ def register(app: typer.Typer) -> None:
         ),
         channel: list[str] | None = typer.Option(
             None, "--channel", help="Analyse only this channel (repeatable)."
-        ),
-        fs: float | None = typer.Option(
-            None, "--fs", help="Sampling rate in Hz, for files without a time column or rate attribute."
-        ),
-        units: str | None = typer.Option(
-            None, "--units", help="Acceleration units of the channels when the file does not say: m/s^2 or g."
         ),
         channel_map: Path | None = typer.Option(
             None,
@@ -154,6 +171,9 @@ def register(app: typer.Typer) -> None:
             "--method",
             help="Line extractor: order-spectrum (default) or eemd-wvd (the seed paper's EEMD-WVD ridge lines).",
         ),
+        quiet: bool = QUIET_OPTION,
+        *,
+        reader: ReaderFlags,
     ) -> None:
         """Find polygon orders and their severity in a recording.
 
@@ -182,7 +202,10 @@ def register(app: typer.Typer) -> None:
             if method not in EXTRACTORS:
                 raise ValueError(f"--method must be one of {', '.join(EXTRACTORS)}, was {method!r}")
             overrides["line_method"] = method
-        cfg, effective = load_analysis_config(config, overrides)
+        io_flags = reader.as_io_flags()
+        if wheel_radius is not None:
+            io_flags["io.wheel_radius_m"] = wheel_radius
+        cfg, effective = load_analysis_config(config, overrides, io_flags)
         # a FIFO, a directory or a symlink loop is refused before any output is looked at
         require_regular_file(file, what="recording")
         inputs = _inputs(file, channel_map, config, calibration)
@@ -191,15 +214,9 @@ def register(app: typer.Typer) -> None:
         if report is not None:
             _check_report_folder(report, inputs)
 
-        options: dict[str, Any] = {}
+        options = read_options_of(effective, file)
         if speed_kmh is not None:
             options["speed_kmh"] = speed_kmh
-        if wheel_radius is not None:
-            options["wheel_radius"] = wheel_radius
-        if fs is not None:
-            options["fs"] = fs
-        if units is not None:
-            options["units"] = units
         if channel_map is not None:
             options["channel_map"] = channel_map
         # refuses (exit 2, nothing written) what cannot be analysed; a long clipped record
@@ -236,6 +253,7 @@ def register(app: typer.Typer) -> None:
             with output_errors(f"report folder {report}"):
                 path = write_report(report, findings, recording=rec, details=details, settings=cfg.to_flat_dict())
             typer.echo(f"report: {path}", err=json_out == "-")
+        echo_warnings(findings_warning_lines(findings))
         if json_out != "-":
             for line in summary_lines(findings):
                 typer.echo(line)

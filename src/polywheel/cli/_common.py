@@ -1,15 +1,17 @@
-"""Helpers shared by the CLI commands: logging, errors, exit codes, output."""
+"""Helpers shared by the CLI commands: logging, errors, exit codes, output, warnings, reader options."""
 
 from __future__ import annotations
 
 import contextlib
 import functools
+import inspect
 import json
 import logging
 import os
+import re
 import sys
-from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -28,6 +30,14 @@ __all__ = [
     "output_errors",
     "write_json_output",
     "is_polywheel_json",
+    "cli_message",
+    "QUIET_OPTION",
+    "echo_warnings",
+    "findings_warning_lines",
+    "ReaderFlags",
+    "with_reader_options",
+    "resolve_reader_options",
+    "check_reader_options_apply",
 ]
 
 EXIT_OK = 0
@@ -41,9 +51,12 @@ F = TypeVar("F", bound=Callable[..., Any])
 @dataclass
 class _State:
     verbose: int = 0
+    quiet: bool = False  # -q/--quiet: no warnings on stderr (JSON and reports keep them)
 
     def configure_logging(self) -> None:
         level = logging.WARNING if self.verbose == 0 else logging.INFO if self.verbose == 1 else logging.DEBUG
+        if self.quiet and self.verbose == 0:
+            level = logging.ERROR
         root = logging.getLogger("polywheel")
         root.setLevel(level)
         if not root.handlers:
@@ -59,6 +72,221 @@ def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
     """Print ``error: message`` to stderr and exit with ``code``."""
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(code)
+
+
+#: Library option names (``read_recording(scale=...)``) -> the command-line flag that gives them.
+OPTION_FLAGS: dict[str, str] = {
+    "scale": "--scale",
+    "decimal": "--decimal",
+    "delimiter": "--delimiter",
+    "format": "--format",
+    "group": "--group",
+    "variable": "--variable",
+    "time_units": "--time-units",
+    "speed_units": "--speed-units",
+    "units": "--units",
+    "fs": "--fs",
+    "speed_kmh": "--speed-kmh",
+    "channel_map": "--channel-map",
+}
+# "give scale= (...)", "decimal=','", "units='g'"; not "fs=5000" (a value) nor "fs= / --fs"
+_OPTION_IN_TEXT = re.compile(r"(?<![\w-])(" + "|".join(OPTION_FLAGS) + r")=(?![\d.+-])(?!\s*/)")
+
+
+def cli_message(text: str) -> str:
+    """``text`` with the library's option names (``scale=``) as the CLI flags (``--scale``).
+
+    The library's messages name its keyword options; on the command line the
+    user gives flags, so every message the CLI prints says the flag.
+    """
+
+    def flag(match: re.Match[str]) -> str:
+        rest = text[match.end() : match.end() + 1]
+        return OPTION_FLAGS[match.group(1)] + (" " if rest and (rest.isalnum() or rest in "'\"") else "")
+
+    return _OPTION_IN_TEXT.sub(flag, text)
+
+
+def _set_quiet(value: bool) -> None:
+    if value:
+        state.quiet = True
+        state.configure_logging()
+
+
+#: ``-q/--quiet`` for a command (also accepted before the command: ``polywheel -q analyze``).
+QUIET_OPTION: Any = typer.Option(
+    False,
+    "-q",
+    "--quiet",
+    callback=_set_quiet,
+    expose_value=False,
+    is_eager=True,
+    help="No warnings on stderr (JSON output and reports still hold them).",
+)
+
+
+def findings_warning_lines(findings: Any) -> list[str]:
+    """The warnings of a :class:`~polywheel.detect.Findings`, one line each, grouped per channel.
+
+    The recording's own warnings come first, then each channel's in channel order as
+    ``<channel>: <warning>``; a warning that several channels share is one line naming
+    them all (``axlebox_1L, axlebox_1R: ...``). Repeats are dropped.
+    """
+    lines: list[str] = []
+    for text in findings.warnings:
+        line = " ".join(str(text).split())
+        if line not in lines:
+            lines.append(line)
+    shared: dict[str, list[str]] = {}
+    for ch in findings.channels:
+        for text in ch.warnings:
+            names = shared.setdefault(" ".join(str(text).split()), [])
+            if ch.channel not in names:
+                names.append(ch.channel)
+    by_channel: dict[str, list[str]] = {}
+    for text, names in shared.items():
+        by_channel.setdefault(", ".join(names), []).append(text)
+    for who, texts in by_channel.items():
+        lines.extend(f"{who}: {text}" for text in texts)
+    return lines
+
+
+def echo_warnings(lines: Iterable[str]) -> None:
+    """Print ``warning: <line>`` for each line on stderr, unless ``-q/--quiet``."""
+    if state.quiet:
+        return
+    for line in lines:
+        typer.echo(f"warning: {cli_message(line)}", err=True)
+
+
+@dataclass(frozen=True)
+class ReaderFlags:
+    """The reader options given on the command line (``None``: not given).
+
+    Each is also an ``[io]`` setting (:data:`polywheel.io.loading.IO_SETTINGS`):
+    :meth:`as_io_flags` gives them as ``load_config`` flags, so that a flag beats
+    the file and the environment and its source is recorded.
+    """
+
+    format: str | None = None
+    fs: float | None = None
+    units: str | None = None
+    speed_units: str | None = None
+    scale: float | None = None
+    time_units: str | None = None
+    decimal: str | None = None
+    delimiter: str | None = None
+    group: str | None = None
+    variable: str | None = None
+
+    def as_io_flags(self) -> dict[str, Any]:
+        """``{"io.<setting>": value}`` for the flags given."""
+        return {f"io.{f.name}": getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
+
+
+_READER_FLAG_HELP: dict[str, tuple[str, Any, str]] = {
+    "format": ("--format", str, "Read the file as this format (csv, tsv, h5, mat, tdms, wav, parquet) whatever its suffix."),
+    "fs": ("--fs", float, "Sampling rate in Hz, for files without a time column or rate attribute."),
+    "units": ("--units", str, "Acceleration units of the channels when the file does not say: m/s^2, g or mg."),
+    "speed_units": ("--speed-units", str, "Unit of the file's speed column when its name does not say: km/h, m/s or mph."),
+    "scale": ("--scale", float, "Multiply the raw values by this (WAV: the full-scale value; ADC counts: one count) in --units."),
+    "time_units": ("--time-units", str, "Unit of the file's time stamps (s, ms, us, ns) when it does not say."),
+    "decimal": ("--decimal", str, "Decimal mark of a CSV/TSV file: '.' or ',' (a ',' needs a ';' or tab delimiter)."),
+    "delimiter": ("--delimiter", str, "Field delimiter of a CSV/TSV file (default: sniffed, or an Excel sep= line)."),
+    "group": ("--group", str, "HDF5 group or TDMS group holding the channels."),
+    "variable": ("--variable", str, "MAT-file struct variable holding the channels."),
+}
+
+def with_reader_options(func: F) -> F:
+    """Give a command every reader flag (``--format --fs --units --speed-units --scale --time-units
+    --decimal --delimiter --group --variable``) as one :class:`ReaderFlags` argument.
+
+    The command declares a parameter ``reader: ReaderFlags`` (no default needed) and
+    is decorated with ``@with_reader_options`` below ``@guarded``::
+
+        @app.command("calibrate")
+        @guarded
+        @with_reader_options
+        def calibrate_command(..., reader: ReaderFlags) -> None:
+            io = resolve_reader_options(config, reader)   # [io] < environment < flags
+
+    """
+    sig = inspect.signature(func)
+    if "reader" not in sig.parameters:
+        raise TypeError(f"{func.__name__} needs a 'reader' parameter for with_reader_options")
+    names = [f.name for f in fields(ReaderFlags)]
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        flags = ReaderFlags(**{name: kwargs.pop(name, None) for name in names})
+        return func(*args, reader=flags, **kwargs)
+
+    params = [p for p in sig.parameters.values() if p.name != "reader"]
+    annotations = {k: v for k, v in getattr(func, "__annotations__", {}).items() if k != "reader"}
+    for name in names:
+        flag, kind, text = _READER_FLAG_HELP[name]
+        params.append(
+            inspect.Parameter(
+                name,
+                inspect.Parameter.KEYWORD_ONLY,
+                default=typer.Option(None, flag, help=text, rich_help_panel="Reading the file"),
+                annotation=kind | None,
+            )
+        )
+        annotations[name] = kind | None
+    wrapper.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
+    wrapper.__annotations__ = annotations
+    return wrapper  # type: ignore[return-value]
+
+
+def resolve_reader_options(
+    config: Path | None, reader: ReaderFlags, *, path_hint: str | None = None
+) -> tuple[dict[str, Any], Any]:
+    """The reader options of a command: ``[io]`` defaults < file < ``POLYWHEEL_IO__*`` < flags.
+
+    Returns
+    -------
+    (dict, EffectiveConfig)
+        Options for :func:`polywheel.io.read_recording` (unset ones left out) and the settings read.
+
+    Raises
+    ------
+    ValueError
+        A bad config file or ``[io]`` value (the message names it and where it came from).
+    """
+    from polywheel.config import load_config
+    from polywheel.io.loading import read_options_from_settings
+
+    eff = load_config(config, flags=reader.as_io_flags())
+    return read_options_from_settings(eff.section("io"), eff.sources), eff
+
+
+def flag_of(option: str) -> str:
+    """The CLI flag of a library option name (``"group"`` -> ``"--group"``)."""
+    return OPTION_FLAGS.get(option, "--" + option.replace("_", "-"))
+
+
+def check_reader_options_apply(path: Path, options: Mapping[str, Any], sources: Mapping[str, str]) -> dict[str, Any]:
+    """The options that ``path``'s reader takes; a flag for another format is refused.
+
+    A format-only setting from a config file or the environment (``[io] decimal``)
+    applies to the files of that format and is left out for others.
+
+    Raises
+    ------
+    ValueError
+        A flag that the file's format does not take (``--group`` for a CSV file).
+    """
+    from polywheel.io.loading import IO_SETTINGS, format_of_option, reader_options_for
+
+    kept, left_out = reader_options_for(path, options)
+    setting = {option: key for key, option in IO_SETTINGS.items()}
+    for name in left_out:
+        if sources.get(f"io.{setting[name]}") == "flag":
+            raise ValueError(
+                f"{flag_of(name)} applies to {format_of_option(name)} files, not to {path.name}"
+            )
+    return kept
 
 
 def guarded(func: F) -> F:
@@ -81,7 +309,7 @@ def guarded(func: F) -> F:
             if state.verbose >= 2:
                 logging.getLogger("polywheel").exception("bad input")
             message = describe_os_error(exc) if isinstance(exc, OSError) else str(exc)
-            fail(" ".join(message.split()) or type(exc).__name__, EXIT_BAD_INPUT)
+            fail(cli_message(" ".join(message.split())) or type(exc).__name__, EXIT_BAD_INPUT)
         except KeyboardInterrupt:
             typer.echo("interrupted", err=True)
             raise typer.Exit(130) from None

@@ -29,7 +29,9 @@ __all__ = ["fleet_app", "register", "DEFAULT_STORE"]
 DEFAULT_STORE = "polywheel_fleet.db"
 
 fleet_app = typer.Typer(
-    help="Batch analysis of many recordings and per-wheel history.", no_args_is_help=True
+    help="Batch analysis of many recordings and per-wheel history.",
+    no_args_is_help=True,
+    rich_markup_mode=None,  # plain help: "[env POLYWHEEL_STORE]" stays as written
 )
 
 _STORE_HELP = "Results store: sqlite:///file.db, postgresql://user:pw@host/db or a file path [env POLYWHEEL_STORE]."

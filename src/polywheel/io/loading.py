@@ -6,7 +6,9 @@ which themselves use the validation helpers (one way: loading -> formats -> vali
 
 from __future__ import annotations
 
+import math
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +17,127 @@ from polywheel.io.recording import Recording
 from polywheel.io.units import acceleration_factor, speed_to_ms
 from polywheel.io.validate import MIN_REVOLUTIONS_CLIPPED, check_for_analysis
 
-__all__ = ["load_for_analysis", "split_speed_column"]
+__all__ = [
+    "load_for_analysis",
+    "split_speed_column",
+    "FORMAT_OPTIONS",
+    "IO_SETTINGS",
+    "reader_options_for",
+    "read_options_from_settings",
+    "format_of_option",
+]
+
+_CSV_SUFFIXES = (".csv", ".tsv", ".tab", ".txt")
+#: Reader options that only some formats take -> the suffixes of those formats.
+FORMAT_OPTIONS: dict[str, tuple[str, ...]] = {
+    "delimiter": _CSV_SUFFIXES,
+    "decimal": _CSV_SUFFIXES,
+    "group": (".h5", ".hdf5", ".hdf", ".he5", ".tdms"),
+    "variable": (".mat",),
+}
+_FORMAT_NAMES = {"delimiter": "CSV/TSV", "decimal": "CSV/TSV", "group": "HDF5 and TDMS", "variable": "MAT"}
+
+#: ``[io]`` settings -> the :func:`polywheel.io.read_recording` option each one gives
+#: (every one also a command-line flag of ``analyze``, ``fleet analyze`` and ``calibrate``).
+IO_SETTINGS: dict[str, str] = {
+    "format": "format",
+    "fs": "fs",
+    "units": "units",
+    "speed_units": "speed_units",
+    "scale": "scale",
+    "time_units": "time_units",
+    "decimal": "decimal",
+    "delimiter": "delimiter",
+    "group": "group",
+    "variable": "variable",
+    "wheel_radius_m": "wheel_radius",
+    "max_jitter": "max_jitter",
+}
+_TEXT_SETTINGS = ("format", "units", "speed_units", "time_units", "decimal", "delimiter", "group", "variable")
+_POSITIVE_SETTINGS = ("fs", "wheel_radius_m", "max_jitter")
+
+
+def read_options_from_settings(
+    io: Mapping[str, Any], sources: Mapping[str, str] | None = None
+) -> dict[str, Any]:
+    """The :func:`~polywheel.io.read_recording` options of an ``[io]`` section (unset ones left out).
+
+    Parameters
+    ----------
+    io : mapping
+        ``EffectiveConfig.section("io")``: keys of :data:`IO_SETTINGS`; ``None`` is "not set".
+    sources : mapping, optional
+        ``EffectiveConfig.sources``, to name where a bad value came from.
+
+    Raises
+    ------
+    ValueError
+        An unknown key, a text setting that is not text, a number that is not
+        positive (``scale`` may be negative, not zero), a ``decimal`` other than
+        ``'.'``/``','`` or a ``delimiter`` longer than one character; the message
+        names the setting and its source.
+    """
+    out: dict[str, Any] = {}
+    for key, value in io.items():
+        if key not in IO_SETTINGS:
+            raise ValueError(f"[io] {key}: unknown setting (known: {', '.join(IO_SETTINGS)})")
+        if value is None:
+            continue
+        where = f"[io] {key} ({(sources or {}).get(f'io.{key}', 'given')})"
+        if key in _TEXT_SETTINGS:
+            if not isinstance(value, str) or not value:
+                raise ValueError(f"{where}: must be text, was {value!r}")
+            if key == "decimal" and value not in (".", ","):
+                raise ValueError(f"{where}: must be '.' or ',', was {value!r}")
+            if key == "delimiter" and len(value.replace("\\t", "\t")) != 1:
+                raise ValueError(f"{where}: must be one character (or \\t), was {value!r}")
+            value = value.replace("\\t", "\t") if key == "delimiter" else value
+        else:
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise ValueError(f"{where}: must be a number, was {value!r}")
+            if key in _POSITIVE_SETTINGS and not value > 0:
+                raise ValueError(f"{where}: must be > 0, was {value!r}")
+            if key == "scale" and value == 0:
+                raise ValueError(f"{where}: must not be 0")
+            value = float(value)
+        out[IO_SETTINGS[key]] = value
+    return out
+
+
+def _suffix(path: str | os.PathLike[str], fmt: str | None) -> str:
+    if fmt:
+        return fmt.lower() if fmt.startswith(".") else "." + fmt.lower()
+    return Path(path).suffix.lower()
+
+
+def reader_options_for(
+    path: str | os.PathLike[str], options: Mapping[str, Any]
+) -> tuple[dict[str, Any], list[str]]:
+    """The options that the reader of ``path`` takes, and the names of those it does not.
+
+    Options of :data:`FORMAT_OPTIONS` (``decimal`` for CSV, ``group`` for HDF5/TDMS ...)
+    are kept only for the formats that take them (``options["format"]`` or the
+    file's suffix picks the format); every other option is kept.
+
+    Returns
+    -------
+    (dict, list of str)
+        The options to pass to :func:`~polywheel.io.read_recording`, and the names left out.
+    """
+    suffix = _suffix(path, options.get("format"))
+    kept: dict[str, Any] = {}
+    left_out: list[str] = []
+    for name, value in options.items():
+        if name in FORMAT_OPTIONS and suffix not in FORMAT_OPTIONS[name]:
+            left_out.append(name)
+        else:
+            kept[name] = value
+    return kept, left_out
+
+
+def format_of_option(name: str) -> str:
+    """The formats a :data:`FORMAT_OPTIONS` option applies to, in words (``"HDF5 and TDMS"``)."""
+    return _FORMAT_NAMES[name]
 
 #: Name endings that say a speed column is in m/s (anything else given as the speed column is km/h).
 _MS_SUFFIXES = ("_ms", "_m_s", "[m/s]", "(m/s)", "mps")

@@ -152,6 +152,7 @@ def read_recording(
     wheel_radius: float | Mapping[str, float] | None = None,
     scale: float | None = None,
     max_jitter: float = MAX_JITTER,
+    time_units: str | None = None,
     **options: Any,
 ) -> Recording:
     """Read a recording file into a :class:`~polywheel.io.Recording` (SI units).
@@ -182,6 +183,9 @@ def read_recording(
         Multiplier applied to raw values before the unit (e.g. WAV full scale in ``units``).
     max_jitter : float
         Allowed deviation of time stamps from a regular grid, as a fraction of the interval.
+    time_units : str, optional
+        Unit of the file's time stamps (``"s"``, ``"ms"``, ``"us"`` ...) when it does not say,
+        or instead of what it says (with a warning); an error for a file without time stamps.
     **options
         Reader-specific: ``delimiter`` (CSV), ``group`` (HDF5, TDMS), ``variable`` (MAT) ...
 
@@ -230,6 +234,8 @@ def read_recording(
         raise
     if isinstance(result, Recording):
         return result
+    if time_units is not None:
+        _override_time_unit(result, time_units, p)
     return assemble(
         result,
         p,
@@ -243,6 +249,20 @@ def read_recording(
         scale=scale,
         max_jitter=max_jitter,
     )
+
+
+def _override_time_unit(raw: RawRecording, unit: str, source: Path) -> None:
+    """Read ``raw``'s time stamps in ``unit`` (a warning when the file said another one)."""
+    from polywheel.io.errors import TimeAxisError
+    from polywheel.io.units import time_factor
+
+    time_factor(unit, source=str(source))  # an unknown unit fails here
+    if raw.time is None:
+        raise TimeAxisError(f"time_units {unit!r} given but the file has no time stamps", source=source)
+    stated = raw.time_unit
+    if stated not in (None, "") and time_factor(stated, source=str(source)) != time_factor(unit, source=str(source)):
+        raw.warnings.append(f"{source}: time_units {unit!r} given override the file's {stated!r}")
+    raw.time_unit = unit
 
 
 def write_recording(

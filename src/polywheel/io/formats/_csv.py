@@ -7,7 +7,9 @@ for regular sampling; without one, ``fs=`` is needed. A speed column
 (``speed_kmh``, ``speed_ms``, ``speed [km/h]``, ...) gives the speed. ``#``
 lines before the header may hold ``key: value`` metadata (``fs``, ``units``,
 ``speed_kmh``, ``wheel_radius_m`` are understood); polywheel's own writer puts
-one ``# polywheel: {json}`` line there so that a round trip is exact.
+one ``# polywheel: {json}`` line there so that a round trip is exact. An Excel
+``sep=;`` first line names the delimiter. ``decimal=','`` reads decimal commas
+(with a ``;`` or tab delimiter).
 
 The file is streamed: blocks of text are split into lines (a line longer than
 :data:`MAX_LINE_CHARS` is refused at once), rows are parsed in chunks of
@@ -53,6 +55,9 @@ CHUNK_ROWS = 1 << 16
 _BLOCK_CHARS = 1 << 22
 _LINE_BREAKS = "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"
 _ESCAPED = re.compile("[\udc80-\udcff]")
+#: Excel's first line naming the delimiter (``sep=;``, also quoted or followed by delimiters).
+_EXCEL_SEP = re.compile(r'"?sep=(.)"?[,;\t]*')
+_SEP_KEY = "\0sep"  # the prelude's key for it (no comment key can be this)
 
 
 def _too_long(number: int, src: str | None) -> DataError:
@@ -114,6 +119,10 @@ def _read_prelude(
     for number, line in lines:
         stripped = line.strip()
         if not stripped:
+            continue
+        if not seen_text and (sep := _EXCEL_SEP.fullmatch(stripped)) is not None:
+            meta[_SEP_KEY] = sep.group(1)  # Excel's "sep=;" line: the delimiter, not a header
+            seen_text = True
             continue
         seen_text = True
         if stripped.startswith("#"):
@@ -192,7 +201,12 @@ def _parse_lines(
 ) -> RawRecording:
     src = source
     header_number, header_line, meta, header_json = _read_prelude(lines, src)
-    delim = _sniff(header_line, delimiter)
+    excel_sep = meta.pop(_SEP_KEY, None)
+    if excel_sep is not None and delimiter is not None and excel_sep != delimiter:
+        raise DataError(
+            f"the file's first line says sep={excel_sep} but delimiter {delimiter!r} was given", source=src
+        )
+    delim = _sniff(header_line, delimiter if delimiter is not None else excel_sep)
     split_on = None if delim == " " else delim
     headers = [h.strip().strip('"').strip() for h in header_line.split(split_on)]
     if any(h == "" for h in headers):
