@@ -101,6 +101,14 @@ def summary_lines(findings: Findings) -> list[str]:
     return lines
 
 
+def _announce_kernels(cfg: AnalysisConfig) -> None:
+    """The compile message when the chosen line extractor's kernels were never compiled."""
+    if getattr(cfg, "line_method", None) == "eemd-wvd":
+        from polywheel.cli._kernels import announce_cold_kernels
+
+        announce_cold_kernels(("polywheel.signal._emd_kernels", "polywheel.signal._tf_kernels"))
+
+
 def _inputs(file: Path, *others: Path | None) -> list[Path]:
     """The files an analysis reads (that no output may replace), with the channel-map sidecar."""
     paths = [file, *(p for p in others if p is not None)]
@@ -229,6 +237,7 @@ def register(app: typer.Typer) -> None:
 
         from polywheel.report.progress import progress
 
+        _announce_kernels(cfg)
         n_ch = len(names) if names else len(rec.channel_names)
         with progress("analysing channels", total=n_ch, enabled=None if json_out != "-" else False) as bar:
             result = analyze(

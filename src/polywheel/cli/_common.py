@@ -38,6 +38,8 @@ __all__ = [
     "with_reader_options",
     "resolve_reader_options",
     "check_reader_options_apply",
+    "given_reader_options",
+    "missing_extra_hint",
 ]
 
 EXIT_OK = 0
@@ -261,6 +263,18 @@ def resolve_reader_options(
     return read_options_from_settings(eff.section("io"), eff.sources), eff
 
 
+def given_reader_options(effective: Any) -> dict[str, Any]:
+    """The reader options of the ``[io]`` settings that were set (file, environment or flag).
+
+    Defaults are left out, so that a batch's settings (and their hash) stay as they were
+    for a user who sets none.
+    """
+    from polywheel.io.loading import read_options_from_settings
+
+    io = {k: v for k, v in effective.section("io").items() if effective.sources.get(f"io.{k}") != "default"}
+    return read_options_from_settings(io, effective.sources)
+
+
 def flag_of(option: str) -> str:
     """The CLI flag of a library option name (``"group"`` -> ``"--group"``)."""
     return OPTION_FLAGS.get(option, "--" + option.replace("_", "-"))
@@ -309,12 +323,42 @@ def guarded(func: F) -> F:
             if state.verbose >= 2:
                 logging.getLogger("polywheel").exception("bad input")
             message = describe_os_error(exc) if isinstance(exc, OSError) else str(exc)
+            if isinstance(exc, ImportError):
+                message += missing_extra_hint(exc)
             fail(cli_message(" ".join(message.split())) or type(exc).__name__, EXIT_BAD_INPUT)
         except KeyboardInterrupt:
             typer.echo("interrupted", err=True)
             raise typer.Exit(130) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+#: Optional packages -> the extra of pyproject.toml that installs them.
+EXTRA_OF_PACKAGE: dict[str, str] = {
+    "sqlalchemy": "fleet",
+    "dask": "fleet",
+    "distributed": "fleet",
+    "psycopg": "fleet",
+    "fastapi": "web",
+    "uvicorn": "web",
+    "plotly": "web",
+    "jinja2": "web",
+    "httpx": "web",
+    "pyarrow": "formats",
+    "nptdms": "formats",
+}
+
+
+def missing_extra_hint(exc: ImportError) -> str:
+    """``"; install the fleet extra: pip install 'polywheel[fleet]'"`` for a missing optional package.
+
+    Empty when the missing module is not one of an extra's (or the message already says the extra).
+    """
+    name = (getattr(exc, "name", None) or "").split(".")[0].lower()
+    extra = EXTRA_OF_PACKAGE.get(name)
+    if extra is None or f"polywheel[{extra}]" in str(exc):
+        return ""
+    return f"; install the {extra} extra: pip install 'polywheel[{extra}]'"
 
 
 def print_json(document: Any) -> None:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
-from polywheel.cli._common import guarded
+from polywheel.cli._common import QUIET_OPTION, echo_warnings, findings_warning_lines, guarded
 
 if TYPE_CHECKING:
     from polywheel.detect.findings import ChannelAnalysis, Findings
@@ -128,6 +128,7 @@ def register(app: typer.Typer) -> None:
         amplitude_mm: float = typer.Option(0.02, "--amplitude-mm", help="Polygon amplitude (mm)."),
         speed_kmh: float = typer.Option(300.0, "--speed-kmh", help="Train speed (km/h)."),
         seed: int = typer.Option(0, "--seed", help="Seed of the track and the noise."),
+        quiet: bool = QUIET_OPTION,
     ) -> None:
         """Simulate a polygonised wheel (the seed's 24th order, 0.02 mm, 300 km/h), find it, report it."""
         from polywheel.cli._analyze import summary_lines
@@ -145,8 +146,12 @@ def register(app: typer.Typer) -> None:
         typer.echo(
             f"simulating wheel 1L: order {order}, {amplitude_mm} mm, {speed_kmh:g} km/h ...", err=True
         )
+        from polywheel.cli._kernels import announce_cold_kernels
+
+        announce_cold_kernels()
         with output_errors(f"--out {out}"):
             findings, path = run_demo(out, order=order, amplitude_mm=amplitude_mm, speed_kmh=speed_kmh, seed=seed)
+        echo_warnings(findings_warning_lines(findings))
         for line in summary_lines(findings):
             typer.echo(line)
         typer.echo(f"report: {path}")

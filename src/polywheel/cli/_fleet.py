@@ -12,13 +12,24 @@ file path), else ``$POLYWHEEL_STORE``, else ``polywheel_fleet.db`` here.
 from __future__ import annotations
 
 import os
+import re
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import typer
 
-from polywheel.cli._common import EXIT_ERROR, fail, guarded, print_json
+from polywheel.cli._common import (
+    EXIT_ERROR,
+    QUIET_OPTION,
+    ReaderFlags,
+    echo_warnings,
+    fail,
+    given_reader_options,
+    guarded,
+    print_json,
+    with_reader_options,
+)
 
 if TYPE_CHECKING:
     from polywheel.fleet.history import WheelHistory
@@ -51,6 +62,18 @@ def _analysis_settings(path: Path | None) -> dict[str, Any]:
     from polywheel.cli._analyze import load_analysis_config
 
     return load_analysis_config(path)[0].to_flat_dict()
+
+
+def _read_options_setting(config: Path | None, reader: ReaderFlags) -> dict[str, Any]:
+    """``{"read_options": {...}}`` from ``[io]`` and the reader flags, or ``{}`` when none is set.
+
+    Format-only options (``--decimal`` for CSV, ``--group`` for HDF5/TDMS) apply to
+    the files of those formats (:func:`polywheel.io.loading.reader_options_for`).
+    """
+    from polywheel.cli._analyze import load_analysis_config
+
+    options = given_reader_options(load_analysis_config(config, None, reader.as_io_flags())[1])
+    return {"read_options": options} if options else {}
 
 
 class _Progress:
@@ -93,8 +116,55 @@ class _Progress:
             self._progress.stop()
 
 
+class _WarningsSeen:
+    """The warnings of each recording analysed now, from the batch's events (for the summary)."""
+
+    _CHANNEL = re.compile(r"^(?:[\w.-]+: |channel '[^']*': )+")
+    _NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+    def __init__(self) -> None:
+        self.by_source: dict[str, list[str]] = {}
+
+    def __call__(self, event: Any) -> None:
+        record = event.record or {}
+        if event.kind == "done" and record.get("warnings"):
+            self.by_source[str(event.source)] = [str(w) for w in record["warnings"]]
+
+    def summary_lines(self, limit: int = 10) -> list[str]:
+        """A few lines however many recordings: warnings grouped by kind, counted.
+
+        A kind is the message without its recording and channel and with its numbers
+        left out; each shows one example and how many recordings have it.
+        """
+        if not self.by_source:
+            return []
+        kinds: dict[str, tuple[str, set[str], set[str], list[int]]] = {}
+        total = 0
+        for source, warnings in self.by_source.items():
+            for text in warnings:
+                total += 1
+                message = self._CHANNEL.sub("", text.replace(f"{source}: ", ""))
+                example, sources, texts, count = kinds.setdefault(
+                    self._NUMBER.sub("#", message), (message, set(), set(), [0])
+                )
+                sources.add(source)
+                texts.add(message)
+                count[0] += 1
+        lines = [f"{total} warning(s) in {len(self.by_source)} recording(s), by kind:"]
+        ranked = sorted(kinds.values(), key=lambda k: -k[3][0])
+        for example, sources, texts, count in ranked[:limit]:
+            varies = ", values vary" if len(texts) > 1 else ""
+            lines.append(
+                f"  {count[0]} x {example} ({len(sources)} recording(s){varies}; e.g. {min(sources)})"
+            )
+        if len(ranked) > limit:
+            lines.append(f"  ... and {len(ranked) - limit} more kind(s)")
+        return lines
+
+
 @fleet_app.command("analyze")
 @guarded
+@with_reader_options
 def fleet_analyze_command(
     paths: list[str] = typer.Argument(
         ..., help="Recording files, directories, glob patterns or catalog CSVs."
@@ -136,6 +206,9 @@ def fleet_analyze_command(
     json_output: bool = typer.Option(
         False, "--json", help="Print one JSON summary; no progress bar."
     ),
+    quiet: bool = QUIET_OPTION,
+    *,
+    reader: ReaderFlags,
 ) -> None:
     """Analyse many recordings on workers and write the findings to the store.
 
@@ -154,7 +227,14 @@ def fleet_analyze_command(
     )  # validates
     items = discover(paths, glob=glob, allow_outside=allow_outside)
     settings = default_settings(_analysis_settings(config), speed_kmh=speed_kmh)
+    settings.update(_read_options_setting(config, reader))
     progress = _Progress(len(items), enabled=not json_output and sys.stderr.isatty())
+    seen = _WarningsSeen()
+
+    def on_event(event: Any) -> None:
+        progress(event)
+        seen(event)
+
     with open_store(_store_target(store)) as st:
         try:
             summary = analyze_fleet(
@@ -163,12 +243,13 @@ def fleet_analyze_command(
                 settings=settings,
                 engine=run_engine,
                 retry_failed=retry_failed,
-                on_event=progress,
+                on_event=on_event,
             )
         finally:
             progress.close()
             run_engine.close()
         url = st.url
+    echo_warnings(seen.summary_lines())
     if json_output:
         print_json({**summary.to_dict(), "store": url})
         return

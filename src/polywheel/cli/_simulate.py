@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from polywheel.cli._common import guarded, print_json
+from polywheel.cli._common import QUIET_OPTION, echo_warnings, guarded, print_json
 
 __all__ = ["register"]
 
@@ -39,6 +39,7 @@ def register(app: typer.Typer) -> None:
         dt: float = typer.Option(1e-5, "--dt", help="Largest integration step (s)."),
         flexible_wheelsets: bool = typer.Option(False, "--flexible-wheelsets", help="Add the axles' first bending modes (full model)."),
         as_json: bool = typer.Option(False, "--json", help="Print a JSON summary to stdout."),
+        quiet: bool = QUIET_OPTION,
     ) -> None:
         """Simulate the car over the track with polygonised wheels; write the axle-box accelerations."""
         import math
@@ -100,12 +101,16 @@ def register(app: typer.Typer) -> None:
             def progress_cb(frac: float) -> None:
                 bar.update(task, completed=frac)
 
+        from polywheel.cli._kernels import announce_cold_kernels
+
+        announce_cold_kernels()
         try:
             recording = simulate(scenario, dt=dt, progress=progress_cb, flexible_wheelsets=flexible_wheelsets)
         finally:
             if bar is not None:
                 bar.stop()
         write_recording(recording, out)
+        echo_warnings(str(w) for w in recording.provenance.get("warnings", []))
         solver = recording.provenance["solver"]
         if as_json:
             print_json(

@@ -139,7 +139,9 @@ def default_analyze_file(path: str, settings: Mapping[str, Any]) -> dict[str, An
     settings : mapping
         ``"config"``: keyword settings of :class:`polywheel.detect.AnalysisConfig`
         (``{}`` for the defaults); ``"channels"``: channel names to analyse or
-        ``None`` for all; ``"speed_kmh"``: speed used when the file has none
+        ``None`` for all; ``"read_options"`` (optional): options of
+        :func:`polywheel.io.read_recording` (the ``[io]`` settings; those of another
+        format than the file's are left out); ``"speed_kmh"``: speed used when the file has none
         (``None``: such a file fails).
 
     Returns
@@ -154,13 +156,17 @@ def default_analyze_file(path: str, settings: Mapping[str, Any]) -> dict[str, An
     """
     from polywheel.detect import AnalysisConfig, analyze
     from polywheel.io import read_recording
+    from polywheel.io.loading import reader_options_for
 
-    recording = read_recording(path)
+    read_options, _ = reader_options_for(path, settings.get("read_options") or {})
+    recording = read_recording(path, **read_options)
     if recording.speed is None and settings.get("speed_kmh") is not None:
         recording = recording.with_speed(float(settings["speed_kmh"]) / 3.6)
     config = AnalysisConfig.from_dict(dict(settings.get("config") or {}))
     findings = analyze(recording, config=config, channels=settings.get("channels"))
     out = findings.to_dict()
+    reader_warnings = [str(w) for w in recording.provenance.get("warnings", []) if w not in out["warnings"]]
+    out["warnings"] = [*reader_warnings, *out["warnings"]]
     out["metadata"] = _plain_metadata(recording.metadata, path)
     return out
 
@@ -349,12 +355,21 @@ def analyze_task(
             stamp = parse_timestamp(_first(meta, _TIME_KEYS), what=f"{path}: metadata timestamp")
             record["recorded_at"] = None if stamp is None else stamp.isoformat()
         record["channels"] = channels
+        record["warnings"] = _warnings_of(result)
     except PERMANENT_ERRORS as exc:
         record["status"] = "failed"
         record["error"] = _error_text(exc, path=path)
         record["channels"] = []
     record["elapsed_s"] = time.perf_counter() - started
     return record
+
+
+def _warnings_of(result: Mapping[str, Any]) -> list[str]:
+    """The recording's warnings, then each channel's as ``<channel>: <warning>`` (for the CLI's summary)."""
+    out = [str(w) for w in result.get("warnings") or []]
+    for ch in result["channels"]:
+        out.extend(f"{ch.get('channel')}: {w}" for w in ch.get("warnings") or [])
+    return out
 
 
 def _opt_text(value: Any) -> str | None:
