@@ -124,6 +124,7 @@ def _run_cli(case, tmp_path):
     from typer.testing import CliRunner
 
     from polywheel.cli import app
+    from polywheel.cli._common import cli_message
 
     path, options, _ = _make(case, tmp_path / "in")
     out = tmp_path / "out"
@@ -133,6 +134,6 @@ def _run_cli(case, tmp_path):
         args += ["--channel-map", str(options["channel_map"])]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 2, result.output
-    assert case["fragment"] in result.output
+    assert cli_message(case["fragment"]) in result.output  # the CLI names its flags (--scale, not scale=)
     assert "Traceback" not in result.output
     assert list(out.iterdir()) == []
