@@ -13,13 +13,24 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import typer
 
-from polywheel.cli._common import EXIT_ERROR, fail, guarded, print_json
+from polywheel.cli._common import (
+    EXIT_ERROR,
+    QUIET_OPTION,
+    ReaderFlags,
+    echo_warnings,
+    fail,
+    given_reader_options,
+    guarded,
+    print_json,
+    with_reader_options,
+)
 
 if TYPE_CHECKING:
     from polywheel.fleet.history import WheelHistory
@@ -30,7 +41,9 @@ __all__ = ["fleet_app", "register", "DEFAULT_STORE"]
 DEFAULT_STORE = "polywheel_fleet.db"
 
 fleet_app = typer.Typer(
-    help="Batch analysis of many recordings and per-wheel history.", no_args_is_help=True
+    help="Batch analysis of many recordings and per-wheel history.",
+    no_args_is_help=True,
+    rich_markup_mode=None,  # plain help: "[env POLYWHEEL_STORE]" stays as written
 )
 
 _STORE_HELP = "Results store: sqlite:///file.db, postgresql://user:pw@host/db or a file path [env POLYWHEEL_STORE]."
@@ -50,6 +63,18 @@ def _analysis_settings(path: Path | None) -> dict[str, Any]:
     from polywheel.cli._analyze import load_analysis_config
 
     return load_analysis_config(path)[0].to_flat_dict()
+
+
+def _read_options_setting(config: Path | None, reader: ReaderFlags) -> dict[str, Any]:
+    """``{"read_options": {...}}`` from ``[io]`` and the reader flags, or ``{}`` when none is set.
+
+    Format-only options (``--decimal`` for CSV, ``--group`` for HDF5/TDMS) apply to
+    the files of those formats (:func:`polywheel.io.loading.reader_options_for`).
+    """
+    from polywheel.cli._analyze import load_analysis_config
+
+    options = given_reader_options(load_analysis_config(config, None, reader.as_io_flags())[1])
+    return {"read_options": options} if options else {}
 
 
 class _Progress:
@@ -92,8 +117,55 @@ class _Progress:
             self._progress.stop()
 
 
+class _WarningsSeen:
+    """The warnings of each recording analysed now, from the batch's events (for the summary)."""
+
+    _CHANNEL = re.compile(r"^(?:[\w.-]+: |channel '[^']*': )+")
+    _NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+    def __init__(self) -> None:
+        self.by_source: dict[str, list[str]] = {}
+
+    def __call__(self, event: Any) -> None:
+        record = event.record or {}
+        if event.kind == "done" and record.get("warnings"):
+            self.by_source[str(event.source)] = [str(w) for w in record["warnings"]]
+
+    def summary_lines(self, limit: int = 10) -> list[str]:
+        """A few lines however many recordings: warnings grouped by kind, counted.
+
+        A kind is the message without its recording and channel and with its numbers
+        left out; each shows one example and how many recordings have it.
+        """
+        if not self.by_source:
+            return []
+        kinds: dict[str, tuple[str, set[str], set[str], list[int]]] = {}
+        total = 0
+        for source, warnings in self.by_source.items():
+            for text in warnings:
+                total += 1
+                message = self._CHANNEL.sub("", text.replace(f"{source}: ", ""))
+                example, sources, texts, count = kinds.setdefault(
+                    self._NUMBER.sub("#", message), (message, set(), set(), [0])
+                )
+                sources.add(source)
+                texts.add(message)
+                count[0] += 1
+        lines = [f"{total} warning(s) in {len(self.by_source)} recording(s), by kind:"]
+        ranked = sorted(kinds.values(), key=lambda k: -k[3][0])
+        for example, sources, texts, count in ranked[:limit]:
+            varies = ", values vary" if len(texts) > 1 else ""
+            lines.append(
+                f"  {count[0]} x {example} ({len(sources)} recording(s){varies}; e.g. {min(sources)})"
+            )
+        if len(ranked) > limit:
+            lines.append(f"  ... and {len(ranked) - limit} more kind(s)")
+        return lines
+
+
 @fleet_app.command("analyze")
 @guarded
+@with_reader_options
 def fleet_analyze_command(
     paths: list[str] = typer.Argument(
         ..., help="Recording files, directories, glob patterns or catalog CSVs."
@@ -135,6 +207,9 @@ def fleet_analyze_command(
     json_output: bool = typer.Option(
         False, "--json", help="Print one JSON summary; no progress bar."
     ),
+    quiet: bool = QUIET_OPTION,
+    *,
+    reader: ReaderFlags,
 ) -> None:
     """Analyse many recordings on workers and write the findings to the store.
 
@@ -153,7 +228,14 @@ def fleet_analyze_command(
     )  # validates
     items = discover(paths, glob=glob, allow_outside=allow_outside)
     settings = default_settings(_analysis_settings(config), speed_kmh=speed_kmh)
+    settings.update(_read_options_setting(config, reader))
     progress = _Progress(len(items), enabled=not json_output and sys.stderr.isatty())
+    seen = _WarningsSeen()
+
+    def on_event(event: Any) -> None:
+        progress(event)
+        seen(event)
+
     with open_store(_store_target(store)) as st:
         try:
             summary = analyze_fleet(
@@ -162,12 +244,13 @@ def fleet_analyze_command(
                 settings=settings,
                 engine=run_engine,
                 retry_failed=retry_failed,
-                on_event=progress,
+                on_event=on_event,
             )
         finally:
             progress.close()
             run_engine.close()
         url = st.url
+    echo_warnings(seen.summary_lines())
     if json_output:
         print_json({**summary.to_dict(), "store": url})
         return
