@@ -3,7 +3,7 @@
 Order, lowest first (docs: shared/design/ARCHITECTURE.md)::
 
     params (with polywheel/__init__ and the private shared modules polywheel._*)
-    → config → io → excitation / dynamics → examples → signal → detect → report
+    → config → io → excitation / dynamics → examples → signal → detect → report / calibration
     → fleet / paper / web → cli
 
 A package may import its own layer or any layer below it, never one above;
@@ -36,6 +36,7 @@ LAYERS: dict[str, int] = {
     "signal": 5,
     "detect": 6,
     "report": 7,
+    "calibration": 7,
     "fleet": 8,
     "paper": 8,
     "web": 8,
