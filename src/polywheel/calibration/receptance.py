@@ -112,7 +112,7 @@ class PhysicalParameters:
 
 def _vehicle_matrices(params: ParameterSet, phys: PhysicalParameters):
     """The simulator's rigid-car matrices, with the unsprung mass and primary stiffness of ``phys``."""
-    from polywheel.dynamics.coupled import _full_vehicle
+    from polywheel.dynamics.coupled import vehicle_matrices
 
     v = params.vehicle
     base_unsprung = v.wheelset_mass + 2 * v.axlebox_mass
@@ -124,7 +124,7 @@ def _vehicle_matrices(params: ParameterSet, phys: PhysicalParameters):
         axlebox_mass=v.axlebox_mass * scale,
         primary_stiffness=phys.primary_stiffness,
     )
-    m, k, c, _fg, tw, tb, wheel_x, _dofs = _full_vehicle(dataclasses.replace(params, vehicle=vehicle))
+    m, k, c, _fg, tw, tb, wheel_x, _dofs = vehicle_matrices(dataclasses.replace(params, vehicle=vehicle))
     return m, k, c, tw, tb, wheel_x
 
 

@@ -66,7 +66,7 @@ from polywheel.excitation.track import track_profile
 from polywheel.excitation.wheel import radius_deviation
 from polywheel.params import ParameterSet
 
-__all__ = ["simulate", "TrackModel", "build_track", "static_rail_deflection", "track_receptance"]
+__all__ = ["simulate", "TrackModel", "build_track", "static_rail_deflection", "track_receptance", "vehicle_matrices"]
 
 GRAVITY = 9.81
 
@@ -345,7 +345,13 @@ def static_rail_deflection(
 
 
 # ----------------------------------------------------------------------------- vehicle
-def _full_vehicle(params: ParameterSet, axle: AxleParams | None = None):
+def vehicle_matrices(params: ParameterSet, axle: AxleParams | None = None):
+    """Mass vector, stiffness and damping matrices of the 17-DOF car (more with flexible axles).
+
+    Returns ``(m, k, c, gravity_loads, wheel_to_dof, box_to_dof, wheel_x, wheelset_dofs)``:
+    the vehicle part of the coupled model as :func:`simulate` assembles it, for
+    frequency-domain forms of the same car (:mod:`polywheel.calibration.receptance`).
+    """
     v = params.vehicle
     nb_flex = 0 if axle is None else axle.n_modes
     nv = 17 + 4 * nb_flex
@@ -619,7 +625,7 @@ def simulate(
             f"use dt <= {1.8 / omega_max:.2g} s or a smaller `modes_factor`"
         )
     if full:
-        mv, kv, cv, fg, tw, tb, wheel_x, ws_dofs = _full_vehicle(p, axle)
+        mv, kv, cv, fg, tw, tb, wheel_x, ws_dofs = vehicle_matrices(p, axle)
         rail_of = np.array([0 if w.endswith("L") else 1 for w in WHEELS], dtype=np.int64)
         n_rails = 2
     else:
