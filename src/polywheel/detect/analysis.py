@@ -53,6 +53,7 @@ from polywheel.detect.orders import (
     harmonic_frequencies,
 )
 from polywheel.detect.pictures import anc, pictures
+from polywheel.detect.record_geometry import resolve_geometry
 from polywheel.detect.rules import RULES, Rule
 from polywheel.detect.rules.non_integer import radius_hints
 from polywheel.detect.severity import (
@@ -71,7 +72,7 @@ from polywheel.detect.speed import (
     estimate_speed,
     running_stretch,
 )
-from polywheel.detect.track_cancel import TrackCancelled, cancel_track, measure_axle_positions
+from polywheel.detect.track_cancel import TrackCancelled, cancel_track
 from polywheel.io.recording import Recording
 from polywheel.io.validate import clipping_fraction
 
@@ -168,11 +169,11 @@ def analyze(
 
     speed = np.asarray(recording.speed_series(), dtype=np.float64)
     tracks: dict[str, TrackCancelled] = {}
-    axle_positions: dict[str, float] = {}
-    if float(speed.min()) >= MIN_SPEED_MS:
-        axle_positions = measure_axle_positions(recording, speed, cfg)
-        if cfg.track_cancellation and cfg.preprocess != "anc":
-            tracks = cancel_track(recording, speed, cfg, axle_positions)
+    # the record's speed cross-check, fastener spacing and axle positions (polywheel.detect.record_geometry)
+    resolved = resolve_geometry(recording, speed, cfg, geometry_sources)
+    cfg, speed, axle_positions = resolved.config, resolved.speed_ms, resolved.axle_positions
+    if float(speed.min()) >= MIN_SPEED_MS and cfg.track_cancellation and cfg.preprocess != "anc":
+        tracks = cancel_track(recording, speed, cfg, axle_positions)
 
     results: list[ChannelFindings] = []
     details: dict[str, ChannelAnalysis] = {}
@@ -193,6 +194,8 @@ def analyze(
             want_pictures=pictures,
             method=method,
         )
+        if resolved.warnings:
+            cf = replace(cf, warnings=(*resolved.warnings, *cf.warnings))
         results.append(cf)
         if pictures:
             details[name] = ca
@@ -207,7 +210,7 @@ def analyze(
         radii={n: radius_of(recording, n) for n in recording.channels},
         axle_positions=axle_positions,
         calibration=calibration,
-        wheelbase_m=cfg.geometry.wheelbase_m,
+        wheelbase_m=resolved.wheelbase_m,
     )
     for rule in _rules("record", cfg):
         results = rule.apply(results, record, config=cfg)
@@ -222,7 +225,9 @@ def analyze(
         settings=settings,
         source=str(source) if source else None,
         version=__version__,
+        warnings=tuple(resolved.warnings),
         pictures=details,
+        geometry=resolved.geometry,
     )
 
 

@@ -135,6 +135,9 @@ class Findings:
     source: str | None = None
     version: str = ""
     warnings: tuple[str, ...] = ()
+    #: Vehicle and track geometry used, per quantity ``{"value", "source": "measured" | "config" |
+    #: "metadata" | "default", "uncertainty"?, "measured"?}`` (:mod:`polywheel.detect.record_geometry`).
+    geometry: dict[str, Any] = field(default_factory=dict)
     #: Per-channel pictures (:class:`ChannelAnalysis`) when asked for (``analyze(..., pictures=True)``);
     #: not part of the findings' value nor of :meth:`to_dict`.
     pictures: Mapping[str, ChannelAnalysis] = field(default_factory=dict, compare=False, repr=False)
@@ -165,6 +168,7 @@ class Findings:
             "source": self.source,
             "version": self.version,
             "warnings": list(self.warnings),
+            "geometry": self.geometry,
         }
 
     @classmethod
@@ -191,6 +195,7 @@ class Findings:
             source=data.get("source"),
             version=data.get("version", ""),
             warnings=tuple(data.get("warnings", [])),
+            geometry=dict(data.get("geometry", {})),
         )
 
 

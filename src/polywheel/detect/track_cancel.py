@@ -48,7 +48,7 @@ if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
     from polywheel.io.recording import Recording
 
-__all__ = ["TrackCancelled", "cancel_track", "measure_axle_positions", "axle_positions", "MIN_AXLES"]
+__all__ = ["TrackCancelled", "cancel_track", "measure_axle_positions", "axle_positions", "MIN_AXLES", "VEHICLE_RANGES"]
 
 log = logging.getLogger(__name__)
 
@@ -123,7 +123,9 @@ def _distance(speed_ms: np.ndarray, fs: float) -> np.ndarray | None:
     return np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)))
 
 
-def measure_axle_positions(recording: Recording, speed_ms: np.ndarray, cfg: AnalysisConfig) -> dict[str, float]:
+def measure_axle_positions(
+    recording: Recording, speed_ms: np.ndarray, cfg: AnalysisConfig, *, search_vehicles: bool = False
+) -> dict[str, float]:
     """Along-track position (m) of each channel's axle, measured from the track both axles see.
 
     Per rail with at least ``MIN_AXLES`` live axle boxes: the nominal
@@ -132,6 +134,11 @@ def measure_axle_positions(recording: Recording, speed_ms: np.ndarray, cfg: Anal
     waves within ``track_delay_search_m``. Positions are relative (the first
     axle of the rail keeps its nominal value); a rail whose delays cannot be
     confirmed is absent.
+
+    With ``search_vehicles`` (the geometry was not given), a rail the
+    nominal positions do not confirm is searched over every plausible
+    vehicle (:data:`VEHICLE_RANGES`: bogie centres 5-25 m, wheelbases
+    1.8-3.2 m, either axle leading; :func:`_search_positions`).
 
     Parameters
     ----------
@@ -142,6 +149,8 @@ def measure_axle_positions(recording: Recording, speed_ms: np.ndarray, cfg: Anal
     cfg : AnalysisConfig
         ``wheelbase_m``, ``bogie_distance_m``, ``track_delay_search_m``,
         ``fastener_spacing_m``.
+    search_vehicles : bool
+        Search every plausible vehicle when the nominal one is not confirmed.
 
     Returns
     -------
@@ -168,7 +177,16 @@ def measure_axle_positions(recording: Recording, speed_ms: np.ndarray, cfg: Anal
                 out.update(zip(names, refined, strict=True))
                 break
         else:
-            log.debug("axle positions of %s not confirmed by the track", names)
+            axles = [recording.positions[n].axle for n in names]
+            found = (
+                _search_positions(records, axles, distance, step, radius, radii, cfg.geometry.fastener_spacing_m)
+                if search_vehicles and cfg.track_delay_search_m > 0
+                else None
+            )
+            if found is not None:
+                out.update(zip(names, found, strict=True))
+            else:
+                log.debug("axle positions of %s not confirmed by the track", names)
     return out
 
 
@@ -438,7 +456,6 @@ def _refine_positions(
     if search_m == 0:
         return list(positions)
     out = [positions[0]]
-    per_order = 2 * math.pi * radius
     for x, p in zip(records[1:], positions[1:], strict=True):
         lo = max(distance[0] + positions[0], distance[0] + p) + search_m
         hi = min(distance[-1] + positions[0], distance[-1] + p) - search_m
@@ -448,15 +465,7 @@ def _refine_positions(
         grid = lo + step * np.arange(m)
         a = np.interp(grid, distance + positions[0], records[0])
         b = np.interp(grid, distance + p, x)
-        orders = np.fft.rfftfreq(2 * m, step) * per_order
-        notch = _NOTCH_BINS * per_order / (m * step)  # _NOTCH_BINS bins of the unpadded record
-        keep = (orders >= _DELAY_BAND_ORDERS[0]) & (orders <= _DELAY_BAND_ORDERS[1])
-        for n in range(1, int(_DELAY_BAND_ORDERS[1]) + 1):
-            for r in radii:
-                keep &= np.abs(orders - n * radius / r) > notch
-        o_fast = per_order / fastener_spacing_m
-        for h in range(1, int(_DELAY_BAND_ORDERS[1] / o_fast) + 1):
-            keep &= np.abs(orders - h * o_fast) > 2 * notch
+        keep = _delay_band(m, step, radius, radii, fastener_spacing_m)
         lags = int(math.ceil(search_m / step))
         corr, norm = _band_correlation(a - a.mean(), b - b.mean(), keep, lags)
         if norm <= 0:
@@ -478,3 +487,108 @@ def _refine_positions(
         lag_m = (i - lags + delta) * step
         out.append(p + lag_m)
     return out
+
+
+def _delay_band(m: int, step: float, radius: float, radii: list[float], fastener_spacing_m: float) -> np.ndarray:
+    """Bins of the ``2 m``-point spectrum the delays are measured in: the long waves, the wheels'
+    integer orders and the fastener lines notched out."""
+    per_order = 2 * math.pi * radius
+    orders = np.fft.rfftfreq(2 * m, step) * per_order
+    notch = _NOTCH_BINS * per_order / (m * step)  # _NOTCH_BINS bins of the unpadded record
+    keep = (orders >= _DELAY_BAND_ORDERS[0]) & (orders <= _DELAY_BAND_ORDERS[1])
+    for n in range(1, int(_DELAY_BAND_ORDERS[1]) + 1):
+        for r in radii:
+            keep &= np.abs(orders - n * radius / r) > notch
+    o_fast = per_order / fastener_spacing_m
+    for h in range(1, int(_DELAY_BAND_ORDERS[1] / o_fast) + 1):
+        keep &= np.abs(orders - h * o_fast) > 2 * notch
+    return keep
+
+
+#: Plausible vehicles searched when the geometry is not given (m): wheelbase and bogie-centre distance.
+VEHICLE_RANGES = {"wheelbase_m": (1.8, 3.2), "bogie_distance_m": (5.0, 25.0)}
+#: The wide search reads at most this many samples (the long waves need tens of metres, not hours).
+_SEARCH_MAX_SAMPLES = 1 << 18
+#: A peak of the wide search is then confirmed by :func:`_refine_positions` within this window (m).
+_SEARCH_CONFIRM_M = 0.5
+# axle a sits at (_SIGN_L[a] L + _SIGN_B[a] b) / 2 ahead of the car centre, axle 1 leading
+_SIGN_L = {1: 1, 2: 1, 3: -1, 4: -1}
+_SIGN_B = {1: 1, 2: -1, 3: 1, 4: -1}
+
+
+def _delay_window(first: int, axle: int) -> tuple[float, float]:
+    """Smallest and largest distance (m) axle ``first`` runs ahead of ``axle`` over :data:`VEHICLE_RANGES`."""
+    d_l = 0.5 * (_SIGN_L[first] - _SIGN_L[axle])
+    d_b = 0.5 * (_SIGN_B[first] - _SIGN_B[axle])
+    corners = [
+        d_l * big + d_b * small
+        for big in VEHICLE_RANGES["bogie_distance_m"]
+        for small in VEHICLE_RANGES["wheelbase_m"]
+    ]
+    return min(corners), max(corners)
+
+
+def _search_positions(
+    records: list[np.ndarray],
+    axles: list[int],
+    distance: np.ndarray,
+    step: float,
+    radius: float,
+    radii: list[float],
+    fastener_spacing_m: float,
+) -> list[float] | None:
+    """Axle positions of one rail searched over every plausible vehicle, either axle leading.
+
+    Each axle's long waves are cross-correlated with the first axle's at
+    every lag a vehicle of :data:`VEHICLE_RANGES` allows, in both directions
+    (the correlation at each lag normalised by the stretch both records
+    share). The direction whose best peaks sum highest is taken; its peaks
+    must stand :data:`_MIN_PEAK_TO_RIVAL` times above every other peak of
+    both directions, and are then confirmed, with the acceptance rules of
+    :func:`_refine_positions`, within :data:`_SEARCH_CONFIRM_M`. Positions
+    come back centred on their mean; ``None`` when any axle is not found.
+    """
+    n = min(min(r.size for r in records), distance.size, _SEARCH_MAX_SAMPLES)
+    m = int((distance[n - 1] - distance[0]) / step)
+    if m < 1024:
+        return None
+    grid = distance[0] + step * np.arange(m)
+    a = np.interp(grid, distance[:n], records[0][:n])
+    keep = _delay_band(m, step, radius, radii, fastener_spacing_m)
+    windows = [_delay_window(axles[0], ax) for ax in axles[1:]]
+    lags = int(math.ceil(max(w[1] for w in windows) / step)) + 2
+    if lags >= m // 2:
+        return None
+    scores = {1: 0.0, -1: 0.0}
+    best: dict[int, list[tuple[float, int]]] = {1: [], -1: []}
+    peaks_all = []
+    for x, (d_lo, d_hi) in zip(records[1:], windows, strict=True):
+        b = np.interp(grid, distance[:n], x[:n])
+        corr, norm = _band_correlation(a - a.mean(), b - b.mean(), keep, lags)
+        if norm <= 0:
+            return None
+        lag_m = (np.arange(-lags, lags + 1)) * step
+        window = corr / norm / np.maximum(1.0 - np.abs(lag_m) / (m * step), 0.5)
+        inner = window[1:-1]
+        peaks = np.flatnonzero((inner > window[:-2]) & (inner >= window[2:])) + 1
+        peaks_all.append((window, peaks))
+        for sign in (1, -1):  # 1: axle 1 leading, the other axle behind (negative lag)
+            inside = peaks[(-sign * lag_m[peaks] >= d_lo - step) & (-sign * lag_m[peaks] <= d_hi + step)]
+            if inside.size == 0:
+                best[sign].append((-math.inf, 0))
+                continue
+            i = int(inside[np.argmax(window[inside])])
+            best[sign].append((float(window[i]), i))
+            scores[sign] += float(window[i])
+    sign = 1 if scores[1] >= scores[-1] else -1
+    guess = [0.0]
+    for (value, i), (window, peaks) in zip(best[sign], peaks_all, strict=True):
+        rivals = window[peaks[np.abs(peaks - i) * step > _SEARCH_CONFIRM_M]]
+        if value < _MIN_DELAY_CORRELATION or (rivals.size and rivals.max() > value / _MIN_PEAK_TO_RIVAL):
+            return None
+        guess.append((i - lags) * step)
+    refined = _refine_positions(records, guess, distance, step, radius, radii, _SEARCH_CONFIRM_M, fastener_spacing_m)
+    if refined is None:
+        return None
+    centre = float(np.mean(refined))
+    return [p - centre for p in refined]

@@ -1,0 +1,247 @@
+"""Track and vehicle geometry measured from the record: the track's own lines and the axle positions.
+
+Two things every recording of a running car carries, whatever the vehicle:
+
+- **the track lines**: the discrete rail supports (fasteners, sleepers) excite
+  every wheel at ``v / l_s`` and its harmonics. On a grid of distance run
+  (:func:`spatial_spectra`) that line sits at the spatial frequency ``1 / l_s``
+  on *every* axle box, with harmonics at ``2 / l_s``, ``3 / l_s``; a polygon
+  sits at ``n / (2 pi R)`` on its own wheel. :func:`track_lines` finds these
+  families on the median (over the channels) of the per-channel
+  signal-to-floor spectra, so that a line on one wheel (a polygon and its
+  cross-talk) does not count; with one channel that channel's spectrum is used
+  and the harmonic is what tells the support line from a polygon line.
+- **the axle positions** (:mod:`polywheel.detect.track_cancel`): read into the
+  wheelbase, the bogie-centre distance and the leading axle by
+  :func:`vehicle_geometry`.
+
+The spatial period of a family is read at the *given* speed: a speed scaled by
+a factor scales it by the same factor. :mod:`polywheel.detect.speed_check`
+uses that to find a speed typed in the wrong unit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "FASTENER_RANGE_M",
+    "TrackLine",
+    "spatial_spectra",
+    "track_lines",
+    "fastener_line",
+    "vehicle_geometry",
+    "geometry_entry",
+]
+
+#: Plausible fastener / sleeper spacings (m): metro to high-speed slab and ballasted track.
+FASTENER_RANGE_M = (0.5, 0.8)
+#: Spatial frequencies (cycles/m) searched for track-line fundamentals: the plausible spacings
+#: under every known unit slip (x3.6, x1.609 either way), i.e. 0.5 / 3.6 ... 0.8 x 3.6 m.
+SEARCH_BAND_PER_M = (1.0 / (0.8 * 3.6), 3.6 / 0.5)
+#: A fundamental this far above its floor (median of the channels' signal-to-floor ratios) ...
+LINE_SNR = 10.0
+#: ... with its second harmonic this far above its floor, at twice its spatial frequency.
+HARMONIC_SNR = 4.0
+#: The harmonic may sit this far (relative) from twice the fundamental, or 2 bins, whichever is more.
+HARMONIC_TOLERANCE = 0.003
+#: Floor: running median over this many bins of the zero-padded spectrum.
+_FLOOR_BINS = 201
+#: At most this many samples per channel are read (ample for a line that recurs every metre).
+_MAX_SAMPLES = 1 << 19
+_PAD = 2
+
+
+@dataclass(frozen=True)
+class TrackLine:
+    """A line family every axle box shares: fundamental at ``1 / spacing_m`` cycles per metre.
+
+    Attributes
+    ----------
+    spacing_m : float
+        Spatial period (m) at the speed the spectra were computed with.
+    frequency_hz : float
+        The fundamental's mean frequency in the record (Hz).
+    snr : float
+        Fundamental over its floor (median over channels).
+    harmonic_snr : float
+        Second harmonic over its floor.
+    resolution : float
+        Relative uncertainty of ``spacing_m`` from the spectrum's bin width.
+    """
+
+    spacing_m: float
+    frequency_hz: float
+    snr: float
+    harmonic_snr: float
+    resolution: float
+
+
+def spatial_spectra(
+    records: list[np.ndarray], fs: float, speed_ms: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Signal-to-floor spectra of the records on a grid of distance run.
+
+    Returns ``(k, ratio, step)``: spatial frequencies (cycles/m), the median
+    over the channels of each channel's amplitude over its running-median
+    floor (the minimum for two channels), and the distance step (m); ``None``
+    when the speed is not positive throughout or the record is short.
+    """
+    from scipy.ndimage import median_filter
+
+    v = np.asarray(speed_ms, dtype=np.float64)
+    n = min(min(r.size for r in records), v.size, _MAX_SAMPLES)
+    v = v[:n]
+    if n < 1024 or not np.all(np.isfinite(v)) or float(v.min()) <= 0:
+        return None
+    s = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)))
+    step = float(s[-1]) / (n - 1)
+    grid = step * np.arange(n)
+    nfft = _PAD * (1 << int(math.ceil(math.log2(n))))
+    k = np.fft.rfftfreq(nfft, step)
+    top = int(np.searchsorted(k, 3.2 * SEARCH_BAND_PER_M[1]))
+    w = np.hanning(n)
+    ratios = []
+    for r in records:
+        x = np.interp(grid, s, np.asarray(r[:n], dtype=np.float64))
+        a = np.abs(np.fft.rfft((x - x.mean()) * w, nfft))[:top]
+        floor = median_filter(a, size=_FLOOR_BINS, mode="nearest")
+        ratios.append(a / np.maximum(floor, 1e-300))
+    stack = np.array(ratios)
+    ratio = stack[0] if len(ratios) == 1 else stack.min(axis=0) if len(ratios) == 2 else np.median(stack, axis=0)
+    return k[:top], ratio, step
+
+
+def track_lines(
+    records: list[np.ndarray], fs: float, speed_ms: np.ndarray, *, band_per_m: tuple[float, float] = SEARCH_BAND_PER_M
+) -> list[TrackLine]:
+    """Line families (fundamental and second harmonic) common to the records, strongest first.
+
+    Parameters
+    ----------
+    records : list of 1-D array
+        Axle-box accelerations of one recording (m/s²), one per channel.
+    fs : float
+        Sampling rate (Hz).
+    speed_ms : 1-D array
+        Speed per sample (m/s) the distances are computed from.
+    band_per_m : (float, float)
+        Spatial frequencies (cycles/m) where a fundamental is looked for.
+
+    Returns
+    -------
+    list of TrackLine
+        Each fundamental at least :data:`LINE_SNR` over its floor with its
+        second harmonic :data:`HARMONIC_SNR` over its own, at twice its spatial
+        frequency within :data:`HARMONIC_TOLERANCE` (or 2 bins).
+    """
+    spectra = spatial_spectra(records, fs, speed_ms)
+    if spectra is None:
+        return []
+    k, ratio, step = spectra
+    dk = float(k[1])
+    n_samples = min(min(r.size for r in records), _MAX_SAMPLES)
+    lo, hi = int(np.searchsorted(k, band_per_m[0])), int(np.searchsorted(k, band_per_m[1]))
+    hi = min(hi, k.size - 2)
+    inner = ratio[lo:hi]
+    prev, nxt = ratio[lo - 1 : hi - 1], ratio[lo + 1 : hi + 1]
+    peaks = lo + np.flatnonzero((inner >= prev) & (inner > nxt) & (inner >= LINE_SNR))
+    v_mean = float(np.mean(np.asarray(speed_ms, dtype=np.float64)[:n_samples]))
+    out: list[TrackLine] = []
+    for p in sorted(peaks, key=lambda j: -ratio[j]):
+        k1 = _refined(ratio, int(p), dk)
+        width = max(2 * dk, HARMONIC_TOLERANCE * 2 * k1)
+        near = np.flatnonzero(np.abs(k - 2 * k1) <= width)
+        if near.size == 0 or near[-1] >= k.size - 1:
+            continue
+        j = int(near[np.argmax(ratio[near])])
+        if ratio[j] < HARMONIC_SNR or ratio[j] < ratio[j - 1] or ratio[j] < ratio[j + 1]:
+            continue
+        if any(abs(1.0 / t.spacing_m - k1) <= 2 * dk for t in out):
+            continue
+        out.append(
+            TrackLine(
+                spacing_m=1.0 / k1,
+                frequency_hz=k1 * v_mean,
+                snr=float(ratio[p]),
+                harmonic_snr=float(ratio[j]),
+                resolution=0.25 * dk * _PAD / k1,
+            )
+        )
+    return out
+
+
+def _refined(a: np.ndarray, i: int, dk: float) -> float:
+    den = a[i - 1] - 2 * a[i] + a[i + 1]
+    delta = 0.5 * (a[i - 1] - a[i + 1]) / den if den < 0 else 0.0
+    return (i + float(np.clip(delta, -0.5, 0.5))) * dk
+
+
+def fastener_line(lines: list[TrackLine], scale: float = 1.0) -> TrackLine | None:
+    """The strongest family whose spacing (times ``scale``) is a plausible fastener spacing."""
+    lo, hi = FASTENER_RANGE_M
+    for t in lines:
+        if lo <= t.spacing_m * scale <= hi:
+            return t
+    return None
+
+
+def vehicle_geometry(
+    positions: dict[str, float], axles: dict[str, tuple[int, str]], min_uncertainty_m: float = 0.01
+) -> dict[str, dict[str, float | int]]:
+    """Wheelbase, bogie-centre distance and leading axle from measured axle positions.
+
+    Parameters
+    ----------
+    positions : dict
+        Channel -> along-track position (m, larger is further ahead), as
+        :func:`polywheel.detect.track_cancel.measure_axle_positions` gives.
+    axles : dict
+        Channel -> (axle number 1-4, rail side).
+    min_uncertainty_m : float
+        Floor of the stated uncertainties (the delays' precision).
+
+    Returns
+    -------
+    dict
+        ``{"wheelbase_m": {"value", "uncertainty"}, "bogie_distance_m": ...,
+        "leading_axle": {"value": 1 or 4}}``, each entry only where the
+        positions give it.
+    """
+    per_rail: dict[str, dict[int, float]] = {}
+    for name, p in positions.items():
+        if name in axles:
+            axle, side = axles[name]
+            per_rail.setdefault(side, {})[axle] = p
+    wheelbases, bogies, ahead = [], [], []
+    for rail in per_rail.values():
+        for a, b in ((1, 2), (3, 4)):
+            if a in rail and b in rail:
+                wheelbases.append(abs(rail[a] - rail[b]))
+                ahead.append(rail[a] > rail[b])
+        for a, b in ((1, 3), (2, 4)):
+            if a in rail and b in rail:
+                bogies.append(abs(rail[a] - rail[b]))
+                ahead.append(rail[a] > rail[b])
+    out: dict[str, dict[str, float | int]] = {}
+    for key, values in (("wheelbase_m", wheelbases), ("bogie_distance_m", bogies)):
+        if values:
+            out[key] = {
+                "value": round(float(np.median(values)), 4),
+                "uncertainty": round(max(min_uncertainty_m, float(np.ptp(values))), 4),
+            }
+    if ahead:
+        out["leading_axle"] = {"value": 1 if sum(ahead) * 2 >= len(ahead) else 4}
+    return out
+
+
+def geometry_entry(value: float | int, source: str, uncertainty: float | None = None, **extra: object) -> dict:
+    """One entry of ``Findings.geometry``: ``{"value", "source", "uncertainty", ...}``."""
+    entry: dict[str, object] = {"value": value, "source": source}
+    if uncertainty is not None:
+        entry["uncertainty"] = uncertainty
+    entry.update(extra)
+    return entry

@@ -1,0 +1,187 @@
+"""The geometry and speed an analysis uses, resolved once per recording.
+
+Order of the steps (:func:`resolve_geometry`):
+
+1. the record's common track lines (:func:`polywheel.detect.geometry.track_lines`)
+   at the given speed;
+2. the speed cross-check (:func:`polywheel.detect.speed_check.check_speed`): a
+   known unit slip is corrected (exact factor) and said;
+3. the fastener spacing: a given one (config, recording metadata) is used and a
+   clear disagreement with the record warned; else the record's support line
+   when it lies outside ``speed_ratio_window`` of the default (inside it the
+   default stands and the speed stage corrects the speed from the line, as
+   before: within that window a spacing and a speed error cannot be told apart);
+4. the axle positions (:func:`polywheel.detect.track_cancel.measure_axle_positions`):
+   around the given geometry, or, when none was given, around the default and
+   then over every plausible vehicle; read into wheelbase, bogie-centre
+   distance and leading axle.
+
+The result's ``geometry`` is ``Findings.geometry``: per quantity ``{"value",
+"source": "measured" | "config" | "metadata" | "default", "uncertainty"?,
+"measured"?}``; ``speed_check`` is added when the speed was corrected or doubted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from polywheel.detect.geometry import (
+    TrackLine,
+    fastener_line,
+    geometry_entry,
+    track_lines,
+    vehicle_geometry,
+)
+from polywheel.detect.speed import FASTENER_RATIO_WINDOW, MIN_SPEED_MS
+from polywheel.detect.speed_check import check_speed
+from polywheel.detect.track_cancel import measure_axle_positions
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.io.recording import Recording
+
+__all__ = ["ResolvedGeometry", "resolve_geometry", "SOURCE_NAMES"]
+
+#: ``with_geometry``'s source names -> those of ``Findings.geometry``.
+SOURCE_NAMES = {"config": "config", "recording": "metadata", "polywheel.params": "default"}
+#: A given value and the record disagree "clearly" beyond this many of the measurement's uncertainty ...
+_DISAGREE_SIGMAS = 3.0
+#: ... and beyond this (m) for the axle geometry.
+_DISAGREE_MIN_M = 0.05
+_DEAD_RMS_MS2 = 1e-3
+
+
+@dataclass
+class ResolvedGeometry:
+    """What :func:`resolve_geometry` decided.
+
+    Attributes
+    ----------
+    config : AnalysisConfig
+        The config with the fastener spacing in force.
+    speed_ms : 1-D array
+        Speed per sample to analyse with (the given one, or corrected for a unit slip).
+    axle_positions : dict
+        Channel -> measured along-track axle position (m).
+    wheelbase_m : float
+        Wheelbase for the two-axle track rule (measured when it differs from the one in force).
+    geometry : dict
+        ``Findings.geometry``.
+    warnings : list of str
+        Record-level warnings (also carried by every channel).
+    """
+
+    config: AnalysisConfig
+    speed_ms: np.ndarray
+    axle_positions: dict[str, float] = field(default_factory=dict)
+    wheelbase_m: float = 0.0
+    geometry: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def resolve_geometry(
+    recording: Recording, speed_ms: np.ndarray, cfg: AnalysisConfig, sources: dict[str, str]
+) -> ResolvedGeometry:
+    """Speed, fastener spacing and axle positions for the analysis of ``recording``.
+
+    Parameters
+    ----------
+    recording : Recording
+        The recording (channels, wheel positions).
+    speed_ms : 1-D array
+        The given speed per sample (m/s).
+    cfg : AnalysisConfig
+        With every geometry field set (:meth:`AnalysisConfig.with_geometry`).
+    sources : dict
+        ``with_geometry``'s sources of those fields.
+
+    Returns
+    -------
+    ResolvedGeometry
+    """
+    src = {k: SOURCE_NAMES.get(v, v) for k, v in sources.items()}
+    out = ResolvedGeometry(config=cfg, speed_ms=speed_ms, wheelbase_m=cfg.geometry.wheelbase_m)
+    running = float(speed_ms.min()) >= MIN_SPEED_MS
+    live = [
+        np.asarray(x) for x in recording.channels.values() if x.size and float(np.std(x)) > _DEAD_RMS_MS2
+    ]
+    lines = track_lines(live, float(recording.fs), speed_ms) if running and live else []
+
+    # speed cross-check
+    support: TrackLine | None = fastener_line(lines)
+    if cfg.speed_from_fastener and lines:
+        given_kmh = 3.6 * float(np.mean(speed_ms))
+        check = check_speed(lines, given_kmh)
+        if check.warning is not None:
+            out.warnings.append(check.warning)
+            out.geometry["speed_check"] = {
+                "given_kmh": round(given_kmh, 3),
+                "used_kmh": round(given_kmh * check.factor, 3),
+                "factor": check.factor,
+                "slip": check.slip,
+            }
+        if check.factor != 1.0:
+            out.speed_ms = speed_ms * check.factor
+        support = check.fastener
+
+    # fastener spacing
+    spacing = cfg.geometry.fastener_spacing_m
+    fast_src = src.get("fastener_spacing_m", "default")
+    if support is not None:
+        measured = round(support.spacing_m, 4)
+        unc = round(support.spacing_m * float(np.hypot(cfg.speed_uncertainty, support.resolution)), 4)
+        off = abs(measured / spacing - 1.0)
+        if fast_src != "default":
+            entry = geometry_entry(spacing, fast_src, measured=measured)
+            if off > FASTENER_RATIO_WINDOW and abs(measured - spacing) > _DISAGREE_SIGMAS * unc:
+                out.warnings.append(
+                    f"geometry: the given fastener spacing {spacing:g} m ({fast_src}) disagrees with the record's "
+                    f"support line, {measured:.3f} m at the given speed (or the speed is off by "
+                    f"{100 * (spacing / measured - 1):+.0f} %); the given spacing is used"
+                )
+        elif off > FASTENER_RATIO_WINDOW:
+            spacing = measured
+            entry = geometry_entry(measured, "measured", unc)
+            out.config = cfg.replace(fastener_spacing_m=measured)
+        else:
+            entry = geometry_entry(spacing, fast_src, measured=measured)
+    else:
+        entry = geometry_entry(spacing, fast_src)
+    out.geometry["fastener_spacing_m"] = entry
+
+    # axle positions
+    given = any(src.get(k) in ("config", "metadata") for k in ("wheelbase_m", "bogie_distance_m"))
+    if running:
+        out.axle_positions = {
+            k: float(v)
+            for k, v in measure_axle_positions(recording, out.speed_ms, out.config, search_vehicles=not given).items()
+        }
+    axles = {
+        n: (p.axle, p.side) for n, p in recording.positions.items() if p is not None and n in out.axle_positions
+    }
+    found = vehicle_geometry(out.axle_positions, axles, min_uncertainty_m=0.01)
+    for key in ("wheelbase_m", "bogie_distance_m"):
+        nominal = getattr(out.config.geometry, key)
+        source = src.get(key, "default")
+        if key not in found:
+            out.geometry[key] = geometry_entry(nominal, source)
+            continue
+        value, unc = float(found[key]["value"]), float(found[key]["uncertainty"])
+        unc = max(unc, cfg.speed_uncertainty * value)
+        if source in ("config", "metadata"):
+            out.geometry[key] = geometry_entry(nominal, source, measured=value)
+            if abs(value - nominal) > max(_DISAGREE_MIN_M, _DISAGREE_SIGMAS * unc):
+                out.warnings.append(
+                    f"geometry: the given {key.removesuffix('_m').replace('_', ' ')} {nominal:g} m ({source}) "
+                    f"disagrees with the record's axle delays, {value:.2f} m; the measured delays are used"
+                )
+        else:
+            out.geometry[key] = geometry_entry(round(value, 3), "measured", round(unc, 3))
+        if key == "wheelbase_m" and abs(value - nominal) > unc:
+            out.wheelbase_m = value
+    if "leading_axle" in found:
+        out.geometry["leading_axle"] = geometry_entry(int(found["leading_axle"]["value"]), "measured")
+    return out

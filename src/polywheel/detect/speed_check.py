@@ -1,0 +1,122 @@
+"""Cross-check of the given speed against the speed the record itself shows.
+
+The fastener (sleeper) passing line sits at ``v / l_s`` on every axle box, with
+harmonics (:func:`polywheel.detect.geometry.track_lines`). Read at the given
+speed ``v'`` its spatial period is ``l_s v' / v``. When no family has a
+plausible spacing (:data:`~polywheel.detect.geometry.FASTENER_RANGE_M`) at the
+given speed, but one has at the given speed times a known slip factor (m/s
+typed as km/h: x3.6; mph as km/h: x1.609; and the reverse), the speed is a
+unit slip: the factor is exact, so the record is analysed at the given speed
+times that factor, and every channel says so (:func:`check_speed`).
+
+A family at a mains frequency (16.7, 50, 60 Hz and multiples) is never taken
+for a slipped support line: electrical hum also has harmonics and is the same
+on every channel. When the lines fit neither the given speed nor a slip, a
+warning names the speed range they would mean; the given speed is kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from polywheel.detect.geometry import FASTENER_RANGE_M, TrackLine, fastener_line
+from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
+
+__all__ = ["SLIPS", "SpeedCheck", "check_speed"]
+
+#: Known unit slips: (factor true / given, what was typed).
+SLIPS: tuple[tuple[float, str], ...] = (
+    (3.6, "a speed in m/s given as km/h"),
+    (1.0 / 3.6, "a speed in km/h given as m/s"),
+    (1.609344, "a speed in mph given as km/h"),
+    (1.0 / 1.609344, "a speed in km/h given as mph"),
+)
+#: Interference lines: multiples of these (Hz) within this relative tolerance.
+_MAINS_HZ = (50.0 / 3.0, 50.0, 60.0)
+_MAINS_TOLERANCE = 0.003
+#: A line this far over its floor is strong enough to warn about when it fits no speed.
+_UNEXPLAINED_SNR = 30.0
+#: Below this speed (km/h) a corrected speed is not believed.
+_MIN_CORRECTED_KMH = 10.0
+
+
+@dataclass(frozen=True)
+class SpeedCheck:
+    """What the record's track lines say about the given speed.
+
+    Attributes
+    ----------
+    factor : float
+        Speed to use / given speed (1.0: the given speed stands).
+    slip : str or None
+        The slip named when ``factor != 1``.
+    warning : str or None
+        The message for the user (a slip corrected, or lines that fit no speed).
+    fastener : TrackLine or None
+        The support line family, its spacing at the speed to use.
+    """
+
+    factor: float = 1.0
+    slip: str | None = None
+    warning: str | None = None
+    fastener: TrackLine | None = None
+
+
+def _at_mains(frequency_hz: float) -> bool:
+    for base in _MAINS_HZ:
+        n = round(frequency_hz / base)
+        if n >= 1 and abs(frequency_hz - n * base) <= _MAINS_TOLERANCE * frequency_hz:
+            return True
+    return False
+
+
+def _scaled(line: TrackLine, factor: float) -> TrackLine:
+    return TrackLine(line.spacing_m * factor, line.frequency_hz, line.snr, line.harmonic_snr, line.resolution)
+
+
+def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
+    """Compare the given (mean) speed with the record's track-line families.
+
+    Parameters
+    ----------
+    lines : list of TrackLine
+        :func:`~polywheel.detect.geometry.track_lines` at the given speed, strongest first.
+    given_kmh : float
+        The given mean speed (km/h).
+
+    Returns
+    -------
+    SpeedCheck
+        ``factor == 1`` unless a known slip explains the lines and the given speed does not.
+    """
+    lo, hi = FASTENER_RANGE_M
+    at_given = fastener_line(lines)
+    if at_given is not None or not lines:
+        return SpeedCheck(fastener=at_given)
+    candidates = [t for t in lines if not _at_mains(t.frequency_hz)]
+    for factor, slip in SLIPS:
+        corrected = given_kmh * factor
+        if not _MIN_CORRECTED_KMH <= corrected <= MAX_PLAUSIBLE_SPEED_KMH:
+            continue
+        line = fastener_line(candidates, factor)
+        if line is None:
+            continue
+        warning = (
+            f"speed: the given {given_kmh:.1f} km/h cannot be right - the record's fastener passing line "
+            f"({line.frequency_hz:.1f} Hz, with its harmonics on every axle box) would mean a support spacing of "
+            f"{line.spacing_m:.3f} m (plausible: {lo:g}-{hi:g} m); at {corrected:.1f} km/h it is "
+            f"{line.spacing_m * factor:.3f} m. Probably {slip} (x{factor:.4g}): analysed at {corrected:.1f} km/h "
+            "- check the speed (--speed-kmh / the speed column); speed_from_fastener = false keeps the given one"
+        )
+        return SpeedCheck(factor=factor, slip=slip, warning=warning, fastener=_scaled(line, factor))
+    strong = [t for t in candidates if t.snr >= _UNEXPLAINED_SNR]
+    if not strong:
+        return SpeedCheck()
+    t = strong[0]
+    v_lo, v_hi = 3.6 * t.frequency_hz * lo, 3.6 * t.frequency_hz * hi
+    warning = (
+        f"speed: the record's strongest common line family ({t.frequency_hz:.1f} Hz with harmonics) is no fastener "
+        f"line at the given {given_kmh:.1f} km/h (spacing {t.spacing_m:.3f} m, plausible {lo:g}-{hi:g} m); if it is "
+        f"the track's, the speed is {v_lo:.0f}-{v_hi:.0f} km/h - check the speed; results read at the given speed"
+    )
+    return SpeedCheck(warning=warning)
