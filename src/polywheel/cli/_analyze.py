@@ -79,6 +79,27 @@ def summary_lines(findings: Findings) -> list[str]:
     return lines
 
 
+def geometry_line(findings: Findings) -> str | None:
+    """``geometry: wheelbase 2.50 m (measured), bogie centres 10.0 m (measured), fasteners 0.55 m (measured)``.
+
+    ``None`` when the findings carry no geometry (older JSON).
+    """
+    g = getattr(findings, "geometry", None) or {}
+    parts = []
+    for key, label, fmt in (
+        ("wheelbase_m", "wheelbase", "{:.2f}"),
+        ("bogie_distance_m", "bogie centres", "{:.1f}"),
+        ("fastener_spacing_m", "fasteners", "{:.2f}"),
+    ):
+        entry = g.get(key)
+        if entry:
+            parts.append(f"{label} {fmt.format(entry['value'])} m ({entry['source']})")
+    lead = g.get("leading_axle")
+    if lead:
+        parts.append(f"axle {lead['value']} leading")
+    return "geometry: " + ", ".join(parts) if parts else None
+
+
 def _inputs(file: Path, *others: Path | None) -> list[Path]:
     """The files an analysis reads (that no output may replace), with the channel-map sidecar."""
     paths = [file, *(p for p in others if p is not None)]
@@ -239,6 +260,12 @@ def register(app: typer.Typer) -> None:
         if json_out != "-":
             for line in summary_lines(findings):
                 typer.echo(line)
+            geometry = geometry_line(findings)
+            if geometry is not None:
+                typer.echo(geometry)
+        for warning in findings.warnings:
+            if warning.startswith(("speed:", "geometry:")):  # the record's own speed or geometry disagrees
+                typer.echo(f"warning: {warning}", err=True)
         if fail_on is not None:
             rank = SEVERITY_CLASSES.index(fail_on)
             worst = [c.worst_severity for c in findings.channels if c.worst_severity is not None]

@@ -76,6 +76,9 @@ def radius_hints(
     cannot tell which of them is the wheel's.
     """
     out = []
+    common = common_radius(excluded, spec, floor, radius_m)
+    if common is not None:
+        out.append(common)
     lo_r, hi_r = radius_range
     for e in excluded:
         if e.rule != CODE or e.order_estimate is None:
@@ -101,3 +104,51 @@ def radius_hints(
             f"that make it an integer order: {pairs} - check --wheel-radius"
         )
     return out[:MAX_HINTS]
+
+
+#: Radii (m) searched for one that makes every strong line integer (metro to high-speed wheels, worn to new).
+COMMON_RADIUS_RANGE = (0.35, 0.55)
+#: A line is "integer" at a radius when within this many orders of one (or 0.2 % of its order): about
+#: the order resolution of a few-second record.
+COMMON_RADIUS_TOLERANCE = 0.02
+
+
+def common_radius(
+    excluded: list[ExcludedLine], spec: OrderSpectrum, floor: np.ndarray, radius_m: float
+) -> str | None:
+    """A warning when every strong non-integer line (two or more) would be integer at one other radius.
+
+    A wrong rolling radius moves every polygon line off its integer order by
+    the same factor ``R_given / R_true``; two lines whose orders share that
+    factor point to one radius. Lines that are harmonics of one another (one
+    family, e.g. an unnamed support line) are counted once: any radius making
+    the first integer makes its harmonics integer too. ``None`` when fewer than
+    two independent strong lines or no radius in :data:`COMMON_RADIUS_RANGE` fits.
+    """
+    strong = []
+    for e in excluded:
+        if e.rule != CODE or e.order_estimate is None or e.order_estimate < 1.5:
+            continue
+        k = int(round(e.order_estimate / spec.resolution))
+        if k < floor.size and e.acceleration_ms2 >= HINT_SNR * floor[k]:
+            strong.append(e.order_estimate)
+    independent = [o for i, o in enumerate(strong) if not any(abs(o / p - round(o / p)) < 0.01 for p in strong[:i])]
+    if len(independent) < 2:
+        return None
+    lo, hi = COMMON_RADIUS_RANGE
+    o1 = strong[0]
+    fits = []
+    for n in range(max(1, math.ceil(o1 * lo / radius_m)), math.floor(o1 * hi / radius_m) + 1):
+        r = radius_m * n / o1
+        ns = [o * r / radius_m for o in strong]
+        if all(abs(x - round(x)) <= max(COMMON_RADIUS_TOLERANCE, 0.002 * x) for x in ns):
+            fits.append((abs(r - radius_m), r, [int(round(x)) for x in ns]))
+    if not fits:
+        return None
+    _, r, ns = min(fits)
+    listed = ", ".join(f"{o:.2f}" for o in strong)
+    integers = ", ".join(str(n) for n in ns)
+    return (
+        f"radius: every strong line (orders {listed}) is off integer orders at the given rolling radius "
+        f"{radius_m:.3f} m; at R = {r:.3f} m they are orders {integers} - check --wheel-radius"
+    )
