@@ -140,9 +140,9 @@ def common_radius(
     fits = []
     for n in range(max(1, math.ceil(o1 * lo / radius_m)), math.floor(o1 * hi / radius_m) + 1):
         r = radius_m * n / o1
-        ns = [o * r / radius_m for o in strong]
-        if all(abs(x - round(x)) <= max(COMMON_RADIUS_TOLERANCE, 0.002 * x) for x in ns):
-            fits.append((abs(r - radius_m), r, [int(round(x)) for x in ns]))
+        at_r = [o * r / radius_m for o in strong]
+        if all(abs(x - round(x)) <= max(COMMON_RADIUS_TOLERANCE, 0.002 * x) for x in at_r):
+            fits.append((abs(r - radius_m), r, [int(round(x)) for x in at_r]))
     if not fits:
         return None
     _, r, ns = min(fits)
