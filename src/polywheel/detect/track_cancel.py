@@ -169,21 +169,21 @@ def measure_axle_positions(
         radii = [radius_of(recording, n) for n in names]
         radius = float(np.median(radii))
         forwards = [nominal[recording.positions[n].axle] for n in names]
+        axles = [recording.positions[n].axle for n in names]
         for guess in (forwards, [-p for p in forwards]):
             refined = _refine_positions(
                 records, guess, distance, step, radius, radii, cfg.track_delay_search_m, cfg.geometry.fastener_spacing_m
             )
-            if refined is not None:
+            if refined is not None and (cfg.track_delay_search_m == 0 or _plausible(axles, refined)):
                 out.update(zip(names, refined, strict=True))
                 break
         else:
-            axles = [recording.positions[n].axle for n in names]
             found = (
                 _search_positions(records, axles, distance, step, radius, radii, cfg.geometry.fastener_spacing_m)
                 if search_vehicles and cfg.track_delay_search_m > 0
                 else None
             )
-            if found is not None:
+            if found is not None and _plausible(axles, found):
                 out.update(zip(names, found, strict=True))
             else:
                 log.debug("axle positions of %s not confirmed by the track", names)
@@ -592,3 +592,29 @@ def _search_positions(
         return None
     centre = float(np.mean(refined))
     return [p - centre for p in refined]
+
+
+#: Measured positions are kept only for a vehicle this much (relative) beyond :data:`VEHICLE_RANGES`.
+_PLAUSIBLE_SLACK = 0.1
+
+
+def _plausible(axles: list[int], positions: list[float]) -> bool:
+    """Whether positions of one rail's ``axles`` (in axle order) are those of a plausible car.
+
+    The axles must run in order (all ahead of the next, or all behind: one
+    direction) and every distance they give, wheelbase or bogie centres,
+    lie within :data:`VEHICLE_RANGES` widened by :data:`_PLAUSIBLE_SLACK`: a
+    false correlation peak gives a car with axles out of order or apart by
+    what no car has.
+    """
+    steps = np.diff(positions)
+    if not (np.all(steps < 0) or np.all(steps > 0)):
+        return False
+    at = dict(zip(axles, positions, strict=True))
+    wb_lo, wb_hi = VEHICLE_RANGES["wheelbase_m"]
+    l_lo, l_hi = VEHICLE_RANGES["bogie_distance_m"]
+    lo, hi = 1.0 - _PLAUSIBLE_SLACK, 1.0 + _PLAUSIBLE_SLACK
+    for a, b, (d_lo, d_hi) in ((1, 2, (wb_lo, wb_hi)), (3, 4, (wb_lo, wb_hi)), (1, 3, (l_lo, l_hi)), (2, 4, (l_lo, l_hi))):
+        if a in at and b in at and not lo * d_lo <= abs(at[a] - at[b]) <= hi * d_hi:
+            return False
+    return True

@@ -1,0 +1,131 @@
+"""The given speed cross-checked against the record's fastener line; the radius check.
+
+A speed typed in the wrong unit scales the spatial period of the fastener
+line by the slip's exact factor (3.6 for m/s typed as km/h, 1.609344 for
+mph): the record is analysed at the corrected speed and says so. A right
+speed raises nothing (analytic cars, the simulator's normal runs, the demo's
+recording).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from polywheel.cli import app
+from polywheel.detect import AnalysisConfig, analyze
+from polywheel.detect.geometry import TrackLine
+from polywheel.detect.speed_check import check_speed
+from polywheel.io import Recording
+
+from ._synth import flat_calibration
+from .test_geometry import FS, R, car_recording
+
+CFG = AnalysisConfig(tf_picture=False)
+
+
+def _line(spacing_m: float, v_kmh: float, snr: float = 100.0) -> TrackLine:
+    return TrackLine(spacing_m, v_kmh / 3.6 / spacing_m, snr, 20.0, 1e-3)
+
+
+@pytest.mark.parametrize(
+    ("true_kmh", "given_kmh", "factor"),
+    [(300.0, 300.0 / 3.6, 3.6), (80.0, 80.0 * 3.6, 1 / 3.6), (300.0, 300.0 / 1.609344, 1.609344),
+     (100.0, 100.0 * 1.609344, 1 / 1.609344)],
+    ids=["m/s as km/h", "km/h as m/s", "mph as km/h", "km/h as mph"],
+)
+def test_unit_slip_is_named_and_corrected(true_kmh, given_kmh, factor):
+    # the line read at the given speed: spacing 0.65 m x given / true
+    check = check_speed([_line(0.65 * given_kmh / true_kmh, given_kmh)], given_kmh)
+    assert check.factor == pytest.approx(factor)
+    assert check.fastener is not None and check.fastener.spacing_m == pytest.approx(0.65)
+    assert check.warning is not None and f"x{factor:.4g}" in check.warning
+
+
+@pytest.mark.parametrize("spacing", [0.5, 0.55, 0.65, 0.8])
+def test_a_plausible_spacing_at_the_given_speed_raises_nothing(spacing):
+    check = check_speed([_line(spacing, 300.0), _line(0.2, 300.0, snr=500.0)], 300.0)
+    assert check.factor == 1.0 and check.warning is None and check.fastener is not None
+
+
+def test_mains_hum_is_not_taken_for_a_slipped_fastener_line():
+    # 50 Hz at 30 km/h reads as a 0.167 m spacing, x3.6 = 0.6 m: hum, not a unit slip
+    hum = TrackLine(30 / 3.6 / 50.0, 50.0, 200.0, 50.0, 1e-3)
+    check = check_speed([hum], 30.0)
+    assert check.factor == 1.0
+
+
+def test_lines_that_fit_no_speed_are_warned_and_the_speed_kept():
+    check = check_speed([_line(1.5, 200.0)], 200.0)  # 1.5 m: x3.6, /3.6, x1.609, /1.609 all outside 0.5-0.8
+    assert check.factor == 1.0 and check.warning is not None and "check the speed" in check.warning
+
+
+def test_analyze_at_a_slipped_speed_finds_the_polygon():
+    rec = car_recording(wheelbase=2.5, bogies=17.5, spacing=0.60, polygons={"2R": (18, 1.0)}, seed=21, duration=2.0)
+    slipped = Recording(channels=rec.channels, fs=FS, speed=rec.speed / 3.6, wheel_radius=R, positions=rec.positions)
+    f = analyze(slipped, config=CFG, calibration=flat_calibration(10.0))
+    assert f.geometry["speed_check"]["factor"] == pytest.approx(3.6)
+    assert f.geometry["fastener_spacing_m"]["value"] == pytest.approx(0.60, rel=0.003)
+    assert all(c.speed_kmh == pytest.approx(300.0, rel=1e-6) for c in f.channels)
+    assert [o.order for o in f.channel("axlebox_2R").orders] == [18]
+    assert all(any(w.startswith("speed: the given 83.3 km/h") for w in c.warnings) for c in f.channels)
+    # switching the fastener speed check off keeps the given (wrong) speed
+    kept = analyze(slipped, config=CFG.replace(speed_from_fastener=False), calibration=flat_calibration(10.0))
+    assert "speed_check" not in kept.geometry and kept.channels[0].speed_kmh == pytest.approx(300 / 3.6, abs=1e-3)
+
+
+def test_cli_says_so_on_the_terminal(tmp_path):
+    from polywheel.detect import default_calibration
+
+    line = 0.03 * default_calibration().sensitivity_at(20, 300.0)  # m/s² of a 0.03 mm polygon
+    rec = car_recording(spacing=0.65, polygons={"1L": (20, line)}, wheels=("1L",), seed=22, duration=2.0)
+    x = rec.channels["axlebox_1L"]
+    path = tmp_path / "rec.csv"
+    np.savetxt(path, np.column_stack([np.arange(x.size) / FS, x]), delimiter=",",
+               header="time_s,axlebox_1L", comments="", fmt="%.9g")
+    res = CliRunner().invoke(app, ["analyze", str(path), "--speed-kmh", "83.33"])
+    assert res.exit_code == 0, res.output
+    assert "m/s given as km/h" in res.stderr
+    assert "no polygon" not in res.stdout and "order 20, 0.030 mm" in res.stdout
+    assert "fasteners 0.65 m" in res.stdout
+
+
+def test_right_speed_no_alarm_on_analytic_cars():
+    for spacing, kmh, seed in ((0.55, 80.0, 31), (0.65, 200.0, 32), (0.70, 350.0, 33)):
+        rec = car_recording(spacing=spacing, speed_kmh=kmh, seed=seed, duration=2.5)
+        f = analyze(rec, config=CFG, calibration=flat_calibration(10.0))
+        assert "speed_check" not in f.geometry
+        assert not any(w.startswith("speed:") for c in f.channels for w in c.warnings)
+
+
+def test_right_speed_no_alarm_on_the_simulator():
+    from polywheel.dynamics import Scenario, simulate
+    from polywheel.params import Harmonic
+
+    # the demo's recording (full car, 24th order, 300 km/h, Chinese irregularity), 1 s of it
+    demo = simulate(Scenario(speed_kmh=300.0, duration=1.0, polygons={"1L": (Harmonic(24, 0.02e-3),)},
+                             track_irregularity="chinese", seed=0))
+    ramp = simulate(Scenario(speed_profile_kmh=((0.0, 120.0), (1.5, 150.0)), duration=1.5, model="wheelset",
+                             polygons={"1L": (Harmonic(12, 0.03e-3),)}, track_irregularity="chinese", seed=3))
+    for rec in (demo, ramp):
+        f = analyze(rec, config=CFG)
+        assert "speed_check" not in f.geometry
+        assert not any(w.startswith(("speed:", "geometry:")) for w in f.warnings)
+    assert [o.order for o in analyze(demo, config=CFG).channel("axlebox_1L").orders] == [24]
+
+
+def test_radius_that_makes_every_strong_line_integer_is_suggested():
+    # a worn wheel (R = 0.44 m) read with the nominal 0.46 m: its orders 9 and 14 read 9.41, 14.64
+    true_r = 0.44
+    n = int(2.5 * FS)
+    s = 300 / 3.6 * np.arange(n) / FS
+    rng = np.random.default_rng(5)
+    x = 2.0 * np.sin(9 * s / true_r) + 1.5 * np.sin(14 * s / true_r + 1.0) + 0.3 * rng.standard_normal(n)
+    x += 1.5 * np.cos(2 * math.pi * s / 0.65)
+    rec = Recording(channels={"axlebox_1L": x}, fs=FS, speed=300 / 3.6, wheel_radius=R)
+    f = analyze(rec, config=CFG, calibration=flat_calibration(10.0))
+    hints = [w for w in f.channels[0].warnings if w.startswith("radius: every strong line")]
+    assert hints and "at R = 0.440 m they are orders 9, 14" in hints[0]
