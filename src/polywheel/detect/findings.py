@@ -163,6 +163,9 @@ class Findings:
     #: ``calibrated_for_this_vehicle``, ``uncertainty_db``, ``cv_error_db``, ``coverage``;
     #: empty in findings made before it existed.
     calibration: dict[str, Any] = field(default_factory=dict)
+    #: Vehicle and track geometry used, per quantity ``{"value", "source": "measured" | "config" |
+    #: "metadata" | "default", "uncertainty"?, "measured"?}`` (:mod:`polywheel.detect.record_geometry`).
+    geometry: dict[str, Any] = field(default_factory=dict)
     #: Per-channel pictures (:class:`ChannelAnalysis`) when asked for (``analyze(..., pictures=True)``);
     #: not part of the findings' value nor of :meth:`to_dict`.
     pictures: Mapping[str, ChannelAnalysis] = field(default_factory=dict, compare=False, repr=False)
@@ -194,6 +197,7 @@ class Findings:
             "version": self.version,
             "warnings": list(self.warnings),
             "calibration": dict(self.calibration),
+            "geometry": self.geometry,
         }
 
     @classmethod
@@ -221,6 +225,7 @@ class Findings:
             version=data.get("version", ""),
             warnings=tuple(data.get("warnings", [])),
             calibration=dict(data.get("calibration") or {}),
+            geometry=dict(data.get("geometry", {})),
         )
 
 
