@@ -114,7 +114,7 @@ def test_sections_are_frozen_and_follow_replace():
     # a section is derived from the flat fields: a changed copy has a changed section, the original not
     changed = cfg.replace(crosstalk_margin=0.25, max_order=12)
     assert changed.rules.crosstalk.margin == 0.25 and changed.lines.max_order == 12
-    assert cfg.rules.crosstalk.margin == 0.5 and cfg.lines.max_order == 25
+    assert cfg.rules.crosstalk.margin == 0.5 and cfg.lines.max_order is None  # the default range follows the wheel (min wavelength), not 25
     assert changed == AnalysisConfig(crosstalk_margin=0.25, max_order=12)
 
 

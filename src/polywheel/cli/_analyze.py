@@ -204,9 +204,9 @@ def register(app: typer.Typer) -> None:
             options["channel_map"] = channel_map
         # refuses (exit 2, nothing written) what cannot be analysed; a long clipped record
         # is analysed with a warning (amplitudes are lower bounds)
-        rec, input_warnings = load_for_analysis(
-            file, max_order=cfg.max_order, speed_column=speed_column, **options
-        )
+        if cfg.max_order is not None:  # an explicit order range must be reachable; the default is cut to the band
+            options["max_order"] = cfg.max_order
+        rec, input_warnings = load_for_analysis(file, speed_column=speed_column, **options)
         names = list(channel) if channel else None
         from dataclasses import replace
 

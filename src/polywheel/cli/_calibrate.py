@@ -50,9 +50,11 @@ def register(app: typer.Typer) -> None:
         ),
         workers: int = typer.Option(1, "--workers", help="Processes (one speed each)."),
         speeds: str | None = typer.Option(
-            None, "--speeds", help="Comma-separated speeds in km/h (default 150,175,...,400)."
+            None, "--speeds", help="Comma-separated speeds in km/h (default 30,40,...,100,120,150,175,...,400)."
         ),
-        max_order: int = typer.Option(30, "--max-order", help="Highest harmonic order."),
+        max_order: int = typer.Option(
+            40, "--max-order", help="Highest harmonic order (default 40: a 72 mm wavelength on a 0.46 m wheel)."
+        ),
         model: str = typer.Option("full", "--model", help="Simulator model: full or wheelset (quick)."),
         large_amplitude: bool = typer.Option(
             False, "--large-amplitude",

@@ -62,7 +62,7 @@ from polywheel.detect.severity import (
     roughness_level_db,
     severity_class,
 )
-from polywheel.detect.sizing import calibration_order, size_line
+from polywheel.detect.sizing import calibration_extrapolation, calibration_order, size_line
 from polywheel.detect.speed import (
     MAX_PLAUSIBLE_SPEED_KMH,
     MIN_SPEED_MS,
@@ -156,11 +156,6 @@ def analyze(
         )
     if calibration is None:
         calibration = load_calibration(cfg.calibration) if cfg.calibration else default_calibration()
-    if cfg.max_order > int(calibration.orders[-1]):
-        raise ValueError(
-            f"max_order {cfg.max_order} exceeds the calibration's orders "
-            f"({calibration.orders[0]}-{calibration.orders[-1]}); rebuild it with polywheel calibrate --max-order"
-        )
     names = _channels_to_analyse(recording, channels, cfg)
     reference = None
     if cfg.preprocess == "anc" and cfg.reference_channel is not None:
@@ -300,6 +295,7 @@ def _analyze_channel(
     want_pictures: bool,
     method: str,
 ) -> tuple[ChannelFindings, ChannelAnalysis, ChannelEvidence | None]:
+    cfg = cfg.for_radius(radius_m)  # this wheel's order range (from the shortest wavelength searched)
     # 1. check the samples, keep the stretch at speed
     given = x
     x = np.asarray(x, dtype=np.float64)
@@ -340,10 +336,11 @@ def _analyze_channel(
     table = extract_lines(method, x, fs, v, radius_m, cfg, track=track, angle=estimate.angle)
     f_obs = OBSERVABLE_FRACTION_OF_FS * fs
     n_obs = int(f_obs // float(f_rev.max()))
-    if n_obs < cfg.max_order:
+    n_max = cfg.max_order_for(radius_m)
+    if n_obs < n_max:
         warnings.append(
-            f"orders above {n_obs} are not observable: order {cfg.max_order} lies at "
-            f"{cfg.max_order * float(f_rev.max()):.1f} Hz at {3.6 * float(v.max()):.0f} km/h, above "
+            f"orders above {n_obs} are not observable: order {n_max} lies at "
+            f"{n_max * float(f_rev.max()):.1f} Hz at {3.6 * float(v.max()):.0f} km/h, above "
             f"{OBSERVABLE_FRACTION_OF_FS:g} fs = {f_obs:.0f} Hz (fs = {fs:g} Hz); they are not judged"
         )
     ctx = ChannelContext(
@@ -459,7 +456,8 @@ def _calibration_warnings(cal: Calibration, mean_speed_kmh: float, radius_m: flo
     if not cal.in_speed_range(mean_speed_kmh):
         warnings.append(
             f"speed {mean_speed_kmh:.0f} km/h outside the calibration "
-            f"({cal.speeds_kmh[0]:.0f}-{cal.speeds_kmh[-1]:.0f} km/h): amplitudes extrapolated flat"
+            f"({cal.speeds_kmh[0]:.0f}-{cal.speeds_kmh[-1]:.0f} km/h): amplitudes read at the table's edge "
+            "are extrapolations (marked amplitude_extrapolated)"
         )
     if abs(radius_m - cal.wheel_radius_m) / cal.wheel_radius_m > CALIBRATION_RADIUS_WARNING:
         warnings.append(
@@ -482,6 +480,9 @@ def _graded(
     level = roughness_level_db(c.amplitude_mm)
     sev = severity_class(level, cfg.severity_thresholds_db)
     n_cal = calibration_order(c.nearest, radius_m, cal)
+    extrapolated = calibration_extrapolation(c.nearest, radius_m, mean_speed_kmh, cal)
+    if extrapolated is not None:
+        warnings.append(f"order {c.nearest}: amplitude extrapolated, {extrapolated}")
     limit = cal.contact_loss_at(n_cal, mean_speed_kmh)
     if limit is not None and c.amplitude >= limit:
         sev = "critical"
@@ -504,6 +505,7 @@ def _graded(
         severity=sev,
         confidence=round(float(min(1.0, 1.0 - 1.0 / max(c.snr, 1.0) ** 2)), 4),
         persistence=round(c.persistence, 3),
+        amplitude_extrapolated=extrapolated,
     )
 
 
@@ -543,7 +545,7 @@ def _channel_analysis(
         wvd=w,
         order_axis=spec.orders,
         order_spectrum=spec.amplitude if cancelled is None else cancelled.spliced(spec),
-        harmonic_frequencies_hz=harmonic_frequencies(float(np.mean(v)), radius_m, cfg.max_order),
+        harmonic_frequencies_hz=harmonic_frequencies(float(np.mean(v)), radius_m, cfg.max_order_for(radius_m)),
         kept_imfs=tuple(kept),
         track_cancelled_order=0.0 if cancelled is None else cancelled.max_order + 0.5,
     )
@@ -606,7 +608,7 @@ def _evidence(
     # integer orders sit exactly on bins (whole revolutions): the FFT is the exact DFT there
     lines = {
         n: (complex(spec.complex_amplitude[n * spec.n_revs]), float(floor[n * spec.n_revs]))
-        for n in range(1, cfg.max_order + 1)
+        for n in range(1, cfg.max_order_for(radius_m) + 1)
         if n * spec.n_revs < floor.size
     }
     if cancelled is not None:

@@ -55,14 +55,26 @@ __all__ = [
     "DEFAULT_SPEEDS_KMH",
     "DEFAULT_LARGE_AMPLITUDES_MM",
     "DEFAULT_LINEAR_LIMIT_MM",
+    "DEFAULT_MAX_ORDER",
+    "DEFAULT_MIN_REVOLUTIONS",
+    "run_duration_s",
 ]
 
 log = logging.getLogger(__name__)
 
-#: Speeds of the shipped table (km/h).
+#: Speeds of the shipped table (km/h): metro (30-120) to high speed (150-400).
 DEFAULT_SPEEDS_KMH: tuple[float, ...] = (
+    30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0,
     150.0, 175.0, 200.0, 225.0, 250.0, 275.0, 300.0, 325.0, 350.0, 375.0, 400.0,
 )
+
+#: Highest order of the shipped table: on its 0.46 m wheel, order 40 is a 72 mm wavelength, below
+#: the shortest polygon wavelengths seen in service (~80-90 mm) and the detector's default 80 mm.
+DEFAULT_MAX_ORDER = 40
+
+#: Wheel revolutions each calibration run lasts at least (0.6 s is 8.6 revolutions at 150 km/h):
+#: order 1 needs several revolutions to stand apart from orders 0 and 2 under the Hann window.
+DEFAULT_MIN_REVOLUTIONS = 8.0
 
 #: OOR amplitudes (mm) of the shipped large-amplitude curves: past the 0.10 mm of the test
 #: grid with margin, up to where the curve flattens at high orders.
@@ -70,6 +82,19 @@ DEFAULT_LARGE_AMPLITUDES_MM: tuple[float, ...] = (0.02, 0.04, 0.06, 0.08, 0.10, 
 
 #: Anchor of the large-amplitude curves (mm): linear to 0.2 % even at the most sensitive cells.
 DEFAULT_LINEAR_LIMIT_MM = 0.01
+
+
+def run_duration_s(speed_kmh: float, radius_m: float, duration: float, min_revolutions: float) -> float:
+    """Simulated record (s) of a calibration run: ``duration``, longer when that is under ``min_revolutions``.
+
+    Examples
+    --------
+    >>> round(run_duration_s(30.0, 0.46, 0.6, 8.0), 3)  # 8 revolutions of 2.89 m at 8.33 m/s
+    2.775
+    >>> run_duration_s(300.0, 0.46, 0.6, 8.0)
+    0.6
+    """
+    return max(float(duration), float(min_revolutions) * 2.0 * math.pi * radius_m / (speed_kmh / 3.6))
 
 
 def _line_amplitudes(x: np.ndarray, fs: float, speed_ms: float, radius: float, orders: np.ndarray) -> np.ndarray:
@@ -192,9 +217,12 @@ def extend_large_amplitude(
     linear_limit_mm: float = DEFAULT_LINEAR_LIMIT_MM,
     threshold: float = 0.5,
     duration: float | None = None,
+    min_revolutions: float | None = None,
     model: str | None = None,
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    reuse: Calibration | None = None,
+    min_speed_kmh: float = 0.0,
 ) -> Calibration:
     """Add the large-amplitude (past loss of contact) curves to a linear calibration.
 
@@ -223,12 +251,25 @@ def extend_large_amplitude(
         prediction for the largest amplitude must exceed for a cell to get a curve.
     duration : float, optional
         Simulated record per run (s); default ``cal.metadata["duration_s"]`` or 0.6.
+    min_revolutions : float, optional
+        Each run lasts at least this many wheel revolutions (:func:`run_duration_s`);
+        default ``cal.metadata["min_revolutions"]`` or 0 (``duration`` at every speed).
     model : {"full", "wheelset"}, optional
         Simulator model; default ``cal.metadata["model"]`` or ``"full"``.
     workers : int
         Processes (one speed per task).
     progress : callable, optional
         ``progress(done, total)`` after each speed.
+    reuse : Calibration, optional
+        An earlier calibration of the same parameters, model, anchor and
+        amplitudes: a cell it has a curve for (same order and speed, its run
+        as long as this one's) is taken from it instead of simulated. A run
+        does not depend on the linear table, so the copy is what the runs
+        would give; only the anchor scale follows the new table
+        (``s_new / s_old``).
+    min_speed_kmh : float
+        Only speeds from this one up get curves (their cells below stay linear:
+        past loss of contact the amplitude is then a lower bound).
 
     Returns
     -------
@@ -268,6 +309,9 @@ def extend_large_amplitude(
     dur = float(cal.metadata.get("duration_s", 0.6)) if duration is None else duration
     if not (isinstance(dur, int | float) and math.isfinite(dur) and dur > 0):
         raise ValueError(f"duration must be > 0 s, was {duration!r}")
+    revs = float(cal.metadata.get("min_revolutions", 0.0)) if min_revolutions is None else min_revolutions
+    if not (isinstance(revs, int | float) and math.isfinite(revs) and revs >= 0):
+        raise ValueError(f"min_revolutions must be a finite number >= 0, was {min_revolutions!r}")
     mdl = str(cal.metadata.get("model", "full")) if model is None else model
     if mdl not in ("full", "wheelset"):
         raise ValueError(f"model must be 'full' or 'wheelset', was {model!r}")
@@ -277,19 +321,28 @@ def extend_large_amplitude(
         cells = np.ones(cal.sensitivity.shape, dtype=bool)
     else:
         cells = cal.sensitivity * amps[-1] > threshold * cal.contact_loss_ms2
+    if not (isinstance(min_speed_kmh, int | float) and math.isfinite(min_speed_kmh)):
+        raise ValueError(f"min_speed_kmh must be a finite number, was {min_speed_kmh!r}")
+    qualifying = int(cells.sum())
+    cells = cells & (cal.speeds_kmh >= min_speed_kmh)[None, :]
     grid = (float(linear_limit_mm), *amps)
+    copied = _reusable_curves(reuse, cal, p, cells, amps, float(linear_limit_mm), mdl, dur, revs)
+    todo = cells & ~np.isfinite(copied[:, :, 0])
     jobs = [
-        (p, float(v), tuple(int(n) for n in cal.orders[cells[:, j]]), grid, float(dur), mdl)
+        (p, float(v), tuple(int(n) for n in cal.orders[todo[:, j]]), grid,
+         run_duration_s(float(v), p.vehicle.wheel_radius, dur, revs), mdl)
         for j, v in enumerate(cal.speeds_kmh)
-        if cells[:, j].any()
+        if todo[:, j].any()
     ]
     results = {r["speed_kmh"]: r["acceleration"] for r in _map(_run_large_speed, jobs, workers, progress)}
     acc = np.full((*cal.sensitivity.shape, len(amps)), np.nan)
     for i, n in enumerate(cal.orders):
         for j, v in enumerate(cal.speeds_kmh):
-            if cells[i, j]:
+            if todo[i, j]:
                 row = np.asarray(results[float(v)][int(n)])
                 acc[i, j] = row[1:] * (cal.sensitivity[i, j] * linear_limit_mm / row[0])
+            elif cells[i, j]:
+                acc[i, j] = copied[i, j]
     table = LargeAmplitudeTable(linear_limit_mm=float(linear_limit_mm), amplitudes_mm=np.asarray(amps),
                                 acceleration_ms2=acc)
     meta = dict(cal.metadata)
@@ -299,6 +352,9 @@ def extend_large_amplitude(
         "line amplitude of axlebox_1L minus the round-wheel run's (complex)",
         "cells": f"sensitivity * {amps[-1]} mm > {threshold:g} * contact_loss_ms2",
         "n_cells": int(cells.sum()),
+        "n_cells_reused": int((cells & ~todo).sum()),
+        "n_cells_qualifying": qualifying,
+        "min_speed_kmh": float(min_speed_kmh),
         "threshold": threshold,
         "linear_limit_mm": float(linear_limit_mm),
         "amplitudes_mm": amps,
@@ -306,19 +362,59 @@ def extend_large_amplitude(
         "min_elasticity": MIN_ELASTICITY,
         "model": mdl,
         "duration_s": float(dur),
+        "min_revolutions": float(revs),
         "polywheel_version": __version__,
     }
     return dataclasses.replace(cal, large_amplitude=table, metadata=meta)
+
+
+def _reusable_curves(reuse: Calibration | None, cal: Calibration, p: ParameterSet, cells: np.ndarray,
+                     amps: list[float], linear_limit_mm: float, model: str, duration: float,
+                     min_revolutions: float) -> np.ndarray:
+    """``reuse``'s curves rescaled to ``cal``'s table where they are what a run would give (NaN elsewhere)."""
+    from polywheel.params import parameters_to_dict
+
+    out = np.full((*cal.sensitivity.shape, len(amps)), np.nan)
+    t = None if reuse is None else reuse.large_amplitude
+    if reuse is None or t is None:
+        return out
+    meta = reuse.metadata.get("large_amplitude", {})
+    same = (
+        json.loads(json.dumps(parameters_to_dict(p))) == reuse.metadata.get("params")
+        and meta.get("model") == model
+        and math.isclose(t.linear_limit_mm, linear_limit_mm)
+        and t.amplitudes_mm.size == len(amps) and np.allclose(t.amplitudes_mm, amps)
+    )
+    if not same:
+        raise ValueError("reuse: its large-amplitude table was built with other parameters, model, anchor or amplitudes")
+    old_dur = float(meta.get("duration_s", 0.6))
+    old_revs = float(meta.get("min_revolutions", 0.0))
+    radius = p.vehicle.wheel_radius
+    rows = {int(n): i for i, n in enumerate(reuse.orders)}
+    for j, v in enumerate(cal.speeds_kmh):
+        hit = np.flatnonzero(np.isclose(reuse.speeds_kmh, v))
+        if hit.size == 0:
+            continue
+        jj = int(hit[0])
+        if not math.isclose(run_duration_s(float(v), radius, old_dur, old_revs),
+                            run_duration_s(float(v), radius, duration, min_revolutions)):
+            continue
+        for i, n in enumerate(cal.orders):
+            ii = rows.get(int(n))
+            if cells[i, j] and ii is not None and t.has_curve[ii, jj]:
+                out[i, j] = t.acceleration_ms2[ii, jj] * (cal.sensitivity[i, j] / reuse.sensitivity[ii, jj])
+    return out
 
 
 def build_calibration(
     params: ParameterSet | None = None,
     *,
     speeds_kmh: Sequence[float] = DEFAULT_SPEEDS_KMH,
-    max_order: int = 30,
+    max_order: int = DEFAULT_MAX_ORDER,
     amplitude_mm: float = 0.001,
     n_groups: int = 5,
     duration: float = 0.6,
+    min_revolutions: float = DEFAULT_MIN_REVOLUTIONS,
     model: str = "full",
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
@@ -339,7 +435,11 @@ def build_calibration(
     n_groups : int
         Orders are simulated in this many interleaved groups (see module notes).
     duration : float
-        Simulated record per run (s).
+        Simulated record per run (s), at least.
+    min_revolutions : float
+        Each run lasts at least this many wheel revolutions (longer than
+        ``duration`` at low speed, see :func:`run_duration_s`): order 1 at 30 km/h
+        needs a record of seconds.
     model : {"full", "wheelset"}
         Simulator model (``"wheelset"`` is the quick reduced model).
     workers : int
@@ -376,12 +476,20 @@ def build_calibration(
     if not (0 < amplitude_mm <= 0.01):
         raise ValueError(f"amplitude_mm must be in (0, 0.01] mm (linear range), was {amplitude_mm!r}")
     workers = count(workers, "workers")
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be > 0 s, was {duration!r}")
+    if not (isinstance(min_revolutions, int | float) and math.isfinite(min_revolutions) and min_revolutions >= 0):
+        raise ValueError(f"min_revolutions must be a finite number >= 0, was {min_revolutions!r}")
     if large_amplitudes_mm is not None and (
         isinstance(large_amplitudes_mm, str | bytes) or not isinstance(large_amplitudes_mm, Sequence)
     ):
         raise ValueError(f"large_amplitudes_mm must be a sequence of amplitudes (mm), was {large_amplitudes_mm!r}")
     orders = tuple(range(1, max_order + 1))
-    jobs = [(p, s, orders, n_groups, amplitude_mm * 1e-3, duration, model) for s in speeds]
+    radius = p.vehicle.wheel_radius
+    jobs = [
+        (p, s, orders, n_groups, amplitude_mm * 1e-3, run_duration_s(s, radius, duration, min_revolutions), model)
+        for s in speeds
+    ]
     results = _map(_run_speed, jobs, workers, progress)
     sens = np.column_stack([r["sensitivity"] for r in results])
     force = np.column_stack([r["force_per_mm"] for r in results])
@@ -404,6 +512,8 @@ def build_calibration(
         "amplitude_mm_per_harmonic": amplitude_mm,
         "n_groups": n_groups,
         "duration_s": duration,
+        "min_revolutions": float(min_revolutions),
+        "run_duration_s": {f"{s:g}": round(job[5], 4) for s, job in zip(speeds, jobs, strict=True)},
         "static_wheel_load_n": static,
         "polywheel_version": __version__,
         "params": parameters_to_dict(p),
@@ -420,5 +530,6 @@ def build_calibration(
     if large_amplitudes_mm is None:
         return cal
     return extend_large_amplitude(
-        cal, p, amplitudes_mm=large_amplitudes_mm, duration=duration, model=model, workers=workers, progress=progress
+        cal, p, amplitudes_mm=large_amplitudes_mm, duration=duration, min_revolutions=min_revolutions, model=model,
+        workers=workers, progress=progress
     )

@@ -57,6 +57,8 @@ __all__ = [
     "GEOMETRY_FIELDS",
     "DEFAULT_SEVERITY_THRESHOLDS_DB",
     "DEFAULT_RESONANCES_HZ",
+    "DEFAULT_MIN_POLYGON_WAVELENGTH_M",
+    "max_order_for_wavelength",
 ]
 
 #: Default roughness-level thresholds (dB re 1 µm) between the severity classes
@@ -65,6 +67,33 @@ DEFAULT_SEVERITY_THRESHOLDS_DB: tuple[float, float, float] = (20.0, 27.0, 30.9)
 #: Known fixed-frequency lines of this vehicle type (Hz): P2 (unsprung mass on the track),
 #: rail pinned-pinned, wheel-rail contact resonance.
 DEFAULT_RESONANCES_HZ: tuple[float, ...] = (58.0, 945.0, 1100.0)
+#: Shortest polygon wavelength searched by default (m): field statistics of 30,500 high-speed
+#: wheels (SWJTU 2011-2020) put dominant polygons at wavelengths 90-288 mm (orders 10-30 on
+#: their wheels); 80 mm leaves margin below the shortest. On a 0.46 m wheel: order 37.
+DEFAULT_MIN_POLYGON_WAVELENGTH_M = 0.080
+
+
+def max_order_for_wavelength(radius_m: float, wavelength_m: float) -> int:
+    """Highest order whose wavelength ``2 pi R / n`` is not shorter than ``wavelength_m``, rounded up.
+
+    ``ceil(2 pi R / wavelength_m)``: the order range reaches the wavelength itself.
+
+    Examples
+    --------
+    >>> max_order_for_wavelength(0.46, 0.080)  # 2 pi 0.46 / 0.08 = 36.1
+    37
+    >>> max_order_for_wavelength(0.42, 0.080)  # a metro wheel: fewer orders for the same wavelength
+    33
+
+    Raises
+    ------
+    ValueError
+        If either length is not a finite number > 0.
+    """
+    positive(radius_m, "radius_m")
+    positive(wavelength_m, "wavelength_m")
+    # the tiny margin keeps an exact ratio (2 pi R = k lambda) at k, not k + 1 from rounding
+    return max(1, int(math.ceil(2.0 * math.pi * radius_m / wavelength_m - 1e-9)))
 
 #: The settings of each stage (nested name -> {name in the stage: flat field}). ``to_dict``
 #: writes this nesting; ``from_dict`` reads it and the flat names.
@@ -72,6 +101,7 @@ SECTIONS: dict[str, dict[str, str]] = {
     "lines": {
         "method": "line_method",
         "max_order": "max_order",
+        "min_wavelength_m": "min_polygon_wavelength_m",
         "detection_snr": "detection_snr",
         "floor_window_orders": "floor_window_orders",
         "order_tolerance_bins": "order_tolerance_bins",
@@ -131,6 +161,7 @@ _PARENTS = {".".join(p.split(".")[:i]) for p in SECTIONS for i in range(1, p.cou
 
 #: Geometry settings taken from the recording or :mod:`polywheel.params` unless given.
 GEOMETRY_FIELDS = ("wheelbase_m", "bogie_distance_m", "fastener_spacing_m")
+_DEFAULT_WHEEL_RADIUS_M = VehicleParams().wheel_radius
 _DEFAULT_GEOMETRY: dict[str, float] = {
     "wheelbase_m": 2.0 * VehicleParams().half_wheelbase,
     "bogie_distance_m": 2.0 * VehicleParams().half_bogie_distance,
@@ -154,7 +185,8 @@ class LinesConfig:
     """Line extraction settings (``[analysis.lines]``)."""
 
     method: str
-    max_order: int
+    max_order: int | None
+    min_wavelength_m: float
     detection_snr: float
     floor_window_orders: float
     order_tolerance_bins: float
@@ -319,8 +351,16 @@ class AnalysisConfig:
 
     Parameters
     ----------
-    max_order : int
-        Highest harmonic order searched (the seed: the first 25).
+    max_order : int or None
+        Highest harmonic order searched, on every wheel (the seed searched the
+        first 25). ``None`` (default): from ``min_polygon_wavelength_m`` and each
+        wheel's radius (:meth:`max_order_for`). Either way, orders above the
+        record's band (``observable_band``) are not judged.
+    min_polygon_wavelength_m : float
+        Shortest polygon wavelength searched when ``max_order`` is ``None`` (m):
+        the order range is ``ceil(2 pi R / min_polygon_wavelength_m)``, order 37
+        on a 0.46 m wheel with the default 0.080 m (see
+        ``DEFAULT_MIN_POLYGON_WAVELENGTH_M``).
     line_method : str
         Line extractor (:data:`polywheel.detect.extractors.EXTRACTORS`):
         ``"order-spectrum"`` (default).
@@ -466,7 +506,8 @@ class AnalysisConfig:
         in time: electrical interference, not a wheel.
     """
 
-    max_order: int = 25
+    max_order: int | None = None
+    min_polygon_wavelength_m: float = DEFAULT_MIN_POLYGON_WAVELENGTH_M
     line_method: str = "order-spectrum"
     fastener_spacing_m: float | None = None
     fastener_harmonics: int = 8
@@ -516,8 +557,9 @@ class AnalysisConfig:
         set_ = object.__setattr__
         set_(self, "resonances_hz", tuple(float(f) for f in self.resonances_hz))
         set_(self, "severity_thresholds_db", tuple(float(t) for t in self.severity_thresholds_db))
+        if self.max_order is not None:
+            set_(self, "max_order", count(self.max_order, "max_order", low=1))
         for name, low in (
-            ("max_order", 1),
             ("fastener_harmonics", 0),
             ("segment_revolutions", 2),
             ("tf_n_freq", 8),
@@ -530,6 +572,7 @@ class AnalysisConfig:
             if getattr(self, name) is not None:
                 positive(getattr(self, name), name)
         for name in (
+            "min_polygon_wavelength_m",
             "order_tolerance_bins",
             "max_order_tolerance",
             "detection_snr",
@@ -589,6 +632,33 @@ class AnalysisConfig:
             )
         for f in self.resonances_hz:
             positive(f, "resonances_hz")
+
+    # -- the order range -----------------------------------------------------------
+    def max_order_for(self, radius_m: float) -> int:
+        """Highest order searched on a wheel of ``radius_m``: ``max_order`` when given, else
+        ``ceil(2 pi R / min_polygon_wavelength_m)`` (:func:`max_order_for_wavelength`).
+
+        Examples
+        --------
+        >>> AnalysisConfig().max_order_for(0.46)
+        37
+        >>> AnalysisConfig(max_order=25).max_order_for(0.46)
+        25
+        """
+        if self.max_order is not None:
+            return self.max_order
+        return max_order_for_wavelength(radius_m, self.min_polygon_wavelength_m)
+
+    @property
+    def searched_max_order(self) -> int:
+        """``max_order`` when set (as :meth:`for_radius` sets it for one wheel), else the range on the
+        default wheel (:class:`polywheel.params.VehicleParams`' radius)."""
+        return self.max_order_for(_DEFAULT_WHEEL_RADIUS_M)
+
+    def for_radius(self, radius_m: float) -> AnalysisConfig:
+        """This config with ``max_order`` set to :meth:`max_order_for` ``(radius_m)`` (one wheel's analysis)."""
+        n = self.max_order_for(radius_m)
+        return self if n == self.max_order else dataclasses.replace(self, max_order=n)
 
     # -- stages (nested views) ---------------------------------------------------
     @property

@@ -697,14 +697,18 @@ def eemd_wvd_line_table(
     )
 
     sig, spec, floor = angle if angle is not None else angle_spectrum(x, fs, speed_ms, radius_m, config)
+    wvd_config = config_from_analysis(config)
+    max_order = config.max_order_for(radius_m)
+    if config.max_order is None:  # the default range stops at the band this method analyses
+        top_rev = float(np.max(speed_ms)) / (2.0 * math.pi * radius_m)
+        max_order = max(1, min(max_order, int(wvd_config.max_frequency_fraction * fs // top_rev) - 1))
     res = eemd_wvd_lines(
-        x, fs=fs, speed_ms=speed_ms, radius_m=radius_m, max_order=config.max_order,
-        config=config_from_analysis(config),
+        x, fs=fs, speed_ms=speed_ms, radius_m=radius_m, max_order=max_order, config=wvd_config,
     )
     order_res = res.frequency_resolution_hz * 2.0 * math.pi * radius_m / res.mean_speed_ms
     others = []
     for ln in res.lines:
-        if not ln.is_harmonic and ln.amplitude > 0 and 0.5 <= ln.order <= config.max_order + 0.5:
+        if not ln.is_harmonic and ln.amplitude > 0 and 0.5 <= ln.order <= max_order + 0.5:
             others.append(
                 LineCandidate(
                     order=ln.order, amplitude=ln.amplitude, floor=ln.floor, nearest=ln.nearest,
@@ -716,7 +720,7 @@ def eemd_wvd_line_table(
             order=ln.order, amplitude=ln.amplitude, floor=ln.floor, nearest=ln.nearest, tolerance=ln.tolerance,
             persistence=ln.presence,
         )
-        for ln in _strongest_per_order(res.lines, config.max_order)
+        for ln in _strongest_per_order(res.lines, max_order)
     ]
     return LineTable(
         method="eemd-wvd", candidates=candidates, others=others, signal=sig, spectrum=spec, floor=floor

@@ -52,6 +52,9 @@ class OrderFinding:
     severity: str
     confidence: float = 1.0
     persistence: float = 1.0  # fraction of the record's time frames in which the line is present
+    #: Why ``amplitude_mm`` was read outside the calibration's table (speed or order beyond it: the
+    #: table's edge is used, so the amplitude is an extrapolation); ``None`` inside the table.
+    amplitude_extrapolated: str | None = None
 
     def __post_init__(self) -> None:
         if self.severity not in SEVERITY_CLASSES:
@@ -212,6 +215,6 @@ class ChannelAnalysis:
     wvd: Any | None = None  # (n_bins, n_frames) plain WVD of the same signal, for comparison
     order_axis: Any | None = None
     order_spectrum: Any | None = None
-    harmonic_frequencies_hz: Any | None = None  # f_n = n v / (2 pi R), n = 1..25, at the mean speed
+    harmonic_frequencies_hz: Any | None = None  # f_n = n v / (2 pi R), n = 1..max_order, at the mean speed
     kept_imfs: tuple[int, ...] = ()
     track_cancelled_order: float = 0.0

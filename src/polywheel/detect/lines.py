@@ -257,7 +257,7 @@ def integer_order_candidates(
     """The largest local maximum within the tolerance of each integer order, when ``detection_snr`` over the floor."""
     out = []
     amp = spec.amplitude
-    for n in range(1, cfg.max_order + 1):
+    for n in range(1, cfg.searched_max_order + 1):
         tol = _tolerance(n, spec, cfg)
         lo = max(1, int(math.ceil((n - tol) / spec.resolution)))
         hi = min(amp.size - 2, int(math.floor((n + tol) / spec.resolution)))
@@ -283,7 +283,7 @@ def non_integer_peaks(
     """Significant peaks of the spectrum that are not integer-order candidates (nor within tolerance of one)."""
     amp = spec.amplitude
     lo = int(math.ceil(_NON_INTEGER_MIN_ORDER / spec.resolution))
-    hi = min(amp.size - 2, int(math.floor((cfg.max_order + 0.5) / spec.resolution)))
+    hi = min(amp.size - 2, int(math.floor((cfg.searched_max_order + 0.5) / spec.resolution)))
     if hi <= lo:
         return []
     seg = amp[lo : hi + 1]
@@ -322,7 +322,7 @@ def cancelled_view(
         sig = angle_resample(values, fs, v[track.start : track.stop], radius_m)
     except ValueError:
         return None
-    spec = order_spectrum(sig, max_order=cfg.max_order + ORDER_MARGIN)
+    spec = order_spectrum(sig, max_order=cfg.max_order_for(radius_m) + ORDER_MARGIN)
     rate = v[: track.start + 1] / (2.0 * math.pi * radius_m)
     rev_offset = float(np.sum(0.5 * (rate[1:] + rate[:-1])) / fs)
     return CancelledView(
@@ -340,7 +340,7 @@ def angle_spectrum(
 ) -> tuple[AngleSignal, OrderSpectrum, np.ndarray]:
     """Angle-resampled record, its order spectrum and noise floor."""
     sig = angle_resample(x, fs, speed_ms, radius_m)
-    spec = order_spectrum(sig, max_order=cfg.max_order + ORDER_MARGIN)
+    spec = order_spectrum(sig, max_order=cfg.max_order_for(radius_m) + ORDER_MARGIN)
     return sig, spec, noise_floor(spec, cfg.floor_window_orders)
 
 
@@ -366,6 +366,7 @@ def order_spectrum_lines(
     ValueError
         When the record cannot be angle-resampled (too slow, too short).
     """
+    config = config.for_radius(radius_m)
     sig, spec, floor = angle if angle is not None else angle_spectrum(x, fs, speed_ms, radius_m, config)
     candidates = integer_order_candidates(spec, floor, config, sig)
     cancelled = cancelled_view(track, fs, speed_ms, radius_m, config) if track is not None else None

@@ -19,7 +19,7 @@ from polywheel.detect.severity import Calibration
 if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
 
-__all__ = ["calibration_order", "persistence_and_size", "RAYLEIGH_POWER_PER_MEDIAN2"]
+__all__ = ["calibration_order", "calibration_extrapolation", "persistence_and_size", "RAYLEIGH_POWER_PER_MEDIAN2"]
 
 #: E[|noise amplitude|^2] / median(|noise amplitude|)^2 for a Rayleigh variable (1 / ln 2).
 RAYLEIGH_POWER_PER_MEDIAN2 = 1.0 / math.log(2.0)
@@ -43,6 +43,41 @@ def calibration_order(order: int, radius_m: float, cal: Calibration) -> float:
     """
     eq = order * cal.wheel_radius_m / radius_m
     return float(np.clip(eq, cal.orders[0], cal.orders[-1]))
+
+
+def calibration_extrapolation(order: int, radius_m: float, speed_kmh: float, cal: Calibration) -> str | None:
+    """Why order ``order`` at ``speed_kmh`` is read outside the calibration's table, or ``None`` inside it.
+
+    The table is read at its nearest edge there (the order clipped by
+    :func:`calibration_order`, the speed clamped): the amplitude is
+    extrapolated, and says so (``OrderFinding.amplitude_extrapolated``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cal = Calibration(orders=np.arange(1, 41), speeds_kmh=np.array([30.0, 400.0]),
+    ...                   sensitivity=np.ones((40, 2)), wheel_radius_m=0.46)
+    >>> calibration_extrapolation(24, 0.46, 300.0, cal) is None
+    True
+    >>> calibration_extrapolation(24, 0.46, 20.0, cal)
+    'speed 20 km/h outside the table (30-400 km/h): read at 30 km/h'
+    >>> calibration_extrapolation(44, 0.46, 300.0, cal)
+    'order 44 above the table (orders 1-40): read at order 40'
+    """
+    notes = []
+    lo_v, hi_v = float(cal.speeds_kmh[0]), float(cal.speeds_kmh[-1])
+    if not lo_v <= speed_kmh <= hi_v:
+        edge = lo_v if speed_kmh < lo_v else hi_v
+        notes.append(f"speed {speed_kmh:.0f} km/h outside the table ({lo_v:g}-{hi_v:g} km/h): read at {edge:g} km/h")
+    eq = order * cal.wheel_radius_m / radius_m
+    lo_n, hi_n = int(cal.orders[0]), int(cal.orders[-1])
+    if not lo_n <= eq <= hi_n:
+        side, edge = ("below", lo_n) if eq < lo_n else ("above", hi_n)
+        same = "" if math.isclose(radius_m, cal.wheel_radius_m, rel_tol=1e-9) else (
+            f" (order {eq:.1f} of the calibration's {cal.wheel_radius_m:g} m wheel at the same frequency)"
+        )
+        notes.append(f"order {order}{same} {side} the table (orders {lo_n}-{hi_n}): read at order {edge}")
+    return "; ".join(notes) if notes else None
 
 
 def persistence_and_size(

@@ -155,7 +155,10 @@ def _tf_png(detail: ChannelAnalysis, channel: ChannelFindings, dpi: int) -> byte
     return figure_png(fig)
 
 
-def _order_png(detail: ChannelAnalysis, channel: ChannelFindings, max_order: int, dpi: int) -> bytes | None:
+def _order_png(detail: ChannelAnalysis, channel: ChannelFindings, max_order: int | None, dpi: int) -> bytes | None:
+    if max_order is None:  # the channel's own order range (the default follows the wheel radius)
+        harmonics = getattr(detail, "harmonic_frequencies_hz", None)
+        max_order = len(harmonics) if harmonics is not None and len(harmonics) else 25
     found = [(o.order, o.severity) for o in channel.orders]
     if (
         getattr(detail, "order_axis", None) is not None
@@ -477,7 +480,7 @@ def _write_images(
     findings: Findings,
     recording: Recording | None,
     details: Mapping[str, ChannelAnalysis],
-    max_order: int,
+    max_order: int | None,
     dpi: int,
     bar: ProgressHandle,
 ) -> dict[str, str]:
@@ -537,7 +540,8 @@ def write_report(
         Effective settings to show and store (default: ``findings.settings``).
     max_order : int, optional
         Harmonic markers in the order spectrum (default: the ``max_order`` of ``settings``,
-        else of ``findings.settings``, flat or by stage (``["lines"]["max_order"]``); else 25).
+        else of ``findings.settings``, flat or by stage (``["lines"]["max_order"]``); else each
+        channel's own range, ``len(harmonic_frequencies_hz)`` of its pictures).
     dpi : int
         Resolution of the PNGs.
 
@@ -573,7 +577,7 @@ def write_report(
     if max_order is None:
         mo = _setting("max_order", effective, getattr(findings, "settings", None))
         max_order = (
-            int(mo) if isinstance(mo, int | float) and not isinstance(mo, bool) and mo >= 1 else 25
+            int(mo) if isinstance(mo, int | float) and not isinstance(mo, bool) and mo >= 1 else None
         )
     version = getattr(findings, "version", "") or _package_version()
     generated = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
