@@ -45,7 +45,7 @@ from polywheel.detect.findings import (
     OrderFinding,
 )
 from polywheel.detect.grouping import radius_of
-from polywheel.detect.lines import LineCandidate, LineTable
+from polywheel.detect.lines import LineCandidate, LineTable, low_order_record_warning
 from polywheel.detect.orders import (
     AngleSignal,
     angle_resample,
@@ -337,6 +337,9 @@ def _analyze_channel(
     f_obs = OBSERVABLE_FRACTION_OF_FS * fs
     n_obs = int(f_obs // float(f_rev.max()))
     n_max = cfg.max_order_for(radius_m)
+    short = low_order_record_warning(table.signal.n_revs, float(np.mean(v)), radius_m)
+    if short is not None:
+        warnings.append(short)
     if n_obs < n_max:
         warnings.append(
             f"orders above {n_obs} are not observable: order {n_max} lies at "

@@ -59,7 +59,35 @@ __all__ = [
     "ORDER_MARGIN",
     "NON_INTEGER_SNR_MARGIN",
     "NON_INTEGER_MIN_TOLERANCE_BINS",
+    "LOW_ORDER_MIN_REVOLUTIONS",
+    "low_order_record_warning",
 ]
+
+#: Wheel revolutions a record needs for order 1: on the independent generator (3 µm broadband
+#: rail roughness, 40-90 km/h) a 0.05 mm order-1 polygon is found in every seed from 24
+#: revolutions on, in 0-2 of 3 below; orders 2-3 from 8 (benchmarks/RESULTS.md).
+LOW_ORDER_MIN_REVOLUTIONS = 24
+
+
+def low_order_record_warning(n_revs: int, speed_ms: float, radius_m: float) -> str | None:
+    """The warning for a record too short for order 1 (``LOW_ORDER_MIN_REVOLUTIONS``), or ``None``.
+
+    Examples
+    --------
+    >>> low_order_record_warning(10, 68 / 3.6, 0.46)[:60]
+    'record of 10 wheel revolutions: order 1 needs at least 24 re'
+    >>> low_order_record_warning(30, 68 / 3.6, 0.46) is None
+    True
+    """
+    if n_revs >= LOW_ORDER_MIN_REVOLUTIONS or not speed_ms > 0:
+        return None
+    need_s = LOW_ORDER_MIN_REVOLUTIONS * 2.0 * math.pi * radius_m / speed_ms
+    return (
+        f"record of {n_revs} wheel revolutions: order 1 needs at least {LOW_ORDER_MIN_REVOLUTIONS} revolutions "
+        f"({need_s:.1f} s at {3.6 * speed_ms:.0f} km/h) to stand above the track's long-wave roughness; "
+        "an order-1 polygon may be missed"
+    )
+
 
 #: The order spectrum is computed this many orders beyond ``max_order`` (room for the peak search).
 ORDER_MARGIN = 2.0
