@@ -347,8 +347,15 @@ class TestShippedLargeAmplitude:
         cal = default_calibration()
         la = cal.large_amplitude
         assert la is not None and la.amplitudes_mm[-1] >= 0.15
-        # every cell where 0.10 mm reaches the contact-loss acceleration has a curve
-        assert np.all(la.has_curve[cal.sensitivity * 0.10 >= cal.contact_loss_ms2])
+        # every cell of the previous table's grid (orders 1-30, 150-400 km/h) where 0.10 mm reaches the
+        # contact-loss acceleration has a curve; the cells added with orders 31-40 and 30-120 km/h have
+        # none yet (not built): there, past loss of contact, the amplitude is a lower bound
+        reaches = cal.sensitivity * 0.10 >= cal.contact_loss_ms2
+        old_grid = (cal.orders <= 30)[:, None] & (cal.speeds_kmh >= 150.0)[None, :]
+        assert np.all(la.has_curve[reaches & old_grid])
+        for i, j in zip(*np.nonzero(reaches & ~la.has_curve), strict=True):
+            n, v = int(cal.orders[i]), float(cal.speeds_kmh[j])
+            assert cal.amplitude_is_lower_bound(float(cal.contact_loss_ms2[i, j]), n, v)
         assert cal.metadata["large_amplitude"]["n_cells"] == int(la.has_curve.sum())
 
     def test_curve_points_invert_and_are_monotone(self):
