@@ -59,7 +59,35 @@ __all__ = [
     "ORDER_MARGIN",
     "NON_INTEGER_SNR_MARGIN",
     "NON_INTEGER_MIN_TOLERANCE_BINS",
+    "LOW_ORDER_MIN_REVOLUTIONS",
+    "low_order_record_warning",
 ]
+
+#: Wheel revolutions a record needs for order 1: on the independent generator (3 µm broadband
+#: rail roughness, 40-90 km/h) a 0.05 mm order-1 polygon is found in every seed from 24
+#: revolutions on, in 0-2 of 3 below; orders 2-3 from 8 (benchmarks/RESULTS.md).
+LOW_ORDER_MIN_REVOLUTIONS = 24
+
+
+def low_order_record_warning(n_revs: int, speed_ms: float, radius_m: float) -> str | None:
+    """The warning for a record too short for order 1 (``LOW_ORDER_MIN_REVOLUTIONS``), or ``None``.
+
+    Examples
+    --------
+    >>> low_order_record_warning(10, 68 / 3.6, 0.46)[:60]
+    'record of 10 wheel revolutions: order 1 needs at least 24 re'
+    >>> low_order_record_warning(30, 68 / 3.6, 0.46) is None
+    True
+    """
+    if n_revs >= LOW_ORDER_MIN_REVOLUTIONS or not speed_ms > 0:
+        return None
+    need_s = LOW_ORDER_MIN_REVOLUTIONS * 2.0 * math.pi * radius_m / speed_ms
+    return (
+        f"record of {n_revs} wheel revolutions: order 1 needs at least {LOW_ORDER_MIN_REVOLUTIONS} revolutions "
+        f"({need_s:.1f} s at {3.6 * speed_ms:.0f} km/h) to stand above the track's long-wave roughness; "
+        "an order-1 polygon may be missed"
+    )
+
 
 #: The order spectrum is computed this many orders beyond ``max_order`` (room for the peak search).
 ORDER_MARGIN = 2.0
@@ -257,7 +285,7 @@ def integer_order_candidates(
     """The largest local maximum within the tolerance of each integer order, when ``detection_snr`` over the floor."""
     out = []
     amp = spec.amplitude
-    for n in range(1, cfg.max_order + 1):
+    for n in range(1, cfg.searched_max_order + 1):
         tol = _tolerance(n, spec, cfg)
         lo = max(1, int(math.ceil((n - tol) / spec.resolution)))
         hi = min(amp.size - 2, int(math.floor((n + tol) / spec.resolution)))
@@ -283,7 +311,7 @@ def non_integer_peaks(
     """Significant peaks of the spectrum that are not integer-order candidates (nor within tolerance of one)."""
     amp = spec.amplitude
     lo = int(math.ceil(_NON_INTEGER_MIN_ORDER / spec.resolution))
-    hi = min(amp.size - 2, int(math.floor((cfg.max_order + 0.5) / spec.resolution)))
+    hi = min(amp.size - 2, int(math.floor((cfg.searched_max_order + 0.5) / spec.resolution)))
     if hi <= lo:
         return []
     seg = amp[lo : hi + 1]
@@ -322,7 +350,7 @@ def cancelled_view(
         sig = angle_resample(values, fs, v[track.start : track.stop], radius_m)
     except ValueError:
         return None
-    spec = order_spectrum(sig, max_order=cfg.max_order + ORDER_MARGIN)
+    spec = order_spectrum(sig, max_order=cfg.max_order_for(radius_m) + ORDER_MARGIN)
     rate = v[: track.start + 1] / (2.0 * math.pi * radius_m)
     rev_offset = float(np.sum(0.5 * (rate[1:] + rate[:-1])) / fs)
     return CancelledView(
@@ -340,7 +368,7 @@ def angle_spectrum(
 ) -> tuple[AngleSignal, OrderSpectrum, np.ndarray]:
     """Angle-resampled record, its order spectrum and noise floor."""
     sig = angle_resample(x, fs, speed_ms, radius_m)
-    spec = order_spectrum(sig, max_order=cfg.max_order + ORDER_MARGIN)
+    spec = order_spectrum(sig, max_order=cfg.max_order_for(radius_m) + ORDER_MARGIN)
     return sig, spec, noise_floor(spec, cfg.floor_window_orders)
 
 
@@ -366,6 +394,7 @@ def order_spectrum_lines(
     ValueError
         When the record cannot be angle-resampled (too slow, too short).
     """
+    config = config.for_radius(radius_m)
     sig, spec, floor = angle if angle is not None else angle_spectrum(x, fs, speed_ms, radius_m, config)
     candidates = integer_order_candidates(spec, floor, config, sig)
     cancelled = cancelled_view(track, fs, speed_ms, radius_m, config) if track is not None else None
