@@ -129,3 +129,17 @@ def test_radius_that_makes_every_strong_line_integer_is_suggested():
     f = analyze(rec, config=CFG, calibration=flat_calibration(10.0))
     hints = [w for w in f.channels[0].warnings if w.startswith("radius: every strong line")]
     assert hints and "at R = 0.440 m they are orders 9, 14" in hints[0]
+
+
+@pytest.mark.parametrize("speed_kmh", [40.0, 68.0, 90.0, 160.0, 300.0])
+@pytest.mark.parametrize("duration", [1.5, 4.0])
+def test_right_speed_no_alarm_when_the_support_line_harmonic_outgrows_its_fundamental(speed_kmh, duration):
+    # the independent generator's support line is weaker at its fundamental than at its second
+    # harmonic at metro speeds (the fundamental sits under the P2 resonance): the harmonic's
+    # family (spacing 0.325 m at the given speed) once read as an mph slip (x1.609 -> 0.523 m)
+    from tests.validation import independent as ind
+
+    sig = ind.generate(speed_kmh=speed_kmh, duration=duration, fs=5000.0, polygon_mm={3: 0.05}, seed=1)
+    f = analyze(ind.recording(sig), config=AnalysisConfig(tf_picture=False))
+    assert "speed_check" not in f.geometry, f.warnings
+    assert f.channels[0].speed_kmh == pytest.approx(speed_kmh)

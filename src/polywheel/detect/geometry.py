@@ -171,7 +171,43 @@ def track_lines(
                 resolution=0.25 * dk * _PAD / k1,
             )
         )
+        out.extend(_subharmonic_families(ratio, k, k1, float(ratio[p]), dk, v_mean, out))
     return out
+
+
+def _subharmonic_families(
+    ratio: np.ndarray, k: np.ndarray, k1: float, snr: float, dk: float, v_mean: float, found: list[TrackLine]
+) -> list[TrackLine]:
+    """Families whose fundamental is a weak line at ``k1 / m`` (m = 2, 3) under a strong one at ``k1``.
+
+    Over a slab or soft pads the support line's second harmonic can be stronger than its
+    fundamental (the fundamental falls below the P2 resonance), so the strong family found
+    at ``k1`` may be the support line's harmonics; its fundamental then stands only
+    :data:`HARMONIC_SNR` over its floor.
+    """
+    extra: list[TrackLine] = []
+    for m in (2, 3):
+        km = k1 / m
+        width = max(2 * dk, HARMONIC_TOLERANCE * km)
+        near = np.flatnonzero(np.abs(k - km) <= width)
+        if near.size == 0 or near[0] < 1 or near[-1] >= k.size - 1:
+            continue
+        j = int(near[np.argmax(ratio[near])])
+        if ratio[j] < HARMONIC_SNR or ratio[j] < ratio[j - 1] or ratio[j] < ratio[j + 1]:
+            continue
+        k0 = _refined(ratio, j, dk)
+        if any(abs(1.0 / t.spacing_m - k0) <= 2 * dk for t in [*found, *extra]):
+            continue
+        extra.append(
+            TrackLine(
+                spacing_m=1.0 / k0,
+                frequency_hz=k0 * v_mean,
+                snr=float(ratio[j]),
+                harmonic_snr=snr,
+                resolution=0.25 * dk * _PAD / k0,
+            )
+        )
+    return extra
 
 
 def _refined(a: np.ndarray, i: int, dk: float) -> float:
