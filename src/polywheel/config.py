@@ -90,7 +90,7 @@ ENV_PREFIX = "POLYWHEEL_"
 CONFIG_ENV = "POLYWHEEL_CONFIG"
 
 #: Every section some command reads; a file may hold any of them.
-SECTION_NAMES: tuple[str, ...] = ("analysis", "io", "report")
+SECTION_NAMES: tuple[str, ...] = ("analysis", "io", "report", "fleet")
 
 _EXTRA_SECTIONS: dict[str, dict[str, Any]] = {}
 

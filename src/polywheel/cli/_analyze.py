@@ -60,7 +60,8 @@ def summary_lines(findings: Findings) -> list[str]:
     """One line per channel: ``wheel 1L: order 24, 0.020 mm, 23 dB, severity medium``.
 
     A round wheel reads ``no polygon``; a channel that could not be judged
-    (``status == "not_judged"``, a dead sensor) reads ``not judged: <reason>``.
+    (``status == "not_judged"``, a dead sensor) reads ``not judged: <reason>``. Cross-channel
+    rules that could not run for lack of channels (``findings.skipped_rules``) add one last line.
     """
     lines = []
     for c in findings.channels:
@@ -76,6 +77,9 @@ def summary_lines(findings: Findings) -> list[str]:
             for o in sorted(c.orders, key=lambda o: -o.amplitude_mm)
         ]
         lines.append(f"{who}: " + "; ".join(parts))
+    skipped = getattr(findings, "skipped_rules", None) or {}
+    if skipped:
+        lines.append("rules not run for lack of channels: " + "; ".join(f"{k} ({v})" for k, v in skipped.items()))
     return lines
 
 

@@ -28,7 +28,7 @@ the typed :class:`~polywheel.detect.evidence.RecordEvidence`.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -54,6 +54,7 @@ from polywheel.detect.orders import (
 )
 from polywheel.detect.pictures import anc, pictures
 from polywheel.detect.rules import RULES, Rule
+from polywheel.detect.rules.common_mode import MIN_CHANNELS
 from polywheel.detect.rules.non_integer import radius_hints
 from polywheel.detect.severity import (
     Calibration,
@@ -71,8 +72,8 @@ from polywheel.detect.speed import (
     estimate_speed,
     running_stretch,
 )
-from polywheel.detect.track_cancel import TrackCancelled, cancel_track, measure_axle_positions
-from polywheel.io.recording import Recording
+from polywheel.detect.track_cancel import MIN_AXLES, TrackCancelled, cancel_track, measure_axle_positions
+from polywheel.io.recording import Recording, WheelPosition
 from polywheel.io.validate import clipping_fraction
 
 __all__ = ["analyze", "analyze_channel", "LineCandidate", "MAX_PLAUSIBLE_SPEED_KMH", "DEFAULT_METHOD"]
@@ -222,6 +223,7 @@ def analyze(
         settings=settings,
         source=str(source) if source else None,
         version=__version__,
+        skipped_rules=_skipped_rules(names, recording.positions, cfg),
         pictures=details,
     )
 
@@ -425,6 +427,42 @@ def _channels_to_analyse(recording: Recording, channels: Sequence[str] | None, c
             f"reference_channel {cfg.reference_channel!r} is not a channel of the recording"
         )
     return names
+
+
+def _skipped_rules(names: Sequence[str], positions: Mapping[str, WheelPosition | None], cfg: AnalysisConfig) -> dict[str, str]:
+    """Rule code -> why a cross-channel rule could not run, or not for every wheel, with these channels.
+
+    Only the lack of channels counts here (what each record rule compares a wheel with):
+    ``track_fixed`` the axle boxes of its rail (``MIN_AXLES``, or both axles of its bogie),
+    ``common_mode`` ``MIN_CHANNELS`` channels, ``crosstalk`` and ``crosstalk_residue`` the
+    other three axle boxes of its bogie (a missing one's line on its neighbours cannot be
+    attributed). A rule that runs but finds nothing is not listed.
+    """
+    enabled = {r.code for r in _rules("record", cfg)}
+    placed = {p: n for n in names if (p := positions.get(n)) is not None}
+    unplaced = [n for n in names if positions.get(n) is None]
+    no_position = f"channel(s) {', '.join(unplaced)} have no wheel position" if unplaced else ""
+    out: dict[str, str] = {}
+    if "track_fixed" in enabled:
+        gaps = [no_position] if no_position else []
+        for side in ("L", "R"):
+            axles = sorted(p.axle for p in placed if p.side == side)
+            if axles and len(axles) < MIN_AXLES and not all(a + (1 if a % 2 else -1) in axles for a in axles):
+                gaps.append(f"{side} rail: only axle box {', '.join(f'{a}{side}' for a in axles)}")
+        if gaps:
+            out["track_fixed"] = "; ".join(gaps) + f" (needs {MIN_AXLES} axle boxes of a rail or both axles of a bogie)"
+    if "common_mode" in enabled and len(names) < MIN_CHANNELS:
+        out["common_mode"] = f"{len(names)} channel(s) analysed (needs {MIN_CHANNELS})"
+    bogie_gaps = [no_position] if no_position else []
+    for bogie in (0, 1):
+        boxes = [WheelPosition(a, s) for a in (2 * bogie + 1, 2 * bogie + 2) for s in ("L", "R")]
+        missing = [str(b) for b in boxes if b not in placed]
+        if missing and len(missing) < len(boxes):
+            bogie_gaps.append(f"bogie {bogie + 1} lacks axle box {', '.join(missing)}")
+    for code in ("crosstalk", "crosstalk_residue"):
+        if code in enabled and bogie_gaps:
+            out[code] = "; ".join(bogie_gaps) + ": a line of a missing wheel on its neighbours cannot be told apart"
+    return out
 
 
 def _rules(scope: str, cfg: AnalysisConfig) -> list[Rule]:

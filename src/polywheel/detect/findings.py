@@ -135,6 +135,9 @@ class Findings:
     source: str | None = None
     version: str = ""
     warnings: tuple[str, ...] = ()
+    #: Rule code -> why that cross-channel rule could not run (or not on every wheel) for lack of
+    #: channels, e.g. ``{"crosstalk": "bogie 1 lacks axle box 1R, ..."}``; empty when every rule ran.
+    skipped_rules: dict[str, str] = field(default_factory=dict)
     #: Per-channel pictures (:class:`ChannelAnalysis`) when asked for (``analyze(..., pictures=True)``);
     #: not part of the findings' value nor of :meth:`to_dict`.
     pictures: Mapping[str, ChannelAnalysis] = field(default_factory=dict, compare=False, repr=False)
@@ -165,6 +168,7 @@ class Findings:
             "source": self.source,
             "version": self.version,
             "warnings": list(self.warnings),
+            "skipped_rules": dict(self.skipped_rules),
         }
 
     @classmethod
@@ -191,6 +195,7 @@ class Findings:
             source=data.get("source"),
             version=data.get("version", ""),
             warnings=tuple(data.get("warnings", [])),
+            skipped_rules={str(k): str(v) for k, v in (data.get("skipped_rules") or {}).items()},
         )
 
 
