@@ -1,6 +1,6 @@
 """`polywheel fleet ...`: batch analysis of many recordings and the per-wheel history.
 
-- ``fleet analyze PATH...``: discover, analyse on a process pool or Dask, store
+- ``fleet analyze PATH...``: discover, group into car runs, analyse on a process pool or Dask, store
 - ``fleet history WHEEL``: one wheel's amplitude over time, growth rate, forecast
 - ``fleet status``: every wheel ranked for re-profiling
 - ``fleet simulate-fleet``: a synthetic fleet with known growth rates
@@ -37,6 +37,31 @@ _STORE_HELP = "Results store: sqlite:///file.db, postgresql://user:pw@host/db or
 
 def _store_target(store: str | None) -> str:
     return store or os.environ.get("POLYWHEEL_STORE") or DEFAULT_STORE
+
+
+#: The ``[fleet]`` settings of a config file (``POLYWHEEL_FLEET__<KEY>`` variables).
+FLEET_DEFAULTS: dict[str, Any] = {"group_tolerance_s": 60.0}
+
+
+def _group_tolerance(path: Path | None, flag: float | None) -> float:
+    """The car-run grouping tolerance (s): default < ``[fleet] group_tolerance_s`` < environment < flag.
+
+    Raises
+    ------
+    ValueError
+        If it is not a number >= 0 (the message names where it came from).
+    """
+    from polywheel.config import load_config
+    from polywheel.fleet.runs import check_tolerance
+
+    flags = {} if flag is None else {"fleet.group_tolerance_s": float(flag)}
+    eff = load_config(path, sections={"fleet": FLEET_DEFAULTS}, flags=flags)
+    value = eff.section("fleet")["group_tolerance_s"]
+    try:
+        return check_tolerance(value)
+    except ValueError as exc:
+        where = "--group-tolerance" if flag is not None else eff.sources.get("fleet.group_tolerance_s")
+        raise ValueError(f"{where}: {exc}") from None
 
 
 def _analysis_settings(path: Path | None) -> dict[str, Any]:
@@ -131,15 +156,28 @@ def fleet_analyze_command(
     speed_kmh: float | None = typer.Option(
         None, "--speed-kmh", help="Speed for files that carry none."
     ),
+    group_tolerance: float | None = typer.Option(
+        None,
+        "--group-tolerance",
+        help="Files of one train and car whose times differ by at most this many seconds are one "
+        "car run, analysed together [default 60; config [fleet] group_tolerance_s].",
+    ),
     json_output: bool = typer.Option(
         False, "--json", help="Print one JSON summary; no progress bar."
     ),
 ) -> None:
     """Analyse many recordings on workers and write the findings to the store.
 
-    Idempotent and resumable: a recording already stored with the same
-    settings (content hash + settings hash) is skipped, and each result is
-    written as it arrives. A broken file is stored as failed with its error.
+    The unit of analysis is a car run: the files of one car recorded together
+    (same train and car from the catalog or the files, times within
+    --group-tolerance) are analysed as one multi-channel recording, so that the
+    cross-channel rules (cross-talk, track lines) see every axle box; results are
+    stored per wheel. A file with all of a car's channels is a run by itself.
+
+    Idempotent and resumable: a run already stored with the same files and
+    settings (content hashes + settings hash) is skipped, and each result is
+    written as it arrives. A file that cannot be read is recorded and its run
+    analysed without it; a run with no readable file is stored as failed.
     """
     from polywheel.fleet import analyze_fleet, default_settings, discover, make_engine, open_store
 
@@ -150,9 +188,13 @@ def fleet_analyze_command(
     run_engine = make_engine(
         engine, scheduler=scheduler, workers=workers, retries=retries
     )  # validates
+    tolerance = _group_tolerance(config, group_tolerance)
     items = discover(paths, glob=glob, allow_outside=allow_outside)
     settings = default_settings(_analysis_settings(config), speed_kmh=speed_kmh)
-    progress = _Progress(len(items), enabled=not json_output and sys.stderr.isatty())
+    from polywheel.fleet.runs import group_runs
+
+    n_runs = len(group_runs(items, tolerance_s=tolerance))  # the bar's total (the batch groups again)
+    progress = _Progress(n_runs, enabled=not json_output and sys.stderr.isatty())
     with open_store(_store_target(store)) as st:
         try:
             summary = analyze_fleet(
@@ -162,6 +204,7 @@ def fleet_analyze_command(
                 engine=run_engine,
                 retry_failed=retry_failed,
                 on_event=progress,
+                group_tolerance_s=tolerance,
             )
         finally:
             progress.close()
@@ -171,13 +214,31 @@ def fleet_analyze_command(
         print_json({**summary.to_dict(), "store": url})
         return
     typer.echo(
-        f"{summary.total} recording(s): {summary.done} analysed, {summary.skipped} skipped "
-        f"(already stored), {summary.failed} failed -> {url} (run {summary.run_id})"
+        f"{summary.total} car run(s) from {summary.files} file(s): {summary.done} analysed, "
+        f"{summary.skipped} skipped (already stored), {summary.failed} failed -> {url} "
+        f"(run {summary.run_id})"
     )
     for err in summary.errors[:20]:
         typer.echo(f"  failed: {err['source']}: {err['error']}", err=True)
     if len(summary.errors) > 20:
         typer.echo(f"  ... and {len(summary.errors) - 20} more failure(s)", err=True)
+    if summary.file_errors:
+        typer.echo(
+            f"warning: {len(summary.file_errors)} file(s) could not be used; their runs were "
+            "analysed without them:",
+            err=True,
+        )
+        for err in summary.file_errors[:20]:
+            typer.echo(f"  not used: {err['source']}: {err['error']}", err=True)
+    if summary.partial_runs:
+        typer.echo(
+            f"warning: {len(summary.partial_runs)} car run(s) lack axle boxes; rules that could not "
+            "run there (a wheel's order may be a neighbour's):",
+            err=True,
+        )
+        for run in summary.partial_runs[:20]:
+            codes = ", ".join(run["skipped_rules"])
+            typer.echo(f"  {run['source']}: {codes}", err=True)
     if summary.not_judged:
         typer.echo(
             f"warning: {len(summary.not_judged)} wheel channel(s) not judged (no polygon verdict):",
@@ -256,6 +317,13 @@ def fleet_history_command(
         )
     if hist.judged:
         console.print(_excluded_line(hist), markup=False, highlight=False)
+    if hist.n_without_neighbours:
+        console.print(
+            f"judged without some neighbours in {hist.n_without_neighbours} recording(s) (an order may "
+            "be a neighbour's): rules not run: " + "; ".join(hist.rules_not_run),
+            markup=False,
+            highlight=False,
+        )
     if not hist.judged:
         console.print("no judged recording: nothing is known about this wheel", markup=False)
     elif not hist.trends:
@@ -340,6 +408,15 @@ def fleet_status_command(
             e["status"],
         )
     console.print(table)
+    partial = [e for e in status["ranking"] if e.get("n_judged_without_neighbours")]
+    if partial:
+        console.print(
+            f"{len(partial)} ranked wheel(s) judged without some neighbours (a cross-channel rule could "
+            "not run; the order may be a neighbour's): "
+            + ", ".join(f"{e['wheel']} ({e['n_judged_without_neighbours']} run(s))" for e in partial),
+            markup=False,
+            highlight=False,
+        )
     if status["round_wheels"]:
         console.print(f"{len(status['round_wheels'])} wheel(s) without any polygon order")
     if status["not_judged_wheels"]:
@@ -371,9 +448,15 @@ def fleet_simulate_command(
     fs: float = typer.Option(5000.0, "--fs", help="Sampling rate (Hz)."),
     speed_kmh: float = typer.Option(300.0, "--speed-kmh", help="Running speed."),
     file_format: str = typer.Option("h5", "--format", help="h5 or csv."),
+    layout: str = typer.Option(
+        "car",
+        "--layout",
+        help="car: one file per car and day with all 8 channels (as on-board systems write); "
+        "axlebox: one file per axle box and day.",
+    ),
     json_output: bool = typer.Option(False, "--json", help="Print one JSON summary."),
 ) -> None:
-    """Write a synthetic fleet (catalog.csv + truth.json + one file per axle box per day)."""
+    """Write a synthetic fleet (catalog.csv + truth.json + one file per car, or per axle box, per day)."""
     from polywheel.fleet import simulate_fleet
 
     result = simulate_fleet(
@@ -385,12 +468,14 @@ def fleet_simulate_command(
         fs=fs,
         speed_kmh=speed_kmh,
         file_format=file_format,
+        layout=layout,
     )
     if json_output:
-        print_json({k: result[k] for k in ("catalog", "truth", "n_recordings")})
+        print_json({k: result[k] for k in ("catalog", "truth", "n_recordings", "n_runs", "layout")})
         return
     typer.echo(
-        f"wrote {result['n_recordings']} recording(s); catalog {result['catalog']}, truth {result['truth']}"
+        f"wrote {result['n_recordings']} recording file(s) of {result['n_runs']} car run(s) "
+        f"({result['layout']} layout); catalog {result['catalog']}, truth {result['truth']}"
     )
 
 

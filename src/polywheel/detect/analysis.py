@@ -72,7 +72,12 @@ from polywheel.detect.speed import (
     estimate_speed,
     running_stretch,
 )
-from polywheel.detect.track_cancel import MIN_AXLES, TrackCancelled, cancel_track, measure_axle_positions
+from polywheel.detect.track_cancel import (
+    MIN_AXLES,
+    TrackCancelled,
+    cancel_track,
+    measure_axle_positions,
+)
 from polywheel.io.recording import Recording, WheelPosition
 from polywheel.io.validate import clipping_fraction
 

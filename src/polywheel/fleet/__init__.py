@@ -1,6 +1,8 @@
 """Fleet scale: batch analysis of many recordings and a per-wheel history with trends.
 
 - :func:`discover` — recordings from directories, glob patterns and catalog CSVs
+- :func:`group_runs` — the files of one car recorded together (a :class:`CarRun`),
+  analysed as one multi-channel recording (:func:`combine_recordings`)
 - :func:`analyze_fleet` — idempotent, resumable batch on a :class:`LocalEngine`
   (process pool) or a :class:`DaskEngine` (``distributed``); only the
   coordinator writes the store
@@ -20,6 +22,9 @@ __all__ = [
     "RecordingItem",
     "discover",
     "read_catalog",
+    "CarRun",
+    "group_runs",
+    "combine_recordings",
     "analyze_fleet",
     "default_settings",
     "BatchSummary",
@@ -32,6 +37,7 @@ __all__ = [
     "open_store",
     "analyze_task",
     "default_analyze_file",
+    "default_analyze_recording",
     "content_hash",
     "settings_hash",
     "GrowthFit",
@@ -48,6 +54,9 @@ _WHERE = {
     "RecordingItem": "discovery",
     "discover": "discovery",
     "read_catalog": "discovery",
+    "CarRun": "runs",
+    "group_runs": "runs",
+    "combine_recordings": "combine",
     "analyze_fleet": "batch",
     "default_settings": "batch",
     "BatchSummary": "batch",
@@ -60,6 +69,7 @@ _WHERE = {
     "open_store": "store",
     "analyze_task": "worker",
     "default_analyze_file": "worker",
+    "default_analyze_recording": "worker",
     "content_hash": "worker",
     "settings_hash": "worker",
     "GrowthFit": "history",

@@ -1,14 +1,15 @@
-"""The coordinator: discover, skip what is done, analyse the rest on an engine, store as results arrive.
+"""The coordinator: discover, group into car runs, skip what is done, analyse the rest, store as results arrive.
 
 :func:`analyze_fleet` is idempotent and resumable: a recording already in the
 store with the same settings (same content hash and settings hash) is
-skipped, and every result is written in its own transaction the moment it
+skipped (a car run: the same files), and every result is written in its own transaction the moment it
 arrives, so after Ctrl-C or a crash the same call picks up where it stopped.
 A broken file becomes a ``failed`` recording with its error; the batch goes on.
 """
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import threading
 import time
@@ -19,11 +20,18 @@ from typing import Any
 from polywheel.fleet._files import require_regular_file
 from polywheel.fleet.discovery import RecordingItem
 from polywheel.fleet.engines import Engine, LocalEngine
+from polywheel.fleet.runs import DEFAULT_GROUP_TOLERANCE_S, group_runs, run_hash
 from polywheel.fleet.store import Store
 from polywheel.fleet.worker import (
-    AnalyzeFile,
+    _CAR_KEYS,
+    _TIME_KEYS,
+    _TRAIN_KEYS,
+    AnalyzeRecording,
+    _first,
+    _opt_text,
     analyze_task,
     content_hash,
+    parse_timestamp,
     safe_message,
     settings_hash,
 )
@@ -37,18 +45,26 @@ log = logging.getLogger(__name__)
 class BatchSummary:
     """What a batch did.
 
-    ``done`` counts recordings analysed and stored now, ``failed`` those stored
-    as failed now, ``skipped`` those already in the store (or listed twice).
+    A recording is a *car run* (:mod:`polywheel.fleet.runs`): ``total`` counts the
+    runs the batch's ``files`` made, ``done`` those analysed and stored now,
+    ``failed`` those stored as failed now, ``skipped`` those already in the store
+    (or listed twice). ``file_errors`` are files that could not be used in a run
+    analysed without them; ``partial_runs`` runs whose analysis could not run every
+    cross-channel rule for lack of axle boxes (``source``, ``skipped_rules``).
     """
 
     run_id: int
     total: int
+    files: int = 0
     done: int = 0
     skipped: int = 0
     failed: int = 0
     errors: list[dict[str, str]] = field(default_factory=list)
     #: Channels analysed now but not judged (dead sensor): ``source``, ``channel``, ``reason``.
     not_judged: list[dict[str, str]] = field(default_factory=list)
+    file_errors: list[dict[str, str]] = field(default_factory=list)
+    partial_runs: list[dict[str, Any]] = field(default_factory=list)
+    group_tolerance_s: float = DEFAULT_GROUP_TOLERANCE_S
     elapsed_s: float = 0.0
     status: str = "running"
     settings_hash: str = ""
@@ -59,11 +75,15 @@ class BatchSummary:
             "run_id": self.run_id,
             "status": self.status,
             "total": self.total,
+            "files": self.files,
             "done": self.done,
             "skipped": self.skipped,
             "failed": self.failed,
             "errors": list(self.errors),
             "not_judged": list(self.not_judged),
+            "file_errors": list(self.file_errors),
+            "partial_runs": list(self.partial_runs),
+            "group_tolerance_s": self.group_tolerance_s,
             "elapsed_s": self.elapsed_s,
             "settings_hash": self.settings_hash,
         }
@@ -71,7 +91,7 @@ class BatchSummary:
 
 @dataclass(frozen=True)
 class BatchEvent:
-    """Passed to ``on_event`` after each recording: ``kind`` is ``"done"``, ``"skipped"`` or ``"failed"``."""
+    """Passed to ``on_event`` after each car run: ``kind`` is ``"done"``, ``"skipped"`` or ``"failed"``."""
 
     kind: str
     source: str
@@ -138,11 +158,17 @@ def analyze_fleet(
     *,
     settings: Mapping[str, Any] | None = None,
     engine: Engine | None = None,
-    analyze_file: AnalyzeFile | None = None,
+    analyze_recording: AnalyzeRecording | None = None,
     retry_failed: bool = False,
     on_event: Callable[[BatchEvent], None] | None = None,
+    group_tolerance_s: float = DEFAULT_GROUP_TOLERANCE_S,
 ) -> BatchSummary:
-    """Analyse every recording not yet in the store and write each result as it arrives.
+    """Group the recordings into car runs, analyse every run not yet in the store, store each as it arrives.
+
+    The files of one car recorded together (same train and car, times within
+    ``group_tolerance_s``; :func:`polywheel.fleet.runs.group_runs`) are analysed as
+    one multi-channel recording, so that the detector's cross-channel rules see
+    every axle box; results are stored per wheel.
 
     Parameters
     ----------
@@ -151,14 +177,15 @@ def analyze_fleet(
     store : Store
         Where results go (only this process writes it).
     settings : mapping, optional
-        Analysis settings (JSON-able), passed to ``analyze_file``; default
+        Analysis settings (JSON-able), passed to ``analyze_recording``; default
         :func:`default_settings`. Their hash is part of a recording's identity.
     engine : Engine, optional
         Where to run (default: a :class:`LocalEngine` with all cores, closed at the end).
         A given engine is not closed.
-    analyze_file : callable, optional
-        ``analyze_file(path, settings) -> dict`` run on the workers (a
-        module-level function); default :func:`polywheel.fleet.worker.default_analyze_file`.
+    analyze_recording : callable, optional
+        ``analyze_recording(recording, settings) -> dict`` run on the workers on
+        each run's combined recording (a module-level function); default
+        :func:`polywheel.fleet.worker.default_analyze_recording`.
     retry_failed : bool
         Analyse again recordings stored as failed (bad recordings) with these
         settings; by default they are skipped like the successful ones.
@@ -166,6 +193,8 @@ def analyze_fleet(
         coordinator) are always analysed again.
     on_event : callable, optional
         Called with a :class:`BatchEvent` after each recording (progress bars).
+    group_tolerance_s : float
+        Largest time (s) from a car run's first file to another of its files.
 
     Returns
     -------
@@ -174,12 +203,13 @@ def analyze_fleet(
     Raises
     ------
     ValueError
-        If the settings are not JSON-serialisable.
+        If the settings are not JSON-serialisable or the tolerance is not a number >= 0.
     KeyboardInterrupt
         Re-raised after the run is marked ``interrupted``; everything finished
         before it is in the store.
     """
-    items = list(items)
+    items = _with_file_identity(list(items))
+    runs = group_runs(items, tolerance_s=group_tolerance_s)
     settings = dict(settings) if settings is not None else default_settings()
     digest = settings_hash(settings)
     own_engine = engine is None
@@ -197,10 +227,16 @@ def analyze_fleet(
         settings_hash=digest,
         engine=engine.name,
         workers=engine.workers,
-        n_total=len(items),
+        n_total=len(runs),
         version=_version(),
     )
-    summary = BatchSummary(run_id=run_id, total=len(items), settings_hash=digest)
+    summary = BatchSummary(
+        run_id=run_id,
+        total=len(runs),
+        files=len(items),
+        settings_hash=digest,
+        group_tolerance_s=float(group_tolerance_s),
+    )
     heartbeat = _Heartbeat(store, run_id)
 
     def emit(kind: str, source: str, record: Mapping[str, Any] | None = None) -> None:
@@ -214,6 +250,13 @@ def analyze_fleet(
             emit("skipped", record["source"], record)
         elif record["status"] == "ok":
             summary.done += 1
+            for f in record.get("files") or []:
+                if f.get("status") == "failed":
+                    summary.file_errors.append({"source": str(f["path"]), "error": str(f.get("error"))})
+            if record.get("skipped_rules"):
+                summary.partial_runs.append(
+                    {"source": str(record["source"]), "skipped_rules": dict(record["skipped_rules"])}
+                )
             for ch in record.get("channels") or []:
                 if ch.get("status", "judged") != "judged":
                     summary.not_judged.append(
@@ -234,45 +277,46 @@ def analyze_fleet(
         tasks = []
         items_by_key: dict[str, dict[str, Any]] = {}
         seen: set[str] = set()
-        for item in items:
-            try:
-                # Never open a FIFO or a device: reading it would hang or never end.
-                require_regular_file(item.path, what="recording")
-                digest_file = content_hash(item.path)
-            except (OSError, ValueError) as exc:
-                # Unreadable here: a failed recording keyed by its path (a later, readable
-                # file gets its real content hash and is analysed then). Not a regular file
-                # is the recording's fault (not retried); an OSError may pass (retried).
-                import hashlib
-
-                digest_file = "path:" + hashlib.sha256(item.path.encode()).hexdigest()
-                if digest_file in seen or (known.get(digest_file) == "failed" and not retry_failed):
-                    summary.skipped += 1
-                    emit("skipped", item.path)
-                    continue
-                seen.add(digest_file)
+        for run in runs:
+            files = [_file_entry(item) for item in run.items]
+            run_digest = run_hash(files)
+            identity = {
+                "source": run.label,
+                "train": run.train,
+                "car": run.car,
+                "wheel": run.items[0].wheel if len(run.items) == 1 else None,
+                "recorded_at": run.recorded_at,
+                "run_key": run.key,
+            }
+            status = known.get(run_digest)
+            if run_digest in seen or status == "ok" or (status == "failed" and not retry_failed):
+                summary.skipped += 1
+                emit("skipped", run.label)
+                continue
+            seen.add(run_digest)
+            if all(f["status"] != "ok" for f in files):
+                # Unreadable here: a failed run keyed by its files (a later, readable file gets
+                # its real content hash and is analysed then). Not a regular file is the
+                # recording's fault (not retried); an OSError may pass (retried).
                 store_record(
                     {
-                        **_identity(item),
-                        "content_hash": digest_file,
+                        **identity,
+                        "content_hash": run_digest,
                         "settings_hash": digest,
                         "status": "failed",
-                        "error": safe_message(f"{type(exc).__name__}: {exc}", keep=(item.path,)),
-                        "retryable": isinstance(exc, OSError),
+                        "error": "; ".join(str(f["error"]) for f in files),
+                        "retryable": any(f.pop("retryable", False) for f in files),
+                        "files": files,
                         "channels": [],
                     }
                 )
                 continue
-            status = known.get(digest_file)
-            if digest_file in seen or status == "ok" or (status == "failed" and not retry_failed):
-                summary.skipped += 1
-                emit("skipped", item.path)
-                continue
-            seen.add(digest_file)
-            task_item = {**item.to_dict(), "content_hash": digest_file}
-            items_by_key[digest_file] = task_item
+            for f in files:
+                f.pop("retryable", None)
+            task_item = {**identity, "files": files, "content_hash": run_digest, "notes": list(run.notes)}
+            items_by_key[run_digest] = task_item
             tasks.append(
-                (_task_key(digest_file, digest), (task_item, settings, digest, analyze_file))
+                (_task_key(run_digest, digest), (task_item, settings, digest, analyze_recording))
             )
         key_to_hash = {_task_key(h, digest): h for h in items_by_key}
         store.update_run(run_id, n_skipped=summary.skipped, n_failed=summary.failed)
@@ -281,12 +325,13 @@ def analyze_fleet(
             item_dict = items_by_key[key_to_hash[outcome.key]]
             if outcome.error is not None:
                 record = {
-                    **_identity_dict(item_dict),
+                    **{k: item_dict.get(k) for k in ("source", "train", "car", "wheel", "recorded_at", "run_key")},
                     "content_hash": item_dict["content_hash"],
                     "settings_hash": digest,
                     "status": "failed",
                     "error": f"worker failed: {outcome.error}",
                     "retryable": True,
+                    "files": item_dict["files"],
                     "channels": [],
                 }
             else:
@@ -345,19 +390,59 @@ class _Heartbeat:
         self._thread.join(timeout=5)
 
 
-def _task_key(file_digest: str, settings_digest: str) -> str:
-    return f"{file_digest.split(':')[-1][:24]}-{settings_digest[:12]}"
+def _task_key(run_digest: str, settings_digest: str) -> str:
+    """The engine's key of a run's task: its run hash (over every file of the run) and the settings."""
+    return f"{run_digest.split(':')[-1][:24]}-{settings_digest[:12]}"
 
 
-def _identity(item: RecordingItem) -> dict[str, Any]:
-    return _identity_dict(item.to_dict())
+def _file_entry(item: RecordingItem) -> dict[str, Any]:
+    """A run's file as the worker gets it, hashed here (``status`` failed when it cannot be read)."""
+    entry: dict[str, Any] = {"path": item.path, "wheel": item.wheel, "status": "ok", "error": None}
+    try:
+        # Never open a FIFO or a device: reading it would hang or never end.
+        require_regular_file(item.path, what="recording")
+        entry["content_hash"] = content_hash(item.path)
+    except (OSError, ValueError) as exc:
+        entry["content_hash"] = "path:" + hashlib.sha256(item.path.encode()).hexdigest()
+        entry["status"] = "failed"
+        entry["error"] = safe_message(f"{type(exc).__name__}: {exc}", keep=(item.path,))
+        entry["retryable"] = isinstance(exc, OSError)
+    return entry
 
 
-def _identity_dict(item: Mapping[str, Any]) -> dict[str, Any]:
-    return {
-        "source": item["path"],
-        "train": item.get("train"),
-        "car": item.get("car"),
-        "wheel": item.get("wheel"),
-        "recorded_at": item.get("recorded_at"),
-    }
+def _with_file_identity(items: list[RecordingItem]) -> list[RecordingItem]:
+    """Items whose train, car or time no catalog gave, completed from their files' metadata.
+
+    Only when two or more such items could form a car run (a file alone needs no
+    grouping: its worker reads its identity). A file that cannot be read here stays as
+    it is (its worker records the error).
+    """
+    lacking = [i for i, it in enumerate(items) if None in (it.train, it.car, it.recorded_at)]
+    if len(lacking) < 2:
+        return items
+    from polywheel.io import read_recording
+
+    out = list(items)
+    for i in lacking:
+        item = items[i]
+        try:
+            require_regular_file(item.path, what="recording")
+            rec = read_recording(item.path)
+            meta = rec.metadata
+            stamp = parse_timestamp(_first(meta, _TIME_KEYS))
+        except Exception as exc:  # noqa: BLE001 - any failure: the worker reads it again and says why
+            log.debug("identity of %s not read: %s", item.path, exc)
+            continue
+        wheel = item.wheel
+        placed = [p for p in rec.positions.values() if p is not None]
+        if wheel is None and len(rec.channels) == 1 and placed:
+            wheel = str(placed[0])
+        out[i] = RecordingItem(
+            path=item.path,
+            train=item.train or _opt_text(_first(meta, _TRAIN_KEYS)),
+            car=item.car or _opt_text(_first(meta, _CAR_KEYS)),
+            wheel=wheel,
+            recorded_at=item.recorded_at or (None if stamp is None else stamp.isoformat()),
+            catalog=item.catalog,
+        )
+    return out

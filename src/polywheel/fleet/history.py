@@ -23,7 +23,10 @@ are counted in ``n_untimed``. A channel that was *not judged* (a dead sensor:
 ``n_not_judged`` with its reason, never as a non-detection, and a wheel with
 no judged recording is listed apart (``not_judged_wheels``), never as round.
 Each wheel also carries, by rule code, how many spectral lines its latest
-judged recording's analysis excluded (``latest_excluded``).
+judged recording's analysis excluded (``latest_excluded``), and in how many
+judged recordings (car runs) it was judged without some of its neighbours, so
+that a cross-channel rule could not run for it (``n_without_neighbours``,
+``rules_not_run``: a phantom order, another wheel's line, may then remain).
 
 Wheels are ranked for re-profiling by the predicted crossing date (already
 crossed first, then soonest), then by the current level.
@@ -290,6 +293,10 @@ class WheelHistory:
     #: without a code); ``None`` when that recording's excluded lines were not kept (stored
     #: before schema 4) or no recording judged the wheel.
     latest_excluded: dict[str, int] | None = None
+    #: Judged recordings (car runs) that lacked some of this wheel's neighbours, so that a
+    #: cross-channel rule could not run for it, and those rules with why (``"code: reason"``).
+    n_without_neighbours: int = 0
+    rules_not_run: list[str] = field(default_factory=list)
 
     @property
     def judged(self) -> bool:
@@ -319,6 +326,8 @@ class WheelHistory:
             "latest_excluded_by_rule": None
             if self.latest_excluded is None
             else dict(self.latest_excluded),
+            "n_judged_without_neighbours": self.n_without_neighbours,
+            "rules_not_run": list(self.rules_not_run),
             "orders": [self.trends[k].to_dict() for k in sorted(self.trends)],
         }
 
@@ -440,7 +449,12 @@ def fleet_histories(
     wheels: dict[str, WheelHistory] = {}
     timed: dict[str, list[set[int]]] = {}
     n_anonymous = 0
-    for obs in store.observations(settings_hash=settings_hash):
+    observations = store.observations(settings_hash=settings_hash)
+    boxes: dict[int, set[str]] = {}  # recording -> the axle boxes analysed in it
+    for obs in observations:
+        if obs["wheel_position"]:
+            boxes.setdefault(obs["recording_id"], set()).add(str(obs["wheel_position"]))
+    for obs in observations:
         if not obs["train"] or not obs["wheel_position"]:
             n_anonymous += 1
             continue
@@ -455,6 +469,14 @@ def fleet_histories(
                 hist.not_judged_reasons.append(reason)
             continue
         hist.n_recordings += 1
+        lacking = _rules_lacking_neighbours(
+            obs.get("skipped_rules") or {}, obs["wheel_position"], boxes.get(obs["recording_id"], set())
+        )
+        if lacking:
+            hist.n_without_neighbours += 1
+            for text in lacking:
+                if text not in hist.rules_not_run:
+                    hist.rules_not_run.append(text)
         when = obs["recorded_at"]
         # Observations come by time, then as stored (untimed ones first or last by database):
         # the last timed one is the latest; an untimed one only while none had a time.
@@ -501,6 +523,39 @@ def fleet_histories(
             trend.severity = [trend.severity[i] for i in order_idx]
             _analyse_trend(trend)
     return wheels
+
+
+#: Rules that compare a wheel with the other axle boxes of its bogie / with every channel.
+_BOGIE_RULES = ("crosstalk", "crosstalk_residue")
+
+
+def _rules_lacking_neighbours(skipped: Mapping[str, str], position: str, present: set[str]) -> list[str]:
+    """The skipped rules (``"code: reason"``) that concern this wheel of the run.
+
+    The bogie rules concern it when another axle box of its bogie is missing;
+    ``track_fixed`` when its rail lacks the axle boxes (the reason names the rail);
+    any other rule always.
+    """
+    if not skipped:
+        return []
+    from polywheel.io.recording import parse_wheel_position
+
+    pos = parse_wheel_position(position)
+    if pos is None:
+        return [f"{k}: {v}" for k, v in skipped.items()]
+    first = 2 * ((pos.axle - 1) // 2) + 1
+    bogie = {f"{a}{s}" for a in (first, first + 1) for s in "LR"}
+    out = []
+    for code, reason in skipped.items():
+        if code in _BOGIE_RULES:
+            concerns = not bogie <= present
+        elif code == "track_fixed":
+            concerns = f"{pos.side} rail:" in reason or "no wheel position" in reason
+        else:
+            concerns = True
+        if concerns:
+            out.append(f"{code}: {reason}")
+    return out
 
 
 def _count_rules(lines: Sequence[Mapping[str, Any]]) -> dict[str, int]:
@@ -608,6 +663,7 @@ def fleet_status(
                 "n_points": len(worst.times),
                 "n_orders": len(hist.trends),
                 "n_not_judged": hist.n_not_judged,
+                "n_judged_without_neighbours": hist.n_without_neighbours,
                 "_key": _trend_rank_key(worst, now),
             }
         )

@@ -2,10 +2,13 @@
 
 ``simulate_fleet(out, trains=N, days=D)`` simulates every train (one car,
 eight axle boxes) once a day with :func:`polywheel.dynamics.simulate` and
-writes one file per axle box per day with :func:`polywheel.io.write_recording`,
-plus
+writes with :func:`polywheel.io.write_recording` either one file per car and
+day with all eight channels (``layout="car"``, the default, as on-board
+systems write: ``T01/day000/T01_1.h5``) or one file per axle box and day
+(``layout="axlebox"``: ``T01/day000/T01_1_1L.h5``), plus
 
-- ``catalog.csv`` — ``train,car,wheel,timestamp,file``, one row per file;
+- ``catalog.csv`` — ``train,car,wheel,timestamp,file``, one row per file
+  (``wheel`` empty for a file with all the car's axle boxes);
 - ``truth.json`` — per wheel: the polygon order, the amplitude on day 0 (mm)
   and the growth rate (mm/day), so that estimated trends can be checked.
 
@@ -55,10 +58,13 @@ DEFAULT_ORDERS = (12, 14, 15, 16, 19, 20, 21, 23, 24, 25)
 
 _CATALOG_FIELDS = ["train", "car", "wheel", "timestamp", "file"]
 _GROWTH_MODEL = "amplitude_mm(day) = amplitude0_mm + rate_mm_per_day * day"
-#: A catalog row's file as simulate_fleet names it: ``T01/day000/T01_1_1L.h5``.
+#: A catalog row's file as simulate_fleet names it: ``T01/day000/T01_1_1L.h5`` (one axle box)
+#: or ``T01/day000/T01_1.h5`` (the whole car).
 _FILE_RE = re.compile(
-    r"(?P<train>T\d{2,})/day\d{3,}/(?P=train)_1_(?P<wheel>[1-4][LR])\.(?:h5|hdf5|csv)"
+    r"(?P<train>T\d{2,})/day\d{3,}/(?P=train)_1(?:_(?P<wheel>[1-4][LR]))?\.(?:h5|hdf5|csv)"
 )
+#: How simulate_fleet lays out its files: one per car (all channels) or one per axle box.
+LAYOUTS = ("car", "axlebox")
 #: Largest catalog / truth file read to recognise it.
 _MAX_RECOGNISED_BYTES = 64 * 1024 * 1024
 
@@ -76,8 +82,8 @@ def is_simulated_catalog(path: Path) -> bool:
     """True when ``path`` is a ``catalog.csv`` that :func:`simulate_fleet` wrote.
 
     Its header is ``train,car,wheel,timestamp,file`` and every row names a file
-    the way simulate_fleet does (``T01/day000/T01_1_1L.h5``, train and wheel
-    matching the row); a catalog with any other row (one the user made or
+    the way simulate_fleet does (``T01/day000/T01_1_1L.h5`` or ``T01/day000/T01_1.h5``,
+    train and wheel matching the row); a catalog with any other row (one the user made or
     extended) is not.
     """
     text = _small_text(path)
@@ -94,7 +100,7 @@ def is_simulated_catalog(path: Path) -> bool:
             return False
         train, car, wheel, _, name = row
         m = _FILE_RE.fullmatch(name)
-        if m is None or m["train"] != train or m["wheel"] != wheel or car != "1":
+        if m is None or m["train"] != train or (m["wheel"] or "") != wheel or car != "1":
             return False
     return True
 
@@ -131,13 +137,15 @@ def simulate_fleet(
     model: str = "full",
     start: datetime | None = None,
     file_format: str = "h5",
+    layout: str = "car",
 ) -> dict[str, Any]:
-    """Write a synthetic fleet: ``trains`` × 8 axle boxes × ``days`` recordings.
+    """Write a synthetic fleet: ``trains`` cars × 8 axle boxes × ``days`` daily runs.
 
     Parameters
     ----------
     out : str or path
-        Output directory (created). Files go to ``out/T01/day000/T01_1_1L.h5`` etc.
+        Output directory (created). Files go to ``out/T01/day000/T01_1.h5``
+        (``layout="car"``) or ``out/T01/day000/T01_1_1L.h5`` etc. (``"axlebox"``).
     trains : int
         Number of trains (one car each), >= 1.
     days : int
@@ -168,17 +176,20 @@ def simulate_fleet(
         Time of day 0 (default 2026-01-01 08:00 UTC); train ``i`` runs ``i`` minutes later.
     file_format : str
         File suffix understood by :func:`polywheel.io.write_recording` (``"h5"``, ``"csv"``).
+    layout : {"car", "axlebox"}
+        One file per car run with all eight channels (default), or one per axle box.
 
     Returns
     -------
     dict
-        ``{"catalog": path, "truth": path, "n_recordings": int, "wheels": [...]}``
-        (``wheels`` as written to ``truth.json``).
+        ``{"catalog": path, "truth": path, "n_recordings": int, "n_runs": int, "layout": str,
+        "wheels": [...]}`` (``n_recordings`` counts the files; ``wheels`` as written to
+        ``truth.json``).
 
     Raises
     ------
     ValueError
-        On a bad count, range, order or format.
+        On a bad count, range, order, format or layout.
     """
     from polywheel.dynamics import Scenario, simulate
     from polywheel.io import write_recording
@@ -199,6 +210,8 @@ def simulate_fleet(
     file_format = file_format.lstrip(".").lower()
     if file_format not in ("h5", "hdf5", "csv"):
         raise ValueError(f"file_format must be 'h5' or 'csv', was {file_format!r}")
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, was {layout!r}")
     start = start or datetime(2026, 1, 1, 8, 0, tzinfo=UTC)
     if start.tzinfo is None:
         start = start.replace(tzinfo=UTC)
@@ -259,36 +272,19 @@ def simulate_fleet(
             recording = simulate(Scenario(**scenario_kwargs))
             day_dir = root / train / f"day{d:03d}"
             day_dir.mkdir(parents=True, exist_ok=True)
+            stamp = {"train": train, "car": "1", "timestamp": when.isoformat()}
+            if layout == "car":
+                whole = _with_metadata(recording, recording, stamp)
+                name = f"{train}_1.{file_format}"
+                write_recording(whole, day_dir / name)
+                rows.append({**stamp, "wheel": "", "file": f"{train}/day{d:03d}/{name}"})
+                continue
             for position in FLEET_WHEELS:
-                channel = _channel_of(recording, position)
-                single = recording.select([channel])
-                single = type(single)(
-                    channels=single.channels,
-                    fs=single.fs,
-                    speed=single.speed,
-                    wheel_radius=single.wheel_radius,
-                    positions={n: p for n, p in single.positions.items() if p is not None},
-                    metadata={
-                        **dict(single.metadata),
-                        "train": train,
-                        "car": "1",
-                        "wheel": position,
-                        "timestamp": when.isoformat(),
-                    },
-                    provenance=single.provenance,
-                    start_time=single.start_time,
-                )
+                single = recording.select([_channel_of(recording, position)])
+                single = _with_metadata(single, recording, {**stamp, "wheel": position})
                 name = f"{train}_1_{position}.{file_format}"
                 write_recording(single, day_dir / name)
-                rows.append(
-                    {
-                        "train": train,
-                        "car": "1",
-                        "wheel": position,
-                        "timestamp": when.isoformat(),
-                        "file": f"{train}/day{d:03d}/{name}",
-                    }
-                )
+                rows.append({**stamp, "wheel": position, "file": f"{train}/day{d:03d}/{name}"})
     catalog = root / "catalog.csv"
 
     def write_catalog(tmp: Path) -> None:
@@ -308,6 +304,7 @@ def simulate_fleet(
         "duration": duration,
         "fs": fs,
         "model": model,
+        "layout": layout,
         "growth_model": _GROWTH_MODEL,
         "wheels": wheels,
     }
@@ -319,6 +316,8 @@ def simulate_fleet(
         "catalog": str(catalog),
         "truth": str(truth),
         "n_recordings": len(rows),
+        "n_runs": trains * days,
+        "layout": layout,
         "wheels": wheels,
     }
 
@@ -337,10 +336,24 @@ def _check_outputs_replaceable(root: Path, trains: int, days: int, file_format: 
             day_dir = root / train / f"day{d:03d}"
             if not day_dir.is_dir():
                 continue
-            for position in FLEET_WHEELS:
+            for position in ("", *(f"_{p}" for p in FLEET_WHEELS)):
                 check_file_replaceable(
-                    day_dir / f"{train}_1_{position}.{file_format}", is_polywheel_recording
+                    day_dir / f"{train}_1{position}.{file_format}", is_polywheel_recording
                 )
+
+
+def _with_metadata(rec: Recording, whole: Recording, extra: dict[str, str]) -> Recording:
+    """``rec`` with the run's identity in its metadata (positions kept, speed and radii as simulated)."""
+    return type(rec)(
+        channels=rec.channels,
+        fs=rec.fs,
+        speed=rec.speed,
+        wheel_radius=rec.wheel_radius,
+        positions={n: p for n, p in rec.positions.items() if p is not None},
+        metadata={**dict(whole.metadata), **extra},
+        provenance=rec.provenance,
+        start_time=rec.start_time,
+    )
 
 
 def _channel_of(recording: Recording, position: str) -> str:

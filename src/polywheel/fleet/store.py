@@ -13,7 +13,7 @@ Tables
     coordinator died, found by the next run), the coordinator's host, ``pid``
     and ``heartbeat_at`` (schema 3).
 ``recordings``
-    One row per analysed (or failed) recording and settings: content hash,
+    One row per analysed (or failed) recording (a car run, schema 5) and settings: content hash,
     settings hash, source path, recording time, train, car, wheel (from a
     catalog), ``status`` (``ok`` / ``failed``), ``error`` and ``retryable``
     (the workers failed, not the recording: analysed again by the next batch). A recording is
@@ -35,6 +35,16 @@ Tables
     polygon: frequency, order estimate (NULL when none), acceleration (m/s²),
     the stable ``rule`` code that excluded it (``fastener``, ``sideband``, ...;
     ``""`` for an analysis that gave none) and the human ``reason``.
+``run_files`` (schema 5)
+    One row per file of a recording: a recording is a *car run*, the files of one
+    car recorded together and analysed as one multi-channel recording
+    (:mod:`polywheel.fleet.runs`); ``recordings.content_hash`` is then the run's
+    hash over its files, ``run_key`` the run (``train/car/time``: a new analysis of
+    the run with the same settings, e.g. once an unreadable file is readable,
+    replaces the old one), ``n_files`` its file count and ``skipped_rules_json``
+    the detector's cross-channel rules that could not run for lack of channels.
+    Each file row has its path, axle box, content hash and ``status`` (``ok``, or
+    ``failed`` with ``error``: the run was analysed without it).
 
 Times are stored as naive UTC datetimes and returned as aware UTC datetimes.
 Creating and migrating a store is safe when several processes open a new store
@@ -81,7 +91,7 @@ _metadata_v1 = sa.MetaData()
 
 
 def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
-    """The five base tables of schema ``version`` (1, 3 or 4) on ``md``.
+    """The five base tables of schema ``version`` (1, 3, 4 or 5) on ``md``.
 
     ``excluded_lines`` (schema 4) is defined on its own, on :data:`metadata` only.
     """
@@ -99,6 +109,15 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
     )
     if version >= 4:
         channel_extra.append(sa.Column("n_excluded_lines", sa.Integer))
+    recording_extra: list[sa.schema.SchemaItem] = (
+        [
+            sa.Column("run_key", sa.String(255)),
+            sa.Column("n_files", sa.Integer),
+            sa.Column("skipped_rules_json", sa.Text),
+        ]
+        if version >= 5
+        else []
+    )
     schema_version = sa.Table(
         "schema_version",
         md,
@@ -142,6 +161,7 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
         sa.Column("run_id", sa.Integer, sa.ForeignKey("runs.id"), nullable=False),
         sa.Column("analysed_at", sa.DateTime, nullable=False),
         sa.Column("n_channels", sa.Integer, nullable=False, default=0),
+        *recording_extra,
         sa.UniqueConstraint("content_hash", "settings_hash", name="uq_recordings_hash_settings"),
     )
     channel_results = sa.Table(
@@ -196,7 +216,7 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
     recordings_table,
     channel_results_table,
     findings_table,
-) = _define_tables(metadata, version=4)
+) = _define_tables(metadata, version=5)
 _V1_TABLES = _define_tables(_metadata_v1, version=1)
 #: The version-3 tables (migration 3 rebuilds ``channel_results`` on SQLite as schema 3 had it).
 _V3_TABLES = _define_tables(sa.MetaData(), version=3)
@@ -221,6 +241,26 @@ excluded_lines_table = sa.Table(
     sa.Column("reason", sa.Text, nullable=False),
     sa.Index("ix_excluded_lines_channel_result", "channel_result_id"),
     sa.Index("ix_excluded_lines_rule", "rule"),
+)
+
+#: The files a recording (a car run) was made of (schema 5): path, axle box, content hash, and
+#: whether the file could be used (``status`` ``ok`` / ``failed`` with ``error``).
+run_files_table = sa.Table(
+    "run_files",
+    metadata,
+    sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+    sa.Column(
+        "recording_id",
+        sa.Integer,
+        sa.ForeignKey("recordings.id", ondelete="CASCADE"),
+        nullable=False,
+    ),
+    sa.Column("path", sa.Text, nullable=False),
+    sa.Column("wheel", sa.String(16)),
+    sa.Column("content_hash", sa.String(80)),
+    sa.Column("status", sa.String(16), nullable=False),
+    sa.Column("error", sa.Text),
+    sa.Index("ix_run_files_recording", "recording_id"),
 )
 
 # Added by migration 2 (indexes for the history queries); plain DDL, valid on SQLite and PostgreSQL,
@@ -311,6 +351,18 @@ def _migration_4(conn: Connection) -> None:
     excluded_lines_table.create(conn, checkfirst=True)
 
 
+def _migration_5(conn: Connection) -> None:
+    """Car runs: a recording is the run of one car's files; ``recordings.run_key`` (train/car/time:
+    a later analysis of the same run with the same settings replaces it), ``n_files``,
+    ``skipped_rules_json`` (the detector's rules that could not run for lack of channels) and
+    ``run_files`` (which files made the run, and those that could not be read)."""
+    conn.execute(sa.text("ALTER TABLE recordings ADD COLUMN run_key VARCHAR(255)"))
+    conn.execute(sa.text("ALTER TABLE recordings ADD COLUMN n_files INTEGER"))
+    conn.execute(sa.text("ALTER TABLE recordings ADD COLUMN skipped_rules_json TEXT"))
+    conn.execute(sa.text("CREATE INDEX IF NOT EXISTS ix_recordings_run_key ON recordings (run_key)"))
+    run_files_table.create(conn, checkfirst=True)
+
+
 #: Statuses of a run that has ended (``aborted``: its coordinator died; set by the next run).
 FINAL_RUN_STATUSES = ("finished", "interrupted", "failed", "aborted")
 #: A running run of another host whose heartbeat is older than this (s) is taken as dead.
@@ -322,6 +374,7 @@ MIGRATIONS: tuple[Callable[[Connection], None], ...] = (
     _migration_2,
     _migration_3,
     _migration_4,
+    _migration_5,
 )
 #: The schema version this code writes.
 SCHEMA_VERSION = len(MIGRATIONS)
@@ -412,6 +465,11 @@ class StoredRecording:
     retryable: bool
     run_id: int
     n_channels: int
+    #: The car run (``train/car/time``; schema 5) or ``None``; how many files made it (``None``:
+    #: stored before schema 5); the detector's rules that could not run for lack of channels.
+    run_key: str | None = None
+    n_files: int | None = None
+    skipped_rules: dict[str, str] | None = None
 
 
 class Store:
@@ -610,12 +668,31 @@ class Store:
             raise ValueError(
                 f"result record status must be 'ok' or 'failed', was {record['status']!r}"
             )
+        files = record.get("files") or []
+        for f in files:
+            if not isinstance(f, dict) or not f.get("path") or f.get("status") not in ("ok", "failed"):
+                raise ValueError(f"result record: a file entry needs a path and status 'ok'/'failed': {f!r:.120}")
+        skipped = record.get("skipped_rules") or {}
+        if not isinstance(skipped, dict):
+            raise ValueError(f"result record: skipped_rules must be a dict, was {skipped!r:.60}")
         recorded_at = record.get("recorded_at")
         if isinstance(recorded_at, str):
             recorded_at = datetime.fromisoformat(recorded_at)
         channels = record.get("channels") or []
+        run_key = _opt_str(record.get("run_key"))
         try:
             with self.engine.begin() as conn:
+                if run_key is not None and record["status"] == "ok":
+                    # the same car run analysed again with these settings from other files (one
+                    # was unreadable before, or changed): the new analysis replaces the old one
+                    r = recordings_table
+                    conn.execute(
+                        r.delete().where(
+                            (r.c.run_key == run_key)
+                            & (r.c.settings_hash == record["settings_hash"])
+                            & (r.c.content_hash != record["content_hash"])
+                        )
+                    )
                 if replace_failed:
                     conn.execute(
                         recordings_table.delete().where(
@@ -639,8 +716,26 @@ class Store:
                         run_id=run_id,
                         analysed_at=_now(),
                         n_channels=len(channels),
+                        run_key=run_key,
+                        n_files=len(files) if files else None,
+                        skipped_rules_json=json_dumps(skipped, sort_keys=True) if skipped else None,
                     )
                 ).inserted_primary_key[0]  # type: ignore[index]
+                if files:
+                    conn.execute(
+                        run_files_table.insert(),
+                        [
+                            {
+                                "recording_id": rec_id,
+                                "path": str(f["path"]),
+                                "wheel": _opt_str(f.get("wheel")),
+                                "content_hash": _opt_str(f.get("content_hash")),
+                                "status": f["status"],
+                                "error": f.get("error"),
+                            }
+                            for f in files
+                        ],
+                    )
                 for ch in channels:
                     orders = ch.get("orders") or []
                     excluded = ch.get("excluded_lines") or []
@@ -727,9 +822,30 @@ class Store:
                 retryable=bool(r["retryable"]),
                 run_id=r["run_id"],
                 n_channels=r["n_channels"],
+                run_key=r["run_key"],
+                n_files=r["n_files"],
+                skipped_rules=_decode_skipped(r["skipped_rules_json"]),
             )
             for r in rows
         ]
+
+    def run_files(self, *, recording_id: int | None = None) -> list[dict[str, Any]]:
+        """The files each stored car run was made of (schema 5), in the order written.
+
+        Returns
+        -------
+        list of dict
+            ``recording_id``, ``path``, ``wheel``, ``content_hash``, ``status``
+            (``"ok"``: analysed in the run; ``"failed"``: could not be used) and ``error``.
+        """
+        f = run_files_table
+        query = sa.select(
+            f.c.recording_id, f.c.path, f.c.wheel, f.c.content_hash, f.c.status, f.c.error
+        ).order_by(f.c.id)
+        if recording_id is not None:
+            query = query.where(f.c.recording_id == recording_id)
+        with self.engine.connect() as conn:
+            return [dict(row) for row in conn.execute(query).mappings().all()]
 
     def counts(self) -> dict[str, int]:
         """Row counts of every table (for checks and ``status``)."""
@@ -741,6 +857,7 @@ class Store:
                 channel_results_table,
                 findings_table,
                 excluded_lines_table,
+                run_files_table,
             ):
                 out[table.name] = int(
                     conn.execute(sa.select(sa.func.count()).select_from(table)).scalar_one()
@@ -770,6 +887,7 @@ class Store:
                 r.c.train,
                 r.c.car,
                 r.c.settings_hash,
+                r.c.skipped_rules_json,
                 c.c.channel,
                 c.c.wheel_position,
                 c.c.speed_kmh,
@@ -811,6 +929,7 @@ class Store:
         for row in channel_rows:
             item = dict(row)
             item["recorded_at"] = _from_db_time(item["recorded_at"])
+            item["skipped_rules"] = _decode_skipped(item.pop("skipped_rules_json")) or {}
             ch_id = item.pop("channel_result_id")
             item["orders"] = by_channel.get(ch_id, [])
             # NULL count: stored before schema 4, the excluded lines were not kept.
@@ -914,6 +1033,10 @@ def _check_excluded_line(line: Any, channel: Any) -> None:
         )
     if not isinstance(line.get("reason"), str):
         raise ValueError(f"{where}: reason must be text, was {line.get('reason')!r:.60}")
+
+
+def _decode_skipped(text: str | None) -> dict[str, str] | None:
+    return None if text is None else {str(k): str(v) for k, v in json.loads(text).items()}
 
 
 def _opt_str(value: Any) -> str | None:

@@ -1,14 +1,22 @@
-"""What runs on a worker: one file path in, one small result record (a plain dict) out.
+"""What runs on a worker: one car run (its files) in, one small result record (a plain dict) out.
 
 A worker never touches the store. :func:`analyze_task` reads nothing but the
-file it is given, calls the injectable ``analyze_file(path, settings)`` and
-packs the findings into a record the coordinator writes:
+files of the run it is given (:mod:`polywheel.fleet.runs`), combines them into
+one multi-channel recording (:func:`polywheel.fleet.combine.combine_recordings`),
+calls the injectable ``analyze_recording(recording, settings)`` and packs the
+findings into a record the coordinator writes:
 
 .. code-block:: python
 
-    {"content_hash": "sha256:…", "settings_hash": "…", "source": "/data/T01/…h5",
+    {"content_hash": "run:sha256:…" | "sha256:…", "settings_hash": "…",
+     "source": "/data/T01/…h5", "run_key": "T01/1/2026-01-03T08:00:00+00:00" | None,
      "status": "ok" | "failed", "error": None | "…",
-     "recorded_at": "2026-01-03T08:00:00+00:00" | None, "train": "T01", "car": "1", "wheel": "2L",
+     "recorded_at": "2026-01-03T08:00:00+00:00" | None, "train": "T01", "car": "1",
+     "wheel": "2L" | None,                      # a run of one axle-box file only
+     "files": [{"path": …, "wheel": "2L" | None, "content_hash": …,
+                "status": "ok" | "failed", "error": None | "…"}],
+     "skipped_rules": {"crosstalk": "bogie 2 lacks axle box 4R: …"},
+     "warnings": ["…"],
      "channels": [{"channel": "axlebox_2L", "wheel_position": "2L", "speed_kmh": 300.0,
                    "status": "judged" | "not_judged", "status_reason": None | "dead sensor (…)",
                    "worst_severity": "medium",
@@ -19,6 +27,8 @@ packs the findings into a record the coordinator writes:
                                        "reason": "…"}]}],
      "elapsed_s": 0.4, "worker": "host:pid"}
 
+A file of the run that cannot be read is marked failed in ``files`` and the run
+is analysed with the others; the run fails only when no file is left.
 Errors are split in two. A *bad recording* (``ValueError`` — every
 ``polywheel.io`` read error is one, a missing file included) is
 deterministic: the record comes back with ``status="failed"`` and the error,
@@ -37,25 +47,29 @@ import socket
 import time
 from collections.abc import Callable, Mapping
 from datetime import UTC, date, datetime
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from polywheel._json import to_jsonable
 from polywheel.fleet._files import EXCERPT_CHARS, require_regular_file, short_repr
 
+if TYPE_CHECKING:
+    from polywheel.io import Recording
+
 __all__ = [
-    "AnalyzeFile",
+    "AnalyzeRecording",
     "PERMANENT_ERRORS",
     "analyze_task",
     "content_hash",
     "default_analyze_file",
+    "default_analyze_recording",
     "settings_hash",
     "parse_timestamp",
     "safe_message",
 ]
 
-#: ``analyze_file(path, settings) -> dict`` with a ``"channels"`` list laid out as
-#: :meth:`polywheel.detect.Findings.to_dict` and optionally ``"metadata"`` (the recording's).
-AnalyzeFile = Callable[[str, Mapping[str, Any]], dict[str, Any]]
+#: ``analyze_recording(recording, settings) -> dict`` with a ``"channels"`` list laid out as
+#: :meth:`polywheel.detect.Findings.to_dict`, optionally ``"skipped_rules"`` and ``"metadata"``.
+AnalyzeRecording = Callable[["Recording", Mapping[str, Any]], dict[str, Any]]
 
 #: Exceptions that mean "this recording is bad": recorded as failed, not retried.
 #: Every read error of :mod:`polywheel.io` is a ``ValueError`` (a missing recording
@@ -129,40 +143,54 @@ def parse_timestamp(value: Any, *, what: str = "timestamp") -> datetime | None:
     return out.astimezone(UTC)
 
 
-def default_analyze_file(path: str, settings: Mapping[str, Any]) -> dict[str, Any]:
-    """Read a recording and analyse it with :func:`polywheel.detect.analyze`.
+def default_analyze_recording(recording: Recording, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """Analyse a (car run's) recording with :func:`polywheel.detect.analyze`.
 
     Parameters
     ----------
-    path : str
-        The recording file.
+    recording : Recording
+        The run's channels (one file's, or the combination of a car run's files).
     settings : mapping
         ``"config"``: keyword settings of :class:`polywheel.detect.AnalysisConfig`
         (``{}`` for the defaults); ``"channels"``: channel names to analyse or
-        ``None`` for all; ``"speed_kmh"``: speed used when the file has none
-        (``None``: such a file fails).
+        ``None`` for all; ``"speed_kmh"``: speed used when the recording has none
+        (``None``: such a recording fails).
 
     Returns
     -------
     dict
-        :meth:`Findings.to_dict` plus ``"metadata"``, the recording's metadata.
+        :meth:`Findings.to_dict` (with ``skipped_rules``) plus ``"metadata"``, the recording's.
+
+    Raises
+    ------
+    ValueError
+        On a bad recording or bad settings (from :mod:`polywheel.detect`).
+    """
+    from polywheel.detect import AnalysisConfig, analyze
+
+    if recording.speed is None and settings.get("speed_kmh") is not None:
+        recording = recording.with_speed(float(settings["speed_kmh"]) / 3.6)
+    config = AnalysisConfig.from_dict(dict(settings.get("config") or {}))
+    channels = settings.get("channels")
+    if channels is not None:
+        channels = [c for c in channels if c in recording.channels] or list(channels)
+    findings = analyze(recording, config=config, channels=channels)
+    out = findings.to_dict()
+    out["metadata"] = _plain_metadata(recording.metadata, str(recording.provenance.get("source")))
+    return out
+
+
+def default_analyze_file(path: str, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """Read one recording file and analyse it (:func:`default_analyze_recording`).
 
     Raises
     ------
     ValueError
         On a bad file or bad settings (from :mod:`polywheel.io` / :mod:`polywheel.detect`).
     """
-    from polywheel.detect import AnalysisConfig, analyze
     from polywheel.io import read_recording
 
-    recording = read_recording(path)
-    if recording.speed is None and settings.get("speed_kmh") is not None:
-        recording = recording.with_speed(float(settings["speed_kmh"]) / 3.6)
-    config = AnalysisConfig.from_dict(dict(settings.get("config") or {}))
-    findings = analyze(recording, config=config, channels=settings.get("channels"))
-    out = findings.to_dict()
-    out["metadata"] = _plain_metadata(recording.metadata, path)
-    return out
+    return default_analyze_recording(read_recording(path), settings)
 
 
 def _metadata_value(value: Any) -> Any:
@@ -268,43 +296,100 @@ def _excluded_record(line: Mapping[str, Any], channel: Any) -> dict[str, Any]:
     }
 
 
+class _NoUsableFile(ValueError):
+    """No file of a run could be used (the message joins the files' errors)."""
+
+
+def _read_run(
+    files: list[dict[str, Any]],
+) -> tuple[Recording | None, list[str], str | None]:
+    """Read the run's files (each failure recorded on its entry of ``files``) and combine them.
+
+    Returns the run's recording (``None`` when no file is left), the warnings of the
+    combination, and an error text when no file could be used.
+    """
+    from polywheel.fleet.combine import RunPart, combine_recordings
+    from polywheel.io import read_recording
+
+    parts = []
+    for entry in files:
+        if entry["status"] != "ok":
+            continue
+        path = str(entry["path"])
+        try:
+            try:
+                require_regular_file(path, what="recording")
+            except OSError as exc:  # gone or unreadable since discovery: a bad recording
+                raise ValueError(str(exc)) from None
+            parts.append(RunPart(path, entry.get("wheel"), read_recording(path)))
+        except PERMANENT_ERRORS as exc:
+            entry["status"], entry["error"] = "failed", _error_text(exc, path=path)
+    combined = combine_recordings(parts)
+    for entry in files:
+        if entry["path"] in combined.rejected:
+            text = safe_message(combined.rejected[entry["path"]], keep=(str(entry["path"]),))
+            entry["status"], entry["error"] = "failed", text
+    if combined.recording is None:
+        errors = [f"{e['error']}" for e in files if e["status"] != "ok"]
+        return None, combined.warnings, "; ".join(errors) or "no recording in the run"
+    return combined.recording, combined.warnings, None
+
+
 def analyze_task(
     item: Mapping[str, Any],
     settings: Mapping[str, Any],
     settings_digest: str,
-    analyze_file: AnalyzeFile | None = None,
+    analyze_recording: AnalyzeRecording | None = None,
 ) -> dict[str, Any]:
-    """Analyse one recording on a worker and return its result record.
+    """Analyse one car run (its files read, combined into one recording) and return its result record.
 
     Parameters
     ----------
     item : mapping
-        ``path``, ``content_hash`` (computed by the coordinator) and the
-        catalog's ``train``, ``car``, ``wheel``, ``recorded_at`` (each may be
-        ``None``; catalog values win over the file's metadata).
+        The run: ``files`` (each ``path``, ``wheel`` (the catalog's axle box or
+        ``None``), ``content_hash``, and ``status``/``error`` when the coordinator
+        could not read it), ``content_hash`` (the run's, :func:`polywheel.fleet.runs.run_hash`),
+        ``run_key`` and the catalog's ``train``, ``car``, ``recorded_at`` (each may be
+        ``None``; catalog values win over the files' metadata). A plain one-file item
+        (``path``, ``wheel``, ``content_hash``) is a run of that file.
     settings : mapping
-        The analysis settings passed to ``analyze_file``.
+        The analysis settings passed to ``analyze_recording``.
     settings_digest : str
         :func:`settings_hash` of ``settings`` (stored with the result).
-    analyze_file : callable, optional
-        ``analyze_file(path, settings) -> dict``; default :func:`default_analyze_file`.
-        Must be importable by the worker (a module-level function).
+    analyze_recording : callable, optional
+        ``analyze_recording(recording, settings) -> dict``; default
+        :func:`default_analyze_recording`. Must be importable by the worker.
 
     Returns
     -------
     dict
-        The result record (module docstring). A bad recording gives
-        ``status="failed"`` with the error instead of raising.
+        The result record (module docstring) with ``files`` (each file's ``status``
+        and ``error``: a file that cannot be read is recorded and the run analysed
+        without it) and ``skipped_rules``. A run with no usable file, or a bad
+        analysis, gives ``status="failed"`` with the error instead of raising.
 
     Raises
     ------
     Exception
-        Anything but :data:`PERMANENT_ERRORS` from ``analyze_file`` (the engine retries).
+        Anything but :data:`PERMANENT_ERRORS` (the engine retries).
     """
     from polywheel.detect.findings import SEVERITY_CLASSES
 
-    func = analyze_file or default_analyze_file
-    path = str(item["path"])
+    func = analyze_recording or default_analyze_recording
+    raw_files = item.get("files") or [
+        {"path": item["path"], "wheel": item.get("wheel"), "content_hash": item["content_hash"]}
+    ]
+    files = [
+        {
+            "path": str(f["path"]),
+            "wheel": f.get("wheel"),
+            "content_hash": f.get("content_hash"),
+            "status": f.get("status", "ok"),
+            "error": f.get("error"),
+        }
+        for f in raw_files
+    ]
+    path = str(item.get("source") or files[0]["path"])
     started = time.perf_counter()
     record: dict[str, Any] = {
         "content_hash": item["content_hash"],
@@ -315,31 +400,26 @@ def analyze_task(
         "recorded_at": item.get("recorded_at"),
         "train": item.get("train"),
         "car": item.get("car"),
-        "wheel": item.get("wheel"),
+        "wheel": files[0]["wheel"] if len(files) == 1 else None,
+        "run_key": item.get("run_key"),
         "channels": [],
+        "skipped_rules": {},
+        "warnings": list(item.get("notes") or []),
+        "files": files,
         "worker": f"{socket.gethostname()}:{os.getpid()}",
     }
     try:
-        try:
-            require_regular_file(path, what="recording")
-        except OSError as exc:  # gone or unreadable since discovery: a bad recording
-            raise ValueError(str(exc)) from None
-        result = func(path, settings)
+        recording, warnings, error = _read_run(files)
+        record["warnings"].extend(warnings)
+        if recording is None:
+            raise _NoUsableFile(error)
+        result = func(recording, settings)
         if not isinstance(result, Mapping) or not isinstance(result.get("channels"), list):
             raise ValueError(
-                f"{path}: analyze_file must return a dict with a 'channels' list, got {type(result).__name__}"
+                f"{path}: the analysis must return a dict with a 'channels' list, got {type(result).__name__}"
             )
-        channels = [_channel_record(ch, SEVERITY_CLASSES) for ch in result["channels"]]
-        wheel = item.get("wheel")
-        if wheel:
-            if len(channels) == 1:
-                channels[0]["wheel_position"] = str(wheel)
-            else:
-                chosen = [c for c in channels if c["wheel_position"] == str(wheel)]
-                if not chosen:
-                    found = ", ".join(f"{c['channel']}={c['wheel_position']}" for c in channels)
-                    raise ValueError(f"{path}: no channel for wheel {wheel!r} (channels: {found})")
-                channels = chosen
+        record["channels"] = [_channel_record(ch, SEVERITY_CLASSES) for ch in result["channels"]]
+        record["skipped_rules"] = {str(k): str(v) for k, v in (result.get("skipped_rules") or {}).items()}
         meta = result.get("metadata") or {}
         if not record["train"]:
             record["train"] = _opt_text(_first(meta, _TRAIN_KEYS))
@@ -348,11 +428,14 @@ def analyze_task(
         if not record["recorded_at"]:
             stamp = parse_timestamp(_first(meta, _TIME_KEYS), what=f"{path}: metadata timestamp")
             record["recorded_at"] = None if stamp is None else stamp.isoformat()
-        record["channels"] = channels
     except PERMANENT_ERRORS as exc:
         record["status"] = "failed"
-        record["error"] = _error_text(exc, path=path)
+        paths = tuple(str(f["path"]) for f in files)
+        record["error"] = (
+            safe_message(str(exc), keep=paths) if isinstance(exc, _NoUsableFile) else _error_text(exc, path=path)
+        )
         record["channels"] = []
+        record["skipped_rules"] = {}
     record["elapsed_s"] = time.perf_counter() - started
     return record
 
