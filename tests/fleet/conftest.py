@@ -68,7 +68,11 @@ def store_factory(tmp_path):
 
 
 def write_small_fleet(root: Path, n: int, *, seed: int = 0, fmt: str = "h5") -> Path:
-    """``n`` one-channel sine recordings (different content each) and a catalog; returns the catalog."""
+    """``n`` one-channel sine recordings (different content each) and a catalog; returns the catalog.
+
+    Recorded ``2 i`` minutes apart (beyond the car-run tolerance), so that each file is a car
+    run of its own: the batch mechanics count files and runs alike.
+    """
     from polywheel.io import Recording, write_recording
 
     rng = np.random.default_rng(seed)
@@ -91,7 +95,7 @@ def write_small_fleet(root: Path, n: int, *, seed: int = 0, fmt: str = "h5") -> 
                 "train": train,
                 "car": "1",
                 "wheel": position,
-                "timestamp": (start + timedelta(days=i % 3)).isoformat(),
+                "timestamp": (start + timedelta(days=i % 3, minutes=2 * i)).isoformat(),
                 "file": name,
             }
         )

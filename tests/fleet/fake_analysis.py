@@ -1,6 +1,6 @@
 """A small *real* analysis used only for batch mechanics that do not depend on the detector.
 
-It reads the file with the real :func:`polywheel.io.read_recording` and reports,
+It gets the run's recording (read by the worker with the real :func:`polywheel.io.read_recording`) and reports,
 per channel, the strongest spectral line as "order 20" with an amplitude
 proportional to its height. Deterministic; ``settings["delay_s"]`` slows it
 down (so a worker can be killed while it works); ``settings["flaky_dir"]``
@@ -18,16 +18,15 @@ from typing import Any
 import numpy as np
 
 
-def fake_analyze_file(path: str, settings: dict[str, Any]) -> dict[str, Any]:
-    from polywheel.io import read_recording
-
+def fake_analyze_file(recording: Any, settings: dict[str, Any]) -> dict[str, Any]:
+    """The fake analysis of a car run's (combined) recording."""
+    path = str(recording.provenance.get("source"))
     flaky = settings.get("flaky_dir")
     if flaky:
         marker = Path(flaky) / (Path(path).name + ".tried")
         if not marker.exists():
             marker.write_text(str(os.getpid()))
             raise RuntimeError(f"transient failure on {path}")
-    recording = read_recording(path)
     time.sleep(float(settings.get("delay_s", 0.0)))
     channels = []
     for name, values in recording.channels.items():
@@ -56,12 +55,12 @@ def fake_analyze_file(path: str, settings: dict[str, Any]) -> dict[str, Any]:
     return {"channels": channels, "metadata": dict(recording.metadata)}
 
 
-def slow_real_analyze_file(path: str, settings: dict[str, Any]) -> dict[str, Any]:
-    """The real pipeline (:func:`polywheel.fleet.worker.default_analyze_file`), ``settings["delay_s"]`` slower.
+def slow_real_analyze_file(recording: Any, settings: dict[str, Any]) -> dict[str, Any]:
+    """The real pipeline (:func:`polywheel.fleet.worker.default_analyze_recording`), ``settings["delay_s"]`` slower.
 
     Only so that a worker is surely busy when a test kills it; the result is the real one.
     """
-    from polywheel.fleet.worker import default_analyze_file
+    from polywheel.fleet.worker import default_analyze_recording
 
     time.sleep(float(settings.get("delay_s", 0.0)))
-    return default_analyze_file(path, {k: v for k, v in settings.items() if k != "delay_s"})
+    return default_analyze_recording(recording, {k: v for k, v in settings.items() if k != "delay_s"})

@@ -33,17 +33,17 @@ def _ok_sources(store):
 
 def test_exactly_once_and_rerun(store, small_fleet, engine):
     items = discover([small_fleet])
-    first = analyze_fleet(items, store, settings={}, engine=engine, analyze_file=fake_analyze_file)
+    first = analyze_fleet(items, store, settings={}, engine=engine, analyze_recording=fake_analyze_file)
     assert (first.done, first.skipped, first.failed, first.status) == (32, 0, 0, "finished")
     assert _ok_sources(store) == sorted(i.path for i in items)
     counts = store.counts()
     assert counts["recordings"] == counts["channel_results"] == counts["findings"] == 32
-    again = analyze_fleet(items, store, settings={}, engine=engine, analyze_file=fake_analyze_file)
+    again = analyze_fleet(items, store, settings={}, engine=engine, analyze_recording=fake_analyze_file)
     assert (again.done, again.skipped, again.failed) == (0, 32, 0)
     assert store.counts() == {**counts, "runs": 2}
     # Other settings are another analysis of the same files.
     other = analyze_fleet(
-        items[:3], store, settings={"v": 2}, engine=engine, analyze_file=fake_analyze_file
+        items[:3], store, settings={"v": 2}, engine=engine, analyze_recording=fake_analyze_file
     )
     assert other.done == 3 and store.counts()["recordings"] == 35
 
@@ -68,7 +68,7 @@ def test_killed_worker_loses_nothing(small_fleet, tmp_path):
                 st,
                 settings={"delay_s": 0.05},
                 engine=eng,
-                analyze_file=fake_analyze_file,
+                analyze_recording=fake_analyze_file,
                 on_event=on_event,
             )
             assert eng.pool_restarts >= 1
@@ -89,7 +89,7 @@ def test_transient_error_is_retried(store, small_fleet, tmp_path, engine):
         store,
         settings={"flaky_dir": str(flaky)},
         engine=engine,
-        analyze_file=fake_analyze_file,
+        analyze_recording=fake_analyze_file,
     )
     # Every file's first attempt raised RuntimeError; the retry succeeded.
     assert len(list(flaky.iterdir())) == 6
@@ -103,13 +103,13 @@ def test_exhausted_retries_are_analysed_again_next_time(store, small_fleet, tmp_
     settings = {"flaky_dir": str(flaky)}
     with LocalEngine(1, retries=0) as eng:
         first = analyze_fleet(
-            items, store, settings=settings, engine=eng, analyze_file=fake_analyze_file
+            items, store, settings=settings, engine=eng, analyze_recording=fake_analyze_file
         )
         assert (first.done, first.failed) == (0, 4)
         assert all("RuntimeError: transient failure" in e["error"] for e in first.errors)
         assert all(r.retryable for r in store.recordings())
         second = analyze_fleet(
-            items, store, settings=settings, engine=eng, analyze_file=fake_analyze_file
+            items, store, settings=settings, engine=eng, analyze_recording=fake_analyze_file
         )
     assert (second.done, second.failed, second.skipped) == (4, 0, 0)
     assert store.counts()["recordings"] == 4 and len(store.recordings(status="ok")) == 4
@@ -121,17 +121,17 @@ def test_corrupt_file_is_failed_rest_succeed(store, small_fleet, engine):
     with open(broken, "r+b") as fh:
         fh.write(b"this is not an HDF5 file at all")
     summary = analyze_fleet(
-        items, store, settings={}, engine=engine, analyze_file=fake_analyze_file
+        items, store, settings={}, engine=engine, analyze_recording=fake_analyze_file
     )
     assert (summary.done, summary.failed) == (31, 1)
     (failed,) = store.recordings(status="failed")
     assert failed.source == broken and failed.error and not failed.retryable
     assert broken in failed.error or "HDF5" in failed.error or "Error" in failed.error
     # A rerun skips the failed file too (same content); --retry-failed tries it again.
-    again = analyze_fleet(items, store, settings={}, engine=engine, analyze_file=fake_analyze_file)
+    again = analyze_fleet(items, store, settings={}, engine=engine, analyze_recording=fake_analyze_file)
     assert (again.done, again.failed, again.skipped) == (0, 0, 32)
     retried = analyze_fleet(
-        items, store, settings={}, engine=engine, analyze_file=fake_analyze_file, retry_failed=True
+        items, store, settings={}, engine=engine, analyze_recording=fake_analyze_file, retry_failed=True
     )
     assert (retried.done, retried.failed, retried.skipped) == (0, 1, 31)
     assert store.counts()["recordings"] == 32
@@ -141,7 +141,7 @@ def test_missing_file_in_catalog(store, small_fleet, engine):
     items = discover([small_fleet])[:3]
     os.remove(items[0].path)
     summary = analyze_fleet(
-        items, store, settings={}, engine=engine, analyze_file=fake_analyze_file
+        items, store, settings={}, engine=engine, analyze_recording=fake_analyze_file
     )
     assert (summary.done, summary.failed) == (2, 1)
     assert "no such file" in summary.errors[0]["error"]
@@ -162,13 +162,13 @@ def test_interrupt_then_resume(kind, small_fleet, store_factory, engine):
             store,
             settings={},
             engine=engine,
-            analyze_file=fake_analyze_file,
+            analyze_recording=fake_analyze_file,
             on_event=stop_after_five,
         )
     assert store.runs()[-1]["status"] == "interrupted"
     assert store.counts()["recordings"] == 5
     resumed = analyze_fleet(
-        items, store, settings={}, engine=engine, analyze_file=fake_analyze_file
+        items, store, settings={}, engine=engine, analyze_recording=fake_analyze_file
     )
     assert (resumed.done, resumed.skipped) == (27, 5)
     assert _ok_sources(store) == sorted(i.path for i in items)

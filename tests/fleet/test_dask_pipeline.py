@@ -118,7 +118,7 @@ def test_killed_worker_loses_no_result(kind, batch, client, store_factory):
         store,
         settings=settings,
         engine=engine,
-        analyze_file=slow_real_analyze_file,
+        analyze_recording=slow_real_analyze_file,
         on_event=on_event,
     )
     assert state["busy_tasks"] >= 1
@@ -155,7 +155,7 @@ def test_dask_retries_a_failing_task(small_fleet, client, tmp_path, store_factor
         store,
         settings=settings,
         engine=DaskEngine(client=client, retries=0),
-        analyze_file=fake_analyze_file,
+        analyze_recording=fake_analyze_file,
     )
     assert (none.done, none.failed) == (0, 3)
     assert all("RuntimeError: transient failure" in e["error"] for e in none.errors)
@@ -164,7 +164,7 @@ def test_dask_retries_a_failing_task(small_fleet, client, tmp_path, store_factor
         store,
         settings=settings,
         engine=DaskEngine(client=client, retries=1),
-        analyze_file=fake_analyze_file,
+        analyze_recording=fake_analyze_file,
     )
     # The 3 failed ones (retryable) and 3 new ones, each new one after one failed attempt.
     assert (retried.done, retried.failed, retried.skipped) == (6, 0, 0)
@@ -182,7 +182,7 @@ def test_scheduler_address(small_fleet, client, store_factory):
     store = store_factory("sqlite")
     with DaskEngine(address, retries=1) as engine:
         summary = analyze_fleet(
-            items, store, settings={}, engine=engine, analyze_file=fake_analyze_file
+            items, store, settings={}, engine=engine, analyze_recording=fake_analyze_file
         )
         assert engine.client is not client and engine.client.scheduler.address == address
     assert (summary.done, summary.failed) == (8, 0)

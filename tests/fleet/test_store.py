@@ -78,6 +78,7 @@ class TestStore:
             "channel_results": 1,
             "findings": 2,
             "excluded_lines": 0,
+            "run_files": 0,
         }
 
     def test_unique_by_content_and_settings(self, store):
@@ -169,13 +170,14 @@ def test_migration_from_version_1(kind, tmp_path, store_factory):
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 4
+        assert st.schema_version() == SCHEMA_VERSION == 5
         assert st.counts() == {
             "runs": 1,
             "recordings": 1,
             "channel_results": 2,
             "findings": 1,
             "excluded_lines": 0,
+            "run_files": 0,
         }
         names = {ix["name"] for ix in sa.inspect(st.engine).get_indexes("findings")}
         assert "ix_findings_channel_result" in names
@@ -200,7 +202,7 @@ def test_newer_schema_is_refused(tmp_path):
     path = tmp_path / "new.db"
     with open_store(path) as st, st.engine.begin() as conn:
         conn.execute(sa.text("UPDATE schema_version SET version = 99"))
-    with pytest.raises(ValueError, match="schema version 99, newer than this polywheel's 4"):
+    with pytest.raises(ValueError, match=f"schema version 99, newer than this polywheel's {SCHEMA_VERSION}"):
         open_store(path)
 
 
@@ -380,13 +382,14 @@ def test_migration_from_version_3_keeps_rows_and_adds_the_table(kind, tmp_path, 
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == 4
+        assert st.schema_version() == 5
         assert st.counts() == {
             "runs": 1,
             "recordings": 1,
             "channel_results": 2,
             "findings": 1,
             "excluded_lines": 0,
+            "run_files": 0,
         }
         inspector = sa.inspect(st.engine)
         columns = {c["name"]: c for c in inspector.get_columns("excluded_lines")}

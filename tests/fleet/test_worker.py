@@ -12,11 +12,16 @@ from polywheel.fleet.worker import analyze_task, default_analyze_file, settings_
 
 
 def _item(path):
+    """A one-file run of a small real recording written at ``path`` (the worker reads it)."""
+    from polywheel.io import Recording, write_recording
+
+    t = np.arange(400) / 2000.0
+    write_recording(Recording(channels={"axlebox_2L": np.sin(2 * np.pi * 100 * t)}, fs=2000.0), path)
     return {"path": str(path), "content_hash": "sha256:00", "train": "T01", "car": "1"}
 
 
 def _analysis(excluded):
-    def analyze_file(path, settings):
+    def analyze_file(recording, settings):
         return {
             "channels": [
                 {
@@ -34,7 +39,6 @@ def _analysis(excluded):
 
 def test_excluded_lines_travel_with_their_codes(tmp_path):
     path = tmp_path / "r.h5"
-    path.write_bytes(b"x")
     lines = [
         {"frequency_hz": np.float64(150.0), "acceleration_ms2": np.float32(0.5),
          "reason": "fastener passing", "order_estimate": None, "rule": "fastener"},
@@ -42,7 +46,7 @@ def test_excluded_lines_travel_with_their_codes(tmp_path):
          "order_estimate": np.float64(14.3), "rule": "non_integer"},
         {"frequency_hz": 90.0, "acceleration_ms2": 2.0, "reason": "old analysis"},
     ]
-    record = analyze_task(_item(path), {}, "s" * 64, analyze_file=_analysis(lines))
+    record = analyze_task(_item(path), {}, "s" * 64, analyze_recording=_analysis(lines))
     assert record["status"] == "ok"
     (channel,) = record["channels"]
     got = channel["excluded_lines"]
@@ -56,9 +60,8 @@ def test_excluded_lines_travel_with_their_codes(tmp_path):
 
 def test_a_non_finite_excluded_line_fails_the_recording(tmp_path):
     path = tmp_path / "r.h5"
-    path.write_bytes(b"x")
     bad = [{"frequency_hz": math.nan, "acceleration_ms2": 1.0, "reason": "r", "rule": "sideband"}]
-    record = analyze_task(_item(path), {}, "s" * 64, analyze_file=_analysis(bad))
+    record = analyze_task(_item(path), {}, "s" * 64, analyze_recording=_analysis(bad))
     assert record["status"] == "failed" and record["channels"] == []
     assert "excluded line frequency_hz must be finite, was nan" in record["error"]
 
