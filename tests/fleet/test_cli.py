@@ -40,16 +40,17 @@ def test_end_to_end(tmp_path):
             "--json",
         )
     )
-    assert sim["n_recordings"] == 24
+    # the default layout: one file per car run with all 8 axle boxes
+    assert (sim["n_recordings"], sim["n_runs"], sim["layout"]) == (3, 3, "car")
     truth = {w["wheel"]: w for w in json.loads((out / "truth.json").read_text())["wheels"]}
     catalog = (out / "catalog.csv").read_text().splitlines()
-    assert catalog[0] == "train,car,wheel,timestamp,file" and len(catalog) == 25
+    assert catalog[0] == "train,car,wheel,timestamp,file" and len(catalog) == 4
 
     store = str(tmp_path / "fleet.db")
     first = _json(_run("fleet", "analyze", str(out), "--workers", "2", "--store", store, "--json"))
-    assert (first["done"], first["skipped"], first["failed"]) == (24, 0, 0)
+    assert (first["done"], first["skipped"], first["failed"]) == (3, 0, 0)
     again = _json(_run("fleet", "analyze", str(out / "catalog.csv"), "--store", store, "--json"))
-    assert (again["done"], again["skipped"]) == (0, 24)
+    assert (again["done"], again["skipped"]) == (0, 3)
 
     status = _json(_run("fleet", "status", "--store", store, "--json"))
     assert status["n_wheels"] == 8 and len(status["ranking"]) == 8
@@ -69,9 +70,10 @@ def test_end_to_end(tmp_path):
 
     # The lines each rule excluded in the wheel's latest recording, as the single-file analysis
     # of that recording gives them (analysed on its own, not through the fleet store).
-    latest = out / "T01" / "day002" / "T01_1_2R.h5"
+    latest = out / "T01" / "day002" / "T01_1.h5"
     alone = _json(_run("analyze", str(latest), "--json", "-"))
-    (channel,) = alone["channels"]
+    assert alone["skipped_rules"] == {}  # every axle box is there: every rule ran
+    (channel,) = [c for c in alone["channels"] if c["wheel_position"] == "2R"]
     by_rule: dict[str, int] = {}
     for line in channel["excluded_lines"]:
         by_rule[line["rule"]] = by_rule.get(line["rule"], 0) + 1
@@ -103,7 +105,7 @@ def test_end_to_end(tmp_path):
             "--json",
         )
     )
-    assert (via_dask["done"], via_dask["failed"]) == (24, 0)
+    assert (via_dask["done"], via_dask["failed"]) == (3, 0)
 
 
 def test_bad_input(tmp_path):
