@@ -80,6 +80,10 @@ def check_tolerance(value: Any) -> float:
     return out
 
 
+#: A run being built: the time of its first file, its files, its notes.
+_Building = tuple[datetime, list[RecordingItem], list[str]]
+
+
 def _wheel_order(item: RecordingItem) -> tuple[int, str, str]:
     wheel = item.wheel or ""
     return (0 if wheel else 1, wheel, item.path)
@@ -121,10 +125,10 @@ def group_runs(
     runs: list[CarRun] = []
     for (train, car), timed in sorted(by_car.items()):
         timed.sort(key=lambda ti: (ti[0], _wheel_order(ti[1])))
-        open_runs: list[tuple[datetime, list[RecordingItem], list[str]]] = []
-        closed: list[tuple[datetime, list[RecordingItem], list[str]]] = []
+        open_runs: list[_Building] = []
+        closed: list[_Building] = []
         for when, item in timed:
-            still = []
+            still: list[_Building] = []
             for run in open_runs:
                 (still if (when - run[0]).total_seconds() <= tolerance_s else closed).append(run)
             open_runs = still
