@@ -107,7 +107,8 @@ def write_small_fleet(root: Path, n: int, *, seed: int = 0, fmt: str = "h5") -> 
     return catalog
 
 
-#: The simulated fleet shared by the real-pipeline tests: 2 trains × 8 axle boxes × 6 days.
+#: The simulated fleet shared by the real-pipeline tests: 2 trains × 8 axle boxes × 6 days, one
+#: file per axle box (so that the batch groups them into 12 car runs of 8 files).
 SIM_TRAINS, SIM_DAYS, SIM_SEED = 2, 6, 1
 
 
@@ -118,7 +119,8 @@ def sim_fleet(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("sim_fleet")
     result = simulate_fleet(
-        out, trains=SIM_TRAINS, days=SIM_DAYS, seed=SIM_SEED, rate_mm_per_day=(0.0005, 0.004)
+        out, trains=SIM_TRAINS, days=SIM_DAYS, seed=SIM_SEED, rate_mm_per_day=(0.0005, 0.004),
+        layout="axlebox",
     )
     return result
 

@@ -39,7 +39,7 @@ def client():
 
 @pytest.fixture
 def batch(sim_fleet, tmp_path):
-    """32 recordings of train T01 (days 0-3) plus one corrupt file; the truth by wheel."""
+    """32 recordings of train T01 (days 0-3: 4 car runs) plus one corrupt file; the truth by wheel."""
     items = [i for i in discover([sim_fleet["catalog"]]) if i.train == "T01" and "day00" in i.path]
     items = [i for i in items if int(i.path.split("day")[1][:3]) < 4]
     assert len(items) == 32
@@ -59,11 +59,11 @@ def test_exactly_once_rerun_and_corrupt(kind, batch, client, store_factory):
     engine = DaskEngine(client=client, retries=1)
     settings = default_settings()
     summary = analyze_fleet([*items, corrupt], store, settings=settings, engine=engine)
-    assert (summary.done, summary.failed, summary.skipped) == (32, 1, 0)
+    assert (summary.done, summary.failed, summary.skipped) == (4, 1, 0)
 
     recordings = store.recordings()
-    assert len(recordings) == 33
-    assert Counter(r.source for r in recordings) == Counter(
+    assert len(recordings) == 5
+    assert Counter(f["path"] for f in store.run_files()) == Counter(
         [i.path for i in items] + [corrupt.path]
     )
     (failed,) = [r for r in recordings if r.status == "failed"]
@@ -77,7 +77,8 @@ def test_exactly_once_rerun_and_corrupt(kind, batch, client, store_factory):
     # Every good recording was really analysed: its own polygon order was found at the right size.
     for obs in store.observations():
         wheel = truth[f"T01/1/{obs['wheel_position']}"]
-        day = (obs["recorded_at"].date() - recordings[0].recorded_at.date()).days
+        day0 = min(r.recorded_at for r in recordings if r.recorded_at is not None).date()
+        day = (obs["recorded_at"].date() - day0).days  # results arrive in any order
         orders = {o["order"]: o["amplitude_mm"] for o in obs["orders"]}
         assert wheel["order"] in orders
         expected = wheel["amplitude0_mm"] + wheel["rate_mm_per_day"] * day
@@ -85,15 +86,15 @@ def test_exactly_once_rerun_and_corrupt(kind, batch, client, store_factory):
 
     counts = store.counts()
     again = analyze_fleet([*items, corrupt], store, settings=settings, engine=engine)
-    assert (again.done, again.failed, again.skipped) == (0, 0, 33)
+    assert (again.done, again.failed, again.skipped) == (0, 0, 5)
     assert store.counts() == {**counts, "runs": counts["runs"] + 1}
     if kind == "postgres":
         store.drop_all()
 
 
 @pytest.mark.parametrize("kind", STORE_KINDS)
-def test_killed_worker_loses_no_result(kind, batch, client, store_factory):
-    items, _, _ = batch
+def test_killed_worker_loses_no_result(kind, sim_fleet, client, store_factory):
+    items = discover([sim_fleet["catalog"]])  # 12 car runs
     store = store_factory(kind)
     client.wait_for_workers(2)
     pids = client.run(os.getpid)  # worker address -> pid
@@ -122,14 +123,14 @@ def test_killed_worker_loses_no_result(kind, batch, client, store_factory):
         on_event=on_event,
     )
     assert state["busy_tasks"] >= 1
-    assert (summary.done, summary.failed) == (32, 0)
-    assert len(state["workers_after"]) == 29  # results kept arriving after the kill
+    assert (summary.done, summary.failed) == (12, 0)
+    assert len(state["workers_after"]) == 9  # results kept arriving after the kill
     killed = state["killed"]
     # A result the victim finished just before it died may still arrive after the kill
     # (results are gathered in the background); the rest came from live workers.
-    assert not any(w.endswith(f":{killed}") for w in state["workers_after"][-20:])
+    assert not any(w.endswith(f":{killed}") for w in state["workers_after"][-6:])
     recordings = store.recordings()
-    assert sorted(r.source for r in recordings) == sorted(i.path for i in items)
+    assert sorted(f["path"] for f in store.run_files()) == sorted(i.path for i in items)
     assert all(r.status == "ok" for r in recordings)
     # The nanny replaced the killed worker.
     client.wait_for_workers(2, timeout=60)

@@ -200,7 +200,8 @@ def test_real_pipeline_rates_and_ranking(kind, sim_fleet, store_factory):
     store = store_factory(kind)
     with LocalEngine(2) as engine:
         summary = analyze_fleet(discover([sim_fleet["catalog"]]), store, engine=engine)
-    assert summary.done == sim_fleet["n_recordings"] and summary.failed == 0
+    assert summary.done == sim_fleet["n_runs"] and summary.failed == 0
+    assert summary.files == sim_fleet["n_recordings"] and not summary.partial_runs
     histories = fleet_histories(store)
     assert len(histories) == len(sim_fleet["wheels"])
     for wheel in sim_fleet["wheels"]:

@@ -316,13 +316,14 @@ def fleet_history_command(
             highlight=False,
         )
     if hist.judged:
-        console.print(_excluded_line(hist), markup=False, highlight=False)
+        console.print(_excluded_line(hist), markup=False, highlight=False, soft_wrap=True)
     if hist.n_without_neighbours:
         console.print(
             f"judged without some neighbours in {hist.n_without_neighbours} recording(s) (an order may "
             "be a neighbour's): rules not run: " + "; ".join(hist.rules_not_run),
             markup=False,
             highlight=False,
+            soft_wrap=True,
         )
     if not hist.judged:
         console.print("no judged recording: nothing is known about this wheel", markup=False)
@@ -416,6 +417,7 @@ def fleet_status_command(
             + ", ".join(f"{e['wheel']} ({e['n_judged_without_neighbours']} run(s))" for e in partial),
             markup=False,
             highlight=False,
+            soft_wrap=True,
         )
     if status["round_wheels"]:
         console.print(f"{len(status['round_wheels'])} wheel(s) without any polygon order")
