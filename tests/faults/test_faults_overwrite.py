@@ -23,7 +23,7 @@ REFUSAL = "it was not written by polywheel (remove it or choose another name)"
 TINY = ("--model", "wheelset", "--duration", "0.05", "--fs", "2000")
 #: The quickest calibration: reduced model, one speed, two orders (seconds).
 TINY_CALIBRATION = ("--model", "wheelset", "--speeds", "300", "--max-order", "2")
-TINY_FLEET = ("--trains", "1", "--days", "1", "--duration", "0.1", "--fs", "2000")
+TINY_FLEET = ("--trains", "1", "--days", "1", "--duration", "0.1", "--fs", "2000", "--layout", "axlebox")
 
 
 def _run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:

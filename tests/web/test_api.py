@@ -9,7 +9,7 @@ from datetime import UTC, datetime
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from tests.web.conftest import BROKEN_WHEEL, make_client
+from tests.web.conftest import BROKEN_WHEEL, DAYS, TRAINS, make_client
 
 
 def test_wheels_match_fleet_status_and_truth(client, fleet_store):
@@ -73,7 +73,8 @@ def test_failed_recording_listed_with_its_message(client):
     assert len(failed) == 1 and failed[0]["message"] and failed[0]["report_url"] is None
     assert doc["n_failed"] == 1 and doc["n_recordings"] == 4
     runs = client.get("/api/runs").json()
-    assert len(runs) == 1 and runs[0]["n_failed"] == 1 and runs[0]["n_done"] == 24
+    assert len(runs) == 1 and runs[0]["n_failed"] == 1
+    assert runs[0]["n_done"] == TRAINS * DAYS  # car runs: one file per car and day
     (failure,) = runs[0]["failures"]
     assert failure["source"].endswith("broken.h5") and failure["error"] == failed[0]["message"]
     assert failure["recording_id"] == failed[0]["recording_id"]
