@@ -68,7 +68,11 @@ def store_factory(tmp_path):
 
 
 def write_small_fleet(root: Path, n: int, *, seed: int = 0, fmt: str = "h5") -> Path:
-    """``n`` one-channel sine recordings (different content each) and a catalog; returns the catalog."""
+    """``n`` one-channel sine recordings (different content each) and a catalog; returns the catalog.
+
+    Recorded ``2 i`` minutes apart (beyond the car-run tolerance), so that each file is a car
+    run of its own: the batch mechanics count files and runs alike.
+    """
     from polywheel.io import Recording, write_recording
 
     rng = np.random.default_rng(seed)
@@ -91,7 +95,7 @@ def write_small_fleet(root: Path, n: int, *, seed: int = 0, fmt: str = "h5") -> 
                 "train": train,
                 "car": "1",
                 "wheel": position,
-                "timestamp": (start + timedelta(days=i % 3)).isoformat(),
+                "timestamp": (start + timedelta(days=i % 3, minutes=2 * i)).isoformat(),
                 "file": name,
             }
         )
@@ -103,7 +107,8 @@ def write_small_fleet(root: Path, n: int, *, seed: int = 0, fmt: str = "h5") -> 
     return catalog
 
 
-#: The simulated fleet shared by the real-pipeline tests: 2 trains × 8 axle boxes × 6 days.
+#: The simulated fleet shared by the real-pipeline tests: 2 trains × 8 axle boxes × 6 days, one
+#: file per axle box (so that the batch groups them into 12 car runs of 8 files).
 SIM_TRAINS, SIM_DAYS, SIM_SEED = 2, 6, 1
 
 
@@ -114,7 +119,8 @@ def sim_fleet(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("sim_fleet")
     result = simulate_fleet(
-        out, trains=SIM_TRAINS, days=SIM_DAYS, seed=SIM_SEED, rate_mm_per_day=(0.0005, 0.004)
+        out, trains=SIM_TRAINS, days=SIM_DAYS, seed=SIM_SEED, rate_mm_per_day=(0.0005, 0.004),
+        layout="axlebox",
     )
     return result
 

@@ -84,7 +84,8 @@ def summary_lines(findings: Findings) -> list[str]:
     A round wheel reads ``no polygon``; a channel that could not be judged
     (``status == "not_judged"``, a dead sensor) reads ``not judged: <reason>``.
     Shown values agree with their class (:mod:`polywheel.report.text`). When the
-    vehicle is not calibrated one line says so, once, after the channels.
+    vehicle is not calibrated one line says so, once, after the channels. Cross-channel rules that could not run for
+    lack of channels (``findings.skipped_rules``) add one line.
     """
     from polywheel.report.text import calibration_note, order_text
 
@@ -103,6 +104,9 @@ def summary_lines(findings: Findings) -> list[str]:
     note = calibration_note(getattr(findings, "calibration", None))
     if note is not None and findings.polygon_detected:
         lines.append(note)
+    skipped = getattr(findings, "skipped_rules", None) or {}
+    if skipped:
+        lines.append("rules not run for lack of channels: " + "; ".join(f"{k} ({v})" for k, v in skipped.items()))
     return lines
 
 

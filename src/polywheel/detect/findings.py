@@ -169,6 +169,9 @@ class Findings:
     #: Vehicle and track geometry used, per quantity ``{"value", "source": "measured" | "config" |
     #: "metadata" | "default", "uncertainty"?, "measured"?}`` (:mod:`polywheel.detect.record_geometry`).
     geometry: dict[str, Any] = field(default_factory=dict)
+    #: Rule code -> why that cross-channel rule could not run (or not on every wheel) for lack of
+    #: channels, e.g. ``{"crosstalk": "bogie 1 lacks axle box 1R, ..."}``; empty when every rule ran.
+    skipped_rules: dict[str, str] = field(default_factory=dict)
     #: Per-channel pictures (:class:`ChannelAnalysis`) when asked for (``analyze(..., pictures=True)``);
     #: not part of the findings' value nor of :meth:`to_dict`.
     pictures: Mapping[str, ChannelAnalysis] = field(default_factory=dict, compare=False, repr=False)
@@ -201,6 +204,7 @@ class Findings:
             "warnings": list(self.warnings),
             "calibration": dict(self.calibration),
             "geometry": self.geometry,
+            "skipped_rules": dict(self.skipped_rules),
         }
 
     @classmethod
@@ -229,6 +233,7 @@ class Findings:
             warnings=tuple(data.get("warnings", [])),
             calibration=dict(data.get("calibration") or {}),
             geometry=dict(data.get("geometry", {})),
+            skipped_rules={str(k): str(v) for k, v in (data.get("skipped_rules") or {}).items()},
         )
 
 
