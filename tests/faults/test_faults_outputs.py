@@ -391,7 +391,7 @@ def test_dead_channel_is_not_judged_on_terminal_json_and_report(tmp_path, dead_c
     rep, out = tmp_path / "rep", tmp_path / "f.json"
     res = _run("analyze", str(dead_channel_csv), "--json", str(out), "--report", str(rep))
     assert res.returncode == 0, res.stderr
-    (line,) = [ln for ln in res.stdout.splitlines() if "1R" in ln]
+    (line,) = [ln for ln in res.stdout.splitlines() if ln.startswith("wheel 1R")]
     assert "not judged: dead sensor" in line and "no polygon" not in line
     doc = json.loads(out.read_text())
     dead = next(c for c in doc["channels"] if c["channel"] == "axlebox_1R")

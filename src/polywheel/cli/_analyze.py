@@ -61,7 +61,20 @@ def load_analysis_config(
         return AnalysisConfig.from_dict(eff.section("analysis")), eff
     except ValueError as exc:
         where = f"config file {eff.config_file}: " if eff.config_file else ""
-        raise ValueError(f"{where}{exc}") from exc
+        raise ValueError(f"{where}{exc}{_set_by(eff, str(exc))}") from exc
+
+
+def _set_by(eff: EffectiveConfig, message: str) -> str:
+    """`` (set by env:POLYWHEEL_ANALYSIS__MAX_ORDER)`` for the non-default setting a message names."""
+    import re
+
+    named = [
+        source
+        for key, source in eff.sources.items()
+        if key.startswith("analysis.") and source != "default"
+        and re.search(rf"\b{re.escape(key.split('.', 1)[1])}\b", message)
+    ]
+    return f" (set by {named[0]})" if named else ""
 
 
 def read_options_of(effective: EffectiveConfig, file: Path) -> dict[str, Any]:
