@@ -46,6 +46,7 @@ from polywheel.detect.rules import (
     sideband,
     threshold,
     track_fixed,
+    track_wavelength,
 )
 
 if TYPE_CHECKING:
@@ -129,6 +130,9 @@ RULES: tuple[Rule, ...] = (
          "a line present over a stretch of the record only", section="rules.corrugation_stretch"),
     Rule(threshold.CODE, "sized_line", threshold.check, "a polygon under min_amplitude_mm",
          section="rules.threshold"),
+    Rule(track_wavelength.CODE, "sized_line", track_wavelength.check,
+         "a steady line off its integer order by more than the radius allows (a wavelength on the track)",
+         needs=("radius_uncertainty",)),
     Rule(non_integer.CODE, "channel", non_integer.apply, "a significant line away from integer orders"),
     Rule(track_fixed.CODE, "record", track_fixed.apply, "a line fixed to the track, seen by the axles of a rail",
          section="rules.track_fixed"),

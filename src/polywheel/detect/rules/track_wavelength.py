@@ -1,0 +1,138 @@
+"""``track_wavelength``: a steady line at a fixed wavelength along the track, not at an integer order.
+
+Why a round wheel makes it: rail corrugation (or any periodic track feature)
+of wavelength ``lambda`` is at the order ``2 pi R / lambda`` of every wheel
+running over it, and that order is an integer only by chance; its phase is
+locked to the distance run, so in the wheel's angle it drifts by
+``2 pi (o - n)`` per revolution. A polygon is periodic in the wheel angle:
+its line is at the integer order ``n`` up to the error of the angle scale,
+which is the radius's (``R`` given vs true) and the distance's (speed).
+
+The rule measures both on the channel itself: the line's order to a fraction
+of a bin (the peak of the Hann-windowed DFT, i.e. the slope of its phase
+across the record), and the distance scale from the fastener passing line
+(``v / l_s``: fixed to the track like the line in question), whose measured
+order over its nominal ``2 pi R / l_s`` is the scale ``1 + e`` every polygon
+order shares. A polygon of order ``n`` is then at ``n (1 + e)`` within
+``n * hypot(radius uncertainty, spacing uncertainty)`` and the estimation
+error of the two orders (``SIGMA_K`` standard deviations); a line further
+off is the track's. Without a clear fastener line the speed's own
+uncertainty (``speed_uncertainty``) is the scale's, which the candidate
+tolerance already allows: the rule then rarely fires.
+
+What it cannot tell apart (one channel or one wheelset): a track line within
+that allowance of an integer order (``|2 pi R / lambda - n| < n *
+RADIUS_UNCERTAINTY``, about 0.04 orders at order 20) is a polygon to it; a
+fleet can still tell by the line's wavelength (in the reason) recurring at
+one place of the route on different wheels.
+
+Triggers: a full-record corrugation at order 19.80. Does not: a polygon at
+order 20 (its line at 20.00 with the fastener line at its nominal order).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from polywheel.detect.lines import LineCandidate, dft_amplitude
+from polywheel.detect.orders import AngleSignal
+
+if TYPE_CHECKING:
+    from polywheel.detect.evidence import ChannelContext
+
+__all__ = ["CODE", "check", "precise_order", "order_sigma", "distance_scale_from_fastener"]
+
+CODE = "track_wavelength"
+#: Relative uncertainty of a given rolling radius (a wheel measured to about 1 mm on 460 mm).
+RADIUS_UNCERTAINTY = 0.002
+#: Relative uncertainty of the nominal fastener spacing the scale is read against.
+SPACING_UNCERTAINTY = 0.001
+#: A line must sit this many standard deviations of its order estimate off the polygon's order.
+SIGMA_K = 4.0
+#: Lines weaker than this over the floor are not judged (their order is not measured well enough).
+MIN_SNR = 8.0
+#: The fastener line is used as the distance reference at this SNR or more, within this window.
+FASTENER_MIN_SNR = 10.0
+FASTENER_WINDOW = 0.05
+#: A model floor (bins) under the order estimate's spread (speed-profile and resampling errors).
+BIN_FLOOR = 0.25
+#: Points of the fine search for the DFT peak (over +- one bin).
+_SEARCH_POINTS = 21
+
+
+def precise_order(sig: AngleSignal, order: float) -> float:
+    """The order (fraction of a bin) where the Hann DFT of ``sig`` peaks, searched within a bin of ``order``.
+
+    Equivalent to the slope of the line's phase across the record: a line
+    at ``n + d`` turns its phase in the wheel angle by ``2 pi d`` per revolution.
+    """
+    res = 1.0 / sig.n_revs
+    grid = order + np.linspace(-res, res, _SEARCH_POINTS)
+    amp = np.array([dft_amplitude(sig, float(o)) for o in grid])
+    k = int(np.argmax(amp))
+    if 0 < k < grid.size - 1 and min(amp[k - 1], amp[k], amp[k + 1]) > 0:
+        a, b, c = np.log(amp[k - 1 : k + 2])
+        den = a - 2 * b + c
+        delta = 0.5 * (a - c) / den if den < 0 else 0.0
+        return float(grid[k] + np.clip(delta, -0.5, 0.5) * (grid[1] - grid[0]))
+    return float(grid[k])
+
+
+def order_sigma(snr: float, n_revs: int) -> float:
+    """Standard deviation (orders) of a line's peak order: ``~1 / (n_revs snr)``, floored at ``BIN_FLOOR`` bins / ``SIGMA_K``.
+
+    The Cramér-Rao bound of a sinusoid's frequency is ``sqrt(6) / (pi snr)``
+    bins for a rectangular window; the Hann window widens it by about 1.3.
+    """
+    return max(1.0 / (n_revs * max(snr, 1e-6)), BIN_FLOOR / (SIGMA_K * n_revs))
+
+
+def distance_scale_from_fastener(ctx: ChannelContext, sig: AngleSignal) -> tuple[float, float] | None:
+    """``(e, sigma_e)``: the relative error of the angle scale read from the fastener line, or ``None``.
+
+    The fastener passing line is at ``2 pi R / l_s`` of the nominal spacing
+    when the distance run is right; its measured order over that is ``1 + e``.
+    """
+    nominal = ctx.fastener_order
+    if not math.isfinite(nominal) or nominal <= 0:
+        return None
+    lines = [*ctx.table.others, *ctx.table.candidates]
+    near = [ln for ln in lines if abs(ln.order / nominal - 1.0) <= FASTENER_WINDOW and ln.snr >= FASTENER_MIN_SNR]
+    if not near:
+        return None
+    best = max(near, key=lambda ln: ln.snr)
+    o = precise_order(sig, best.order)
+    return o / nominal - 1.0, order_sigma(best.snr, sig.n_revs) / nominal
+
+
+def check(line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float) -> str | None:
+    """The reason when the kept line is off its integer order by more than a polygon can be."""
+    if line.snr < MIN_SNR:
+        return None
+    sig = ctx.table.signal if line.signal is None else line.signal
+    if sig.n_revs < 2:
+        return None
+    scale = distance_scale_from_fastener(ctx, sig)
+    if scale is None:
+        return None  # the speed's own uncertainty: already the candidate tolerance
+    e, sigma_e = scale
+    n = line.nearest
+    o = precise_order(sig, line.order)
+    expected = n * (1.0 + e)
+    rel = math.hypot(max(radius_uncertainty, RADIUS_UNCERTAINTY), SPACING_UNCERTAINTY)
+    allowance = n * rel + SIGMA_K * math.hypot(order_sigma(line.snr, sig.n_revs), n * sigma_e)
+    if abs(o - expected) <= allowance:
+        return None
+    wavelength_mm = 1e3 * 2.0 * math.pi * ctx.radius_m / (o / (1.0 + e))
+    drift = 360.0 * (o - expected)
+    return (
+        f"fixed to the track, not to the wheel: a steady line at order {o:.3f}, {abs(o - expected):.3f} from "
+        f"where a polygon of order {n} lies ({expected:.3f} with the distance scale of the fastener line; a "
+        f"polygon may be {allowance:.3f} off); its phase drifts {drift:+.0f} deg per wheel revolution, i.e. it "
+        f"is locked to the distance run: a wavelength of {wavelength_mm:.2f} mm along the track (rail "
+        "corrugation?); to confirm across recordings, the same wavelength at the same place of the route on "
+        "other wheels"
+    )
