@@ -18,7 +18,9 @@ order shares. A polygon of order ``n`` is then at ``n (1 + e)`` within
 error of the two orders (``SIGMA_K`` standard deviations); a line further
 off is the track's. Without a clear fastener line the speed's own
 uncertainty (``speed_uncertainty``) is the scale's, which the candidate
-tolerance already allows: the rule then rarely fires.
+tolerance already allows: the rule then does not run. Nor on lines read from
+the track-cancelled record (three or more axle boxes of a rail): the rail's
+common track is removed there, and the fastener line with it.
 
 What it cannot tell apart (one channel or one wheelset): a track line within
 that allowance of an integer order (``|2 pi R / lambda - n| < n *
@@ -110,9 +112,9 @@ def distance_scale_from_fastener(ctx: ChannelContext, sig: AngleSignal) -> tuple
 
 def check(line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float) -> str | None:
     """The reason when the kept line is off its integer order by more than a polygon can be."""
-    if line.snr < MIN_SNR:
-        return None
-    sig = ctx.table.signal if line.signal is None else line.signal
+    if line.snr < MIN_SNR or line.signal is not None:
+        return None  # read from the track-cancelled record: the rail's common track is removed there
+    sig = ctx.table.signal
     if sig.n_revs < 2:
         return None
     scale = distance_scale_from_fastener(ctx, sig)
