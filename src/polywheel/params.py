@@ -32,6 +32,7 @@ __all__ = [
     "VehicleParams",
     "TrackParams",
     "ContactParams",
+    "HERTZ_CONSTANT_RANGE",
     "Harmonic",
     "PolygonParams",
     "SensorParams",
@@ -131,6 +132,11 @@ class TrackParams:
             check(value, f"track.{f.name}")
 
 
+#: Accepted range of an explicit Hertz constant (m/N^(2/3)): the treads' values (about 4e-8) x 1/40 .. x 25,
+#: a contact stiffness from 25 times softer to 40 times stiffer.
+HERTZ_CONSTANT_RANGE: tuple[float, float] = (1.0e-9, 1.0e-6)
+
+
 @dataclass(frozen=True)
 class ContactParams:
     """Hertzian wheel-rail contact ``P = (max(dz, 0) / G) ** 1.5``.
@@ -138,17 +144,33 @@ class ContactParams:
     ``tread`` selects the contact constant: ``"worn"`` (LM tread, the paper's
     LMA profile) ``G = 3.86 R^-0.115 × 1e-8``, or ``"conical"``
     ``G = 4.57 R^-0.149 × 1e-8`` m/N^(2/3).
+
+    ``hertz_constant_override`` (m/N^(2/3)), when > 0, is ``G`` itself for every
+    wheel instead of the tread's law (a contact measured or fitted for this
+    vehicle: ``polywheel calibrate --measured --fitted-params`` writes it). The
+    linearised contact stiffness at a wheel load ``P0`` is ``1.5 P0^(1/3) / G``,
+    so the constant scales it at every load alike. 0 (the default): from ``tread``.
     """
 
     tread: str = "worn"
+    hertz_constant_override: float = 0.0  # 0 = from tread; > 0: measured, or fitted by calibrate --measured --fitted-params
 
     def __post_init__(self) -> None:
         if self.tread not in ("worn", "conical"):
             raise ValueError(f"contact.tread must be 'worn' or 'conical', was {self.tread!r}")
+        g = non_negative(self.hertz_constant_override, "contact.hertz_constant_override")
+        if g != 0.0 and not HERTZ_CONSTANT_RANGE[0] <= g <= HERTZ_CONSTANT_RANGE[1]:
+            raise ValueError(
+                "contact.hertz_constant_override must be 0 (from contact.tread) or a Hertz constant "
+                f"between {HERTZ_CONSTANT_RANGE[0]:g} and {HERTZ_CONSTANT_RANGE[1]:g} m/N^(2/3) "
+                f"(the worn tread's at R = 0.46 m: 4.2e-08), was {self.hertz_constant_override!r}"
+            )
 
     def hertz_constant(self, wheel_radius: float) -> float:
         """Contact constant ``G`` (m/N^(2/3)) for a wheel of radius ``wheel_radius`` (m)."""
         positive(wheel_radius, "contact.wheel_radius")
+        if self.hertz_constant_override > 0.0:
+            return float(self.hertz_constant_override)
         if self.tread == "worn":
             return 3.86 * wheel_radius**-0.115 * 1e-8
         return 4.57 * wheel_radius**-0.149 * 1e-8

@@ -6,7 +6,10 @@ named in ``fit_parameters`` are fitted, as log-ratios to their values in the sta
 with a weak prior of a factor :data:`PRIOR_FACTOR` at one standard deviation), by least squares
 of the dB error ``20 log10(s_model(n, v) · a_measured / A_line)`` of every measured pair
 (:func:`scipy.optimize.least_squares`). The standard uncertainty of each fitted value is from
-the Jacobian at the solution, ``s² (JᵀJ)⁻¹`` with ``s²`` the residual variance.
+the Jacobian at the solution, ``(JᵀJ / s² + I / σ_p²)⁻¹`` with ``s²`` the residual variance (not
+below :data:`MODEL_ERROR_DB` squared) and ``σ_p = ln PRIOR_FACTOR``: a quantity the measurements
+do not fix keeps about the prior's width and is reported as not identified
+(:data:`IDENTIFIED_FRACTION`).
 
 The correction: where the physical model leaves structured residuals over frequency, a
 quadratic B-spline in log frequency over the measured range (:data:`CORRECTION_COEFFICIENTS`
@@ -49,6 +52,7 @@ __all__ = [
     "TABLE_ORDERS",
     "TABLE_SPEEDS_KMH",
     "min_pairs",
+    "correction_db",
 ]
 
 #: The quantities fitted by default.
@@ -71,6 +75,9 @@ PRIOR_FACTOR = 3.0
 #: is not taken below it (the fitted parameters absorb that model error, their uncertainty must not
 #: hide it), and the calibration's ``uncertainty_db`` is not below it either.
 MODEL_ERROR_DB = 0.25
+#: A fitted quantity counts as identified by the measurements when its standard uncertainty (of the
+#: log) is below this fraction of the prior's; otherwise the report says it is not.
+IDENTIFIED_FRACTION = 0.5
 CORRECTION_COEFFICIENTS = 5
 CORRECTION_BOUND_DB = 6.0
 CORRECTION_PRIOR_DB = 3.0
@@ -99,10 +106,18 @@ class FitReport:
     n_pairs: int
     n_recordings: int
     warnings: list[str] = field(default_factory=list)
+    #: The second pass with the fitted vehicle's cross-talk ratios (:mod:`polywheel.calibration.workflow`).
+    crosstalk_pass: dict[str, Any] = field(default_factory=dict)
+    #: The full simulator's check (:func:`polywheel.calibration.check.check_calibration`), when run.
+    check: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
         return dataclasses.asdict(self)
+
+    def physical(self) -> PhysicalParameters:
+        """The fitted physical parameters (the unfitted ones at their start)."""
+        return PhysicalParameters(**{name: float(p["value"]) for name, p in self.parameters.items()})
 
     def lines(self) -> list[str]:
         """Terminal summary."""
@@ -113,6 +128,8 @@ class FitReport:
                 out.append(
                     f"  {name}: {p['value']:.4g} +- {p['uncertainty']:.2g} {p['unit'].split(' (')[0]} "
                     f"(start {p['start']:.4g}, x{p['value'] / p['start']:.3f})"
+                    + ("" if p.get("identified", True) else
+                       "  NOT IDENTIFIED by these measurements (uncertainty about the prior's)")
                 )
         c = self.correction
         if c.get("applied"):
@@ -127,6 +144,12 @@ class FitReport:
         worst = sorted(self.residuals, key=lambda r: -abs(r["residual_db"]))[:5]
         out.append("  largest residuals: " + "; ".join(
             f"{r['recording']} {r['wheel']} order {r['order']}: {r['residual_db']:+.1f} dB" for r in worst))
+        if self.crosstalk_pass.get("summary"):
+            out.append(f"  cross-talk: {self.crosstalk_pass['summary']}")
+        if self.check is not None:
+            from polywheel.calibration.check import check_lines
+
+            out += check_lines(self.check)
         return out
 
 
@@ -190,8 +213,11 @@ def _fit_physical(d: _Data, params: ParameterSet, start: PhysicalParameters, nam
     r = sol.fun[: d.orders.size]
     dof = max(d.orders.size - len(names), 1)
     s2 = max(float(np.sum(r**2) / dof), MODEL_ERROR_DB**2)
-    jac = sol.jac
-    cov = s2 * np.linalg.pinv(jac.T @ jac)
+    # the posterior covariance: the data rows weighted by the residual variance, the prior by its own
+    # spread (not scaled by the residual), so that a quantity the data do not fix keeps the prior's
+    # width (a factor PRIOR_FACTOR) instead of a tight, wrong one
+    jac = sol.jac[: d.orders.size]
+    cov = np.linalg.inv(jac.T @ jac / s2 + np.eye(len(names)) / sigma_prior**2)
     return sol.x, cov, r
 
 
@@ -204,6 +230,15 @@ def _basis(freq: np.ndarray, lo: float, hi: float) -> np.ndarray:
     knots = np.concatenate(([inner[0]] * deg, inner, [inner[-1]] * deg))
     u = np.clip(np.log(freq), inner[0], inner[-1])
     return BSpline.design_matrix(u, knots, deg).toarray()
+
+
+def correction_db(correction: dict[str, Any], frequency_hz: float) -> float:
+    """The fitted correction (dB) at one frequency, from a report's ``correction`` entry (0 when not applied)."""
+    if not correction or not correction.get("applied"):
+        return 0.0
+    lo, hi = (float(x) for x in correction["range_hz"])
+    coef = np.asarray(correction["coefficients_db"], dtype=np.float64)
+    return float((_basis(np.asarray([frequency_hz]), lo, hi) @ coef)[0])
 
 
 def _fit_correction(freq: np.ndarray, resid: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -323,8 +358,10 @@ def fit_calibration(
         fitted = name in names
         value = phys.as_dict()[name]
         rel = float(sd[names.index(name)]) if fitted else 0.0
+        identified = bool(fitted and rel < IDENTIFIED_FRACTION * math.log(PRIOR_FACTOR))
         parameters[name] = {"value": value, "start": v0, "fitted": fitted, "unit": FIT_PARAMETER_UNITS[name],
-                            "uncertainty": value * rel, "relative_uncertainty": rel}
+                            "uncertainty": value * rel, "relative_uncertainty": rel,
+                            "range": [value * math.exp(-rel), value * math.exp(rel)], "identified": identified}
 
     o = np.asarray(orders, dtype=np.int64)
     s = np.asarray(speeds_kmh, dtype=np.float64)
@@ -367,6 +404,11 @@ def fit_calibration(
         cv_error_corrected_db=err_corr if correction else None, correction=corr_info, coverage=coverage,
         n_pairs=int(d.orders.size), n_recordings=n_rec,
     )
+    not_identified = [name for name, prm in parameters.items() if prm["fitted"] and not prm["identified"]]
+    if not_identified:
+        report.warnings.append(
+            f"not identified by these measurements: {', '.join(not_identified)} (their uncertainty is about "
+            f"the prior's factor {PRIOR_FACTOR:g}; measure other orders or speeds, or set them in --params)")
     for name, prm in parameters.items():
         if prm["fitted"] and abs(math.log(prm["value"] / prm["start"])) > 0.98 * math.log(BOUND_FACTOR):
             report.warnings.append(f"{name} stopped at its bound (x{prm['value'] / prm['start']:.2f} of the start)")

@@ -33,14 +33,14 @@ class MeasuredPair(NamedTuple):
     amplitude_mm: float
 
 
-def _analyse(job: tuple[Path, Any]) -> Any:
+def _analyse(job: tuple[Path, Any, Any]) -> Any:
     """Findings of one recording, read and analysed as ``polywheel analyze`` does."""
     from polywheel.detect import analyze
     from polywheel.io.loading import load_for_analysis
 
-    path, cfg = job
+    path, cfg, cal = job
     rec, _warnings = load_for_analysis(path, max_order=cfg.max_order)
-    return analyze(rec, config=cfg)
+    return analyze(rec, config=cfg, calibration=cal)
 
 
 def _channels(path: Path, cfg: Any) -> dict[str, tuple[str, float]]:
@@ -66,6 +66,8 @@ def collect_pairs(
     workers: int = 1,
     warn: Callable[[str], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    calibration: Any = None,
+    recordings: Sequence[Path] | None = None,
 ) -> list[MeasuredPair]:
     """Analyse each recording once and pair every measured order with its line.
 
@@ -83,6 +85,11 @@ def collect_pairs(
         Receives one line per measured order left out (no line in its recording).
     progress : callable, optional
         ``progress(done, total)`` after each recording.
+    calibration : Calibration, optional
+        The calibration the recordings are analysed with (its cross-talk ratios separate each
+        line's own part); default that of ``config`` (or the shipped one).
+    recordings : sequence of paths, optional
+        Only the rows of these recordings (default all).
 
     Returns
     -------
@@ -98,7 +105,13 @@ def collect_pairs(
     from polywheel.detect.severity import default_calibration, load_calibration
 
     cfg = config or AnalysisConfig()
-    cal = load_calibration(cfg.calibration) if cfg.calibration else default_calibration()
+    if calibration is not None:
+        cal = calibration
+    else:
+        cal = load_calibration(cfg.calibration) if cfg.calibration else default_calibration()
+    if recordings is not None:
+        wanted = set(recordings)
+        rows = [r for r in rows if r.recording in wanted]
     paths = list(dict.fromkeys(r.recording for r in rows))
     # every row checked (wheel, order of a spectrum wavelength, duplicates) before the slow analyses
     infos = {p: _channels(p, cfg) for p in paths}
@@ -121,7 +134,7 @@ def collect_pairs(
             )
         seen[key] = r.line
         resolved.append((r, row, channel, position))
-    jobs = [(p, cfg) for p in paths]
+    jobs = [(p, cfg, cal) for p in paths]
     results: list[Any] = []
     if workers <= 1 or len(jobs) == 1:
         for i, job in enumerate(jobs):

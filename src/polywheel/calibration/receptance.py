@@ -105,6 +105,41 @@ class PhysicalParameters:
             primary_stiffness=v.primary_stiffness,
         )
 
+    def to_parameters(self, params: ParameterSet | None = None) -> ParameterSet:
+        """The parameter set with these values written in (the inverse of :meth:`from_parameters`).
+
+        The unsprung mass scales the wheelset mass, its roll inertia and the axle-box mass alike
+        (which changes the static wheel load); the pad values are the fastener's, the rail mass
+        its mass per length, the slab mass its density. The contact stiffness is written as
+        ``contact.hertz_constant_override = 1.5 P0^(1/3) / k_H`` at the new static wheel load
+        ``P0``, only where the tread's own constant does not already give it.
+        ``PhysicalParameters.from_parameters(phys.to_parameters(p))`` is ``phys``.
+        """
+        p = params or default_parameters()
+        v, t = p.vehicle, p.track
+        scale = self.unsprung_mass / (v.wheelset_mass + 2 * v.axlebox_mass)
+        vehicle = dataclasses.replace(
+            v,
+            wheelset_mass=v.wheelset_mass * scale,
+            wheelset_roll_inertia=v.wheelset_roll_inertia * scale,
+            axlebox_mass=v.axlebox_mass * scale,
+            primary_stiffness=self.primary_stiffness,
+        )
+        track = dataclasses.replace(
+            t,
+            fastener_stiffness=self.pad_stiffness,
+            fastener_damping=self.pad_damping,
+            rail_mass_per_length=self.rail_mass,
+            slab_density=self.slab_mass / (t.slab_width / 2.0 * t.slab_thickness),
+            mortar_stiffness=self.mortar_stiffness,
+        )
+        contact = p.contact
+        implied = 1.5 * vehicle.static_wheel_load ** (1.0 / 3.0) / contact.hertz_constant(vehicle.wheel_radius)
+        if not math.isclose(implied, self.contact_stiffness, rel_tol=1e-9):
+            g = 1.5 * vehicle.static_wheel_load ** (1.0 / 3.0) / self.contact_stiffness
+            contact = dataclasses.replace(contact, hertz_constant_override=g)
+        return dataclasses.replace(p, vehicle=vehicle, track=track, contact=contact)
+
     def as_dict(self) -> dict[str, float]:
         """Plain dict, name -> value."""
         return {f.name: float(getattr(self, f.name)) for f in dataclasses.fields(self)}

@@ -76,6 +76,15 @@ def register(app: typer.Typer) -> None:
         report_json: Path | None = typer.Option(
             None, "--report-json", help="With --measured: also write the fit report (JSON) here."
         ),
+        fitted_params: Path | None = typer.Option(
+            None, "--fitted-params",
+            help="With --measured: also write the fitted vehicle as a parameter file (TOML) for --params.",
+        ),
+        check: bool = typer.Option(
+            False, "--check",
+            help="With --measured: check the fitted table with the full simulator at the fitted parameters "
+            "(3 speeds, about 6 runs of 0.6-3.5 s of signal; --workers in parallel).",
+        ),
     ) -> None:
         """Simulate the axle-box acceleration per mm of OOR by order and speed (the seed's Table 2).
 
@@ -103,10 +112,12 @@ def register(app: typer.Typer) -> None:
             if given:
                 raise ValueError(f"--measured cannot be combined with {', '.join(given)} "
                                  "(the fitted table covers orders 1-40 at 30-400 km/h)")
-            _calibrate_measured(measured, out, params, workers, report_json)
+            _calibrate_measured(measured, out, params, workers, report_json, fitted_params, check)
             return
-        if report_json is not None:
-            raise ValueError("--report-json needs --measured")
+        for name, given_value in (("--report-json", report_json is not None),
+                                  ("--fitted-params", fitted_params is not None), ("--check", check)):
+            if given_value:
+                raise ValueError(f"{name} needs --measured")
         if workers < 1:
             raise ValueError(f"--workers must be >= 1, was {workers}")
         if model not in ("full", "wheelset"):
@@ -171,15 +182,15 @@ def register(app: typer.Typer) -> None:
 
 
 def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers: int,
-                        report_json: Path | None) -> None:
+                        report_json: Path | None, fitted_params: Path | None = None, check: bool = False) -> None:
     """``polywheel calibrate --measured``: pairs from the recordings, the fit, the files."""
     from polywheel._files import atomic_output, check_file_replaceable
-    from polywheel.calibration.fit import DEFAULT_FIT_PARAMETERS, fit_calibration, min_pairs
+    from polywheel.calibration.fit import DEFAULT_FIT_PARAMETERS, min_pairs
     from polywheel.calibration.measurements import read_measurements
-    from polywheel.calibration.pairs import collect_pairs
+    from polywheel.calibration.workflow import calibrate_measured, save_fitted_parameters
     from polywheel.cli._analyze import load_analysis_config
     from polywheel.cli._common import check_json_output, write_json_output
-    from polywheel.params import default_parameters, load_parameters
+    from polywheel.params import default_parameters, is_polywheel_parameters, load_parameters
 
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, was {workers}")
@@ -194,6 +205,13 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
     check_file_replaceable(out, is_polywheel_calibration)
     if report_json is not None:
         check_json_output(str(report_json), [measured], option="--report-json")
+    if fitted_params is not None:
+        fitted_params = Path(fitted_params)
+        if not fitted_params.parent.exists():
+            raise ValueError(f"--fitted-params {fitted_params}: folder {fitted_params.parent} does not exist")
+        if params is not None and fitted_params.resolve() == params.resolve():
+            raise ValueError(f"--fitted-params {fitted_params} is the --params file it starts from; name another")
+        check_file_replaceable(fitted_params, is_polywheel_parameters)
     rows, form = read_measurements(measured)
     need = min_pairs(len(DEFAULT_FIT_PARAMETERS))
     if len(rows) < need:
@@ -208,18 +226,26 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
         left_out.append(message)
         typer.echo(f"warning: {message}", err=True)
 
-    def progress(done: int, total: int) -> None:
-        typer.echo(f"calibrate: analysed recording {done}/{total}", err=True)
+    def progress(stage: str, done: int, total: int) -> None:
+        what = {"analyse": "analysed recording", "re-read": "re-read with the fitted cross-talk, recording",
+                "check": "simulator check, speed"}[stage]
+        typer.echo(f"calibrate: {what} {done}/{total}", err=True)
 
-    pairs = collect_pairs(rows, config=cfg, source=measured, workers=workers, warn=warn, progress=progress)
-    cal, report = fit_calibration(pairs, p, workers=workers, vehicle=params.stem if params is not None else "")
+    result = calibrate_measured(rows, p, config=cfg, source=measured, workers=workers,
+                                vehicle=params.stem if params is not None else "", check=check, warn=warn,
+                                progress=progress)
+    cal, report = result.calibration, result.report
     report.warnings[:0] = left_out
     cal.metadata["measurements"] = {"file": str(measured), "form": form, "rows": len(rows),
                                     "pairs_used": report.n_pairs, "left_out": left_out}
     cal.metadata["fit"] = report.to_dict()
     if params is not None:
         cal.metadata["params_file"] = str(params)
+    if fitted_params is not None:
+        cal.metadata["fitted_params_file"] = str(fitted_params)
     atomic_output(out, cal.save, replaceable=is_polywheel_calibration)
+    if fitted_params is not None:
+        save_fitted_parameters(fitted_params, result.fitted_params, report, measured)
     if report_json is not None:
         write_json_output(report.to_dict(), str(report_json), [measured], option="--report-json")
     for line in report.lines():
@@ -231,3 +257,5 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
         f"measured calibration, uncertainty {cal.metadata['uncertainty_db']:.2f} dB "
         f"(leave-one-recording-out {report.cv_error_db:.2f} dB, not below the model's own error)"
     )
+    if fitted_params is not None:
+        typer.echo(f"wrote {fitted_params}: the fitted vehicle (use with --params)")

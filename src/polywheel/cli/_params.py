@@ -39,6 +39,7 @@ UNITS: dict[str, str] = {
     "track.foundation_density": "kg/m^3", "track.subgrade_stiffness": "N/m^2 (per rail)",
     "track.subgrade_damping": "N s/m^2 (per rail)",
     "contact.tread": "'worn' (LM tread) or 'conical': sets the Hertz contact constant",
+    "contact.hertz_constant_override": "m/N^(2/3) (Hertz constant G of every wheel, replaces the tread's)",
     "sensor.fs": "Hz", "sensor.noise_rms": "m/s^2 RMS", "sensor.full_scale": "m/s^2",
     "sensor.anti_alias_fraction": "1 (low-pass corner as a fraction of fs)",
 }

@@ -167,6 +167,16 @@ def _run_large_speed(job: tuple[Any, float, tuple[int, ...], tuple[float, ...], 
     return {"speed_kmh": speed_kmh, "acceleration": acc}
 
 
+def _recorded_parameters(recorded: dict[str, Any]) -> ParameterSet | None:
+    """The parameter set a calibration's ``metadata["params"]`` records (``None`` if unreadable)."""
+    from polywheel.params import parameters_from_dict
+
+    try:
+        return parameters_from_dict(recorded)
+    except (ValueError, TypeError):
+        return None
+
+
 def _map(fn: Callable[[Any], dict[str, Any]], jobs: list[Any], workers: int,
          progress: Callable[[int, int], None] | None) -> list[dict[str, Any]]:
     results: list[dict[str, Any]] = []
@@ -249,7 +259,10 @@ def extend_large_amplitude(
     if not isinstance(p, ParameterSet):
         raise ValueError(f"params must be a ParameterSet, got {type(p).__name__}")
     recorded = cal.metadata.get("params")
-    if recorded is not None and json.loads(json.dumps(parameters_to_dict(p))) != recorded:
+    # keys added to the parameters since the file was written take their defaults there
+    if recorded is not None and json.loads(json.dumps(parameters_to_dict(p))) != recorded and (
+        not isinstance(recorded, dict) or _recorded_parameters(recorded) != p
+    ):
         raise ValueError("params differ from those the calibration was built with (metadata['params'])")
     if not math.isclose(p.vehicle.wheel_radius, cal.wheel_radius_m, rel_tol=1e-9):
         raise ValueError(

@@ -1,0 +1,259 @@
+"""``polywheel calibrate --measured`` as a library call: pairs, fit, cross-talk pass, check.
+
+1. The recordings are analysed with the analysis configuration's calibration (the shipped one
+   by default) and each measured order paired with its line's own part
+   (:func:`~polywheel.calibration.pairs.collect_pairs`); the transfer is fitted
+   (:func:`~polywheel.calibration.fit.fit_calibration`).
+2. The own part of a line came from the *starting* calibration's cross-talk ratios, the fitted
+   calibration carries the fitted vehicle's. Where those differ at a pair's cell (order, speed)
+   by more than :data:`RATIO_TOLERANCE` (absolute, any relation of the bogie), the recording is
+   read again with the fitted calibration and the fit repeated once on the re-read pairs. The
+   report says how much that changed the pairs and the table. The pass has settled when the
+   refitted vehicle's ratios differ from those the pairs were re-read with by no more than
+   :data:`RATIO_TOLERANCE` at the pairs' cells (no more passes would change them); otherwise a
+   warning says so, with the table change of the pass (the size of the error still possible).
+3. Optionally (``check=True``) the full simulator at the fitted parameters checks the table
+   (:func:`~polywheel.calibration.check.check_calibration`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from polywheel.calibration.fit import FitReport, fit_calibration
+from polywheel.calibration.measurements import MeasurementRow
+from polywheel.calibration.pairs import MeasuredPair, collect_pairs
+from polywheel.detect.severity import Calibration
+from polywheel.params import ParameterSet, default_parameters
+
+__all__ = [
+    "calibrate_measured", "MeasuredCalibration", "RATIO_TOLERANCE", "ratio_change",
+    "fitted_parameters_text", "save_fitted_parameters",
+]
+
+#: Largest change of a cross-talk ratio (absolute, the source's line = 1) at a pair's cell that
+#: does not call for reading its recording again: it moves the own part by < 0.1 dB where the
+#: other wheels' lines are no stronger than the wheel's own.
+RATIO_TOLERANCE = 0.01
+
+
+@dataclass
+class MeasuredCalibration:
+    """The result of :func:`calibrate_measured`."""
+
+    calibration: Calibration
+    report: FitReport
+    pairs: list[MeasuredPair]
+    fitted_params: ParameterSet
+
+
+def ratio_change(pairs: Sequence[MeasuredPair], before: Calibration, after: Calibration) -> dict[str, float]:
+    """Largest change of any bogie cross-talk ratio at each pair's (order, speed), per recording.
+
+    The ratios are read at the calibration order of the pair's frequency, as the ``crosstalk``
+    rule reads them; a calibration without ratios counts as all zero.
+    """
+    from polywheel.detect.rules.crosstalk import crosstalk_table
+    from polywheel.detect.sizing import calibration_order
+
+    def ratios(cal: Calibration, p: MeasuredPair) -> np.ndarray:
+        table = crosstalk_table(cal)
+        if table is None:
+            return np.zeros(6, dtype=complex)
+        n_cal = calibration_order(p.order, p.radius_m, cal)
+        rows = np.arange(1.0, cal.orders.size + 1.0)
+        out = []
+        for key in sorted(table):
+            tab = table[key]
+            at_order = np.array([np.interp(n_cal, rows, tab[:, q].real) + 1j * np.interp(n_cal, rows, tab[:, q].imag)
+                                 for q in range(tab.shape[1])])
+            out.append(np.interp(p.speed_kmh, cal.speeds_kmh, at_order.real)
+                       + 1j * np.interp(p.speed_kmh, cal.speeds_kmh, at_order.imag))
+        return np.asarray(out)
+
+    change: dict[str, float] = {}
+    for p in pairs:
+        d = float(np.max(np.abs(ratios(after, p) - ratios(before, p))))
+        change[p.recording] = max(change.get(p.recording, 0.0), d)
+    return change
+
+
+def _table_change_db(a: Calibration, b: Calibration) -> float:
+    """Largest |dB| difference of two fitted tables over the measured frequency range of ``b``."""
+    lo, hi = b.metadata["coverage"]["frequency_hz"]
+    f = a.orders[:, None] * a.speeds_kmh[None, :] / 3.6 / (2 * math.pi * a.wheel_radius_m)
+    inside = (f >= lo) & (f <= hi)
+    diff = np.abs(20 * np.log10(b.sensitivity / a.sensitivity))
+    return float(diff[inside].max()) if inside.any() else float(diff.max())
+
+
+def calibrate_measured(
+    rows: Sequence[MeasurementRow],
+    params: ParameterSet | None = None,
+    *,
+    config: Any = None,
+    source: str | Path = "measurements",
+    workers: int = 1,
+    vehicle: str = "",
+    check: bool = False,
+    warn: Callable[[str], None] | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+    fit_options: dict[str, Any] | None = None,
+) -> MeasuredCalibration:
+    """Fit a calibration to measured wheels (pairs, fit, one cross-talk pass, optional simulator check).
+
+    Parameters
+    ----------
+    rows : sequence of MeasurementRow
+        From :func:`polywheel.calibration.measurements.read_measurements`.
+    params : ParameterSet, optional
+        The starting vehicle and track (default: the seed's Table 1).
+    config : AnalysisConfig, optional
+        How the recordings are analysed (default ``AnalysisConfig()``).
+    source : str or path
+        The measurement file, for messages.
+    workers : int
+        Processes (recordings, cross-validation folds, check speeds).
+    vehicle : str
+        Name of the vehicle, for the provenance.
+    check : bool
+        Also check the table with the full simulator at the fitted parameters.
+    warn : callable, optional
+        Receives one line per measured order left out.
+    progress : callable, optional
+        ``progress(stage, done, total)``; stage ``"analyse"``, ``"re-read"`` or ``"check"``.
+    fit_options : dict, optional
+        More keyword arguments of :func:`fit_calibration` (``fit_parameters``, ``correction``).
+
+    Returns
+    -------
+    MeasuredCalibration
+        The calibration (``metadata["fit"]`` with the report, ``metadata["crosstalk_pass"]``,
+        ``metadata["check"]`` when checked), the report, the pairs used and the fitted parameter set.
+
+    Raises
+    ------
+    ValueError
+        What :func:`collect_pairs` and :func:`fit_calibration` raise.
+    """
+    from polywheel.detect.config import AnalysisConfig
+    from polywheel.detect.severity import default_calibration, load_calibration
+
+    p = params or default_parameters()
+    cfg = config or AnalysisConfig()
+    opts = dict(fit_options or {})
+
+    def stage(name: str) -> Callable[[int, int], None] | None:
+        if progress is None:
+            return None
+        return lambda done, total: progress(name, done, total)
+
+    first_cal = load_calibration(cfg.calibration) if cfg.calibration else default_calibration()
+    pairs = collect_pairs(rows, config=cfg, source=source, workers=workers, warn=warn, progress=stage("analyse"),
+                          calibration=first_cal)
+    cal, report = fit_calibration(pairs, p, workers=workers, vehicle=vehicle, **opts)
+
+    change = ratio_change(pairs, first_cal, cal)
+    to_reread = sorted(rec for rec, d in change.items() if d > RATIO_TOLERANCE)
+    info: dict[str, Any] = {
+        "ratio_tolerance": RATIO_TOLERANCE,
+        "largest_ratio_change": round(max(change.values(), default=0.0), 4),
+        "recordings_reread": to_reread,
+    }
+    if to_reread:
+        paths = {r.recording_text: r.recording for r in rows}
+        reread = collect_pairs(rows, config=cfg, source=source, workers=workers, calibration=cal,
+                               recordings=[paths[t] for t in to_reread], progress=stage("re-read"),
+                               warn=(lambda m: warn(f"second pass (fitted cross-talk): {m}")) if warn else None)
+        kept = [q for q in pairs if q.recording not in set(to_reread)]
+        new_pairs = kept + reread
+        old_acc = {(q.recording, q.wheel, q.order): q.acceleration_ms2 for q in pairs}
+        moved = [abs(20 * math.log10(q.acceleration_ms2 / old_acc[(q.recording, q.wheel, q.order)]))
+                 for q in reread if (q.recording, q.wheel, q.order) in old_acc]
+        cal2, report2 = fit_calibration(new_pairs, p, workers=workers, vehicle=vehicle, **opts)
+        table_db = _table_change_db(cal, cal2)
+        still = max(ratio_change(new_pairs, cal, cal2).values(), default=0.0)
+        info.update({
+            "pairs_largest_change_db": round(max(moved, default=0.0), 3),
+            "pairs_before": len(pairs), "pairs_after": len(new_pairs),
+            "table_change_db": round(table_db, 3),
+            "cv_error_before_db": round(report.cv_error_db, 3),
+            "cv_error_after_db": round(report2.cv_error_db, 3),
+            "ratio_change_after": round(still, 4),
+            "settled": bool(still <= RATIO_TOLERANCE),
+            "summary": (
+                f"{len(to_reread)} recording(s) re-read with the fitted vehicle's ratios (they moved by up to "
+                f"{info['largest_ratio_change']:.3f}); pairs changed by up to {max(moved, default=0.0):.2f} dB, "
+                f"the table by up to {table_db:.2f} dB over the measured range; refitted ("
+                + ("settled" if still <= RATIO_TOLERANCE else f"not settled: ratios still move by {still:.3f}") + ")"
+            ),
+        })
+        if still > RATIO_TOLERANCE:
+            report2.warnings.append(
+                f"the cross-talk has not settled: after one pass with the fitted vehicle's ratios they still move by "
+                f"{still:.3f} (tolerance {RATIO_TOLERANCE:g}); that pass changed the table by {table_db:.2f} dB, "
+                "amplitudes may be off by about that much")
+        cal, report, pairs = cal2, report2, new_pairs
+    else:
+        info.update({
+            "settled": True,
+            "summary": (f"the fitted vehicle's ratios differ from the starting calibration's by at most "
+                        f"{info['largest_ratio_change']:.3f} at the measured cells (tolerance {RATIO_TOLERANCE:g}): "
+                        "no second pass"),
+        })
+    report.crosstalk_pass = info
+    fitted = report.physical().to_parameters(p)
+    if check:
+        from polywheel.calibration.check import check_calibration
+
+        cal.metadata["fit"] = report.to_dict()
+        report.check = check_calibration(cal, fitted, workers=workers, progress=stage("check"))
+        report.warnings += report.check["warnings"]
+    cal.metadata["fit"] = report.to_dict()
+    cal.metadata["crosstalk_pass"] = info
+    if report.check is not None:
+        cal.metadata["check"] = report.check
+    return MeasuredCalibration(calibration=cal, report=report, pairs=list(pairs), fitted_params=fitted)
+
+
+def fitted_parameters_text(fitted: ParameterSet, report: FitReport, source: str | Path) -> str:
+    """The TOML text of a fitted parameter file: the marker, a comment per fitted value, the whole set.
+
+    ``load_parameters`` reads it back as ``fitted``; ``is_polywheel_parameters`` recognises it.
+    """
+    from polywheel.params import PARAMETERS_MARKER, parameters_to_dict, to_toml
+
+    head = [PARAMETERS_MARKER,
+            f"# Fitted by polywheel calibrate --measured {source} ({report.n_pairs} measured orders, "
+            f"{report.n_recordings} recordings; leave-one-recording-out error {report.cv_error_db:.2f} dB).",
+            "# Fitted quantities (value +- standard uncertainty, start):"]
+    for name, prm in report.parameters.items():
+        if prm["fitted"]:
+            note = "" if prm.get("identified", True) else "  NOT IDENTIFIED by the measurements"
+            head.append(f"#   {name} = {prm['value']:.5g} +- {prm['uncertainty']:.2g} {prm['unit']} "
+                        f"(start {prm['start']:.5g}){note}")
+    head.append("# Written into: unsprung mass -> vehicle.wheelset_mass, wheelset_roll_inertia, axlebox_mass (scaled);")
+    head.append("# contact -> contact.hertz_constant_override; pads -> track.fastener_*; rail -> "
+                "track.rail_mass_per_length; slab -> track.slab_density.")
+    return "\n".join(head) + "\n" + to_toml(parameters_to_dict(fitted))
+
+
+def save_fitted_parameters(path: str | Path, fitted: ParameterSet, report: FitReport, source: str | Path) -> None:
+    """Write :func:`fitted_parameters_text` atomically; an existing file is replaced only if polywheel wrote it.
+
+    Raises
+    ------
+    polywheel._files.OutputRefusedError
+        If ``path`` holds a file polywheel did not write.
+    """
+    from polywheel._files import atomic_output
+    from polywheel.params import is_polywheel_parameters
+
+    text = fitted_parameters_text(fitted, report, source)
+    atomic_output(path, lambda tmp: tmp.write_text(text, encoding="utf-8"), replaceable=is_polywheel_parameters)
