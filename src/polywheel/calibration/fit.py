@@ -76,8 +76,9 @@ PRIOR_FACTOR = 3.0
 #: hide it), and the calibration's ``uncertainty_db`` is not below it either.
 MODEL_ERROR_DB = 0.25
 #: A fitted quantity counts as identified by the measurements when its standard uncertainty (of the
-#: log) is below this fraction of the prior's; otherwise the report says it is not.
-IDENTIFIED_FRACTION = 0.5
+#: log) is below this fraction of the prior's (a factor 1.32 for the prior's factor 3); otherwise the
+#: report says it is not: the measurements leave it within a factor of about 1.3 or wider.
+IDENTIFIED_FRACTION = 0.25
 CORRECTION_COEFFICIENTS = 5
 CORRECTION_BOUND_DB = 6.0
 CORRECTION_PRIOR_DB = 3.0
@@ -129,7 +130,8 @@ class FitReport:
                     f"  {name}: {p['value']:.4g} +- {p['uncertainty']:.2g} {p['unit'].split(' (')[0]} "
                     f"(start {p['start']:.4g}, x{p['value'] / p['start']:.3f})"
                     + ("" if p.get("identified", True) else
-                       "  NOT IDENTIFIED by these measurements (uncertainty about the prior's)")
+                       f"  NOT IDENTIFIED by these measurements (within a factor "
+                       f"{math.exp(p['relative_uncertainty']):.1f} only)")
                 )
         c = self.correction
         if c.get("applied"):
@@ -407,8 +409,9 @@ def fit_calibration(
     not_identified = [name for name, prm in parameters.items() if prm["fitted"] and not prm["identified"]]
     if not_identified:
         report.warnings.append(
-            f"not identified by these measurements: {', '.join(not_identified)} (their uncertainty is about "
-            f"the prior's factor {PRIOR_FACTOR:g}; measure other orders or speeds, or set them in --params)")
+            f"not identified by these measurements: {', '.join(not_identified)} (each known to a factor "
+            f"{math.exp(IDENTIFIED_FRACTION * math.log(PRIOR_FACTOR)):.2f} or worse, the prior alone gives "
+            f"{PRIOR_FACTOR:g}; measure other orders or speeds, or set them in --params)")
     for name, prm in parameters.items():
         if prm["fitted"] and abs(math.log(prm["value"] / prm["start"])) > 0.98 * math.log(BOUND_FACTOR):
             report.warnings.append(f"{name} stopped at its bound (x{prm['value'] / prm['start']:.2f} of the start)")
