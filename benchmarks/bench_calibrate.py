@@ -34,6 +34,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--duration", type=float, default=2.0)
     ap.add_argument("--runs", type=int, default=12)
+    ap.add_argument("--check", action="store_true", help="also --check (the full simulator at the fitted parameters)")
     args = ap.parse_args()
     from tests.validation.independent_car import HIDDEN, car_recording
 
@@ -58,7 +59,7 @@ def main() -> None:
             "[track]\nfastener_spacing = 0.70\n", encoding="utf-8")
         cmd = [sys.executable, "-m", "polywheel", "calibrate", "--measured", str(folder / "measured.csv"),
                "--params", str(folder / "hidden.toml"), "--out", str(folder / "cal.json"),
-               "--report-json", str(folder / "report.json"), "--workers", str(args.workers)]
+               "--report-json", str(folder / "report.json"), "--workers", str(args.workers)] + (["--check"] if args.check else [])
         env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
         t0 = time.perf_counter()
         res = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
@@ -70,6 +71,11 @@ def main() -> None:
     print(f"calibrate --measured, {args.runs} car runs x {args.duration:g} s, --workers {args.workers}: "
           f"{wall:.1f} s wall (goal <= 120 s), load average {load:.1f}; {report['n_pairs']} pairs, "
           f"residual {report['rms_db']:.2f} dB, cross-validation {report['cv_error_db']:.2f} dB")
+    print(f"cross-talk: {report.get('crosstalk_pass', {}).get('summary', '-')}")
+    if report.get("check"):
+        c = report["check"]
+        print(f"check: {c['runs']} runs, {c['signal_s']} s of signal, RMS {c['rms_db']:.2f} dB, "
+              f"worst {c['max_abs_db']:.2f} dB (uncertainty {c['uncertainty_db']:.2f} dB)")
 
 
 if __name__ == "__main__":
