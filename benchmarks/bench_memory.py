@@ -19,6 +19,11 @@ Cases:
   be refused quickly with a clear message.
 - ``analyze_8ch``: ``analyze`` of 60 s × 8 channels × 25.6 kHz, constant 300 km/h.
 - ``analyze_1h``: ``analyze`` of one channel of 1 hour at 25.6 kHz (92 M samples, 737 MB).
+
+``--stages SECONDS`` instead analyses one channel of that many seconds and prints each
+pipeline stage's peak RSS above the baseline (the kernel's peak mark is read and reset
+at every entry to and exit from a wrapped function, so each interval's peak belongs to
+the innermost stage running then; a stage's inclusive peak is its own and its callees').
 """
 
 from __future__ import annotations
@@ -138,6 +143,101 @@ def case_analyze_1h(tmp: Path) -> dict:
     return _analyze_case(3600.0, 1)
 
 
+#: (module, function) pairs wrapped by ``--stages``, each looked up where it is called from.
+STAGES = (
+    ("polywheel.detect.analysis", "measure_axle_positions"),
+    ("polywheel.detect.analysis", "cancel_track"),
+    ("polywheel.detect.analysis", "_analyze_channel"),
+    ("polywheel.detect.analysis", "running_stretch"),
+    ("polywheel.detect.analysis", "estimate_speed"),
+    ("polywheel.detect.analysis", "extract_lines"),
+    ("polywheel.detect.analysis", "_dead_sensor"),
+    ("polywheel.detect.analysis", "_first_exclusion"),
+    ("polywheel.detect.analysis", "size_line"),
+    ("polywheel.detect.analysis", "radius_hints"),
+    ("polywheel.detect.analysis", "_channel_analysis"),
+    ("polywheel.detect.analysis", "_evidence"),
+    ("polywheel.detect.speed", "fastener_speed_profile"),
+    ("polywheel.detect.speed", "smeared_lines"),
+    ("polywheel.detect.speed", "angle_spectrum"),
+    ("polywheel.detect.speed", "fastener_speed_ratio"),
+    ("polywheel.detect.lines", "angle_resample"),
+    ("polywheel.detect.lines", "order_spectrum"),
+    ("polywheel.detect.lines", "noise_floor"),
+    ("polywheel.detect.lines", "integer_order_candidates"),
+    ("polywheel.detect.lines", "non_integer_peaks"),
+    ("polywheel.detect.lines", "dft_amplitude"),
+    ("polywheel.detect.sizing", "segment_amplitudes"),
+)
+
+
+class _StagePeaks:
+    """Peak RSS (above a baseline) of each interval between entries to and exits from wrapped functions."""
+
+    def __init__(self, baseline: int) -> None:
+        self.baseline = baseline
+        self.stack: list[str] = ["analyze"]
+        self.own: dict[str, int] = {}  # innermost-stage path -> peak bytes above the baseline
+        self.calls: dict[str, int] = {}
+
+    def _flush(self) -> None:
+        path = " > ".join(self.stack)
+        self.own[path] = max(self.own.get(path, 0), _status("VmHWM") - self.baseline)
+        _reset_peak()
+
+    def wrap(self, name: str, func):
+        def wrapped(*args, **kwargs):
+            self._flush()
+            self.stack.append(name)
+            path = " > ".join(self.stack)
+            self.calls[path] = self.calls.get(path, 0) + 1
+            try:
+                return func(*args, **kwargs)
+            finally:
+                self._flush()
+                self.stack.pop()
+
+        return wrapped
+
+    def table(self) -> list[tuple[str, int, float, float]]:
+        """``(path, calls, own peak MB, inclusive peak MB)`` in first-entry order."""
+        rows = []
+        for path in self.own:
+            inclusive = max(v for p, v in self.own.items() if p == path or p.startswith(path + " > "))
+            rows.append((path, self.calls.get(path, 1), self.own[path] / MB, inclusive / MB))
+        return rows
+
+
+def stages(seconds: float) -> None:
+    """Analyse one channel of ``seconds`` and print each stage's peak RSS above the baseline."""
+    import importlib
+
+    from polywheel.detect import analyze
+
+    rec = _recording(seconds, 1)
+    data = rec.n_samples * 8
+    gc.collect()
+    _reset_peak()
+    probe = _StagePeaks(_status("VmRSS"))
+    for module, name in STAGES:
+        mod = importlib.import_module(module)
+        setattr(mod, name, probe.wrap(name, getattr(mod, name)))
+    from polywheel.detect.rules import RULES
+
+    for rule in RULES:  # each rule's function (frozen dataclasses: set past the freeze, for this process only)
+        object.__setattr__(rule, "run", probe.wrap(f"rule {rule.code}", rule.run))
+    start = time.perf_counter()
+    analyze(rec)
+    probe._flush()
+    seconds_taken = time.perf_counter() - start
+    print(f"\n{seconds:g} s x 1 channel x {FS:g} Hz: data {data / MB:.0f} MB, baseline RSS "
+          f"{probe.baseline / MB:.0f} MB (with the recording), {seconds_taken:.1f} s\n")
+    print("| stage (innermost last) | calls | own peak above baseline | inclusive | in data sizes |")
+    print("|---|---|---|---|---|")
+    for path, calls, own, inclusive in probe.table():
+        print(f"| {path} | {calls} | {own:.0f} MB | {inclusive:.0f} MB | {inclusive / (data / MB):.1f} |")
+
+
 CASES = {
     "read_csv": case_read_csv,
     "one_line": case_one_line,
@@ -169,8 +269,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", default=",".join(CASES))
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds per case")
+    parser.add_argument("--stages", type=float, metavar="SECONDS",
+                        help="per-stage peak RSS of one channel of this many seconds (in this process)")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.stages:
+        stages(args.stages)
+        return
     if args.child:
         _child(args.child)
         return

@@ -171,3 +171,123 @@ def test_angle_resample_constant_speed_long_path_is_the_one_piece(monkeypatch):
     # and the per-sample speed at the same constant value gives the same signal
     per_sample = angle_resample(x, FS, np.full(x.size, 31.0), 0.46)
     np.testing.assert_array_equal(per_sample.values, got.values)
+
+
+@pytest.mark.parametrize("speed_kind", ["scalar", "view", "varying"])
+def test_angle_resample_in_blocks_is_the_one_piece(monkeypatch, speed_kind):
+    import polywheel.detect.orders as orders
+
+    rng = np.random.default_rng(5)
+    n = 150_001
+    x = rng.standard_normal(n)
+    t = np.arange(n) / FS
+    speed = {"scalar": 31.0, "view": np.broadcast_to(31.0, (n,)), "varying": 31.0 + 4.0 * np.sin(0.7 * t)}[speed_kind]
+    for spline_whole in (1 << 19, 1 << 12):  # the spline in one piece, and in its own blocks
+        monkeypatch.setattr(orders, "_SPLINE_WHOLE_MAX", spline_whole)
+        monkeypatch.setattr(orders, "_SPLINE_BLOCK", 1 << 11)
+        want = angle_resample(x, FS, np.array(speed, copy=True) if speed_kind == "view" else speed, 0.46)
+        monkeypatch.setattr(orders, "_RESAMPLE_DIRECT_MAX", 1 << 12)
+        monkeypatch.setattr(orders, "_RESAMPLE_BLOCK", 1 << 13)  # 19 blocks, the last one short
+        got = angle_resample(x, FS, speed, 0.46)
+        monkeypatch.undo()
+        for name in ("values", "revs", "times", "speed"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
+        assert (got.samples_per_rev, got.n_revs) == (want.samples_per_rev, want.n_revs)
+    if speed_kind != "varying":  # a constant speed is one number, not a whole-record array
+        assert got.speed.strides == (0,)
+    # and a record too short for two revolutions is refused alike
+    monkeypatch.setattr(orders, "_RESAMPLE_DIRECT_MAX", 1 << 4)
+    with pytest.raises(ValueError, match="wheel revolutions"):
+        angle_resample(x[:1500], FS, 31.0, 0.46)  # 1.6 revolutions
+
+
+@pytest.mark.parametrize(("n_revs", "spr"), [(173, 64), (211, 62), (256, 48)])  # pieces 16, 2, 16
+@pytest.mark.parametrize("max_order", [27.0, 27.3])
+def test_order_spectrum_band_matches_one_fft(monkeypatch, n_revs, spr, max_order):
+    import polywheel.detect.orders as orders
+
+    rng = np.random.default_rng(n_revs)
+    n = n_revs * spr
+    revs = np.arange(n) / spr
+    values = 2.0 * np.sin(2 * np.pi * 7.0 * revs + 0.4) + 0.5 * np.sin(2 * np.pi * 26.0 * revs) + rng.standard_normal(n)
+    sig = orders.AngleSignal(values=values, revs=revs, times=revs / 50.0, speed=np.full(n, 80.0),
+                             samples_per_rev=spr, n_revs=n_revs)
+    want = orders.order_spectrum(sig, max_order=max_order)
+    monkeypatch.setattr(orders, "_ORDER_DIRECT_MAX", 1 << 10)
+    monkeypatch.setattr(orders, "_DFT_BAND_BLOCK", 1 << 10)  # several blocks of bins
+    got = orders.order_spectrum(sig, max_order=max_order)
+    np.testing.assert_array_equal(got.orders, want.orders)
+    assert (got.resolution, got.n_revs) == (want.resolution, want.n_revs)
+    scale = float(want.amplitude.max())
+    assert got.complex_amplitude is not None and want.complex_amplitude is not None
+    np.testing.assert_allclose(got.complex_amplitude, want.complex_amplitude, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(got.amplitude, want.amplitude, rtol=0, atol=1e-13 * scale)
+    assert got.amplitude[7 * n_revs] == pytest.approx(2.0, rel=0.1)  # the line, on its bin
+
+
+def test_decimated_dft_gives_the_padded_rfft_bins():
+    from polywheel.detect.orders import decimated_dft
+
+    y = np.random.default_rng(8).standard_normal(1_000)
+    nfft, pieces = 4096, 8
+    ks = np.concatenate((np.arange(0, 40), np.arange(200, 400), np.arange(2000, 2049)))  # mirrored bins beyond q / 2
+    got, weight = decimated_dft(lambda n1: (y[n1::pieces], 1.0), nfft, pieces, ks)
+    want = np.fft.rfft(y, nfft)[ks]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * float(np.abs(want).max()))
+    assert weight == pieces
+
+
+@pytest.mark.parametrize("acceleration", [0.1, 0.2])
+def test_fastener_profile_band_matches_one_fft(monkeypatch, acceleration):
+    n = 300_000
+    t = np.arange(n) / FS
+    v = 30.0 + acceleration * t  # the given speed (30 m/s) is not the train's
+    phase = 2 * np.pi * np.cumsum(v / 0.65) / FS
+    x = np.sin(phase) + 0.5 * np.sin(2 * phase) + 0.3 * np.random.default_rng(1).standard_normal(n)
+    want = speed.fastener_speed_profile(x, FS, 30.0, 0.65)
+    monkeypatch.setattr(speed, "_DIRECT_FFT_MAX", 1 << 14)  # 2**22-point segment spectra in 16 pieces
+    got = speed.fastener_speed_profile(x, FS, 30.0, 0.65)
+    assert want is not None and got is not None
+    np.testing.assert_allclose(got[0], want[0], rtol=1e-12)
+    np.testing.assert_allclose(got[1:], want[1:], rtol=1e-12)
+    assert want[1] / 3.6 == pytest.approx(30.0 + acceleration * 25.0 / 12, rel=0.01)  # first segment's speed
+    # a record without the line gives no profile either way
+    noise = np.random.default_rng(2).standard_normal(n)
+    assert speed.fastener_speed_profile(noise, FS, 30.0, 0.65) is None
+
+
+def _line_recording(speed_ms: float | np.ndarray) -> Recording:
+    n = 60_000
+    t = np.arange(n) / FS
+    v = 250 / 3.6
+    f_rev = v / (2 * np.pi * 0.46)
+    x = (1.5 * np.sin(2 * np.pi * 12 * f_rev * t) + 0.8 * np.sin(2 * np.pi * (v / 0.65) * t)
+         + 0.3 * np.random.default_rng(4).standard_normal(n))
+    return Recording(channels={"axlebox_1L": x}, fs=FS, speed=speed_ms)
+
+
+def test_analysis_bounded_paths_give_the_same_findings(monkeypatch):
+    """Constant speed kept as one number, blocked resampling, banded spectra: the same findings."""
+    import polywheel.detect.analysis as analysis
+    import polywheel.detect.orders as orders
+
+    v = 250 / 3.6
+    want = analyze(_line_recording(np.full(60_000, v))).to_dict()  # the speed as a whole-record array
+    assert want["channels"][0]["orders"][0]["order"] == 12
+    assert analyze(_line_recording(v)).to_dict() == want
+    monkeypatch.setattr(orders, "_RESAMPLE_DIRECT_MAX", 1 << 12)
+    monkeypatch.setattr(orders, "_RESAMPLE_BLOCK", 1 << 13)
+    monkeypatch.setattr(orders, "_ORDER_DIRECT_MAX", 1 << 12)
+    monkeypatch.setattr(speed, "_DIRECT_FFT_MAX", 1 << 12)
+    monkeypatch.setattr(analysis, "_MEAN_SQUARE_BLOCK", 1 << 12)
+    assert analyze(_line_recording(v)).to_dict() == want
+
+
+def test_mean_square_in_blocks(monkeypatch):
+    from polywheel.detect import analysis
+
+    x = np.random.default_rng(6).standard_normal(100_001)
+    want = analysis._mean_square(x)
+    monkeypatch.setattr(analysis, "_MEAN_SQUARE_BLOCK", 1 << 12)
+    assert analysis._mean_square(x) == pytest.approx(want, rel=1e-13)
+    assert want == pytest.approx(1.0, rel=0.02)

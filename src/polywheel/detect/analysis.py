@@ -166,7 +166,9 @@ def analyze(
     if cfg.preprocess == "anc" and cfg.reference_channel is not None:
         reference = recording.channels[cfg.reference_channel]
 
-    speed = np.asarray(recording.speed_series(), dtype=np.float64)
+    # a constant speed stays one number (a read-only view of it per sample, the same values)
+    speed = (np.broadcast_to(np.float64(recording.speed), (recording.n_samples,))
+             if np.ndim(recording.speed) == 0 else np.asarray(recording.speed_series(), dtype=np.float64))
     tracks: dict[str, TrackCancelled] = {}
     axle_positions: dict[str, float] = {}
     if float(speed.min()) >= MIN_SPEED_MS:
@@ -303,7 +305,9 @@ def _analyze_channel(
     # 1. check the samples, keep the stretch at speed
     given = x
     x = np.asarray(x, dtype=np.float64)
-    v = np.broadcast_to(np.asarray(speed_ms, dtype=np.float64), x.shape).copy()
+    v = np.broadcast_to(np.asarray(speed_ms, dtype=np.float64), x.shape)
+    if not (np.ndim(speed_ms) == 0 or v.strides == (0,)):
+        v = v.copy()  # a constant speed stays a view of one number (no whole-record array)
     warnings: list[str] = []
     clipped = clipping_fraction(x) * x.size
     if clipped >= max(SATURATED_MIN_SAMPLES, SATURATED_MIN_FRACTION * x.size):
@@ -329,7 +333,8 @@ def _analyze_channel(
     estimate = estimate_speed(x, fs, v, radius_m, cfg, channel)
     v = estimate.speed_ms
     warnings.extend(estimate.warnings)
-    f_rev = v / (2.0 * np.pi * radius_m)
+    f_rev = (v / (2.0 * np.pi * radius_m) if v.strides != (0,) or v.size < 2
+             else np.broadcast_to(v[0] / (2.0 * np.pi * radius_m), v.shape))
     f_rev_mean = float(np.mean(f_rev))
     mean_speed_kmh = float(np.mean(v)) * 3.6
     speed_spread = float((f_rev.max() - f_rev.min()) / f_rev_mean)
@@ -445,7 +450,7 @@ def _first_exclusion(c: LineCandidate, rules: list[Rule], ctx: ChannelContext, c
 
 
 def _dead_sensor(x: np.ndarray, warnings: list[str]) -> str | None:
-    x_rms = float(np.sqrt(np.mean(x**2))) if x.size else 0.0
+    x_rms = float(np.sqrt(_mean_square(x))) if x.size else 0.0
     if x_rms >= DEAD_CHANNEL_RMS_MS2:
         return None
     warnings.append(
@@ -453,6 +458,17 @@ def _dead_sensor(x: np.ndarray, warnings: list[str]) -> str | None:
         "shows far more); the wheel could not be judged - no polygon verdict"
     )
     return f"dead sensor (rms {x_rms:.3g} m/s^2)"
+
+
+#: Above this many samples the mean square is summed a block at a time (no whole-record ``x**2``).
+_MEAN_SQUARE_BLOCK = 1 << 22
+
+
+def _mean_square(x: np.ndarray) -> float:
+    if x.size <= _MEAN_SQUARE_BLOCK:
+        return float(np.mean(x**2))
+    total = sum(float(np.sum(x[a : a + _MEAN_SQUARE_BLOCK] ** 2)) for a in range(0, x.size, _MEAN_SQUARE_BLOCK))
+    return total / x.size
 
 
 def _calibration_warnings(cal: Calibration, mean_speed_kmh: float, radius_m: float, warnings: list[str]) -> None:

@@ -16,6 +16,7 @@ in the axle-box acceleration, m/s².
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,7 @@ __all__ = [
     "order_spectrum",
     "harmonic_amplitude",
     "segment_amplitudes",
+    "decimated_dft",
 ]
 
 
@@ -150,7 +152,9 @@ def angle_resample(
         raise ValueError("speed must be finite and > 0 m/s for the angle domain")
     # a long record at one constant speed keeps the speed and revolution rate as one number
     # (broadcast views: the same values, without two whole-record arrays)
-    constant = np.ndim(speed_ms) == 0 and x.size > _RESAMPLE_DIRECT_MAX
+    constant = (np.ndim(speed_ms) == 0 or _is_broadcast_constant(speed_ms)) and x.size > _RESAMPLE_DIRECT_MAX
+    if x.size > _RESAMPLE_DIRECT_MAX:
+        return _angle_resample_blocks(x, fs, v, constant, radius_m, samples_per_rev)
     t = np.arange(x.size) / fs
     if constant:
         rate = np.broadcast_to(np.float64(v[0]) / (2.0 * math.pi * radius_m), x.shape)
@@ -195,6 +199,103 @@ def angle_resample(
     )
 
 
+def _is_broadcast_constant(speed: object) -> bool:
+    """``speed`` is a 1-D view of one number (``np.broadcast_to(v, n)``: stride 0)."""
+    return isinstance(speed, np.ndarray) and speed.ndim == 1 and speed.size > 1 and speed.strides == (0,)
+
+
+#: :func:`angle_resample` of a long record integrates and interpolates blocks of this many time samples.
+_RESAMPLE_BLOCK = 1 << 20
+
+
+def _angle_resample_blocks(
+    x: np.ndarray, fs: float, v: np.ndarray, constant: bool, radius_m: float, samples_per_rev: int | None
+) -> AngleSignal:
+    """:func:`angle_resample` of a long record, block by block: the same operations, the same values.
+
+    No whole-record time, rate, step or revolution array is built: they are
+    recomputed per block of :data:`_RESAMPLE_BLOCK` samples (the revolution
+    count's cumulative sum carried from block to block, element by element as
+    one ``np.cumsum``), and ``np.interp`` of a block's grid points on the
+    block's samples finds the same brackets as on the whole record.
+    """
+    n = x.size
+    two_pi_r = 2.0 * math.pi * radius_m
+    rate0 = np.float64(v[0]) / two_pi_r
+
+    def rate(a: int, b: int) -> np.ndarray:  # rate[a:b], rev/s
+        return np.broadcast_to(rate0, (b - a,)) if constant else v[a:b] / two_pi_r
+
+    def revs(a: int, b: int, carry: float) -> np.ndarray:  # revs[a:b + 1] given revs[a] = carry
+        r = rate(a, b + 1)
+        step = r[1:] + r[:-1]
+        step *= 0.5
+        step /= fs
+        out = np.empty(b - a + 1)
+        out[0] = carry
+        if b > a:
+            step[0] += carry  # revs[a + 1] = revs[a] + step[a], as the one-piece cumsum adds
+            np.cumsum(step, out=out[1:])
+        return out
+
+    starts = list(range(0, n - 1, _RESAMPLE_BLOCK)) or [0]
+    carries = []  # revs at each block's first sample
+    carry, rate_min = 0.0, math.inf
+    for a in starts:
+        b = min(a + _RESAMPLE_BLOCK, n - 1)
+        carries.append(carry)
+        block = revs(a, b, carry)
+        carry = float(block[-1])
+        rate_min = min(rate_min, float(rate(a, b + 1).min()))
+    n_revs = int(math.floor(carry + 1e-9))
+    if n_revs < 2:
+        raise ValueError(
+            f"record holds {carry:.2f} wheel revolutions; at least 2 are needed"
+        )
+    if samples_per_rev is None:
+        samples_per_rev = int(math.ceil(fs / rate_min))
+        samples_per_rev += samples_per_rev % 2
+    if samples_per_rev < 4:
+        raise ValueError(f"samples_per_rev must be >= 4, was {samples_per_rev!r}")
+    m = n_revs * samples_per_rev
+    grid = np.empty(m)
+    for a in range(0, m, _RESAMPLE_BLOCK):
+        grid[a : a + _RESAMPLE_BLOCK] = np.arange(a, min(m, a + _RESAMPLE_BLOCK)) / samples_per_rev
+
+    # times at which the wheel reaches each grid angle: a block's grid points on its own samples
+    t_grid = np.empty(m)
+    lo = 0
+    for i, a in enumerate(starts):
+        b = min(a + _RESAMPLE_BLOCK, n - 1)
+        block = revs(a, b, carries[i])
+        hi = m if i == len(starts) - 1 else int(np.searchsorted(grid, block[-1], side="left"))
+        if hi > lo:
+            t_grid[lo:hi] = np.interp(grid[lo:hi], block, np.arange(a, b + 1) / fs)
+        lo = max(lo, hi)
+    values = _spline(lambda a, b: np.arange(a, b) / fs, x, t_grid)
+    v_grid: np.ndarray
+    if constant:
+        # what interp of a constant gives, as a read-only view of the one number
+        v_grid = np.broadcast_to(np.float64(v[0]), (m,))
+    else:
+        v_grid = np.empty(m)
+        lo = 0
+        for i, a in enumerate(starts):
+            b = min(a + _RESAMPLE_BLOCK, n - 1)
+            hi = m if i == len(starts) - 1 else int(np.searchsorted(t_grid, b / fs, side="left"))
+            if hi > lo:
+                v_grid[lo:hi] = np.interp(t_grid[lo:hi], np.arange(a, b + 1) / fs, v[a : b + 1])
+            lo = max(lo, hi)
+    return AngleSignal(
+        values=values,
+        revs=grid,
+        times=t_grid,
+        speed=v_grid,
+        samples_per_rev=int(samples_per_rev),
+        n_revs=n_revs,
+    )
+
+
 #: Above this many samples the spline is built block by block (its one-piece build peaks at ~17x the signal).
 _SPLINE_BLOCK = 1 << 16
 _SPLINE_WHOLE_MAX = 1 << 19
@@ -203,24 +304,29 @@ _SPLINE_WHOLE_MAX = 1 << 19
 _SPLINE_PAD = 64
 
 
-def _spline(t: np.ndarray, x: np.ndarray, at: np.ndarray) -> np.ndarray:
+def _spline(
+    t: np.ndarray | Callable[[int, int], np.ndarray], x: np.ndarray, at: np.ndarray
+) -> np.ndarray:
     """The not-a-knot cubic spline through ``(t, x)`` evaluated at increasing ``at``.
 
     Long signals are interpolated in blocks with an overlap, which gives the
     whole-signal spline's values to rounding while holding only a block's
-    coefficients and solver work space at a time.
+    coefficients and solver work space at a time. ``t`` may be a function
+    ``t(a, b)`` giving the times ``t[a:b]`` (a long record's time grid is then
+    never built whole).
     """
-    n = t.size
+    n = x.size
+    times = t if callable(t) else (lambda a, b: t[a:b])
     if n <= _SPLINE_WHOLE_MAX:
-        return CubicSpline(t, x)(at)
+        return CubicSpline(times(0, n), x)(at)
     out = np.empty(at.size)
     start = 0  # first index of ``at`` not yet filled
     for a in range(0, n - 1, _SPLINE_BLOCK):
         b = min(a + _SPLINE_BLOCK, n - 1)  # this block serves t[a] <= at < t[b]
-        stop = at.size if b == n - 1 else int(np.searchsorted(at, t[b], side="left"))
+        stop = at.size if b == n - 1 else int(np.searchsorted(at, times(b, b + 1)[0], side="left"))
         if stop > start:
             lo, hi = max(0, a - _SPLINE_PAD), min(n, b + 1 + _SPLINE_PAD)
-            out[start:stop] = CubicSpline(t[lo:hi], x[lo:hi])(at[start:stop])
+            out[start:stop] = CubicSpline(times(lo, hi), x[lo:hi])(at[start:stop])
             start = stop
     return out
 
@@ -247,6 +353,8 @@ def order_spectrum(signal: AngleSignal, *, max_order: float | None = None) -> Or
     The span is a whole number of revolutions, so an integer order sits
     exactly on a bin and its peak reads its amplitude without scalloping loss.
     """
+    if max_order is not None and signal.values.size > _ORDER_DIRECT_MAX:
+        return _order_spectrum_band(signal, max_order)
     x = signal.values - signal.values.mean()
     w = np.hanning(x.size + 1)[:-1]  # periodic Hann: exact on-bin amplitude
     spec = 2.0 * np.fft.rfft(x * w) / w.sum()
@@ -262,6 +370,93 @@ def order_spectrum(signal: AngleSignal, *, max_order: float | None = None) -> Or
         n_revs=signal.n_revs,
         complex_amplitude=spec,
     )
+
+
+#: Above this many samples :func:`order_spectrum` computes only the bins up to ``max_order``,
+#: in at most ``_ORDER_MAX_PIECES`` pieces (one piece's FFT is ``1 / pieces`` of the record).
+_ORDER_DIRECT_MAX = 1 << 22
+_ORDER_MAX_PIECES = 16
+
+
+def _order_spectrum_band(signal: AngleSignal, max_order: float) -> OrderSpectrum:
+    """:func:`order_spectrum` of a long signal: the bins up to ``max_order`` only, equal to rounding.
+
+    The windowed record ``y`` (``N = P Q`` samples) is split by decimation in
+    time: bin ``k`` of its DFT is ``sum_n1 exp(-2 pi i n1 k / N) Y_n1[k mod Q]``,
+    ``Y_n1`` the ``Q``-point DFT of ``y[n1::P]``. One ``Q``-point FFT exists at a
+    time besides the kept bins (about ``max_order / (samples_per_rev / 2)`` of
+    the record's), instead of the whole record's mean-removed, windowed and
+    complex copies.
+    """
+    values = signal.values
+    n = values.size
+    n_bins = n // 2 + 1
+    # the kept bins k / n_revs <= max_order (as the one-piece path's comparison rounds)
+    k_max = min(n_bins - 1, int(math.floor(max_order * signal.n_revs)))
+    while k_max + 1 < n_bins and (k_max + 1) / signal.n_revs <= max_order:
+        k_max += 1
+    while k_max >= 0 and k_max / signal.n_revs > max_order:
+        k_max -= 1
+    pieces = max(d for d in range(1, _ORDER_MAX_PIECES + 1) if n % d == 0)
+    mean = values.mean()
+    ks = np.arange(k_max + 1)
+
+    def piece(n1: int) -> tuple[np.ndarray, float]:
+        # np.hanning(n + 1)[:-1] at j = n1, n1 + P, ...: 0.5 + 0.5 cos(pi m / n), m = 2 j - n
+        # (the same operations in place; integers are exact in float64)
+        w = np.arange(n1, n, pieces, dtype=np.float64)
+        w *= 2.0
+        w -= n
+        w *= np.pi
+        w /= n
+        np.cos(w, out=w)
+        w *= 0.5
+        w += 0.5
+        y = values[n1::pieces] - mean
+        y *= w
+        return y, float(w.sum())
+
+    spec, wsum = decimated_dft(piece, n, pieces, ks)
+    spec *= 2.0
+    spec /= wsum
+    return OrderSpectrum(
+        orders=ks / signal.n_revs,
+        amplitude=np.abs(spec),
+        resolution=1.0 / signal.n_revs,
+        n_revs=signal.n_revs,
+        complex_amplitude=spec,
+    )
+
+
+def decimated_dft(
+    piece: Callable[[int], tuple[np.ndarray, float]], nfft: int, pieces: int, ks: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """Bins ``ks`` of the ``nfft``-point DFT of a real ``y``, and the sum of the pieces' weights.
+
+    ``piece(n1)`` gives ``(y[n1::pieces], weight)`` (shorter than ``nfft // pieces``
+    where ``y`` is zero-padded); ``nfft`` is a multiple of ``pieces``.
+    """
+    q = nfft // pieces
+    out = np.zeros(ks.size, dtype=np.complex128)
+    total = 0.0
+    for n1 in range(pieces):
+        y, weight = piece(n1)
+        total += weight
+        yf = np.fft.rfft(y, q)
+        del y
+        for a in range(0, ks.size, _DFT_BAND_BLOCK):  # a block of bins at a time: small index arrays
+            k = ks[a : a + _DFT_BAND_BLOCK]
+            k2 = k % q
+            mirrored = k2 > q // 2  # Y[k2] = conj(Y[q - k2]) of a real sequence
+            yk = yf[np.where(mirrored, q - k2, k2)]
+            np.conjugate(yk, out=yk, where=mirrored)
+            # the twiddle exp(-2 pi i n1 k / nfft) with n1 k reduced modulo nfft (exact integers)
+            yk *= np.exp((-2j * math.pi / nfft) * ((n1 * k) % nfft))
+            out[a : a + _DFT_BAND_BLOCK] += yk
+    return out, total
+
+
+_DFT_BAND_BLOCK = 1 << 18
 
 
 def harmonic_amplitude(values: np.ndarray, revs: np.ndarray, order: float) -> float:

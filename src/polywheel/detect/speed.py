@@ -12,13 +12,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from polywheel.detect.lines import angle_spectrum, refine_peak
-from polywheel.detect.orders import AngleSignal, OrderSpectrum, fastener_order
+from polywheel.detect.orders import AngleSignal, OrderSpectrum, decimated_dft, fastener_order
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
 if TYPE_CHECKING:
@@ -145,7 +146,7 @@ def estimate_speed(
     if cfg.speed_from_fastener:
         ratio = fastener_speed_ratio(spec, floor, fastener_order(radius_m, spacing))
         if ratio is not None:
-            v = v * ratio
+            v = _constant_view(v[0] * ratio, v.size) if _is_constant_view(v) else v * ratio
             angle = None  # read at the given speed, not the corrected one
             warnings.append(
                 f"speed corrected by {100 * (ratio - 1):+.2f}% from the fastener passing line "
@@ -235,6 +236,9 @@ def fastener_speed_profile(
         return None
     f0 = v0 / spacing_m
     nfft = 1 << int(math.ceil(math.log2(8 * seg)))
+    if nfft > _DIRECT_FFT_MAX:
+        return _fastener_profile_banded(x, fs, v0, spacing_m, n_segments, band, min_snr, harmonic_snr,
+                                        min_spread, max_residual)
     freqs = np.fft.rfftfreq(nfft, 1.0 / fs)
     sel1 = np.flatnonzero((freqs >= f0 * (1 - band)) & (freqs <= f0 * (1 + band)))
     sel2_band = np.flatnonzero((freqs >= 2 * f0 * (1 - band)) & (freqs <= 2 * f0 * (1 + band)))
@@ -248,12 +252,19 @@ def fastener_speed_profile(
         k = int(sel1[np.argmax(a[sel1])])
         if a[k] < min_snr * float(np.median(a[sel1])):
             continue
-        near2 = np.flatnonzero(np.abs(freqs - 2.0 * freqs[k]) <= 0.015 * 2.0 * freqs[k])
+        near2 = np.flatnonzero(np.abs(freqs - 2.0 * freqs[k]) <= _NEAR_HARMONIC * 2.0 * freqs[k])
         if near2.size == 0 or float(a[near2].max()) < harmonic_snr * float(np.median(a[sel2_band])):
             continue
         f_k = refine_peak(a, k, freqs[1]) if 0 < k < a.size - 1 else float(freqs[k])
         t_c.append((i + 0.5) * seg / fs)
         v_c.append(f_k * spacing_m)
+    return _profile_fit(t_c, v_c, x.size, fs, min_spread, max_residual)
+
+
+def _profile_fit(
+    t_c: list[float], v_c: list[float], n: int, fs: float, min_spread: float, max_residual: float
+) -> tuple[np.ndarray, float, float] | None:
+    """The quadratic speed profile through the segments' fastener speeds (see :func:`fastener_speed_profile`)."""
     if len(v_c) < 4:
         return None
     tc, vc = np.asarray(t_c), np.asarray(v_c)
@@ -263,9 +274,83 @@ def fastener_speed_profile(
     coef = np.polyfit(tc, vc, deg=2 if vc.size >= 5 else 1)
     if float(np.sqrt(np.mean((vc - np.polyval(coef, tc)) ** 2))) > max_residual * mean:
         return None
-    v = np.polyval(coef, np.arange(x.size) / fs)
+    v = np.polyval(coef, np.arange(n) / fs)
     v = np.clip(v, 0.5 * float(vc.min()), 1.5 * float(vc.max()))
     return v, 3.6 * float(vc.min()), 3.6 * float(vc.max())
+
+
+def _fastener_profile_banded(
+    x: np.ndarray,
+    fs: float,
+    v0: float,
+    spacing_m: float,
+    n_segments: int,
+    band: float,
+    min_snr: float,
+    harmonic_snr: float,
+    min_spread: float,
+    max_residual: float,
+) -> tuple[np.ndarray, float, float] | None:
+    """:func:`fastener_speed_profile` of a long record: only the bins its tests read.
+
+    The same tests on the same bins of each segment's zero-padded spectrum,
+    from the fastener band's lowest bin to the highest its second harmonic's
+    neighbourhood can reach, computed by decimation in time
+    (:func:`polywheel.detect.orders.decimated_dft`: equal to rounding) instead
+    of one ``nfft``-point FFT (2**27 points per segment for an hour).
+    """
+    seg = x.size // n_segments
+    f0 = v0 / spacing_m
+    nfft = 1 << int(math.ceil(math.log2(8 * seg)))
+    n_bins = nfft // 2 + 1
+    val = 1.0 / (nfft * (1.0 / fs))  # the bin spacing as np.fft.rfftfreq computes it
+    k_a = max(0, int(math.floor(f0 * (1 - band) / val)) - 2)
+    k_b = min(n_bins - 1, int(math.ceil(2.0 * (1 + _NEAR_HARMONIC) * f0 * (1 + band) / val)) + 2)
+    freqs = np.arange(k_a, k_b + 1) * val  # rfftfreq's bins k_a .. k_b
+    sel1 = np.flatnonzero((freqs >= f0 * (1 - band)) & (freqs <= f0 * (1 + band)))
+    sel2_band = np.flatnonzero((freqs >= 2 * f0 * (1 - band)) & (freqs <= 2 * f0 * (1 + band)))
+    if sel1.size < 5 or sel2_band.size < 5 or k_a + sel2_band[-1] >= n_bins - 1:
+        return None
+    pieces = max(1, nfft // max(_DIRECT_FFT_MAX, nfft // _FASTENER_PIECES))
+    ks = np.arange(k_a, k_b + 1)
+    w = np.hanning(seg)
+    t_c, v_c = [], []
+    for i in range(n_segments):
+        xs = x[i * seg : (i + 1) * seg]
+        xw = (xs - xs.mean()) * w
+        a = np.abs(decimated_dft(_strided(xw, pieces), nfft, pieces, ks)[0])
+        del xw
+        k = int(sel1[np.argmax(a[sel1])])  # relative to k_a
+        if a[k] < min_snr * float(np.median(a[sel1])):
+            continue
+        near2 = np.flatnonzero(np.abs(freqs - 2.0 * freqs[k]) <= _NEAR_HARMONIC * 2.0 * freqs[k])
+        if near2.size == 0 or float(a[near2].max()) < harmonic_snr * float(np.median(a[sel2_band])):
+            continue
+        f_k = _refined_bin(a, k, k_a + k, float(val)) if 0 < k_a + k < n_bins - 1 else float(freqs[k])
+        t_c.append((i + 0.5) * seg / fs)
+        v_c.append(f_k * spacing_m)
+    return _profile_fit(t_c, v_c, x.size, fs, min_spread, max_residual)
+
+
+#: :func:`fastener_speed_profile` reads the second harmonic within this relative distance of ``2 f``.
+_NEAR_HARMONIC = 0.015
+#: A long record's padded segment spectrum is computed in this many pieces (at least 2**20 points each).
+_FASTENER_PIECES = 16
+
+
+def _strided(y: np.ndarray, pieces: int) -> Callable[[int], tuple[np.ndarray, float]]:
+    """The pieces ``y[n1::pieces]`` of :func:`~polywheel.detect.orders.decimated_dft` (weights unused)."""
+    return lambda n1: (y[n1::pieces], 0.0)
+
+
+def _refined_bin(amp: np.ndarray, k: int, k_abs: int, resolution: float) -> float:
+    """:func:`polywheel.detect.lines.refine_peak` of ``amp`` at ``k``, read as bin ``k_abs`` of the spectrum."""
+    if 0 < k < amp.size - 1 and amp[k - 1] > 0 and amp[k + 1] > 0 and amp[k] > 0:
+        a, b, c = np.log(amp[k - 1]), np.log(amp[k]), np.log(amp[k + 1])
+        den = a - 2 * b + c
+        delta = 0.5 * (a - c) / den if den < 0 else 0.0
+        return (k_abs + float(np.clip(delta, -0.5, 0.5))) * resolution
+    return k_abs * resolution
 
 
 def smeared_lines(
@@ -344,10 +429,7 @@ def band_peak(
     rows = -(-xs.size // q)  # rows of the record as a (rows, q) matrix; the padding beyond is zero
     xw = np.zeros(rows * q)
     np.subtract(xs, xs.mean(), out=xw[: xs.size])
-    w = np.hanning(xs.size)
-    xw[: xs.size] *= w
-    scale = 2.0 / w.sum()
-    del w
+    scale = 2.0 / _times_hanning(xw[: xs.size])
     matrix = xw.reshape(rows, q)
     n2 = np.arange(q)
     n1 = np.arange(rows)
@@ -370,6 +452,29 @@ def band_peak(
             start = k1 + p * first - k_lo
             amp[start : start + p * a.size : p] = a
     return peak, float(np.median(amp)) if amp is not None else math.nan
+
+
+def _times_hanning(y: np.ndarray, block: int = 1 << 20) -> float:
+    """Multiply ``y`` in place by ``np.hanning(y.size)`` (the same values, a block at a time); its sum."""
+    big_m = float(y.size)
+    total = 0.0
+    for a in range(0, y.size, block):
+        b = min(y.size, a + block)
+        n = np.arange(1 - big_m + 2 * a, 1 - big_m + 2 * b - 1, 2.0)  # np.hanning's arange(1 - M, M, 2)
+        w = 0.5 + 0.5 * np.cos(np.pi * n / (big_m - 1))
+        total += float(w.sum())
+        y[a:b] *= w
+    return total
+
+
+def _is_constant_view(v: np.ndarray) -> bool:
+    """``v`` is a 1-D view of one number (``np.broadcast_to``: stride 0), i.e. a constant speed kept as such."""
+    return isinstance(v, np.ndarray) and v.ndim == 1 and v.size > 1 and v.strides == (0,)
+
+
+def _constant_view(value: float | np.floating, n: int) -> np.ndarray:
+    """``n`` samples of one number, as a read-only view (no whole-record array)."""
+    return np.broadcast_to(np.float64(value), (n,))
 
 
 def _band_bins(val: float, k_max: int, f_lo: float, f_hi: float) -> tuple[int, int]:
@@ -396,6 +501,9 @@ def distance_scale(given: float | np.ndarray, used: np.ndarray) -> float | None:
     g = np.asarray(given, dtype=np.float64)
     if g.ndim and g.size != used.size:
         return None
-    ratio = used / g
+    if _is_constant_view(used) and (g.ndim == 0 or _is_constant_view(g)):
+        ratio = _constant_view(used[0] / g.flat[0], used.size)  # the same values, not a whole-record array
+    else:
+        ratio = used / g
     mean = float(np.mean(ratio))
     return mean if float(np.ptp(ratio)) <= 1e-9 * mean else None
