@@ -65,7 +65,10 @@ class ChannelContext:
     @property
     def rev_rate_hz(self) -> np.ndarray:
         """Wheel revolutions per second, per sample."""
-        return self.speed_ms / (2.0 * math.pi * self.radius_m)
+        v = self.speed_ms
+        if v.ndim == 1 and v.size > 1 and v.strides == (0,):  # a constant speed: a view of one number again
+            return np.broadcast_to(v[0] / (2.0 * math.pi * self.radius_m), v.shape)
+        return v / (2.0 * math.pi * self.radius_m)
 
     @property
     def rev_rate_mean_hz(self) -> float:
