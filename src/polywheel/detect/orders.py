@@ -431,10 +431,29 @@ def _order_spectrum_band(signal: AngleSignal, max_order: float) -> OrderSpectrum
 def decimated_dft(
     piece: Callable[[int], tuple[np.ndarray, float]], nfft: int, pieces: int, ks: np.ndarray
 ) -> tuple[np.ndarray, float]:
-    """Bins ``ks`` of the ``nfft``-point DFT of a real ``y``, and the sum of the pieces' weights.
+    """Bins ``ks`` of the ``nfft``-point DFT of a real ``y``, one decimated piece of ``y`` at a time.
 
-    ``piece(n1)`` gives ``(y[n1::pieces], weight)`` (shorter than ``nfft // pieces``
-    where ``y`` is zero-padded); ``nfft`` is a multiple of ``pieces``.
+    Bin ``k`` is ``sum_n1 exp(-2 pi i n1 k / nfft) Y_n1[k mod Q]`` with ``Y_n1`` the
+    ``Q = nfft / pieces``-point DFT of ``y[n1::pieces]``: the same FFT work as one
+    ``np.fft.rfft(y, nfft)``, equal to it to rounding, with one ``Q``-point
+    transform in memory at a time.
+
+    Parameters
+    ----------
+    piece : callable
+        ``piece(n1) -> (y[n1::pieces], weight)`` for ``n1 = 0 .. pieces - 1``; a piece
+        may be shorter than ``Q`` (``y`` zero-padded to ``nfft``).
+    nfft : int
+        Transform length, a multiple of ``pieces``.
+    pieces : int
+        Number of pieces ``P``.
+    ks : 1-D int array
+        The bins wanted, ``0 <= k < nfft``.
+
+    Returns
+    -------
+    (bins, weight) : (complex array like ``ks``, float)
+        The DFT at ``ks`` and the sum of the pieces' weights (e.g. a window's sum).
     """
     q = nfft // pieces
     out = np.zeros(ks.size, dtype=np.complex128)
