@@ -79,6 +79,7 @@ class TestStore:
             "findings": 2,
             "excluded_lines": 0,
             "run_files": 0,
+            "calibrations": 0,
         }
 
     def test_unique_by_content_and_settings(self, store):
@@ -170,7 +171,7 @@ def test_migration_from_version_1(kind, tmp_path, store_factory):
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 6
+        assert st.schema_version() == SCHEMA_VERSION == 7
         assert st.counts() == {
             "runs": 1,
             "recordings": 1,
@@ -178,6 +179,7 @@ def test_migration_from_version_1(kind, tmp_path, store_factory):
             "findings": 1,
             "excluded_lines": 0,
             "run_files": 0,
+            "calibrations": 0,
         }
         names = {ix["name"] for ix in sa.inspect(st.engine).get_indexes("findings")}
         assert "ix_findings_channel_result" in names
@@ -382,7 +384,7 @@ def test_migration_from_version_3_keeps_rows_and_adds_the_table(kind, tmp_path, 
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == 6
+        assert st.schema_version() == 7
         assert st.counts() == {
             "runs": 1,
             "recordings": 1,
@@ -390,6 +392,7 @@ def test_migration_from_version_3_keeps_rows_and_adds_the_table(kind, tmp_path, 
             "findings": 1,
             "excluded_lines": 0,
             "run_files": 0,
+            "calibrations": 0,
         }
         inspector = sa.inspect(st.engine)
         columns = {c["name"]: c for c in inspector.get_columns("excluded_lines")}
@@ -443,7 +446,7 @@ def test_migration_5_keeps_old_findings_without_an_uncertainty_and_stores_new_on
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == 6
+        assert st.schema_version() == 7
         (old,) = [o for ob in st.observations() for o in ob["orders"]]
         assert old["amplitude_uncertainty_db"] is None and old["amplitude_range_mm"] is None
         assert old["possible_severities"] == ()

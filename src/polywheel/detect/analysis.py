@@ -68,6 +68,7 @@ from polywheel.detect.sizing import (
     amplitude_uncertainty,
     calibration_extrapolation,
     calibration_order,
+    line_acceleration,
     size_line,
 )
 from polywheel.detect.speed import (
@@ -567,6 +568,7 @@ def _graded(
         amplitude_range_mm=unc.range_mm,
         possible_severities=unc.possible_severities,
         amplitude_extrapolated=extrapolated,
+        line_acceleration_ms2=round(line_acceleration(c.amplitude_mm, c.amplitude, n_cal, mean_speed_kmh, cal), 6),
     )
 
 

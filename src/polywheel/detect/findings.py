@@ -53,6 +53,10 @@ class OrderFinding:
     ``amplitude_range_mm`` the amplitude within that many dB either side, and
     ``possible_severities`` the classes that range touches (``severity``
     among them); ``None`` / ``()`` in findings made before they existed.
+
+    ``line_acceleration_ms2`` differs from ``acceleration_ms2`` under a varying
+    speed (the amplitude is then a weighted mean of per-segment readings): it
+    is the equivalent acceleration at the mean speed.
     """
 
     order: int
@@ -69,6 +73,11 @@ class OrderFinding:
     #: Why ``amplitude_mm`` was read outside the calibration's table (speed or order beyond it: the
     #: table's edge is used, so the amplitude is an extrapolation); ``None`` inside the table.
     amplitude_extrapolated: str | None = None
+    #: The line acceleration (m/s²) that the calibration, read at this wheel's calibration order and
+    #: the channel's mean speed, inverts into ``amplitude_mm``: the line's own part after the
+    #: cross-talk separation (the acceleration at which a new calibration re-reads the amplitude
+    #: without the recording, :mod:`polywheel.fleet.calibration`); ``None`` in findings made before it.
+    line_acceleration_ms2: float | None = None
 
     def __post_init__(self) -> None:
         if self.severity not in SEVERITY_CLASSES:

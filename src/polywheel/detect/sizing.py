@@ -25,6 +25,7 @@ __all__ = [
     "calibration_extrapolation",
     "persistence_and_size",
     "amplitude_uncertainty",
+    "line_acceleration",
     "AmplitudeUncertainty",
     "RAYLEIGH_POWER_PER_MEDIAN2",
 ]
@@ -138,6 +139,34 @@ def size_line(c: LineCandidate, signal: AngleSignal, cfg: AnalysisConfig, cal: C
     c.persistence = persistence
     c.amplitude_mm = amp_mm
     c.amplitude = acc
+
+
+def line_acceleration(amplitude_mm: float, acceleration_ms2: float, cal_order: float, speed_kmh: float,
+                      cal: Calibration) -> float:
+    """The line acceleration (m/s²) that ``cal`` at ``(cal_order, speed_kmh)`` inverts into ``amplitude_mm``.
+
+    ``acceleration_ms2`` itself when it reads as ``amplitude_mm`` there (a constant speed);
+    otherwise (an amplitude averaged over segments of a varying speed) the equivalent
+    acceleration at ``speed_kmh``: ``amplitude_mm`` times the sensitivity in the linear range,
+    the inverse of :meth:`Calibration.amplitude_mm` (monotone) past it.
+    """
+    if amplitude_mm <= 0:
+        return 0.0
+    if math.isclose(cal.amplitude_mm(acceleration_ms2, cal_order, speed_kmh), amplitude_mm, rel_tol=1e-6):
+        return float(acceleration_ms2)
+    linear = amplitude_mm * cal.sensitivity_at(cal_order, speed_kmh)
+    if math.isclose(cal.amplitude_mm(linear, cal_order, speed_kmh), amplitude_mm, rel_tol=1e-9):
+        return float(linear)
+    lo, hi = 0.0, linear
+    while cal.amplitude_mm(hi, cal_order, speed_kmh) < amplitude_mm:
+        lo, hi = hi, 2.0 * hi
+    for _ in range(60):  # bisection of a monotone inverse: 2^-60 relative
+        mid = 0.5 * (lo + hi)
+        if cal.amplitude_mm(mid, cal_order, speed_kmh) < amplitude_mm:
+            lo = mid
+        else:
+            hi = mid
+    return float(0.5 * (lo + hi))
 
 
 class AmplitudeUncertainty(NamedTuple):

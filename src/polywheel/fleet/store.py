@@ -35,6 +35,16 @@ Tables
     and ``possible_severities`` (comma-separated classes the range reaches);
     NULL on rows stored before. ``recordings.calibration_kind`` (schema 5) is the
     calibration's provenance (``shipped-default``, ``simulated``, ``measured``).
+``calibrations`` (schema 7)
+    One row per ``fleet calibrate``: the vehicle (a train, or a vehicle type and the
+    trains it applies to, ``trains_json``), the calibration document (JSON) and its
+    hash, kind, uncertainty, cross-validation error, the measurement file, the fit
+    summary and what re-reading the stored amplitudes changed (``reread_json``).
+    The newest row naming a train is that train's calibration. Schema 7 also keeps
+    each finding's ``line_acceleration_ms2`` (the own part the calibration inverts),
+    each channel's ``wheel_radius_m`` and each recording's ``calibration_id`` /
+    ``calibration_hash``, so that a new calibration re-reads the stored amplitudes
+    without the recordings (:mod:`polywheel.fleet.calibration`).
 ``excluded_lines`` (schema 4)
     One row per spectral line a channel's analysis saw but did not report as a
     polygon: frequency, order estimate (NULL when none), acceleration (m/s²),
@@ -92,6 +102,8 @@ log = logging.getLogger(__name__)
 
 #: Length of ``findings.possible_severities`` ("low,medium,high,critical" and room).
 POSSIBLE_SEVERITIES_CHARS = 64
+#: Length of a calibration's hash (``sha256:<hex>``).
+CALIBRATION_HASH_CHARS = 80
 
 metadata = sa.MetaData()
 #: The version-1 tables, created by migration 1 exactly as they were (later migrations alter them).
@@ -99,7 +111,7 @@ _metadata_v1 = sa.MetaData()
 
 
 def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
-    """The five base tables of schema ``version`` (1, 3, 4, 5 or 6) on ``md``.
+    """The five base tables of schema ``version`` (1, 3, 4, 5, 6 or 7) on ``md``.
 
     ``excluded_lines`` (schema 4) is defined on its own, on :data:`metadata` only.
     """
@@ -132,6 +144,13 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
             sa.Column("run_key", sa.String(255)),
             sa.Column("n_files", sa.Integer),
             sa.Column("skipped_rules_json", sa.Text),
+        ]
+    if version >= 7:
+        finding_extra.append(sa.Column("line_acceleration_ms2", sa.Float))
+        channel_extra.append(sa.Column("wheel_radius_m", sa.Float))
+        recording_extra += [
+            sa.Column("calibration_id", sa.Integer),
+            sa.Column("calibration_hash", sa.String(CALIBRATION_HASH_CHARS)),
         ]
     schema_version = sa.Table(
         "schema_version",
@@ -232,7 +251,7 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
     recordings_table,
     channel_results_table,
     findings_table,
-) = _define_tables(metadata, version=6)
+) = _define_tables(metadata, version=7)
 _V1_TABLES = _define_tables(_metadata_v1, version=1)
 #: The version-3 tables (migration 3 rebuilds ``channel_results`` on SQLite as schema 3 had it).
 _V3_TABLES = _define_tables(sa.MetaData(), version=3)
@@ -279,6 +298,27 @@ run_files_table = sa.Table(
     sa.Index("ix_run_files_recording", "recording_id"),
 )
 
+#: The calibrations the store keeps (schema 7): one row per ``fleet calibrate``; the newest row
+#: naming a train is that train's calibration (:meth:`Store.calibration_for`).
+calibrations_table = sa.Table(
+    "calibrations",
+    metadata,
+    sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+    sa.Column("vehicle", sa.String(128), nullable=False),
+    sa.Column("trains_json", sa.Text, nullable=False),
+    sa.Column("calibration_json", sa.Text, nullable=False),
+    sa.Column("calibration_hash", sa.String(CALIBRATION_HASH_CHARS), nullable=False),
+    sa.Column("kind", sa.String(32), nullable=False),
+    sa.Column("uncertainty_db", sa.Float),
+    sa.Column("cv_error_db", sa.Float),
+    sa.Column("source", sa.Text),
+    sa.Column("n_pairs", sa.Integer),
+    sa.Column("fit_json", sa.Text),
+    sa.Column("reread_json", sa.Text),
+    sa.Column("created_at", sa.DateTime, nullable=False),
+    sa.Index("ix_calibrations_vehicle", "vehicle"),
+)
+
 # Added by migration 2 (indexes for the history queries); plain DDL, valid on SQLite and PostgreSQL,
 # kept off the Table objects so that migration 1 creates the version-1 schema exactly.
 _INDEXES = (
@@ -317,6 +357,14 @@ def _uncertainty_columns(o: dict[str, Any]) -> dict[str, Any]:
         "amplitude_hi_mm": None if rng is None else float(rng[1]),
         "possible_severities": ",".join(o.get("possible_severities") or ()) or None,
     }
+
+
+def _opt_finite(value: Any) -> float | None:
+    """``float(value)``, or None for None / non-finite (a line acceleration the store cannot use)."""
+    if value is None:
+        return None
+    out = float(value)
+    return out if math.isfinite(out) else None
 
 
 # -- migrations --------------------------------------------------------------
@@ -401,6 +449,19 @@ def _migration_6(conn: Connection) -> None:
     run_files_table.create(conn, checkfirst=True)
 
 
+def _migration_7(conn: Connection) -> None:
+    """Re-reading amplitudes without the recordings: each finding's line acceleration
+    (``findings.line_acceleration_ms2``, m/s², the own part the calibration inverts), the wheel's
+    radius (``channel_results.wheel_radius_m``), the calibration a recording was read with
+    (``recordings.calibration_id`` / ``calibration_hash``) and the ``calibrations`` table (NULL on
+    older rows: their line acceleration is unknown, they cannot be re-read)."""
+    conn.execute(sa.text("ALTER TABLE findings ADD COLUMN line_acceleration_ms2 FLOAT"))
+    conn.execute(sa.text("ALTER TABLE channel_results ADD COLUMN wheel_radius_m FLOAT"))
+    conn.execute(sa.text("ALTER TABLE recordings ADD COLUMN calibration_id INTEGER"))
+    conn.execute(sa.text(f"ALTER TABLE recordings ADD COLUMN calibration_hash VARCHAR({CALIBRATION_HASH_CHARS})"))
+    calibrations_table.create(conn, checkfirst=True)
+
+
 #: Statuses of a run that has ended (``aborted``: its coordinator died; set by the next run).
 FINAL_RUN_STATUSES = ("finished", "interrupted", "failed", "aborted")
 #: A running run of another host whose heartbeat is older than this (s) is taken as dead.
@@ -414,6 +475,7 @@ MIGRATIONS: tuple[Callable[[Connection], None], ...] = (
     _migration_4,
     _migration_5,
     _migration_6,
+    _migration_7,
 )
 #: The schema version this code writes.
 SCHEMA_VERSION = len(MIGRATIONS)
@@ -759,6 +821,8 @@ class Store:
                         run_key=run_key,
                         n_files=len(files) if files else None,
                         skipped_rules_json=json_dumps(skipped, sort_keys=True) if skipped else None,
+                        calibration_id=record.get("calibration_id"),
+                        calibration_hash=_opt_str(record.get("calibration_hash")),
                     )
                 ).inserted_primary_key[0]  # type: ignore[index]
                 if files:
@@ -792,6 +856,7 @@ class Store:
                             status="judged" if judged else "not_judged",
                             status_reason=None if judged else ch.get("status_reason"),
                             n_excluded_lines=len(excluded),
+                            wheel_radius_m=_opt_finite(ch.get("wheel_radius_m")),
                         )
                     ).inserted_primary_key[0]  # type: ignore[index]
                     if excluded:
@@ -826,6 +891,7 @@ class Store:
                                     "severity": o["severity"],
                                     "confidence": o.get("confidence"),
                                     **_uncertainty_columns(o),
+                                    "line_acceleration_ms2": _opt_finite(o.get("line_acceleration_ms2")),
                                 }
                                 for o in orders
                             ],
@@ -899,6 +965,7 @@ class Store:
                 findings_table,
                 excluded_lines_table,
                 run_files_table,
+                calibrations_table,
             ):
                 out[table.name] = int(
                     conn.execute(sa.select(sa.func.count()).select_from(table)).scalar_one()
@@ -913,10 +980,13 @@ class Store:
         list of dict
             One dict per channel result: ``recording_id``, ``source``,
             ``recorded_at`` (aware UTC or None), ``train``, ``car``,
-            ``wheel_position``, ``settings_hash``, ``speed_kmh``, ``status``
-            (``"judged"`` / ``"not_judged"``), ``status_reason`` and ``orders``
+            ``wheel_position``, ``settings_hash``, ``calibration_kind``,
+            ``calibration_id`` (schema 7; None unless read with a calibration of
+            the store), ``speed_kmh``, ``wheel_radius_m`` (None before schema 7),
+            ``status`` (``"judged"`` / ``"not_judged"``), ``status_reason`` and ``orders``
             (list of dicts with ``order``, ``frequency_hz``, ``amplitude_mm``,
-            ``roughness_db``, ``acceleration_ms2``, ``severity``).
+            ``roughness_db``, ``acceleration_ms2``, ``severity``, the uncertainty
+            and ``line_acceleration_ms2``, None before schema 7).
         """
         r, c, f = recordings_table, channel_results_table, findings_table
         query = (
@@ -929,9 +999,12 @@ class Store:
                 r.c.car,
                 r.c.settings_hash,
                 r.c.skipped_rules_json,
+                r.c.calibration_kind,
+                r.c.calibration_id,
                 c.c.channel,
                 c.c.wheel_position,
                 c.c.speed_kmh,
+                c.c.wheel_radius_m,
                 c.c.status,
                 c.c.status_reason,
                 c.c.n_excluded_lines,
@@ -969,6 +1042,7 @@ class Store:
                     if row["amplitude_lo_mm"] is None or row["amplitude_hi_mm"] is None
                     else (row["amplitude_lo_mm"], row["amplitude_hi_mm"]),
                     "possible_severities": tuple(filter(None, (row["possible_severities"] or "").split(","))),
+                    "line_acceleration_ms2": row["line_acceleration_ms2"],
                 }
             )
         out = []
@@ -1023,6 +1097,153 @@ class Store:
             query = query.where(e.c.rule == rule)
         with self.engine.connect() as conn:
             return [dict(row) for row in conn.execute(query).mappings().all()]
+
+    # -- calibrations (schema 7) ----------------------------------------------
+    def add_calibration(
+        self,
+        *,
+        vehicle: str,
+        trains: list[str],
+        calibration: dict[str, Any],
+        calibration_hash: str,
+        kind: str,
+        uncertainty_db: float | None,
+        cv_error_db: float | None,
+        source: str | None,
+        n_pairs: int | None,
+        fit: dict[str, Any] | None,
+    ) -> int:
+        """Insert a calibration (:meth:`Calibration.to_dict` document) for ``vehicle``; return its id."""
+        if not vehicle or not trains:
+            raise ValueError("a stored calibration needs a vehicle name and at least one train")
+        with self.engine.begin() as conn:
+            result = conn.execute(
+                calibrations_table.insert().values(
+                    vehicle=str(vehicle)[:128],
+                    trains_json=json_dumps(sorted(set(trains))),
+                    calibration_json=json_dumps(calibration),
+                    calibration_hash=calibration_hash,
+                    kind=kind,
+                    uncertainty_db=uncertainty_db,
+                    cv_error_db=cv_error_db,
+                    source=source,
+                    n_pairs=n_pairs,
+                    fit_json=None if fit is None else json_dumps(fit),
+                    created_at=_now(),
+                )
+            )
+            return int(result.inserted_primary_key[0])  # type: ignore[index]
+
+    def calibrations(self, *, with_document: bool = False) -> list[dict[str, Any]]:
+        """The stored calibrations, oldest first.
+
+        Returns
+        -------
+        list of dict
+            ``id``, ``vehicle``, ``trains``, ``calibration_hash``, ``kind``,
+            ``uncertainty_db``, ``cv_error_db``, ``source``, ``n_pairs``, ``fit``,
+            ``reread``, ``created_at`` (aware UTC) and, with ``with_document``,
+            ``calibration`` (the JSON document).
+        """
+        t = calibrations_table
+        cols = [c for c in t.c if with_document or c.name != "calibration_json"]
+        with self.engine.connect() as conn:
+            rows = conn.execute(sa.select(*cols).order_by(t.c.id)).mappings().all()
+        out = []
+        for row in rows:
+            item = dict(row)
+            item["trains"] = json.loads(item.pop("trains_json"))
+            fit, reread = item.pop("fit_json"), item.pop("reread_json")
+            item["fit"] = None if fit is None else json.loads(fit)
+            item["reread"] = None if reread is None else json.loads(reread)
+            if with_document:
+                item["calibration"] = json.loads(item.pop("calibration_json"))
+            item["created_at"] = _from_db_time(item["created_at"])
+            out.append(item)
+        return out
+
+    def calibrations_by_train(self, *, with_document: bool = False) -> dict[str, dict[str, Any]]:
+        """Train -> its current calibration (the newest stored row naming it)."""
+        out: dict[str, dict[str, Any]] = {}
+        for row in self.calibrations(with_document=with_document):
+            for train in row["trains"]:
+                out[str(train)] = row
+        return out
+
+    def reread_findings(self, trains: list[str]) -> list[dict[str, Any]]:
+        """Every finding of the ``ok`` recordings of ``trains``, with what re-reading it needs.
+
+        Returns
+        -------
+        list of dict
+            ``finding_id``, ``recording_id``, ``channel_result_id``, ``run_id``, ``train``,
+            ``order``, ``amplitude_mm``, ``severity``, ``line_acceleration_ms2`` (None: stored
+            before schema 7), ``speed_kmh`` and ``wheel_radius_m`` of its channel.
+        """
+        r, c, f = recordings_table, channel_results_table, findings_table
+        query = (
+            sa.select(
+                f.c.id.label("finding_id"), r.c.id.label("recording_id"), c.c.id.label("channel_result_id"),
+                r.c.run_id, r.c.train, f.c.harmonic_order.label("order"), f.c.amplitude_mm, f.c.severity,
+                f.c.line_acceleration_ms2, c.c.speed_kmh, c.c.wheel_radius_m,
+            )
+            .select_from(f.join(c, c.c.id == f.c.channel_result_id).join(r, r.c.id == f.c.recording_id))
+            .where((r.c.status == "ok") & r.c.train.in_(list(trains)))
+            .order_by(f.c.id)
+        )
+        with self.engine.connect() as conn:
+            return [dict(row) for row in conn.execute(query).mappings().all()]
+
+    def apply_reread(
+        self,
+        updates: list[dict[str, Any]],
+        *,
+        recording_ids: list[int],
+        calibration_id: int,
+        calibration_hash: str,
+        kind: str,
+        summary: dict[str, Any],
+    ) -> None:
+        """Write re-read findings, their channels' worst class and their recordings' calibration.
+
+        One transaction: all or nothing. ``updates`` are dicts with ``finding_id`` and the new
+        ``amplitude_mm``, ``roughness_db``, ``severity``, ``amplitude_uncertainty_db``,
+        ``amplitude_range_mm`` and ``possible_severities``; ``recording_ids`` the recordings
+        re-read (their ``calibration_*`` columns are set); ``summary`` is kept on the calibration.
+        """
+        f, c, r = findings_table, channel_results_table, recordings_table
+        rank = {s: i for i, s in enumerate(("low", "medium", "high", "critical"))}
+        with self.engine.begin() as conn:
+            for u in updates:
+                conn.execute(
+                    f.update().where(f.c.id == u["finding_id"]).values(
+                        amplitude_mm=float(u["amplitude_mm"]),
+                        roughness_db=float(u["roughness_db"]),
+                        severity=u["severity"],
+                        **_uncertainty_columns(u),
+                    )
+                )
+            for start in range(0, len(recording_ids), 500):
+                chunk = recording_ids[start:start + 500]
+                rows = conn.execute(
+                    sa.select(f.c.channel_result_id, f.c.severity).where(f.c.recording_id.in_(chunk))
+                ).all()
+                worst: dict[int, str] = {}
+                for ch_id, sev in rows:
+                    if rank.get(sev, -1) > rank.get(worst.get(ch_id, ""), -1):
+                        worst[int(ch_id)] = sev
+                for ch_id, sev in worst.items():
+                    conn.execute(c.update().where(c.c.id == ch_id).values(worst_severity=sev))
+                conn.execute(
+                    r.update().where(r.c.id.in_(chunk)).values(
+                        calibration_id=calibration_id, calibration_hash=calibration_hash, calibration_kind=kind
+                    )
+                )
+            conn.execute(
+                calibrations_table.update().where(calibrations_table.c.id == calibration_id).values(
+                    reread_json=json_dumps(summary)
+                )
+            )
 
     def drop_all(self) -> None:
         """Drop every polywheel table (tests and ``--reset`` only)."""

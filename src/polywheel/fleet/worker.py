@@ -18,13 +18,17 @@ findings into a record the coordinator writes:
      "skipped_rules": {"crosstalk": "bogie 2 lacks axle box 4R: …"},
      "warnings": ["…"],
      "channels": [{"channel": "axlebox_2L", "wheel_position": "2L", "speed_kmh": 300.0,
+                   "wheel_radius_m": 0.46,
                    "status": "judged" | "not_judged", "status_reason": None | "dead sensor (…)",
                    "worst_severity": "medium",
                    "orders": [{"order": 20, "frequency_hz": …, "amplitude_mm": …,
-                               "roughness_db": …, "acceleration_ms2": …, "severity": …}],
+                               "roughness_db": …, "acceleration_ms2": …, "severity": …,
+                               "line_acceleration_ms2": …}],
                    "excluded_lines": [{"frequency_hz": …, "order_estimate": … | None,
                                        "acceleration_ms2": …, "rule": "fastener",
                                        "reason": "…"}]}],
+     "calibration_kind": "measured", "calibration_hash": "sha256:…",
+     "calibration_id": 3 | None,                # the store's calibration of the train, if one
      "elapsed_s": 0.4, "worker": "host:pid"}
 
 A file of the run that cannot be read is marked failed in ``files`` and the run
@@ -96,8 +100,14 @@ def content_hash(path: str | os.PathLike[str]) -> str:
     return "sha256:" + digest.hexdigest()
 
 
+#: Settings key of the store's calibrations a batch reads with (:func:`store_calibration_settings`):
+#: left out of :func:`settings_hash`, because ``fleet calibrate`` re-reads the stored amplitudes of a
+#: new calibration in place (a recording stored before it is not analysed again).
+STORE_CALIBRATIONS_KEY = "store_calibrations"
+
+
 def settings_hash(settings: Mapping[str, Any]) -> str:
-    """SHA-256 (hex) of the canonical JSON of the analysis settings.
+    """SHA-256 (hex) of the canonical JSON of the analysis settings (without :data:`STORE_CALIBRATIONS_KEY`).
 
     Raises
     ------
@@ -106,7 +116,7 @@ def settings_hash(settings: Mapping[str, Any]) -> str:
     """
     try:
         # The one JSON encoding (NumPy values as numbers); NaN kept so that it is refused.
-        plain = to_jsonable(settings, non_finite="keep")
+        plain = to_jsonable({k: v for k, v in settings.items() if k != STORE_CALIBRATIONS_KEY}, non_finite="keep")
         text = json.dumps(plain, sort_keys=True, separators=(",", ":"), allow_nan=False)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"analysis settings must be JSON-serialisable: {exc}") from exc
@@ -169,6 +179,7 @@ def default_analyze_recording(recording: Recording, settings: Mapping[str, Any])
         On a bad recording or bad settings (from :mod:`polywheel.detect`).
     """
     from polywheel.detect import AnalysisConfig, analyze
+    from polywheel.detect.severity import Calibration, default_calibration, load_calibration
 
     if recording.speed is None and settings.get("speed_kmh") is not None:
         recording = recording.with_speed(float(settings["speed_kmh"]) / 3.6)
@@ -176,10 +187,72 @@ def default_analyze_recording(recording: Recording, settings: Mapping[str, Any])
     channels = settings.get("channels")
     if channels is not None:
         channels = [c for c in channels if c in recording.channels] or list(channels)
-    findings = analyze(recording, config=config, channels=channels)
+    document = settings.get("calibration_document")
+    if document is not None:  # the store's calibration of this train (analyze_task chose it)
+        cal = Calibration.from_dict(dict(document))
+        digest = str(settings.get("calibration_hash") or calibration_hash(document))
+    elif config.calibration:
+        cal = load_calibration(config.calibration)
+        digest = calibration_hash(cal.to_dict())
+    else:
+        cal = default_calibration()
+        digest = _DEFAULT_HASH or _default_hash(cal)
+    findings = analyze(recording, config=config, channels=channels, calibration=cal)
     out = findings.to_dict()
+    out.setdefault("calibration", {})["hash"] = digest
     out["metadata"] = _plain_metadata(recording.metadata, str(recording.provenance.get("source")))
     return out
+
+
+_DEFAULT_HASH: str | None = None
+
+
+def _default_hash(cal: Any) -> str:
+    global _DEFAULT_HASH
+    _DEFAULT_HASH = calibration_hash(cal.to_dict())
+    return _DEFAULT_HASH
+
+
+def calibration_hash(document: Mapping[str, Any]) -> str:
+    """``"sha256:<hex>"`` of a calibration document's canonical JSON (its identity in the store)."""
+    plain = to_jsonable(dict(document))
+    text = json.dumps(plain, sort_keys=True, separators=(",", ":"))
+    return "sha256:" + hashlib.sha256(text.encode()).hexdigest()
+
+
+def store_calibration_settings(by_train: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    """The :data:`STORE_CALIBRATIONS_KEY` setting of a batch from the store's calibrations.
+
+    Parameters
+    ----------
+    by_train : mapping
+        Train -> stored calibration row with its document
+        (:meth:`polywheel.fleet.store.Store.calibrations_by_train` ``(with_document=True)``).
+
+    Returns
+    -------
+    dict
+        ``{"by_train": {train: id}, "documents": {id: {"calibration": doc, "hash": ...}}}``
+        (ids as text: the settings are JSON).
+    """
+    documents = {
+        str(row["id"]): {"calibration": row["calibration"], "hash": row["calibration_hash"]}
+        for row in by_train.values()
+    }
+    return {"by_train": {str(t): str(row["id"]) for t, row in by_train.items()}, "documents": documents}
+
+
+def _settings_for_train(settings: Mapping[str, Any], train: Any) -> tuple[Mapping[str, Any], int | None]:
+    """The settings a run of ``train`` is analysed with, and the id of the store's calibration in them."""
+    chosen = settings.get(STORE_CALIBRATIONS_KEY) or {}
+    cal_id = (chosen.get("by_train") or {}).get(str(train)) if train is not None else None
+    if cal_id is None:
+        return settings, None
+    doc = chosen["documents"][cal_id]
+    out = {k: v for k, v in settings.items() if k != STORE_CALIBRATIONS_KEY}
+    out["calibration_document"] = doc["calibration"]
+    out["calibration_hash"] = doc["hash"]
+    return out, int(cal_id)
 
 
 def default_analyze_file(path: str, settings: Mapping[str, Any]) -> dict[str, Any]:
@@ -257,6 +330,7 @@ def _channel_record(ch: Mapping[str, Any], severities: tuple[str, ...]) -> dict[
             "amplitude_range_mm": None if o.get("amplitude_range_mm") is None
             else [float(x) for x in o["amplitude_range_mm"]],
             "possible_severities": [str(x) for x in o.get("possible_severities") or []],
+            "line_acceleration_ms2": _opt_float(o.get("line_acceleration_ms2")),
         }
         for o in ch.get("orders", [])
     ]
@@ -274,6 +348,7 @@ def _channel_record(ch: Mapping[str, Any], severities: tuple[str, ...]) -> dict[
         "channel": str(ch["channel"]),
         "wheel_position": ch.get("wheel_position"),
         "speed_kmh": None if ch.get("speed_kmh") is None else float(ch["speed_kmh"]),
+        "wheel_radius_m": _opt_float(ch.get("wheel_radius_m")),
         "status": status,
         "status_reason": None if status == "judged" else str(reason),
         "worst_severity": worst,
@@ -434,7 +509,8 @@ def analyze_task(
         record["warnings"].extend(warnings)
         if recording is None:
             raise _NoUsableFile(error)
-        result = func(recording, settings)
+        run_settings, cal_id = _settings_for_train(settings, record["train"])
+        result = func(recording, run_settings)
         if not isinstance(result, Mapping) or not isinstance(result.get("channels"), list):
             raise ValueError(
                 f"{path}: the analysis must return a dict with a 'channels' list, got {type(result).__name__}"
@@ -444,6 +520,9 @@ def analyze_task(
         calibration = result.get("calibration")
         if isinstance(calibration, Mapping) and calibration.get("kind"):
             record["calibration_kind"] = str(calibration["kind"])
+        if isinstance(calibration, Mapping) and calibration.get("hash"):
+            record["calibration_hash"] = str(calibration["hash"])
+        record["calibration_id"] = cal_id
         meta = result.get("metadata") or {}
         if not record["train"]:
             record["train"] = _opt_text(_first(meta, _TRAIN_KEYS))

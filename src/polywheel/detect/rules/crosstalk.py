@@ -170,7 +170,9 @@ def apply(
                     if o.severity == "critical" and _SEVERITY_RANK(o.severity) > _SEVERITY_RANK(sev):
                         sev = o.severity  # kept critical for contact loss
                     new = replace(o, amplitude_mm=round(amp_mm, 5), roughness_db=round(level, 2),
-                                  acceleration_ms2=round(own, 4), severity=sev)
+                                  acceleration_ms2=round(own, 4), severity=sev,
+                                  line_acceleration_ms2=None if o.line_acceleration_ms2 is None
+                                  else round(o.line_acceleration_ms2 * scale, 6))
                     cf = replace(cf, orders=tuple(new if x is o else x for x in cf.orders))
                 by_name[m] = cf
     return [by_name[c.channel] for c in results]
