@@ -3,6 +3,8 @@
 - ``fleet analyze PATH...``: discover, group into car runs, analyse on a process pool or Dask, store
 - ``fleet history WHEEL``: one wheel's amplitude over time, growth rate, forecast
 - ``fleet status``: every wheel ranked for re-profiling
+- ``fleet calibrate``: a vehicle's calibration from workshop measurements, joined with the store;
+  the stored amplitudes of its trains re-read with it
 - ``fleet simulate-fleet``: a synthetic fleet with known growth rates
 
 The store is ``--store URL`` (``sqlite:///file.db``, ``postgresql://...`` or a
@@ -78,8 +80,8 @@ def _group_tolerance(path: Path | None, flag: float | None) -> float:
         raise ValueError(f"{where}: {exc}") from None
 
 
-def _analysis_settings(path: Path | None) -> dict[str, Any]:
-    """The ``[analysis]`` settings: defaults < file < ``POLYWHEEL_ANALYSIS__*`` environment.
+def _analysis_settings(path: Path | None, calibration: Path | None = None) -> dict[str, Any]:
+    """The ``[analysis]`` settings: defaults < file < ``POLYWHEEL_ANALYSIS__*`` environment < ``--calibration``.
 
     The same loader as the single-file ``analyze``
     (:func:`polywheel.cli._analyze.load_analysis_config`: flat or nested keys;
@@ -87,7 +89,8 @@ def _analysis_settings(path: Path | None) -> dict[str, Any]:
     """
     from polywheel.cli._analyze import load_analysis_config
 
-    return load_analysis_config(path)[0].to_flat_dict()
+    overrides = None if calibration is None else {"calibration": str(calibration.resolve())}
+    return load_analysis_config(path, overrides)[0].to_flat_dict()
 
 
 def _read_options_setting(config: Path | None, reader: ReaderFlags) -> dict[str, Any]:
@@ -238,6 +241,12 @@ def fleet_analyze_command(
     json_output: bool = typer.Option(
         False, "--json", help="Print one JSON summary; no progress bar."
     ),
+    calibration: Path | None = typer.Option(
+        None,
+        "--calibration",
+        help="Calibration file for every recording; default the store's calibration of each train "
+        "(fleet calibrate), else the [analysis] calibration setting, else the shipped one.",
+    ),
     quiet: bool = QUIET_OPTION,
     *,
     reader: ReaderFlags,
@@ -266,7 +275,9 @@ def fleet_analyze_command(
     )  # validates
     tolerance = _group_tolerance(config, group_tolerance)
     items = discover(paths, glob=glob, allow_outside=allow_outside)
-    settings = default_settings(_analysis_settings(config), speed_kmh=speed_kmh)
+    if calibration is not None and not calibration.is_file():
+        fail(f"--calibration: calibration file not found: {calibration}")
+    settings = default_settings(_analysis_settings(config, calibration), speed_kmh=speed_kmh)
     settings.update(_read_options_setting(config, reader))
     from polywheel.fleet.runs import group_runs
 
@@ -279,6 +290,18 @@ def fleet_analyze_command(
         seen(event)
 
     with open_store(_store_target(store)) as st:
+        store_cals = {} if settings["config"].get("calibration") else st.calibrations_by_train(with_document=True)
+        if store_cals:
+            from polywheel.fleet.worker import STORE_CALIBRATIONS_KEY, store_calibration_settings
+
+            settings[STORE_CALIBRATIONS_KEY] = store_calibration_settings(store_cals)
+            if not json_output and not quiet:
+                typer.echo(
+                    "calibration from the store for train(s) "
+                    + ", ".join(f"{t} ({row['vehicle']}, #{row['id']}, {row['kind']}, +-{row['uncertainty_db']:.1f} dB)"
+                                for t, row in sorted(store_cals.items())),
+                    err=True,
+                )
         try:
             summary = analyze_fleet(
                 items,
@@ -529,6 +552,90 @@ def fleet_status_command(
             )
     if png is not None:
         console.print(f"wrote {png}")
+
+
+@fleet_app.command("calibrate")
+@guarded
+def fleet_calibrate_command(
+    measured: Path = typer.Option(
+        ..., "--measured",
+        help="Workshop measurements: CSV train,car,wheel,date,order,amplitude_mm (or "
+        "train,car,wheel,date,wavelength_m,level_db).",
+    ),
+    store: str | None = typer.Option(None, "--store", help=_STORE_HELP),
+    window_days: float = typer.Option(
+        14.0, "--window-days", help="Join a measurement with the nearest recording within this many days."
+    ),
+    vehicle: str | None = typer.Option(
+        None, "--vehicle",
+        help="Name of the vehicle (type) the calibration is for (default: the one train measured).",
+    ),
+    trains: str | None = typer.Option(
+        None, "--trains", help="Comma-separated trains the calibration applies to (default: those measured)."
+    ),
+    params: Path | None = typer.Option(
+        None, "--params", help="TOML parameter file to start the fit from (default: the seed's Table 1)."
+    ),
+    workers: int = typer.Option(1, "--workers", help="Processes for the fit's cross-validation."),
+    json_output: bool = typer.Option(False, "--json", help="Print one JSON summary."),
+) -> None:
+    """Fit a vehicle's calibration to measured wheels from the store's lines; re-read its stored amplitudes.
+
+    Each measured wheel (train, car, wheel) is joined with its nearest stored
+    recording within --window-days of the date; the pair uses the line
+    acceleration the store kept, so no recording is read again. The
+    calibration is stored for the vehicle's trains (fleet analyze uses it from
+    then on) and every stored amplitude of those trains is re-read with it.
+    """
+    from polywheel.fleet import open_store
+    from polywheel.fleet.calibration import fleet_calibrate, read_fleet_measurements
+    from polywheel.params import default_parameters, load_parameters
+
+    if workers < 1:
+        fail(f"--workers must be >= 1, was {workers}")
+    if not (math.isfinite(window_days) and window_days > 0):
+        fail(f"--window-days must be a number > 0, was {window_days:g}")
+    if vehicle is not None and not vehicle.strip():
+        fail("--vehicle must not be empty")
+    train_list = None if trains is None else [t.strip() for t in trains.split(",") if t.strip()]
+    if train_list is not None and not train_list:
+        fail(f"--trains must name at least one train, was {trains!r}")
+    if params is not None and not params.is_file():
+        raise FileNotFoundError(f"parameter file not found: {params}")
+    p = load_parameters(params) if params is not None else default_parameters()
+    rows, form = read_fleet_measurements(measured)
+    warnings: list[str] = []
+
+    def warn(message: str) -> None:
+        warnings.append(message)
+        typer.echo(f"warning: {message}", err=True)
+
+    with open_store(_store_target(store), create=False) as st:
+        result = fleet_calibrate(st, rows, params=p, window_days=window_days, vehicle=vehicle,
+                                 trains=train_list, workers=workers, source=measured, warn=warn)
+        url = st.url
+    cal, report = result.calibration, result.report
+    if json_output:
+        print_json({
+            "store": url, "calibration_id": result.calibration_id, "vehicle": result.vehicle,
+            "trains": result.trains, "form": form, "measurements": len(rows), "pairs": len(result.join.pairs),
+            "unmatched": result.join.unmatched, "left_out": result.join.left_out,
+            "uncertainty_db": cal.metadata["uncertainty_db"], "cv_error_db": report.cv_error_db,
+            "reread": result.reread.to_dict(), "warnings": result.warnings,
+        })
+        return
+    for line in report.lines():
+        typer.echo(line)
+    for w in result.warnings:
+        typer.echo(f"warning: {w}", err=True)
+    typer.echo(
+        f"stored calibration #{result.calibration_id} for vehicle {result.vehicle} (train(s) "
+        f"{', '.join(result.trains)}) in {url}: {len(result.join.pairs)} pairs of {len(rows)} measured orders"
+        + (f" ({len(warnings)} left out or not matched)" if warnings else "")
+        + f", uncertainty {cal.metadata['uncertainty_db']:.2f} dB (leave-one-recording-out {report.cv_error_db:.2f} dB)"
+    )
+    for line in result.reread.lines():
+        typer.echo(line)
 
 
 @fleet_app.command("simulate-fleet")

@@ -1194,6 +1194,15 @@ class Store:
         with self.engine.connect() as conn:
             return [dict(row) for row in conn.execute(query).mappings().all()]
 
+    def schema7_recording_ids(self, trains: list[str]) -> set[int]:
+        """Ids of the ``ok`` recordings of ``trains`` stored with a known calibration hash (schema 7)."""
+        r = recordings_table
+        query = sa.select(r.c.id).where(
+            (r.c.status == "ok") & r.c.train.in_(list(trains)) & r.c.calibration_hash.is_not(None)
+        )
+        with self.engine.connect() as conn:
+            return {int(row[0]) for row in conn.execute(query).all()}
+
     def apply_reread(
         self,
         updates: list[dict[str, Any]],
