@@ -445,12 +445,12 @@ def fleet_history_command(
     for order in sorted(hist.trends):
         tr = hist.trends[order]
         table = Table(title=f"order {order}", title_justify="left")
-        for col in ("time", "amplitude (mm)", "level (dB)", "uncertainty (dB)", "severity"):
+        for col in ("time", "amplitude (mm)", "level (dB)", "uncertainty (dB)", "calibration", "severity"):
             table.add_column(col)
-        for t, a, d, u, s in zip(tr.times, tr.amplitude_mm, tr.roughness_db, tr.uncertainties(), tr.severity,
-                                 strict=True):
+        for t, a, d, u, k, s in zip(tr.times, tr.amplitude_mm, tr.roughness_db, tr.uncertainties(),
+                                    tr.calibration_kinds(), tr.severity, strict=True):
             table.add_row(t.isoformat(timespec="minutes"), amplitude_text(a, s, decimals=4), level_text(d, s),
-                          _unc(u), s)
+                          _unc(u), k or "-", s)
         console.print(table)
         rate = tr.rate_mm_per_day
         se = tr.rate_se_mm_per_day
@@ -510,7 +510,7 @@ def fleet_status_command(
         ),
         title_justify="left",
     )
-    for col in ("#", "wheel", "order", "now (mm)", "+- (dB)", "growth (mm/day)", "crossing",
+    for col in ("#", "wheel", "order", "now (mm)", "+- (dB)", "calibration", "growth (mm/day)", "crossing",
                 "days to crossing", "status"):
         table.add_column(col, no_wrap=col in ("#", "wheel", "order"))
     for e in status["ranking"]:
@@ -520,6 +520,7 @@ def fleet_status_command(
             str(e["order"]),
             _fmt(e["current_amplitude_mm"], ".4f"),
             _unc(e.get("amplitude_uncertainty_db")),
+            e.get("calibration_kind") or "-",
             f"{_fmt(e['rate_mm_per_day'], '.3g')} ± {_fmt(e['rate_se_mm_per_day'], '.2g')}",
             _date(e["predicted_crossing"]),
             _fmt(e["days_to_threshold"], ".0f"),

@@ -224,6 +224,9 @@ class OrderTrend:
     crossing_late: datetime | None = None
     #: Per point: the amplitude's uncertainty (RMS dB of its calibration), ``None`` where not stored.
     uncertainty_db: list[float | None] = field(default_factory=list)
+    #: Per point: the kind of calibration the amplitude was read with (``shipped-default``,
+    #: ``simulated``, ``measured``), ``None`` where not stored.
+    calibration_kind: list[str | None] = field(default_factory=list)
 
     @property
     def threshold_mm(self) -> float:
@@ -253,6 +256,11 @@ class OrderTrend:
         """The uncertainty (dB) of each point, ``None`` where the store has none."""
         return [*self.uncertainty_db, *([None] * (len(self.times) - len(self.uncertainty_db)))][: len(self.times)]
 
+    def calibration_kinds(self) -> list[str | None]:
+        """The calibration kind of each point, ``None`` where the store has none."""
+        kinds = self.calibration_kind
+        return [*kinds, *([None] * (len(self.times) - len(kinds)))][: len(self.times)]
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (times in ISO-8601)."""
         return {
@@ -260,10 +268,10 @@ class OrderTrend:
             "order": self.order,
             "points": [
                 {"time": t.isoformat(), "amplitude_mm": a, "roughness_db": d, "severity": s,
-                 "amplitude_uncertainty_db": u}
-                for t, a, d, s, u in zip(
+                 "amplitude_uncertainty_db": u, "calibration_kind": k}
+                for t, a, d, s, u, k in zip(
                     self.times, self.amplitude_mm, self.roughness_db, self.severity,
-                    self.uncertainties(), strict=True
+                    self.uncertainties(), self.calibration_kinds(), strict=True
                 )
             ],
             "n_not_detected": self.n_not_detected,
@@ -515,6 +523,7 @@ def fleet_histories(
             trend.severity.append(str(o["severity"]))
             u = o.get("amplitude_uncertainty_db")
             trend.uncertainty_db.append(None if u is None else float(u))
+            trend.calibration_kind.append(obs.get("calibration_kind"))
         timed.setdefault(wid, []).append(found)
     if n_anonymous:
         logging.getLogger(__name__).warning(
@@ -533,6 +542,8 @@ def fleet_histories(
             trend.severity = [trend.severity[i] for i in order_idx]
             given = trend.uncertainties()
             trend.uncertainty_db = [given[i] for i in order_idx]
+            kinds = trend.calibration_kinds()
+            trend.calibration_kind = [kinds[i] for i in order_idx]
             _analyse_trend(trend)
     return wheels
 
@@ -667,6 +678,7 @@ def fleet_status(
                 "status": worst.status,
                 "current_amplitude_mm": worst.current_amplitude_mm,
                 "amplitude_uncertainty_db": worst.uncertainties()[-1] if worst.times else None,
+                "calibration_kind": worst.calibration_kinds()[-1] if worst.times else None,
                 "rate_mm_per_day": worst.rate_mm_per_day,
                 "rate_se_mm_per_day": _finite_or_none(worst.rate_se_mm_per_day),
                 "predicted_crossing": _iso(worst.predicted_crossing),
