@@ -184,8 +184,9 @@ class JoinResult:
     """Measured pairs from the store, and the measurements that gave none (one line each, why)."""
 
     pairs: list[MeasuredPair]
-    #: The stored recording (id) each pair came from, in pair order.
+    #: The stored recording (id) each pair came from, and its train, in pair order.
     recording_ids: list[int]
+    trains: list[str] = field(default_factory=list)
     unmatched: list[str] = field(default_factory=list)
     left_out: list[str] = field(default_factory=list)
 
@@ -259,6 +260,7 @@ def join_measurements(
             continue
         out.pairs.append(pair)
         out.recording_ids.append(int(best["recording_id"]))
+        out.trains.append(r.train)
     return out
 
 
@@ -444,9 +446,9 @@ def fleet_calibrate(
     window_days : float
         Join window (days either side of a measurement).
     vehicle : str, optional
-        Name of the vehicle (type). Default: the one train the measurements name.
+        Name of the vehicle (type). Default: the one train whose recordings the measurements pair with.
     trains : sequence of str, optional
-        The trains the calibration applies to (default those measured).
+        The trains the calibration applies to (default those whose recordings gave pairs).
     workers : int
         Processes for the fit's cross-validation.
     source : str or path
@@ -470,17 +472,15 @@ def fleet_calibrate(
     from polywheel.fleet.worker import calibration_hash
     from polywheel.params import default_parameters
 
-    measured_trains = sorted({m.row.train for m in measurements})
-    if vehicle is None:
-        if len(measured_trains) != 1:
-            raise ValueError(f"the measurements name trains {', '.join(measured_trains)}: give --vehicle NAME for "
-                             "the vehicle type they share (one calibration for all), or calibrate each train on its own")
-        vehicle = measured_trains[0]
-    applies = sorted(set(trains) if trains else set(measured_trains))
     joined = join_measurements(store, measurements, window_days=window_days, source=source)
     for line in (*joined.unmatched, *joined.left_out):
         if warn is not None:
             warn(line)
+    measured_trains = sorted(set(joined.trains))
+    if vehicle is None and len(measured_trains) > 1:
+        raise ValueError(f"the measurements pair with recordings of trains {', '.join(measured_trains)}: give "
+                         "--vehicle NAME for the vehicle type they share (one calibration for all), or calibrate "
+                         "each train on its own")
     need = min_pairs(len(DEFAULT_FIT_PARAMETERS))
     if len(joined.pairs) < need or len(set(joined.recording_ids)) < 2:
         problems = [*joined.unmatched, *joined.left_out]
@@ -490,6 +490,8 @@ def fleet_calibrate(
             f"{len(set(joined.recording_ids))} stored recording(s) of {len(measurements)} measured orders, "
             f"{need} pairs from 2 or more recordings needed to fit {len(DEFAULT_FIT_PARAMETERS)} parameters"
             + (f" ({shown})" if shown else ""))
+    vehicle = vehicle or measured_trains[0]
+    applies = sorted(set(trains) if trains else set(measured_trains))
     p = params or default_parameters()
     cal, report = fit_calibration(joined.pairs, p, workers=workers, vehicle=vehicle)
     warnings = list(report.warnings)
