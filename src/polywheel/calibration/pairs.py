@@ -5,13 +5,14 @@ analysed exactly as ``polywheel analyze FILE`` does (:func:`polywheel.io.loading
 :func:`polywheel.detect.analyze` with the analysis configuration in force). For each measured
 (wheel, order) the finding of that order on the wheel's channel gives the line acceleration:
 its own part, after the detector's cross-talk separation (the finding's acceleration scaled by
-the ratio of its amplitude to the inverse of its raw acceleration). A measured order without a
+the ratio of its amplitude to the inverse of its raw acceleration). The reader options
+(``read_options``: units, sampling rate, CSV decimal mark ...) are those ``analyze`` takes. A measured order without a
 finding is left out with a warning that names it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -33,23 +34,32 @@ class MeasuredPair(NamedTuple):
     amplitude_mm: float
 
 
-def _analyse(job: tuple[Path, Any, Any]) -> Any:
+def _file_options(path: Path, cfg: Any, read_options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``load_for_analysis`` options as ``polywheel analyze`` gives them: the reader options ``path``'s
+    format takes (a CSV-only ``decimal`` is left out for an HDF5 file), and an explicit order range."""
+    from polywheel.io.loading import reader_options_for
+
+    kept, _left_out = reader_options_for(path, dict(read_options or {}))
+    if cfg.max_order is not None:  # the default range is cut to the record's band, as in analyze
+        kept["max_order"] = cfg.max_order
+    return kept
+
+
+def _analyse(job: tuple[Path, Any, Any, Mapping[str, Any] | None]) -> Any:
     """Findings of one recording, read and analysed as ``polywheel analyze`` does."""
     from polywheel.detect import analyze
     from polywheel.io.loading import load_for_analysis
 
-    path, cfg, cal = job
-    rec, _warnings = load_for_analysis(path, max_order=cfg.max_order)
+    path, cfg, cal, read_options = job
+    rec, _warnings = load_for_analysis(path, **_file_options(path, cfg, read_options))
     return analyze(rec, config=cfg, calibration=cal)
 
 
-def _channels(path: Path, cfg: Any) -> dict[str, tuple[str, float]]:
+def _channels(path: Path, cfg: Any, read_options: Mapping[str, Any] | None = None) -> dict[str, tuple[str, float]]:
     """Channel -> (wheel position or "", rolling radius) of a recording (read, not analysed)."""
-    from collections.abc import Mapping
-
     from polywheel.io.loading import load_for_analysis
 
-    rec, _warnings = load_for_analysis(path, max_order=cfg.max_order)
+    rec, _warnings = load_for_analysis(path, **_file_options(path, cfg, read_options))
     radius = rec.wheel_radius
     return {
         name: (str(rec.positions[name]) if name in rec.positions else "",
@@ -68,6 +78,7 @@ def collect_pairs(
     progress: Callable[[int, int], None] | None = None,
     calibration: Any = None,
     recordings: Sequence[Path] | None = None,
+    read_options: Mapping[str, Any] | None = None,
 ) -> list[MeasuredPair]:
     """Analyse each recording once and pair every measured order with its line.
 
@@ -90,6 +101,10 @@ def collect_pairs(
         line's own part); default that of ``config`` (or the shipped one).
     recordings : sequence of paths, optional
         Only the rows of these recordings (default all).
+    read_options : mapping, optional
+        Reader options (``units``, ``fs``, ``decimal`` ... as :func:`polywheel.io.read_recording`
+        takes them; ``polywheel calibrate``'s reader flags and ``[io]`` settings), applied to every
+        recording whose format takes them (:func:`polywheel.io.loading.reader_options_for`).
 
     Returns
     -------
@@ -114,7 +129,7 @@ def collect_pairs(
         rows = [r for r in rows if r.recording in wanted]
     paths = list(dict.fromkeys(r.recording for r in rows))
     # every row checked (wheel, order of a spectrum wavelength, duplicates) before the slow analyses
-    infos = {p: _channels(p, cfg) for p in paths}
+    infos = {p: _channels(p, cfg, read_options) for p in paths}
     resolved: list[tuple[MeasurementRow, MeasurementRow, str, str]] = []
     seen: dict[tuple[Path, str, int], int] = {}
     for r in rows:
@@ -134,7 +149,7 @@ def collect_pairs(
             )
         seen[key] = r.line
         resolved.append((r, row, channel, position))
-    jobs = [(p, cfg, cal) for p in paths]
+    jobs = [(p, cfg, cal, read_options) for p in paths]
     results: list[Any] = []
     if workers <= 1 or len(jobs) == 1:
         for i, job in enumerate(jobs):

@@ -105,6 +105,7 @@ def calibrate_measured(
     warn: Callable[[str], None] | None = None,
     progress: Callable[[str, int, int], None] | None = None,
     fit_options: dict[str, Any] | None = None,
+    read_options: dict[str, Any] | None = None,
 ) -> MeasuredCalibration:
     """Fit a calibration to measured wheels (pairs, fit, one cross-talk pass, optional simulator check).
 
@@ -130,6 +131,8 @@ def calibrate_measured(
         ``progress(stage, done, total)``; stage ``"analyse"``, ``"re-read"`` or ``"check"``.
     fit_options : dict, optional
         More keyword arguments of :func:`fit_calibration` (``fit_parameters``, ``correction``).
+    read_options : dict, optional
+        Reader options for the recordings (``units``, ``fs`` ...; :func:`collect_pairs`).
 
     Returns
     -------
@@ -156,7 +159,7 @@ def calibrate_measured(
 
     first_cal = load_calibration(cfg.calibration) if cfg.calibration else default_calibration()
     pairs = collect_pairs(rows, config=cfg, source=source, workers=workers, warn=warn, progress=stage("analyse"),
-                          calibration=first_cal)
+                          calibration=first_cal, read_options=read_options)
     cal, report = fit_calibration(pairs, p, workers=workers, vehicle=vehicle, **opts)
 
     change = ratio_change(pairs, first_cal, cal)
@@ -170,6 +173,7 @@ def calibrate_measured(
         paths = {r.recording_text: r.recording for r in rows}
         reread = collect_pairs(rows, config=cfg, source=source, workers=workers, calibration=cal,
                                recordings=[paths[t] for t in to_reread], progress=stage("re-read"),
+                               read_options=read_options,
                                warn=(lambda m: warn(f"second pass (fitted cross-talk): {m}")) if warn else None)
         kept = [q for q in pairs if q.recording not in set(to_reread)]
         new_pairs = kept + reread

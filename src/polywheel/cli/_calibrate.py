@@ -6,9 +6,20 @@ from pathlib import Path
 
 import typer
 
-from polywheel.cli._common import guarded
+from polywheel.cli._common import (
+    ReaderFlags,
+    check_reader_options_apply,
+    flag_of,
+    guarded,
+    resolve_reader_options,
+    with_reader_options,
+)
+from polywheel.cli._kernels import announce_cold_kernels
 
 __all__ = ["register", "is_polywheel_calibration"]
+
+#: Highest harmonic order of a simulated calibration by default (and of a fitted one).
+DEFAULT_MAX_ORDER = 40
 
 #: Largest calibration file read to recognise it (a full large-amplitude table is a few MB).
 _MAX_CALIBRATION_BYTES = 64 * 1024 * 1024
@@ -41,6 +52,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("calibrate")
     @guarded
+    @with_reader_options
     def calibrate_command(
         params: Path | None = typer.Option(
             None, "--params", help="TOML parameter file (default: the seed's Table 1 vehicle)."
@@ -52,8 +64,9 @@ def register(app: typer.Typer) -> None:
         speeds: str | None = typer.Option(
             None, "--speeds", help="Comma-separated speeds in km/h (default 30,40,...,100,120,150,175,...,400)."
         ),
-        max_order: int = typer.Option(
-            40, "--max-order", help="Highest harmonic order (default 40: a 72 mm wavelength on a 0.46 m wheel)."
+        max_order: int | None = typer.Option(
+            None, "--max-order",
+            help=f"Highest harmonic order (default {DEFAULT_MAX_ORDER}: a 72 mm wavelength on a 0.46 m wheel).",
         ),
         model: str = typer.Option("full", "--model", help="Simulator model: full or wheelset (quick)."),
         large_amplitude: bool = typer.Option(
@@ -87,13 +100,22 @@ def register(app: typer.Typer) -> None:
             help="With --measured: check the fitted table with the full simulator at the fitted parameters "
             "(3 speeds, about 6 runs of 0.6-3.5 s of signal; --workers in parallel).",
         ),
+        config: Path | None = typer.Option(
+            None, "--config",
+            help="With --measured: TOML file with the [io] reader settings and the [analysis] settings "
+            "the recordings are read and analysed with (as 'polywheel analyze --config').",
+        ),
+        *,
+        reader: ReaderFlags,
     ) -> None:
         """Simulate the axle-box acceleration per mm of OOR by order and speed (the seed's Table 2).
 
         Use the file with 'polywheel analyze --calibration FILE' (or the
         'calibration' setting of an analysis config). With --large-amplitude
         (or --extend FILE) the calibration also reads polygons past loss of
-        wheel-rail contact instead of reporting a lower bound there.
+        wheel-rail contact instead of reporting a lower bound there. With
+        --measured the recordings are read as 'polywheel analyze' reads them,
+        with the same reader flags (--units, --fs, --decimal ...) and [io] settings.
         """
         from polywheel._files import atomic_output, check_file_replaceable
         from polywheel.detect.calibrate import (
@@ -105,21 +127,29 @@ def register(app: typer.Typer) -> None:
         from polywheel.detect.severity import load_calibration
         from polywheel.params import default_parameters, load_parameters
 
+        # [io] settings (file < environment < flags) are validated in both modes, and a bad one named
+        resolve_reader_options(config, reader)
         if measured is not None:
             given = [name for name, value in (
                 ("--speeds", speeds), ("--extend", extend), ("--large-amplitudes", large_amplitudes),
+                ("--max-order", max_order),
             ) if value is not None] + [name for name, on in (
-                ("--large-amplitude", large_amplitude), ("--model", model != "full"), ("--max-order", max_order != 30),
+                ("--large-amplitude", large_amplitude), ("--model", model != "full"),
             ) if on]
             if given:
                 raise ValueError(f"--measured cannot be combined with {', '.join(given)} "
-                                 "(the fitted table covers orders 1-40 at 30-400 km/h)")
-            _calibrate_measured(measured, out, params, workers, report_json, fitted_params, check)
+                                 f"(the fitted table covers orders 1-{DEFAULT_MAX_ORDER} at 30-400 km/h)")
+            _calibrate_measured(measured, out, params, workers, report_json, fitted_params, check,
+                                config=config, reader=reader)
             return
+        flags = [flag_of(key.removeprefix("io.")) for key in reader.as_io_flags()]
         for name, given_value in (("--report-json", report_json is not None),
-                                  ("--fitted-params", fitted_params is not None), ("--check", check)):
+                                  ("--fitted-params", fitted_params is not None), ("--check", check),
+                                  ("--config", config is not None), *((f, True) for f in flags)):
             if given_value:
-                raise ValueError(f"{name} needs --measured")
+                raise ValueError(f"{name} needs --measured (it is about the measured recordings; "
+                                 "the simulator mode reads none)")
+        max_order = DEFAULT_MAX_ORDER if max_order is None else max_order
         if workers < 1:
             raise ValueError(f"--workers must be >= 1, was {workers}")
         if model not in ("full", "wheelset"):
@@ -154,6 +184,7 @@ def register(app: typer.Typer) -> None:
         if not out.parent.exists():
             raise ValueError(f"--out {out}: folder {out.parent} does not exist")
         check_file_replaceable(out, is_polywheel_calibration)  # before the simulations, not after
+        announce_cold_kernels()  # the first simulation compiles the simulator's kernels (~30 s)
 
         def progress(done: int, total: int) -> None:
             typer.echo(f"calibrate: speed {done}/{total}", err=True)
@@ -184,14 +215,20 @@ def register(app: typer.Typer) -> None:
 
 
 def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers: int,
-                        report_json: Path | None, fitted_params: Path | None = None, check: bool = False) -> None:
-    """``polywheel calibrate --measured``: pairs from the recordings, the fit, the files."""
+                        report_json: Path | None, fitted_params: Path | None = None, check: bool = False,
+                        *, config: Path | None = None, reader: ReaderFlags | None = None) -> None:
+    """``polywheel calibrate --measured``: pairs from the recordings, the fit, the files.
+
+    The recordings are read with the reader flags and ``[io]`` settings of ``config``
+    (file < environment < flags), as ``polywheel analyze`` reads them.
+    """
     from polywheel._files import atomic_output, check_file_replaceable
     from polywheel.calibration.fit import DEFAULT_FIT_PARAMETERS, min_pairs
     from polywheel.calibration.measurements import read_measurements
     from polywheel.calibration.workflow import calibrate_measured, save_fitted_parameters
     from polywheel.cli._analyze import load_analysis_config
     from polywheel.cli._common import check_json_output, write_json_output
+    from polywheel.io.loading import read_options_from_settings
     from polywheel.params import default_parameters, is_polywheel_parameters, load_parameters
 
     if workers < 1:
@@ -221,7 +258,15 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
             f"too few measurements: {len(rows)} rows in {measured}, {need} measured orders needed to fit "
             f"{len(DEFAULT_FIT_PARAMETERS)} parameters ({', '.join(DEFAULT_FIT_PARAMETERS)})"
         )
-    cfg, _effective = load_analysis_config(None, {})
+    cfg, effective = load_analysis_config(config, {}, (reader or ReaderFlags()).as_io_flags())
+    read_options = read_options_from_settings(effective.section("io"), effective.sources)
+    for recording in dict.fromkeys(r.recording for r in rows):  # a flag for another format: refused now
+        try:
+            check_reader_options_apply(recording, read_options, effective.sources)
+        except ValueError as exc:
+            raise ValueError(f"{measured}: recording {recording.name}: {exc}") from None
+    if check:
+        announce_cold_kernels()  # --check runs the simulator
     left_out: list[str] = []
 
     def warn(message: str) -> None:
@@ -235,7 +280,7 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
 
     result = calibrate_measured(rows, p, config=cfg, source=measured, workers=workers,
                                 vehicle=params.stem if params is not None else "", check=check, warn=warn,
-                                progress=progress)
+                                progress=progress, read_options=read_options)
     cal, report = result.calibration, result.report
     report.warnings[:0] = left_out
     cal.metadata["measurements"] = {"file": str(measured), "form": form, "rows": len(rows),

@@ -9,6 +9,7 @@ A broken file becomes a ``failed`` recording with its error; the batch goes on.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import logging
 import threading
@@ -279,7 +280,7 @@ def analyze_fleet(
         seen: set[str] = set()
         for run in runs:
             files = [_file_entry(item) for item in run.items]
-            run_digest = run_hash(files)
+            run_digest = run_hash(files, run.geometry)
             identity = {
                 "source": run.label,
                 "train": run.train,
@@ -313,7 +314,9 @@ def analyze_fleet(
                 continue
             for f in files:
                 f.pop("retryable", None)
-            task_item = {**identity, "files": files, "content_hash": run_digest, "notes": list(run.notes)}
+            task_item: dict[str, Any] = {**identity, "files": files, "content_hash": run_digest, "notes": list(run.notes)}
+            if run.geometry:
+                task_item["geometry"] = dict(run.geometry)
             items_by_key[run_digest] = task_item
             tasks.append(
                 (_task_key(run_digest, digest), (task_item, settings, digest, analyze_recording))
@@ -437,12 +440,11 @@ def _with_file_identity(items: list[RecordingItem]) -> list[RecordingItem]:
         placed = [p for p in rec.positions.values() if p is not None]
         if wheel is None and len(rec.channels) == 1 and placed:
             wheel = str(placed[0])
-        out[i] = RecordingItem(
-            path=item.path,
+        out[i] = dataclasses.replace(
+            item,
             train=item.train or _opt_text(_first(meta, _TRAIN_KEYS)),
             car=item.car or _opt_text(_first(meta, _CAR_KEYS)),
             wheel=wheel,
             recorded_at=item.recorded_at or (None if stamp is None else stamp.isoformat()),
-            catalog=item.catalog,
         )
     return out

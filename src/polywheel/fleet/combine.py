@@ -5,13 +5,15 @@ that axle box's channel), keeping their wheel positions. The files must share on
 sampling rate: a file at another rate than most of the run's is left out and
 named. The channels are cut to the time span every file covers (each file's own
 time axis, ``Recording.start_time``); the speed is the mean of the speeds the files
-carry (a warning when they disagree).
+carry (a warning when they disagree). The car geometry a catalog gives
+(``wheelbase_m``, ``bogie_distance_m``) goes into the recording's metadata, where the
+analysis reads it (it wins over a value the files' own metadata carry).
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -74,13 +76,27 @@ def _one_wheel(part: RunPart) -> Recording:
     return rec.select(chosen[:1])
 
 
-def combine_recordings(parts: Sequence[RunPart]) -> Combined:
+def _with_metadata(rec: Recording, extra: Mapping[str, Any]) -> Recording:
+    """``rec`` with ``extra`` put into its metadata (``rec`` itself when there is nothing to put)."""
+    if not extra:
+        return rec
+    return Recording(
+        channels=rec.channels, fs=rec.fs, speed=rec.speed, wheel_radius=rec.wheel_radius,
+        positions={n: p for n, p in rec.positions.items() if p is not None},
+        metadata={**rec.metadata, **extra}, provenance=rec.provenance, start_time=rec.start_time,
+    )  # fmt: skip
+
+
+def combine_recordings(parts: Sequence[RunPart], geometry: Mapping[str, float] | None = None) -> Combined:
     """Combine the files of a car run into one recording.
 
     Parameters
     ----------
     parts : sequence of RunPart
         The run's files that could be read, in axle-box order.
+    geometry : mapping, optional
+        The car geometry (m) the catalog gives (``wheelbase_m``, ``bogie_distance_m``):
+        put into the recording's metadata.
 
     Returns
     -------
@@ -105,7 +121,7 @@ def combine_recordings(parts: Sequence[RunPart]) -> Combined:
     if not kept:
         return out
     if len(kept) == 1 and len(parts) == 1:
-        out.recording = kept[0][1]
+        out.recording = _with_metadata(kept[0][1], dict(geometry or {}))
         return out
     rates = Counter(rec.fs for _, rec in kept)
     top = max(rates.values())
@@ -184,6 +200,7 @@ def combine_recordings(parts: Sequence[RunPart]) -> Combined:
     for _, rec in reversed(used):
         metadata.update(rec.metadata)  # the first file's values win
     metadata["files"] = [p for p, _ in used]
+    metadata.update(geometry or {})
     out.recording = Recording(
         channels=cut,
         fs=fs,

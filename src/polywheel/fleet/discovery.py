@@ -11,6 +11,13 @@ recording; relative file names are taken from the catalog's folder::
 Catalog values are the recording's identity in the store; without a catalog
 the identity comes from the file's own metadata (read on the worker).
 
+Optional columns ``wheelbase_m`` and ``bogie_distance_m`` (also ``wheelbase``,
+``bogie_distance``, ``bogie_centres_m``) give the car's geometry in metres: the
+analysis uses them as the recording's metadata (``Findings.geometry`` source
+``"metadata"``, a clear disagreement with the record's axle delays warned) instead
+of searching every plausible vehicle. A value outside :data:`GEOMETRY_RANGES_M`
+is refused, naming the catalog line.
+
 A catalog may only name files inside its own folder (after resolving
 symlinks): ``../../etc/passwd`` or ``/home/me/.env`` are refused unless
 ``allow_outside=True`` (``--allow-outside``). Every catalog and recording
@@ -23,6 +30,7 @@ from __future__ import annotations
 
 import csv
 import glob as globlib
+import math
 import os
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
@@ -32,7 +40,7 @@ from typing import Any
 from polywheel.fleet._files import require_regular_file, short_repr
 from polywheel.fleet.worker import parse_timestamp
 
-__all__ = ["RecordingItem", "RECORDING_SUFFIXES", "discover", "read_catalog", "is_catalog"]
+__all__ = ["RecordingItem", "RECORDING_SUFFIXES", "GEOMETRY_RANGES_M", "discover", "read_catalog", "is_catalog"]
 
 #: File suffixes taken as recordings when a directory is searched.
 RECORDING_SUFFIXES: tuple[str, ...] = (
@@ -51,6 +59,16 @@ _COLUMN_ALIASES = {
     "car": ("car", "coach", "car_id"),
     "wheel": ("wheel", "axle_box", "axlebox", "axle box", "axle-box", "position", "wheel_position"),
     "timestamp": ("timestamp", "time", "recorded_at", "datetime"),
+    "wheelbase_m": ("wheelbase_m", "wheelbase"),
+    "bogie_distance_m": ("bogie_distance_m", "bogie_distance", "bogie_centres_m", "bogie_centers_m"),
+}
+
+#: Plausible car geometry (m) a catalog may give: (lowest, highest) per column. Wheelbases of
+#: bogies run from about 1.8 m (light metro) to 3.2 m (freight, high speed); bogie centres from
+#: about 5 m (short cars) to 25 m (long coaches); the ranges leave a margin on both sides.
+GEOMETRY_RANGES_M: dict[str, tuple[float, float]] = {
+    "wheelbase_m": (1.5, 4.0),
+    "bogie_distance_m": (4.0, 30.0),
 }
 
 
@@ -64,6 +82,14 @@ class RecordingItem:
     wheel: str | None = None
     recorded_at: str | None = None  # ISO-8601 UTC
     catalog: str | None = None
+    #: The car's geometry (m) the catalog gives (``None``: not given; measured from the record).
+    wheelbase_m: float | None = None
+    bogie_distance_m: float | None = None
+
+    @property
+    def geometry(self) -> dict[str, float]:
+        """``{"wheelbase_m": ..., "bogie_distance_m": ...}`` for the values the catalog gives."""
+        return {k: v for k in GEOMETRY_RANGES_M if (v := getattr(self, k)) is not None}
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (what is sent to a worker)."""
@@ -122,7 +148,8 @@ def read_catalog(
         If the catalog or an entry is not a regular file, an entry lies outside
         the catalog's folder (without ``allow_outside``), the file has no
         ``file`` column, is not UTF-8 CSV, or a row has an empty file name, a
-        bad timestamp or a bad wheel position (the message names the row).
+        bad timestamp, a bad wheel position or a ``wheelbase_m`` / ``bogie_distance_m``
+        that is not a number in :data:`GEOMETRY_RANGES_M` (the message names the row).
     FileNotFoundError
         If the catalog does not exist.
     """
@@ -196,9 +223,33 @@ def read_catalog(
                 wheel=wheel,
                 recorded_at=None if stamp is None else stamp.isoformat(),
                 catalog=str(p),
+                **{key: _geometry_value(cell(key), key, where) for key in GEOMETRY_RANGES_M},
             )
         )
     return items
+
+
+def _geometry_value(text: str | None, key: str, where: str) -> float | None:
+    """A catalog's ``wheelbase_m`` / ``bogie_distance_m`` cell in m (``None`` when empty).
+
+    Raises
+    ------
+    ValueError
+        If it is not a number within :data:`GEOMETRY_RANGES_M` (naming the line and the range).
+    """
+    if text is None:
+        return None
+    lo, hi = GEOMETRY_RANGES_M[key]
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (lo <= value <= hi):  # NaN fails too
+        what = "a bogie's wheelbase" if key == "wheelbase_m" else "the distance of the bogie centres"
+        raise ValueError(
+            f"{where}: {key} must be {what} in metres, {lo:g}-{hi:g}, was {short_repr(text)}"
+        )
+    return value
 
 
 def _has_magic(text: str) -> bool:

@@ -10,7 +10,9 @@ channels of a car is one run anyway).
 
 A run's identity in the store is :func:`run_hash` of its files' content hashes (and
 axle boxes), so a run is analysed again when any of its files changes; a run of one
-file keeps that file's content hash.
+file keeps that file's content hash. A catalog's car geometry (``wheelbase_m``,
+``bogie_distance_m``) is the run's :attr:`CarRun.geometry` and part of its hash: a
+corrected wheelbase analyses the run again.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from typing import Any
 
 from polywheel.fleet.discovery import RecordingItem
 
-__all__ = ["CarRun", "DEFAULT_GROUP_TOLERANCE_S", "group_runs", "run_hash", "check_tolerance"]
+__all__ = ["CarRun", "DEFAULT_GROUP_TOLERANCE_S", "group_runs", "run_hash", "run_geometry", "check_tolerance"]
 
 #: Files of one car whose recording times differ by at most this (s) are one run.
 DEFAULT_GROUP_TOLERANCE_S = 60.0
@@ -46,6 +48,8 @@ class CarRun:
     notes: tuple[str, ...] = field(default_factory=tuple)
     #: 2, 3, ... for further runs of the car starting at the same time (an axle box recorded twice).
     index: int = 1
+    #: The car geometry (m) its catalog lines give (``wheelbase_m``, ``bogie_distance_m``); empty: none.
+    geometry: dict[str, float] = field(default_factory=dict)
 
     @property
     def key(self) -> str | None:
@@ -84,6 +88,27 @@ def check_tolerance(value: Any) -> float:
 _Building = tuple[datetime, list[RecordingItem], list[str]]
 
 
+def run_geometry(items: Sequence[RecordingItem]) -> tuple[dict[str, float], list[str]]:
+    """The car geometry the run's catalog lines give, and a note for each value they disagree on.
+
+    A value given on some lines only is the run's; where lines give different values the
+    first file's (in axle-box order) is used and the note names both files.
+    """
+    geometry: dict[str, float] = {}
+    first: dict[str, str] = {}
+    notes: list[str] = []
+    for item in items:
+        for key, value in item.geometry.items():
+            if key not in geometry:
+                geometry[key], first[key] = value, item.path
+            elif value != geometry[key]:
+                notes.append(
+                    f"catalog: {key} {value:g} m for {item.path} but {geometry[key]:g} m for {first[key]} "
+                    f"of the same car run; {geometry[key]:g} m is used"
+                )
+    return geometry, notes
+
+
 def _wheel_order(item: RecordingItem) -> tuple[int, str, str]:
     wheel = item.wheel or ""
     return (0 if wheel else 1, wheel, item.path)
@@ -117,7 +142,7 @@ def group_runs(
     alone: list[CarRun] = []
     for item in items:
         if item.train is None or item.car is None or item.recorded_at is None:
-            alone.append(CarRun((item,), item.train, item.car, item.recorded_at))
+            alone.append(CarRun((item,), item.train, item.car, item.recorded_at, geometry=item.geometry))
             continue
         by_car.setdefault((item.train, item.car), []).append(
             (datetime.fromisoformat(item.recorded_at), item)
@@ -151,28 +176,33 @@ def group_runs(
         starts: dict[datetime, int] = {}
         for when, members, notes in sorted(closed, key=lambda r: (r[0], r[1][0].path)):
             starts[when] = starts.get(when, 0) + 1
+            ordered = tuple(sorted(members, key=_wheel_order))
+            geometry, disagreements = run_geometry(ordered)
             runs.append(
                 CarRun(
-                    tuple(sorted(members, key=_wheel_order)),
+                    ordered,
                     train,
                     car,
                     when.isoformat(),
-                    tuple(notes),
+                    (*notes, *disagreements),
                     starts[when],
+                    geometry,
                 )
             )
     alone.sort(key=lambda r: r.items[0].path)
     return runs + alone
 
 
-def run_hash(files: Sequence[Mapping[str, Any]]) -> str:
+def run_hash(files: Sequence[Mapping[str, Any]], geometry: Mapping[str, float] | None = None) -> str:
     """The content identity of a run: ``"run:sha256:<hex>"`` of its files' (wheel, content hash).
 
     A run of one file is that file's content hash (so that a whole-car file is the
-    same recording as before car runs were grouped).
+    same recording as before car runs were grouped), unless the catalog gives the car's
+    ``geometry``: that is hashed with the files (another wheelbase, another analysis).
     """
-    if len(files) == 1:
+    if len(files) == 1 and not geometry:
         return str(files[0]["content_hash"])
     pairs = sorted((str(f.get("wheel") or ""), str(f["content_hash"])) for f in files)
-    text = json.dumps(pairs, separators=(",", ":"))
+    payload: Any = pairs if not geometry else {"files": pairs, "geometry": dict(sorted(geometry.items()))}
+    text = json.dumps(payload, separators=(",", ":"))
     return "run:sha256:" + hashlib.sha256(text.encode()).hexdigest()

@@ -317,9 +317,13 @@ class _NoUsableFile(ValueError):
 
 
 def _read_run(
-    files: list[dict[str, Any]], read_options: Mapping[str, Any] | None = None
+    files: list[dict[str, Any]],
+    read_options: Mapping[str, Any] | None = None,
+    geometry: Mapping[str, float] | None = None,
 ) -> tuple[Recording | None, list[str], str | None]:
     """Read the run's files (each failure recorded on its entry of ``files``) and combine them.
+
+    ``geometry``: the car geometry a catalog gives, put into the recording's metadata.
 
     Returns the run's recording (``None`` when no file is left), the warnings of the
     combination, and an error text when no file could be used.
@@ -345,7 +349,7 @@ def _read_run(
             parts.append(RunPart(path, entry.get("wheel"), recording))
         except PERMANENT_ERRORS as exc:
             entry["status"], entry["error"] = "failed", _error_text(exc, path=path)
-    combined = combine_recordings(parts)
+    combined = combine_recordings(parts, geometry)
     for entry in files:
         if entry["path"] in combined.rejected:
             text = safe_message(combined.rejected[entry["path"]], keep=(str(entry["path"]),))
@@ -371,7 +375,8 @@ def analyze_task(
         ``None``), ``content_hash``, and ``status``/``error`` when the coordinator
         could not read it), ``content_hash`` (the run's, :func:`polywheel.fleet.runs.run_hash`),
         ``run_key`` and the catalog's ``train``, ``car``, ``recorded_at`` (each may be
-        ``None``; catalog values win over the files' metadata). A plain one-file item
+        ``None``; catalog values win over the files' metadata), ``geometry`` (the catalog's
+        ``wheelbase_m`` / ``bogie_distance_m``, optional). A plain one-file item
         (``path``, ``wheel``, ``content_hash``) is a run of that file.
     settings : mapping
         The analysis settings passed to ``analyze_recording``.
@@ -430,7 +435,7 @@ def analyze_task(
         "worker": f"{socket.gethostname()}:{os.getpid()}",
     }
     try:
-        recording, warnings, error = _read_run(files, settings.get("read_options"))
+        recording, warnings, error = _read_run(files, settings.get("read_options"), item.get("geometry"))
         record["warnings"].extend(warnings)
         if recording is None:
             raise _NoUsableFile(error)
@@ -466,10 +471,14 @@ def analyze_task(
 
 
 def _warnings_of(result: Mapping[str, Any]) -> list[str]:
-    """The recording's warnings, then each channel's as ``<channel>: <warning>`` (for the CLI's summary)."""
+    """The recording's warnings, then each channel's as ``<channel>: <warning>`` (for the CLI's summary).
+
+    A recording-level warning that every channel also carries (a geometry or speed doubt) is listed once.
+    """
     out = [str(w) for w in result.get("warnings") or []]
+    own = set(out)
     for ch in result["channels"]:
-        out.extend(f"{ch.get('channel')}: {w}" for w in ch.get("warnings") or [])
+        out.extend(f"{ch.get('channel')}: {w}" for w in ch.get("warnings") or [] if str(w) not in own)
     return out
 
 
