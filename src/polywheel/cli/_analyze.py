@@ -146,9 +146,14 @@ def _announce_kernels(cfg: AnalysisConfig) -> None:
 
 
 def geometry_line(findings: Findings) -> str | None:
-    """``geometry: wheelbase 2.50 m (measured), bogie centres 10.0 m (measured), fasteners 0.55 m (measured)``.
+    """``geometry: wheelbase 2.50 m (measured), bogie centres 10.0 m (measured), axle 1 leading``.
 
-    ``None`` when the findings carry no geometry (older JSON).
+    Only what the record measured or the user gave (config, recording metadata, a fleet
+    catalog), and a default the record disagrees with: a given value whose measured
+    one differs by more than its uncertainty (or 1 %) shows it
+    (``wheelbase 2.50 m (metadata; record 2.01 m)``). ``None`` when every value is a
+    default the record does not contradict (nothing to tell), or the findings carry
+    no geometry (older JSON).
     """
     g = getattr(findings, "geometry", None) or {}
     parts = []
@@ -158,10 +163,19 @@ def geometry_line(findings: Findings) -> str | None:
         ("fastener_spacing_m", "fasteners", "{:.2f}"),
     ):
         entry = g.get(key)
-        if entry:
-            parts.append(f"{label} {fmt.format(entry['value'])} m ({entry['source']})")
+        if not entry:
+            continue
+        value, source = float(entry["value"]), str(entry["source"])
+        measured = entry.get("measured")
+        differs = measured is not None and abs(float(measured) - value) > max(
+            float(entry.get("uncertainty") or 0.0), 0.01 * value
+        )
+        if source == "default" and not differs:
+            continue
+        note = f"; record {fmt.format(float(measured))} m" if differs else ""
+        parts.append(f"{label} {fmt.format(value)} m ({source}{note})")
     lead = g.get("leading_axle")
-    if lead:
+    if lead and parts:  # the direction is read from the axle delays: only beside a measured geometry
         parts.append(f"axle {lead['value']} leading")
     return "geometry: " + ", ".join(parts) if parts else None
 
@@ -318,14 +332,19 @@ def register(app: typer.Typer) -> None:
 
             with output_errors(f"report folder {report}"):
                 path = write_report(report, findings, recording=rec, details=details, settings=cfg.to_flat_dict())
-            typer.echo(f"report: {path}", err=json_out == "-")
-        echo_warnings(findings_warning_lines(findings))
+        # the findings first (stdout), then why some may be doubtful (stderr), then where the report is:
+        # stdout is flushed before each stderr block so that a terminal shows them in that order
         if json_out != "-":
             for line in summary_lines(findings):
                 typer.echo(line)
             geometry = geometry_line(findings)
             if geometry is not None:
                 typer.echo(geometry)
+        sys.stdout.flush()
+        echo_warnings(findings_warning_lines(findings))
+        sys.stderr.flush()
+        if report is not None:
+            typer.echo(f"report: {path}", err=json_out == "-")
         if fail_on is not None:
             rank = SEVERITY_CLASSES.index(fail_on)
             worst = [c.worst_severity for c in findings.channels if c.worst_severity is not None]
