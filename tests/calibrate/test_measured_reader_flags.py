@@ -120,9 +120,17 @@ def test_reader_flags_without_measured_are_refused(tmp_path, flag):
     assert not out.exists()
 
 
-def test_a_bad_io_setting_is_named(tmp_path):
-    res = runner.invoke(app, ["calibrate", "--out", str(tmp_path / "c.json"), "--units", "furlongs"])
-    assert res.exit_code == 2 and "units" in res.output and "Traceback" not in res.output
+def test_a_bad_units_flag_is_named(tmp_path):
+    t = np.arange(5000) / 5000.0
+    np.savetxt(tmp_path / "run.csv", np.column_stack([t, np.full(t.size, 200.0), np.sin(300 * t)]), delimiter=",",
+               header="time_s,speed_kmh,axlebox_1L", comments="")
+    meas = tmp_path / "m.csv"
+    meas.write_text("recording,wheel,order,amplitude_mm\n" + "".join(f"run.csv,1L,{n},0.02\n" for n in range(3, 15)),
+                    encoding="utf-8")
+    out = tmp_path / "c.json"
+    res = runner.invoke(app, ["calibrate", "--measured", str(meas), "--out", str(out), "--units", "furlongs"])
+    assert res.exit_code == 2 and "unknown acceleration unit 'furlongs'" in res.output and "run.csv" in res.output
+    assert "Traceback" not in res.output and not out.exists()
 
 
 def test_measured_takes_the_default_order_range(tmp_path):
