@@ -152,7 +152,7 @@ def test_tour_runs(tmp_path):
 
 
 def _check_serve(argv: list[str], cwd: Path, env: dict[str, str]) -> None:
-    proc = subprocess.Popen(argv, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(argv, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
         while True:
@@ -169,4 +169,4 @@ def _check_serve(argv: list[str], cwd: Path, env: dict[str, str]) -> None:
                 time.sleep(0.5)
     finally:
         proc.terminate()
-        proc.wait(timeout=30)
+        proc.communicate(timeout=30)  # waits and closes the pipe (an open one is a ResourceWarning)
