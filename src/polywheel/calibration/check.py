@@ -92,7 +92,7 @@ def _groups(orders: Sequence[int]) -> list[list[int]]:
 
 
 def _check_speed(job: tuple[ParameterSet, float, tuple[int, ...], str]) -> dict[str, Any]:
-    from polywheel.detect.calibrate import _line_amplitudes, _simulate_group
+    from polywheel.detect.calibrate import calibration_line_amplitudes, simulate_calibration_run
 
     params, speed_kmh, orders, model = job
     radius = params.vehicle.wheel_radius
@@ -100,14 +100,14 @@ def _check_speed(job: tuple[ParameterSet, float, tuple[int, ...], str]) -> dict[
     duration = max(_MIN_DURATION_S, _MIN_REVOLUTIONS * 2 * math.pi * radius / v)
     amp_m = CHECK_AMPLITUDE_MM * 1e-3
     all_orders = np.asarray(orders)
-    rec0, _ = _simulate_group(params, speed_kmh, "1L", np.zeros(0, dtype=int), amp_m, duration, model)
-    base = _line_amplitudes(rec0.channels["axlebox_1L"], rec0.fs, v, radius, all_orders)
+    rec0, _ = simulate_calibration_run(params, speed_kmh, "1L", np.zeros(0, dtype=int), amp_m, duration, model)
+    base = calibration_line_amplitudes(rec0.channels["axlebox_1L"], rec0.fs, v, radius, all_orders)
     sens: dict[int, float] = {}
     groups = _groups(orders)
     for g in groups:
         sel = np.asarray(g)
-        rec, _ = _simulate_group(params, speed_kmh, "1L", sel, amp_m, duration, model)
-        y = _line_amplitudes(rec.channels["axlebox_1L"], rec.fs, v, radius, sel)
+        rec, _ = simulate_calibration_run(params, speed_kmh, "1L", sel, amp_m, duration, model)
+        y = calibration_line_amplitudes(rec.channels["axlebox_1L"], rec.fs, v, radius, sel)
         for n, yn in zip(g, y, strict=True):
             sens[int(n)] = float(abs(yn - base[orders.index(n)]) / CHECK_AMPLITUDE_MM)
     return {"speed_kmh": speed_kmh, "sensitivity": sens, "runs": 1 + len(groups), "duration_s": duration}

@@ -51,6 +51,8 @@ from polywheel.detect.severity import MIN_ELASTICITY, Calibration, LargeAmplitud
 
 __all__ = [
     "build_calibration",
+    "calibration_line_amplitudes",
+    "simulate_calibration_run",
     "extend_large_amplitude",
     "DEFAULT_SPEEDS_KMH",
     "DEFAULT_LARGE_AMPLITUDES_MM",
@@ -97,8 +99,12 @@ def run_duration_s(speed_kmh: float, radius_m: float, duration: float, min_revol
     return max(float(duration), float(min_revolutions) * 2.0 * math.pi * radius_m / (speed_kmh / 3.6))
 
 
-def _line_amplitudes(x: np.ndarray, fs: float, speed_ms: float, radius: float, orders: np.ndarray) -> np.ndarray:
-    """Complex Hann-DFT line amplitudes at integer ``orders`` (|.| = peak amplitude)."""
+def calibration_line_amplitudes(x: np.ndarray, fs: float, speed_ms: float, radius: float, orders: np.ndarray) -> np.ndarray:
+    """Complex Hann-DFT line amplitudes at integer ``orders`` (|.| = peak amplitude).
+
+    The measuring method of the calibration table: ``x`` resampled to the wheel
+    angle at the constant ``speed_ms`` and ``radius`` (m), one DFT per order.
+    """
     sig = angle_resample(x, fs, speed_ms, radius)
     v = sig.values - sig.values.mean()
     w = np.hanning(v.size + 1)[:-1]
@@ -106,8 +112,12 @@ def _line_amplitudes(x: np.ndarray, fs: float, speed_ms: float, radius: float, o
     return 2.0 * (ph @ (v * w)) / w.sum()
 
 
-def _simulate_group(params: ParameterSet, speed_kmh: float, wheel: str, orders: np.ndarray, amp_m: float,
+def simulate_calibration_run(params: ParameterSet, speed_kmh: float, wheel: str, orders: np.ndarray, amp_m: float,
                     duration: float, model: str) -> tuple[Any, dict[str, Any]]:
+    """One calibration run: the car on a smooth track, no noise, ``orders`` of ``amp_m`` (m) on ``wheel``.
+
+    Returns the simulated recording and the simulator's details (contact forces).
+    """
     from polywheel.dynamics import Scenario, simulate
     from polywheel.params import Harmonic
 
@@ -140,10 +150,10 @@ def _run_speed(job: tuple[Any, float, tuple[int, ...], int, float, float, str]) 
     sources = ("1L", "2L") if model == "full" else ("1L",)
     # the round-wheel run on the same track: its lines (fastener passing and harmonics,
     # which leak into neighbouring orders such as 9 next to 8.89) are subtracted
-    rec0, details0 = _simulate_group(params, speed_kmh, "1L", np.zeros(0, dtype=int), amp_m, duration, model)
+    rec0, details0 = simulate_calibration_run(params, speed_kmh, "1L", np.zeros(0, dtype=int), amp_m, duration, model)
     all_orders = orders_arr
-    base = {name: _line_amplitudes(xs, rec0.fs, v, radius, all_orders) for name, xs in rec0.channels.items()}
-    f0 = _line_amplitudes(np.asarray(details0["contact_force"]["1L"], dtype=np.float64), rec0.fs, v, radius,
+    base = {name: calibration_line_amplitudes(xs, rec0.fs, v, radius, all_orders) for name, xs in rec0.channels.items()}
+    f0 = calibration_line_amplitudes(np.asarray(details0["contact_force"]["1L"], dtype=np.float64), rec0.fs, v, radius,
                           all_orders)
     for src in sources:
         own = f"axlebox_{src}"
@@ -151,18 +161,18 @@ def _run_speed(job: tuple[Any, float, tuple[int, ...], int, float, float, str]) 
             sel = np.flatnonzero((orders_arr - orders_arr[0]) % n_groups == g)
             if sel.size == 0:
                 continue
-            rec, details = _simulate_group(params, speed_kmh, src, orders_arr[sel], amp_m, duration, model)
-            y = _line_amplitudes(rec.channels[own], rec.fs, v, radius, orders_arr[sel]) - base[own][sel]
+            rec, details = simulate_calibration_run(params, speed_kmh, src, orders_arr[sel], amp_m, duration, model)
+            y = calibration_line_amplitudes(rec.channels[own], rec.fs, v, radius, orders_arr[sel]) - base[own][sel]
             if src == "1L":
                 sens[sel] = np.abs(y) / (amp_m * 1e3)
                 f = np.asarray(details["contact_force"]["1L"], dtype=np.float64)
-                fy = _line_amplitudes(f, rec.fs, v, radius, orders_arr[sel]) - f0[sel]
+                fy = calibration_line_amplitudes(f, rec.fs, v, radius, orders_arr[sel]) - f0[sel]
                 force[sel] = np.abs(fy) / (amp_m * 1e3)
                 static = float(details["static_contact_force"]["1L"])
             for name, xs in rec.channels.items():
                 if name == own:
                     continue
-                yo = _line_amplitudes(xs, rec.fs, v, radius, orders_arr[sel]) - base[name][sel]
+                yo = calibration_line_amplitudes(xs, rec.fs, v, radius, orders_arr[sel]) - base[name][sel]
                 table = crosstalk.setdefault(src, {})
                 table.setdefault(name, np.zeros(orders_arr.size, dtype=complex))[sel] = yo / y
     return {
@@ -179,14 +189,14 @@ def _run_large_speed(job: tuple[Any, float, tuple[int, ...], tuple[float, ...], 
     radius = params.vehicle.wheel_radius
     v = speed_kmh / 3.6
     orders_arr = np.asarray(orders, dtype=int)
-    rec0, _ = _simulate_group(params, speed_kmh, "1L", np.zeros(0, dtype=int), 0.0, duration, model)
-    base = _line_amplitudes(rec0.channels["axlebox_1L"], rec0.fs, v, radius, orders_arr)
+    rec0, _ = simulate_calibration_run(params, speed_kmh, "1L", np.zeros(0, dtype=int), 0.0, duration, model)
+    base = calibration_line_amplitudes(rec0.channels["axlebox_1L"], rec0.fs, v, radius, orders_arr)
     acc: dict[int, list[float]] = {}
     for i, n in enumerate(orders):
         row = []
         for a in amps_mm:
-            rec, _ = _simulate_group(params, speed_kmh, "1L", orders_arr[i : i + 1], a * 1e-3, duration, model)
-            y = _line_amplitudes(rec.channels["axlebox_1L"], rec.fs, v, radius, orders_arr[i : i + 1])[0]
+            rec, _ = simulate_calibration_run(params, speed_kmh, "1L", orders_arr[i : i + 1], a * 1e-3, duration, model)
+            y = calibration_line_amplitudes(rec.channels["axlebox_1L"], rec.fs, v, radius, orders_arr[i : i + 1])[0]
             row.append(float(abs(y - base[i])))
         acc[int(n)] = row
     return {"speed_kmh": speed_kmh, "acceleration": acc}
