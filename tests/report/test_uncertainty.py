@@ -32,7 +32,10 @@ def test_shipped_default_is_not_this_vehicles_and_says_its_measured_error():
     prov = default_calibration().provenance
     assert prov["kind"] == "shipped-default" and prov["calibrated_for_this_vehicle"] is False
     assert prov["uncertainty_db"] == SHIPPED_UNCERTAINTY_DB
-    assert prov["coverage"] == {"orders": [1, 30], "speeds_kmh": [150.0, 400.0]}
+    cal = default_calibration()
+    # the coverage is the shipped table's own grid
+    assert prov["coverage"]["orders"] == [int(cal.orders.min()), int(cal.orders.max())]
+    assert prov["coverage"]["speeds_kmh"] == [float(cal.speeds_kmh.min()), float(cal.speeds_kmh.max())]
     low_band, mid_band = SHIPPED_UNCERTAINTY_DB_BY_ORDER[0][1], SHIPPED_UNCERTAINTY_DB_BY_ORDER[1][1]
     assert default_calibration().uncertainty_db(3, 300.0) == pytest.approx(low_band)
     assert default_calibration().uncertainty_db(12, 300.0) == pytest.approx(mid_band)

@@ -59,6 +59,8 @@ MIN_SNR = 8.0
 #: The fastener line is used as the distance reference at this SNR or more, within this window.
 FASTENER_MIN_SNR = 10.0
 FASTENER_WINDOW = 0.05
+#: ... with its second harmonic at this SNR or more.
+FASTENER_HARMONIC_SNR = 4.0
 #: A model floor (bins) under the order estimate's spread (speed-profile and resampling errors).
 BIN_FLOOR = 0.25
 #: Points of the fine search for the DFT peak (over +- one bin).
@@ -103,6 +105,12 @@ def distance_scale_from_fastener(ctx: ChannelContext, sig: AngleSignal) -> tuple
         return None
     lines = [*ctx.table.others, *ctx.table.candidates]
     near = [ln for ln in lines if abs(ln.order / nominal - 1.0) <= FASTENER_WINDOW and ln.snr >= FASTENER_MIN_SNR]
+    # the support line comes with its second harmonic (as the geometry stage requires); a lone line
+    # near the nominal order may be anything (a filter's edge over a very low floor, a tone)
+    near = [
+        ln for ln in near
+        if any(abs(h.order / (2.0 * ln.order) - 1.0) <= 0.01 and h.snr >= FASTENER_HARMONIC_SNR for h in lines)
+    ]
     if not near:
         return None
     best = max(near, key=lambda ln: ln.snr)
