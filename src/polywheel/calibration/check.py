@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from polywheel.calibration.fit import check_lines, correction_db
 from polywheel.detect.severity import Calibration
 from polywheel.params import ParameterSet
 
@@ -154,7 +155,6 @@ def check_calibration(
     ValueError
         On a cell outside the table, an unknown model, workers < 1.
     """
-    from polywheel.calibration.fit import correction_db
 
     if model not in ("full", "wheelset"):
         raise ValueError(f"model must be 'full' or 'wheelset', was {model!r}")
@@ -216,16 +216,3 @@ def check_calibration(
         "signal_s": round(float(sum(r["runs"] * r["duration_s"] for r in results)), 2),
         "warnings": warnings,
     }
-
-
-def check_lines(check: dict[str, Any]) -> list[str]:
-    """Terminal summary of :func:`check_calibration`'s result."""
-    out = [f"check with the full simulator at the fitted parameters ({check['runs']} runs, "
-           f"{check['signal_s']:g} s of signal): RMS {check['rms_db']:.2f} dB, worst {check['max_abs_db']:.2f} dB "
-           f"(stated uncertainty {check['uncertainty_db']:.2f} dB)"]
-    for c in check["cells"]:
-        mark = "  <- exceeds the uncertainty" if c["exceeds"] else ""
-        out.append(f"  order {c['order']:>2} at {c['speed_kmh']:>5g} km/h ({c['frequency_hz']:>6.0f} Hz): "
-                   f"simulated {c['simulated_ms2_per_mm']:.4g}, table {c['table_ms2_per_mm']:.4g} m/s^2 per mm, "
-                   f"{c['difference_db']:+.2f} dB{mark}")
-    return out

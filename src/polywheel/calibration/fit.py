@@ -53,6 +53,7 @@ __all__ = [
     "TABLE_SPEEDS_KMH",
     "min_pairs",
     "correction_db",
+    "check_lines",
 ]
 
 #: The quantities fitted by default.
@@ -149,8 +150,6 @@ class FitReport:
         if self.crosstalk_pass.get("summary"):
             out.append(f"  cross-talk: {self.crosstalk_pass['summary']}")
         if self.check is not None:
-            from polywheel.calibration.check import check_lines
-
             out += check_lines(self.check)
         return out
 
@@ -439,3 +438,16 @@ def fit_calibration(
     cal = Calibration(orders=o, speeds_kmh=s, sensitivity=sens, contact_loss_ms2=contact_loss,
                       wheel_radius_m=radius, metadata=meta)
     return cal, report
+
+
+def check_lines(check: dict[str, Any]) -> list[str]:
+    """Terminal summary of :func:`check_calibration`'s result."""
+    out = [f"check with the full simulator at the fitted parameters ({check['runs']} runs, "
+           f"{check['signal_s']:g} s of signal): RMS {check['rms_db']:.2f} dB, worst {check['max_abs_db']:.2f} dB "
+           f"(stated uncertainty {check['uncertainty_db']:.2f} dB)"]
+    for c in check["cells"]:
+        mark = "  <- exceeds the uncertainty" if c["exceeds"] else ""
+        out.append(f"  order {c['order']:>2} at {c['speed_kmh']:>5g} km/h ({c['frequency_hz']:>6.0f} Hz): "
+                   f"simulated {c['simulated_ms2_per_mm']:.4g}, table {c['table_ms2_per_mm']:.4g} m/s^2 per mm, "
+                   f"{c['difference_db']:+.2f} dB{mark}")
+    return out

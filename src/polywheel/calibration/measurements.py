@@ -20,7 +20,16 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["MeasurementRow", "read_measurements", "MAX_ORDER", "ORDER_TOLERANCE"]
+__all__ = [
+    "MeasurementRow",
+    "read_measurements",
+    "parse_number",
+    "check_repeated_measurements",
+    "MAX_ORDER",
+    "ORDER_TOLERANCE",
+    "AMPLITUDE_COLUMNS",
+    "SPECTRUM_COLUMNS",
+]
 
 #: Highest harmonic order a measurement may give (the calibration table's last row).
 MAX_ORDER = 40
@@ -29,8 +38,9 @@ MAX_ORDER = 40
 ORDER_TOLERANCE = 0.15
 
 _BASE = ("recording", "wheel")
-_AMPLITUDE = ("order", "amplitude_mm")
-_SPECTRUM = ("wavelength_m", "level_db")
+#: Columns of the amplitude form and of the spectrum form.
+AMPLITUDE_COLUMNS = ("order", "amplitude_mm")
+SPECTRUM_COLUMNS = ("wavelength_m", "level_db")
 _OPTIONAL = ("date", "train", "car")
 
 
@@ -87,7 +97,8 @@ class MeasurementRow:
         return replace(self, order=order, amplitude_mm=amplitude_from_level_db(self.level_db))
 
 
-def _number(text: str, name: str, where: str) -> float:
+def parse_number(text: str, name: str, where: str) -> float:
+    """``float(text)`` of a finite number, else a ValueError naming the column ``name`` at ``where``."""
     try:
         value = float(text)
     except ValueError:
@@ -124,15 +135,15 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
         raw_rows = list(reader)
     if not header:
         raise ValueError(f"{path}: empty measurement file (expected a header recording,wheel,order,amplitude_mm)")
-    has_amp = any(c in header for c in _AMPLITUDE)
-    has_spec = any(c in header for c in _SPECTRUM)
+    has_amp = any(c in header for c in AMPLITUDE_COLUMNS)
+    has_spec = any(c in header for c in SPECTRUM_COLUMNS)
     if has_amp and has_spec:
         raise ValueError(
             f"{path}: mixed forms: give either order,amplitude_mm or wavelength_m,level_db, not both "
             f"(columns {', '.join(header)})"
         )
     form = "spectrum" if has_spec else "amplitude"
-    need = _BASE + (_SPECTRUM if form == "spectrum" else _AMPLITUDE)
+    need = _BASE + (SPECTRUM_COLUMNS if form == "spectrum" else AMPLITUDE_COLUMNS)
     unknown = [c for c in header if c not in need + _OPTIONAL]
     if unknown:
         raise ValueError(
@@ -163,11 +174,11 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
         amplitude: float | None = None
         wavelength = level = None
         if form == "amplitude":
-            o = _number(values["order"], "order", where)
+            o = parse_number(values["order"], "order", where)
             if o != int(o) or not 1 <= o <= MAX_ORDER:
                 raise ValueError(f"{where}: order {values['order']} out of range (an integer 1-{MAX_ORDER})")
             order = int(o)
-            amplitude = _number(values["amplitude_mm"], "amplitude_mm", where)
+            amplitude = parse_number(values["amplitude_mm"], "amplitude_mm", where)
             if amplitude <= 0:
                 raise ValueError(
                     f"{where}: amplitude_mm must be > 0, was {values['amplitude_mm']} "
@@ -175,10 +186,10 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
                 )
             key_order = str(order)
         else:
-            wavelength = _number(values["wavelength_m"], "wavelength_m", where)
+            wavelength = parse_number(values["wavelength_m"], "wavelength_m", where)
             if wavelength <= 0:
                 raise ValueError(f"{where}: wavelength_m must be > 0, was {values['wavelength_m']}")
-            level = _number(values["level_db"], "level_db", where)
+            level = parse_number(values["level_db"], "level_db", where)
             key_order = f"{wavelength:.6g}"
         key = (str(rec.resolve()), values["wheel"], key_order)
         if key in seen:
@@ -199,7 +210,7 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
             amplitude_mm=amplitude, wavelength_m=wavelength, level_db=level,
             date=values.get("date", ""), train=train, car=car,
         ))
-    _check_same_wheel_same_date(rows, path)
+    check_repeated_measurements(rows, path)
     return rows, form
 
 
@@ -207,7 +218,7 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
 INCONSISTENT_DB = 6.0
 
 
-def _check_same_wheel_same_date(rows: list[MeasurementRow], path: Path) -> None:
+def check_repeated_measurements(rows: list[MeasurementRow], path: Path) -> None:
     """The same wheel (train, car, wheel), order and date measured twice must agree within INCONSISTENT_DB."""
     first: dict[tuple[str, str, str, str, str], MeasurementRow] = {}
     for r in rows:

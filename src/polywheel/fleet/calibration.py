@@ -35,12 +35,12 @@ from pathlib import Path
 from typing import Any
 
 from polywheel.calibration.measurements import (
-    _AMPLITUDE,
-    _SPECTRUM,
+    AMPLITUDE_COLUMNS,
     MAX_ORDER,
+    SPECTRUM_COLUMNS,
     MeasurementRow,
-    _check_same_wheel_same_date,
-    _number,
+    check_repeated_measurements,
+    parse_number,
 )
 from polywheel.calibration.pairs import MeasuredPair
 from polywheel.detect.severity import Calibration
@@ -120,11 +120,11 @@ def read_fleet_measurements(path: str | Path) -> tuple[list[FleetMeasurement], s
             f"{path}: column 'recording': fleet calibrate joins measurements with the store's recordings by "
             "train,car,wheel,date (use 'polywheel calibrate --measured' for a file naming recordings)"
         )
-    has_spec = any(c in header for c in _SPECTRUM)
-    if has_spec and any(c in header for c in _AMPLITUDE):
+    has_spec = any(c in header for c in SPECTRUM_COLUMNS)
+    if has_spec and any(c in header for c in AMPLITUDE_COLUMNS):
         raise ValueError(f"{path}: mixed forms: give either order,amplitude_mm or wavelength_m,level_db, not both")
     form = "spectrum" if has_spec else "amplitude"
-    need = _KEYS + (_SPECTRUM if has_spec else _AMPLITUDE)
+    need = _KEYS + (SPECTRUM_COLUMNS if has_spec else AMPLITUDE_COLUMNS)
     unknown = [c for c in header if c not in need]
     if unknown:
         raise ValueError(f"{path}: unknown column {', '.join(repr(c) for c in unknown)} (known: {','.join(need)})")
@@ -151,20 +151,20 @@ def read_fleet_measurements(path: str | Path) -> tuple[list[FleetMeasurement], s
         order: int | None = None
         amplitude = wavelength = level = None
         if form == "amplitude":
-            o = _number(values["order"], "order", where)
+            o = parse_number(values["order"], "order", where)
             if o != int(o) or not 1 <= o <= MAX_ORDER:
                 raise ValueError(f"{where}: order {values['order']} out of range (an integer 1-{MAX_ORDER})")
             order = int(o)
-            amplitude = _number(values["amplitude_mm"], "amplitude_mm", where)
+            amplitude = parse_number(values["amplitude_mm"], "amplitude_mm", where)
             if amplitude <= 0:
                 raise ValueError(f"{where}: amplitude_mm must be > 0, was {values['amplitude_mm']} "
                                  "(leave out an order that was not measured)")
             key_order = str(order)
         else:
-            wavelength = _number(values["wavelength_m"], "wavelength_m", where)
+            wavelength = parse_number(values["wavelength_m"], "wavelength_m", where)
             if wavelength <= 0:
                 raise ValueError(f"{where}: wavelength_m must be > 0, was {values['wavelength_m']}")
-            level = _number(values["level_db"], "level_db", where)
+            level = parse_number(values["level_db"], "level_db", where)
             key_order = f"{wavelength:.6g}"
         key = (values["train"], values["car"], wheel, when.isoformat(), key_order)
         if key in seen:
@@ -175,7 +175,7 @@ def read_fleet_measurements(path: str | Path) -> tuple[list[FleetMeasurement], s
                              amplitude_mm=amplitude, wavelength_m=wavelength, level_db=level,
                              date=values["date"], train=values["train"], car=values["car"])
         out.append(FleetMeasurement(row=row, measured_at=when))
-    _check_same_wheel_same_date([m.row for m in out], path)
+    check_repeated_measurements([m.row for m in out], path)
     return out, form
 
 

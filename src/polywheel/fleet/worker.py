@@ -70,6 +70,9 @@ __all__ = [
     "settings_hash",
     "parse_timestamp",
     "safe_message",
+    "STORE_CALIBRATIONS_KEY",
+    "calibration_hash",
+    "store_calibration_settings",
 ]
 
 #: ``analyze_recording(recording, settings) -> dict`` with a ``"channels"`` list laid out as
