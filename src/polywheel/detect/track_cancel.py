@@ -138,7 +138,10 @@ def measure_axle_positions(
     With ``search_vehicles`` (the geometry was not given), a rail the
     nominal positions do not confirm is searched over every plausible
     vehicle (:data:`VEHICLE_RANGES`: bogie centres 5-25 m, wheelbases
-    1.8-3.2 m, either axle leading; :func:`_search_positions`).
+    1.8-3.2 m, either axle leading; :func:`_search_positions`); the rails
+    that search does not place either are searched together in the
+    wheel-order band :data:`_FALLBACK_DELAY_BAND_ORDERS`
+    (:func:`_search_rails_jointly`).
 
     Parameters
     ----------
@@ -164,6 +167,8 @@ def measure_axle_positions(
     step = float(np.mean(speed_ms)) / fs
     nominal = axle_positions(cfg.geometry.wheelbase_m, cfg.geometry.bogie_distance_m)
     out: dict[str, float] = {}
+    # rails the long waves did not place, by their axles: searched together in the fallback band
+    unfound: dict[tuple[int, ...], list[tuple[list[str], list[np.ndarray], list[float]]]] = {}
     for names in _rails(recording).values():
         records = [np.asarray(recording.channels[n], dtype=np.float64) for n in names]
         radii = [radius_of(recording, n) for n in names]
@@ -185,8 +190,19 @@ def measure_axle_positions(
             )
             if found is not None and _plausible(axles, found):
                 out.update(zip(names, found, strict=True))
+            elif search_vehicles and cfg.track_delay_search_m > 0:
+                unfound.setdefault(tuple(axles), []).append((names, records, radii))
             else:
                 log.debug("axle positions of %s not confirmed by the track", names)
+    for axles_t, group in unfound.items():
+        joint = _search_rails_jointly(
+            [(rec, rad) for _, rec, rad in group], list(axles_t), distance, step, cfg.geometry.fastener_spacing_m
+        )
+        for names, _, _ in group:
+            if joint is None:
+                log.debug("axle positions of %s not confirmed by the track", names)
+            else:
+                out.update(zip(names, joint, strict=True))
     return out
 
 
@@ -489,18 +505,25 @@ def _refine_positions(
     return out
 
 
-def _delay_band(m: int, step: float, radius: float, radii: list[float], fastener_spacing_m: float) -> np.ndarray:
-    """Bins of the ``2 m``-point spectrum the delays are measured in: the long waves, the wheels'
-    integer orders and the fastener lines notched out."""
+def _delay_band(
+    m: int,
+    step: float,
+    radius: float,
+    radii: list[float],
+    fastener_spacing_m: float,
+    band: tuple[float, float] = _DELAY_BAND_ORDERS,
+) -> np.ndarray:
+    """Bins of the ``2 m``-point spectrum the delays are measured in: ``band`` (orders; default the
+    long waves), the wheels' integer orders and the fastener lines notched out."""
     per_order = 2 * math.pi * radius
     orders = np.fft.rfftfreq(2 * m, step) * per_order
     notch = _NOTCH_BINS * per_order / (m * step)  # _NOTCH_BINS bins of the unpadded record
-    keep = (orders >= _DELAY_BAND_ORDERS[0]) & (orders <= _DELAY_BAND_ORDERS[1])
-    for n in range(1, int(_DELAY_BAND_ORDERS[1]) + 1):
+    keep = (orders >= band[0]) & (orders <= band[1])
+    for n in range(1, int(band[1] * max(radius / r for r in radii)) + 2):
         for r in radii:
             keep &= np.abs(orders - n * radius / r) > notch
     o_fast = per_order / fastener_spacing_m
-    for h in range(1, int(_DELAY_BAND_ORDERS[1] / o_fast) + 1):
+    for h in range(1, int(band[1] / o_fast) + 2):
         keep &= np.abs(orders - h * o_fast) > 2 * notch
     return keep
 
@@ -618,3 +641,106 @@ def _plausible(axles: list[int], positions: list[float]) -> bool:
         if a in at and b in at and not lo * d_lo <= abs(at[a] - at[b]) <= hi * d_hi:
             return False
     return True
+
+
+#: The band (orders) of the second, joint search when the long waves place no axle. On other
+#: vehicles and tracks the long waves (orders 0.3-2, under ~20 Hz at 160 km/h) can sit below the
+#: sensor noise and the primary suspension's coupling: on the whole-car independent generator
+#: (intercity, hidden, metro cars) they correlate at ~0.2 between axles, while orders 2-10, with
+#: the integer orders and the fastener lines notched out, peak at the true delays.
+_FALLBACK_DELAY_BAND_ORDERS = (2.0, 10.0)
+#: The joint search accepts a delay with this (rail-averaged) normalised correlation at its peak ...
+_MIN_JOINT_CORRELATION = 0.5
+#: ... and, with four axles on a rail, bogies whose wheelbases agree within this (m): the two bogies
+#: of one car are of one design, and a false peak on one axle breaks the agreement.
+_WHEELBASE_AGREEMENT_M = 0.05
+
+
+def _search_rails_jointly(
+    rails: list[tuple[list[np.ndarray], list[float]]],
+    axles: list[int],
+    distance: np.ndarray,
+    step: float,
+    fastener_spacing_m: float,
+    band: tuple[float, float] = _FALLBACK_DELAY_BAND_ORDERS,
+) -> list[float] | None:
+    """Axle positions shared by ``rails`` (each ``(records, radii)`` of the same ``axles``), searched
+    over every plausible vehicle in the wheel-order ``band``.
+
+    The axles of both rails are the same axles: each axle's correlation with
+    the first axle (normalised as in :func:`_search_positions`) is averaged over
+    the rails, whose roughness is independent. Around the true delay the
+    correlation has the shape of the band's own autocorrelation (the track's
+    response rings at the wheel-on-track resonance, ``v / f`` apart); that
+    shape, scaled to the peak, is taken off before the peak is compared with
+    its rivals, and rivals count only at lags a plausible vehicle allows.
+    Accepted: the direction (axle 1 or 4 leading) whose peaks sum highest,
+    every peak at least :data:`_MIN_JOINT_CORRELATION` and
+    :data:`_MIN_PEAK_TO_RIVAL` times any rival, the positions
+    :func:`_plausible`, and with axles 1-4 the two wheelbases within
+    :data:`_WHEELBASE_AGREEMENT_M`. Positions come back centred on their
+    mean; ``None`` when not accepted.
+    """
+    if not rails or len(axles) < 2:
+        return None
+    n = min(min(min(r.size for r in records) for records, _ in rails), distance.size, _SEARCH_MAX_SAMPLES)
+    m = int((distance[n - 1] - distance[0]) / step)
+    if m < 1024:
+        return None
+    grid = distance[0] + step * np.arange(m)
+    windows = [_delay_window(axles[0], ax) for ax in axles[1:]]
+    lags = int(math.ceil(max(w[1] for w in windows) * (1.0 + _PLAUSIBLE_SLACK) / step)) + 2
+    if lags >= m // 2:
+        return None
+    lag_m = np.arange(-lags, lags + 1) * step
+    overlap = np.maximum(1.0 - np.abs(lag_m) / (m * step), 0.5)
+    mean_corr = np.zeros((len(axles) - 1, lag_m.size))
+    shape = np.zeros(lag_m.size)
+    for records, radii in rails:
+        keep = _delay_band(m, step, float(np.median(radii)), radii, fastener_spacing_m, band)
+        a = np.interp(grid, distance[:n], records[0][:n])
+        a -= a.mean()
+        own, own_norm = _band_correlation(a, a, keep, lags)
+        if own_norm <= 0:
+            return None
+        shape += own / own[lags] / len(rails)
+        for k, x in enumerate(records[1:]):
+            b = np.interp(grid, distance[:n], x[:n])
+            corr, norm = _band_correlation(a, b - b.mean(), keep, lags)
+            if norm <= 0:
+                return None
+            mean_corr[k] += corr / norm / overlap / len(rails)
+    best: dict[int, list[int]] = {}
+    scores: dict[int, float] = {}
+    for sign in (1, -1):  # 1: axle 1 leading, the other axles behind it (negative lags)
+        picks, total = [], 0.0
+        for window, (d_lo, d_hi) in zip(mean_corr, windows, strict=True):
+            inside = np.flatnonzero((-sign * lag_m >= d_lo - step) & (-sign * lag_m <= d_hi + step))
+            i = int(inside[np.argmax(window[inside])])
+            picks.append(i)
+            total += float(window[i])
+        best[sign], scores[sign] = picks, total
+    sign = 1 if scores[1] >= scores[-1] else -1
+    found = [0.0]
+    for window, (d_lo, d_hi), i in zip(mean_corr, windows, best[sign], strict=True):
+        value = float(window[i])
+        if not 0 < i < window.size - 1 or value < _MIN_JOINT_CORRELATION:
+            return None
+        rest = window - value * np.interp(lag_m - lag_m[i], lag_m, shape, left=0.0, right=0.0)
+        span = np.abs(lag_m)
+        allowed = (span >= (1.0 - _PLAUSIBLE_SLACK) * d_lo) & (span <= (1.0 + _PLAUSIBLE_SLACK) * d_hi)
+        inner = rest[1:-1]
+        peaks = np.flatnonzero((inner > rest[:-2]) & (inner >= rest[2:])) + 1
+        rivals = rest[peaks[allowed[peaks] & (np.abs(lag_m[peaks] - lag_m[i]) > _SEARCH_CONFIRM_M)]]
+        if rivals.size and float(rivals.max()) > value / _MIN_PEAK_TO_RIVAL:
+            return None
+        den = window[i - 1] - 2 * window[i] + window[i + 1]
+        delta = 0.5 * (window[i - 1] - window[i + 1]) / den if den < 0 else 0.0
+        found.append(float((i - lags + delta) * step))
+    at = dict(zip(axles, found, strict=True))
+    if all(a in at for a in (1, 2, 3, 4)) and abs(abs(at[1] - at[2]) - abs(at[3] - at[4])) > _WHEELBASE_AGREEMENT_M:
+        return None
+    if not _plausible(axles, found):
+        return None
+    centre = float(np.mean(found))
+    return [p - centre for p in found]
