@@ -695,21 +695,20 @@ def _search_rails_jointly(
     lag_m = np.arange(-lags, lags + 1) * step
     overlap = np.maximum(1.0 - np.abs(lag_m) / (m * step), 0.5)
     mean_corr = np.zeros((len(axles) - 1, lag_m.size))
-    shape = np.zeros(lag_m.size)
+    shapes = np.zeros((len(axles) - 1, lag_m.size))
     for records, radii in rails:
         keep = _delay_band(m, step, float(np.median(radii)), radii, fastener_spacing_m, band)
-        a = np.interp(grid, distance[:n], records[0][:n])
-        a -= a.mean()
-        own, own_norm = _band_correlation(a, a, keep, lags)
-        if own_norm <= 0:
-            return None
-        shape += own / own[lags] / len(rails)
+        fa = np.fft.rfft(np.interp(grid, distance[:n], records[0][:n]) - np.mean(records[0][:n]), 2 * m) * keep
         for k, x in enumerate(records[1:]):
-            b = np.interp(grid, distance[:n], x[:n])
-            corr, norm = _band_correlation(a, b - b.mean(), keep, lags)
+            fb = np.fft.rfft(np.interp(grid, distance[:n], x[:n]) - np.mean(x[:n]), 2 * m) * keep
+            norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / (2 * m)
             if norm <= 0:
                 return None
-            mean_corr[k] += corr / norm / overlap / len(rails)
+            cross = fa * fb.conj()
+            corr = np.fft.irfft(cross, 2 * m)
+            shape = np.fft.irfft(np.abs(cross), 2 * m)  # the peak a pure delay would give: zero phase
+            mean_corr[k] += np.concatenate((corr[-lags:], corr[: lags + 1])) / norm / overlap / len(rails)
+            shapes[k] += np.concatenate((shape[-lags:], shape[: lags + 1])) / norm / len(rails)
     best: dict[int, list[int]] = {}
     scores: dict[int, float] = {}
     for sign in (1, -1):  # 1: axle 1 leading, the other axles behind it (negative lags)
@@ -722,13 +721,14 @@ def _search_rails_jointly(
         best[sign], scores[sign] = picks, total
     sign = 1 if scores[1] >= scores[-1] else -1
     found = [0.0]
-    for window, (d_lo, d_hi), i in zip(mean_corr, windows, best[sign], strict=True):
+    for window, shape, (d_lo, d_hi), i in zip(mean_corr, shapes, windows, best[sign], strict=True):
         value = float(window[i])
         if not 0 < i < window.size - 1 or value < _MIN_JOINT_CORRELATION:
             return None
-        rest = window - value * np.interp(lag_m - lag_m[i], lag_m, shape, left=0.0, right=0.0)
-        span = np.abs(lag_m)
-        allowed = (span >= (1.0 - _PLAUSIBLE_SLACK) * d_lo) & (span <= (1.0 + _PLAUSIBLE_SLACK) * d_hi)
+        peak_shape = value * np.interp(lag_m - lag_m[i], lag_m, shape / shape[lags], left=0.0, right=0.0)
+        rest = window - peak_shape
+        behind = -sign * lag_m
+        allowed = (behind >= (1.0 - _PLAUSIBLE_SLACK) * d_lo) & (behind <= (1.0 + _PLAUSIBLE_SLACK) * d_hi)
         inner = rest[1:-1]
         peaks = np.flatnonzero((inner > rest[:-2]) & (inner >= rest[2:])) + 1
         rivals = rest[peaks[allowed[peaks] & (np.abs(lag_m[peaks] - lag_m[i]) > _SEARCH_CONFIRM_M)]]
