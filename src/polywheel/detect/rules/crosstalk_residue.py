@@ -6,7 +6,8 @@ loss of contact, on another vehicle or track than the calibration's) is still
 cross-talk: a line under ``crosstalk_floor_ratio`` of the strongest line at
 the same frequency elsewhere, or under ``crosstalk_neighbour_ratio`` of it
 when that line is on the same axle or the same rail of the same bogie (the
-paths whose cross-talk is strong). Lines are compared by frequency, not by
+paths whose cross-talk is strong; along the rail at least
+:data:`ALONG_RAIL_RATIO`). Lines are compared by frequency, not by
 order, so that a wheel of another radius is compared at its own order.
 
 Triggers: 0.1 m/s² at order 20 on 1R beside 5 m/s² on 1L. Does not: 2 m/s² beside 5.
@@ -28,6 +29,13 @@ if TYPE_CHECKING:
 CODE = "crosstalk_residue"
 #: Lines of two channels are at the same frequency within the order tolerance, at least this (orders).
 MIN_MATCH_ORDERS = 0.05
+#: The ratio used instead of ``neighbour_ratio`` (when larger) for the other axle of the same rail in
+#: the bogie: the wheels of one rail load one beam, and that cross-talk is large near the track's
+#: resonances - the shipped calibration's own along-rail ratios reach 31 % at order 24, the
+#: independent whole-car generator's 17-26 % (four vehicles and tracks, wheelbases 2.0-2.8 m). On a
+#: vehicle or track the calibration is not for, the separation cannot take it off, so a line under
+#: 35 % of the same line on the other axle of its rail is not told from it.
+ALONG_RAIL_RATIO = 0.35
 
 
 def apply(
@@ -48,11 +56,16 @@ def apply(
         tol = min(max_order_tolerance, max(MIN_MATCH_ORDERS, a.order * rel)) * f_rev
         return abs(a.frequency_hz - b.frequency_hz) <= tol
 
-    def neighbours(m: str, k: str) -> bool:
+    def neighbour_ratio(m: str, k: str) -> float:
+        """The ratio for a line on ``m`` beside the line on ``k``."""
         pm, pk = pos[m], pos[k]
         if pm is None or pk is None or bogie_of(pm) != bogie_of(pk):
-            return False
-        return bool(pm.axle == pk.axle or pm.side == pk.side)
+            return cfg.floor_ratio
+        if pm.axle == pk.axle:
+            return cfg.neighbour_ratio
+        if pm.side == pk.side:
+            return max(cfg.neighbour_ratio, ALONG_RAIL_RATIO)
+        return cfg.floor_ratio
 
     out = []
     for cf in results:
@@ -61,9 +74,7 @@ def apply(
             for other in results:
                 if other.channel == cf.channel:
                     continue
-                ratio = cfg.neighbour_ratio if neighbours(cf.channel, other.channel) else (
-                    cfg.floor_ratio
-                )
+                ratio = neighbour_ratio(cf.channel, other.channel)
                 src = [p for p in other.orders if near(o, p) and o.acceleration_ms2 < ratio * p.acceleration_ms2]
                 if src:
                     weak.append((o, other.channel, ratio))

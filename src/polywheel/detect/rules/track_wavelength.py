@@ -92,16 +92,22 @@ def order_sigma(snr: float, n_revs: int) -> float:
     return max(1.0 / (n_revs * max(snr, 1e-6)), BIN_FLOOR / (SIGMA_K * n_revs))
 
 
-def distance_scale_from_fastener(ctx: ChannelContext, sig: AngleSignal) -> tuple[float, float] | None:
+def distance_scale_from_fastener(
+    ctx: ChannelContext, sig: AngleSignal, judged: float | None = None
+) -> tuple[float, float] | None:
     """``(e, sigma_e)``: the relative error of the angle scale read from the fastener line, or ``None``.
 
     The fastener passing line is at ``2 pi R / l_s`` of the nominal spacing
     when the distance run is right; its measured order over that is ``1 + e``.
+    ``judged``: the order of the line under judgement, never its own reference
+    (a polygon near the fastener order, e.g. order 4 beside 4.16, outgrows the fastener line).
     """
     nominal = ctx.fastener_order
     if not math.isfinite(nominal) or nominal <= 0:
         return None
     lines = [*ctx.table.others, *ctx.table.candidates]
+    if judged is not None:
+        lines = [ln for ln in lines if abs(ln.order - judged) * sig.n_revs > 1.0]
     near = [ln for ln in lines if abs(ln.order / nominal - 1.0) <= FASTENER_WINDOW and ln.snr >= FASTENER_MIN_SNR]
     if not near:
         return None
@@ -117,7 +123,7 @@ def check(line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float
     sig = ctx.table.signal
     if sig.n_revs < 2:
         return None
-    scale = distance_scale_from_fastener(ctx, sig)
+    scale = distance_scale_from_fastener(ctx, sig, judged=line.order)
     if scale is None:
         return None  # the speed's own uncertainty: already the candidate tolerance
     e, sigma_e = scale
