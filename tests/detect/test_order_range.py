@@ -34,11 +34,13 @@ def _db(a: float, b: float) -> float:
 
 
 # -- the order range ------------------------------------------------------------------------
-def test_default_range_reaches_80_mm_on_every_wheel():
-    for radius in (0.40, 0.42, 0.46, 0.50):
+def test_default_range_reaches_75_mm_on_every_wheel():
+    for radius in (0.40, 0.42, 0.43, 0.46):
         n = CFG.max_order_for(radius)
-        assert 2 * math.pi * radius / n <= 0.080 < 2 * math.pi * radius / (n - 1)
-    assert CFG.max_order_for(0.46) == 37  # 2 pi 0.46 / 0.08 = 36.1
+        assert 2 * math.pi * radius / n <= 0.075 < 2 * math.pi * radius / (n - 1)
+    assert CFG.max_order_for(0.46) == 39  # 2 pi 0.46 / 0.075 = 38.5
+    assert CFG.max_order_for(0.43) >= 35  # order 35 (77 mm) on a worn high-speed wheel
+    assert CFG.max_order_for(0.50) == 40  # 41.9: capped at the shipped calibration's highest order
     assert max_order_for_wavelength(0.46, 2 * math.pi * 0.46 / 30) == 30  # exact ratio: not 31
     assert AnalysisConfig(max_order=25).max_order_for(0.46) == 25  # the explicit override
     assert AnalysisConfig(min_polygon_wavelength_m=0.09).max_order_for(0.46) == 33
@@ -58,7 +60,7 @@ def test_shipped_calibration_covers_30_to_400_kmh_and_orders_1_to_40():
     assert {30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0} <= set(cal.speeds_kmh)
     assert cal.speeds_kmh[0] == 30.0 and cal.speeds_kmh[-1] == 400.0
     # every order the detector reads on the calibration's wheel (and worn ones down to 0.43 m)
-    assert cal.orders[-1] >= CFG.max_order_for(cal.wheel_radius_m) * cal.wheel_radius_m / 0.43
+    assert cal.orders[-1] >= CFG.max_order_for(0.43) * cal.wheel_radius_m / 0.43
     # the large-amplitude curves cover at least the previous table: every qualifying cell at 150-400 km/h
     # and orders 1-30 (the criterion of extend_large_amplitude)
     la = cal.large_amplitude

@@ -69,8 +69,12 @@ DEFAULT_SEVERITY_THRESHOLDS_DB: tuple[float, float, float] = (20.0, 27.0, 30.9)
 DEFAULT_RESONANCES_HZ: tuple[float, ...] = (58.0, 945.0, 1100.0)
 #: Shortest polygon wavelength searched by default (m): field statistics of 30,500 high-speed
 #: wheels (SWJTU 2011-2020) put dominant polygons at wavelengths 90-288 mm (orders 10-30 on
-#: their wheels); 80 mm leaves margin below the shortest. On a 0.46 m wheel: order 37.
-DEFAULT_MIN_POLYGON_WAVELENGTH_M = 0.080
+#: their wheels), and orders up to ~35 are seen in service: order 35 on a worn 0.43 m wheel is
+#: 77 mm, so 75 mm reaches it (order 37 there, 39 on a new 0.46 m wheel, 34 on a 0.40 m metro wheel).
+DEFAULT_MIN_POLYGON_WAVELENGTH_M = 0.075
+#: The derived order range stops here: the shipped calibration's highest order (beyond it an
+#: amplitude would be extrapolated). An explicit ``max_order`` is not capped.
+DEFAULT_MAX_ORDER_CAP = 40
 
 
 def max_order_for_wavelength(radius_m: float, wavelength_m: float) -> int:
@@ -358,8 +362,9 @@ class AnalysisConfig:
         record's band (``observable_band``) are not judged.
     min_polygon_wavelength_m : float
         Shortest polygon wavelength searched when ``max_order`` is ``None`` (m):
-        the order range is ``ceil(2 pi R / min_polygon_wavelength_m)``, order 37
-        on a 0.46 m wheel with the default 0.080 m (see
+        the order range is ``ceil(2 pi R / min_polygon_wavelength_m)``, at most
+        ``DEFAULT_MAX_ORDER_CAP`` (40, the shipped calibration's highest order): order 39
+        on a 0.46 m wheel with the default 0.075 m (see
         ``DEFAULT_MIN_POLYGON_WAVELENGTH_M``).
     line_method : str
         Line extractor (:data:`polywheel.detect.extractors.EXTRACTORS`):
@@ -636,18 +641,19 @@ class AnalysisConfig:
     # -- the order range -----------------------------------------------------------
     def max_order_for(self, radius_m: float) -> int:
         """Highest order searched on a wheel of ``radius_m``: ``max_order`` when given, else
-        ``ceil(2 pi R / min_polygon_wavelength_m)`` (:func:`max_order_for_wavelength`).
+        ``ceil(2 pi R / min_polygon_wavelength_m)`` (:func:`max_order_for_wavelength`), at most
+        :data:`DEFAULT_MAX_ORDER_CAP`.
 
         Examples
         --------
         >>> AnalysisConfig().max_order_for(0.46)
-        37
+        39
         >>> AnalysisConfig(max_order=25).max_order_for(0.46)
         25
         """
         if self.max_order is not None:
             return self.max_order
-        return max_order_for_wavelength(radius_m, self.min_polygon_wavelength_m)
+        return min(max_order_for_wavelength(radius_m, self.min_polygon_wavelength_m), DEFAULT_MAX_ORDER_CAP)
 
     @property
     def searched_max_order(self) -> int:
