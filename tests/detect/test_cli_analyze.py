@@ -185,7 +185,10 @@ def test_report_folder(polygon_csv, tmp_path):
 def test_demo_finds_the_seed_polygon(tmp_path):
     res = runner.invoke(app, ["demo", "--out", str(tmp_path / "demo")])
     assert res.exit_code == 0, res.output
-    assert "wheel 1L: order 24, 0.020 mm, 23.0 dB (+-3.4 dB" in res.stdout  # with its uncertainty
+    from polywheel.detect.severity import SHIPPED_UNCERTAINTY_DB_BY_SPEED
+
+    u_db = dict(SHIPPED_UNCERTAINTY_DB_BY_SPEED[-1][1])[25]  # the shipped band of order 24 at 300 km/h
+    assert f"wheel 1L: order 24, 0.020 mm, 23.0 dB (+-{u_db:.1f} dB" in res.stdout  # with its uncertainty
     # the other wheels are round: the 1L line they also see is cross-talk
     assert res.stdout.count("no polygon") == 7
     doc = json.loads((tmp_path / "demo" / "findings.json").read_text())

@@ -14,7 +14,7 @@ from polywheel.detect import default_calibration
 from polywheel.detect.severity import (
     EXTRAPOLATION_DB_PER_OCTAVE,
     SHIPPED_UNCERTAINTY_DB,
-    SHIPPED_UNCERTAINTY_DB_BY_ORDER,
+    SHIPPED_UNCERTAINTY_DB_BY_SPEED,
     Calibration,
 )
 from polywheel.detect.sizing import amplitude_uncertainty
@@ -36,9 +36,28 @@ def test_shipped_default_is_not_this_vehicles_and_says_its_measured_error():
     # the coverage is the shipped table's own grid
     assert prov["coverage"]["orders"] == [int(cal.orders.min()), int(cal.orders.max())]
     assert prov["coverage"]["speeds_kmh"] == [float(cal.speeds_kmh.min()), float(cal.speeds_kmh.max())]
-    low_band, mid_band = SHIPPED_UNCERTAINTY_DB_BY_ORDER[0][1], SHIPPED_UNCERTAINTY_DB_BY_ORDER[1][1]
-    assert default_calibration().uncertainty_db(3, 300.0) == pytest.approx(low_band)
-    assert default_calibration().uncertainty_db(12, 300.0) == pytest.approx(mid_band)
+    high = dict(SHIPPED_UNCERTAINTY_DB_BY_SPEED[-1][1])
+    assert default_calibration().uncertainty_db(3, 300.0) == pytest.approx(high[8])
+    assert default_calibration().uncertainty_db(12, 300.0) == pytest.approx(high[17])
+    # orders 26-40 (up to the detector's ~39) have their own measured band, inside the table's coverage
+    assert default_calibration().uncertainty_db(34, 300.0) == pytest.approx(high[40])
+
+
+def test_shipped_default_at_a_metro_speed_uses_the_metro_band():
+    """80 km/h is inside the shipped table (30-400 km/h): the metro band, not an extrapolation."""
+    cal = default_calibration()
+    top_kmh, metro = SHIPPED_UNCERTAINTY_DB_BY_SPEED[0]
+    assert 80.0 <= top_kmh < 150.0
+    metro_band = dict(metro)
+    for order, top in ((3, 8), (12, 17), (20, 25), (30, 40)):
+        assert cal.uncertainty_db(order, 80.0) == pytest.approx(metro_band[top])
+    # the bands were measured to differ (RESULTS.md): order 12 is less sure at 80 than at 300 km/h,
+    # order 3 surer; no octave widening anywhere inside 30-400 km/h
+    assert cal.uncertainty_db(12, 80.0) > cal.uncertainty_db(12, 300.0)
+    assert cal.uncertainty_db(3, 80.0) < cal.uncertainty_db(3, 300.0)
+    assert cal.uncertainty_db(12, 40.0) == pytest.approx(metro_band[17])
+    # below the table's 30 km/h it widens by the octaves outside
+    assert cal.uncertainty_db(12, 15.0) == pytest.approx(math.hypot(metro_band[17], EXTRAPOLATION_DB_PER_OCTAVE))
 
 
 def test_uncertainty_widens_outside_the_coverage_by_octaves():
@@ -131,14 +150,15 @@ def test_cli_shows_uncertainty_class_and_one_calibration_note(polygon_csv, tmp_p
     assert res.returncode == 0, res.stderr
     doc = json.loads(out.read_text())
     (o,) = doc["channels"][0]["orders"]
-    assert o["order"] == 20 and o["amplitude_uncertainty_db"] == pytest.approx(3.4)  # orders 18-30 band
+    u_db = dict(SHIPPED_UNCERTAINTY_DB_BY_SPEED[-1][1])[25]  # orders 18-25 band at 150-400 km/h
+    assert o["order"] == 20 and o["amplitude_uncertainty_db"] == pytest.approx(u_db)
     lo, hi = o["amplitude_range_mm"]
-    assert lo < o["amplitude_mm"] < hi and hi / lo == pytest.approx(10 ** (2 * 3.4 / 20), rel=1e-3)
+    assert lo < o["amplitude_mm"] < hi and hi / lo == pytest.approx(10 ** (2 * u_db / 20), rel=1e-3)
     assert o["severity"] in o["possible_severities"]
     assert doc["calibration"]["kind"] == "shipped-default"
     assert doc["calibration"]["calibrated_for_this_vehicle"] is False
     line = next(ln for ln in res.stdout.splitlines() if ln.startswith("wheel 1L: order 20"))
-    assert "+-3.4 dB" in line and f"severity {o['severity']}" in line
+    assert f"+-{u_db:.1f} dB" in line and f"severity {o['severity']}" in line
     assert res.stdout.count("vehicle not calibrated: amplitudes use the shipped calibration") == 1
 
 
@@ -150,7 +170,9 @@ def test_cli_report_headline_and_markdown_name_the_worst(polygon_csv, tmp_path):
     assert res.returncode == 0, res.stderr
     page = (rep / "index.html").read_text()
     verdict = page[page.index('id="verdict"'):].split("</p>", 1)[0]
-    assert "wheel 1L (axlebox_1L), order 20" in verdict and "worst severity: " in verdict and "+-3.4 dB" in verdict
+    u_db = dict(SHIPPED_UNCERTAINTY_DB_BY_SPEED[-1][1])[25]
+    assert "wheel 1L (axlebox_1L), order 20" in verdict and "worst severity: " in verdict
+    assert f"+-{u_db:.1f} dB" in verdict
     assert page.index('id="findings-table"') < page.index('id="img-summary"')
     assert page.count('id="calibration-note"') == 1
     md = (rep / "report.md").read_text()

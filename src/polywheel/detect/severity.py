@@ -65,6 +65,7 @@ __all__ = [
     "Calibration",
     "SHIPPED_UNCERTAINTY_DB",
     "SHIPPED_UNCERTAINTY_DB_BY_ORDER",
+    "SHIPPED_UNCERTAINTY_DB_BY_SPEED",
     "SIMULATED_UNCERTAINTY_DB",
     "EXTRAPOLATION_DB_PER_OCTAVE",
     "PROVENANCE_KINDS",
@@ -87,19 +88,31 @@ MIN_ELASTICITY = 0.2
 PROVENANCE_KINDS: tuple[str, ...] = ("shipped-default", "simulated", "measured")
 
 #: RMS error (dB) of an amplitude read with the shipped calibration on a vehicle and track it was
-#: not built for, inside its speeds (150-400 km/h): ``benchmarks/amplitude_uncertainty.py``
-#: (``benchmarks/RESULTS.md``, "Amplitude uncertainty of the shipped calibration", 2026-12-16):
-#: 16 random independent-model vehicles x 7 orders + 5 simulator parameter variants, 147 amplitudes,
-#: RMS 4.4 dB (68 % of |error| under 3.5 dB, 95 % under 9.0 dB, worst +14.9 dB).
-SHIPPED_UNCERTAINTY_DB = 4.4
-#: The same by order band ``(highest order of the band, RMS dB)``: the low orders, near the P2
-#: resonance that the unsprung mass and the pads move, are the least transferable.
-SHIPPED_UNCERTAINTY_DB_BY_ORDER: tuple[tuple[int, float], ...] = ((8, 6.1), (17, 3.5), (30, 3.4))
+#: not built for, inside its table (orders 1-40, 30-400 km/h): ``benchmarks/amplitude_uncertainty.py``
+#: (``benchmarks/RESULTS.md``, "Amplitude uncertainty of the shipped calibration, second pass",
+#: 2026-12-16): 16 random independent-model vehicles x 9 orders (3-34) + 5 simulator parameter variants
+#: + 12 whole cars (METRO, INTERCITY, HIGH_SPEED, HIDDEN presets), speeds 40-400 km/h, 276 amplitudes,
+#: RMS 3.3 dB (68 % of |error| under 3.1 dB, 95 % under 6.4 dB, worst +11.4 dB). The stated +- is
+#: this RMS (for these errors close to their 68 % quantile).
+SHIPPED_UNCERTAINTY_DB = 3.3
+#: The same by order band over all speeds ``(highest order of the band, RMS dB)``.
+SHIPPED_UNCERTAINTY_DB_BY_ORDER: tuple[tuple[int, float], ...] = ((8, 3.5), (17, 3.9), (25, 3.2), (40, 2.8))
+#: The same by speed band and order band ``(highest speed km/h of the band, ((highest order, RMS dB),
+#: ...))``, what :meth:`Calibration.uncertainty_db` uses for the shipped calibration: the least
+#: transferable lines are those near the P2 resonance that the unsprung mass and the pads move
+#: (~40-200 Hz), i.e. the low orders at high speed and orders 9-25 at metro speeds.
+SHIPPED_UNCERTAINTY_DB_BY_SPEED: tuple[tuple[float, tuple[tuple[int, float], ...]], ...] = (
+    (145.0, ((8, 2.1), (17, 4.5), (25, 3.7), (40, 3.0))),
+    (math.inf, ((8, 4.4), (17, 3.2), (25, 2.6), (40, 2.6))),
+)
 #: RMS error (dB) of a simulated calibration (``polywheel calibrate --params``) on the vehicle its
 #: parameters describe: the nominal vehicle read through another model of it (same benchmark: 0.9 dB).
 SIMULATED_UNCERTAINTY_DB = 0.9
-#: Extra error (dB, added in quadrature) per octave of speed or order outside a calibration's coverage
-#: (same benchmark: flat extrapolation of the shipped table to 60-140 km/h, 7.3 dB per octave).
+#: Extra error (dB, added in quadrature) per octave of speed or order outside a calibration's coverage.
+#: Measured by the first pass of the same benchmark (RESULTS.md, "Amplitude uncertainty of the shipped
+#: calibration", 2026-12-16): the shipped table of then (150-400 km/h) read flat at 60-140 km/h on 8
+#: independent-model vehicles, 7.3 dB per octave below its edge; the current table covers 30-400 km/h,
+#: so this is not re-measured.
 EXTRAPOLATION_DB_PER_OCTAVE = 7.3
 
 _SHIPPED_PROVENANCE = {
@@ -380,8 +393,8 @@ class Calibration:
         """RMS error (dB) of an amplitude read at ``order`` and ``speed_kmh``.
 
         The calibration's ``uncertainty_db`` inside its coverage (the shipped
-        calibration's by order band, :data:`SHIPPED_UNCERTAINTY_DB_BY_ORDER`,
-        unless its file gives one); outside it
+        calibration's by speed band and order band,
+        :data:`SHIPPED_UNCERTAINTY_DB_BY_SPEED`, unless its file gives one); outside it
         (speed, order or frequency ``order v / (2 pi R)`` beyond the covered
         range, the table read flat or clipped there) widened in quadrature by
         :data:`EXTRAPOLATION_DB_PER_OCTAVE` per octave beyond the range (the
@@ -398,8 +411,8 @@ class Calibration:
         prov = self.provenance
         base = prov["uncertainty_db"]
         if prov["kind"] == "shipped-default" and "uncertainty_db" not in self.metadata:
-            base = next((u for top, u in SHIPPED_UNCERTAINTY_DB_BY_ORDER if o <= top + 0.5),
-                        SHIPPED_UNCERTAINTY_DB_BY_ORDER[-1][1])
+            bands = next(b for top_kmh, b in SHIPPED_UNCERTAINTY_DB_BY_SPEED if v <= top_kmh)
+            base = next((u for top, u in bands if o <= top + 0.5), bands[-1][1])
         cov = prov["coverage"]
         octaves = max(_octaves_outside(o, cov["orders"]), _octaves_outside(v, cov["speeds_kmh"]))
         if "frequency_hz" in cov:
