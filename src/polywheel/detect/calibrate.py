@@ -192,6 +192,18 @@ def _run_large_speed(job: tuple[Any, float, tuple[int, ...], tuple[float, ...], 
     return {"speed_kmh": speed_kmh, "acceleration": acc}
 
 
+def _same_parameters(p: ParameterSet, recorded: Any) -> bool:
+    """Whether ``recorded`` (a calibration's ``metadata["params"]``) is the parameter set ``p``.
+
+    Keys added to the parameters since the file was written take their defaults there.
+    """
+    from polywheel.params import parameters_to_dict
+
+    if json.loads(json.dumps(parameters_to_dict(p))) == recorded:
+        return True
+    return isinstance(recorded, dict) and _recorded_parameters(recorded) == p
+
+
 def _recorded_parameters(recorded: dict[str, Any]) -> ParameterSet | None:
     """The parameter set a calibration's ``metadata["params"]`` records (``None`` if unreadable)."""
     from polywheel.params import parameters_from_dict
@@ -233,6 +245,8 @@ def extend_large_amplitude(
     progress: Callable[[int, int], None] | None = None,
     reuse: Calibration | None = None,
     min_speed_kmh: float = 0.0,
+    simulate: np.ndarray | None = None,
+    orders_per_job: int | None = None,
 ) -> Calibration:
     """Add the large-amplitude (past loss of contact) curves to a linear calibration.
 
@@ -280,6 +294,15 @@ def extend_large_amplitude(
     min_speed_kmh : float
         Only speeds from this one up get curves (their cells below stay linear:
         past loss of contact the amplitude is then a lower bound).
+    simulate : ndarray of bool, shape (n_orders, n_speeds), optional
+        Only these cells are simulated (default: all); a qualifying cell outside
+        it gets ``reuse``'s curve or none. With ``reuse`` set to the previous
+        chunk's result this builds the table in chunks that can be saved and
+        resumed (a curve does not depend on which other cells are built).
+    orders_per_job : int, optional
+        Split each speed's orders into tasks of at most this many (default: one
+        task per speed), so that ``workers`` share a speed; every task repeats
+        the speed's round-wheel run, which gives the same numbers.
 
     Returns
     -------
@@ -292,7 +315,7 @@ def extend_large_amplitude(
     ValueError
         On bad arguments (the message names the argument).
     """
-    from polywheel.params import ParameterSet, default_parameters, parameters_to_dict
+    from polywheel.params import ParameterSet, default_parameters
 
     if not isinstance(cal, Calibration):
         raise ValueError(f"cal must be a Calibration, got {type(cal).__name__}")
@@ -300,10 +323,7 @@ def extend_large_amplitude(
     if not isinstance(p, ParameterSet):
         raise ValueError(f"params must be a ParameterSet, got {type(p).__name__}")
     recorded = cal.metadata.get("params")
-    # keys added to the parameters since the file was written take their defaults there
-    if recorded is not None and json.loads(json.dumps(parameters_to_dict(p))) != recorded and (
-        not isinstance(recorded, dict) or _recorded_parameters(recorded) != p
-    ):
+    if recorded is not None and not _same_parameters(p, recorded):
         raise ValueError("params differ from those the calibration was built with (metadata['params'])")
     if not math.isclose(p.vehicle.wheel_radius, cal.wheel_radius_m, rel_tol=1e-9):
         raise ValueError(
@@ -338,16 +358,30 @@ def extend_large_amplitude(
         raise ValueError(f"min_speed_kmh must be a finite number, was {min_speed_kmh!r}")
     qualifying = int(cells.sum())
     cells = cells & (cal.speeds_kmh >= min_speed_kmh)[None, :]
+    if simulate is None:
+        wanted = np.ones(cells.shape, dtype=bool)
+    else:
+        wanted = np.asarray(simulate)
+        if wanted.dtype != bool or wanted.shape != cells.shape:
+            raise ValueError(f"simulate must be a bool array of shape {cells.shape} (orders x speeds), "
+                             f"was {wanted.dtype} {wanted.shape}")
+    if orders_per_job is not None:
+        orders_per_job = count(orders_per_job, "orders_per_job")
     grid = (float(linear_limit_mm), *amps)
     copied = _reusable_curves(reuse, cal, p, cells, amps, float(linear_limit_mm), mdl, dur, revs)
-    todo = cells & ~np.isfinite(copied[:, :, 0])
-    jobs = [
-        (p, float(v), tuple(int(n) for n in cal.orders[todo[:, j]]), grid,
-         run_duration_s(float(v), p.vehicle.wheel_radius, dur, revs), mdl)
-        for j, v in enumerate(cal.speeds_kmh)
-        if todo[:, j].any()
-    ]
-    results = {r["speed_kmh"]: r["acceleration"] for r in _map(_run_large_speed, jobs, workers, progress)}
+    todo = cells & ~np.isfinite(copied[:, :, 0]) & wanted
+    jobs = []
+    for j, v in enumerate(cal.speeds_kmh):
+        orders_v = tuple(int(n) for n in cal.orders[todo[:, j]])
+        step = len(orders_v) if orders_per_job is None else orders_per_job
+        # tasks of near-equal size (the runs of one speed all last the same)
+        n_jobs = math.ceil(len(orders_v) / step) if orders_v else 0
+        for k in range(n_jobs):
+            jobs.append((p, float(v), orders_v[k::n_jobs], grid,
+                         run_duration_s(float(v), p.vehicle.wheel_radius, dur, revs), mdl))
+    results: dict[float, dict[int, list[float]]] = {}
+    for r in _map(_run_large_speed, jobs, workers, progress):
+        results.setdefault(r["speed_kmh"], {}).update(r["acceleration"])
     acc = np.full((*cal.sensitivity.shape, len(amps)), np.nan)
     for i, n in enumerate(cal.orders):
         for j, v in enumerate(cal.speeds_kmh):
@@ -355,7 +389,7 @@ def extend_large_amplitude(
                 row = np.asarray(results[float(v)][int(n)])
                 acc[i, j] = row[1:] * (cal.sensitivity[i, j] * linear_limit_mm / row[0])
             elif cells[i, j]:
-                acc[i, j] = copied[i, j]
+                acc[i, j] = copied[i, j]  # NaN where neither reused nor simulated (no curve)
     table = LargeAmplitudeTable(linear_limit_mm=float(linear_limit_mm), amplitudes_mm=np.asarray(amps),
                                 acceleration_ms2=acc)
     meta = dict(cal.metadata)
@@ -364,8 +398,9 @@ def extend_large_amplitude(
         "runs": "one order per run on wheel 1L, smooth track, no sensor noise, seed 0; "
         "line amplitude of axlebox_1L minus the round-wheel run's (complex)",
         "cells": f"sensitivity * {amps[-1]} mm > {threshold:g} * contact_loss_ms2",
-        "n_cells": int(cells.sum()),
-        "n_cells_reused": int((cells & ~todo).sum()),
+        "n_cells": int(np.isfinite(acc[:, :, 0]).sum()),
+        "n_cells_reused": int(np.isfinite(copied[:, :, 0]).sum()),
+        "n_cells_without_curve": int((cells & ~np.isfinite(acc[:, :, 0])).sum()),
         "n_cells_qualifying": qualifying,
         "min_speed_kmh": float(min_speed_kmh),
         "threshold": threshold,
@@ -385,15 +420,13 @@ def _reusable_curves(reuse: Calibration | None, cal: Calibration, p: ParameterSe
                      amps: list[float], linear_limit_mm: float, model: str, duration: float,
                      min_revolutions: float) -> np.ndarray:
     """``reuse``'s curves rescaled to ``cal``'s table where they are what a run would give (NaN elsewhere)."""
-    from polywheel.params import parameters_to_dict
-
     out = np.full((*cal.sensitivity.shape, len(amps)), np.nan)
     t = None if reuse is None else reuse.large_amplitude
     if reuse is None or t is None:
         return out
     meta = reuse.metadata.get("large_amplitude", {})
     same = (
-        json.loads(json.dumps(parameters_to_dict(p))) == reuse.metadata.get("params")
+        _same_parameters(p, reuse.metadata.get("params"))
         and meta.get("model") == model
         and math.isclose(t.linear_limit_mm, linear_limit_mm)
         and t.amplitudes_mm.size == len(amps) and np.allclose(t.amplitudes_mm, amps)
