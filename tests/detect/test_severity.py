@@ -320,6 +320,31 @@ def test_extend_large_amplitude_simulated():
             float(la.acceleration_ms2[n - 1, 0, 1]), int(n), 300.0)
 
 
+def test_extend_large_amplitude_in_chunks_is_the_one_shot_table():
+    # a curve depends only on its own runs: building the table in two chunks (the second reusing the
+    # first's result, as a resumed build does) and in tasks of one order gives the one-shot numbers
+    from polywheel.detect.calibrate import build_calibration, extend_large_amplitude
+
+    lin = build_calibration(speeds_kmh=[300.0], max_order=6, model="wheelset", n_groups=3, duration=0.3)
+    kw = {"amplitudes_mm": (0.02, 0.6), "threshold": 1.0}
+    whole = extend_large_amplitude(lin, **kw)
+    want = whole.large_amplitude.has_curve
+    assert want.sum() >= 2
+    first = np.zeros(want.shape, dtype=bool)
+    first[np.flatnonzero(want[:, 0])[0], 0] = True
+    part = extend_large_amplitude(lin, simulate=first, **kw)
+    np.testing.assert_array_equal(part.large_amplitude.has_curve, first)
+    assert part.metadata["large_amplitude"]["n_cells_without_curve"] == int(want.sum()) - 1
+    rest = extend_large_amplitude(lin, reuse=part, simulate=~first, orders_per_job=1, **kw)
+    assert rest.metadata["large_amplitude"]["n_cells_reused"] == 1
+    np.testing.assert_allclose(rest.large_amplitude.acceleration_ms2, whole.large_amplitude.acceleration_ms2,
+                               rtol=1e-12)
+    with pytest.raises(ValueError, match="simulate"):
+        extend_large_amplitude(lin, simulate=np.ones(3, dtype=bool), **kw)
+    with pytest.raises(ValueError, match="orders_per_job"):
+        extend_large_amplitude(lin, orders_per_job=0, **kw)
+
+
 def test_calibrate_cli_extend(tmp_path):
     from typer.testing import CliRunner
 
@@ -342,21 +367,60 @@ def test_calibrate_cli_extend(tmp_path):
     assert res.exit_code == 2 and "--speeds" in res.output
 
 
+#: Speeds (km/h) of the shipped table where every cell that reaches loss of contact within the
+#: amplitude grid has a large-amplitude curve (build of 2026-12-16, benchmarks/RESULTS.md).
+LARGE_AMPLITUDE_SPEEDS_KMH = (150.0, 175.0, 200.0, 225.0, 250.0, 275.0, 300.0, 325.0, 350.0, 375.0, 400.0)
+
+
+def _unsprung_acceleration_scale(cal: Calibration) -> float:
+    """Static wheel load over the unsprung mass of one wheel (m/s²): half a wheelset plus its axle box."""
+    from polywheel.params import default_parameters
+
+    veh = default_parameters().vehicle
+    return float(cal.metadata["static_wheel_load_n"]) / (veh.wheelset_mass / 2 + veh.axlebox_mass)
+
+
 class TestShippedLargeAmplitude:
     def test_has_a_table_where_it_matters(self):
         cal = default_calibration()
         la = cal.large_amplitude
         assert la is not None and la.amplitudes_mm[-1] >= 0.15
-        # every cell of the previous table's grid (orders 1-30, 150-400 km/h) where 0.10 mm reaches the
-        # contact-loss acceleration has a curve; the cells added with orders 31-40 and 30-120 km/h have
-        # none yet (not built): there, past loss of contact, the amplitude is a lower bound
-        reaches = cal.sensitivity * 0.10 >= cal.contact_loss_ms2
-        old_grid = (cal.orders <= 30)[:, None] & (cal.speeds_kmh >= 150.0)[None, :]
-        assert np.all(la.has_curve[reaches & old_grid])
-        for i, j in zip(*np.nonzero(reaches & ~la.has_curve), strict=True):
+        # the cells the table is built for: the linear prediction for the largest amplitude passes half
+        # the contact-loss acceleration; at the listed speeds every one of them (orders 1-40) has a
+        # curve, elsewhere none does yet and past loss of contact the amplitude is a lower bound
+        qualifying = cal.sensitivity * la.amplitudes_mm[-1] > 0.5 * cal.contact_loss_ms2
+        built = np.isin(cal.speeds_kmh, LARGE_AMPLITUDE_SPEEDS_KMH)
+        assert built.sum() == len(LARGE_AMPLITUDE_SPEEDS_KMH)
+        assert qualifying[cal.orders > 30][:, built].any()  # orders 31-40 are among them
+        np.testing.assert_array_equal(la.has_curve[:, built], qualifying[:, built])
+        assert not la.has_curve[:, ~built].any()
+        for i, j in zip(*np.nonzero(qualifying & ~la.has_curve), strict=True):
             n, v = int(cal.orders[i]), float(cal.speeds_kmh[j])
-            assert cal.amplitude_is_lower_bound(float(cal.contact_loss_ms2[i, j]), n, v)
-        assert cal.metadata["large_amplitude"]["n_cells"] == int(la.has_curve.sum())
+            assert cal.amplitude_is_lower_bound(1.01 * float(cal.contact_loss_ms2[i, j]), n, v)
+        meta = cal.metadata["large_amplitude"]
+        assert meta["n_cells"] == int(la.has_curve.sum())
+        assert meta["n_cells_without_curve"] == int((qualifying & ~la.has_curve).sum())
+
+    def test_curves_follow_contact_mechanics(self):
+        # independent of how the curves were built: (1) well below loss of contact the response is the
+        # linear table's (the linearised Hertz spring); (2) past it the contact force cannot exceed the
+        # static load, so the response is sublinear and grows monotonically; (3) the contact-loss
+        # acceleration itself is of the order of the static wheel load over the unsprung mass
+        cal = default_calibration()
+        la = cal.large_amplitude
+        scale = _unsprung_acceleration_scale(cal)  # ~77 m/s² on the seed's vehicle
+        assert 50.0 < scale < 120.0
+        for i, j in zip(*np.nonzero(la.has_curve), strict=True):
+            s, limit = float(cal.sensitivity[i, j]), float(cal.contact_loss_ms2[i, j])
+            acc, linear = la.acceleration_ms2[i, j], cal.sensitivity[i, j] * la.amplitudes_mm
+            where = (int(cal.orders[i]), float(cal.speeds_kmh[j]))
+            assert 0.5 * scale < limit < 2.0 * scale, where
+            assert np.all(np.diff(np.concatenate([[s * la.linear_limit_mm], acc])) > 0), where
+            below = linear <= 0.5 * limit
+            np.testing.assert_allclose(acc[below], linear[below], rtol=0.01, err_msg=str(where))
+            past = linear >= 1.5 * limit
+            assert np.all(acc[past] < 0.95 * linear[past]), where
+            assert acc[-1] < 3.0 * scale, where
 
     def test_curve_points_invert_and_are_monotone(self):
         cal = default_calibration()
