@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import TypeVar
 
 import numpy as np
 
@@ -21,6 +22,8 @@ from polywheel.detect.lines import LineTable
 from polywheel.detect.orders import AngleSignal
 from polywheel.detect.severity import Calibration
 from polywheel.io.recording import WheelPosition
+
+T = TypeVar("T")
 
 __all__ = ["ChannelContext", "ChannelEvidence", "RecordEvidence", "exclude_order", "in_phase_and_alike"]
 
@@ -61,6 +64,13 @@ class ChannelContext:
     observable_hz: float
     calibration: Calibration
     time_spectra: dict[bool, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
+    _memo: dict[str, object] = field(default_factory=dict, repr=False)
+
+    def memo(self, key: str, compute: Callable[[], T]) -> T:
+        """``compute()`` once per channel: what several lines' checks share (e.g. a scale read on the record)."""
+        if key not in self._memo:
+            self._memo[key] = compute()
+        return self._memo[key]  # type: ignore[return-value]
 
     @property
     def rev_rate_hz(self) -> np.ndarray:

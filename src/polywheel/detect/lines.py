@@ -40,6 +40,7 @@ from polywheel.detect.orders import (
     angle_resample,
     order_spectrum,
     order_tolerance,
+    periodic_hann,
 )
 
 if TYPE_CHECKING:
@@ -55,6 +56,7 @@ __all__ = [
     "refine_peak",
     "dft_complex",
     "dft_amplitude",
+    "dft_complex_grid",
     "CancelledView",
     "ORDER_MARGIN",
     "NON_INTEGER_SNR_MARGIN",
@@ -245,7 +247,7 @@ def dft_complex(sig: AngleSignal, order: float) -> complex:
     n = sig.values.size
     if n <= _DFT_DIRECT_MAX:
         x = sig.values - sig.values.mean()
-        w = np.hanning(x.size + 1)[:-1]
+        w = periodic_hann(x.size)
         ph = np.exp(-2j * math.pi * order * sig.revs)
         return complex(2.0 * np.dot(x * w, ph) / w.sum())
     mean = float(sig.values.mean())
@@ -261,6 +263,44 @@ def dft_complex(sig: AngleSignal, order: float) -> complex:
         ph = np.exp(-2j * math.pi * order * sig.revs[start:stop])
         total += complex(np.dot(xw, ph))
     return complex(2.0 * total / wsum)
+
+
+def dft_complex_grid(sig: AngleSignal, orders: np.ndarray) -> np.ndarray:
+    """:func:`dft_complex` at each of the evenly spaced ``orders`` (equal to rounding).
+
+    The phasors of neighbouring orders differ by one factor per sample,
+    ``exp(-2 pi i d revs)`` (``d`` the spacing): they are built by repeated
+    multiplication outwards from the middle order instead of one complex
+    exponential of the whole record per order (~20x less work for a fine
+    peak search).
+    """
+    grid = np.asarray(orders, dtype=np.float64)
+    if grid.ndim != 1 or grid.size == 0:
+        raise ValueError(f"orders must be a non-empty 1-D array, got shape {grid.shape}")
+    mid = grid.size // 2
+    step = float(grid[-1] - grid[0]) / (grid.size - 1) if grid.size > 1 else 0.0
+    n = sig.values.size
+    mean = float(sig.values.mean())
+    chunk = n if n <= _DFT_DIRECT_MAX else _DFT_CHUNK
+    total = np.zeros(grid.size, dtype=np.complex128)
+    wsum = 0.0
+    for start in range(0, n, chunk):
+        stop = min(n, start + chunk)
+        if chunk == n:
+            w = periodic_hann(n)
+        else:  # np.hanning(n + 1)[:-1]: 0.5 - 0.5 cos(2 pi k / n), k = 0 .. n - 1
+            w = 0.5 - 0.5 * np.cos((2.0 * math.pi / n) * np.arange(start, stop))
+        wsum += float(w.sum())
+        revs = sig.revs[start:stop]
+        centre = (sig.values[start:stop] - mean) * w * np.exp(-2j * math.pi * float(grid[mid]) * revs)
+        total[mid] += centre.sum()
+        up = np.exp(-2j * math.pi * step * revs)
+        for direction, factor in ((1, up), (-1, up.conj())):
+            z = centre.copy()
+            for k in range(mid + direction, grid.size if direction > 0 else -1, direction):
+                z *= factor
+                total[k] += z.sum()
+    return 2.0 * total / wsum
 
 
 def dft_amplitude(sig: AngleSignal, order: float) -> float:

@@ -15,6 +15,7 @@ in the axle-box acceleration, m/s².
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -34,7 +35,30 @@ __all__ = [
     "order_spectrum",
     "harmonic_amplitude",
     "segment_amplitudes",
+    "hann",
+    "periodic_hann",
 ]
+
+
+#: Windows up to this many points are kept (a few, read-only): the stages take many DFTs of one record.
+_WINDOW_CACHE_MAX = 1 << 20
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_hann(n: int, periodic: bool) -> np.ndarray:
+    w = np.hanning(n + 1)[:-1] if periodic else np.hanning(n)
+    w.flags.writeable = False
+    return w
+
+
+def hann(n: int) -> np.ndarray:
+    """``np.hanning(n)`` (read-only when cached)."""
+    return _cached_hann(n, False) if n <= _WINDOW_CACHE_MAX else np.hanning(n)
+
+
+def periodic_hann(n: int) -> np.ndarray:
+    """``np.hanning(n + 1)[:-1]``, the periodic Hann window (read-only when cached)."""
+    return _cached_hann(n, True) if n <= _WINDOW_CACHE_MAX else np.hanning(n + 1)[:-1]
 
 
 def harmonic_frequencies(speed_ms: float, radius_m: float, max_order: int = 25) -> np.ndarray:
@@ -248,7 +272,7 @@ def order_spectrum(signal: AngleSignal, *, max_order: float | None = None) -> Or
     exactly on a bin and its peak reads its amplitude without scalloping loss.
     """
     x = signal.values - signal.values.mean()
-    w = np.hanning(x.size + 1)[:-1]  # periodic Hann: exact on-bin amplitude
+    w = periodic_hann(x.size)  # periodic Hann: exact on-bin amplitude
     spec = 2.0 * np.fft.rfft(x * w) / w.sum()
     amp = np.abs(spec)
     orders = np.arange(amp.size) / signal.n_revs
@@ -300,7 +324,7 @@ def segment_amplitudes(
     m = segment_revs * spr
     all_vals = signal.values[: n_seg * m].reshape(n_seg, m)
     r = (np.arange(m) / spr)[None, :]
-    w = np.hanning(m + 1)[:-1]
+    w = periodic_hann(m)
     wsum = w.sum()
     orders = [order] + [order + d for d in floor_offsets if order + d > 0]
     # a long record's segments are taken a block of rows at a time (each row's sums are the

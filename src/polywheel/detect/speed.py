@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from polywheel.detect.lines import angle_spectrum, refine_peak
-from polywheel.detect.orders import AngleSignal, OrderSpectrum, fastener_order
+from polywheel.detect.orders import AngleSignal, OrderSpectrum, fastener_order, hann
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
 if TYPE_CHECKING:
@@ -240,7 +240,7 @@ def fastener_speed_profile(
     sel2_band = np.flatnonzero((freqs >= 2 * f0 * (1 - band)) & (freqs <= 2 * f0 * (1 + band)))
     if sel1.size < 5 or sel2_band.size < 5 or sel2_band[-1] >= freqs.size - 1:
         return None
-    w = np.hanning(seg)
+    w = hann(seg)
     t_c, v_c = [], []
     for i in range(n_segments):
         xs = x[i * seg : (i + 1) * seg]
@@ -329,7 +329,7 @@ def band_peak(
     nfft = 1 << int(math.ceil(math.log2(4 * xs.size)))
     val = 1.0 / (nfft * (1.0 / fs))  # the bin spacing as np.fft.rfftfreq computes it
     if nfft <= _DIRECT_FFT_MAX:
-        w = np.hanning(xs.size)
+        w = hann(xs.size)
         a = 2.0 * np.abs(np.fft.rfft((xs - xs.mean()) * w, nfft)) / w.sum()
         f = np.fft.rfftfreq(nfft, 1.0 / fs)
         sel = (f >= f_lo) & (f <= f_hi)

@@ -35,6 +35,7 @@ be confirmed is left alone (the analysis then reads the raw record).
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -370,18 +371,21 @@ def _band_correlation(a: np.ndarray, b: np.ndarray, keep: np.ndarray, lags: int)
     """Circular cross-correlation at lags ``-lags..lags`` of ``a`` and ``b`` zero-padded to ``2 a.size``,
     through the spectral bins ``keep``, and its normaliser ``sqrt(E_a E_b)`` (as ``irfft`` scales).
 
-    For long records only the bins between the first and last kept one are
-    computed (:func:`_dft_bins`), and the few lags are summed from them
-    directly: the values agree with the one-piece ``irfft`` to rounding.
+    For long records, and lengths with a large prime factor, only the bins
+    between the first and last kept one are computed (:func:`_dft_bins`), and
+    the lags from them by one more chirp-z transform: the values agree with
+    the one-piece ``irfft`` to rounding.
     """
     n = 2 * a.size
-    if n <= _DIRECT_CORRELATION_MAX:
+    kept = np.flatnonzero(keep)
+    in_band = kept.size > 0 and kept[0] > 0 and kept[-1] < n // 2
+    # a length with a large prime factor makes the one-piece rfft ~30x slower than the band's chirp-z
+    if n <= _DIRECT_CORRELATION_MAX and (not in_band or _fast_length(n)):
         fa = np.fft.rfft(a, n) * keep
         fb = np.fft.rfft(b, n) * keep
         corr = np.fft.irfft(fa * fb.conj(), n)
         norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / n
         return np.concatenate((corr[-lags:], corr[: lags + 1])), norm
-    kept = np.flatnonzero(keep)
     if kept.size == 0:
         return np.zeros(2 * lags + 1), 0.0
     if kept[0] == 0 or kept[-1] >= n // 2:
@@ -392,13 +396,24 @@ def _band_correlation(a: np.ndarray, b: np.ndarray, keep: np.ndarray, lags: int)
     fb = _dft_bins(b, n, k0, k1 - k0 + 1) * band
     norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / n
     cross = fa * fb.conj()
+    # irfft: (1/n) (X_0 + 2 Re sum_{0<k<n/2} X_k e^{2 pi i k t / n}); only kept bins are non-zero.
+    # With t = u - lags (u = 0 .. 2 lags) and k = k0 + j the sum is
+    # e^{2 pi i k0 u / n} conj(DFT_n(conj(X_k e^{-2 pi i k lags / n}))[u]): one more chirp-z transform
     k = np.arange(k0, k1 + 1, dtype=np.int64)
-    # irfft: (1/n) (X_0 + 2 Re sum_{0<k<n/2} X_k e^{2 pi i k t / n}); only kept bins are non-zero
-    corr = np.array([
-        2.0 * float(np.sum((cross * np.exp(2j * math.pi * ((k * t) % n) / n)).real)) / n
-        for t in range(-lags, lags + 1)
-    ])
-    return corr, norm
+    shifted = np.conj(cross * np.exp(-2j * math.pi * ((k * lags) % n) / n))
+    u = np.arange(2 * lags + 1, dtype=np.int64)
+    sums = np.exp(2j * math.pi * ((k0 * u) % n) / n) * np.conj(_dft_bins(shifted, n, 0, u.size))
+    return 2.0 * sums.real / n, norm
+
+
+def _fast_length(n: int, largest_factor: int = 128) -> bool:
+    """Whether ``n`` has no prime factor above ``largest_factor`` (its FFT needs no Bluestein step)."""
+    for p in range(2, largest_factor + 1):
+        while n % p == 0:
+            n //= p
+        if n == 1:
+            return True
+    return n == 1
 
 
 def _dft_bins(x: np.ndarray, n: int, k0: int, count: int) -> np.ndarray:
@@ -420,13 +435,28 @@ def _dft_bins(x: np.ndarray, n: int, k0: int, count: int) -> np.ndarray:
     y *= chirp(idx)
     del idx
     size = scipy.fft.next_fast_len(m + count - 1)
-    kernel = np.conj(chirp(np.arange(-(m - 1), count, dtype=np.int64)))
     spectrum = scipy.fft.fft(y, size)
     del y
-    spectrum *= scipy.fft.fft(kernel, size)
-    del kernel
+    spectrum *= (_cached_kernel_spectrum if size <= _KERNEL_CACHE_MAX else _chirp_kernel_spectrum)(n, m, count, size)
     out = scipy.fft.ifft(spectrum, overwrite_x=True)[m - 1 : m - 1 + count]
     return out * chirp(np.arange(count, dtype=np.int64))
+
+
+#: Kernel spectra up to this many points are kept (the two records of a pair share one).
+_KERNEL_CACHE_MAX = 1 << 20
+
+
+def _chirp_kernel_spectrum(n: int, m: int, count: int, size: int) -> np.ndarray:
+    """The ``size``-point FFT of :func:`_dft_bins`'s chirp kernel ``exp(i pi t^2 / n)``, ``t = 1 - m .. count - 1``."""
+    import scipy.fft
+
+    t = np.arange(-(m - 1), count, dtype=np.int64)
+    out = scipy.fft.fft(np.exp(1j * math.pi * ((t * t) % (2 * n)) / n), size)
+    out.flags.writeable = False
+    return out
+
+
+_cached_kernel_spectrum = functools.lru_cache(maxsize=2)(_chirp_kernel_spectrum)
 
 
 def _refine_positions(

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from polywheel.detect.lines import LineCandidate, dft_amplitude
+from polywheel.detect.lines import LineCandidate, dft_complex_grid
 from polywheel.detect.orders import AngleSignal
 
 if TYPE_CHECKING:
@@ -73,7 +73,7 @@ def precise_order(sig: AngleSignal, order: float) -> float:
     """
     res = 1.0 / sig.n_revs
     grid = order + np.linspace(-res, res, _SEARCH_POINTS)
-    amp = np.array([dft_amplitude(sig, float(o)) for o in grid])
+    amp = np.abs(dft_complex_grid(sig, grid))
     k = int(np.argmax(amp))
     if 0 < k < grid.size - 1 and min(amp[k - 1], amp[k], amp[k + 1]) > 0:
         a, b, c = np.log(amp[k - 1 : k + 2])
@@ -117,7 +117,8 @@ def check(line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float
     sig = ctx.table.signal
     if sig.n_revs < 2:
         return None
-    scale = distance_scale_from_fastener(ctx, sig)
+    # the same for every line of the channel: read once
+    scale = ctx.memo("track_wavelength.fastener_scale", lambda: distance_scale_from_fastener(ctx, sig))
     if scale is None:
         return None  # the speed's own uncertainty: already the candidate tolerance
     e, sigma_e = scale
