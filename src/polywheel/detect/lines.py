@@ -246,6 +246,8 @@ def dft_complex(sig: AngleSignal, order: float) -> complex:
     """
     n = sig.values.size
     if n <= _DFT_DIRECT_MAX:
+        if _on_revolution_grid(sig):
+            return complex(_dft_by_revolution(sig, np.array([order], dtype=np.float64))[0])
         x = sig.values - sig.values.mean()
         w = periodic_hann(x.size)
         ph = np.exp(-2j * math.pi * order * sig.revs)
@@ -266,41 +268,46 @@ def dft_complex(sig: AngleSignal, order: float) -> complex:
 
 
 def dft_complex_grid(sig: AngleSignal, orders: np.ndarray) -> np.ndarray:
-    """:func:`dft_complex` at each of the evenly spaced ``orders`` (equal to rounding).
-
-    The phasors of neighbouring orders differ by one factor per sample,
-    ``exp(-2 pi i d revs)`` (``d`` the spacing): they are built by repeated
-    multiplication outwards from the middle order instead of one complex
-    exponential of the whole record per order (~20x less work for a fine
-    peak search).
-    """
+    """:func:`dft_complex` at each of ``orders`` (a fine peak search), as one computation where it can."""
     grid = np.asarray(orders, dtype=np.float64)
-    if grid.ndim != 1 or grid.size == 0:
-        raise ValueError(f"orders must be a non-empty 1-D array, got shape {grid.shape}")
-    mid = grid.size // 2
-    step = float(grid[-1] - grid[0]) / (grid.size - 1) if grid.size > 1 else 0.0
+    if grid.ndim != 1:
+        raise ValueError(f"orders must be 1-D, got shape {grid.shape}")
+    if sig.values.size <= _DFT_DIRECT_MAX and _on_revolution_grid(sig):
+        return _dft_by_revolution(sig, grid)
+    return np.array([dft_complex(sig, float(o)) for o in grid], dtype=np.complex128)
+
+
+def _on_revolution_grid(sig: AngleSignal) -> bool:
+    """Whether ``sig.revs`` is ``arange(n_revs * samples_per_rev) / samples_per_rev`` (as angle_resample makes it)."""
+    spr = sig.samples_per_rev
     n = sig.values.size
-    mean = float(sig.values.mean())
-    chunk = n if n <= _DFT_DIRECT_MAX else _DFT_CHUNK
-    total = np.zeros(grid.size, dtype=np.complex128)
-    wsum = 0.0
-    for start in range(0, n, chunk):
-        stop = min(n, start + chunk)
-        if chunk == n:
-            w = periodic_hann(n)
-        else:  # np.hanning(n + 1)[:-1]: 0.5 - 0.5 cos(2 pi k / n), k = 0 .. n - 1
-            w = 0.5 - 0.5 * np.cos((2.0 * math.pi / n) * np.arange(start, stop))
-        wsum += float(w.sum())
-        revs = sig.revs[start:stop]
-        centre = (sig.values[start:stop] - mean) * w * np.exp(-2j * math.pi * float(grid[mid]) * revs)
-        total[mid] += centre.sum()
-        up = np.exp(-2j * math.pi * step * revs)
-        for direction, factor in ((1, up), (-1, up.conj())):
-            z = centre.copy()
-            for k in range(mid + direction, grid.size if direction > 0 else -1, direction):
-                z *= factor
-                total[k] += z.sum()
-    return 2.0 * total / wsum
+    return spr > 0 and n == sig.n_revs * spr and sig.revs.shape == (n,) and bool(
+        np.array_equal(sig.revs, np.arange(n) / spr)
+    )
+
+
+def _dft_by_revolution(sig: AngleSignal, orders: np.ndarray) -> np.ndarray:
+    """The Hann DFT of :func:`dft_complex` at ``orders`` on a whole-revolution grid.
+
+    Sample ``i = r spr + q`` (revolution ``r``, step ``q`` within it) sits at
+    ``revs = r + q / spr``, so its phasor is ``exp(-2 pi i o r) exp(-2 pi i o q / spr)``:
+    the record as an ``n_revs x spr`` matrix times the within-revolution
+    phasors, then summed over revolutions with theirs. That is
+    ``n_revs + spr`` complex exponentials per order instead of one per sample.
+    """
+    spr, n_revs = sig.samples_per_rev, sig.n_revs
+    w = periodic_hann(sig.values.size)
+    xw = ((sig.values - sig.values.mean()) * w).reshape(n_revs, spr)
+    total = np.empty(orders.size, dtype=np.complex128)
+    q = np.arange(spr) / spr
+    r = np.arange(n_revs, dtype=np.float64)
+    # one order at a time: matrix-vector products of the real record (a small matrix-matrix
+    # product is ~30x slower when the BLAS threads contend for the cores)
+    for k, o in enumerate(orders):
+        within = np.exp(-2j * math.pi * o * q)
+        per_rev = xw @ within.real + 1j * (xw @ within.imag)
+        total[k] = np.dot(per_rev, np.exp(-2j * math.pi * o * r))
+    return 2.0 * total / w.sum()
 
 
 def dft_amplitude(sig: AngleSignal, order: float) -> float:

@@ -107,7 +107,7 @@ def estimate_speed(
     spacing = cfg.geometry.fastener_spacing_m
     if cfg.speed_from_fastener and x.size and float(np.ptp(v)) == 0.0 and v[0] > 0:
         v_given = float(v[0])
-        profile = fastener_speed_profile(x, fs, v_given, spacing)
+        profile, segment_peaks = _fastener_profile_and_peaks(x, fs, v_given, spacing)
         if profile is not None:
             v_prof, lo_kmh, hi_kmh = profile
             moves = (
@@ -126,7 +126,7 @@ def estimate_speed(
                     "speed channel (or set speed_profile_from_fastener to use the line's speed profile)"
                 )
         else:
-            smear = smeared_lines(x, fs)
+            smear = smeared_lines(x, fs, segment_peaks=segment_peaks)
             if smear is not None:
                 warnings.append(
                     f"speed probably not constant: the strongest line of the record is {smear:.0f} % weaker "
@@ -230,21 +230,66 @@ def fastener_speed_profile(
     ``max_residual`` (rms, relative), the quadratic is returned with the lowest
     and highest segment speed (km/h); else ``None`` (the given speed is kept).
     """
+    return _fastener_profile_and_peaks(
+        x, fs, v0, spacing_m, n_segments, band, min_snr, harmonic_snr, min_spread, max_residual, segment_peaks=False
+    )[0]
+
+
+#: :func:`smeared_lines`' defaults, which :func:`estimate_speed` reads from the profile's segment spectra.
+_SMEAR_F_LO = 20.0
+_SMEAR_MIN_SEGMENT = 256
+
+
+def _fastener_profile_and_peaks(
+    x: np.ndarray,
+    fs: float,
+    v0: float,
+    spacing_m: float,
+    n_segments: int = 6,
+    band: float = 0.25,
+    min_snr: float = 8.0,
+    harmonic_snr: float = 4.0,
+    min_spread: float = 0.03,
+    max_residual: float = 0.01,
+    *,
+    segment_peaks: bool = True,
+) -> tuple[tuple[np.ndarray, float, float] | None, list[tuple[float, float]] | None]:
+    """:func:`fastener_speed_profile`, and each segment's :func:`band_peak` as :func:`smeared_lines` takes it.
+
+    The profile's segment spectra are zero-padded to twice the length
+    :func:`band_peak` pads the same segments to, so every second bin of
+    theirs is its bin: :func:`smeared_lines` reads its segment peaks from
+    them instead of transforming each segment again. The peaks are ``None``
+    when not asked for, when the segments are too short for
+    :func:`smeared_lines` or when the profile did not transform them.
+    """
     seg = x.size // n_segments
     if seg < 64:
-        return None
+        return None, None
     f0 = v0 / spacing_m
     nfft = 1 << int(math.ceil(math.log2(8 * seg)))
     freqs = np.fft.rfftfreq(nfft, 1.0 / fs)
     sel1 = np.flatnonzero((freqs >= f0 * (1 - band)) & (freqs <= f0 * (1 + band)))
     sel2_band = np.flatnonzero((freqs >= 2 * f0 * (1 - band)) & (freqs <= 2 * f0 * (1 + band)))
     if sel1.size < 5 or sel2_band.size < 5 or sel2_band[-1] >= freqs.size - 1:
-        return None
+        return None, None
     w = hann(seg)
+    peaks: list[tuple[float, float]] | None = None
+    smear_sel = np.zeros(0, dtype=bool)
+    if segment_peaks and seg >= _SMEAR_MIN_SEGMENT and nfft == 2 * _band_peak_nfft(seg):
+        peaks = []
+        f_half = np.fft.rfftfreq(nfft // 2, 1.0 / fs)  # band_peak's bins: every second one of these
+        smear_sel = (f_half >= _SMEAR_F_LO) & (f_half <= OBSERVABLE_FRACTION_OF_FS * fs)
     t_c, v_c = [], []
     for i in range(n_segments):
         xs = x[i * seg : (i + 1) * seg]
         a = np.abs(np.fft.rfft((xs - xs.mean()) * w, nfft))
+        if peaks is not None:
+            if smear_sel.any():
+                half = 2.0 * a[::2][smear_sel] / w.sum()
+                peaks.append((float(half.max()), float(np.median(half))))
+            else:
+                peaks.append((0.0, math.inf))
         k = int(sel1[np.argmax(a[sel1])])
         if a[k] < min_snr * float(np.median(a[sel1])):
             continue
@@ -255,26 +300,28 @@ def fastener_speed_profile(
         t_c.append((i + 0.5) * seg / fs)
         v_c.append(f_k * spacing_m)
     if len(v_c) < 4:
-        return None
+        return None, peaks
     tc, vc = np.asarray(t_c), np.asarray(v_c)
     mean = float(vc.mean())
     if (float(vc.max()) - float(vc.min())) / mean <= min_spread:
-        return None
+        return None, peaks
     coef = np.polyfit(tc, vc, deg=2 if vc.size >= 5 else 1)
     if float(np.sqrt(np.mean((vc - np.polyval(coef, tc)) ** 2))) > max_residual * mean:
-        return None
+        return None, peaks
     v = np.polyval(coef, np.arange(x.size) / fs)
     v = np.clip(v, 0.5 * float(vc.min()), 1.5 * float(vc.max()))
-    return v, 3.6 * float(vc.min()), 3.6 * float(vc.max())
+    return (v, 3.6 * float(vc.min()), 3.6 * float(vc.max())), peaks
 
 
 def smeared_lines(
     x: np.ndarray,
     fs: float,
     n_segments: int = 6,
-    f_lo: float = 20.0,
+    f_lo: float = _SMEAR_F_LO,
     min_snr: float = 10.0,
     max_ratio: float = 0.5,
+    *,
+    segment_peaks: list[tuple[float, float]] | None = None,
 ) -> float | None:
     """How much (%) the strongest line loses over the whole record against its segments, when it moves.
 
@@ -284,17 +331,17 @@ def smeared_lines(
     over many bins of the whole-record spectrum. With a clear line (``min_snr``
     over the band median) in at least 4 of ``n_segments`` segments and a
     whole-record peak under ``max_ratio`` of their median peak, the loss in
-    percent is returned; else ``None``.
+    percent is returned; else ``None``. ``segment_peaks``: each segment's
+    :func:`band_peak` ``(peak, median)`` when already known (the speed
+    stage reads them from the fastener profile's segment spectra).
     """
     seg = x.size // n_segments
-    if seg < 256:
+    if seg < _SMEAR_MIN_SEGMENT:
         return None
     f_hi = OBSERVABLE_FRACTION_OF_FS * fs
-    seg_peaks = []
-    for i in range(n_segments):
-        p, med = band_peak(x[i * seg : (i + 1) * seg], fs, f_lo, f_hi)
-        if med > 0 and p >= min_snr * med:
-            seg_peaks.append(p)
+    if segment_peaks is None:
+        segment_peaks = [band_peak(x[i * seg : (i + 1) * seg], fs, f_lo, f_hi) for i in range(n_segments)]
+    seg_peaks = [p for p, med in segment_peaks if med > 0 and p >= min_snr * med]
     if len(seg_peaks) < 4:
         return None
     whole, _ = band_peak(x[: n_segments * seg], fs, f_lo, f_hi, median=False)
@@ -326,7 +373,7 @@ def band_peak(
     ``k1`` at a time: the values agree with the one-piece FFT to rounding,
     and at most a few ``Q``-point arrays exist besides the windowed record.
     """
-    nfft = 1 << int(math.ceil(math.log2(4 * xs.size)))
+    nfft = _band_peak_nfft(xs.size)
     val = 1.0 / (nfft * (1.0 / fs))  # the bin spacing as np.fft.rfftfreq computes it
     if nfft <= _DIRECT_FFT_MAX:
         w = hann(xs.size)
@@ -370,6 +417,11 @@ def band_peak(
             start = k1 + p * first - k_lo
             amp[start : start + p * a.size : p] = a
     return peak, float(np.median(amp)) if amp is not None else math.nan
+
+
+def _band_peak_nfft(n: int) -> int:
+    """The padded length of :func:`band_peak`: the power of two at or above ``4 n``."""
+    return 1 << int(math.ceil(math.log2(4 * n)))
 
 
 def _band_bins(val: float, k_max: int, f_lo: float, f_hi: float) -> tuple[int, int]:
