@@ -1,12 +1,22 @@
 """Detector benchmark: real-time factor of ``analyze()`` and accuracy vs two baselines.
 
-Run: ``python benchmarks/bench_detect.py [--quick]``
+Run: ``python benchmarks/bench_detect.py [--quick] [--car-only [--car-fs HZ]]``
 
 1. Speed: seconds of signal analysed per wall second, one 10 kHz channel of
    10 s, default settings (order spectrum + exclusions + the EEMD-WVD/WVD
    pictures of a 0.5 s excerpt), with 1 and 2 threads (numba), each in a fresh
    subprocess, after a warm-up call (numba compile cached). The plain order
    spectrum baseline is timed in the same run.
+1b. Speed of a car run (issue 13): the 8 axle boxes of one car, 4 s at
+   25.6 kHz (``--car-fs``), from the independent whole-car generator
+   (``tests/validation/independent_car.py``: 250 km/h, polygons order 20 on
+   1L and 8 on 3R, noise, track roughness), once with the geometry unknown
+   (the axle-position search and the track-line search run) and once with
+   it in the metadata; ``analyze`` (no pictures) wall and CPU time, best of
+   3 after a warm-up, and the ratio to the plain order spectrum of the 8
+   channels (the peer, timed in the same process), with 1 and 2 threads
+   (BLAS / numba threads and ``analyze(workers=)``), each in a fresh
+   subprocess.
 2. Accuracy on the same simulated cases (full coupled car, Chinese track
    irregularity, 0.5 m/s² sensor noise, 3 s): three detectors —
    ``polywheel`` (``analyze``, default settings), ``order-spectrum``
@@ -27,6 +37,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -72,6 +83,67 @@ def speed_section(duration: float = 10.0) -> dict[str, dict[str, float]]:
                                capture_output=True, text=True, env=env, timeout=600, check=True)
             times = json.loads(r.stdout.strip().splitlines()[-1])
             out[f"{threads} thread(s)"] = {k: duration / v for k, v in times.items()}
+    return out
+
+
+_CAR_TIMER = r"""
+import json, pickle, sys, time
+from polywheel.detect import analyze, AnalysisConfig
+sys.path.insert(0, sys.argv[2])
+from order_spectrum_baseline import baseline_detect
+import inspect
+workers = int(sys.argv[3])
+# a detector from before analyze(workers=) (a before/after comparison) runs its channels one at a time
+kw = {"workers": workers} if "workers" in inspect.signature(analyze).parameters else {}
+cfg = AnalysisConfig(tf_picture=False)
+res = {"workers": kw.get("workers", 1)}
+for label, path in json.loads(sys.argv[1]).items():
+    with open(path, "rb") as fh:
+        rec = pickle.load(fh)
+    v = rec.speed_series()
+    def peer():
+        for x in rec.channels.values():
+            baseline_detect(x, rec.fs, v)
+    runs = {"analyze": lambda: analyze(rec, config=cfg, **kw), "peer": peer}
+    out = {}
+    for name, fn in runs.items():
+        fn()  # warm-up (imports, caches)
+        best = (1e9, 1e9)
+        for _ in range(3):
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            best = min(best, (time.perf_counter() - t0, time.process_time() - c0))
+        out[name + "_wall_s"], out[name + "_cpu_s"] = round(best[0], 3), round(best[1], 3)
+    out["ratio_wall"] = round(out["analyze_wall_s"] / out["peer_wall_s"], 1)
+    res[label] = out
+print(json.dumps(res))
+"""
+
+
+def car_speed_section(fs: float = 25_600.0, duration: float = 4.0) -> dict[str, dict[str, dict[str, float]]]:
+    """Analyse one car run (8 axle boxes) with the geometry unknown and given; times per thread count."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    import pickle
+
+    from tests.validation.independent_car import CarVehicle, car_recording
+
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = {}
+        for label, given in (("geometry unknown", False), ("geometry given", True)):
+            rec, _ = car_recording(CarVehicle(), speed_kmh=250.0, duration_s=duration, fs=fs,
+                                   polygons={"1L": {20: 0.03}, "3R": {8: 0.05}}, geometry_metadata=given, seed=3)
+            paths[label] = str(Path(tmp) / f"{given}.pkl")
+            Path(paths[label]).write_bytes(pickle.dumps(rec))
+        for threads in (1, 2):
+            env = dict(os.environ, NUMBA_NUM_THREADS=str(threads), OMP_NUM_THREADS=str(threads),
+                       OPENBLAS_NUM_THREADS=str(threads), MKL_NUM_THREADS=str(threads))
+            r = subprocess.run([sys.executable, "-c", _CAR_TIMER, json.dumps(paths), str(Path(__file__).parent),
+                                str(threads)], capture_output=True, text=True, env=env, timeout=900, check=True)
+            times = json.loads(r.stdout.strip().splitlines()[-1])
+            used = times.pop("workers")
+            for label, t in times.items():
+                out.setdefault(label, {})[f"{threads} thread(s), workers={used}"] = t
     return out
 
 
@@ -145,7 +217,7 @@ def accuracy_section(duration: float = 3.0, quick: bool = False):
     cases = CASES[:4] if quick else CASES
     for i, case in enumerate(cases):
         rec, truth = case_recording(case, i, duration)
-        res = {"case": case[0]}
+        res: dict[str, Any] = {"case": case[0]}
         t0 = time.perf_counter()
         f = analyze(rec, config=AnalysisConfig(tf_picture=False))
         res["t_polywheel"] = time.perf_counter() - t0
@@ -227,11 +299,18 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--grid", action="store_true", help="only the full orders x speeds x amplitudes grid")
+    ap.add_argument("--car-only", action="store_true", help="only the car-run speed case (8 channels x 4 s)")
+    ap.add_argument("--car-fs", type=float, default=25_600.0, help="sampling rate of the car-run case, Hz")
     args = ap.parse_args()
     if args.grid:
         grid_section()
         return
     if not args.skip_speed:
+        print(f"car run, 8 channels x 4 s at {args.car_fs:g} Hz (load average "
+              f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}):",
+              json.dumps(car_speed_section(args.car_fs), indent=1), flush=True)
+        if args.car_only:
+            return
         sp = speed_section(5.0 if args.quick else 10.0)
         print("speed (signal seconds per wall second):", json.dumps(sp, indent=1))
     accuracy_section(quick=args.quick)

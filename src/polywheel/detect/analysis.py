@@ -28,8 +28,10 @@ the typed :class:`~polywheel.detect.evidence.RecordEvidence`.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
+from typing import TypeVar
 
 import numpy as np
 
@@ -89,6 +91,7 @@ from polywheel.io.validate import clipping_fraction
 __all__ = ["analyze", "analyze_channel", "LineCandidate", "MAX_PLAUSIBLE_SPEED_KMH", "DEFAULT_METHOD"]
 
 log = logging.getLogger(__name__)
+_T = TypeVar("_T")
 
 #: The line extractor used unless another ``method`` is named.
 DEFAULT_METHOD = "order-spectrum"
@@ -115,6 +118,7 @@ def analyze(
     method: str | None = None,
     progress: Callable[[int, int, str], None] | None = None,
     calibration: Calibration | None = None,
+    workers: int = 1,
 ) -> Findings:
     """Find polygon orders and their severity on every channel of a recording.
 
@@ -138,6 +142,11 @@ def analyze(
         Called as ``progress(done, total, channel)`` after each channel.
     calibration : Calibration, optional
         Overrides ``config.calibration`` and the shipped default.
+    workers : int
+        Channels analysed at once, in threads (the FFTs and array work release
+        the GIL). The findings are the same for any value; the memory of the
+        per-channel stage grows with it. ANC preprocessing and the pictures
+        (numba kernels) always run one channel at a time.
 
     Returns
     -------
@@ -148,7 +157,8 @@ def analyze(
     ValueError
         If the recording has no speed, a channel is unknown, the speed is
         too low for the angle domain, the record is shorter than a few
-        wheel revolutions (the message names the channel) or the method unknown.
+        wheel revolutions (the message names the channel), the method unknown
+        or ``workers`` not a positive integer.
 
     Examples
     --------
@@ -161,6 +171,8 @@ def analyze(
         raise ValueError(f"config must be an AnalysisConfig, got {type(cfg).__name__}")
     cfg, geometry_sources = cfg.with_geometry(recording.metadata)
     method = method if method is not None else cfg.line_method
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, was {workers!r}")
     if recording.speed is None:
         raise ValueError(
             "recording has no speed: give one (e.g. --speed-kmh) or a speed channel"
@@ -183,9 +195,10 @@ def analyze(
     results: list[ChannelFindings] = []
     details: dict[str, ChannelAnalysis] = {}
     evidence: dict[str, ChannelEvidence] = {}
-    for i, name in enumerate(names):
+
+    def one_channel(name: str) -> tuple[ChannelFindings, ChannelAnalysis, ChannelEvidence | None]:
         pos = recording.positions.get(name)
-        cf, ca, ev = _analyze_channel(
+        return _analyze_channel(
             recording.channels[name],
             fs=recording.fs,
             speed_ms=speed,
@@ -199,6 +212,10 @@ def analyze(
             want_pictures=pictures,
             method=method,
         )
+
+    numba_stages = cfg.preprocess == "anc" or (pictures and cfg.tf_picture)
+    channel_results = _map_in_order(one_channel, names, 1 if numba_stages else workers)
+    for i, (name, (cf, ca, ev)) in enumerate(zip(names, channel_results, strict=True)):
         if resolved.warnings:
             cf = replace(cf, warnings=(*resolved.warnings, *cf.warnings))
         results.append(cf)
@@ -426,6 +443,15 @@ def _analyze_channel(
 
 
 # -- helpers of the stages ------------------------------------------------------
+def _map_in_order(fn: Callable[[str], _T], names: Sequence[str], workers: int) -> Iterator[_T]:
+    """``fn`` of each name, in order: lazily one at a time, or ``workers`` threads at once."""
+    if workers <= 1 or len(names) <= 1:
+        yield from map(fn, names)
+        return
+    with ThreadPoolExecutor(max_workers=min(workers, len(names))) as pool:
+        yield from pool.map(fn, names)
+
+
 def _channels_to_analyse(recording: Recording, channels: Sequence[str] | None, cfg: AnalysisConfig) -> list[str]:
     names = list(channels) if channels is not None else list(recording.channel_names)
     if channels is None and cfg.reference_channel in names and cfg.preprocess == "anc":
