@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from polywheel.detect.lines import LineCandidate, dft_amplitude
+from polywheel.detect.lines import LineCandidate, dft_complex_grid
 from polywheel.detect.orders import AngleSignal
 
 if TYPE_CHECKING:
@@ -75,7 +75,7 @@ def precise_order(sig: AngleSignal, order: float) -> float:
     """
     res = 1.0 / sig.n_revs
     grid = order + np.linspace(-res, res, _SEARCH_POINTS)
-    amp = np.array([dft_amplitude(sig, float(o)) for o in grid])
+    amp = np.abs(dft_complex_grid(sig, grid))
     k = int(np.argmax(amp))
     if 0 < k < grid.size - 1 and min(amp[k - 1], amp[k], amp[k + 1]) > 0:
         a, b, c = np.log(amp[k - 1 : k + 2])
