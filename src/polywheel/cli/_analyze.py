@@ -153,7 +153,8 @@ def geometry_line(findings: Findings) -> str | None:
     one differs by more than its uncertainty (or 1 %) shows it
     (``wheelbase 2.50 m (metadata; record 2.01 m)``). ``None`` when every value is a
     default the record does not contradict (nothing to tell), or the findings carry
-    no geometry (older JSON).
+    no geometry (older JSON). The measured fastener spacing is shown when the speed
+    was corrected from the fastener line (``geometry["speed_check"]``).
     """
     g = getattr(findings, "geometry", None) or {}
     parts = []
@@ -171,6 +172,9 @@ def geometry_line(findings: Findings) -> str | None:
             float(entry.get("uncertainty") or 0.0), 0.01 * value
         )
         if source == "default" and not differs:
+            if key == "fastener_spacing_m" and measured is not None and "speed_check" in g:
+                # the speed was corrected from this line: say what it was read against
+                parts.append(f"{label} {fmt.format(float(measured))} m (measured)")
             continue
         note = f"; record {fmt.format(float(measured))} m" if differs else ""
         parts.append(f"{label} {fmt.format(value)} m ({source}{note})")
