@@ -369,7 +369,7 @@ def test_calibrate_cli_extend(tmp_path):
 
 #: Speeds (km/h) of the shipped table where every cell that reaches loss of contact within the
 #: amplitude grid has a large-amplitude curve (build of 2026-12-16, benchmarks/RESULTS.md).
-LARGE_AMPLITUDE_SPEEDS_KMH = (150.0, 175.0, 200.0, 225.0, 250.0, 275.0, 300.0, 325.0, 350.0, 375.0, 400.0)
+LARGE_AMPLITUDE_SPEEDS_KMH = (60.0, 70.0, 80.0, 90.0, 100.0, 120.0, 150.0, 175.0, 200.0, 225.0, 250.0, 275.0, 300.0, 325.0, 350.0, 375.0, 400.0)
 
 
 def _unsprung_acceleration_scale(cal: Calibration) -> float:
