@@ -291,3 +291,61 @@ def test_mean_square_in_blocks(monkeypatch):
     monkeypatch.setattr(analysis, "_MEAN_SQUARE_BLOCK", 1 << 12)
     assert analysis._mean_square(x) == pytest.approx(want, rel=1e-13)
     assert want == pytest.approx(1.0, rel=0.02)
+
+
+def _moving_fastener_record(n: int, acceleration: float, seed: int) -> np.ndarray:
+    t = np.arange(n) / FS
+    phase = 2 * np.pi * np.cumsum((30.0 + acceleration * t) / 0.65) / FS
+    return np.sin(phase) + 0.5 * np.sin(2 * phase) + 0.3 * np.random.default_rng(seed).standard_normal(n)
+
+
+def test_fastener_segment_test_on_a_band_is_the_whole_spectrum_one():
+    """The per-segment test read on a band of the spectrum (the bounded path) gives the whole-spectrum bits."""
+    n_seg = 20_000
+    xs = _moving_fastener_record(n_seg, 0.0, 7)
+    nfft = 1 << int(math.ceil(math.log2(8 * n_seg)))
+    a = np.abs(np.fft.rfft((xs - xs.mean()) * np.hanning(n_seg), nfft))
+    freqs = np.fft.rfftfreq(nfft, 1.0 / FS)
+    f0, band = 30.0 / 0.65, 0.25
+
+    def bands(f):
+        return (np.flatnonzero((f >= f0 * (1 - band)) & (f <= f0 * (1 + band))),
+                np.flatnonzero((f >= 2 * f0 * (1 - band)) & (f <= 2 * f0 * (1 + band))))
+
+    whole = speed._segment_fastener_frequency(a, freqs, *bands(freqs), 0, float(freqs[1]), a.size, 8.0, 4.0)
+    assert whole is not None and whole == pytest.approx(f0, rel=1e-3)  # the line at v / l_s
+    val = float(freqs[1])  # the band the bounded path computes: the fastener band to the harmonic's reach
+    k_a = int(f0 * (1 - band) / val) - 2
+    k_b = int(2.0 * (1 + speed._NEAR_HARMONIC) * f0 * (1 + band) / val) + 3
+    part = speed._segment_fastener_frequency(a[k_a : k_b + 1], freqs[k_a : k_b + 1], *bands(freqs[k_a : k_b + 1]),
+                                             k_a, float(freqs[1]), a.size, 8.0, 4.0)
+    assert part == whole  # bit for bit
+    # without the second harmonic (a polygon's sideband in the band) the segment gives no speed
+    a_no2 = a.copy()
+    a_no2[bands(freqs)[1]] = a[bands(freqs)[1]].min()
+    assert speed._segment_fastener_frequency(a_no2, freqs, *bands(freqs), 0, float(freqs[1]), a.size, 8.0, 4.0) is None
+
+
+def test_fastener_profile_paths_share_each_segment_decision(monkeypatch):
+    """Direct FFT and bounded-memory paths: the same segments kept, at the same speeds, the same profile."""
+    x = _moving_fastener_record(300_000, 0.15, 3)
+    x[:50_000] = 0.3 * np.random.default_rng(9).standard_normal(50_000)  # the first segment has no line
+    real = speed._segment_fastener_frequency
+    seen: list[float | None] = []
+
+    def spy(*args, **kwargs):
+        f = real(*args, **kwargs)
+        seen.append(f)
+        return f
+
+    monkeypatch.setattr(speed, "_segment_fastener_frequency", spy)
+    want = speed.fastener_speed_profile(x, FS, 30.0, 0.65)
+    direct, seen[:] = list(seen), []
+    monkeypatch.setattr(speed, "_DIRECT_FFT_MAX", 1 << 14)  # the banded path
+    got = speed.fastener_speed_profile(x, FS, 30.0, 0.65)
+    assert len(direct) == len(seen) == 6
+    assert [f is None for f in direct] == [f is None for f in seen] == [True] + [False] * 5
+    np.testing.assert_allclose([f for f in seen if f], [f for f in direct if f], rtol=1e-12)
+    assert want is not None and got is not None
+    np.testing.assert_allclose(got[0], want[0], rtol=1e-12)
+    np.testing.assert_allclose(got[1:], want[1:], rtol=1e-12)

@@ -221,14 +221,18 @@ def noise_floor(spec: OrderSpectrum, window_orders: float) -> np.ndarray:
     return np.maximum(floor, tiny)
 
 
-def refine_peak(amp: np.ndarray, k: int, resolution: float) -> float:
-    """Parabolic interpolation of the log amplitude around bin ``k`` -> order."""
+def refine_peak(amp: np.ndarray, k: int, resolution: float, *, first_bin: int = 0) -> float:
+    """Parabolic interpolation of the log amplitude around bin ``k`` -> order.
+
+    ``first_bin``: the bin of the whole spectrum that ``amp[0]`` is, when
+    ``amp`` is a band of it (the result is then read at bin ``first_bin + k``).
+    """
     if 0 < k < amp.size - 1 and amp[k - 1] > 0 and amp[k + 1] > 0 and amp[k] > 0:
         a, b, c = np.log(amp[k - 1]), np.log(amp[k]), np.log(amp[k + 1])
         den = a - 2 * b + c
         delta = 0.5 * (a - c) / den if den < 0 else 0.0
-        return (k + float(np.clip(delta, -0.5, 0.5))) * resolution
-    return k * resolution
+        return (k + first_bin + float(np.clip(delta, -0.5, 0.5))) * resolution
+    return (k + first_bin) * resolution
 
 
 # Above this many samples :func:`dft_complex` sums chunks of this size instead of building

@@ -295,16 +295,47 @@ def _fastener_profile_and_peaks(
                 peaks.append((float(half.max()), float(np.median(half))))
             else:
                 peaks.append((0.0, math.inf))
-        k = int(sel1[np.argmax(a[sel1])])
-        if a[k] < min_snr * float(np.median(a[sel1])):
-            continue
-        near2 = np.flatnonzero(np.abs(freqs - 2.0 * freqs[k]) <= _NEAR_HARMONIC * 2.0 * freqs[k])
-        if near2.size == 0 or float(a[near2].max()) < harmonic_snr * float(np.median(a[sel2_band])):
-            continue
-        f_k = refine_peak(a, k, freqs[1]) if 0 < k < a.size - 1 else float(freqs[k])
-        t_c.append((i + 0.5) * seg / fs)
-        v_c.append(f_k * spacing_m)
+        f_k = _segment_fastener_frequency(a, freqs, sel1, sel2_band, 0, float(freqs[1]), a.size,
+                                          min_snr, harmonic_snr)
+        if f_k is not None:
+            t_c.append((i + 0.5) * seg / fs)
+            v_c.append(f_k * spacing_m)
     return _profile_fit(t_c, v_c, x.size, fs, min_spread, max_residual), peaks
+
+
+def _segment_fastener_frequency(
+    a: np.ndarray,
+    freqs: np.ndarray,
+    sel1: np.ndarray,
+    sel2_band: np.ndarray,
+    first_bin: int,
+    resolution: float,
+    n_bins: int,
+    min_snr: float,
+    harmonic_snr: float,
+) -> float | None:
+    """One segment's fastener passing frequency (Hz) as :func:`fastener_speed_profile` tests it, or ``None``.
+
+    ``a`` is the segment's padded spectrum magnitude at the bins ``freqs``
+    (Hz): bins ``first_bin .. first_bin + a.size - 1`` of its ``n_bins``,
+    ``resolution`` apart (the whole spectrum, or the band the bounded-memory
+    path computes). ``sel1`` / ``sel2_band`` index the fastener band and its
+    second harmonic's band in ``a``. The strongest line of the band is kept
+    when it is ``min_snr`` over the band's median and the largest bin within
+    :data:`_NEAR_HARMONIC` of twice its frequency is ``harmonic_snr`` over the
+    harmonic band's median; its frequency is then refined
+    (:func:`~polywheel.detect.lines.refine_peak`, read at its bin of the whole
+    spectrum).
+    """
+    k = int(sel1[np.argmax(a[sel1])])
+    if a[k] < min_snr * float(np.median(a[sel1])):
+        return None
+    near2 = np.flatnonzero(np.abs(freqs - 2.0 * freqs[k]) <= _NEAR_HARMONIC * 2.0 * freqs[k])
+    if near2.size == 0 or float(a[near2].max()) < harmonic_snr * float(np.median(a[sel2_band])):
+        return None
+    if 0 < first_bin + k < n_bins - 1:
+        return refine_peak(a, k, resolution, first_bin=first_bin)
+    return float(freqs[k])
 
 
 def _profile_fit(
@@ -366,15 +397,11 @@ def _fastener_profile_banded(
         xw = (xs - xs.mean()) * w
         a = np.abs(decimated_dft(_strided(xw, pieces), nfft, pieces, ks)[0])
         del xw
-        k = int(sel1[np.argmax(a[sel1])])  # relative to k_a
-        if a[k] < min_snr * float(np.median(a[sel1])):
-            continue
-        near2 = np.flatnonzero(np.abs(freqs - 2.0 * freqs[k]) <= _NEAR_HARMONIC * 2.0 * freqs[k])
-        if near2.size == 0 or float(a[near2].max()) < harmonic_snr * float(np.median(a[sel2_band])):
-            continue
-        f_k = _refined_bin(a, k, k_a + k, float(val)) if 0 < k_a + k < n_bins - 1 else float(freqs[k])
-        t_c.append((i + 0.5) * seg / fs)
-        v_c.append(f_k * spacing_m)
+        f_k = _segment_fastener_frequency(a, freqs, sel1, sel2_band, k_a, float(val), n_bins,
+                                          min_snr, harmonic_snr)
+        if f_k is not None:
+            t_c.append((i + 0.5) * seg / fs)
+            v_c.append(f_k * spacing_m)
     return _profile_fit(t_c, v_c, x.size, fs, min_spread, max_residual)
 
 
@@ -387,16 +414,6 @@ _FASTENER_PIECES = 16
 def _strided(y: np.ndarray, pieces: int) -> Callable[[int], tuple[np.ndarray, float]]:
     """The pieces ``y[n1::pieces]`` of :func:`~polywheel.detect.orders.decimated_dft` (weights unused)."""
     return lambda n1: (y[n1::pieces], 0.0)
-
-
-def _refined_bin(amp: np.ndarray, k: int, k_abs: int, resolution: float) -> float:
-    """:func:`polywheel.detect.lines.refine_peak` of ``amp`` at ``k``, read as bin ``k_abs`` of the spectrum."""
-    if 0 < k < amp.size - 1 and amp[k - 1] > 0 and amp[k + 1] > 0 and amp[k] > 0:
-        a, b, c = np.log(amp[k - 1]), np.log(amp[k]), np.log(amp[k + 1])
-        den = a - 2 * b + c
-        delta = 0.5 * (a - c) / den if den < 0 else 0.0
-        return (k_abs + float(np.clip(delta, -0.5, 0.5))) * resolution
-    return k_abs * resolution
 
 
 def smeared_lines(
