@@ -17,12 +17,15 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = [
     "MeasurementRow",
     "read_measurements",
+    "read_measurement_table",
+    "RowWheel",
     "parse_number",
     "check_repeated_measurements",
     "MAX_ORDER",
@@ -108,6 +111,22 @@ def parse_number(text: str, name: str, where: str) -> float:
     return value
 
 
+@dataclass(frozen=True)
+class RowWheel:
+    """Which wheel a measurement row names, as :func:`read_measurement_table`'s ``identify`` gives it.
+
+    ``key`` identifies the wheel (with the row's order it makes a duplicate);
+    ``label`` names it in the duplicate-row message (``"recording run1.csv, wheel 1L"``);
+    the rest are the row's :class:`MeasurementRow` fields.
+    """
+
+    key: tuple[str, ...]
+    label: str
+    recording: Path
+    recording_text: str
+    wheel: str
+
+
 def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
     """Read and check a measurement file.
 
@@ -127,6 +146,76 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
         different values. The message names the file and line.
     """
     path = Path(path)
+    vehicle_of: dict[str, tuple[str, str, int]] = {}
+
+    def identify(values: dict[str, str], where: str) -> RowWheel:
+        rec_text = values["recording"]
+        rec = path.parent / rec_text
+        if not rec.is_file():
+            raise FileNotFoundError(f"{where}: recording not found: {rec}")
+        return RowWheel(key=(str(rec.resolve()), values["wheel"]), label=f"recording {rec_text}, wheel {values['wheel']}",
+                        recording=rec, recording_text=rec_text, wheel=values["wheel"])
+
+    def check(row: MeasurementRow, where: str) -> None:
+        prev = vehicle_of.setdefault(str(row.recording.resolve()), (row.train, row.car, row.line))
+        if (row.train, row.car) != prev[:2]:
+            raise ValueError(
+                f"{where}: inconsistent: recording {row.recording_text} is train {row.train!r} car {row.car!r} here "
+                f"but train {prev[0]!r} car {prev[1]!r} on line {prev[2]}"
+            )
+
+    return read_measurement_table(path, keys=_BASE, optional=_OPTIONAL, identify=identify, check=check)
+
+
+def read_measurement_table(
+    path: str | Path,
+    *,
+    keys: tuple[str, ...],
+    identify: Callable[[dict[str, str], str], RowWheel],
+    optional: tuple[str, ...] = (),
+    refused: Mapping[str, str] | None = None,
+    check: Callable[[MeasurementRow, str], None] | None = None,
+) -> tuple[list[MeasurementRow], str]:
+    """Read and check a measurement CSV whose wheels are named by the columns ``keys``.
+
+    The one reader of both measurement files (``polywheel calibrate --measured``:
+    :func:`read_measurements`; ``polywheel fleet calibrate``:
+    :func:`polywheel.fleet.calibration.read_fleet_measurements`): the header, the form
+    (amplitude or spectrum), the values of each order and the duplicates are checked here.
+
+    Parameters
+    ----------
+    path : str or path
+        The file.
+    keys : tuple of str
+        Columns that name the measured wheel (required, none empty).
+    identify : callable
+        ``identify(values, where) -> RowWheel`` for each row (``values``: column -> stripped
+        text; ``where``: ``FILE line N``), after its required values were found non-empty; it
+        raises on a wheel it does not know.
+    optional : tuple of str
+        Further columns a file may have (``date``, ``train``, ``car`` are kept on the rows).
+    refused : mapping of str to str, optional
+        Columns refused with their own message (``column -> why``) before any other check.
+    check : callable, optional
+        ``check(row, where)`` on each row once it is read (raises on an inconsistent row).
+
+    Returns
+    -------
+    (rows, form)
+        The rows (file order) and ``"amplitude"`` or ``"spectrum"``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    ValueError
+        On a refused, missing or unknown column, both forms mixed, an empty value, a negative
+        or zero amplitude, an order out of range, a duplicate row, or the same wheel measured
+        twice on one date with different values (:func:`check_repeated_measurements`).
+        The message names the file and line.
+    """
+    path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"measurement file not found: {path}")
     with path.open(newline="", encoding="utf-8-sig") as fh:
@@ -134,7 +223,10 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
         header = [h.strip() for h in (reader.fieldnames or [])]
         raw_rows = list(reader)
     if not header:
-        raise ValueError(f"{path}: empty measurement file (expected a header recording,wheel,order,amplitude_mm)")
+        raise ValueError(f"{path}: empty measurement file (expected a header {','.join(keys + AMPLITUDE_COLUMNS)})")
+    for column, why in (refused or {}).items():
+        if column in header:
+            raise ValueError(f"{path}: column {column!r}: {why}")
     has_amp = any(c in header for c in AMPLITUDE_COLUMNS)
     has_spec = any(c in header for c in SPECTRUM_COLUMNS)
     if has_amp and has_spec:
@@ -143,11 +235,11 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
             f"(columns {', '.join(header)})"
         )
     form = "spectrum" if has_spec else "amplitude"
-    need = _BASE + (SPECTRUM_COLUMNS if form == "spectrum" else AMPLITUDE_COLUMNS)
-    unknown = [c for c in header if c not in need + _OPTIONAL]
+    need = keys + (SPECTRUM_COLUMNS if form == "spectrum" else AMPLITUDE_COLUMNS)
+    unknown = [c for c in header if c not in need + optional]
     if unknown:
         raise ValueError(
-            f"{path}: unknown column {', '.join(repr(c) for c in unknown)} (known: {','.join(need + _OPTIONAL)}; "
+            f"{path}: unknown column {', '.join(repr(c) for c in unknown)} (known: {','.join(need + optional)}; "
             "amplitudes in mm, wavelengths in m, levels in dB re 1 um)"
         )
     missing = [c for c in need if c not in header]
@@ -156,20 +248,16 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
     if not raw_rows:
         raise ValueError(f"{path}: no measurement rows")
     rows: list[MeasurementRow] = []
-    seen: dict[tuple[str, str, str], int] = {}
-    vehicle_of: dict[str, tuple[str, str, int]] = {}
+    seen: dict[tuple[str, ...], int] = {}
     for i, raw in enumerate(raw_rows, start=2):
         where = f"{path} line {i}"
-        values = {k.strip(): (v or "").strip() for k, v in raw.items() if k is not None}
         if None in raw:
             raise ValueError(f"{where}: more values than columns")
+        values = {k.strip(): (v or "").strip() for k, v in raw.items() if k is not None}
         for c in need:
             if not values.get(c):
                 raise ValueError(f"{where}: empty {c}")
-        rec_text = values["recording"]
-        rec = (path.parent / rec_text)
-        if not rec.is_file():
-            raise FileNotFoundError(f"{where}: recording not found: {rec}")
+        wheel = identify(values, where)
         order: int | None = None
         amplitude: float | None = None
         wavelength = level = None
@@ -191,25 +279,21 @@ def read_measurements(path: str | Path) -> tuple[list[MeasurementRow], str]:
                 raise ValueError(f"{where}: wavelength_m must be > 0, was {values['wavelength_m']}")
             level = parse_number(values["level_db"], "level_db", where)
             key_order = f"{wavelength:.6g}"
-        key = (str(rec.resolve()), values["wheel"], key_order)
+        key = (*wheel.key, key_order)
         if key in seen:
             raise ValueError(
-                f"{where}: duplicate row: recording {rec_text}, wheel {values['wheel']}, "
+                f"{where}: duplicate row: {wheel.label}, "
                 f"{'order' if form == 'amplitude' else 'wavelength'} {key_order} already on line {seen[key]}"
             )
         seen[key] = i
-        train, car = values.get("train", ""), values.get("car", "")
-        prev = vehicle_of.setdefault(key[0], (train, car, i))
-        if (train, car) != prev[:2]:
-            raise ValueError(
-                f"{where}: inconsistent: recording {rec_text} is train {train!r} car {car!r} here "
-                f"but train {prev[0]!r} car {prev[1]!r} on line {prev[2]}"
-            )
-        rows.append(MeasurementRow(
-            line=i, recording=rec, recording_text=rec_text, wheel=values["wheel"], order=order,
+        row = MeasurementRow(
+            line=i, recording=wheel.recording, recording_text=wheel.recording_text, wheel=wheel.wheel, order=order,
             amplitude_mm=amplitude, wavelength_m=wavelength, level_db=level,
-            date=values.get("date", ""), train=train, car=car,
-        ))
+            date=values.get("date", ""), train=values.get("train", ""), car=values.get("car", ""),
+        )
+        if check is not None:
+            check(row, where)
+        rows.append(row)
     check_repeated_measurements(rows, path)
     return rows, form
 

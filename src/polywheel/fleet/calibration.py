@@ -25,7 +25,6 @@ at the mean speed (exact at a constant speed).
 
 from __future__ import annotations
 
-import csv
 import math
 import statistics
 from collections.abc import Callable, Sequence
@@ -34,14 +33,7 @@ from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
-from polywheel.calibration.measurements import (
-    AMPLITUDE_COLUMNS,
-    MAX_ORDER,
-    SPECTRUM_COLUMNS,
-    MeasurementRow,
-    check_repeated_measurements,
-    parse_number,
-)
+from polywheel.calibration.measurements import MeasurementRow, RowWheel, read_measurement_table
 from polywheel.calibration.pairs import MeasuredPair
 from polywheel.detect.severity import Calibration
 from polywheel.fleet.store import Store
@@ -102,81 +94,42 @@ def read_fleet_measurements(path: str | Path) -> tuple[list[FleetMeasurement], s
         train, car, wheel and date), both forms mixed, an empty value, a wheel that is not
         an axle-box position 1L-4R, a date that is not ISO-8601, a negative or zero amplitude,
         an order out of range, a duplicate row, or one wheel, order and date measured twice
-        with different values. The message names the file and line.
+        with different values. The message names the file and line; the checks and messages
+        shared with ``polywheel calibrate --measured`` are
+        :func:`polywheel.calibration.measurements.read_measurement_table`'s.
     """
     from polywheel.fleet.worker import parse_timestamp
 
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"measurement file not found: {path}")
-    with path.open(newline="", encoding="utf-8-sig") as fh:
-        reader = csv.DictReader(fh)
-        header = [h.strip() for h in (reader.fieldnames or [])]
-        raw_rows = list(reader)
-    if not header:
-        raise ValueError(f"{path}: empty measurement file (expected a header train,car,wheel,date,order,amplitude_mm)")
-    if "recording" in header:
-        raise ValueError(
-            f"{path}: column 'recording': fleet calibrate joins measurements with the store's recordings by "
-            "train,car,wheel,date (use 'polywheel calibrate --measured' for a file naming recordings)"
-        )
-    has_spec = any(c in header for c in SPECTRUM_COLUMNS)
-    if has_spec and any(c in header for c in AMPLITUDE_COLUMNS):
-        raise ValueError(f"{path}: mixed forms: give either order,amplitude_mm or wavelength_m,level_db, not both")
-    form = "spectrum" if has_spec else "amplitude"
-    need = _KEYS + (SPECTRUM_COLUMNS if has_spec else AMPLITUDE_COLUMNS)
-    unknown = [c for c in header if c not in need]
-    if unknown:
-        raise ValueError(f"{path}: unknown column {', '.join(repr(c) for c in unknown)} (known: {','.join(need)})")
-    missing = [c for c in need if c not in header]
-    if missing:
-        raise ValueError(f"{path}: missing column {', '.join(missing)} (the header needs {','.join(need)})")
-    if not raw_rows:
-        raise ValueError(f"{path}: no measurement rows")
-    out: list[FleetMeasurement] = []
-    seen: dict[tuple[str, ...], int] = {}
-    for i, raw in enumerate(raw_rows, start=2):
-        where = f"{path} line {i}"
-        if None in raw:
-            raise ValueError(f"{where}: more values than columns")
-        values = {k.strip(): (v or "").strip() for k, v in raw.items() if k is not None}
-        for c in need:
-            if not values.get(c):
-                raise ValueError(f"{where}: empty {c}")
+
+    def identify(values: dict[str, str], where: str) -> RowWheel:
         wheel = values["wheel"].upper()
         if wheel not in WHEEL_POSITIONS:
             raise ValueError(f"{where}: unknown wheel {values['wheel']!r} (an axle-box position 1L-4R)")
         when = parse_timestamp(values["date"], what=f"{where}: date")
         assert when is not None
-        order: int | None = None
-        amplitude = wavelength = level = None
-        if form == "amplitude":
-            o = parse_number(values["order"], "order", where)
-            if o != int(o) or not 1 <= o <= MAX_ORDER:
-                raise ValueError(f"{where}: order {values['order']} out of range (an integer 1-{MAX_ORDER})")
-            order = int(o)
-            amplitude = parse_number(values["amplitude_mm"], "amplitude_mm", where)
-            if amplitude <= 0:
-                raise ValueError(f"{where}: amplitude_mm must be > 0, was {values['amplitude_mm']} "
-                                 "(leave out an order that was not measured)")
-            key_order = str(order)
-        else:
-            wavelength = parse_number(values["wavelength_m"], "wavelength_m", where)
-            if wavelength <= 0:
-                raise ValueError(f"{where}: wavelength_m must be > 0, was {values['wavelength_m']}")
-            level = parse_number(values["level_db"], "level_db", where)
-            key_order = f"{wavelength:.6g}"
-        key = (values["train"], values["car"], wheel, when.isoformat(), key_order)
-        if key in seen:
-            raise ValueError(f"{where}: duplicate row: wheel {'/'.join(key[:3])} on {values['date']} "
-                             f"{'order' if form == 'amplitude' else 'wavelength'} {key_order} already on line {seen[key]}")
-        seen[key] = i
-        row = MeasurementRow(line=i, recording=path, recording_text="", wheel=wheel, order=order,
-                             amplitude_mm=amplitude, wavelength_m=wavelength, level_db=level,
-                             date=values["date"], train=values["train"], car=values["car"])
-        out.append(FleetMeasurement(row=row, measured_at=when))
-    check_repeated_measurements([m.row for m in out], path)
-    return out, form
+        return RowWheel(key=(values["train"], values["car"], wheel, when.isoformat()),
+                        label=f"wheel {values['train']}/{values['car']}/{wheel} on {values['date']}",
+                        recording=path, recording_text="", wheel=wheel)
+
+    rows, form = read_measurement_table(path, keys=_KEYS, identify=identify, refused={"recording": _RECORDING_REFUSED})
+    return [FleetMeasurement(row=r, measured_at=_measured_at(r)) for r in rows], form
+
+
+def _measured_at(row: MeasurementRow) -> datetime:
+    """The row's date as the reader checked it (aware UTC)."""
+    from polywheel.fleet.worker import parse_timestamp
+
+    when = parse_timestamp(row.date)
+    assert when is not None
+    return when
+
+
+#: Why a fleet measurement file may not name recordings.
+_RECORDING_REFUSED = (
+    "fleet calibrate joins measurements with the store's recordings by train,car,wheel,date "
+    "(use 'polywheel calibrate --measured' for a file naming recordings)"
+)
 
 
 @dataclass
