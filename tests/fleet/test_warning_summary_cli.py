@@ -54,3 +54,57 @@ def test_units_override_warnings_are_grouped(tmp_path):
     quiet = _polywheel("fleet", "analyze", str(folder), "--units", "g", "--store", str(tmp_path / "q.db"),
                        "--workers", "1", "-q")
     assert quiet.returncode == 0 and "by kind" not in quiet.stderr and "given override" not in quiet.stderr
+
+
+def _partial_run_catalog(folder):
+    """One car run of two files: one unreadable, one with a live and a dead axle box (2 of 8 boxes)."""
+    from polywheel.io import Recording, write_recording
+
+    fs = 5000.0
+    t = np.arange(int(2.0 * fs)) / fs
+    live = 0.5 * np.random.default_rng(0).standard_normal(t.size) + np.sin(2 * np.pi * 400 * t)
+    write_recording(Recording(channels={"axlebox_1L": live, "axlebox_2R": np.zeros(t.size)}, fs=fs, speed=300 / 3.6),
+                    folder / "dead.h5")
+    (folder / "broken.h5").write_bytes(b"not an hdf5 file")
+    catalog = folder / "catalog.csv"
+    catalog.write_text("train,car,timestamp,file\n"
+                       "T01,1,2026-01-01T08:00:00Z,dead.h5\nT01,1,2026-01-01T08:00:00Z,broken.h5\n")
+    return catalog
+
+
+def _merged(*args):
+    """The command with stderr and stdout into one pipe, as a terminal or a log file shows them."""
+    exe = shutil.which("polywheel")
+    cmd = [exe, *args] if exe else [sys.executable, "-m", "polywheel", *args]
+    env = {k: v for k, v in os.environ.items() if k != "POLYWHEEL_CONFIG"}
+    return subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=600, env=env)
+
+
+def test_quiet_hides_the_warning_lists_but_keeps_the_result(tmp_path):
+    catalog = _partial_run_catalog(tmp_path)
+    loud = _polywheel("fleet", "analyze", str(catalog), "--workers", "1", "--store", str(tmp_path / "a.db"))
+    assert loud.returncode == 0, loud.stderr
+    result = "1 car run(s) from 2 file(s): 1 analysed, 0 skipped (already stored), 0 failed"
+    assert result in loud.stdout
+    for block in ("could not be used", "not used: ", "lack axle boxes", "not judged: ", "by kind"):
+        assert block in loud.stderr, block
+
+    quiet = _polywheel("fleet", "analyze", str(catalog), "--workers", "1", "--store", str(tmp_path / "b.db"), "-q")
+    assert quiet.returncode == 0 and quiet.stderr == ""
+    assert result in quiet.stdout
+    before = _polywheel("-q", "fleet", "analyze", str(catalog), "--workers", "1", "--store", str(tmp_path / "c.db"))
+    assert before.returncode == 0 and before.stderr == "" and result in before.stdout  # -q before the command
+
+
+def test_stderr_blocks_and_the_result_do_not_interleave(tmp_path):
+    catalog = _partial_run_catalog(tmp_path)
+    res = _merged("fleet", "analyze", str(catalog), "--workers", "1", "--store", str(tmp_path / "a.db"))
+    assert res.returncode == 0, res.stdout
+    lines = res.stdout.splitlines()
+    heads = [i for i, line in enumerate(lines) if not line.startswith(("  ", "warning:   "))]
+    starts = [lines[i].split(":")[0] + ":" + lines[i].split(":")[1][:12] for i in heads]
+    assert len(heads) == 5, lines  # the warnings by kind, the result, three lists: each a block of its own
+    assert "by kind" in lines[heads[0]] and lines[heads[1]].startswith("1 car run(s) from 2 file(s)"), starts
+    assert "could not be used" in lines[heads[2]] and "lack axle boxes" in lines[heads[3]], starts
+    assert "not judged" in lines[heads[4]], starts
+    assert all(line.startswith("  not judged: ") for line in lines[heads[4] + 1 :])  # nothing after the last list

@@ -31,6 +31,7 @@ from polywheel.cli._common import (
     given_reader_options,
     guarded,
     print_json,
+    state,
     with_reader_options,
 )
 
@@ -295,7 +296,7 @@ def fleet_analyze_command(
             from polywheel.fleet.worker import STORE_CALIBRATIONS_KEY, store_calibration_settings
 
             settings[STORE_CALIBRATIONS_KEY] = store_calibration_settings(store_cals)
-            if not json_output and not quiet:
+            if not json_output and not state.quiet:
                 typer.echo(
                     "calibration from the store for train(s) "
                     + ", ".join(f"{t} ({row['vehicle']}, #{row['id']}, {row['kind']}, +-{row['uncertainty_db']:.1f} dB)"
@@ -316,7 +317,9 @@ def fleet_analyze_command(
             progress.close()
             run_engine.close()
         url = st.url
+    sys.stdout.flush()  # stderr's blocks after what stdout holds, and stdout's after stderr's
     echo_warnings(seen.summary_lines())
+    sys.stderr.flush()
     if json_output:
         print_json({**summary.to_dict(), "store": url})
         return
@@ -325,38 +328,49 @@ def fleet_analyze_command(
         f"{summary.skipped} skipped (already stored), {summary.failed} failed -> {url} "
         f"(run {summary.run_id})"
     )
-    for err in summary.errors[:20]:
-        typer.echo(f"  failed: {err['source']}: {err['error']}", err=True)
+    sys.stdout.flush()
+    failures = [f"  failed: {err['source']}: {err['error']}" for err in summary.errors[:20]]
     if len(summary.errors) > 20:
-        typer.echo(f"  ... and {len(summary.errors) - 20} more failure(s)", err=True)
+        failures.append(f"  ... and {len(summary.errors) - 20} more failure(s)")
+    _echo_stderr_block(failures)
+    if state.quiet:  # -q: the warning-like lists go where the warnings go (the store and --json keep them)
+        return
+    for block in _analyze_warning_blocks(summary):
+        _echo_stderr_block(block)
+
+
+def _echo_stderr_block(lines: list[str]) -> None:
+    """``lines`` on stderr in one piece, after what stdout holds and before what it gets next."""
+    if not lines:
+        return
+    sys.stdout.flush()
+    for line in lines:
+        typer.echo(line, err=True)
+    sys.stderr.flush()
+
+
+def _analyze_warning_blocks(summary: Any) -> list[list[str]]:
+    """``fleet analyze``'s lists of files not used, partial car runs and wheels not judged (one block each)."""
+    blocks: list[list[str]] = []
     if summary.file_errors:
-        typer.echo(
-            f"warning: {len(summary.file_errors)} file(s) could not be used; their runs were "
-            "analysed without them:",
-            err=True,
+        blocks.append(
+            [f"warning: {len(summary.file_errors)} file(s) could not be used; their runs were analysed without them:"]
+            + [f"  not used: {err['source']}: {err['error']}" for err in summary.file_errors[:20]]
         )
-        for err in summary.file_errors[:20]:
-            typer.echo(f"  not used: {err['source']}: {err['error']}", err=True)
     if summary.partial_runs:
-        typer.echo(
-            f"warning: {len(summary.partial_runs)} car run(s) lack axle boxes; rules that could not "
-            "run there (a wheel's order may be a neighbour's):",
-            err=True,
+        blocks.append(
+            [f"warning: {len(summary.partial_runs)} car run(s) lack axle boxes; rules that could not "
+             "run there (a wheel's order may be a neighbour's):"]
+            + [f"  {run['source']}: {', '.join(run['skipped_rules'])}" for run in summary.partial_runs[:20]]
         )
-        for run in summary.partial_runs[:20]:
-            codes = ", ".join(run["skipped_rules"])
-            typer.echo(f"  {run['source']}: {codes}", err=True)
     if summary.not_judged:
-        typer.echo(
-            f"warning: {len(summary.not_judged)} wheel channel(s) not judged (no polygon verdict):",
-            err=True,
+        blocks.append(
+            [f"warning: {len(summary.not_judged)} wheel channel(s) not judged (no polygon verdict):"]
+            + [f"  not judged: {item['source']}: {item['channel']}: {item['reason']}"
+               for item in summary.not_judged[:20]]
+            + ([f"  ... and {len(summary.not_judged) - 20} more"] if len(summary.not_judged) > 20 else [])
         )
-        for item in summary.not_judged[:20]:
-            typer.echo(
-                f"  not judged: {item['source']}: {item['channel']}: {item['reason']}", err=True
-            )
-        if len(summary.not_judged) > 20:
-            typer.echo(f"  ... and {len(summary.not_judged) - 20} more", err=True)
+    return blocks
 
 
 def _fmt(value: float | None, spec: str) -> str:
