@@ -92,3 +92,49 @@ def test_corrugation_stretch_says_where():
     seg = CFG.segment_revolutions * 2 * math.pi * R  # the envelope's resolution along the track
     assert x0 == pytest.approx(50.0, abs=seg + 1.0)
     assert x1 == pytest.approx(120.0, abs=seg + 1.0)
+
+
+def _two_wheel_pair() -> Recording:
+    """Both rails corrugated at order 13.90; polygons of orders 9 and 12 on 1L, 7 on 1R: several judged lines."""
+    lam = 2 * math.pi * R / 13.90
+    chans = {}
+    for k, (wheel, poly) in enumerate((("1L", {9: 0.03, 12: 0.03}), ("1R", {7: 0.03}))):
+        sig = generate(speed_kmh=200.0, duration=3.0, fs=5000.0, polygon_mm=poly,
+                       corrugation=_whole(lam, 200.0, 3.0), seed=40 + k)
+        chans[f"axlebox_{wheel}"] = sig.acc
+    return Recording(channels=chans, fs=5000.0, speed=200.0 / 3.6, wheel_radius=R,
+                     positions={"axlebox_1L": WheelPosition(1, "L"), "axlebox_1R": WheelPosition(1, "R")})
+
+
+def test_fastener_reference_is_read_once_per_channel(monkeypatch):
+    """The distance scale's fine peak search runs once per channel, however many lines are judged; same findings."""
+    import polywheel.detect.rules.track_wavelength as tw
+    from polywheel.detect.evidence import ChannelContext
+
+    rec = _two_wheel_pair()
+    fastener_order = 2 * math.pi * R / CFG.geometry.fastener_spacing_m
+    real = tw.precise_order
+    calls: dict[int, list[float]] = {}
+
+    def counted(sig, order):
+        calls.setdefault(id(sig), []).append(order)
+        return real(sig, order)
+
+    monkeypatch.setattr(tw, "precise_order", counted)
+    findings = analyze(rec, config=CFG)
+    assert len(calls) == 2  # one angle signal per channel
+    for orders in calls.values():
+        reference = [o for o in orders if abs(o / fastener_order - 1.0) <= tw.FASTENER_WINDOW]
+        judged = [o for o in orders if abs(o / fastener_order - 1.0) > tw.FASTENER_WINDOW]
+        assert len(reference) == 1 and len(judged) >= 2, orders
+    assert [o.order for o in findings.channel("axlebox_1L").orders] == [9, 12]
+    assert [o.order for o in findings.channel("axlebox_1R").orders] == [7]
+    for c in findings.channels:
+        assert any(e.rule == "track_wavelength" and abs(e.order_estimate - 13.90) < 0.03 for e in c.excluded)
+
+    # the reference read again for every judged line (no memo) gives the same findings
+    monkeypatch.setattr(ChannelContext, "memo", lambda self, key, compute: compute())
+    calls.clear()
+    assert analyze(rec, config=CFG).to_dict() == findings.to_dict()
+    assert all(sum(abs(o / fastener_order - 1.0) <= tw.FASTENER_WINDOW for o in orders) >= 2
+               for orders in calls.values())

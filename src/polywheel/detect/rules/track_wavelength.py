@@ -103,25 +103,50 @@ def distance_scale_from_fastener(
     when the distance run is right; its measured order over that is ``1 + e``.
     ``judged``: the order of the line under judgement, never its own reference
     (a polygon near the fastener order, e.g. order 4 beside 4.16, outgrows the fastener line).
+    ``sig`` is the channel's angle signal (``ctx.table.signal``): the reference lines and the
+    scale each gives are read once per channel (:meth:`ChannelContext.memo`), whatever the line judged.
     """
     nominal = ctx.fastener_order
     if not math.isfinite(nominal) or nominal <= 0:
         return None
+    n_revs = sig.n_revs
+
+    def kept(order: float) -> bool:
+        return judged is None or abs(order - judged) * n_revs > 1.0
+
+    # the strongest reference line whose second harmonic is there too, both other than the judged line
+    for k, (ln, harmonics) in enumerate(ctx.memo(_REFERENCES, lambda: _reference_lines(ctx))):
+        if kept(ln.order) and any(kept(h) for h in harmonics):
+            scales = ctx.memo(_SCALES, dict[int, tuple[float, float]])
+            if k not in scales:  # the fine peak search of the reference: once per channel and line
+                o = precise_order(sig, ln.order)
+                scales[k] = (o / nominal - 1.0, order_sigma(ln.snr, n_revs) / nominal)
+            return scales[k]
+    return None
+
+
+#: :meth:`ChannelContext.memo` keys: the channel's reference lines, and the scale read from each.
+_REFERENCES = "track_wavelength.fastener_references"
+_SCALES = "track_wavelength.fastener_scales"
+
+
+def _reference_lines(ctx: ChannelContext) -> list[tuple[LineCandidate, list[float]]]:
+    """The channel's possible fastener references, strongest first, each with the orders of its second harmonic.
+
+    A reference is a line within :data:`FASTENER_WINDOW` of the nominal fastener
+    order at :data:`FASTENER_MIN_SNR` or more; the harmonic orders are those of
+    the lines at twice its order (within 1 %) at :data:`FASTENER_HARMONIC_SNR`
+    or more. The same for every judged line of the channel: a line is left out
+    of both when it is the judged one (:func:`distance_scale_from_fastener`).
+    """
+    nominal = ctx.fastener_order
     lines = [*ctx.table.others, *ctx.table.candidates]
-    if judged is not None:
-        lines = [ln for ln in lines if abs(ln.order - judged) * sig.n_revs > 1.0]
     near = [ln for ln in lines if abs(ln.order / nominal - 1.0) <= FASTENER_WINDOW and ln.snr >= FASTENER_MIN_SNR]
-    # the support line comes with its second harmonic (as the geometry stage requires); a lone line
-    # near the nominal order may be anything (a filter's edge over a very low floor, a tone)
-    near = [
-        ln for ln in near
-        if any(abs(h.order / (2.0 * ln.order) - 1.0) <= 0.01 and h.snr >= FASTENER_HARMONIC_SNR for h in lines)
+    refs = [
+        (ln, [h.order for h in lines if abs(h.order / (2.0 * ln.order) - 1.0) <= 0.01 and h.snr >= FASTENER_HARMONIC_SNR])
+        for ln in near
     ]
-    if not near:
-        return None
-    best = max(near, key=lambda ln: ln.snr)
-    o = precise_order(sig, best.order)
-    return o / nominal - 1.0, order_sigma(best.snr, sig.n_revs) / nominal
+    return sorted((r for r in refs if r[1]), key=lambda r: -r[0].snr)  # stable: the first of equals, as max()
 
 
 def check(line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float) -> str | None:
