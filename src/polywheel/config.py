@@ -32,6 +32,7 @@ File (``--config run.toml``, or the path in ``POLYWHEEL_CONFIG``)::
     [analysis]          # the detector's settings (polywheel.detect.AnalysisConfig)
     max_order = 25
     ensemble_size = 50
+    workers = 2         # and how `polywheel analyze` runs: channels at once (not a detector setting)
     [io]
     units = "g"         # acceleration unit when the files do not say
     max_jitter = 0.1

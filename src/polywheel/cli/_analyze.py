@@ -27,7 +27,16 @@ if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
     from polywheel.detect.findings import Findings
 
-__all__ = ["register", "load_analysis_config", "summary_lines", "read_options_of"]
+__all__ = [
+    "register",
+    "load_analysis_config",
+    "summary_lines",
+    "read_options_of",
+    "RUN_SETTINGS",
+    "analysis_workers",
+    "parse_workers",
+    "recorded_config",
+]
 
 
 def load_analysis_config(
@@ -56,12 +65,65 @@ def load_analysis_config(
     nested = {f"{stage}.{leaf}": flat for stage, leaves in SECTIONS.items() for leaf, flat in leaves.items()}
     flags = {f"analysis.{k}": v for k, v in (overrides or {}).items()}
     flags.update(io_flags or {})
-    eff = load_config(path, sections={"analysis": AnalysisConfig()}, flags=flags, aliases={"analysis": nested})
+    defaults = {**AnalysisConfig().to_flat_dict(), **RUN_SETTINGS}
+    eff = load_config(path, sections={"analysis": defaults}, flags=flags, aliases={"analysis": nested})
+    values = {k: v for k, v in eff.section("analysis").items() if k not in RUN_SETTINGS}
     try:
-        return AnalysisConfig.from_dict(eff.section("analysis")), eff
+        return AnalysisConfig.from_dict(values), eff
     except ValueError as exc:
         where = f"config file {eff.config_file}: " if eff.config_file else ""
         raise ValueError(f"{where}{exc}{_set_by(eff, str(exc))}") from exc
+
+
+#: ``[analysis]`` settings of how ``polywheel analyze`` runs, not of what it finds (not in
+#: :class:`~polywheel.detect.AnalysisConfig`, nor in the findings' recorded configuration):
+#: ``workers``, the channels analysed at once (``polywheel.detect.analyze(..., workers=N)``).
+RUN_SETTINGS: dict[str, Any] = {"workers": 1}
+
+
+def parse_workers(text: str, where: str = "--workers") -> int:
+    """``int(text)`` of a worker count (an integer >= 1), else a one-line ValueError naming ``where``."""
+    try:
+        value = int(text.strip())
+    except ValueError:
+        raise ValueError(f"{where} must be an integer >= 1, was {text!r}") from None
+    return check_workers(value, where)
+
+
+def check_workers(value: Any, where: str) -> int:
+    """``value`` when it is an integer >= 1 (the number of workers), else a ValueError naming ``where``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{where} must be an integer >= 1, was {value!r}")
+    return value
+
+
+def analysis_workers(eff: EffectiveConfig) -> int:
+    """The ``[analysis] workers`` in force (flag < ... as :func:`load_analysis_config` resolved it).
+
+    Raises
+    ------
+    ValueError
+        If it is not an integer >= 1 (the message names where it was set).
+    """
+    source = eff.sources.get("analysis.workers", "default")
+    where = {"flag": "--workers", "default": "workers"}.get(source, f"{_source_place(source)}: analysis.workers")
+    return check_workers(eff.get("analysis.workers"), where)
+
+
+def _source_place(source: str) -> str:
+    """``file:run.toml`` -> ``config file run.toml``; ``env:NAME`` -> ``environment variable NAME``."""
+    kind, _, name = source.partition(":")
+    return {"file": f"config file {name}", "env": f"environment variable {name}"}.get(kind, source)
+
+
+def recorded_config(eff: EffectiveConfig) -> dict[str, Any]:
+    """``eff.to_dict()`` without :data:`RUN_SETTINGS`: the findings of one analysis are the same JSON however it ran."""
+    doc = eff.to_dict()
+    doc["values"] = {**doc["values"], "analysis": {
+        k: v for k, v in doc["values"].get("analysis", {}).items() if k not in RUN_SETTINGS}}
+    run = {f"analysis.{k}" for k in RUN_SETTINGS}
+    doc["sources"] = {k: v for k, v in doc["sources"].items() if k not in run}
+    return doc
 
 
 def _set_by(eff: EffectiveConfig, message: str) -> str:
@@ -254,6 +316,13 @@ def register(app: typer.Typer) -> None:
             "--method",
             help="Line extractor: order-spectrum (default) or eemd-wvd (the seed paper's EEMD-WVD ridge lines).",
         ),
+        workers: str | None = typer.Option(
+            None,
+            "--workers",
+            metavar="N",
+            help="Channels analysed at once, in threads (an integer >= 1; default 1) [config [analysis] "
+            "workers; env POLYWHEEL_ANALYSIS__WORKERS]. The findings are the same for any N.",
+        ),
         quiet: bool = QUIET_OPTION,
         *,
         reader: ReaderFlags,
@@ -285,10 +354,13 @@ def register(app: typer.Typer) -> None:
             if method not in EXTRACTORS:
                 raise ValueError(f"--method must be one of {', '.join(EXTRACTORS)}, was {method!r}")
             overrides["line_method"] = method
+        if workers is not None:
+            overrides["workers"] = parse_workers(workers)
         io_flags = reader.as_io_flags()
         if wheel_radius is not None:
             io_flags["io.wheel_radius_m"] = wheel_radius
         cfg, effective = load_analysis_config(config, overrides, io_flags)
+        n_workers = analysis_workers(effective)
         # a FIFO, a directory or a symlink loop is refused before any output is looked at
         require_regular_file(file, what="recording")
         inputs = _inputs(file, channel_map, config, calibration)
@@ -321,11 +393,12 @@ def register(app: typer.Typer) -> None:
                 channels=names,
                 pictures=report is not None,
                 progress=lambda done, total, name: bar.advance(),
+                workers=n_workers,
             )
         findings, details = result, (dict(result.pictures) if report is not None else None)
         findings = replace(
             findings,
-            settings={**findings.settings, "effective_config": effective.to_dict()},
+            settings={**findings.settings, "effective_config": recorded_config(effective)},
             warnings=(*findings.warnings, *(w for w in input_warnings if w not in findings.warnings)),
         )
 

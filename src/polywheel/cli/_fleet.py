@@ -209,7 +209,10 @@ def fleet_analyze_command(
         help="Dask scheduler address (tcp://host:8786); default a LocalCluster.",
     ),
     workers: int | None = typer.Option(
-        None, "--workers", help="Worker processes (default: all cores)."
+        None,
+        "--workers",
+        help="Worker processes, each analysing one car run at a time (default: all cores); the channels "
+        "of a run go one after the other (analyze's per-channel --workers and [analysis] workers are not used here).",
     ),
     store: str | None = typer.Option(None, "--store", help=_STORE_HELP),
     retries: int = typer.Option(
