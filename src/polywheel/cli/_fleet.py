@@ -247,6 +247,14 @@ def fleet_analyze_command(
         help="Calibration file for every recording; default the store's calibration of each train "
         "(fleet calibrate), else the [analysis] calibration setting, else the shipped one.",
     ),
+    track_window_days: float = typer.Option(
+        30.0, "--track-window-days",
+        help="Place rule: judge the runs of this many days before the latest (runs need a section).",
+    ),
+    track_min_wheels: int = typer.Option(
+        3, "--track-min-wheels", help="Place rule: fewest wheels showing a line at one section only."
+    ),
+    track_min_trains: int = typer.Option(2, "--track-min-trains", help="Place rule: ... of at least this many trains."),
     quiet: bool = QUIET_OPTION,
     *,
     reader: ReaderFlags,
@@ -315,16 +323,24 @@ def fleet_analyze_command(
         finally:
             progress.close()
             run_engine.close()
+        from polywheel.fleet.track_place import apply_track_place
+
+        places = apply_track_place(
+            st, settings_hash=summary.settings_hash, window_days=track_window_days,
+            min_wheels=track_min_wheels, min_trains=track_min_trains,
+        )
         url = st.url
     echo_warnings(seen.summary_lines())
     if json_output:
-        print_json({**summary.to_dict(), "store": url})
+        print_json({**summary.to_dict(), "store": url, "track_place": places.to_dict()})
         return
     typer.echo(
         f"{summary.total} car run(s) from {summary.files} file(s): {summary.done} analysed, "
         f"{summary.skipped} skipped (already stored), {summary.failed} failed -> {url} "
         f"(run {summary.run_id})"
     )
+    for line in places.lines():
+        typer.echo(line)
     for err in summary.errors[:20]:
         typer.echo(f"  failed: {err['source']}: {err['error']}", err=True)
     if len(summary.errors) > 20:
@@ -438,6 +454,12 @@ def fleet_history_command(
             highlight=False,
             soft_wrap=True,
         )
+    for place in hist.track_places:
+        console.print(
+            f"track on section {place['section']}: order {place['order']} in {place['n_findings']} "
+            f"finding(s), not ranked ({place['reason']})",
+            markup=False, highlight=False, soft_wrap=True,
+        )
     if not hist.judged:
         console.print("no judged recording: nothing is known about this wheel", markup=False)
     elif not hist.trends:
@@ -536,6 +558,14 @@ def fleet_status_command(
             markup=False,
             highlight=False,
             soft_wrap=True,
+        )
+    if status.get("track_place_wheels"):
+        moved = status["track_place_wheels"]
+        console.print(
+            f"{sum(w['n_findings'] for w in moved)} finding(s) on {len(moved)} wheel(s) are the track's "
+            "(a line at one section only; not ranked): "
+            + "; ".join(f"{w['wheel']}: {', '.join(w['flags'])}" for w in moved),
+            markup=False, highlight=False, soft_wrap=True,
         )
     if status["round_wheels"]:
         console.print(f"{len(status['round_wheels'])} wheel(s) without any polygon order")
@@ -658,6 +688,20 @@ def fleet_simulate_command(
         help="car: one file per car and day with all 8 channels (as on-board systems write); "
         "axlebox: one file per axle box and day.",
     ),
+    model: str = typer.Option("full", "--model", help="full (coupled car) or wheelset (quicker, per wheel)."),
+    wheels: str | None = typer.Option(
+        None, "--wheels", help="Comma-separated axle boxes recorded, e.g. 1L,1R (default all eight)."
+    ),
+    sections: str | None = typer.Option(
+        None, "--sections",
+        help="Comma-separated route sections, e.g. A,B: each train-day records one run per section.",
+    ),
+    corrugated_section: str | None = typer.Option(
+        None, "--corrugated-section", help="The section whose rails carry a corrugation (one of --sections)."
+    ),
+    corrugation_order: float = typer.Option(
+        17.03, "--corrugation-order", help="The corrugation's order on the nominal wheel (2 pi R / wavelength)."
+    ),
     json_output: bool = typer.Option(False, "--json", help="Print one JSON summary."),
 ) -> None:
     """Write a synthetic fleet (catalog.csv + truth.json + one file per car, or per axle box, per day)."""
@@ -673,6 +717,11 @@ def fleet_simulate_command(
         speed_kmh=speed_kmh,
         file_format=file_format,
         layout=layout,
+        model=model,
+        wheels=None if wheels is None else [w for w in wheels.split(",") if w.strip()],
+        sections=None if sections is None else [x for x in sections.split(",") if x.strip()],
+        corrugated_section=corrugated_section,
+        corrugation_order=corrugation_order,
     )
     if json_output:
         print_json({k: result[k] for k in ("catalog", "truth", "n_recordings", "n_runs", "layout")})

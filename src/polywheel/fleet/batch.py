@@ -69,6 +69,8 @@ class BatchSummary:
     elapsed_s: float = 0.0
     status: str = "running"
     settings_hash: str = ""
+    #: Runs already stored whose section the catalog gave anew (the catalog's is stored).
+    sections_updated: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -87,6 +89,7 @@ class BatchSummary:
             "group_tolerance_s": self.group_tolerance_s,
             "elapsed_s": self.elapsed_s,
             "settings_hash": self.settings_hash,
+            "sections_updated": self.sections_updated,
         }
 
 
@@ -275,6 +278,7 @@ def analyze_fleet(
 
     try:
         known = store.known(digest)
+        stored_sections: dict[str, str] = {}  # runs stored before: the catalog's section wins
         tasks = []
         items_by_key: dict[str, dict[str, Any]] = {}
         seen: set[str] = set()
@@ -288,9 +292,12 @@ def analyze_fleet(
                 "wheel": run.items[0].wheel if len(run.items) == 1 else None,
                 "recorded_at": run.recorded_at,
                 "run_key": run.key,
+                "section": run.section,
             }
             status = known.get(run_digest)
             if run_digest in seen or status == "ok" or (status == "failed" and not retry_failed):
+                if run.section is not None and status == "ok":
+                    stored_sections[run_digest] = run.section
                 summary.skipped += 1
                 emit("skipped", run.label)
                 continue
@@ -321,6 +328,8 @@ def analyze_fleet(
             tasks.append(
                 (_task_key(run_digest, digest), (task_item, settings, digest, analyze_recording))
             )
+        if stored_sections:
+            summary.sections_updated = store.set_sections(stored_sections, settings_hash=digest)
         key_to_hash = {_task_key(h, digest): h for h in items_by_key}
         store.update_run(run_id, n_skipped=summary.skipped, n_failed=summary.failed)
         last_update = time.monotonic()
@@ -328,7 +337,8 @@ def analyze_fleet(
             item_dict = items_by_key[key_to_hash[outcome.key]]
             if outcome.error is not None:
                 record = {
-                    **{k: item_dict.get(k) for k in ("source", "train", "car", "wheel", "recorded_at", "run_key")},
+                    **{k: item_dict.get(k) for k in ("source", "train", "car", "wheel", "recorded_at", "run_key",
+                                                     "section")},
                     "content_hash": item_dict["content_hash"],
                     "settings_hash": digest,
                     "status": "failed",

@@ -8,6 +8,11 @@ recording; relative file names are taken from the catalog's folder::
     train,car,wheel,timestamp,file
     T01,1,1L,2026-01-01T08:00:00Z,T01/day000/T01_1_1L.h5
 
+An optional ``section`` column (also ``location``, ``route_section``) names the place
+of the route the recording was made on (at most 128 characters); the fleet's
+cross-recording rule (:mod:`polywheel.fleet.track_place`) uses it to tell a
+line fixed to a place of the track from a wheel's polygon.
+
 Catalog values are the recording's identity in the store; without a catalog
 the identity comes from the file's own metadata (read on the worker).
 
@@ -38,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from polywheel.fleet._files import require_regular_file, short_repr
+from polywheel.fleet.store import check_section
 from polywheel.fleet.worker import parse_timestamp
 
 __all__ = ["RecordingItem", "RECORDING_SUFFIXES", "GEOMETRY_RANGES_M", "discover", "read_catalog", "is_catalog"]
@@ -59,6 +65,7 @@ _COLUMN_ALIASES = {
     "car": ("car", "coach", "car_id"),
     "wheel": ("wheel", "axle_box", "axlebox", "axle box", "axle-box", "position", "wheel_position"),
     "timestamp": ("timestamp", "time", "recorded_at", "datetime"),
+    "section": ("section", "location", "route_section"),
     "wheelbase_m": ("wheelbase_m", "wheelbase"),
     "bogie_distance_m": ("bogie_distance_m", "bogie_distance", "bogie_centres_m", "bogie_centers_m"),
 }
@@ -85,6 +92,8 @@ class RecordingItem:
     #: The car's geometry (m) the catalog gives (``None``: not given; measured from the record).
     wheelbase_m: float | None = None
     bogie_distance_m: float | None = None
+    #: The route section (place) the recording was made on, as the catalog gives it.
+    section: str | None = None
 
     @property
     def geometry(self) -> dict[str, float]:
@@ -148,7 +157,7 @@ def read_catalog(
         If the catalog or an entry is not a regular file, an entry lies outside
         the catalog's folder (without ``allow_outside``), the file has no
         ``file`` column, is not UTF-8 CSV, or a row has an empty file name, a
-        bad timestamp, a bad wheel position or a ``wheelbase_m`` / ``bogie_distance_m``
+        bad timestamp, a bad wheel position, a section longer than 128 characters or a ``wheelbase_m`` / ``bogie_distance_m``
         that is not a number in :data:`GEOMETRY_RANGES_M` (the message names the row).
     FileNotFoundError
         If the catalog does not exist.
@@ -223,6 +232,7 @@ def read_catalog(
                 wheel=wheel,
                 recorded_at=None if stamp is None else stamp.isoformat(),
                 catalog=str(p),
+                section=check_section(cell("section"), what=f"{where}: section"),
                 **{key: _geometry_value(cell(key), key, where) for key in GEOMETRY_RANGES_M},
             )
         )

@@ -28,6 +28,11 @@ judged recordings (car runs) it was judged without some of its neighbours, so
 that a cross-channel rule could not run for it (``n_without_neighbours``,
 ``rules_not_run``: a phantom order, another wheel's line, may then remain).
 
+A finding the fleet's place rule moved to the track (``track_place_reason`` set:
+a line that follows a place of the route, :mod:`polywheel.fleet.track_place`)
+is in no trend: the wheel keeps it as a flag (``track_places``), never as a
+polygon order.
+
 Wheels are ranked for re-profiling by the predicted crossing date (already
 crossed first, then soonest), then by the current level.
 """
@@ -313,6 +318,17 @@ class WheelHistory:
     #: cross-channel rule could not run for it, and those rules with why (``"code: reason"``).
     n_without_neighbours: int = 0
     rules_not_run: list[str] = field(default_factory=list)
+    #: Findings the fleet moved to the track (:mod:`polywheel.fleet.track_place`), by
+    #: (section, order): ``{"section", "order", "n_findings", "reason"}`` (the latest reason).
+    #: They are in no trend: the wheel is neither ranked nor counted by them.
+    track_places: list[dict[str, Any]] = field(default_factory=list)
+
+    def track_place_flags(self) -> list[str]:
+        """``"track on section B (order 17, 4 finding(s))"`` for each place flagged on this wheel."""
+        return [
+            f"track on section {p['section']} (order {p['order']}, {p['n_findings']} finding(s))"
+            for p in self.track_places
+        ]
 
     @property
     def judged(self) -> bool:
@@ -344,6 +360,7 @@ class WheelHistory:
             else dict(self.latest_excluded),
             "n_judged_without_neighbours": self.n_without_neighbours,
             "rules_not_run": list(self.rules_not_run),
+            "track_places": [dict(p) for p in self.track_places],
             "orders": [self.trends[k].to_dict() for k in sorted(self.trends)],
         }
 
@@ -507,6 +524,9 @@ def fleet_histories(
         found = set()
         for o in obs["orders"]:
             order = int(o["order"])
+            if o.get("track_place_reason"):  # the track's at this section: not the wheel's
+                _add_track_place(hist, obs.get("section"), order, str(o["track_place_reason"]))
+                continue
             if (
                 order in found
             ):  # the same order twice on one channel: keep the first (strongest listed)
@@ -546,6 +566,16 @@ def fleet_histories(
             trend.calibration_kind = [kinds[i] for i in order_idx]
             _analyse_trend(trend)
     return wheels
+
+
+def _add_track_place(hist: WheelHistory, section: Any, order: int, reason: str) -> None:
+    label = "?" if section is None else str(section)
+    for place in hist.track_places:
+        if place["section"] == label and place["order"] == order:
+            place["n_findings"] += 1
+            place["reason"] = reason
+            return
+    hist.track_places.append({"section": label, "order": order, "n_findings": 1, "reason": reason})
 
 
 #: Rules that compare a wheel with the other axle boxes of its bogie / with every channel.
@@ -638,7 +668,12 @@ def fleet_status(
         Wheels judged in some recording but with no polygon order are listed
         under ``round_wheels``; wheels never judged (every recording had a dead
         sensor) under ``not_judged_wheels`` (``wheel``, ``n_recordings``,
-        ``reasons``), never among the round ones.
+        ``reasons``), never among the round ones. Findings the fleet moved to the
+        track (:mod:`polywheel.fleet.track_place`) rank and count nothing: a wheel
+        with such findings is listed under ``track_place_wheels`` (``wheel``, ``flags``
+        like ``"track on section B (order 17, 4 finding(s))"``, ``n_findings``,
+        ``ranked``: whether it is ranked by other orders), and a ranked wheel's entry
+        has its ``track_places`` flags.
 
     Raises
     ------
@@ -654,6 +689,7 @@ def fleet_status(
     entries: list[dict[str, Any]] = []
     round_wheels: list[str] = []
     not_judged: list[dict[str, Any]] = []
+    track_place_wheels: list[dict[str, Any]] = []
     threshold_db = kwargs.get("threshold_db")
     for wid, hist in sorted(histories.items()):
         if not hist.judged:
@@ -665,6 +701,15 @@ def fleet_status(
                 }
             )
             continue
+        if hist.track_places:
+            track_place_wheels.append(
+                {
+                    "wheel": wid,
+                    "flags": hist.track_place_flags(),
+                    "n_findings": sum(p["n_findings"] for p in hist.track_places),
+                    "ranked": bool(hist.trends),
+                }
+            )
         worst = hist.worst(now)
         if worst is None:
             round_wheels.append(wid)
@@ -689,6 +734,7 @@ def fleet_status(
                 "n_orders": len(hist.trends),
                 "n_not_judged": hist.n_not_judged,
                 "n_judged_without_neighbours": hist.n_without_neighbours,
+                "track_places": hist.track_place_flags(),
                 "_key": _trend_rank_key(worst, now),
             }
         )
@@ -710,6 +756,7 @@ def fleet_status(
         "ranking": entries[:top] if top else entries,
         "round_wheels": round_wheels,
         "not_judged_wheels": not_judged,
+        "track_place_wheels": track_place_wheels,
     }
 
 

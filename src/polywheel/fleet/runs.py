@@ -27,7 +27,7 @@ from typing import Any
 
 from polywheel.fleet.discovery import RecordingItem
 
-__all__ = ["CarRun", "DEFAULT_GROUP_TOLERANCE_S", "group_runs", "run_hash", "run_geometry", "check_tolerance"]
+__all__ = ["CarRun", "DEFAULT_GROUP_TOLERANCE_S", "group_runs", "run_hash", "run_geometry", "run_section", "check_tolerance"]
 
 #: Files of one car whose recording times differ by at most this (s) are one run.
 DEFAULT_GROUP_TOLERANCE_S = 60.0
@@ -50,6 +50,8 @@ class CarRun:
     index: int = 1
     #: The car geometry (m) its catalog lines give (``wheelbase_m``, ``bogie_distance_m``); empty: none.
     geometry: dict[str, float] = field(default_factory=dict)
+    #: The route section its catalog lines give (``None``: not given).
+    section: str | None = None
 
     @property
     def key(self) -> str | None:
@@ -109,6 +111,24 @@ def run_geometry(items: Sequence[RecordingItem]) -> tuple[dict[str, float], list
     return geometry, notes
 
 
+def run_section(items: Sequence[RecordingItem]) -> tuple[str | None, list[str]]:
+    """The route section the run's catalog lines give, and a note where they disagree (the first is used)."""
+    section: str | None = None
+    first = ""
+    notes: list[str] = []
+    for item in items:
+        if item.section is None:
+            continue
+        if section is None:
+            section, first = item.section, item.path
+        elif item.section != section:
+            notes.append(
+                f"catalog: section {item.section!r} for {item.path} but {section!r} for {first} "
+                f"of the same car run; {section!r} is used"
+            )
+    return section, notes
+
+
 def _wheel_order(item: RecordingItem) -> tuple[int, str, str]:
     wheel = item.wheel or ""
     return (0 if wheel else 1, wheel, item.path)
@@ -142,7 +162,9 @@ def group_runs(
     alone: list[CarRun] = []
     for item in items:
         if item.train is None or item.car is None or item.recorded_at is None:
-            alone.append(CarRun((item,), item.train, item.car, item.recorded_at, geometry=item.geometry))
+            alone.append(
+                CarRun((item,), item.train, item.car, item.recorded_at, geometry=item.geometry, section=item.section)
+            )
             continue
         by_car.setdefault((item.train, item.car), []).append(
             (datetime.fromisoformat(item.recorded_at), item)
@@ -178,15 +200,17 @@ def group_runs(
             starts[when] = starts.get(when, 0) + 1
             ordered = tuple(sorted(members, key=_wheel_order))
             geometry, disagreements = run_geometry(ordered)
+            section, section_notes = run_section(ordered)
             runs.append(
                 CarRun(
                     ordered,
                     train,
                     car,
                     when.isoformat(),
-                    (*notes, *disagreements),
+                    (*notes, *disagreements, *section_notes),
                     starts[when],
                     geometry,
+                    section,
                 )
             )
     alone.sort(key=lambda r: r.items[0].path)

@@ -57,11 +57,20 @@ DEFAULT_ORDERS = (12, 14, 15, 16, 19, 20, 21, 23, 24, 25)
 
 
 _CATALOG_FIELDS = ["train", "car", "wheel", "timestamp", "file"]
+#: The catalog's header when the fleet runs over route sections.
+_SECTION_FIELDS = [*_CATALOG_FIELDS, "section"]
+#: A section name simulate_fleet accepts (it is a folder name too).
+_SECTION_RE = re.compile(r"[A-Za-z0-9_-]{1,32}")
+#: Default corrugation order on the fleet's wheels: 0.03 off 17, within the single-recording
+#: radius allowance (``17 * 0.22 % = 0.037``) of :mod:`polywheel.detect.rules.track_wavelength`,
+#: and 0.77 from the fastener harmonic 17.8.
+DEFAULT_CORRUGATION_ORDER = 17.03
 _GROWTH_MODEL = "amplitude_mm(day) = amplitude0_mm + rate_mm_per_day * day"
 #: A catalog row's file as simulate_fleet names it: ``T01/day000/T01_1_1L.h5`` (one axle box)
 #: or ``T01/day000/T01_1.h5`` (the whole car).
 _FILE_RE = re.compile(
-    r"(?P<train>T\d{2,})/day\d{3,}/(?P=train)_1(?:_(?P<wheel>[1-4][LR]))?\.(?:h5|hdf5|csv)"
+    r"(?P<train>T\d{2,})/day\d{3,}/(?:(?P<section>[A-Za-z0-9_-]{1,32})/)?"
+    r"(?P=train)_1(?:_(?P<wheel>[1-4][LR]))?\.(?:h5|hdf5|csv)"
 )
 #: How simulate_fleet lays out its files: one per car (all channels) or one per axle box.
 LAYOUTS = ("car", "axlebox")
@@ -93,14 +102,18 @@ def is_simulated_catalog(path: Path) -> bool:
         rows = list(csv.reader(io.StringIO(text, newline="")))
     except csv.Error:
         return False
-    if not rows or rows[0] != _CATALOG_FIELDS:
+    if not rows or rows[0] not in (_CATALOG_FIELDS, _SECTION_FIELDS):
         return False
+    width = len(rows[0])
     for row in rows[1:]:
-        if len(row) != len(_CATALOG_FIELDS):
+        if len(row) != width:
             return False
-        train, car, wheel, _, name = row
+        train, car, wheel, _, name = row[:5]
+        section = row[5] if width == len(_SECTION_FIELDS) else ""
         m = _FILE_RE.fullmatch(name)
         if m is None or m["train"] != train or (m["wheel"] or "") != wheel or car != "1":
+            return False
+        if (m["section"] or "") != section:
             return False
     return True
 
@@ -138,6 +151,11 @@ def simulate_fleet(
     start: datetime | None = None,
     file_format: str = "h5",
     layout: str = "car",
+    wheels: Sequence[str] | None = None,
+    sections: Sequence[str] | None = None,
+    corrugated_section: str | None = None,
+    corrugation_order: float = DEFAULT_CORRUGATION_ORDER,
+    corrugation_mm: float = 0.004,
 ) -> dict[str, Any]:
     """Write a synthetic fleet: ``trains`` cars × 8 axle boxes × ``days`` daily runs.
 
@@ -178,6 +196,24 @@ def simulate_fleet(
         File suffix understood by :func:`polywheel.io.write_recording` (``"h5"``, ``"csv"``).
     layout : {"car", "axlebox"}
         One file per car run with all eight channels (default), or one per axle box.
+    wheels : sequence of str, optional
+        The axle boxes recorded (default all eight); e.g. ``("1L", "1R")``, one
+        instrumented wheelset (with ``model="wheelset"`` only these are simulated).
+        The polygons are drawn for all eight as without, so the recorded wheels
+        keep theirs; ``truth.json`` lists the recorded ones.
+    sections : sequence of str, optional
+        Route sections (names of letters, digits, ``_`` and ``-``): each train-day then
+        records one run per section, an hour apart, in ``T01/day000/<section>/``, and the
+        catalog gains a ``section`` column. Default: one run per day, no section.
+    corrugated_section : str, optional
+        The section (one of ``sections``) whose rails carry a corrugation over the whole
+        run, at the order ``corrugation_order`` of the nominal wheel (wavelength
+        ``2 pi R / corrugation_order``).
+    corrugation_order : float
+        Its order on the nominal wheel; the default 17.03 is within the radius allowance
+        of order 17, where one recording cannot tell it from a polygon.
+    corrugation_mm : float
+        Its amplitude (mm).
 
     Returns
     -------
@@ -189,7 +225,7 @@ def simulate_fleet(
     Raises
     ------
     ValueError
-        On a bad count, range, order, format or layout.
+        On a bad count, range, order, format, layout, wheel or section.
     """
     from polywheel.dynamics import Scenario, simulate
     from polywheel.io import write_recording
@@ -212,22 +248,24 @@ def simulate_fleet(
         raise ValueError(f"file_format must be 'h5' or 'csv', was {file_format!r}")
     if layout not in LAYOUTS:
         raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, was {layout!r}")
+    recorded = _check_wheels(wheels)
+    section_names, corrugation = _check_sections(sections, corrugated_section, corrugation_order, corrugation_mm)
     start = start or datetime(2026, 1, 1, 8, 0, tzinfo=UTC)
     if start.tzinfo is None:
         start = start.replace(tzinfo=UTC)
 
     root = Path(out)
-    _check_outputs_replaceable(root, trains, days, file_format)
+    _check_outputs_replaceable(root, trains, days, file_format, section_names)
     root.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
-    wheels: list[dict[str, Any]] = []
+    drawn: list[dict[str, Any]] = []
     for i in range(trains):
         train = f"T{i + 1:02d}"
         car_orders = rng.choice(
             orders, size=len(FLEET_WHEELS), replace=len(orders) < len(FLEET_WHEELS)
         )
         for position, order in zip(FLEET_WHEELS, car_orders, strict=True):
-            wheels.append(
+            drawn.append(
                 {
                     "wheel": f"{train}/1/{position}",
                     "train": train,
@@ -239,14 +277,23 @@ def simulate_fleet(
                     "phase": float(rng.uniform(0, 2 * math.pi)),
                 }
             )
-    sim_seeds = rng.integers(0, 2**31 - 1, size=(trains, days))
+    if section_names is None:
+        sim_seeds = rng.integers(0, 2**31 - 1, size=(trains, days))
+    else:
+        sim_seeds = rng.integers(0, 2**31 - 1, size=(trains, days, len(section_names)))
+    radius = _nominal_radius()
+    runs = [None] if section_names is None else list(enumerate(section_names))
 
     rows = []
     for i in range(trains):
         train = f"T{i + 1:02d}"
-        train_wheels = [w for w in wheels if w["train"] == train]
-        for d in range(days):
+        train_wheels = [w for w in drawn if w["train"] == train]
+        for d, run in ((d, run) for d in range(days) for run in runs):
             when = start + timedelta(days=d, minutes=i)
+            seed_here = int(sim_seeds[i, d]) if run is None else int(sim_seeds[i, d, run[0]])
+            section = None if run is None else run[1]
+            if run is not None:
+                when += timedelta(hours=run[0])
             polygons = {
                 w["position"]: (
                     Harmonic(
@@ -262,34 +309,48 @@ def simulate_fleet(
                 "duration": duration,
                 "fs": fs,
                 "polygons": polygons,
-                "seed": int(sim_seeds[i, d]),
+                "seed": seed_here,
                 "model": model,
             }
             if model == "wheelset":
-                scenario_kwargs["wheels"] = FLEET_WHEELS
+                scenario_kwargs["wheels"] = recorded
+                scenario_kwargs["polygons"] = {k: v for k, v in polygons.items() if k in recorded}
+            if corrugation is not None and section == corrugation["section"]:
+                from polywheel.excitation.track import Corrugation
+
+                length = speed_kmh / 3.6 * duration + 120.0
+                scenario_kwargs["corrugation"] = Corrugation(
+                    wavelength=2 * math.pi * radius / corrugation["order"],
+                    amplitude=corrugation["amplitude_mm"] * 1e-3, start=-60.0, length=length,
+                )
             if noise_rms is not None:
                 scenario_kwargs["noise_rms"] = noise_rms
             recording = simulate(Scenario(**scenario_kwargs))
-            day_dir = root / train / f"day{d:03d}"
+            if recorded != FLEET_WHEELS:
+                recording = recording.select([_channel_of(recording, p) for p in recorded])
+            rel = f"{train}/day{d:03d}" + ("" if section is None else f"/{section}")
+            day_dir = root / rel
             day_dir.mkdir(parents=True, exist_ok=True)
             stamp = {"train": train, "car": "1", "timestamp": when.isoformat()}
+            meta = stamp if section is None else {**stamp, "section": section}
+            extra = {} if section is None else {"section": section}
             if layout == "car":
-                whole = _with_metadata(recording, recording, stamp)
+                whole = _with_metadata(recording, recording, meta)
                 name = f"{train}_1.{file_format}"
                 write_recording(whole, day_dir / name)
-                rows.append({**stamp, "wheel": "", "file": f"{train}/day{d:03d}/{name}"})
+                rows.append({**stamp, "wheel": "", "file": f"{rel}/{name}", **extra})
                 continue
-            for position in FLEET_WHEELS:
+            for position in recorded:
                 single = recording.select([_channel_of(recording, position)])
-                single = _with_metadata(single, recording, {**stamp, "wheel": position})
+                single = _with_metadata(single, recording, {**meta, "wheel": position})
                 name = f"{train}_1_{position}.{file_format}"
                 write_recording(single, day_dir / name)
-                rows.append({**stamp, "wheel": position, "file": f"{train}/day{d:03d}/{name}"})
+                rows.append({**stamp, "wheel": position, "file": f"{rel}/{name}", **extra})
     catalog = root / "catalog.csv"
 
     def write_catalog(tmp: Path) -> None:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
-            writer = csv.DictWriter(fh, fieldnames=_CATALOG_FIELDS)
+            writer = csv.DictWriter(fh, fieldnames=_CATALOG_FIELDS if section_names is None else _SECTION_FIELDS)
             writer.writeheader()
             writer.writerows(rows)
 
@@ -306,8 +367,17 @@ def simulate_fleet(
         "model": model,
         "layout": layout,
         "growth_model": _GROWTH_MODEL,
-        "wheels": wheels,
+        "wheels": drawn,
     }
+    if recorded != FLEET_WHEELS:
+        drawn = [w for w in drawn if w["position"] in recorded]
+        document["wheels"] = drawn
+        document["recorded_wheels"] = list(recorded)
+    if section_names is not None:
+        document["sections"] = list(section_names)
+        document["corrugation"] = None if corrugation is None else {
+            **corrugation, "wavelength_m": 2 * math.pi * radius / corrugation["order"], "radius_m": radius,
+        }
     text = dumps(document, indent=2) + "\n"
     atomic_output(
         truth, lambda tmp: tmp.write_text(text, encoding="utf-8"), replaceable=is_simulated_truth
@@ -316,13 +386,57 @@ def simulate_fleet(
         "catalog": str(catalog),
         "truth": str(truth),
         "n_recordings": len(rows),
-        "n_runs": trains * days,
+        "n_runs": trains * days * (1 if section_names is None else len(section_names)),
         "layout": layout,
-        "wheels": wheels,
+        "wheels": drawn,
     }
 
 
-def _check_outputs_replaceable(root: Path, trains: int, days: int, file_format: str) -> None:
+def _check_wheels(wheels: Sequence[str] | None) -> tuple[str, ...]:
+    """The recorded axle boxes in car order (all eight by default)."""
+    if wheels is None:
+        return FLEET_WHEELS
+    chosen = [str(w).strip().upper() for w in wheels]
+    bad = [w for w in chosen if w not in FLEET_WHEELS]
+    if not chosen or bad or len(set(chosen)) != len(chosen):
+        raise ValueError(
+            f"wheels must be distinct axle boxes of {', '.join(FLEET_WHEELS)}, was {list(wheels)!r}"
+        )
+    return tuple(w for w in FLEET_WHEELS if w in chosen)
+
+
+def _check_sections(
+    sections: Sequence[str] | None, corrugated: str | None, order: float, amplitude_mm: float
+) -> tuple[tuple[str, ...] | None, dict[str, Any] | None]:
+    """The section names and the corrugation (section, order, amplitude) or None."""
+    if sections is None:
+        if corrugated is not None:
+            raise ValueError("corrugated_section needs sections")
+        return None, None
+    names = tuple(str(s).strip() for s in sections)
+    if not names or len(set(names)) != len(names) or not all(_SECTION_RE.fullmatch(n) for n in names):
+        raise ValueError(
+            "sections must be distinct names of 1-32 letters, digits, '_' or '-', was " + repr(list(sections))
+        )
+    if corrugated is None:
+        return names, None
+    if corrugated not in names:
+        raise ValueError(f"corrugated_section must be one of the sections {list(names)!r}, was {corrugated!r}")
+    order = positive(order, "corrugation_order")
+    if not math.isfinite(amplitude_mm) or amplitude_mm <= 0:
+        raise ValueError(f"corrugation_mm must be a number > 0, was {amplitude_mm!r}")
+    return names, {"section": corrugated, "order": float(order), "amplitude_mm": float(amplitude_mm)}
+
+
+def _nominal_radius() -> float:
+    from polywheel.params import default_parameters
+
+    return float(default_parameters().vehicle.wheel_radius)
+
+
+def _check_outputs_replaceable(
+    root: Path, trains: int, days: int, file_format: str, sections: Sequence[str] | None = None
+) -> None:
     """Refuse, before any simulation, a fleet folder holding files of those names that polywheel did not write."""
     from polywheel.io.formats import is_polywheel_recording
 
@@ -333,13 +447,14 @@ def _check_outputs_replaceable(root: Path, trains: int, days: int, file_format: 
     for i in range(trains):
         train = f"T{i + 1:02d}"
         for d in range(days):
-            day_dir = root / train / f"day{d:03d}"
-            if not day_dir.is_dir():
-                continue
-            for position in ("", *(f"_{p}" for p in FLEET_WHEELS)):
-                check_file_replaceable(
-                    day_dir / f"{train}_1{position}.{file_format}", is_polywheel_recording
-                )
+            for sub in [""] if sections is None else list(sections):
+                day_dir = root / train / f"day{d:03d}" / sub
+                if not day_dir.is_dir():
+                    continue
+                for position in ("", *(f"_{p}" for p in FLEET_WHEELS)):
+                    check_file_replaceable(
+                        day_dir / f"{train}_1{position}.{file_format}", is_polywheel_recording
+                    )
 
 
 def _with_metadata(rec: Recording, whole: Recording, extra: dict[str, str]) -> Recording:

@@ -35,6 +35,10 @@ Tables
     and ``possible_severities`` (comma-separated classes the range reaches);
     NULL on rows stored before. ``recordings.calibration_kind`` (schema 5) is the
     calibration's provenance (``shipped-default``, ``simulated``, ``measured``).
+``recordings.section`` and ``findings.track_place_reason`` (schema 8)
+    The route section (place) a run was recorded on, from a catalog or the file's
+    metadata, and the fleet's verdict that a finding is the track's at that section,
+    not the wheel's (:mod:`polywheel.fleet.track_place`).
 ``calibrations`` (schema 7)
     One row per ``fleet calibrate``: the vehicle (a train, or a vehicle type and the
     trains it applies to, ``trains_json``), the calibration document (JSON) and its
@@ -95,6 +99,8 @@ __all__ = [
     "StoredRecording",
     "open_store",
     "store_url",
+    "check_section",
+    "SECTION_CHARS",
     "metadata",
 ]
 
@@ -104,6 +110,8 @@ log = logging.getLogger(__name__)
 POSSIBLE_SEVERITIES_CHARS = 64
 #: Length of a calibration's hash (``sha256:<hex>``).
 CALIBRATION_HASH_CHARS = 80
+#: Longest route section label (``recordings.section``, schema 8).
+SECTION_CHARS = 128
 
 metadata = sa.MetaData()
 #: The version-1 tables, created by migration 1 exactly as they were (later migrations alter them).
@@ -111,7 +119,7 @@ _metadata_v1 = sa.MetaData()
 
 
 def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
-    """The five base tables of schema ``version`` (1, 3, 4, 5, 6 or 7) on ``md``.
+    """The five base tables of schema ``version`` (1, 3, 4, 5, 6, 7 or 8) on ``md``.
 
     ``excluded_lines`` (schema 4) is defined on its own, on :data:`metadata` only.
     """
@@ -152,6 +160,9 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
             sa.Column("calibration_id", sa.Integer),
             sa.Column("calibration_hash", sa.String(CALIBRATION_HASH_CHARS)),
         ]
+    if version >= 8:
+        recording_extra.append(sa.Column("section", sa.String(SECTION_CHARS)))
+        finding_extra.append(sa.Column("track_place_reason", sa.Text))
     schema_version = sa.Table(
         "schema_version",
         md,
@@ -251,7 +262,7 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
     recordings_table,
     channel_results_table,
     findings_table,
-) = _define_tables(metadata, version=7)
+) = _define_tables(metadata, version=8)
 _V1_TABLES = _define_tables(_metadata_v1, version=1)
 #: The version-3 tables (migration 3 rebuilds ``channel_results`` on SQLite as schema 3 had it).
 _V3_TABLES = _define_tables(sa.MetaData(), version=3)
@@ -359,6 +370,34 @@ def _uncertainty_columns(o: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def check_section(value: Any, *, what: str = "section") -> str | None:
+    """``value`` as a route section label (``None`` when empty or not given).
+
+    Raises
+    ------
+    ValueError
+        If it is not text, longer than :data:`SECTION_CHARS` characters or holds a
+        control character (the message names ``what`` and quotes a short excerpt).
+    """
+    from polywheel.fleet._files import short_repr
+
+    if value is None:
+        return None
+    if not isinstance(value, str):
+        raise ValueError(f"{what} must be text, was {type(value).__name__}")
+    text = value.strip()
+    if not text:
+        return None
+    if len(text) > SECTION_CHARS:
+        raise ValueError(
+            f"{what} must be a route section label of at most {SECTION_CHARS} characters, "
+            f"was {len(text)} characters ({short_repr(text)})"
+        )
+    if not text.isprintable():
+        raise ValueError(f"{what} must be printable text, was {short_repr(text)}")
+    return text
+
+
 def _opt_finite(value: Any) -> float | None:
     """``float(value)``, or None for None / non-finite (a line acceleration the store cannot use)."""
     if value is None:
@@ -462,6 +501,15 @@ def _migration_7(conn: Connection) -> None:
     calibrations_table.create(conn, checkfirst=True)
 
 
+def _migration_8(conn: Connection) -> None:
+    """The place of a run and the fleet's verdict on a finding: ``recordings.section`` (the route
+    section / location the run was recorded on, NULL: not known) and ``findings.track_place_reason``
+    (set by :mod:`polywheel.fleet.track_place` when the finding is the track's at that place, not
+    the wheel's; NULL on every older row: not judged so)."""
+    conn.execute(sa.text(f"ALTER TABLE recordings ADD COLUMN section VARCHAR({SECTION_CHARS})"))
+    conn.execute(sa.text("ALTER TABLE findings ADD COLUMN track_place_reason TEXT"))
+
+
 #: Statuses of a run that has ended (``aborted``: its coordinator died; set by the next run).
 FINAL_RUN_STATUSES = ("finished", "interrupted", "failed", "aborted")
 #: A running run of another host whose heartbeat is older than this (s) is taken as dead.
@@ -476,6 +524,7 @@ MIGRATIONS: tuple[Callable[[Connection], None], ...] = (
     _migration_5,
     _migration_6,
     _migration_7,
+    _migration_8,
 )
 #: The schema version this code writes.
 SCHEMA_VERSION = len(MIGRATIONS)
@@ -571,6 +620,8 @@ class StoredRecording:
     run_key: str | None = None
     n_files: int | None = None
     skipped_rules: dict[str, str] | None = None
+    #: The route section the run was recorded on (schema 8; ``None``: not known).
+    section: str | None = None
 
 
 class Store:
@@ -781,6 +832,7 @@ class Store:
             recorded_at = datetime.fromisoformat(recorded_at)
         channels = record.get("channels") or []
         run_key = _opt_str(record.get("run_key"))
+        section = check_section(record.get("section"), what="result record: section")
         try:
             with self.engine.begin() as conn:
                 if run_key is not None and record["status"] == "ok":
@@ -823,6 +875,7 @@ class Store:
                         skipped_rules_json=json_dumps(skipped, sort_keys=True) if skipped else None,
                         calibration_id=record.get("calibration_id"),
                         calibration_hash=_opt_str(record.get("calibration_hash")),
+                        section=section,
                     )
                 ).inserted_primary_key[0]  # type: ignore[index]
                 if files:
@@ -932,6 +985,7 @@ class Store:
                 run_key=r["run_key"],
                 n_files=r["n_files"],
                 skipped_rules=_decode_skipped(r["skipped_rules_json"]),
+                section=r["section"],
             )
             for r in rows
         ]
@@ -982,11 +1036,13 @@ class Store:
             ``recorded_at`` (aware UTC or None), ``train``, ``car``,
             ``wheel_position``, ``settings_hash``, ``calibration_kind``,
             ``calibration_id`` (schema 7; None unless read with a calibration of
-            the store), ``speed_kmh``, ``wheel_radius_m`` (None before schema 7),
+            the store), ``section`` (schema 8; None: not known), ``speed_kmh``, ``wheel_radius_m`` (None before schema 7),
             ``status`` (``"judged"`` / ``"not_judged"``), ``status_reason`` and ``orders``
             (list of dicts with ``order``, ``frequency_hz``, ``amplitude_mm``,
             ``roughness_db``, ``acceleration_ms2``, ``severity``, the uncertainty
-            and ``line_acceleration_ms2``, None before schema 7).
+            ``line_acceleration_ms2``, None before schema 7, ``finding_id`` and
+            ``track_place_reason``, schema 8: set when the fleet found the finding to be
+            the track's at the run's section, see :mod:`polywheel.fleet.track_place`).
         """
         r, c, f = recordings_table, channel_results_table, findings_table
         query = (
@@ -1001,6 +1057,7 @@ class Store:
                 r.c.skipped_rules_json,
                 r.c.calibration_kind,
                 r.c.calibration_id,
+                r.c.section,
                 c.c.channel,
                 c.c.wheel_position,
                 c.c.speed_kmh,
@@ -1043,6 +1100,8 @@ class Store:
                     else (row["amplitude_lo_mm"], row["amplitude_hi_mm"]),
                     "possible_severities": tuple(filter(None, (row["possible_severities"] or "").split(","))),
                     "line_acceleration_ms2": row["line_acceleration_ms2"],
+                    "finding_id": row["id"],
+                    "track_place_reason": row["track_place_reason"],
                 }
             )
         out = []
@@ -1097,6 +1156,50 @@ class Store:
             query = query.where(e.c.rule == rule)
         with self.engine.connect() as conn:
             return [dict(row) for row in conn.execute(query).mappings().all()]
+
+    # -- places (schema 8) ----------------------------------------------------
+    def set_track_place_reasons(
+        self, reasons: dict[int, str | None], *, clear_ids: list[int] | None = None
+    ) -> None:
+        """Set ``findings.track_place_reason`` (finding id -> text, ``None`` clears) in one transaction.
+
+        ``clear_ids``: further findings whose reason is cleared (the findings the rule
+        judged again and did not flag).
+        """
+        f = findings_table
+        cleared = [i for i in (clear_ids or []) if i not in reasons]
+        with self.engine.begin() as conn:
+            for finding_id, reason in reasons.items():
+                conn.execute(f.update().where(f.c.id == finding_id).values(track_place_reason=reason))
+            for start in range(0, len(cleared), 500):
+                chunk = cleared[start:start + 500]
+                conn.execute(
+                    f.update()
+                    .where(f.c.id.in_(chunk) & f.c.track_place_reason.is_not(None))
+                    .values(track_place_reason=None)
+                )
+
+    def set_sections(self, sections: dict[str, str], *, settings_hash: str) -> int:
+        """Set the section of stored recordings (content hash -> section) of ``settings_hash``.
+
+        Used when a catalog gives a run's section and the run is already stored (the catalog
+        wins over what was stored). Returns how many rows changed.
+        """
+        r = recordings_table
+        changed = 0
+        with self.engine.begin() as conn:
+            for digest, section in sections.items():
+                result = conn.execute(
+                    r.update()
+                    .where(
+                        (r.c.content_hash == digest)
+                        & (r.c.settings_hash == settings_hash)
+                        & ((r.c.section.is_(None)) | (r.c.section != section))
+                    )
+                    .values(section=section)
+                )
+                changed += int(result.rowcount or 0)
+        return changed
 
     # -- calibrations (schema 7) ----------------------------------------------
     def add_calibration(

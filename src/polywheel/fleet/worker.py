@@ -13,6 +13,7 @@ findings into a record the coordinator writes:
      "status": "ok" | "failed", "error": None | "…",
      "recorded_at": "2026-01-03T08:00:00+00:00" | None, "train": "T01", "car": "1",
      "wheel": "2L" | None,                      # a run of one axle-box file only
+     "section": "B" | None,                     # route section: catalog, else metadata "section"
      "files": [{"path": …, "wheel": "2L" | None, "content_hash": …,
                 "status": "ok" | "failed", "error": None | "…"}],
      "skipped_rules": {"crosstalk": "bogie 2 lacks axle box 4R: …"},
@@ -303,6 +304,7 @@ def _plain_metadata(metadata: Mapping[str, Any], path: str) -> dict[str, Any]:
 
 _TRAIN_KEYS = ("train", "vehicle", "train_id", "vehicle_id", "unit")
 _CAR_KEYS = ("car", "car_id", "coach")
+_SECTION_KEYS = ("section", "location", "route_section")
 _TIME_KEYS = ("timestamp", "recorded_at", "time", "datetime", "start", "date")
 
 
@@ -506,6 +508,7 @@ def analyze_task(
         "car": item.get("car"),
         "wheel": files[0]["wheel"] if len(files) == 1 else None,
         "run_key": item.get("run_key"),
+        "section": item.get("section"),
         "channels": [],
         "skipped_rules": {},
         "warnings": list(item.get("notes") or []),
@@ -539,6 +542,9 @@ def analyze_task(
         if not record["recorded_at"]:
             stamp = parse_timestamp(_first(meta, _TIME_KEYS), what=f"{path}: metadata timestamp")
             record["recorded_at"] = None if stamp is None else stamp.isoformat()
+        record["section"], section_note = _run_section(record["section"], meta, path)
+        if section_note:
+            record["warnings"].append(section_note)
         record["warnings"].extend(_warnings_of(result))
     except PERMANENT_ERRORS as exc:
         record["status"] = "failed"
@@ -550,6 +556,28 @@ def analyze_task(
         record["skipped_rules"] = {}
     record["elapsed_s"] = time.perf_counter() - started
     return record
+
+
+def _run_section(catalog: str | None, meta: Mapping[str, Any], path: str) -> tuple[str | None, str | None]:
+    """The run's route section: the catalog's, else the metadata's ``section`` key; and a note.
+
+    The note says when the two disagree (the catalog's is used) or when the metadata's value
+    cannot be stored (too long, not text: not used).
+    """
+    from polywheel.fleet.store import check_section
+
+    raw = _first(meta, _SECTION_KEYS)
+    try:
+        from_file = check_section(None if raw is None else str(raw), what=f"{path}: metadata section")
+    except ValueError as exc:
+        return catalog, f"{exc}; not used"
+    if catalog is None:
+        return from_file, None
+    if from_file is not None and from_file != catalog:
+        return catalog, (
+            f"section: the catalog says {catalog!r}, the file's metadata {from_file!r}; the catalog's is used"
+        )
+    return catalog, None
 
 
 def _warnings_of(result: Mapping[str, Any]) -> list[str]:
