@@ -273,7 +273,7 @@ def test_migration_6_to_7_keeps_old_rows_which_cannot_be_reread(kind, tmp_path, 
     finally:
         engine.dispose()
     st = store_factory(kind, fresh=False)
-    assert st.schema_version() == 7
+    assert st.schema_version() >= 7
     (obs,) = st.observations()
     assert obs["wheel_radius_m"] is None and obs["calibration_id"] is None
     (old,) = obs["orders"]

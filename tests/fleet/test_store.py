@@ -171,7 +171,7 @@ def test_migration_from_version_1(kind, tmp_path, store_factory):
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 7
+        assert st.schema_version() == SCHEMA_VERSION == 8
         assert st.counts() == {
             "runs": 1,
             "recordings": 1,
@@ -384,7 +384,7 @@ def test_migration_from_version_3_keeps_rows_and_adds_the_table(kind, tmp_path, 
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == 7
+        assert st.schema_version() == SCHEMA_VERSION
         assert st.counts() == {
             "runs": 1,
             "recordings": 1,
@@ -446,7 +446,7 @@ def test_migration_5_keeps_old_findings_without_an_uncertainty_and_stores_new_on
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == 7
+        assert st.schema_version() == SCHEMA_VERSION
         (old,) = [o for ob in st.observations() for o in ob["orders"]]
         assert old["amplitude_uncertainty_db"] is None and old["amplitude_range_mm"] is None
         assert old["possible_severities"] == ()
