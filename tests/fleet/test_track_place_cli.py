@@ -115,3 +115,7 @@ def test_a_bad_section_cell_is_a_one_line_error(fleet, tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr
     (line,) = res.stderr.strip().splitlines()
     assert "line 2: section must be a route section label of at most 128 characters, was 200" in line
+    opt = _run("fleet", "analyze", str(root / "catalog.csv"), "--store", str(tmp_path / "s.db"),
+               "--track-min-wheels", "0")
+    assert opt.returncode == 2 and "min_wheels must be an integer >= 1, was 0" in opt.stderr
+    assert not (tmp_path / "s.db").exists()  # refused before anything was analysed or stored

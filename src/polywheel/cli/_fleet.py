@@ -282,6 +282,11 @@ def fleet_analyze_command(
         engine, scheduler=scheduler, workers=workers, retries=retries
     )  # validates
     tolerance = _group_tolerance(config, group_tolerance)
+    from polywheel.fleet.track_place import apply_track_place, track_place_verdicts
+
+    place_options: dict[str, Any] = {"window_days": track_window_days, "min_wheels": track_min_wheels,
+                     "min_trains": track_min_trains}
+    track_place_verdicts([], **place_options)  # checks the options before any analysis
     items = discover(paths, glob=glob, allow_outside=allow_outside)
     if calibration is not None and not calibration.is_file():
         fail(f"--calibration: calibration file not found: {calibration}")
@@ -323,12 +328,7 @@ def fleet_analyze_command(
         finally:
             progress.close()
             run_engine.close()
-        from polywheel.fleet.track_place import apply_track_place
-
-        places = apply_track_place(
-            st, settings_hash=summary.settings_hash, window_days=track_window_days,
-            min_wheels=track_min_wheels, min_trains=track_min_trains,
-        )
+        places = apply_track_place(st, settings_hash=summary.settings_hash, **place_options)
         url = st.url
     echo_warnings(seen.summary_lines())
     if json_output:

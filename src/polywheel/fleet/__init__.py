@@ -9,6 +9,8 @@
 - :func:`open_store` — the results store (SQLite file or PostgreSQL URL)
 - :func:`wheel_history`, :func:`fleet_status` — amplitude over time, growth
   rate with its standard error, predicted threshold crossing, ranking
+- :func:`apply_track_place` — the place rule: a line at one route section only, on
+  several wheels, is the track's (``findings.track_place_reason``)
 - :func:`simulate_fleet` — a synthetic fleet with known growth rates
 
 Submodules are imported on first use so ``import polywheel.fleet`` stays light.
@@ -48,6 +50,7 @@ __all__ = [
     "fleet_status",
     "plot_history",
     "simulate_fleet",
+    "apply_track_place",
 ]
 
 _WHERE = {
@@ -80,6 +83,7 @@ _WHERE = {
     "fleet_status": "history",
     "plot_history": "history",
     "simulate_fleet": "simulate",
+    "apply_track_place": "track_place",
 }
 
 

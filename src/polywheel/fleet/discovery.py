@@ -43,7 +43,6 @@ from pathlib import Path
 from typing import Any
 
 from polywheel.fleet._files import require_regular_file, short_repr
-from polywheel.fleet.store import check_section
 from polywheel.fleet.worker import parse_timestamp
 
 __all__ = ["RecordingItem", "RECORDING_SUFFIXES", "GEOMETRY_RANGES_M", "discover", "read_catalog", "is_catalog"]
@@ -162,6 +161,7 @@ def read_catalog(
     FileNotFoundError
         If the catalog does not exist.
     """
+    from polywheel.fleet.store import check_section
     from polywheel.io.recording import parse_wheel_position
 
     p = require_regular_file(path, what="catalog")
