@@ -122,6 +122,7 @@ SECTIONS: dict[str, dict[str, str]] = {
         "wheelbase_m": "wheelbase_m",
         "bogie_distance_m": "bogie_distance_m",
         "fastener_spacing_m": "fastener_spacing_m",
+        "track_period_m": "track_period_m",
     },
     "track": {
         "cancellation": "track_cancellation",
@@ -180,6 +181,7 @@ class GeometryConfig:
     wheelbase_m: float
     bogie_distance_m: float
     fastener_spacing_m: float
+    track_period_m: float | None = None
 
 
 # The section dataclasses: one per entry of SECTIONS, fields named as the section's
@@ -222,6 +224,7 @@ class _GivenGeometryConfig:
     wheelbase_m: float | None
     bogie_distance_m: float | None
     fastener_spacing_m: float | None
+    track_period_m: float | None
 
 
 @dataclass(frozen=True)
@@ -374,6 +377,13 @@ class AnalysisConfig:
         order ``2 pi R / fastener_spacing_m`` and its harmonics. ``None``
         (default): the recording's ``metadata["fastener_spacing_m"]``, else
         :class:`polywheel.params.TrackParams` (0.65 m); a value overrides both.
+    track_period_m : float or None
+        The track's long period in m (slab length, rail-joint spacing, a
+        sleeper spacing distinct from the fastener spacing): its comb of lines
+        at the orders ``k 2 pi R / track_period_m`` is excluded by the
+        ``track_period`` rule. ``None`` (default): the recording's
+        ``metadata["track_period_m"]``, else measured from the record's common
+        lines (:mod:`polywheel.detect.track_period`), else none.
     fastener_harmonics : int
         How many harmonics of the fastener passing order to exclude.
     speed_from_fastener : bool
@@ -515,6 +525,7 @@ class AnalysisConfig:
     min_polygon_wavelength_m: float = DEFAULT_MIN_POLYGON_WAVELENGTH_M
     line_method: str = "order-spectrum"
     fastener_spacing_m: float | None = None
+    track_period_m: float | None = None
     fastener_harmonics: int = 8
     speed_from_fastener: bool = True
     speed_profile_from_fastener: bool = True
@@ -573,7 +584,7 @@ class AnalysisConfig:
             ("seed", 0),
         ):
             set_(self, name, count(getattr(self, name), name, low=low))
-        for name in GEOMETRY_FIELDS:
+        for name in (*GEOMETRY_FIELDS, "track_period_m"):
             if getattr(self, name) is not None:
                 positive(getattr(self, name), name)
         for name in (
@@ -674,6 +685,7 @@ class AnalysisConfig:
             wheelbase_m=_or(self.wheelbase_m, _DEFAULT_GEOMETRY["wheelbase_m"]),
             bogie_distance_m=_or(self.bogie_distance_m, _DEFAULT_GEOMETRY["bogie_distance_m"]),
             fastener_spacing_m=_or(self.fastener_spacing_m, _DEFAULT_GEOMETRY["fastener_spacing_m"]),
+            track_period_m=self.track_period_m,
         )
 
     def section_config(self, path: str) -> Any:
@@ -748,7 +760,8 @@ class AnalysisConfig:
 
         A value given in the config wins; else the recording's ``metadata``
         (``wheelbase_m``, ``bogie_distance_m``, ``fastener_spacing_m``, in m);
-        else :mod:`polywheel.params`.
+        else :mod:`polywheel.params`. ``track_period_m`` likewise, but with no
+        default (it stays ``None`` and has no source unless given).
 
         Raises
         ------
@@ -768,6 +781,14 @@ class AnalysisConfig:
                 changes[name], sources[name] = float(meta), "recording"
             else:
                 changes[name], sources[name] = _DEFAULT_GEOMETRY[name], "polywheel.params"
+        # the track period has no default: a source only when one is given
+        meta_period = (metadata or {}).get("track_period_m")
+        if self.track_period_m is not None:
+            sources["track_period_m"] = "config"
+        elif meta_period is not None:
+            if isinstance(meta_period, bool) or not isinstance(meta_period, int | float) or not meta_period > 0:
+                raise ValueError(f"recording metadata track_period_m must be a number > 0 (m), was {meta_period!r}")
+            changes["track_period_m"], sources["track_period_m"] = float(meta_period), "recording"
         return dataclasses.replace(self, **changes), sources
 
     # -- construction ------------------------------------------------------

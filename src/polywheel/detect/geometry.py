@@ -116,7 +116,12 @@ def spatial_spectra(
 
 
 def track_lines(
-    records: list[np.ndarray], fs: float, speed_ms: np.ndarray, *, band_per_m: tuple[float, float] = SEARCH_BAND_PER_M
+    records: list[np.ndarray],
+    fs: float,
+    speed_ms: np.ndarray,
+    *,
+    band_per_m: tuple[float, float] = SEARCH_BAND_PER_M,
+    spectra: tuple[np.ndarray, np.ndarray, float] | None = None,
 ) -> list[TrackLine]:
     """Line families (fundamental and second harmonic) common to the records, strongest first.
 
@@ -130,6 +135,8 @@ def track_lines(
         Speed per sample (m/s) the distances are computed from.
     band_per_m : (float, float)
         Spatial frequencies (cycles/m) where a fundamental is looked for.
+    spectra : (k, ratio, step), optional
+        :func:`spatial_spectra` of the same arguments, when already computed.
 
     Returns
     -------
@@ -138,7 +145,8 @@ def track_lines(
         second harmonic :data:`HARMONIC_SNR` over its own, at twice its spatial
         frequency within :data:`HARMONIC_TOLERANCE` (or 2 bins).
     """
-    spectra = spatial_spectra(records, fs, speed_ms)
+    if spectra is None:
+        spectra = spatial_spectra(records, fs, speed_ms)
     if spectra is None:
         return []
     k, ratio, step = spectra

@@ -11,7 +11,11 @@ Order of the steps (:func:`resolve_geometry`):
    when it lies outside ``speed_ratio_window`` of the default (inside it the
    default stands and the speed stage corrects the speed from the line, as
    before: within that window a spacing and a speed error cannot be told apart);
-4. the axle positions (:func:`polywheel.detect.track_cancel.measure_axle_positions`):
+4. the track's long period (:func:`polywheel.detect.track_period.track_period`):
+   slab length or rail-joint spacing from the comb of lines the channels share
+   (outside the fastener line's), beside a given one (config, metadata), which
+   is used; ``geometry["track_period_m"]`` only when one is given or found;
+5. the axle positions (:func:`polywheel.detect.track_cancel.measure_axle_positions`):
    around the given geometry, or, when none was given, around the default and
    then over every plausible vehicle; read into wheelbase, bogie-centre
    distance and leading axle.
@@ -32,12 +36,14 @@ from polywheel.detect.geometry import (
     TrackLine,
     fastener_line,
     geometry_entry,
+    spatial_spectra,
     track_lines,
     vehicle_geometry,
 )
 from polywheel.detect.speed import FASTENER_RATIO_WINDOW, MIN_SPEED_MS
 from polywheel.detect.speed_check import check_speed
 from polywheel.detect.track_cancel import measure_axle_positions
+from polywheel.detect.track_period import PERIOD_RANGE_M, period_kind, track_period
 
 if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
@@ -108,10 +114,12 @@ def resolve_geometry(
     live = [
         np.asarray(x) for x in recording.channels.values() if x.size and float(np.std(x)) > _DEAD_RMS_MS2
     ]
-    lines = track_lines(live, float(recording.fs), speed_ms) if running and live else []
+    spectra = spatial_spectra(live, float(recording.fs), speed_ms) if running and live else None
+    lines = track_lines(live, float(recording.fs), speed_ms, spectra=spectra) if spectra is not None else []
 
     # speed cross-check
     support: TrackLine | None = fastener_line(lines)
+    factor = 1.0
     if cfg.speed_from_fastener and lines:
         given_kmh = 3.6 * float(np.mean(speed_ms))
         check = check_speed(lines, given_kmh)
@@ -125,6 +133,7 @@ def resolve_geometry(
             }
         if check.factor != 1.0:
             out.speed_ms = speed_ms * check.factor
+            factor = check.factor
         support = check.fastener
 
     # fastener spacing
@@ -151,6 +160,7 @@ def resolve_geometry(
     else:
         entry = geometry_entry(spacing, fast_src)
     out.geometry["fastener_spacing_m"] = entry
+    _track_period(out, spectra, lines, support, spacing, src, cfg, factor)
 
     # axle positions
     given = any(src.get(k) in ("config", "metadata") for k in ("wheelbase_m", "bogie_distance_m"))
@@ -185,3 +195,55 @@ def resolve_geometry(
     if "leading_axle" in found:
         out.geometry["leading_axle"] = geometry_entry(int(found["leading_axle"]["value"]), "measured")
     return out
+
+
+def _track_period(
+    out: ResolvedGeometry,
+    spectra: tuple[np.ndarray, np.ndarray, float] | None,
+    lines: list[TrackLine],
+    support: TrackLine | None,
+    fastener_spacing_m: float,
+    src: dict[str, str],
+    cfg: AnalysisConfig,
+    factor: float,
+) -> None:
+    """The track period: measured from the common comb, beside a given one (in force when given).
+
+    ``spectra`` and ``lines`` were read at the given speed; ``factor`` (the speed
+    check's correction) turns their distances into those at the speed in force.
+    """
+    given = cfg.track_period_m
+    source = src.get("track_period_m", "default")
+    found = None
+    if spectra is not None:
+        # the fastener line's comb (the spacing in force, the support line found and its subharmonic
+        # families, 2 and 3 times its spacing), at the speed the spectra were read with
+        refs = [fastener_spacing_m / factor] + ([support.spacing_m] if support is not None else [])
+        subharmonic = [
+            t.spacing_m for t in lines for r in refs if any(abs(t.spacing_m / r - q) < 0.01 for q in (2, 3))
+        ]
+        found = track_period(
+            spectra[0], spectra[1], exclude_spacings_m=(*refs, *subharmonic),
+            range_m=(PERIOD_RANGE_M[0] / factor, PERIOD_RANGE_M[1] / factor),
+        )
+    if found is None:
+        if given is not None:
+            out.geometry["track_period_m"] = geometry_entry(given, source, kind=period_kind(given))
+        return
+    measured = found.period_m * factor
+    unc = measured * float(np.hypot(cfg.speed_uncertainty, found.resolution))
+    harmonics = len(found.harmonics)
+    if given is None:
+        out.geometry["track_period_m"] = geometry_entry(
+            round(measured, 4), "measured", round(unc, 4), kind=period_kind(measured), harmonics=harmonics
+        )
+        out.config = out.config.replace(track_period_m=round(measured, 4))
+        return
+    out.geometry["track_period_m"] = geometry_entry(
+        given, source, measured=round(measured, 4), kind=period_kind(given), harmonics=harmonics
+    )
+    if abs(measured - given) > max(_DISAGREE_SIGMAS * unc, 0.01 * given):
+        out.warnings.append(
+            f"geometry: the given track period {given:g} m ({source}) disagrees with the record's comb of "
+            f"common lines, {measured:.3f} m ({harmonics} harmonics); the given period is used"
+        )

@@ -495,12 +495,13 @@ def _decimate(x: np.ndarray, taps: np.ndarray, q: int, start: int, n_out: int) -
 
 # ----------------------------------------------------------------------------- simulate
 @functools.lru_cache(maxsize=16)
-def _cached_profile(spectrum, seed, side, rail_roughness, roughness_levels, corrugation):
+def _cached_profile(spectrum, seed, side, rail_roughness, roughness_levels, corrugation, joints=None):
     """Rail ``side`` (0 left, 1 right) of the track drawn from ``seed`` (cached: sweeps reuse it)."""
     stream = np.random.SeedSequence(seed).spawn(3)[side]
     return track_profile(
         spectrum, seed=np.random.default_rng(stream), rail_roughness=rail_roughness,
         roughness_levels=dict(roughness_levels) if roughness_levels else None, corrugation=corrugation,
+        joints=joints,
     )
 
 
@@ -661,12 +662,15 @@ def simulate(
     profiles = [
         _cached_profile(
             scenario.track_irregularity, scenario.seed, i, scenario.rail_roughness, scenario.roughness_levels,
-            scenario.corrugation,
+            scenario.corrugation, scenario.track_joints,
         )
         for i in range(2)
     ]
     lead_x = float(np.max(delay_x))
-    track_rough = scenario.track_irregularity is not None or scenario.rail_roughness or scenario.corrugation is not None
+    track_rough = (
+        scenario.track_irregularity is not None or scenario.rail_roughness or scenario.corrugation is not None
+        or scenario.track_joints is not None
+    )
     ring_centre = 0.5 * track.length
 
     def excitation(k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:

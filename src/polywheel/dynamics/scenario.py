@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from polywheel._checks import choice, count, number
-from polywheel.excitation.track import SPECTRA, Corrugation
+from polywheel.excitation.track import SPECTRA, Corrugation, TrackJoints
 from polywheel.params import Harmonic, ParameterSet, default_parameters, parameters_to_dict
 
 __all__ = ["Scenario", "WHEELS", "MODELS", "TRACK_BASES"]
@@ -57,6 +57,10 @@ class Scenario:
     corrugation : Corrugation, optional
         A corrugated stretch on both rails (positions from the start of the record,
         measured at the leading axle).
+    track_joints : TrackJoints, optional
+        A dip at every slab or rail joint on both rails (positions like the
+        corrugation's; e.g. ``TrackJoints(spacing=params.track.slab_length,
+        depth=0.2e-3)``); default none.
     noise_rms : float, optional
         Sensor noise (m/s² RMS, white, seeded); default ``params.sensor.noise_rms``.
     seed : int
@@ -95,6 +99,9 @@ class Scenario:
     model: str = "full"
     wheels: tuple[str, ...] | None = None
     track_base: str = "rigid-foundation"
+    # not in the repr: repr-keyed caches of runs without joints (benchmarks/findings_digest.py) stay valid;
+    # to_dict (the recording's provenance) carries it when set
+    track_joints: TrackJoints | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -152,6 +159,8 @@ class Scenario:
             set_(self, "roughness_levels", levels)
         if self.corrugation is not None and not isinstance(self.corrugation, Corrugation):
             raise ValueError(f"Scenario.corrugation must be a Corrugation, was {self.corrugation!r}")
+        if self.track_joints is not None and not isinstance(self.track_joints, TrackJoints):
+            raise ValueError(f"Scenario.track_joints must be a TrackJoints, was {self.track_joints!r}")
         if self.noise_rms is not None:
             set_(self, "noise_rms", _finite("noise_rms", self.noise_rms, low=0.0, strict=False))
         count(self.seed, "Scenario.seed", low=0)
@@ -196,7 +205,7 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready description (harmonic amplitudes in m)."""
-        return {
+        out: dict[str, Any] = {
             "speed_kmh": self.speed_kmh,
             "duration": self.duration,
             "fs": self.fs,
@@ -224,3 +233,7 @@ class Scenario:
             "track_base": self.track_base,
             "params": parameters_to_dict(self.params),
         }
+        if self.track_joints is not None:
+            j = self.track_joints
+            out["track_joints"] = {"spacing": j.spacing, "depth": j.depth, "length": j.length, "start": j.start}
+        return out

@@ -9,7 +9,9 @@ frequency ``f`` (cycles/m = 1/wavelength):
   ``S(Ω) = A_v Ω_c² / ((Ω² + Ω_r²)(Ω² + Ω_c²))`` (m²/(rad/m)), turned per
   cycle/m by ``S_f(f) = 2π S_Ω(2π f)``;
 - rail roughness from a level spectrum in dB re 1 µm per 1/3-octave
-  wavelength band (default: the ISO 3095 reference points in ``physics.md``).
+  wavelength band (default: the ISO 3095 reference points in ``physics.md``);
+- a periodic joint irregularity (:class:`TrackJoints`): a dip at every slab
+  joint (CRTS I 4.93 m, II 6.45 m, III 5.6 m) or rail joint (12.5 m, 25 m).
 
 A sample is ``z(x) = Σ sqrt(2 S(f_k) Δf) cos(2π f_k x + φ_k)`` with uniform
 random phases, built by one inverse FFT on a fixed tile (``TILE_LENGTH`` m,
@@ -33,6 +35,8 @@ __all__ = [
     "TILE_LENGTH",
     "TILE_DX",
     "Corrugation",
+    "TrackJoints",
+    "joint_profile",
     "track_psd",
     "roughness_psd",
     "sample_profile",
@@ -81,6 +85,53 @@ class Corrugation:
             positive(getattr(self, name), f"corrugation.{name}")
         non_negative(self.amplitude, "corrugation.amplitude")
         number(self.start, "corrugation.start")
+
+
+@dataclass(frozen=True)
+class TrackJoints:
+    """A dip of ``depth`` over ``length`` centred every ``spacing`` along the track (all in m).
+
+    The shape is ``depth (1 + cos(2 pi d / length)) / 2`` at a distance ``|d| <
+    length / 2`` from a joint centre (zero elsewhere), the first centre at
+    ``start``: a slab joint (the slab ends curl and the rail sags over the
+    joint) or a dipped rail joint. Its line spectrum is a comb at ``k /
+    spacing`` (cycles/m), harmonic ``k`` of amplitude
+    ``depth length / spacing |sinc(k length / spacing)| / |1 - (k length /
+    spacing)^2|`` (``sinc(x) = sin(pi x) / (pi x)``): falling to zero at
+    harmonic ``2 spacing / length``. Applies to both rails (joints
+    side by side).
+    """
+
+    spacing: float
+    depth: float
+    length: float = 1.0
+    start: float = 0.0
+
+    def __post_init__(self) -> None:
+        positive(self.spacing, "track_joints.spacing")
+        positive(self.length, "track_joints.length")
+        non_negative(self.depth, "track_joints.depth")
+        number(self.start, "track_joints.start")
+        if self.length > self.spacing:
+            raise ValueError(
+                f"track_joints.length ({self.length!r} m) must not exceed track_joints.spacing ({self.spacing!r} m)"
+            )
+
+
+def joint_profile(s: np.ndarray | float, joints: TrackJoints) -> np.ndarray:
+    """Joint irregularity (m, positive = rail top lower) at positions ``s`` (m).
+
+    Raises
+    ------
+    ValueError
+        If ``joints`` is not a :class:`TrackJoints`.
+    """
+    if not isinstance(joints, TrackJoints):
+        raise ValueError(f"`joints` must be a TrackJoints, got {joints!r}")
+    s = np.asarray(s, dtype=np.float64)
+    d = np.mod(s - joints.start + 0.5 * joints.spacing, joints.spacing) - 0.5 * joints.spacing
+    inside = np.abs(d) < 0.5 * joints.length
+    return np.where(inside, 0.5 * joints.depth * (1.0 + np.cos(2 * math.pi * d / joints.length)), 0.0)
 
 
 def _f_array(f: np.ndarray | float) -> np.ndarray:
@@ -238,6 +289,7 @@ class TrackProfile:
     z: np.ndarray
     dx: float
     corrugation: Corrugation | None = None
+    joints: TrackJoints | None = None
 
     @property
     def period(self) -> float:
@@ -254,6 +306,8 @@ class TrackProfile:
         out = (1.0 - w) * self.z[i0] + w * self.z[i1]
         if self.corrugation is not None:
             out = out + corrugation_profile(s, self.corrugation)
+        if self.joints is not None:
+            out = out + joint_profile(s, self.joints)
         return out
 
 
@@ -283,6 +337,7 @@ def track_profile(
     rail_roughness: bool = False,
     roughness_levels: Mapping[float, float] | None = None,
     corrugation: Corrugation | None = None,
+    joints: TrackJoints | None = None,
     band: tuple[float, float] | None = None,
     length: float = TILE_LENGTH,
     dx: float = TILE_DX,
@@ -301,6 +356,8 @@ def track_profile(
         Wavelength (m) → dB re 1 µm (default :data:`ISO3095_LEVELS_DB`).
     corrugation : Corrugation, optional
         A corrugated stretch.
+    joints : TrackJoints, optional
+        A dip at every slab or rail joint (default none).
     band : (f_min, f_max), optional
         Spatial-frequency band of the irregularity (default the spectrum's validity band).
     length, dx : float
@@ -315,6 +372,8 @@ def track_profile(
         raise ValueError(f"`spectrum` must be one of {', '.join(SPECTRA)} or None, was {spectrum!r}")
     if corrugation is not None and not isinstance(corrugation, Corrugation):
         raise ValueError(f"`corrugation` must be a Corrugation, got {corrugation!r}")
+    if joints is not None and not isinstance(joints, TrackJoints):
+        raise ValueError(f"`joints` must be a TrackJoints, got {joints!r}")
     fb = band if band is not None else (DEFAULT_BANDS[spectrum] if spectrum else (0.005, 0.5))
     if not (0 < fb[0] < fb[1]):
         raise ValueError(f"`band` must be (f_min, f_max) with 0 < f_min < f_max, was {band!r}")
@@ -332,4 +391,4 @@ def track_profile(
     else:
         z = sample_profile(psd, length=length, dx=dx, rng=seed)
     z.setflags(write=False)
-    return TrackProfile(z=z, dx=dx, corrugation=corrugation)
+    return TrackProfile(z=z, dx=dx, corrugation=corrugation, joints=joints)

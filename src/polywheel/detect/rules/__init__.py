@@ -46,6 +46,7 @@ from polywheel.detect.rules import (
     sideband,
     threshold,
     track_fixed,
+    track_period,
     track_wavelength,
 )
 
@@ -122,6 +123,9 @@ RULES: tuple[Rule, ...] = (
     Rule(sideband.CODE, "line", sideband.check, "a stronger line ± a fastener harmonic"),
     Rule(fastener.CODE, "line", fastener.check, "fastener passing line and its harmonics",
          section="rules.fastener"),
+    Rule(track_period.CODE, "line", track_period.check,
+         "a harmonic of the track's long period (slab or rail joints) not clearly above its neighbours",
+         needs=("track_period_m",)),
     Rule(fixed_frequency.CODE, "line", fixed_frequency.check, "a line that does not move with the speed",
          section="rules.fixed_frequency"),
     Rule(resonance.CODE, "line", resonance.notes, "a line on a known resonance at constant speed (warning)",
@@ -133,7 +137,8 @@ RULES: tuple[Rule, ...] = (
     Rule(track_wavelength.CODE, "sized_line", track_wavelength.check,
          "a steady line off its integer order by more than the radius allows (a wavelength on the track)",
          needs=("radius_uncertainty",)),
-    Rule(non_integer.CODE, "channel", non_integer.apply, "a significant line away from integer orders"),
+    Rule(non_integer.CODE, "channel", non_integer.apply, "a significant line away from integer orders",
+         needs=("track_period_m",)),
     Rule(track_fixed.CODE, "record", track_fixed.apply, "a line fixed to the track, seen by the axles of a rail",
          section="rules.track_fixed"),
     Rule(common_mode.CODE, "record", common_mode.apply, "a line in phase in time on every channel",

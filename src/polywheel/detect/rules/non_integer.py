@@ -2,9 +2,10 @@
 
 Why a round wheel makes it: a polygon is periodic in the wheel's angle, so
 its lines sit at integer orders; any other line comes from elsewhere
-(fastener passing and its sidebands are named by those rules, with their
-codes). A strong one gets a hint listing the radii that would make it an
-integer (a worn wheel read with the nominal radius).
+(fastener passing, a harmonic of the track period and the sidebands are
+named by those rules, with their codes). A strong one gets a hint listing
+the radii that would make it an integer (a worn wheel read with the nominal
+radius); a line named by another rule (the track's) gets none.
 
 Triggers: a tone at order 12.5. Does not: a polygon at order 12.
 """
@@ -18,7 +19,7 @@ import numpy as np
 
 from polywheel.detect.findings import ExcludedLine
 from polywheel.detect.orders import OrderSpectrum
-from polywheel.detect.rules import fastener, sideband
+from polywheel.detect.rules import fastener, sideband, track_period
 
 if TYPE_CHECKING:
     from polywheel.detect.evidence import ChannelContext
@@ -26,16 +27,19 @@ if TYPE_CHECKING:
 CODE = "non_integer"
 
 
-def apply(ctx: ChannelContext) -> list[ExcludedLine]:
-    """Every line away from integer orders, named fastener passing, sideband or non-integer."""
+def apply(ctx: ChannelContext, *, track_period_m: float | None = None) -> list[ExcludedLine]:
+    """Every line away from integer orders, named fastener passing, track period, sideband or non-integer."""
     out = []
     f_rev_mean = ctx.rev_rate_mean_hz
     for line in ctx.table.others:
         o = line.order
         k = fastener.fastener_harmonic(o, ctx.fast_orders, line.tolerance)
         side = sideband.check_other(line, ctx)
+        period = None if k is not None else track_period.comb_reason(o, line.amplitude, ctx, track_period_m)
         if k is not None:
             reason, code = fastener.reason(k, ctx.fast_orders), fastener.CODE
+        elif period is not None:
+            reason, code = period, track_period.CODE
         elif side is not None:
             reason, code = side, sideband.CODE
         else:
