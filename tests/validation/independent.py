@@ -127,6 +127,7 @@ def generate(
     fastener_harmonics: int = 6,
     support_modulation: float = 0.0,
     corrugation: tuple[float, float, float, float] | None = None,  # (lambda m, mm, x0 m, x1 m)
+    joints: tuple[float, float, float] | None = None,  # (spacing m, depth mm, length m): slab / rail joints
     tones: dict[float, float] | None = None,  # Hz -> m/s^2 (fixed-frequency lines)
     roughness_rms_mm: float = 0.003,
     noise_rms: float = 0.5,
@@ -137,7 +138,9 @@ def generate(
     """Axle-box acceleration of one wheel (see the module docstring).
 
     ``speed_kmh``: a constant, one value per sample, or a piecewise-linear
-    profile ``((t, v_kmh), ...)``.
+    profile ``((t, v_kmh), ...)``. ``joints``: a dip ``depth (1 + cos(2 pi d /
+    length)) / 2`` within ``length / 2`` of every ``x = j spacing`` (a comb of
+    lines at ``k / spacing`` cycles/m), through the transfer like the roughness.
     """
     rng = np.random.default_rng(seed)
     n = int(round(duration * fs))
@@ -180,6 +183,14 @@ def generate(
         r = np.fft.irfft(spec * shape, n)
         r *= roughness_rms_mm * 1e-3 / max(float(np.std(r)), 1e-30)
         acc += np.fft.irfft(np.fft.rfft(r) * transfer(np.maximum(f, 1e-3), tv), n)
+    if joints is not None:
+        spacing, depth_mm, length = joints
+        if not (spacing > 0 and depth_mm >= 0 and 0 < length <= spacing):
+            raise ValueError(f"joints must be (spacing m > 0, depth mm >= 0, 0 < length m <= spacing), was {joints!r}")
+        d = (x + 0.5 * spacing) % spacing - 0.5 * spacing
+        dips = np.where(np.abs(d) < 0.5 * length, 0.5e-3 * depth_mm * (1.0 + np.cos(2 * math.pi * d / length)), 0.0)
+        f = np.fft.rfftfreq(n, 1.0 / fs)
+        acc += np.fft.irfft(np.fft.rfft(dips) * transfer(np.maximum(f, 1e-3), tv), n)
     acc = gain * acc + noise_rms * rng.normal(size=n)
     return Signal(acc=acc, fs=fs, speed_ms=v, x=x, theta=theta, truth_acc=truth)
 

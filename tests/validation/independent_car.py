@@ -399,6 +399,15 @@ def _corrugation_per_rail(corrugation: Any, total_x: float) -> dict[str, tuple[f
     return out
 
 
+def _joint_dips(x: np.ndarray, joints: tuple[float, float, float]) -> np.ndarray:
+    """Roughness (m) of a dip of ``depth`` mm over ``length`` m centred every ``spacing`` m along the track."""
+    spacing, depth_mm, length = joints
+    if not (spacing > 0 and depth_mm >= 0 and 0 < length <= spacing):
+        raise ValueError(f"joints must be (spacing m > 0, depth mm >= 0, 0 < length m <= spacing), was {joints!r}")
+    d = (x + 0.5 * spacing) % spacing - 0.5 * spacing
+    return np.where(np.abs(d) < 0.5 * length, 0.5e-3 * depth_mm * (1.0 + np.cos(2 * math.pi * d / length)), 0.0)
+
+
 def car_recording(
     vehicle: CarVehicle,
     *,
@@ -408,6 +417,7 @@ def car_recording(
     polygons: Mapping[str, Mapping[int, float | tuple[float, float]]] | None = None,
     radii: Mapping[str, float] | None = None,
     corrugation: Mapping[str, tuple[float, ...]] | None = None,
+    joints: tuple[float, float, float] | None = None,
     hum: bool = False,
     gains: Mapping[str, float] | None = None,
     fastener_harmonics: int = 6,
@@ -440,6 +450,10 @@ def car_recording(
         Per rail ``"L"``/``"R"``: ``(lambda m, mm)`` over the whole record or
         ``(lambda m, mm, X0, X1)`` over the track stretch ``X0 .. X1`` (m, track
         position: 0 is where the car centre is at t = 0).
+    joints : (spacing m, depth mm, length m), optional
+        A dip ``depth (1 + cos(2 pi d / length)) / 2`` within ``length / 2`` of
+        every joint (track positions ``j spacing``) on both rails: slab or rail
+        joints, a comb of lines at ``k / spacing`` cycles/m. Default none.
     hum : bool
         Add the vehicle's hum tones (in phase on all channels).
     gains : mapping
@@ -507,6 +521,8 @@ def car_recording(
         for k in range(1, fastener_harmonics + 1):
             amp = vehicle.fastener_mm * 1e-3 * fastener_harmonic_decay ** (k - 1)
             r[i] += amp * np.sin(2 * math.pi * k * xw / vehicle.fastener_spacing + fastener_phase[k - 1])
+        if joints is not None:
+            r[i] += _joint_dips(xw, joints)
         if rail in corr:
             lam, mm, x0, x1 = corr[rail]
             env = np.clip(xw - x0, 0, 1) * np.clip(x1 - xw, 0, 1)

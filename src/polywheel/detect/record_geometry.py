@@ -43,7 +43,7 @@ from polywheel.detect.geometry import (
 from polywheel.detect.speed import FASTENER_RATIO_WINDOW, MIN_SPEED_MS
 from polywheel.detect.speed_check import check_speed
 from polywheel.detect.track_cancel import measure_axle_positions
-from polywheel.detect.track_period import PERIOD_RANGE_M, period_kind, track_period
+from polywheel.detect.track_period import PERIOD_RANGE_M, on_comb, period_kind, track_period
 
 if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
@@ -116,6 +116,17 @@ def resolve_geometry(
     ]
     spectra = spatial_spectra(live, float(recording.fs), speed_ms) if running and live else None
     lines = track_lines(live, float(recording.fs), speed_ms, spectra=spectra) if spectra is not None else []
+
+    if spectra is not None and lines:
+        # a slab or joint comb's harmonics pair up into families too (harmonic 8 of 4.93 m at 0.616 m, with
+        # harmonic 16): found first against the nominal fastener spacing, they are not taken for the support line
+        comb = track_period(spectra[0], spectra[1], exclude_spacings_m=_fastener_families(
+            lines, (cfg.geometry.fastener_spacing_m,)))
+        if comb is not None:
+            kept = [t for t in lines if not on_comb(1.0 / t.spacing_m, t.snr, comb, spectra[0], spectra[1])]
+            # no support family left: it is inside the comb (a slab of a whole number of fastener bays, e.g.
+            # 10 x 0.645 m); its harmonic families alone (0.325 m) must not read as a speed slip
+            lines = kept if fastener_line(kept) is not None or fastener_line(lines) is None else []
 
     # speed cross-check
     support: TrackLine | None = fastener_line(lines)
@@ -197,6 +208,12 @@ def resolve_geometry(
     return out
 
 
+def _fastener_families(lines: list[TrackLine], refs: tuple[float, ...]) -> tuple[float, ...]:
+    """The spacings ``refs`` and the families found at 2 and 3 times one of them (its subharmonic families)."""
+    sub = [t.spacing_m for t in lines for r in refs if any(abs(t.spacing_m / r - q) < 0.01 for q in (2, 3))]
+    return (*refs, *sub)
+
+
 def _track_period(
     out: ResolvedGeometry,
     spectra: tuple[np.ndarray, np.ndarray, float] | None,
@@ -218,12 +235,9 @@ def _track_period(
     if spectra is not None:
         # the fastener line's comb (the spacing in force, the support line found and its subharmonic
         # families, 2 and 3 times its spacing), at the speed the spectra were read with
-        refs = [fastener_spacing_m / factor] + ([support.spacing_m] if support is not None else [])
-        subharmonic = [
-            t.spacing_m for t in lines for r in refs if any(abs(t.spacing_m / r - q) < 0.01 for q in (2, 3))
-        ]
+        refs = (fastener_spacing_m / factor, *([support.spacing_m] if support is not None else []))
         found = track_period(
-            spectra[0], spectra[1], exclude_spacings_m=(*refs, *subharmonic),
+            spectra[0], spectra[1], exclude_spacings_m=_fastener_families(lines, refs),
             range_m=(PERIOD_RANGE_M[0] / factor, PERIOD_RANGE_M[1] / factor),
         )
     if found is None:

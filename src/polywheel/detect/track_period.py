@@ -34,6 +34,7 @@ __all__ = [
     "TrackPeriod",
     "track_period",
     "period_kind",
+    "on_comb",
 ]
 
 #: Periods searched (m): a slab (4.93-6.45 m, floating slabs up to ~25 m) or a rail joint (12.5, 25 m).
@@ -210,3 +211,29 @@ def track_period(
         resolution=sigma_s / s,
         snr=float(np.median(snr[idx])),
     )
+
+
+#: A line on a comb harmonic this many times over the mean ratio of the neighbouring harmonics is not the comb's.
+_OVER_NEIGHBOURS = 2.0
+
+
+def on_comb(k1: float, snr: float, period: TrackPeriod, k: np.ndarray, ratio: np.ndarray) -> bool:
+    """Whether a line at ``k1`` cycles/m (``snr`` over its floor) is a harmonic of ``period`` and no more.
+
+    A harmonic of the comb ``m / L`` within a bin, not :data:`_OVER_NEIGHBOURS`
+    times over the mean ratio at ``(m - 1) / L`` and ``(m + 1) / L``: the comb's
+    ``m``-th line (e.g. harmonic 8 of 4.93 m at 0.616 m, in the fastener range).
+    A support line on a harmonic (a slab of a whole number of fastener bays)
+    stands far above its neighbours and stays.
+    """
+    dk = float(k[1])
+    step = 1.0 / period.period_m
+    m = int(round(k1 / step))
+    if m < 1 or abs(k1 - m * step) > max(2.0 * dk, 0.003 * k1):
+        return False
+    around = []
+    for j in (m - 1, m + 1):
+        sel = np.abs(k - j * step) <= 2.0 * dk
+        if j >= 1 and sel.any():
+            around.append(float(np.max(ratio[sel])))
+    return bool(around) and snr <= _OVER_NEIGHBOURS * float(np.mean(around))

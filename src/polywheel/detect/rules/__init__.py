@@ -136,7 +136,7 @@ RULES: tuple[Rule, ...] = (
          section="rules.threshold"),
     Rule(track_wavelength.CODE, "sized_line", track_wavelength.check,
          "a steady line off its integer order by more than the radius allows (a wavelength on the track)",
-         needs=("radius_uncertainty",)),
+         needs=("radius_uncertainty", "track_period_m")),
     Rule(non_integer.CODE, "channel", non_integer.apply, "a significant line away from integer orders",
          needs=("track_period_m",)),
     Rule(track_fixed.CODE, "record", track_fixed.apply, "a line fixed to the track, seen by the axles of a rail",

@@ -41,6 +41,7 @@ import numpy as np
 
 from polywheel.detect.lines import LineCandidate, dft_complex_grid
 from polywheel.detect.orders import AngleSignal
+from polywheel.detect.rules.track_period import comb_harmonic
 
 if TYPE_CHECKING:
     from polywheel.detect.evidence import ChannelContext
@@ -95,7 +96,7 @@ def order_sigma(snr: float, n_revs: int) -> float:
 
 
 def distance_scale_from_fastener(
-    ctx: ChannelContext, sig: AngleSignal, judged: float | None = None
+    ctx: ChannelContext, sig: AngleSignal, judged: float | None = None, track_period_m: float | None = None
 ) -> tuple[float, float] | None:
     """``(e, sigma_e)``: the relative error of the angle scale read from the fastener line, or ``None``.
 
@@ -103,6 +104,8 @@ def distance_scale_from_fastener(
     when the distance run is right; its measured order over that is ``1 + e``.
     ``judged``: the order of the line under judgement, never its own reference
     (a polygon near the fastener order, e.g. order 4 beside 4.16, outgrows the fastener line).
+    ``track_period_m``: a line on a harmonic of the track period is not taken for the fastener line
+    (on CRTS II slab track harmonic 10 of 6.45 m lies 0.8 % from 0.65 m fasteners: the two merge).
     """
     nominal = ctx.fastener_order
     if not math.isfinite(nominal) or nominal <= 0:
@@ -117,6 +120,8 @@ def distance_scale_from_fastener(
         ln for ln in near
         if any(abs(h.order / (2.0 * ln.order) - 1.0) <= 0.01 and h.snr >= FASTENER_HARMONIC_SNR for h in lines)
     ]
+    if track_period_m is not None:
+        near = [ln for ln in near if comb_harmonic(ln.order, ctx.radius_m, track_period_m, sig.n_revs) is None]
     if not near:
         return None
     best = max(near, key=lambda ln: ln.snr)
@@ -124,14 +129,16 @@ def distance_scale_from_fastener(
     return o / nominal - 1.0, order_sigma(best.snr, sig.n_revs) / nominal
 
 
-def check(line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float) -> str | None:
+def check(
+    line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float, track_period_m: float | None = None
+) -> str | None:
     """The reason when the kept line is off its integer order by more than a polygon can be."""
     if line.snr < MIN_SNR or line.signal is not None:
         return None  # read from the track-cancelled record: the rail's common track is removed there
     sig = ctx.table.signal
     if sig.n_revs < 2:
         return None
-    scale = distance_scale_from_fastener(ctx, sig, judged=line.order)
+    scale = distance_scale_from_fastener(ctx, sig, judged=line.order, track_period_m=track_period_m)
     if scale is None:
         return None  # the speed's own uncertainty: already the candidate tolerance
     e, sigma_e = scale
