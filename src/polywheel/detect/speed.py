@@ -144,7 +144,8 @@ def estimate_speed(
             f"short record ({sig.n_revs} revolutions): persistence (corrugation) test is weak"
         )
     if cfg.speed_from_fastener:
-        ratio = fastener_speed_ratio(spec, floor, fastener_order(radius_m, spacing))
+        ratio = fastener_speed_ratio(spec, floor, fastener_order(radius_m, spacing),
+                                     skip=_on_track_period(radius_m, cfg.track_period_m, spec.n_revs))
         if ratio is not None:
             v = _constant_view(v[0] * ratio, v.size) if _is_constant_view(v) else v * ratio
             angle = None  # read at the given speed, not the corrected one
@@ -160,6 +161,15 @@ def estimate_speed(
     return SpeedEstimate(speed_ms=v, warnings=tuple(warnings), angle=angle)
 
 
+def _on_track_period(radius_m: float, period_m: float | None, n_revs: int) -> Callable[[float], bool] | None:
+    """Whether an order is a harmonic of the track period (``None`` without one)."""
+    if period_m is None:
+        return None
+    from polywheel.detect.rules.track_period import comb_harmonic
+
+    return lambda order: comb_harmonic(order, radius_m, period_m, n_revs) is not None
+
+
 def fastener_speed_ratio(
     spec: OrderSpectrum,
     floor: np.ndarray,
@@ -167,6 +177,7 @@ def fastener_speed_ratio(
     window: float = FASTENER_RATIO_WINDOW,
     min_snr: float = FASTENER_RATIO_SNR,
     harmonic_snr: float = FASTENER_HARMONIC_SNR,
+    skip: Callable[[float], bool] | None = None,
 ) -> float | None:
     """True/given speed ratio from the fastener passing line, or ``None``.
 
@@ -181,7 +192,8 @@ def fastener_speed_ratio(
     sideband has no second harmonic at twice its order, the passing line has.
     So the local maxima of the window are tried strongest first and the first
     one whose second harmonic is a local maximum (``harmonic_snr`` over the
-    floor) at the same ratio (within 2 bins) gives the ratio.
+    floor) at the same ratio (within 2 bins) gives the ratio. ``skip(order)``: a line
+    not to take (a harmonic of the track period, which has its own harmonics too).
     """
     amp = spec.amplitude
     lo = int(math.ceil(o_fast * (1 - window) / spec.resolution))
@@ -192,6 +204,8 @@ def fastener_speed_ratio(
           and amp[k] >= min_snr * floor[k]]
     for k in sorted(ks, key=lambda j: -amp[j]):
         o1 = refine_peak(amp, k, spec.resolution)
+        if skip is not None and skip(o1):
+            continue
         k2 = int(round(2.0 * o1 / spec.resolution))
         if k2 + 3 >= amp.size:
             continue

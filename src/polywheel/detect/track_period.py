@@ -17,7 +17,10 @@ spacing in force), and the common spacing ``1 / L`` (``L`` in
 :data:`PERIOD_RANGE_M`) that at least :data:`MIN_HARMONICS` of them share as
 harmonics, filling at least :data:`MIN_FILL` of the harmonic numbers between
 its lowest and its highest matched one (a comb at ``1 / (2 L)`` matches the
-same lines but only every other harmonic: it is not taken). The spacing is
+same lines but only every other harmonic: it is not taken; of the combs that
+fill enough, the one with the most harmonics, then a multiple of it that keeps
+most of its lines). A peak within 4 bins of one 20 times stronger is that
+line's window sidelobe (Hann: -31 dB) and not counted. The spacing is
 the least-squares fit of the matched harmonics, ``1 / L = sum(m k_m) / sum(m^2)``.
 """
 
@@ -49,6 +52,9 @@ MIN_HARMONICS = 3
 MIN_FILL = 0.6
 #: A comb at q times the spacing that keeps this fraction of the matched lines is the period instead.
 _MULTIPLE_KEEPS = 0.75
+#: A peak within this many bins of one this many times stronger is its window's sidelobe.
+_SIDELOBE_BINS = 4.0
+_SIDELOBE_RATIO = 20.0
 #: A period shorter than this (m) is a sleeper spacing (distinct from the fastener spacing).
 SLEEPER_MAX_M = 1.5
 
@@ -157,6 +163,10 @@ def track_period(
     dk = float(k[1])
     tol = 2.0 * dk  # one bin of the unpadded spectrum (the spectra are zero-padded twice)
     kp, snr = _peaks(k, ratio, 1.0 / range_m[1], MAX_SPATIAL_FREQ_PER_M)
+    # a strong line's window sidelobes (Hann: -31 dB, within a few bins) are no lines of their own
+    near = np.abs(kp[:, None] - kp[None, :]) <= _SIDELOBE_BINS * tol
+    side = (near & (snr[None, :] >= _SIDELOBE_RATIO * snr[:, None])).any(axis=1)
+    kp, snr = kp[~side], snr[~side]
     for spacing in exclude_spacings_m:
         if spacing > 0:
             j = np.rint(kp * spacing)
@@ -180,9 +190,9 @@ def track_period(
             if idx.size < MIN_HARMONICS or not lo_s <= s <= hi_s:
                 continue
             score = (len(set(m.tolist())), _fill(m), s)
-            if best is None or score > best:
+            if score[1] >= MIN_FILL and (best is None or score > best):
                 best = score
-    if best is None or best[1] < MIN_FILL:
+    if best is None:
         return None
     s = best[2]
     # the comb found may be a subharmonic of the true one with a few stray lines between: try multiples
