@@ -125,8 +125,9 @@ def resolve_geometry(
         if comb is not None:
             kept = [t for t in lines if not on_comb(1.0 / t.spacing_m, t.snr, comb, spectra[0], spectra[1])]
             # no support family left: it is inside the comb (a slab of a whole number of fastener bays, e.g.
-            # 10 x 0.645 m); its harmonic families alone (0.325 m) must not read as a speed slip
-            lines = kept if fastener_line(kept) is not None or fastener_line(lines) is None else []
+            # 10 x 0.645 m, or within a bin of a harmonic); its harmonic families alone (0.325 m, 0.217 m)
+            # must not read as a speed slip
+            lines = kept if fastener_line(kept) is not None else []
 
     # speed cross-check
     support: TrackLine | None = fastener_line(lines)

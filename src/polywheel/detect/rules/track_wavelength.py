@@ -41,7 +41,6 @@ import numpy as np
 
 from polywheel.detect.lines import LineCandidate, dft_complex_grid
 from polywheel.detect.orders import AngleSignal
-from polywheel.detect.rules.track_period import comb_harmonic
 
 if TYPE_CHECKING:
     from polywheel.detect.evidence import ChannelContext
@@ -64,6 +63,8 @@ FASTENER_WINDOW = 0.05
 FASTENER_HARMONIC_SNR = 4.0
 #: A model floor (bins) under the order estimate's spread (speed-profile and resampling errors).
 BIN_FLOOR = 0.25
+#: With a track period, the fastener reference must lie more than this many bins from every comb harmonic.
+_COMB_CLEAR_BINS = 3.0
 #: Points of the fine search for the DFT peak (over +- one bin).
 _SEARCH_POINTS = 21
 
@@ -120,8 +121,9 @@ def distance_scale_from_fastener(
         ln for ln in near
         if any(abs(h.order / (2.0 * ln.order) - 1.0) <= 0.01 and h.snr >= FASTENER_HARMONIC_SNR for h in lines)
     ]
-    if track_period_m is not None:
-        near = [ln for ln in near if comb_harmonic(ln.order, ctx.radius_m, track_period_m, sig.n_revs) is None]
+    if track_period_m is not None:  # a comb line, or one within a few bins of it (their peaks pull each other)
+        step = 2.0 * math.pi * ctx.radius_m / track_period_m
+        near = [ln for ln in near if abs(ln.order - step * round(ln.order / step)) * sig.n_revs > _COMB_CLEAR_BINS]
     if not near:
         return None
     best = max(near, key=lambda ln: ln.snr)
