@@ -19,6 +19,7 @@ import pytest
 from tests.validation import independent as ind
 from tests.validation import independent_car as ic
 
+from polywheel.cli._analyze import geometry_line
 from polywheel.detect import AnalysisConfig, analyze
 from polywheel.dynamics import Scenario, simulate
 from polywheel.excitation import TrackJoints, joint_profile
@@ -115,6 +116,7 @@ def test_independent_one_channel_on_joints(spacing, speed_kmh):
     f = analyze(ind.recording(sig), config=CFG)
     _period_ok(f, spacing)
     _no_polygon_no_hint(f)
+    assert f"track period {spacing:.2f} m (measured)" in (geometry_line(f) or "")  # said on the terminal
 
 
 def test_independent_one_channel_polygon_on_a_comb_harmonic():

@@ -162,6 +162,7 @@ def geometry_line(findings: Findings) -> str | None:
         ("wheelbase_m", "wheelbase", "{:.2f}"),
         ("bogie_distance_m", "bogie centres", "{:.1f}"),
         ("fastener_spacing_m", "fasteners", "{:.2f}"),
+        ("track_period_m", "track period", "{:.2f}"),
     ):
         entry = g.get(key)
         if not entry:
