@@ -63,6 +63,8 @@ FASTENER_WINDOW = 0.05
 FASTENER_HARMONIC_SNR = 4.0
 #: A model floor (bins) under the order estimate's spread (speed-profile and resampling errors).
 BIN_FLOOR = 0.25
+#: With a track period, the fastener reference must lie more than this many bins from every comb harmonic.
+_COMB_CLEAR_BINS = 3.0
 #: Points of the fine search for the DFT peak (over +- one bin).
 _SEARCH_POINTS = 21
 
@@ -95,7 +97,7 @@ def order_sigma(snr: float, n_revs: int) -> float:
 
 
 def distance_scale_from_fastener(
-    ctx: ChannelContext, sig: AngleSignal, judged: float | None = None
+    ctx: ChannelContext, sig: AngleSignal, judged: float | None = None, track_period_m: float | None = None
 ) -> tuple[float, float] | None:
     """``(e, sigma_e)``: the relative error of the angle scale read from the fastener line, or ``None``.
 
@@ -105,6 +107,8 @@ def distance_scale_from_fastener(
     (a polygon near the fastener order, e.g. order 4 beside 4.16, outgrows the fastener line).
     ``sig`` is the channel's angle signal (``ctx.table.signal``): the reference lines and the
     scale each gives are read once per channel (:meth:`ChannelContext.memo`), whatever the line judged.
+    ``track_period_m``: a line on a harmonic of the track period is not taken for the fastener line
+    (on CRTS II slab track harmonic 10 of 6.45 m lies 0.8 % from 0.65 m fasteners: the two merge).
     """
     nominal = ctx.fastener_order
     if not math.isfinite(nominal) or nominal <= 0:
@@ -115,7 +119,7 @@ def distance_scale_from_fastener(
         return judged is None or abs(order - judged) * n_revs > 1.0
 
     # the strongest reference line whose second harmonic is there too, both other than the judged line
-    for k, (ln, harmonics) in enumerate(ctx.memo(_REFERENCES, lambda: _reference_lines(ctx))):
+    for k, (ln, harmonics) in enumerate(ctx.memo(_REFERENCES, lambda: _reference_lines(ctx, track_period_m))):
         if kept(ln.order) and any(kept(h) for h in harmonics):
             scales = ctx.memo(_SCALES, dict[int, tuple[float, float]])
             if k not in scales:  # the fine peak search of the reference: once per channel and line
@@ -130,7 +134,9 @@ _REFERENCES = "track_wavelength.fastener_references"
 _SCALES = "track_wavelength.fastener_scales"
 
 
-def _reference_lines(ctx: ChannelContext) -> list[tuple[LineCandidate, list[float]]]:
+def _reference_lines(
+    ctx: ChannelContext, track_period_m: float | None = None
+) -> list[tuple[LineCandidate, list[float]]]:
     """The channel's possible fastener references, strongest first, each with the orders of its second harmonic.
 
     A reference is a line within :data:`FASTENER_WINDOW` of the nominal fastener
@@ -146,17 +152,23 @@ def _reference_lines(ctx: ChannelContext) -> list[tuple[LineCandidate, list[floa
         (ln, [h.order for h in lines if abs(h.order / (2.0 * ln.order) - 1.0) <= 0.01 and h.snr >= FASTENER_HARMONIC_SNR])
         for ln in near
     ]
+    if track_period_m is not None:  # a comb line, or one within a few bins of it (their peaks pull each other)
+        step = 2.0 * math.pi * ctx.radius_m / track_period_m
+        n_revs = ctx.table.signal.n_revs
+        refs = [r for r in refs if abs(r[0].order - step * round(r[0].order / step)) * n_revs > _COMB_CLEAR_BINS]
     return sorted((r for r in refs if r[1]), key=lambda r: -r[0].snr)  # stable: the first of equals, as max()
 
 
-def check(line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float) -> str | None:
+def check(
+    line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float, track_period_m: float | None = None
+) -> str | None:
     """The reason when the kept line is off its integer order by more than a polygon can be."""
     if line.snr < MIN_SNR or line.signal is not None:
         return None  # read from the track-cancelled record: the rail's common track is removed there
     sig = ctx.table.signal
     if sig.n_revs < 2:
         return None
-    scale = distance_scale_from_fastener(ctx, sig, judged=line.order)
+    scale = distance_scale_from_fastener(ctx, sig, judged=line.order, track_period_m=track_period_m)
     if scale is None:
         return None  # the speed's own uncertainty: already the candidate tolerance
     e, sigma_e = scale
