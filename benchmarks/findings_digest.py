@@ -58,7 +58,10 @@ def run(cache: Path, out: Path, *, quick: bool) -> int:
     lines: list[str] = []
 
     def cached_simulate(scenario: Any, **kw: Any) -> Any:
-        key = hashlib.sha256(repr((scenario, sorted(kw.items()))).encode()).hexdigest()[:24]
+        text = repr((scenario, sorted(kw.items())))
+        if getattr(scenario, "track_joints", None) is not None:  # not in the Scenario's repr (older keys stay)
+            text += repr(scenario.track_joints)
+        key = hashlib.sha256(text.encode()).hexdigest()[:24]
         path = cache / f"{key}.pkl"
         if path.exists():
             return pickle.loads(path.read_bytes())
