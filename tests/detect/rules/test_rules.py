@@ -228,6 +228,7 @@ def test_registry_order_and_unique_codes():
     assert RULE_CODES == (
         "observable_band", "sideband", "fastener", "fixed_frequency", "resonance", "corrugation_stretch",
         "threshold", "track_wavelength", "non_integer", "track_fixed", "common_mode", "crosstalk", "crosstalk_residue",
+        "rail_common",
     )
     assert len(set(RULE_CODES)) == len(RULE_CODES)
     scopes = [r.scope for r in RULES]

@@ -42,6 +42,7 @@ from polywheel.detect.rules import (
     fixed_frequency,
     non_integer,
     observable_band,
+    rail_common,
     resonance,
     sideband,
     threshold,
@@ -144,6 +145,8 @@ RULES: tuple[Rule, ...] = (
     Rule(crosstalk_residue.CODE, "record", crosstalk_residue.apply,
          "a line far weaker than the same frequency on another channel", enabled=_crosstalk_on,
          section="rules.crosstalk", needs=("speed_uncertainty", "radius_uncertainty", "max_order_tolerance")),
+    Rule(rail_common.CODE, "record", rail_common.apply,
+         "one order on every axle box of one rail, alike, and on none of the other", section="rules.track_fixed"),
 )
 
 #: The codes, in registry order.

@@ -1,0 +1,95 @@
+"""``rail_common``: one order on every axle box of one rail, alike, and on no axle box of the other.
+
+Why a round wheel makes it: rail corrugation (or any periodic feature of one
+rail) at wavelength ``lambda`` is at the order ``2 pi R / lambda`` of every
+wheel of that rail, with nearly the same size on each (they all roll over it),
+and on the other rail only as cross-talk through the wheelsets. ``track_fixed``
+proves it by the phases once the axle delays are removed; this rule is its
+fallback when the delays are not known well enough for that: not measured
+(short records at low speed, where the long waves do not correlate between
+axles) or measured to a few centimetres, which is a radian at order 17.
+
+Why polygons do not make that pattern: the two wheels of a wheelset are turned
+together on the lathe and turn together on the track at one speed, so what
+polygonises one (the lathe's chuck, a wheelset resonance at a fixed frequency,
+the same braking) acts on both. An order on every wheel of one side of the car
+and on no wheel of the other side needs a cause of one side on every wheelset
+at once. The rule asks for that pattern in full: at least ``MIN_AXLES`` live
+axle boxes on the rail, the order reported on every one of them, their sizes
+within ``track_line_amplitude_ratio`` of each other (the leading and trailing
+axles of a bogie respond differently to one input: ``track_fixed``'s bound),
+every wheelset's other wheel analysed and none of them reporting the order,
+and one wheel size on the rail (else one wavelength is not one order).
+
+Risk: a real polygon of one order on every wheel of one side only (say, a
+side-specific wear mechanism acting on every wheelset) is excluded as the
+rail's; the excluded line keeps its reason, and a fleet sees such a wheel
+again on another track where the corrugation is absent.
+
+Triggers: order 14 at 0.008 mm on 1L, 2L, 3L and 4L, nothing at 14 on the R
+wheels. Does not: order 14 on all eight wheels (both rails), order 14 on three
+L wheels with the fourth without it, or 0.03 mm on 1L beside 0.005 mm on 2L-4L.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from polywheel.detect.evidence import RecordEvidence, exclude_order
+from polywheel.detect.findings import ChannelFindings
+from polywheel.detect.grouping import group_channels, same_radius
+from polywheel.detect.track_cancel import MIN_AXLES
+
+if TYPE_CHECKING:
+    from polywheel.detect.config import TrackFixedRuleConfig
+
+__all__ = ["CODE", "apply"]
+
+CODE = "rail_common"
+_OTHER = {"L": "R", "R": "L"}
+
+
+def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: TrackFixedRuleConfig) -> list[ChannelFindings]:
+    """Exclude, on every axle box of a rail, each order that only that rail's wheels report, alike.
+
+    Parameters
+    ----------
+    results : list of ChannelFindings
+        Per-channel findings so far.
+    evidence : RecordEvidence
+        Wheel positions and radii; a channel is live when it left evidence.
+    cfg : TrackFixedRuleConfig
+        ``amplitude_ratio``: the largest size over the smallest on the rail.
+
+    Returns
+    -------
+    list of ChannelFindings
+        ``results`` with those orders moved to the excluded lines (rule ``rail_common``).
+    """
+    by_name = {c.channel: c for c in results}
+    live = [c.channel for c in results if c.channel in evidence.channels]
+    rails = group_channels(live, evidence.positions, "rail")
+    for side, names in rails.items():
+        axles = {p.axle for n in names if (p := evidence.positions[n]) is not None}
+        if len(names) < MIN_AXLES or len(axles) != len(names):
+            continue
+        partners = rails.get(_OTHER.get(str(side), ""), [])
+        partner_axles = {p.axle for n in partners if (p := evidence.positions[n]) is not None}
+        if not axles <= partner_axles:
+            continue  # a wheelset whose other wheel is not seen: "absent there" is not known
+        if not same_radius(float(evidence.radii[n]) for n in names):
+            continue
+        on_other = {o.order for n in partners for o in by_name[n].orders}
+        common = set.intersection(*({o.order for o in by_name[n].orders} for n in names)) - on_other
+        for order in sorted(common):
+            sizes = [next(o.amplitude_mm for o in by_name[n].orders if o.order == order) for n in names]
+            if min(sizes) <= 0 or max(sizes) > cfg.amplitude_ratio * min(sizes):
+                continue
+            wheels = ", ".join(str(evidence.positions[n]) for n in names)
+            reason = (
+                f"the {side} rail's (corrugation or another feature of that rail): order {order} on every "
+                f"axle box of the rail ({wheels}, {min(sizes):.3f}-{max(sizes):.3f} mm) and on none of the "
+                f"other rail; the two wheels of a wheelset do not polygonise apart on every axle"
+            )
+            exclude_order(by_name, names, order, reason, rule=CODE, order_estimate=float(order))
+    return [by_name[c.channel] for c in results]

@@ -1,0 +1,75 @@
+"""``rail_common``: an order on every axle box of one rail, alike, and none of the other, is the rail's.
+
+Hand-made findings whose answer follows from the rule's definition (see the
+module docstring): the full one-rail pattern is excluded on that rail, and
+every incomplete one (both rails, a wheel without it, unlike sizes, a
+wheelset's other wheel not seen, two wheel sizes) is kept.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polywheel.detect import AnalysisConfig
+from polywheel.detect.evidence import ChannelEvidence, RecordEvidence
+from polywheel.detect.findings import ChannelFindings, OrderFinding
+from polywheel.detect.rules import rule
+from polywheel.io.recording import WheelPosition
+
+from .._synth import flat_calibration
+
+CFG = AnalysisConfig(tf_picture=False)
+R = 0.40
+WHEELS = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
+
+
+def _finding(order: int, mm: float) -> OrderFinding:
+    return OrderFinding(order=order, frequency_hz=10.0 * order, amplitude_mm=mm, roughness_db=20.0,
+                        acceleration_ms2=100 * mm, severity="low")
+
+
+def _run(orders: dict[str, dict[int, float]], wheels=WHEELS, radii=None):
+    names = [f"axlebox_{w}" for w in wheels]
+    results = [ChannelFindings(channel=n, speed_kmh=40.0, wheel_radius_m=R,
+                               orders=tuple(_finding(k, mm) for k, mm in orders.get(n[-2:], {}).items()))
+               for n in names]
+    ev = {n: ChannelEvidence(lines={}, mean_speed_kmh=40.0, signal=None,  # type: ignore[arg-type]
+                             samples=np.zeros(8), fs=10_000.0, rev_rate_hz=4.4, refined_orders={},
+                             cancelled_max_order=0, distance_scale=1.0) for n in names}
+    positions = {n: WheelPosition(axle=int(n[-2]), side=n[-1]) for n in names}
+    radii = {n: (radii or {}).get(n[-2:], R) for n in names}
+    record = RecordEvidence(channels=ev, positions=positions, radii=radii, axle_positions={},
+                            calibration=flat_calibration(), wheelbase_m=2.5)
+    out = rule("rail_common").apply(results, record, config=CFG)
+    kept = {c.channel[-2:]: sorted(o.order for o in c.orders) for c in out}
+    dropped = {c.channel[-2:]: sorted(round(e.order_estimate or 0) for e in c.excluded if e.rule == "rail_common")
+               for c in out}
+    return kept, dropped
+
+
+def test_one_rail_pattern_is_the_rails():
+    kept, dropped = _run({"1L": {14: 0.008}, "2L": {14: 0.006}, "3L": {14: 0.009}, "4L": {14: 0.005},
+                          "4R": {6: 0.05}})
+    assert all(dropped[w] == [14] and kept[w] == [] for w in ("1L", "2L", "3L", "4L"))
+    assert kept["4R"] == [6] and not any(dropped[w] for w in ("1R", "2R", "3R", "4R"))
+
+
+def test_three_live_axle_boxes_are_enough():
+    wheels = ("1L", "1R", "2L", "2R", "3L", "3R", "4R")  # 4L dead / not analysed
+    kept, dropped = _run({"1L": {14: 0.008}, "2L": {14: 0.008}, "3L": {14: 0.008}}, wheels=wheels)
+    assert dropped["1L"] == dropped["2L"] == dropped["3L"] == [14]
+
+
+def test_both_rails_are_polygons():
+    kept, dropped = _run({w: {14: 0.03} for w in WHEELS})
+    assert all(kept[w] == [14] for w in WHEELS) and not any(dropped.values())
+
+
+def test_incomplete_patterns_are_kept():
+    three = {"1L": {14: 0.008}, "2L": {14: 0.008}, "3L": {14: 0.008}}  # 4L round
+    unlike = {"1L": {14: 0.03}, "2L": {14: 0.005}, "3L": {14: 0.005}, "4L": {14: 0.005}}
+    two_sizes = {w: {14: 0.008} for w in ("1L", "2L", "3L", "4L")}
+    for orders, kw in ((three, {}), (unlike, {}), (two_sizes, {"radii": {"4L": 0.38}}),
+                       (two_sizes, {"wheels": ("1L", "1R", "2L", "2R", "3L", "3R", "4L")})):
+        kept, dropped = _run(orders, **kw)
+        assert not any(dropped.values()), (orders, kw)
