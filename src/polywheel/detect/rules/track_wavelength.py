@@ -18,7 +18,10 @@ order shares. A polygon of order ``n`` is then at ``n (1 + e)`` within
 error of the two orders (``SIGMA_K`` standard deviations); a line further
 off is the track's. Without a clear fastener line the speed's own
 uncertainty (``speed_uncertainty``) is the scale's, which the candidate
-tolerance already allows: the rule then does not run. Nor on lines read from
+tolerance already allows: the rule then does not run; nor when the line's
+second harmonic gives another scale (a tone fixed in frequency, mains or
+traction hum, within a bin or two of the support line pulls the fundamental's
+peak). Nor on lines read from
 the track-cancelled record (three or more axle boxes of a rail): the rail's
 common track is removed there, and the fastener line with it.
 
@@ -121,7 +124,15 @@ def distance_scale_from_fastener(
         return None
     best = max(near, key=lambda ln: ln.snr)
     o = precise_order(sig, best.order)
-    return o / nominal - 1.0, order_sigma(best.snr, sig.n_revs) / nominal
+    e, sigma_e = o / nominal - 1.0, order_sigma(best.snr, sig.n_revs) / nominal
+    # A tone fixed in frequency (mains or traction hum) within a bin or two of the support line pulls its
+    # peak but not its second harmonic's: the two scales must agree, else neither is the distance's.
+    second = max((h for h in lines if abs(h.order / (2.0 * best.order) - 1.0) <= 0.01), key=lambda h: h.snr)
+    e2 = precise_order(sig, second.order) / (2.0 * nominal) - 1.0
+    sigma_2 = order_sigma(second.snr, sig.n_revs) / (2.0 * nominal)
+    if abs(e - e2) > SIGMA_K * math.hypot(sigma_e, sigma_2):
+        return None
+    return e, sigma_e
 
 
 def check(line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float) -> str | None:
