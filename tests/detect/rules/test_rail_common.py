@@ -28,7 +28,7 @@ def _finding(order: int, mm: float) -> OrderFinding:
                         acceleration_ms2=100 * mm, severity="low")
 
 
-def _run(orders: dict[str, dict[int, float]], wheels=WHEELS, radii=None):
+def _run(orders: dict[str, dict[int, float]], wheels=WHEELS, radii=None, measured=False):
     names = [f"axlebox_{w}" for w in wheels]
     results = [ChannelFindings(channel=n, speed_kmh=40.0, wheel_radius_m=R,
                                orders=tuple(_finding(k, mm) for k, mm in orders.get(n[-2:], {}).items()))
@@ -38,7 +38,8 @@ def _run(orders: dict[str, dict[int, float]], wheels=WHEELS, radii=None):
                              cancelled_max_order=0, distance_scale=1.0) for n in names}
     positions = {n: WheelPosition(axle=int(n[-2]), side=n[-1]) for n in names}
     radii = {n: (radii or {}).get(n[-2:], R) for n in names}
-    record = RecordEvidence(channels=ev, positions=positions, radii=radii, axle_positions={},
+    record = RecordEvidence(channels=ev, positions=positions, radii=radii,
+                            axle_positions={n: 1.0 * int(n[-2]) for n in names} if measured else {},
                             calibration=flat_calibration(), wheelbase_m=2.5)
     out = rule("rail_common").apply(results, record, config=CFG)
     kept = {c.channel[-2:]: sorted(o.order for o in c.orders) for c in out}
@@ -70,6 +71,7 @@ def test_incomplete_patterns_are_kept():
     unlike = {"1L": {14: 0.03}, "2L": {14: 0.005}, "3L": {14: 0.005}, "4L": {14: 0.005}}
     two_sizes = {w: {14: 0.008} for w in ("1L", "2L", "3L", "4L")}
     for orders, kw in ((three, {}), (unlike, {}), (two_sizes, {"radii": {"4L": 0.38}}),
-                       (two_sizes, {"wheels": ("1L", "1R", "2L", "2R", "3L", "3R", "4L")})):
+                       (two_sizes, {"wheels": ("1L", "1R", "2L", "2R", "3L", "3R", "4L")}),
+                       (two_sizes, {"measured": True})):  # measured delays: track_fixed's phases decide
         kept, dropped = _run(orders, **kw)
         assert not any(dropped.values()), (orders, kw)

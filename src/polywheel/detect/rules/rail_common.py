@@ -5,9 +5,10 @@ rail) at wavelength ``lambda`` is at the order ``2 pi R / lambda`` of every
 wheel of that rail, with nearly the same size on each (they all roll over it),
 and on the other rail only as cross-talk through the wheelsets. ``track_fixed``
 proves it by the phases once the axle delays are removed; this rule is its
-fallback when the delays are not known well enough for that: not measured
-(short records at low speed, where the long waves do not correlate between
-axles) or measured to a few centimetres, which is a radian at order 17.
+fallback on a rail whose delays were not measured (short records at low
+speed, where the long waves do not correlate between axles). Where they were
+measured the phases decide: polygons of one order on every wheel of a rail
+(fleet-wide polygonisation) have their own phases and are kept.
 
 Why polygons do not make that pattern: the two wheels of a wheelset are turned
 together on the lathe and turn together on the track at one speed, so what
@@ -27,7 +28,7 @@ rail's; the excluded line keeps its reason, and a fleet sees such a wheel
 again on another track where the corrugation is absent.
 
 Triggers: order 14 at 0.008 mm on 1L, 2L, 3L and 4L, nothing at 14 on the R
-wheels. Does not: order 14 on all eight wheels (both rails), order 14 on three
+wheels, no measured axle positions. Does not: the same with measured positions, order 14 on all eight wheels (both rails), order 14 on three
 L wheels with the fourth without it, or 0.03 mm on 1L beside 0.005 mm on 2L-4L.
 """
 
@@ -73,6 +74,8 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: TrackFi
         axles = {p.axle for n in names if (p := evidence.positions[n]) is not None}
         if len(names) < MIN_AXLES or len(axles) != len(names):
             continue
+        if all(n in evidence.axle_positions for n in names):
+            continue  # the delays are measured: track_fixed judges this rail by the phases
         partners = rails.get(_OTHER.get(str(side), ""), [])
         partner_axles = {p.axle for n in partners if (p := evidence.positions[n]) is not None}
         if not axles <= partner_axles:
