@@ -18,7 +18,10 @@ order shares. A polygon of order ``n`` is then at ``n (1 + e)`` within
 error of the two orders (``SIGMA_K`` standard deviations); a line further
 off is the track's. Without a clear fastener line the speed's own
 uncertainty (``speed_uncertainty``) is the scale's, which the candidate
-tolerance already allows: the rule then does not run. Nor on lines read from
+tolerance already allows: the rule then does not run; nor when the line's
+second harmonic gives another scale (a tone fixed in frequency, mains or
+traction hum, within a bin or two of the support line pulls the fundamental's
+peak). Nor on lines read from
 the track-cancelled record (three or more axle boxes of a rail): the rail's
 common track is removed there, and the fastener line with it.
 
@@ -120,12 +123,22 @@ def distance_scale_from_fastener(
 
     # the strongest reference line whose second harmonic is there too, both other than the judged line
     for k, (ln, harmonics) in enumerate(ctx.memo(_REFERENCES, lambda: _reference_lines(ctx, track_period_m))):
-        if kept(ln.order) and any(kept(h) for h in harmonics):
-            scales = ctx.memo(_SCALES, dict[int, tuple[float, float]])
-            if k not in scales:  # the fine peak search of the reference: once per channel and line
-                o = precise_order(sig, ln.order)
-                scales[k] = (o / nominal - 1.0, order_sigma(ln.snr, n_revs) / nominal)
-            return scales[k]
+        seconds = [h for h in harmonics if kept(h[0])]
+        if not kept(ln.order) or not seconds:
+            continue
+        h_order, h_snr = max(seconds, key=lambda h: h[1])
+        scales = ctx.memo(_SCALES, dict[tuple[int, float], tuple[float, float] | None])
+        if (k, h_order) not in scales:  # the fine peak searches: once per channel, reference and harmonic
+            e = precise_order(sig, ln.order) / nominal - 1.0
+            sigma_e = order_sigma(ln.snr, n_revs) / nominal
+            # A tone fixed in frequency (mains or traction hum) within a bin or two of the support line
+            # pulls its peak but not its second harmonic's: the two scales must agree, else neither is
+            # the distance's.
+            e2 = precise_order(sig, h_order) / (2.0 * nominal) - 1.0
+            sigma_2 = order_sigma(h_snr, n_revs) / (2.0 * nominal)
+            agree = abs(e - e2) <= SIGMA_K * math.hypot(sigma_e, sigma_2)
+            scales[(k, h_order)] = (e, sigma_e) if agree else None
+        return scales[(k, h_order)]
     return None
 
 
@@ -136,8 +149,8 @@ _SCALES = "track_wavelength.fastener_scales"
 
 def _reference_lines(
     ctx: ChannelContext, track_period_m: float | None = None
-) -> list[tuple[LineCandidate, list[float]]]:
-    """The channel's possible fastener references, strongest first, each with the orders of its second harmonic.
+) -> list[tuple[LineCandidate, list[tuple[float, float]]]]:
+    """The channel's possible fastener references, strongest first, each with the (order, SNR) of its second-harmonic lines.
 
     A reference is a line within :data:`FASTENER_WINDOW` of the nominal fastener
     order at :data:`FASTENER_MIN_SNR` or more; the harmonic orders are those of
@@ -149,7 +162,8 @@ def _reference_lines(
     lines = [*ctx.table.others, *ctx.table.candidates]
     near = [ln for ln in lines if abs(ln.order / nominal - 1.0) <= FASTENER_WINDOW and ln.snr >= FASTENER_MIN_SNR]
     refs = [
-        (ln, [h.order for h in lines if abs(h.order / (2.0 * ln.order) - 1.0) <= 0.01 and h.snr >= FASTENER_HARMONIC_SNR])
+        (ln, [(h.order, h.snr) for h in lines
+              if abs(h.order / (2.0 * ln.order) - 1.0) <= 0.01 and h.snr >= FASTENER_HARMONIC_SNR])
         for ln in near
     ]
     if track_period_m is not None:  # a comb line, or one within a few bins of it (their peaks pull each other)
