@@ -291,3 +291,136 @@ def test_mean_square_in_blocks(monkeypatch):
     monkeypatch.setattr(analysis, "_MEAN_SQUARE_BLOCK", 1 << 12)
     assert analysis._mean_square(x) == pytest.approx(want, rel=1e-13)
     assert want == pytest.approx(1.0, rel=0.02)
+
+
+def _forced_long_resample(monkeypatch, x: np.ndarray, speed: float | np.ndarray):
+    """``angle_resample`` of ``x`` by the long path (small blocks), and by the one-piece path."""
+    import polywheel.detect.orders as orders
+
+    want = angle_resample(x, FS, speed, 0.46)
+    monkeypatch.setattr(orders, "_RESAMPLE_DIRECT_MAX", 1 << 12)
+    monkeypatch.setattr(orders, "_RESAMPLE_BLOCK", 1 << 13)
+    monkeypatch.setattr(orders, "_SPLINE_WHOLE_MAX", 1 << 12)
+    monkeypatch.setattr(orders, "_SPLINE_BLOCK", 1 << 11)
+    got = angle_resample(x, FS, speed, 0.46)
+    monkeypatch.undo()
+    return got, want
+
+
+@pytest.mark.parametrize("speed_kind", ["scalar", "varying"])
+def test_long_angle_signal_gives_its_grid_on_demand(monkeypatch, speed_kind):
+    """A long record's revolutions and times are computed per range: the one-piece arrays' values, exactly."""
+    rng = np.random.default_rng(11)
+    n = 120_001
+    x = rng.standard_normal(n)
+    speed = 31.0 if speed_kind == "scalar" else 31.0 + 4.0 * np.sin(0.7 * np.arange(n) / FS)
+    got, want = _forced_long_resample(monkeypatch, x, speed)
+    m = want.values.size
+    assert got.values.size == m
+    block = 1 << 13
+    for a, b in [(0, m), (0, 1), (block - 3, block + 5), (5 * block, 7 * block + 1), (m - 10, m), (17, 17), (m - 1, m + 50)]:
+        np.testing.assert_array_equal(got.revs_range(a, b), want.revs[a:b])
+        np.testing.assert_array_equal(got.times_range(a, b), want.times[a:b])
+        np.testing.assert_array_equal(want.times_range(a, b), want.times[a:b])  # a kept array: its slice
+    np.testing.assert_array_equal(got.times, want.times)
+    np.testing.assert_array_equal(got.values, want.values)
+    # the grid is the wheel angle's: revolutions k / samples_per_rev, times increasing across blocks
+    assert got.revs_range(m - 1, m)[0] == (m - 1) / got.samples_per_rev
+    assert np.all(np.diff(got.times) > 0)
+    with pytest.raises(AttributeError, match="read-only"):
+        got.values = x  # type: ignore[misc]
+
+
+def test_long_angle_signal_holds_one_grid_array(monkeypatch):
+    """Only ``values`` is kept at a constant speed (before: ``values``, ``revs`` and ``times``)."""
+    import tracemalloc
+
+    import polywheel.detect.orders as orders
+
+    x = np.random.default_rng(12).standard_normal(300_000)
+    monkeypatch.setattr(orders, "_RESAMPLE_DIRECT_MAX", 1 << 12)
+    tracemalloc.start()
+    try:
+        sig = angle_resample(x, FS, 31.0, 0.46)
+        held = tracemalloc.get_traced_memory()[0]
+    finally:
+        tracemalloc.stop()
+    assert sig.values.nbytes <= held < 1.25 * sig.values.nbytes
+
+
+def test_line_measures_on_a_grid_on_demand_are_the_kept_grids(monkeypatch):
+    """``dft_complex`` (chunked) and ``segment_amplitudes`` read the same values from the on-demand grid."""
+    import polywheel.detect.lines as lines
+    import polywheel.detect.orders as orders
+    from polywheel.detect.orders import AngleSignal
+
+    n = 150_000
+    t = np.arange(n) / FS
+    x = 1.5 * np.sin(2 * np.pi * 7 * (31.0 / (2 * np.pi * 0.46)) * t) + np.random.default_rng(13).standard_normal(n)
+    speed = 31.0 + 2.0 * np.sin(0.5 * t)
+    got, want = _forced_long_resample(monkeypatch, x, speed)
+    kept = AngleSignal(values=got.values, revs=want.revs, times=want.times, speed=got.speed,
+                       samples_per_rev=got.samples_per_rev, n_revs=got.n_revs)
+    monkeypatch.setattr(lines, "_DFT_DIRECT_MAX", 1 << 12)
+    monkeypatch.setattr(lines, "_DFT_CHUNK", 1 << 13)
+    for order in (7.0, 7.02):
+        assert lines.dft_complex(got, order) == lines.dft_complex(kept, order)
+    for limit in (1 << 22, 1 << 14):  # the segments in one piece, and in blocks of rows
+        monkeypatch.setattr(orders, "_SEGMENT_DIRECT_MAX", limit)
+        a = orders.segment_amplitudes(got, 7.0, segment_revs=20)
+        b = orders.segment_amplitudes(kept, 7.0, segment_revs=20)
+        for g, w in zip(a, b, strict=True):
+            np.testing.assert_array_equal(g, w)
+    # the segments' mean times lie within them, in order
+    seg_s = 20 * got.samples_per_rev
+    assert np.all(np.diff(a[2]) > 0) and a[2][0] < want.times[seg_s] < a[2][1]
+
+
+def _force_long_paths(monkeypatch) -> None:
+    import polywheel.detect.analysis as analysis
+    import polywheel.detect.lines as lines
+    import polywheel.detect.orders as orders
+
+    monkeypatch.setattr(orders, "_RESAMPLE_DIRECT_MAX", 1 << 12)
+    monkeypatch.setattr(orders, "_RESAMPLE_BLOCK", 1 << 13)
+    monkeypatch.setattr(orders, "_ORDER_DIRECT_MAX", 1 << 12)
+    monkeypatch.setattr(orders, "_SEGMENT_DIRECT_MAX", 1 << 14)
+    monkeypatch.setattr(lines, "_DFT_DIRECT_MAX", 1 << 12)
+    monkeypatch.setattr(speed, "_DIRECT_FFT_MAX", 1 << 12)
+    monkeypatch.setattr(analysis, "_MEAN_SQUARE_BLOCK", 1 << 12)
+    monkeypatch.setattr(analysis, "_SAMPLES_ON_DEMAND_MIN", 1 << 12)
+
+
+@pytest.mark.parametrize("ramp", [False, True])
+def test_rules_read_the_samples_rebuilt_on_demand(monkeypatch, ramp):
+    """A long record's context rebuilds its samples for the rules: the same values, the same findings."""
+    import polywheel.detect.analysis as analysis
+
+    n = 60_000
+    t = np.arange(n) / FS
+    v = np.full(n, 250 / 3.6) + (4.0 * t if ramp else 0.0)  # a ramp moves the lines: the fixed-frequency rule reads the samples
+    phase = 2 * np.pi * np.cumsum(v / (2 * np.pi * 0.46)) / FS
+    x = (1.5 * np.sin(12 * phase) + 0.6 * np.sin(2 * np.pi * 700.0 * t)
+         + 0.3 * np.random.default_rng(9).standard_normal(n))
+    speed_ms = v
+
+    def rec() -> Recording:
+        return Recording(channels={"axlebox_1L": x}, fs=FS, speed=speed_ms)
+
+    want = analyze(rec()).to_dict()
+    assert 12 in [o["order"] for o in want["channels"][0]["orders"]]
+    seen = []
+    real = analysis._first_exclusion
+
+    def spy(c, rules, ctx, cfg):
+        seen.append(ctx)
+        return real(c, rules, ctx, cfg)
+
+    _force_long_paths(monkeypatch)
+    monkeypatch.setattr(analysis, "_first_exclusion", spy)
+    assert analyze(rec()).to_dict() == want
+    ctx = seen[0]
+    assert callable(ctx.samples) and ctx.sample_count == n
+    np.testing.assert_array_equal(ctx.time_samples(), x - x.mean())
+    if ramp:  # the rule did read them: its time spectrum is kept
+        assert False in ctx.time_spectra

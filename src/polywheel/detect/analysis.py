@@ -386,8 +386,17 @@ def _analyze_channel(
             f"{n_max * float(f_rev.max()):.1f} Hz at {3.6 * float(v.max()):.0f} km/h, above "
             f"{OBSERVABLE_FRACTION_OF_FS:g} fs = {f_obs:.0f} Hz (fs = {fs:g} Hz); they are not judged"
         )
+    # a long record's samples are not kept while its lines are judged: the rules, the pictures and
+    # the record rules rebuild them from the recording (the same operations, the same values)
+    rebuilt = None if preprocessed else _rebuild_samples(given, start, stop, trimmed is not None)
+    n_x = x.size
+    samples: np.ndarray | Callable[[], np.ndarray] = x
+    if rebuilt is not None and n_x > _SAMPLES_ON_DEMAND_MIN:
+        samples = rebuilt
+        del x
     ctx = ChannelContext(
-        samples=x,
+        samples=samples,
+        n_samples=n_x,
         fs=fs,
         speed_ms=v,
         radius_m=radius_m,
@@ -441,10 +450,10 @@ def _analyze_channel(
     )
 
     # 7. pictures
-    findings, analysis = _channel_analysis(findings, table, x, fs, v, radius_m, cfg, want_pictures)
-    samples = x if preprocessed else _rebuild_samples(given, start, stop, trimmed is not None)
+    findings, analysis = _channel_analysis(findings, table, samples, fs, v, radius_m, cfg, want_pictures)
     return findings, analysis, _evidence(
-        table, samples, x.size, fs, speed_ms, v, radius_m, method, mean_speed_kmh, f_rev_mean, cfg
+        table, samples if rebuilt is None else rebuilt, n_x, fs, speed_ms, v, radius_m, method, mean_speed_kmh,
+        f_rev_mean, cfg
     )
 
 
@@ -540,6 +549,9 @@ def _dead_sensor(x: np.ndarray, warnings: list[str]) -> str | None:
     return f"dead sensor (rms {x_rms:.3g} m/s^2)"
 
 
+#: Above this many samples a channel's analysed record is rebuilt on demand once its lines are read.
+_SAMPLES_ON_DEMAND_MIN = 1 << 22
+
 #: Above this many samples the mean square is summed a block at a time (no whole-record ``x**2``).
 _MEAN_SQUARE_BLOCK = 1 << 22
 
@@ -627,7 +639,7 @@ def _dedupe(lines: list[ExcludedLine], min_separation: float = EXCLUDED_MIN_SEPA
 def _channel_analysis(
     findings: ChannelFindings,
     table: LineTable,
-    x: np.ndarray,
+    samples: np.ndarray | Callable[[], np.ndarray],
     fs: float,
     v: np.ndarray,
     radius_m: float,
@@ -638,7 +650,7 @@ def _channel_analysis(
     kept: tuple[int, ...] = ()
     if want_pictures and cfg.tf_picture:
         try:
-            times, freqs, ew, w, kept = pictures(x, fs, cfg)
+            times, freqs, ew, w, kept = pictures(samples() if callable(samples) else samples, fs, cfg)
         except ImportError as exc:  # signal core not available
             findings = replace(findings, warnings=(*findings.warnings, f"time-frequency pictures unavailable ({exc})"))
     spec, cancelled = table.spectrum, table.cancelled

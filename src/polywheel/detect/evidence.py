@@ -34,8 +34,10 @@ class ChannelContext:
 
     Attributes
     ----------
-    samples : 1-D array
-        The record the lines were read from (m/s², mean removed, preprocessed).
+    samples : 1-D array or callable
+        The record the lines were read from (m/s², mean removed, preprocessed),
+        or a function that rebuilds it (same values); read it through
+        :meth:`time_samples` and its length through :attr:`sample_count`.
     fs : float
         Sampling rate, Hz.
     speed_ms : 1-D array
@@ -52,9 +54,11 @@ class ChannelContext:
         That edge, Hz.
     calibration : Calibration
         Severity calibration (line sizing).
+    n_samples : int or None
+        Length of the record when ``samples`` is a function (else its size is used).
     """
 
-    samples: np.ndarray
+    samples: np.ndarray | Callable[[], np.ndarray]
     fs: float
     speed_ms: np.ndarray
     radius_m: float
@@ -65,6 +69,18 @@ class ChannelContext:
     calibration: Calibration
     time_spectra: dict[bool, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
     _memo: dict[str, object] = field(default_factory=dict, repr=False)
+    n_samples: int | None = None
+
+    def time_samples(self) -> np.ndarray:
+        """The record the lines were read from; rebuilt on each call when stored as a function."""
+        return self.samples() if callable(self.samples) else self.samples
+
+    @property
+    def sample_count(self) -> int:
+        """Length of the record, without rebuilding it."""
+        if self.n_samples is not None:
+            return self.n_samples
+        return int(self.time_samples().size)
 
     def memo(self, key: str, compute: Callable[[], T]) -> T:
         """``compute()`` once per channel: what several lines' checks share (e.g. a scale read on the record)."""

@@ -262,7 +262,7 @@ def dft_complex(sig: AngleSignal, order: float) -> complex:
         wsum += float(w.sum())
         xw = sig.values[start:stop] - mean
         xw *= w
-        ph = np.exp(-2j * math.pi * order * sig.revs[start:stop])
+        ph = np.exp(-2j * math.pi * order * sig.revs_range(start, stop))
         total += complex(np.dot(xw, ph))
     return complex(2.0 * total / wsum)
 

@@ -108,21 +108,74 @@ def order_tolerance(
     return float(min(math.hypot(res, scale), max_tolerance))
 
 
-@dataclass(frozen=True, eq=False)
 class AngleSignal:
     """A signal on a uniform grid of wheel rotation angle.
 
     ``values[k]`` is the signal at revolution ``revs[k]`` (``revs`` in
     revolutions from the start of the kept span); ``times`` the matching
     times (s) and ``speed`` the speed (m/s) there.
+
+    ``revs`` and ``times`` may be held as arrays or computed on demand (a
+    long record's :func:`angle_resample` keeps neither: ``revs`` is
+    ``arange(n) / samples_per_rev`` and ``times`` a function of a range);
+    :meth:`revs_range` and :meth:`times_range` give a part without building
+    the whole. Read-only, like a frozen dataclass.
     """
 
+    __slots__ = ("values", "speed", "samples_per_rev", "n_revs", "_revs", "_times")
     values: np.ndarray
-    revs: np.ndarray
-    times: np.ndarray
     speed: np.ndarray
     samples_per_rev: int
     n_revs: int
+    _revs: np.ndarray | None
+    _times: np.ndarray | Callable[[int, int], np.ndarray]
+
+    def __init__(
+        self,
+        values: np.ndarray,
+        revs: np.ndarray | None,
+        times: np.ndarray | Callable[[int, int], np.ndarray],
+        speed: np.ndarray,
+        samples_per_rev: int,
+        n_revs: int,
+    ) -> None:
+        """``revs=None``: the grid ``arange(values.size) / samples_per_rev``; ``times`` an array or ``times(a, b)``."""
+        for name, value in (("values", values), ("speed", speed), ("samples_per_rev", samples_per_rev),
+                            ("n_revs", n_revs), ("_revs", revs), ("_times", times)):
+            object.__setattr__(self, name, value)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"AngleSignal is read-only (cannot set {name!r})")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"AngleSignal is read-only (cannot delete {name!r})")
+
+    def __repr__(self) -> str:
+        return f"AngleSignal(n={self.values.size}, samples_per_rev={self.samples_per_rev}, n_revs={self.n_revs})"
+
+    @property
+    def revs(self) -> np.ndarray:
+        """Revolutions at each sample (built whole on each call when computed on demand)."""
+        return self.revs_range(0, self.values.size) if self._revs is None else self._revs
+
+    @property
+    def times(self) -> np.ndarray:
+        """Time (s) at each sample (built whole on each call when computed on demand)."""
+        return self.times_range(0, self.values.size) if callable(self._times) else self._times
+
+    def revs_range(self, start: int, stop: int) -> np.ndarray:
+        """``revs[start:stop]`` (a view of the stored array, or computed: the same values)."""
+        if self._revs is not None:
+            return self._revs[start:stop]
+        start, stop, _ = slice(start, stop).indices(self.values.size)
+        return np.arange(start, max(start, stop)) / self.samples_per_rev
+
+    def times_range(self, start: int, stop: int) -> np.ndarray:
+        """``times[start:stop]`` (a view of the stored array, or computed: the same values)."""
+        if not callable(self._times):
+            return self._times[start:stop]
+        start, stop, _ = slice(start, stop).indices(self.values.size)
+        return self._times(start, max(start, stop))
 
 
 #: Above this many samples :func:`angle_resample` keeps a constant speed as one number.
@@ -241,83 +294,123 @@ def _angle_resample_blocks(
     recomputed per block of :data:`_RESAMPLE_BLOCK` samples (the revolution
     count's cumulative sum carried from block to block, element by element as
     one ``np.cumsum``), and ``np.interp`` of a block's grid points on the
-    block's samples finds the same brackets as on the whole record.
+    block's samples finds the same brackets as on the whole record. The
+    signal's ``revs`` and ``times`` are not kept: they are computed on demand
+    (:class:`_ResampleClock`), and the spline is evaluated a piece of the angle
+    grid at a time.
     """
-    n = x.size
-    two_pi_r = 2.0 * math.pi * radius_m
-    rate0 = np.float64(v[0]) / two_pi_r
-
-    def rate(a: int, b: int) -> np.ndarray:  # rate[a:b], rev/s
-        return np.broadcast_to(rate0, (b - a,)) if constant else v[a:b] / two_pi_r
-
-    def revs(a: int, b: int, carry: float) -> np.ndarray:  # revs[a:b + 1] given revs[a] = carry
-        r = rate(a, b + 1)
-        step = r[1:] + r[:-1]
-        step *= 0.5
-        step /= fs
-        out = np.empty(b - a + 1)
-        out[0] = carry
-        if b > a:
-            step[0] += carry  # revs[a + 1] = revs[a] + step[a], as the one-piece cumsum adds
-            np.cumsum(step, out=out[1:])
-        return out
-
-    starts = list(range(0, n - 1, _RESAMPLE_BLOCK)) or [0]
-    carries = []  # revs at each block's first sample
-    carry, rate_min = 0.0, math.inf
-    for a in starts:
-        b = min(a + _RESAMPLE_BLOCK, n - 1)
-        carries.append(carry)
-        block = revs(a, b, carry)
-        carry = float(block[-1])
-        rate_min = min(rate_min, float(rate(a, b + 1).min()))
+    clock = _ResampleClock(fs, v, constant, 2.0 * math.pi * radius_m, x.size)
+    carry = clock.carries[-1]
     n_revs = int(math.floor(carry + 1e-9))
     if n_revs < 2:
         raise ValueError(
             f"record holds {carry:.2f} wheel revolutions; at least 2 are needed"
         )
     if samples_per_rev is None:
-        samples_per_rev = int(math.ceil(fs / rate_min))
+        samples_per_rev = int(math.ceil(fs / clock.rate_min))
         samples_per_rev += samples_per_rev % 2
     if samples_per_rev < 4:
         raise ValueError(f"samples_per_rev must be >= 4, was {samples_per_rev!r}")
+    clock.samples_per_rev = int(samples_per_rev)
     m = n_revs * samples_per_rev
-    grid = np.empty(m)
-    for a in range(0, m, _RESAMPLE_BLOCK):
-        grid[a : a + _RESAMPLE_BLOCK] = np.arange(a, min(m, a + _RESAMPLE_BLOCK)) / samples_per_rev
-
-    # times at which the wheel reaches each grid angle: a block's grid points on its own samples
-    t_grid = np.empty(m)
-    lo = 0
-    for i, a in enumerate(starts):
-        b = min(a + _RESAMPLE_BLOCK, n - 1)
-        block = revs(a, b, carries[i])
-        hi = m if i == len(starts) - 1 else int(np.searchsorted(grid, block[-1], side="left"))
-        if hi > lo:
-            t_grid[lo:hi] = np.interp(grid[lo:hi], block, np.arange(a, b + 1) / fs)
-        lo = max(lo, hi)
-    values = _spline(lambda a, b: np.arange(a, b) / fs, x, t_grid)
+    spline = _PiecewiseSpline(lambda a, b: np.arange(a, b) / fs, x)
+    values = np.empty(m)
     v_grid: np.ndarray
     if constant:
         # what interp of a constant gives, as a read-only view of the one number
         v_grid = np.broadcast_to(np.float64(v[0]), (m,))
     else:
         v_grid = np.empty(m)
-        lo = 0
-        for i, a in enumerate(starts):
-            b = min(a + _RESAMPLE_BLOCK, n - 1)
-            hi = m if i == len(starts) - 1 else int(np.searchsorted(t_grid, b / fs, side="left"))
-            if hi > lo:
-                v_grid[lo:hi] = np.interp(t_grid[lo:hi], np.arange(a, b + 1) / fs, v[a : b + 1])
-            lo = max(lo, hi)
+        # a grid time goes to the block whose samples bracket it (as searchsorted of b / fs did)
+        v_edges = np.array([min(a + clock.block, x.size - 1) for a in clock.starts[:-1]], dtype=np.float64) / fs
+    for g0 in range(0, m, clock.block):
+        g1 = min(m, g0 + clock.block)
+        t_grid = clock(g0, g1)  # times at which the wheel reaches these grid angles
+        values[g0:g1] = spline(t_grid)
+        if not constant:
+            for i, s, e in _block_runs(t_grid, v_edges):
+                a, b = clock.span(i)
+                v_grid[g0 + s : g0 + e] = np.interp(t_grid[s:e], np.arange(a, b + 1) / fs, v[a : b + 1])
     return AngleSignal(
         values=values,
-        revs=grid,
-        times=t_grid,
+        revs=None,
+        times=clock,
         speed=v_grid,
         samples_per_rev=int(samples_per_rev),
         n_revs=n_revs,
     )
+
+
+def _block_runs(points: np.ndarray, edges: np.ndarray) -> list[tuple[int, int, int]]:
+    """``(block, start, stop)``: the runs of increasing ``points`` by block.
+
+    Block ``i`` holds the points ``edges[i - 1] <= p < edges[i]`` (the last
+    block the rest): what filling block after block up to
+    ``searchsorted(points, edges[i], "left")`` assigns, piece by piece alike.
+    """
+    if points.size == 0:
+        return []
+    idx = np.searchsorted(edges, points, side="right")
+    cuts = [0, *(np.flatnonzero(idx[1:] != idx[:-1]) + 1).tolist(), points.size]
+    return [(int(idx[s]), s, e) for s, e in zip(cuts[:-1], cuts[1:], strict=True)]
+
+
+class _ResampleClock:
+    """The times at which the wheel reaches angle-grid points, computed per range (``clock(a, b)``).
+
+    What :func:`angle_resample`'s long path gives as ``AngleSignal.times``:
+    the revolution count of a block of time samples is recomputed from the
+    speed (the cumulative sum carried into the block as it was built), and
+    ``np.interp`` of the grid points on it gives the same values as the one
+    whole-record time grid.
+    """
+
+    def __init__(self, fs: float, v: np.ndarray, constant: bool, two_pi_r: float, n: int) -> None:
+        self.fs, self.v, self.constant, self.two_pi_r, self.n = fs, v, constant, two_pi_r, n
+        self.block = _RESAMPLE_BLOCK
+        self.rate0 = np.float64(v[0]) / two_pi_r
+        self.samples_per_rev = 0  # set once known
+        self.starts = list(range(0, n - 1, self.block)) or [0]
+        self.carries: list[float] = []  # revs at each block's first sample, then at the last sample
+        carry, rate_min = 0.0, math.inf
+        for i, a in enumerate(self.starts):
+            self.carries.append(carry)
+            carry = float(self.revs(i)[-1])
+            rate_min = min(rate_min, float(self._rate(a, self.span(i)[1] + 1).min()))
+        self.carries.append(carry)
+        self.rate_min = rate_min
+        # a grid point goes to the block whose revolutions bracket it (as searchsorted on the grid did)
+        self.edges = np.array(self.carries[1:-1], dtype=np.float64)
+
+    def span(self, i: int) -> tuple[int, int]:
+        """First and last time sample of block ``i``."""
+        a = self.starts[i]
+        return a, min(a + self.block, self.n - 1)
+
+    def _rate(self, a: int, b: int) -> np.ndarray:  # rate[a:b], rev/s
+        return np.broadcast_to(self.rate0, (b - a,)) if self.constant else self.v[a:b] / self.two_pi_r
+
+    def revs(self, i: int) -> np.ndarray:
+        """``revs[a:b + 1]`` of block ``i`` (``revs[a]`` the carry into it)."""
+        a, b = self.span(i)
+        r = self._rate(a, b + 1)
+        step = r[1:] + r[:-1]
+        step *= 0.5
+        step /= self.fs
+        out = np.empty(b - a + 1)
+        out[0] = carry = self.carries[i]
+        if b > a:
+            step[0] += carry  # revs[a + 1] = revs[a] + step[a], as the one-piece cumsum adds
+            np.cumsum(step, out=out[1:])
+        return out
+
+    def __call__(self, g0: int, g1: int) -> np.ndarray:
+        grid = np.arange(g0, g1) / self.samples_per_rev
+        out = np.empty(grid.size)
+        for i, s, e in _block_runs(grid, self.edges):
+            a, b = self.span(i)
+            out[s:e] = np.interp(grid[s:e], self.revs(i), np.arange(a, b + 1) / self.fs)
+        return out
 
 
 #: Above this many samples the spline is built block by block (its one-piece build peaks at ~17x the signal).
@@ -353,6 +446,41 @@ def _spline(
             out[start:stop] = CubicSpline(times(lo, hi), x[lo:hi])(at[start:stop])
             start = stop
     return out
+
+
+class _PiecewiseSpline:
+    """:func:`_spline` of ``(t, x)`` evaluated over increasing points given a piece at a time (the same values).
+
+    A point goes to the spline block :func:`_spline` gives it (by its value),
+    and each block's spline is built as there, so no whole evaluation grid is
+    needed; the last block's spline is kept for the next piece.
+    """
+
+    def __init__(self, t: Callable[[int, int], np.ndarray], x: np.ndarray) -> None:
+        self.t, self.x, self.n = t, x, x.size
+        self.whole = CubicSpline(t(0, self.n), x) if self.n <= _SPLINE_WHOLE_MAX else None
+        self.size = _SPLINE_BLOCK
+        self.starts = list(range(0, self.n - 1, self.size))
+        # t[b] of every block but the last (b = a + size there)
+        bounds = [t(a + self.size, a + self.size + 1) for a in self.starts[:-1]]
+        self.edges = np.concatenate(bounds) if bounds else np.zeros(0)
+        self._kept: tuple[int, CubicSpline] | None = None
+
+    def _block(self, i: int) -> CubicSpline:
+        if self._kept is None or self._kept[0] != i:
+            a = self.starts[i]
+            b = min(a + self.size, self.n - 1)
+            lo, hi = max(0, a - _SPLINE_PAD), min(self.n, b + 1 + _SPLINE_PAD)
+            self._kept = (i, CubicSpline(self.t(lo, hi), self.x[lo:hi]))
+        return self._kept[1]
+
+    def __call__(self, at: np.ndarray) -> np.ndarray:
+        if self.whole is not None:
+            return np.asarray(self.whole(at))
+        out = np.empty(at.size)
+        for i, s, e in _block_runs(at, self.edges):
+            out[s:e] = self._block(i)(at[s:e])
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -545,6 +673,7 @@ def segment_amplitudes(
     # same), so that no whole-record mean-removed or complex temporary is built
     rows = n_seg if n_seg * m <= _SEGMENT_DIRECT_MAX else max(1, _SEGMENT_DIRECT_MAX // (4 * m))
     amps = np.empty((len(orders), n_seg))
+    t = np.empty(n_seg)
     precompute = rows < n_seg and len(orders) * m <= _SEGMENT_DIRECT_MAX
     kernels = [np.exp(-2j * math.pi * o * r) * w for o in orders] if precompute else None
     for lo in range(0, n_seg, rows):
@@ -554,9 +683,11 @@ def segment_amplitudes(
             k = np.exp(-2j * math.pi * o * r) * w if kernels is None else kernels[i]
             amps[i, lo : lo + rows] = 2.0 * np.abs((vals * k).sum(axis=1)) / wsum
         del vals
+        # each segment's mean time, from the times of these rows only (computed on demand when not kept)
+        hi = min(n_seg, lo + rows)
+        t[lo:hi] = signal.times_range(lo * m, hi * m).reshape(hi - lo, m).mean(axis=1)
     amp = amps[0]
     others = amps[1:]
     floor = np.median(others, axis=0) if others.size else np.zeros(n_seg)
-    t = signal.times[: n_seg * m].reshape(n_seg, m).mean(axis=1)
     v = signal.speed[: n_seg * m].reshape(n_seg, m).mean(axis=1)
     return amp, floor, t, v

@@ -31,7 +31,7 @@ BAND_MARGIN_BINS = 2.0
 
 
 def _duration_s(line: LineCandidate, ctx: ChannelContext) -> float:
-    return (ctx.samples.size if line.samples is None else line.samples.size) / ctx.fs
+    return (ctx.sample_count if line.samples is None else line.samples.size) / ctx.fs
 
 
 def speed_moves_line(line: LineCandidate, ctx: ChannelContext) -> bool:
@@ -62,7 +62,7 @@ def check(line: LineCandidate, ctx: ChannelContext, cfg: FixedFrequencyRuleConfi
     cancelled_record = line.samples is not None
     if cancelled_record not in ctx.time_spectra:
         ctx.time_spectra[cancelled_record] = time_spectrum(
-            ctx.samples if line.samples is None else line.samples, ctx.fs
+            ctx.time_samples() if line.samples is None else line.samples, ctx.fs
         )
     f_rev = ctx.rev_rate_hz
     a_f = _band_max(
