@@ -391,24 +391,33 @@ def _force_long_paths(monkeypatch) -> None:
     monkeypatch.setattr(analysis, "_SAMPLES_ON_DEMAND_MIN", 1 << 12)
 
 
-@pytest.mark.parametrize("ramp", [False, True])
-def test_rules_read_the_samples_rebuilt_on_demand(monkeypatch, ramp):
-    """A long record's context rebuilds its samples for the rules: the same values, the same findings."""
+@pytest.mark.parametrize("case", ["constant", "ramp", "corrected"])
+def test_rules_read_the_samples_rebuilt_on_demand(monkeypatch, case):
+    """A long record is rebuilt for its angle spectrum and its rules: the same values, the same findings.
+
+    ``ramp``: the lines move, so the fixed-frequency rule reads the time record; ``corrected``: the
+    given speed is 1 % high, the fastener line corrects it and the lines are read from a second
+    resampling (of the record rebuilt again).
+    """
     import polywheel.detect.analysis as analysis
 
     n = 60_000
     t = np.arange(n) / FS
-    v = np.full(n, 250 / 3.6) + (4.0 * t if ramp else 0.0)  # a ramp moves the lines: the fixed-frequency rule reads the samples
+    ramp = case == "ramp"
+    v = np.full(n, 250 / 3.6) + (4.0 * t if ramp else 0.0)
     phase = 2 * np.pi * np.cumsum(v / (2 * np.pi * 0.46)) / FS
     x = (1.5 * np.sin(12 * phase) + 0.6 * np.sin(2 * np.pi * 700.0 * t)
          + 0.3 * np.random.default_rng(9).standard_normal(n))
-    speed_ms = v
+    if case == "corrected":
+        x = x + 0.8 * np.sin(2 * np.pi * np.cumsum(v / 0.65) / FS) + 0.4 * np.sin(4 * np.pi * np.cumsum(v / 0.65) / FS)
+    speed_ms = 1.01 * v if case == "corrected" else v
 
     def rec() -> Recording:
         return Recording(channels={"axlebox_1L": x}, fs=FS, speed=speed_ms)
 
     want = analyze(rec()).to_dict()
     assert 12 in [o["order"] for o in want["channels"][0]["orders"]]
+    assert any("speed corrected" in w for w in want["channels"][0]["warnings"]) == (case == "corrected")
     seen = []
     real = analysis._first_exclusion
 

@@ -38,7 +38,7 @@ import numpy as np
 from polywheel import __version__
 from polywheel.detect.config import AnalysisConfig
 from polywheel.detect.evidence import ChannelContext, ChannelEvidence, RecordEvidence
-from polywheel.detect.extractors import extract_lines
+from polywheel.detect.extractors import EXTRACTORS, extract_lines
 from polywheel.detect.findings import (
     ChannelAnalysis,
     ChannelFindings,
@@ -47,7 +47,12 @@ from polywheel.detect.findings import (
     OrderFinding,
 )
 from polywheel.detect.grouping import radius_of
-from polywheel.detect.lines import LineCandidate, LineTable, low_order_record_warning
+from polywheel.detect.lines import (
+    LineCandidate,
+    LineTable,
+    low_order_record_warning,
+    order_spectrum_lines,
+)
 from polywheel.detect.orders import (
     AngleSignal,
     angle_resample,
@@ -361,7 +366,20 @@ def _analyze_channel(
         x = anc(x, np.asarray(reference, dtype=np.float64), cfg)
 
     # 3. speed
-    estimate = estimate_speed(x, fs, v, radius_m, cfg, channel)
+    # a long record's samples are not held beside its angle signal: the angle resampling, the
+    # rules, the pictures and the record rules rebuild them from the recording (the same
+    # operations, the same values)
+    rebuilt = None if preprocessed else _rebuild_samples(given, start, stop, trimmed is not None)
+    n_x = x.size
+    on_demand = rebuilt is not None and n_x > _SAMPLES_ON_DEMAND_MIN
+    x_rms = _rms(x)
+    samples: np.ndarray | Callable[[], np.ndarray] = x
+    if rebuilt is not None and on_demand:
+        samples = rebuilt
+        del x
+        estimate = estimate_speed(rebuilt(), fs, v, radius_m, cfg, channel, samples=rebuilt)
+    else:
+        estimate = estimate_speed(x, fs, v, radius_m, cfg, channel)
     v = estimate.speed_ms
     warnings.extend(estimate.warnings)
     f_rev = (v / (2.0 * np.pi * radius_m) if v.strides != (0,) or v.size < 2
@@ -369,11 +387,16 @@ def _analyze_channel(
     f_rev_mean = float(np.mean(f_rev))
     mean_speed_kmh = float(np.mean(v)) * 3.6
     speed_spread = float((f_rev.max() - f_rev.min()) / f_rev_mean)
-    not_judged_reason = _dead_sensor(x, warnings)
+    not_judged_reason = _dead_sensor(x_rms, warnings)
     _calibration_warnings(cal, mean_speed_kmh, radius_m, warnings)
 
     # 4. lines
-    table = extract_lines(method, x, fs, v, radius_m, cfg, track=track, angle=estimate.angle)
+    if callable(samples) and EXTRACTORS.get(method) is order_spectrum_lines:
+        # builds the record again only if it resamples (after a speed correction)
+        table = order_spectrum_lines(samples, fs, v, radius_m, cfg, track=track, angle=estimate.angle)
+    else:
+        table = extract_lines(method, samples() if callable(samples) else samples, fs, v, radius_m, cfg,
+                              track=track, angle=estimate.angle)
     f_obs = OBSERVABLE_FRACTION_OF_FS * fs
     n_obs = int(f_obs // float(f_rev.max()))
     n_max = cfg.max_order_for(radius_m)
@@ -386,14 +409,6 @@ def _analyze_channel(
             f"{n_max * float(f_rev.max()):.1f} Hz at {3.6 * float(v.max()):.0f} km/h, above "
             f"{OBSERVABLE_FRACTION_OF_FS:g} fs = {f_obs:.0f} Hz (fs = {fs:g} Hz); they are not judged"
         )
-    # a long record's samples are not kept while its lines are judged: the rules, the pictures and
-    # the record rules rebuild them from the recording (the same operations, the same values)
-    rebuilt = None if preprocessed else _rebuild_samples(given, start, stop, trimmed is not None)
-    n_x = x.size
-    samples: np.ndarray | Callable[[], np.ndarray] = x
-    if rebuilt is not None and n_x > _SAMPLES_ON_DEMAND_MIN:
-        samples = rebuilt
-        del x
     ctx = ChannelContext(
         samples=samples,
         n_samples=n_x,
@@ -538,8 +553,12 @@ def _first_exclusion(c: LineCandidate, rules: list[Rule], ctx: ChannelContext, c
     return False
 
 
-def _dead_sensor(x: np.ndarray, warnings: list[str]) -> str | None:
-    x_rms = float(np.sqrt(_mean_square(x))) if x.size else 0.0
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(_mean_square(x))) if x.size else 0.0
+
+
+def _dead_sensor(x_rms: float, warnings: list[str]) -> str | None:
+    """The reason (and a warning) when the record's rms ``x_rms`` is a dead sensor's, else ``None``."""
     if x_rms >= DEAD_CHANNEL_RMS_MS2:
         return None
     warnings.append(

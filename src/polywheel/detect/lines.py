@@ -27,6 +27,7 @@ added with :func:`polywheel.detect.extractors.register_extractor`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
@@ -411,16 +412,20 @@ def cancelled_view(
 
 
 def angle_spectrum(
-    x: np.ndarray, fs: float, speed_ms: np.ndarray, radius_m: float, cfg: AnalysisConfig
+    x: np.ndarray | Callable[[], np.ndarray], fs: float, speed_ms: np.ndarray, radius_m: float, cfg: AnalysisConfig
 ) -> tuple[AngleSignal, OrderSpectrum, np.ndarray]:
-    """Angle-resampled record, its order spectrum and noise floor."""
-    sig = angle_resample(x, fs, speed_ms, radius_m)
+    """Angle-resampled record, its order spectrum and noise floor.
+
+    ``x`` may be a function giving the record: it is then built for the resampling only and not
+    held while the spectrum is taken (a long record).
+    """
+    sig = angle_resample(x() if callable(x) else x, fs, speed_ms, radius_m)
     spec = order_spectrum(sig, max_order=cfg.max_order_for(radius_m) + ORDER_MARGIN)
     return sig, spec, noise_floor(spec, cfg.floor_window_orders)
 
 
 def order_spectrum_lines(
-    x: np.ndarray,
+    x: np.ndarray | Callable[[], np.ndarray],
     fs: float,
     speed_ms: np.ndarray,
     radius_m: float,
@@ -434,7 +439,8 @@ def order_spectrum_lines(
     The floor is a running median over ``floor_window_orders``; a candidate is
     the largest local maximum within the order tolerance of an integer order
     ``n = 1..max_order`` at ``detection_snr`` times the floor. The orders a
-    track-cancelled record covers are read from it instead.
+    track-cancelled record covers are read from it instead. ``x`` may be a
+    function giving the record (built only when ``angle`` is not given).
 
     Raises
     ------

@@ -95,9 +95,13 @@ def running_stretch(v: np.ndarray, fs: float, channel: str) -> tuple[int, int, s
 
 
 def estimate_speed(
-    x: np.ndarray, fs: float, v: np.ndarray, radius_m: float, cfg: AnalysisConfig, channel: str
+    x: np.ndarray, fs: float, v: np.ndarray, radius_m: float, cfg: AnalysisConfig, channel: str,
+    *, samples: Callable[[], np.ndarray] | None = None,
 ) -> SpeedEstimate:
     """The speed the lines are read with (the given one, a fastener profile or a corrected one).
+
+    ``samples``: a function giving ``x`` again (a long record's); ``x`` is then let go before the
+    angle spectrum, which rebuilds it, so that the two whole records are not held together.
 
     Raises
     ------
@@ -134,8 +138,10 @@ def estimate_speed(
                     "over the whole record than in its segments (it moves), but one speed was given; "
                     "polygons may be missed or underestimated - give a speed channel"
                 )
+    source: np.ndarray | Callable[[], np.ndarray] = x if samples is None else samples
+    del x
     try:
-        sig, spec, floor = angle_spectrum(x, fs, v, radius_m, cfg)
+        sig, spec, floor = angle_spectrum(source, fs, v, radius_m, cfg)
     except ValueError as exc:
         raise ValueError(f"channel {channel!r}: {exc}") from exc
     angle: tuple[AngleSignal, OrderSpectrum, np.ndarray] | None = (sig, spec, floor)

@@ -162,6 +162,9 @@ def measure_axle_positions(
         Channel name -> position (m).
     """
     fs = float(recording.fs)
+    rails = _rails(recording)
+    if not rails:  # no rail with enough axle boxes: no whole-record distance to build
+        return {}
     distance = _distance(speed_ms, fs)
     if distance is None:
         return {}
@@ -170,7 +173,7 @@ def measure_axle_positions(
     out: dict[str, float] = {}
     # rails the long waves did not place, by their axles: searched together in the fallback band
     unfound: dict[tuple[int, ...], list[tuple[list[str], list[np.ndarray], list[float]]]] = {}
-    for names in _rails(recording).values():
+    for names in rails.values():
         records = [np.asarray(recording.channels[n], dtype=np.float64) for n in names]
         radii = [radius_of(recording, n) for n in names]
         radius = float(np.median(radii))
@@ -230,12 +233,14 @@ def cancel_track(
         Channel name -> :class:`TrackCancelled`; channels left alone are absent.
     """
     fs = float(recording.fs)
-    distance = _distance(speed_ms, fs)
-    if distance is None:
-        return {}
     v = np.asarray(speed_ms, dtype=np.float64)
     if positions is None:
         positions = measure_axle_positions(recording, v, cfg)
+    if not positions:  # nothing measured: no whole-record distance to build
+        return {}
+    distance = _distance(speed_ms, fs)
+    if distance is None:
+        return {}
     # the measured rails, each whole and in axle order (measure_axle_positions keeps that order)
     rails: dict[str, list[str]] = {}
     for name in positions:
