@@ -149,9 +149,9 @@ STAGES = (
     ("polywheel.detect.analysis", "cancel_track"),
     ("polywheel.detect.analysis", "_analyze_channel"),
     ("polywheel.detect.analysis", "running_stretch"),
-    # not estimate_speed: a wrapper's arguments would keep the long record's samples that it lets go
+    # not estimate_speed: a wrapper's arguments would keep the long record's samples that it lets go;
+    # not analysis.order_spectrum_lines: the analysis recognises the extractor by identity
     ("polywheel.detect.analysis", "extract_lines"),
-    ("polywheel.detect.analysis", "order_spectrum_lines"),
     ("polywheel.detect.analysis", "_dead_sensor"),
     ("polywheel.detect.analysis", "_first_exclusion"),
     ("polywheel.detect.analysis", "size_line"),
