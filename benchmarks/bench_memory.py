@@ -145,11 +145,12 @@ def case_analyze_1h(tmp: Path) -> dict:
 
 #: (module, function) pairs wrapped by ``--stages``, each looked up where it is called from.
 STAGES = (
-    ("polywheel.detect.analysis", "measure_axle_positions"),
+    ("polywheel.detect.record_geometry", "measure_axle_positions"),
     ("polywheel.detect.analysis", "cancel_track"),
     ("polywheel.detect.analysis", "_analyze_channel"),
     ("polywheel.detect.analysis", "running_stretch"),
-    ("polywheel.detect.analysis", "estimate_speed"),
+    # not estimate_speed: a wrapper's arguments would keep the long record's samples that it lets go;
+    # not analysis.order_spectrum_lines: the analysis recognises the extractor by identity
     ("polywheel.detect.analysis", "extract_lines"),
     ("polywheel.detect.analysis", "_dead_sensor"),
     ("polywheel.detect.analysis", "_first_exclusion"),

@@ -38,7 +38,7 @@ import numpy as np
 from polywheel import __version__
 from polywheel.detect.config import AnalysisConfig
 from polywheel.detect.evidence import ChannelContext, ChannelEvidence, RecordEvidence
-from polywheel.detect.extractors import extract_lines
+from polywheel.detect.extractors import EXTRACTORS, extract_lines
 from polywheel.detect.findings import (
     ChannelAnalysis,
     ChannelFindings,
@@ -47,7 +47,12 @@ from polywheel.detect.findings import (
     OrderFinding,
 )
 from polywheel.detect.grouping import radius_of
-from polywheel.detect.lines import LineCandidate, LineTable, low_order_record_warning
+from polywheel.detect.lines import (
+    LineCandidate,
+    LineTable,
+    low_order_record_warning,
+    order_spectrum_lines,
+)
 from polywheel.detect.orders import (
     AngleSignal,
     angle_resample,
@@ -361,7 +366,20 @@ def _analyze_channel(
         x = anc(x, np.asarray(reference, dtype=np.float64), cfg)
 
     # 3. speed
-    estimate = estimate_speed(x, fs, v, radius_m, cfg, channel)
+    # a long record's samples are not held beside its angle signal: the angle resampling, the
+    # rules, the pictures and the record rules rebuild them from the recording (the same
+    # operations, the same values)
+    rebuilt = None if preprocessed else _rebuild_samples(given, start, stop, trimmed is not None)
+    n_x = x.size
+    on_demand = rebuilt is not None and n_x > _SAMPLES_ON_DEMAND_MIN
+    x_rms = _rms(x)
+    samples: np.ndarray | Callable[[], np.ndarray] = x
+    if rebuilt is not None and on_demand:
+        samples = rebuilt
+        del x
+        estimate = estimate_speed(rebuilt(), fs, v, radius_m, cfg, channel, samples=rebuilt)
+    else:
+        estimate = estimate_speed(x, fs, v, radius_m, cfg, channel)
     v = estimate.speed_ms
     warnings.extend(estimate.warnings)
     f_rev = (v / (2.0 * np.pi * radius_m) if v.strides != (0,) or v.size < 2
@@ -369,11 +387,16 @@ def _analyze_channel(
     f_rev_mean = float(np.mean(f_rev))
     mean_speed_kmh = float(np.mean(v)) * 3.6
     speed_spread = float((f_rev.max() - f_rev.min()) / f_rev_mean)
-    not_judged_reason = _dead_sensor(x, warnings)
+    not_judged_reason = _dead_sensor(x_rms, warnings)
     _calibration_warnings(cal, mean_speed_kmh, radius_m, warnings)
 
     # 4. lines
-    table = extract_lines(method, x, fs, v, radius_m, cfg, track=track, angle=estimate.angle)
+    if callable(samples) and EXTRACTORS.get(method) is order_spectrum_lines:
+        # builds the record again only if it resamples (after a speed correction)
+        table = order_spectrum_lines(samples, fs, v, radius_m, cfg, track=track, angle=estimate.angle)
+    else:
+        table = extract_lines(method, samples() if callable(samples) else samples, fs, v, radius_m, cfg,
+                              track=track, angle=estimate.angle)
     f_obs = OBSERVABLE_FRACTION_OF_FS * fs
     n_obs = int(f_obs // float(f_rev.max()))
     n_max = cfg.max_order_for(radius_m)
@@ -387,7 +410,8 @@ def _analyze_channel(
             f"{OBSERVABLE_FRACTION_OF_FS:g} fs = {f_obs:.0f} Hz (fs = {fs:g} Hz); they are not judged"
         )
     ctx = ChannelContext(
-        samples=x,
+        samples=samples,
+        n_samples=n_x,
         fs=fs,
         speed_ms=v,
         radius_m=radius_m,
@@ -441,10 +465,10 @@ def _analyze_channel(
     )
 
     # 7. pictures
-    findings, analysis = _channel_analysis(findings, table, x, fs, v, radius_m, cfg, want_pictures)
-    samples = x if preprocessed else _rebuild_samples(given, start, stop, trimmed is not None)
+    findings, analysis = _channel_analysis(findings, table, samples, fs, v, radius_m, cfg, want_pictures)
     return findings, analysis, _evidence(
-        table, samples, x.size, fs, speed_ms, v, radius_m, method, mean_speed_kmh, f_rev_mean, cfg
+        table, samples if rebuilt is None else rebuilt, n_x, fs, speed_ms, v, radius_m, method, mean_speed_kmh,
+        f_rev_mean, cfg
     )
 
 
@@ -529,8 +553,12 @@ def _first_exclusion(c: LineCandidate, rules: list[Rule], ctx: ChannelContext, c
     return False
 
 
-def _dead_sensor(x: np.ndarray, warnings: list[str]) -> str | None:
-    x_rms = float(np.sqrt(_mean_square(x))) if x.size else 0.0
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(_mean_square(x))) if x.size else 0.0
+
+
+def _dead_sensor(x_rms: float, warnings: list[str]) -> str | None:
+    """The reason (and a warning) when the record's rms ``x_rms`` is a dead sensor's, else ``None``."""
     if x_rms >= DEAD_CHANNEL_RMS_MS2:
         return None
     warnings.append(
@@ -539,6 +567,9 @@ def _dead_sensor(x: np.ndarray, warnings: list[str]) -> str | None:
     )
     return f"dead sensor (rms {x_rms:.3g} m/s^2)"
 
+
+#: Above this many samples a channel's analysed record is rebuilt on demand once its lines are read.
+_SAMPLES_ON_DEMAND_MIN = 1 << 22
 
 #: Above this many samples the mean square is summed a block at a time (no whole-record ``x**2``).
 _MEAN_SQUARE_BLOCK = 1 << 22
@@ -627,7 +658,7 @@ def _dedupe(lines: list[ExcludedLine], min_separation: float = EXCLUDED_MIN_SEPA
 def _channel_analysis(
     findings: ChannelFindings,
     table: LineTable,
-    x: np.ndarray,
+    samples: np.ndarray | Callable[[], np.ndarray],
     fs: float,
     v: np.ndarray,
     radius_m: float,
@@ -638,7 +669,7 @@ def _channel_analysis(
     kept: tuple[int, ...] = ()
     if want_pictures and cfg.tf_picture:
         try:
-            times, freqs, ew, w, kept = pictures(x, fs, cfg)
+            times, freqs, ew, w, kept = pictures(samples() if callable(samples) else samples, fs, cfg)
         except ImportError as exc:  # signal core not available
             findings = replace(findings, warnings=(*findings.warnings, f"time-frequency pictures unavailable ({exc})"))
     spec, cancelled = table.spectrum, table.cancelled

@@ -115,8 +115,11 @@ def test_fastener_reference_is_read_once_per_channel(monkeypatch):
     fastener_order = 2 * math.pi * R / CFG.geometry.fastener_spacing_m
     real = tw.precise_order
     calls: dict[int, list[float]] = {}
+    alive = []  # the signals kept, so that no id is reused for another channel's
 
     def counted(sig, order):
+        if not any(s is sig for s in alive):
+            alive.append(sig)
         calls.setdefault(id(sig), []).append(order)
         return real(sig, order)
 
