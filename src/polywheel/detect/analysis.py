@@ -236,6 +236,7 @@ def analyze(
         axle_positions=axle_positions,
         calibration=calibration,
         wheelbase_m=resolved.wheelbase_m,
+        axle_position_uncertainty_m=resolved.axle_position_uncertainty_m,
     )
     for rule in _rules("record", cfg):
         results = rule.apply(results, record, config=cfg)

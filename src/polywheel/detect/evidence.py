@@ -169,6 +169,11 @@ class RecordEvidence:
     calibration : Calibration
     wheelbase_m : float
         Axle spacing within a bogie (m).
+    axle_position_uncertainty_m : float
+        How far a measured axle position may be off (m): the spread of the
+        lengths the measured positions give that should be equal (wheelbases,
+        bogie-centre distances; :func:`polywheel.detect.geometry.vehicle_geometry`);
+        0 when not stated (the phase test then takes the positions as exact).
     """
 
     channels: Mapping[str, ChannelEvidence]
@@ -177,6 +182,7 @@ class RecordEvidence:
     axle_positions: Mapping[str, float]
     calibration: Calibration
     wheelbase_m: float
+    axle_position_uncertainty_m: float = 0.0
 
 
 def exclude_order(

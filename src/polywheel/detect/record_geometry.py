@@ -74,6 +74,10 @@ class ResolvedGeometry:
         Channel -> measured along-track axle position (m).
     wheelbase_m : float
         Wheelbase for the two-axle track rule (measured when it differs from the one in force).
+    axle_position_uncertainty_m : float
+        How far a measured axle position may be off (m): the larger spread of the measured
+        wheelbases and bogie-centre distances (``vehicle_geometry``, before the speed's share,
+        which scales the positions and the orders alike); 0 when no positions were measured.
     geometry : dict
         ``Findings.geometry``.
     warnings : list of str
@@ -84,6 +88,7 @@ class ResolvedGeometry:
     speed_ms: np.ndarray
     axle_positions: dict[str, float] = field(default_factory=dict)
     wheelbase_m: float = 0.0
+    axle_position_uncertainty_m: float = 0.0
     geometry: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
@@ -185,6 +190,8 @@ def resolve_geometry(
         n: (p.axle, p.side) for n, p in recording.positions.items() if p is not None and n in out.axle_positions
     }
     found = vehicle_geometry(out.axle_positions, axles, min_uncertainty_m=0.01)
+    spreads = [float(found[k]["uncertainty"]) for k in ("wheelbase_m", "bogie_distance_m") if k in found]
+    out.axle_position_uncertainty_m = max(spreads, default=0.0)
     for key in ("wheelbase_m", "bogie_distance_m"):
         nominal = getattr(out.config.geometry, key)
         source = src.get(key, "default")

@@ -6,8 +6,11 @@ wheel of that rail, with nearly the same size on each (they all roll over it),
 and on the other rail only as cross-talk through the wheelsets. ``track_fixed``
 proves it by the phases once the axle delays are removed; this rule is its
 fallback on a rail whose delays were not measured (short records at low
-speed, where the long waves do not correlate between axles). Where they were
-measured the phases decide: polygons of one order on every wheel of a rail
+speed, where the long waves do not correlate between axles) and, order by
+order, where they were measured too coarsely for the order's phases
+(:func:`polywheel.detect.rules.track_fixed.positions_known`: the positions'
+error moves the phase by more than 1 rad). Where they were measured well
+enough the phases decide: polygons of one order on every wheel of a rail
 (fleet-wide polygonisation) have their own phases and are kept.
 
 Why polygons do not make that pattern: the two wheels of a wheelset are turned
@@ -28,8 +31,10 @@ rail's; the excluded line keeps its reason, and a fleet sees such a wheel
 again on another track where the corrugation is absent.
 
 Triggers: order 14 at 0.008 mm on 1L, 2L, 3L and 4L, nothing at 14 on the R
-wheels, no measured axle positions. Does not: the same with measured positions, order 14 on all eight wheels (both rails), order 14 on three
-L wheels with the fourth without it, or 0.03 mm on 1L beside 0.005 mm on 2L-4L.
+wheels, no measured axle positions (or positions 2 cm off on 0.44 m wheels).
+Does not: the same with positions measured to 1 cm, order 14 on all eight
+wheels (both rails), order 14 on three L wheels with the fourth without it,
+or 0.03 mm on 1L beside 0.005 mm on 2L-4L.
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ from typing import TYPE_CHECKING
 from polywheel.detect.evidence import RecordEvidence, exclude_order
 from polywheel.detect.findings import ChannelFindings
 from polywheel.detect.grouping import group_channels, same_radius
+from polywheel.detect.rules import track_fixed
 from polywheel.detect.track_cancel import MIN_AXLES
 
 if TYPE_CHECKING:
@@ -74,8 +80,6 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: TrackFi
         axles = {p.axle for n in names if (p := evidence.positions[n]) is not None}
         if len(names) < MIN_AXLES or len(axles) != len(names):
             continue
-        if all(n in evidence.axle_positions for n in names):
-            continue  # the delays are measured: track_fixed judges this rail by the phases
         partners = rails.get(_OTHER.get(str(side), ""), [])
         partner_axles = {p.axle for n in partners if (p := evidence.positions[n]) is not None}
         if not axles <= partner_axles:
@@ -85,6 +89,8 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: TrackFi
         on_other = {o.order for n in partners for o in by_name[n].orders}
         common = set.intersection(*({o.order for o in by_name[n].orders} for n in names)) - on_other
         for order in sorted(common):
+            if track_fixed.positions_known(evidence, names, order):
+                continue  # the delays are measured well enough at this order: track_fixed judged it by the phases
             sizes = [next(o.amplitude_mm for o in by_name[n].orders if o.order == order) for n in names]
             if min(sizes) <= 0 or max(sizes) > cfg.amplitude_ratio * min(sizes):
                 continue

@@ -18,6 +18,20 @@ Two cases, one signature:
   to 1.9 and phases within 0.45 rad of the mean, hence the defaults 2.5 and
   0.6 rad. Orders read from the track-cancelled record are left out (the
   common track is already removed there).
+
+  The measured positions carry their own error: an axle placed ``dx`` off
+  moves the predicted phase of order ``n`` by ``n dx / R`` (17 mm at order 17
+  on a 0.44 m wheel: 0.65 rad, beyond the 0.6 rad alone). The record states
+  that error as ``RecordEvidence.axle_position_uncertainty_m`` ``U``: the
+  spread of the wheelbases and bogie-centre distances the positions give
+  (each a difference of two positions, four of one length on a car), a bound
+  on a position's error rather than its standard deviation, so it is used
+  once (no extra factor): the tolerance is ``hypot(0.6, n U / R)``, the two
+  independent shares added in quadrature. Past ``MAX_POSITION_PHASE_RAD``
+  (1 rad: a tolerance of 1.17 rad, about a third of the circle each side of
+  the mean) four independent polygon phases would pass too often for the test
+  to tell them from a track line; there the positions are "not known at this
+  order" (:func:`positions_known`) and ``rail_common``'s criteria judge the line.
 - **two axles of a bogie** (nominal wheelbase ``b``): the trailing axle sees
   the profile ``b`` later, ``Y_rear = Y_front exp(-i n b / R)``, matched within
   ``track_line_tolerance``.
@@ -28,6 +42,7 @@ Does not: order-12 polygons of independent phases on the two wheels.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -44,6 +59,50 @@ if TYPE_CHECKING:
 CODE = "track_fixed"
 #: Distance scales of the channels of a rail must agree within this (absolute) to compare phases.
 _SCALE_TOLERANCE = 1e-6
+#: The phase test means something while the positions' error moves a line's phase by at most this (rad).
+MAX_POSITION_PHASE_RAD = 1.0
+
+
+def position_phase_error(order: float, radius_m: float, scale: float, uncertainty_m: float) -> float:
+    """Phase error (rad) of order ``order``'s line predicted from axle positions off by ``uncertainty_m``.
+
+    Parameters
+    ----------
+    order : float
+        The line's order (per wheel revolution).
+    radius_m : float
+        Rolling radius (m).
+    scale : float
+        Used / given distance scale of the channels (1 when the speed was not corrected).
+    uncertainty_m : float
+        ``RecordEvidence.axle_position_uncertainty_m``.
+
+    Returns
+    -------
+    float
+        ``|order scale| uncertainty_m / radius_m``.
+    """
+    return abs(order * scale) * uncertainty_m / radius_m
+
+
+def phase_tolerance(base_rad: float, position_error_rad: float) -> float:
+    """The phase test's tolerance (rad): the lines' own spread and the positions' error in quadrature."""
+    return float(np.hypot(base_rad, position_error_rad))
+
+
+def positions_known(evidence: RecordEvidence, names: Sequence[str], order: float) -> bool:
+    """Whether the phases of order ``order`` on the axle boxes ``names`` can be predicted from measured positions.
+
+    Every one of ``names`` has a measured position and those positions' error
+    moves the line's phase by at most :data:`MAX_POSITION_PHASE_RAD`.
+    """
+    if not names or any(n not in evidence.axle_positions for n in names):
+        return False
+    scales = [s for n in names if n in evidence.channels and (s := evidence.channels[n].distance_scale) is not None]
+    scale = float(scales[0]) if scales else 1.0
+    radius = max(float(evidence.radii[n]) for n in names)
+    error = position_phase_error(order, radius, scale, evidence.axle_position_uncertainty_m)
+    return error <= MAX_POSITION_PHASE_RAD
 
 
 def apply_measured(
@@ -53,6 +112,7 @@ def apply_measured(
     positions = evidence.axle_positions
     if not positions:
         return results
+    spread = evidence.axle_position_uncertainty_m
     by_name = {c.channel: c for c in results}
     ev = evidence.channels
     names_with = [n for n in positions if n in by_name and n in ev]
@@ -71,7 +131,7 @@ def apply_measured(
             if any(n_ord <= ev[n].cancelled_max_order for n in names):
                 continue
             refined = [ev[n].refined_orders[n_ord] for n in names if n_ord in ev[n].refined_orders]
-            if refined:
+            if refined and positions_known(evidence, names, n_ord):  # else rail_common judges it
                 judged[n_ord] = float(np.mean(refined))
         if not judged:
             continue
@@ -86,7 +146,8 @@ def apply_measured(
                 lines[n][n_ord] * np.exp(-1j * o * scale * positions[n] / r)
                 for n, r in zip(names, radii, strict=True)
             ])
-            if not in_phase_and_alike(z, cfg.amplitude_ratio, cfg.phase_tolerance):
+            tolerance = phase_tolerance(cfg.phase_tolerance, position_phase_error(o, float(radii.max()), scale, spread))
+            if not in_phase_and_alike(z, cfg.amplitude_ratio, tolerance):
                 continue
             axles = ", ".join(str(p.axle) for n in names if (p := evidence.positions[n]) is not None)
             reason = (
