@@ -39,6 +39,39 @@ def test_band_peak_in_pieces_matches_one_fft(monkeypatch, n):
     assert speed.band_peak(x, FS, 301.0, 301.0 + 1e-6) == (0.0, math.inf)
 
 
+@pytest.mark.parametrize("n", [3_001, 40_000, 65_536])
+def test_band_peak_in_place_matches_one_fft(monkeypatch, n):
+    """The windowed record built in the input (a short last row, or none at 65536) gives the same bins."""
+    rng = np.random.default_rng(n + 1)
+    t = np.arange(n) / FS
+    x = 2.0 * np.sin(2 * np.pi * (300.0 + 40.0 * t) * t) + rng.standard_normal(n)
+    want = _reference_band_peak(x, FS, 20.0, 0.4 * FS)
+    monkeypatch.setattr(speed, "_DIRECT_FFT_MAX", 1 << 12)
+    kept = x.copy()
+    assert speed.band_peak(x, FS, 20.0, 0.4 * FS) == speed.band_peak(x, FS, 20.0, 0.4 * FS)
+    np.testing.assert_array_equal(x, kept)  # without overwrite the input is left alone
+    got = speed.band_peak(x, FS, 20.0, 0.4 * FS, overwrite=True)
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+    assert not np.array_equal(x, kept)  # the work space was the input
+    # a view that cannot be reshaped in place is copied, not destroyed
+    y = kept.copy()[::2]
+    y_kept = y.copy()
+    np.testing.assert_allclose(speed.band_peak(y, FS, 20.0, 0.4 * FS, overwrite=True),
+                               _reference_band_peak(y_kept, FS, 20.0, 0.4 * FS), rtol=1e-12)
+    np.testing.assert_array_equal(y, y_kept)
+
+
+def test_smeared_lines_in_place_gives_the_same_loss(monkeypatch):
+    """The smear check's loss with the record as work space equals the one on a copy (to rounding)."""
+    n = 60_000
+    t = np.arange(n) / FS
+    x = 2.0 * np.sin(2 * np.pi * (300.0 + 40.0 * t) * t) + 0.1 * np.random.default_rng(2).standard_normal(n)
+    monkeypatch.setattr(speed, "_DIRECT_FFT_MAX", 1 << 12)
+    want = speed.smeared_lines(x, FS)
+    assert want is not None and want > 50.0  # a 40 Hz/s chirp is smeared over the whole record
+    assert speed.smeared_lines(x.copy(), FS, overwrite=True) == pytest.approx(want, rel=1e-10)
+
+
 def test_band_peak_band_edges_follow_rfftfreq(monkeypatch):
     x = np.random.default_rng(0).standard_normal(5_000)
     nfft = 1 << 15

@@ -131,7 +131,8 @@ def estimate_speed(
                     "speed channel (or set speed_profile_from_fastener to use the line's speed profile)"
                 )
         else:
-            smear = smeared_lines(x, fs, segment_peaks=segment_peaks)
+            # a long record's x is rebuilt for the angle spectrum: the smear check may window it in place
+            smear = smeared_lines(x, fs, segment_peaks=segment_peaks, overwrite=samples is not None)
             if smear is not None:
                 warnings.append(
                     f"speed probably not constant: the strongest line of the record is {smear:.0f} % weaker "
@@ -445,6 +446,7 @@ def smeared_lines(
     max_ratio: float = 0.5,
     *,
     segment_peaks: list[tuple[float, float]] | None = None,
+    overwrite: bool = False,
 ) -> float | None:
     """How much (%) the strongest line loses over the whole record against its segments, when it moves.
 
@@ -457,6 +459,8 @@ def smeared_lines(
     percent is returned; else ``None``. ``segment_peaks``: each segment's
     :func:`band_peak` ``(peak, median)`` when already known (the speed
     stage reads them from the fastener profile's segment spectra).
+    ``overwrite``: the whole-record :func:`band_peak` may use ``x`` as its
+    work space (``x`` is then destroyed; a long record's caller rebuilds it).
     """
     seg = x.size // n_segments
     if seg < _SMEAR_MIN_SEGMENT:
@@ -467,7 +471,7 @@ def smeared_lines(
     seg_peaks = [p for p, med in segment_peaks if med > 0 and p >= min_snr * med]
     if len(seg_peaks) < 4:
         return None
-    whole, _ = band_peak(x[: n_segments * seg], fs, f_lo, f_hi, median=False)
+    whole, _ = band_peak(x[: n_segments * seg], fs, f_lo, f_hi, median=False, overwrite=overwrite)
     ratio = whole / float(np.median(seg_peaks))
     return 100.0 * (1.0 - ratio) if ratio < max_ratio else None
 
@@ -480,7 +484,7 @@ _MAX_PIECES = 64
 
 
 def band_peak(
-    xs: np.ndarray, fs: float, f_lo: float, f_hi: float, *, median: bool = True
+    xs: np.ndarray, fs: float, f_lo: float, f_hi: float, *, median: bool = True, overwrite: bool = False
 ) -> tuple[float, float]:
     """Largest and median peak amplitude of ``xs``'s spectrum between ``f_lo`` and ``f_hi`` (Hz).
 
@@ -495,6 +499,9 @@ def band_peak(
     ``sum_n1 x[n2 + Q n1] exp(-2 pi i (n1 k1 / P + n2 k1 / nfft))``), one
     ``k1`` at a time: the values agree with the one-piece FFT to rounding,
     and at most a few ``Q``-point arrays exist besides the windowed record.
+    With ``overwrite`` (a writeable, contiguous float64 ``xs``, destroyed) the
+    windowed record is built in ``xs`` itself and its last, short row is summed
+    apart (no zero padding): the same bins to rounding, no second record.
     """
     nfft = _band_peak_nfft(xs.size)
     val = 1.0 / (nfft * (1.0 / fs))  # the bin spacing as np.fft.rfftfreq computes it
@@ -512,10 +519,19 @@ def band_peak(
     q = max(_DIRECT_FFT_MAX, nfft // _MAX_PIECES)
     p = nfft // q
     rows = -(-xs.size // q)  # rows of the record as a (rows, q) matrix; the padding beyond is zero
-    xw = np.zeros(rows * q)
-    np.subtract(xs, xs.mean(), out=xw[: xs.size])
-    scale = 2.0 / _times_hanning(xw[: xs.size])
-    matrix = xw.reshape(rows, q)
+    if overwrite and xs.dtype == np.float64 and xs.flags.c_contiguous and xs.flags.writeable:
+        xs -= xs.mean()
+        scale = 2.0 / _times_hanning(xs)
+        full = xs.size // q
+        matrix = xs[: full * q].reshape(full, q)
+        tail = xs[full * q :]  # the last row's samples; the rest of that row is zero
+    else:
+        xw = np.zeros(rows * q)
+        np.subtract(xs, xs.mean(), out=xw[: xs.size])
+        scale = 2.0 / _times_hanning(xw[: xs.size])
+        full = rows
+        matrix = xw.reshape(rows, q)
+        tail = xw[:0]
     n2 = np.arange(q)
     n1 = np.arange(rows)
     amp = np.empty(k_hi - k_lo + 1) if median else None
@@ -527,8 +543,11 @@ def band_peak(
         if last < first:
             continue
         c = np.exp(n1 * (-2j * math.pi * k1 / p))
-        z.real = c.real @ matrix
-        z.imag = c.imag @ matrix
+        z.real = c.real[:full] @ matrix
+        z.imag = c.imag[:full] @ matrix
+        if tail.size:
+            z.real[: tail.size] += c.real[full] * tail
+            z.imag[: tail.size] += c.imag[full] * tail
         z *= np.exp(n2 * (-2j * math.pi * k1 / nfft))
         a = np.abs(np.fft.fft(z)[first : last + 1])
         a *= scale
