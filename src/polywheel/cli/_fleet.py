@@ -290,7 +290,12 @@ def fleet_analyze_command(
 
     place_options: dict[str, Any] = {"window_days": track_window_days, "min_wheels": track_min_wheels,
                      "min_trains": track_min_trains}
-    track_place_verdicts([], **place_options)  # checks the options before any analysis
+    for flag, name in (("--track-window-days", "window_days"), ("--track-min-wheels", "min_wheels"),
+                       ("--track-min-trains", "min_trains")):
+        try:  # checks the options before any analysis
+            track_place_verdicts([], **{name: place_options[name]})
+        except ValueError as exc:
+            fail(f"{flag}: {exc}")
     items = discover(paths, glob=glob, allow_outside=allow_outside)
     if calibration is not None and not calibration.is_file():
         fail(f"--calibration: calibration file not found: {calibration}")
@@ -716,13 +721,19 @@ def fleet_simulate_command(
     corrugated_section: str | None = typer.Option(
         None, "--corrugated-section", help="The section whose rails carry a corrugation (one of --sections)."
     ),
-    corrugation_order: float = typer.Option(
-        17.03, "--corrugation-order", help="The corrugation's order on the nominal wheel (2 pi R / wavelength)."
+    corrugation_order: float | None = typer.Option(
+        None, "--corrugation-order",
+        help="The corrugation's order on the nominal wheel (2 pi R / wavelength; with --corrugated-section) "
+        "[default: 17.03].",
     ),
     json_output: bool = typer.Option(False, "--json", help="Print one JSON summary."),
 ) -> None:
     """Write a synthetic fleet (catalog.csv + truth.json + one file per car, or per axle box, per day)."""
     from polywheel.fleet import simulate_fleet
+    from polywheel.fleet.simulate import DEFAULT_CORRUGATION_ORDER
+
+    if corrugation_order is not None and corrugated_section is None:
+        fail("--corrugation-order needs --corrugated-section (the section whose rails carry the corrugation)")
 
     result = simulate_fleet(
         out,
@@ -735,10 +746,10 @@ def fleet_simulate_command(
         file_format=file_format,
         layout=layout,
         model=model,
-        wheels=None if wheels is None else [w for w in wheels.split(",") if w.strip()],
-        sections=None if sections is None else [x for x in sections.split(",") if x.strip()],
+        wheels=None if wheels is None else [w.strip() for w in wheels.split(",")],
+        sections=None if sections is None else [x.strip() for x in sections.split(",")],
         corrugated_section=corrugated_section,
-        corrugation_order=corrugation_order,
+        corrugation_order=DEFAULT_CORRUGATION_ORDER if corrugation_order is None else corrugation_order,
     )
     if json_output:
         print_json({k: result[k] for k in ("catalog", "truth", "n_recordings", "n_runs", "layout")})

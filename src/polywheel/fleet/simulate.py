@@ -250,6 +250,13 @@ def simulate_fleet(
         raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, was {layout!r}")
     recorded = _check_wheels(wheels)
     section_names, corrugation = _check_sections(sections, corrugated_section, corrugation_order, corrugation_mm)
+    if corrugation is not None:
+        corrugation_hz = corrugation["order"] * speed_kmh / 3.6 / (2 * math.pi * _nominal_radius())
+        if corrugation_hz >= fs / 2:
+            raise ValueError(
+                f"corrugation_order {corrugation['order']:g} puts the corrugation at {corrugation_hz:.0f} Hz at "
+                f"{speed_kmh:g} km/h, above the Nyquist frequency fs/2 = {fs / 2:g} Hz: it would not be recorded"
+            )
     start = start or datetime(2026, 1, 1, 8, 0, tzinfo=UTC)
     if start.tzinfo is None:
         start = start.replace(tzinfo=UTC)

@@ -249,7 +249,9 @@ def track_place_verdicts(
     if not timed:
         return result, []
     latest = max(o["recorded_at"] for o in timed)
-    start = latest - timedelta(days=window_days)
+    earliest = min(o["recorded_at"] for o in timed)
+    # a window longer than the runs span takes them all (and a huge one would overflow the date)
+    start = latest - timedelta(days=min(window_days, (latest - earliest).total_seconds() / 86400.0 + 1.0))
     in_window = [o for o in timed if o["recorded_at"] >= start]
     result.window = (start.isoformat(), latest.isoformat())
     # every judged run of a wheel, by section; and the findings that can be judged

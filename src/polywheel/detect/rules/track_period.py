@@ -98,6 +98,8 @@ def comb_reason(order: float, amplitude: float, ctx: ChannelContext, period_m: f
         return None
     m, o_m, tol = hit
     step = o_m / m
+    if abs(order - o_m) + max(tol, spec.resolution) >= step:
+        return None  # the harmonics m - 1 and m + 1 would be read on this very line: the comb is not resolved
     around = _neighbours(spec, step, m, tol)
     if around is None or not around > 0:
         return None
