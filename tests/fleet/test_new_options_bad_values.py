@@ -100,3 +100,31 @@ def test_an_unresolvable_track_period_drops_no_finding(tmp_path):
 
     assert orders(plain)["1L"], "the example's polygon must be found without a period"
     assert orders(given) == orders(plain)
+
+
+@pytest.mark.parametrize("name", ["track_period_m", "wheelbase_m"])
+def test_infinite_metadata_length_names_the_recording(name):
+    from polywheel.detect.config import AnalysisConfig
+
+    # inf passed the "> 0" test and failed later with a message that did not say where it came from
+    with pytest.raises(ValueError, match=f"^recording metadata {name} must be a finite number > 0"):
+        AnalysisConfig().with_geometry({name: float("inf")})
+
+
+@pytest.mark.parametrize(("version", "fragment"), [(7, "polywheel fleet analyze"), (99, "upgrade polywheel")])
+def test_a_store_of_another_schema_says_what_to_do(tmp_path, version, fragment):
+    import sqlalchemy as sa
+
+    from polywheel.fleet import open_store
+
+    path = tmp_path / "fleet.db"
+    with open_store(f"sqlite:///{path}"):
+        pass
+    engine = sa.create_engine(f"sqlite:///{path}")
+    with engine.begin() as conn:  # what a store made before schema 8 (or by a newer polywheel) holds
+        conn.execute(sa.text("UPDATE schema_version SET version = :v"), {"v": version})
+    engine.dispose()
+    before = path.read_bytes()
+    result = runner.invoke(app, ["fleet", "status", "--store", f"sqlite:///{path}"])
+    _one_error_line(result, f"schema version {version}", fragment)
+    assert path.read_bytes() == before

@@ -776,8 +776,8 @@ class AnalysisConfig:
             if given is not None:
                 changes[name], sources[name] = float(given), "config"
             elif meta is not None:
-                if isinstance(meta, bool) or not isinstance(meta, int | float) or not meta > 0:
-                    raise ValueError(f"recording metadata {name} must be a number > 0 (m), was {meta!r}")
+                if isinstance(meta, bool) or not isinstance(meta, int | float) or not 0 < meta < math.inf:
+                    raise ValueError(f"recording metadata {name} must be a finite number > 0 (m), was {meta!r}")
                 changes[name], sources[name] = float(meta), "recording"
             else:
                 changes[name], sources[name] = _DEFAULT_GEOMETRY[name], "polywheel.params"
@@ -786,8 +786,11 @@ class AnalysisConfig:
         if self.track_period_m is not None:
             sources["track_period_m"] = "config"
         elif meta_period is not None:
-            if isinstance(meta_period, bool) or not isinstance(meta_period, int | float) or not meta_period > 0:
-                raise ValueError(f"recording metadata track_period_m must be a number > 0 (m), was {meta_period!r}")
+            if (isinstance(meta_period, bool) or not isinstance(meta_period, int | float)
+                    or not 0 < meta_period < math.inf):
+                raise ValueError(
+                    f"recording metadata track_period_m must be a finite number > 0 (m), was {meta_period!r}"
+                )
             changes["track_period_m"], sources["track_period_m"] = float(meta_period), "recording"
         return dataclasses.replace(self, **changes), sources
 

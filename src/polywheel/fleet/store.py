@@ -1543,9 +1543,12 @@ def open_store(target: str | os.PathLike[str], *, create: bool = True) -> Store:
         else:
             version = _read_version(engine)
             if version != SCHEMA_VERSION:
+                how = (
+                    "a newer polywheel wrote it: upgrade polywheel" if version > SCHEMA_VERSION
+                    else "run 'polywheel fleet analyze RECORDINGS --store URL' on it once to migrate it"
+                )
                 raise ValueError(
-                    f"store {shown} has schema version "
-                    f"{version}, this polywheel needs {SCHEMA_VERSION} (open it with analyze to migrate)"
+                    f"store {shown} has schema version {version}, this polywheel needs {SCHEMA_VERSION} ({how})"
                 )
     except sa.exc.DBAPIError as exc:
         engine.dispose()
