@@ -252,6 +252,13 @@ def _apply(
             if not prefix:
                 if key in SECTION_NAMES:
                     continue  # a section another command reads
+                if not isinstance(value, Mapping):
+                    owners = [name for name, d in defaults.items() if isinstance(d, Mapping) and key in d]
+                    raise ConfigError(
+                        f"{where}: setting {key} outside a section"
+                        + (f": put it under [{owners[0]}]" if owners else
+                           f" (sections: {', '.join(sorted(set(defaults) | set(SECTION_NAMES)))})")
+                    )
                 raise ConfigError(
                     f"{where}: unknown section [{key}] (known: {', '.join(sorted(set(defaults) | set(SECTION_NAMES)))})"
                 )

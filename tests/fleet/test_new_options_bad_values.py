@@ -128,3 +128,36 @@ def test_a_store_of_another_schema_says_what_to_do(tmp_path, version, fragment):
     result = runner.invoke(app, ["fleet", "status", "--store", f"sqlite:///{path}"])
     _one_error_line(result, f"schema version {version}", fragment)
     assert path.read_bytes() == before
+
+
+_SIMULATE = ["simulate", "--model", "wheelset", "--order", "20", "--amplitude-mm", "0.05", "--duration", "2",
+             "--fs", "5000"]
+
+
+@pytest.mark.parametrize(
+    ("extra", "fragments"),
+    [
+        (["--joint-spacing", "6.45"], ["--joint-spacing", "--joint-depth-mm"]),
+        (["--joint-depth-mm", "0.2"], ["--joint-spacing", "--joint-depth-mm"]),
+        (["--joint-spacing", "0", "--joint-depth-mm", "0.2"], ["--joint-spacing", "> 0"]),
+        (["--joint-spacing", "6.45", "--joint-depth-mm", "-1"], ["--joint-depth-mm", ">= 0"]),
+        (["--joint-spacing", "0.5", "--joint-depth-mm", "0.2"], ["--joint-length", "--joint-spacing"]),
+    ],
+)
+def test_simulate_joint_options_refuse_and_write_nothing(tmp_path, extra, fragments):
+    out = tmp_path / "run.h5"
+    result = runner.invoke(app, [*_SIMULATE, "--out", str(out), *extra])
+    _one_error_line(result, *fragments)
+    assert not out.exists()
+
+
+def test_simulated_joints_give_the_measured_track_period(tmp_path):
+    """A dip every 6.45 m (the CRTS II slab) is what the analysis measures as the track period."""
+    out = tmp_path / "run.h5"
+    sim = runner.invoke(app, [*_SIMULATE, "--out", str(out), "--joint-spacing", "6.45", "--joint-depth-mm", "0.2"])
+    assert sim.exit_code == 0, sim.output
+    result = runner.invoke(app, ["analyze", str(out), "--json", "-"])
+    assert result.exit_code == 0, result.output
+    entry = json.loads(result.stdout)["geometry"]["track_period_m"]
+    assert entry["source"] == "measured"
+    assert entry["value"] == pytest.approx(6.45, abs=max(3 * entry["uncertainty"], 0.01))

@@ -60,6 +60,9 @@ def test_config_env_names_the_file(tmp_path):
         ("[analysis]\nmax_order = 2.5\n", "analysis.max_order must be an integer, was 2.5"),
         ("[analysis]\nbogus = 1\n", "unknown setting analysis.bogus"),
         ("[nope]\n", "unknown section [nope]"),
+        # a setting of a section written at the top level was called an "unknown section"
+        ("max_order = 7\n", "setting max_order outside a section: put it under [analysis]"),
+        ("nope = 7\n", "setting nope outside a section (sections: "),
         ("[analysis\n", "not valid TOML"),
         ("[analysis]\nuse = 1\n", "analysis.use must be true or false"),
         ("[analysis]\nfreqs = 3\n", "analysis.freqs must be a list"),

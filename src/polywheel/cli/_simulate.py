@@ -31,6 +31,12 @@ def register(app: typer.Typer) -> None:
         fs: float = typer.Option(10_000.0, "--fs", help="Sensor sampling rate (Hz)."),
         track_psd: str | None = typer.Option(None, "--track-psd", help="Track irregularity: chinese, german-low, german-high."),
         rail_roughness: bool = typer.Option(False, "--rail-roughness", help="Add short-wave rail roughness (ISO 3095 levels)."),
+        joint_spacing: float | None = typer.Option(
+            None, "--joint-spacing",
+            help="A dip every this many m on both rails (slab or rail joints, e.g. 6.45); with --joint-depth-mm.",
+        ),
+        joint_depth_mm: float | None = typer.Option(None, "--joint-depth-mm", help="Depth (mm) of each joint's dip."),
+        joint_length: float = typer.Option(1.0, "--joint-length", help="Length (m) of each joint's dip."),
         noise_rms: float | None = typer.Option(None, "--noise-rms", help="Sensor noise (m/s² RMS); default the sensor's."),
         seed: int = typer.Option(0, "--seed", help="Seed of the track sample and the sensor noise."),
         model: str = typer.Option("full", "--model", help="full (coupled car) or wheelset (reduced, per wheel)."),
@@ -57,6 +63,19 @@ def register(app: typer.Typer) -> None:
             raise ValueError(f"give one --phase-deg per --order or none (got {len(phase_deg)})")
         if profile is not None and order:
             raise ValueError("give either --profile or --order/--amplitude-mm, not both")
+        if (joint_spacing is None) != (joint_depth_mm is None):
+            raise ValueError("give --joint-spacing and --joint-depth-mm together (the joints' spacing and dip depth)")
+        joints = None
+        if joint_spacing is not None and joint_depth_mm is not None:
+            from polywheel._checks import non_negative, positive
+            from polywheel.excitation.track import TrackJoints
+
+            spacing = positive(joint_spacing, "--joint-spacing")
+            length = positive(joint_length, "--joint-length")
+            if length > spacing:
+                raise ValueError(f"--joint-length ({length:g} m) must not exceed --joint-spacing ({spacing:g} m)")
+            joints = TrackJoints(spacing=spacing, depth=non_negative(joint_depth_mm, "--joint-depth-mm") * 1e-3,
+                                 length=length)
         check_file_replaceable(out, is_polywheel_recording)  # before the simulation, not after
         params = load_parameters(params_file) if params_file is not None else default_parameters()
         if profile is not None:
@@ -83,6 +102,7 @@ def register(app: typer.Typer) -> None:
             polygons=polygons,
             track_irregularity=track_psd,
             rail_roughness=rail_roughness,
+            track_joints=joints,
             noise_rms=noise_rms,
             seed=seed,
             params=params,
