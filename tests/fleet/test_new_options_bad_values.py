@@ -107,7 +107,7 @@ def test_infinite_metadata_length_names_the_recording(name):
     from polywheel.detect.config import AnalysisConfig
 
     # inf passed the "> 0" test and failed later with a message that did not say where it came from
-    with pytest.raises(ValueError, match=f"^recording metadata {name} must be a finite number > 0"):
+    with pytest.raises(ValueError, match=rf"^recording metadata {name} must be a number > 0 \(m\) and finite"):
         AnalysisConfig().with_geometry({name: float("inf")})
 
 

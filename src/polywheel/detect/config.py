@@ -777,7 +777,7 @@ class AnalysisConfig:
                 changes[name], sources[name] = float(given), "config"
             elif meta is not None:
                 if isinstance(meta, bool) or not isinstance(meta, int | float) or not 0 < meta < math.inf:
-                    raise ValueError(f"recording metadata {name} must be a finite number > 0 (m), was {meta!r}")
+                    raise ValueError(f"recording metadata {name} must be a number > 0 (m) and finite, was {meta!r}")
                 changes[name], sources[name] = float(meta), "recording"
             else:
                 changes[name], sources[name] = _DEFAULT_GEOMETRY[name], "polywheel.params"
@@ -789,7 +789,7 @@ class AnalysisConfig:
             if (isinstance(meta_period, bool) or not isinstance(meta_period, int | float)
                     or not 0 < meta_period < math.inf):
                 raise ValueError(
-                    f"recording metadata track_period_m must be a finite number > 0 (m), was {meta_period!r}"
+                    f"recording metadata track_period_m must be a number > 0 (m) and finite, was {meta_period!r}"
                 )
             changes["track_period_m"], sources["track_period_m"] = float(meta_period), "recording"
         return dataclasses.replace(self, **changes), sources
