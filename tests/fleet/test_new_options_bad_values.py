@@ -39,6 +39,7 @@ _SIM = ["fleet", "simulate-fleet", "--trains", "1", "--days", "1", "--duration",
         # an empty item was dropped: "A,,B" simulated sections A and B without a word
         (["--sections", "A,,B"], ["sections", "''"]),
         (["--wheels", "1L,"], ["wheels", "''"]),
+        (["--sections", "A" * 500], ["sections", "1-32 letters", "..."]),
         # the corrugation order was ignored when no section carries the corrugation
         (["--corrugation-order", "20"], ["--corrugation-order", "--corrugated-section"]),
         # order 40 at 300 km/h on a 0.46 m wheel: 40 * 83.3 m/s / (2 pi 0.46 m) = 1153 Hz > fs/2 = 1000 Hz
@@ -161,3 +162,13 @@ def test_simulated_joints_give_the_measured_track_period(tmp_path):
     entry = json.loads(result.stdout)["geometry"]["track_period_m"]
     assert entry["source"] == "measured"
     assert entry["value"] == pytest.approx(6.45, abs=max(3 * entry["uncertainty"], 0.01))
+
+
+def test_fleet_analyze_refuses_a_bad_analysis_workers_as_analyze_does(tmp_path):
+    config = tmp_path / "c.toml"
+    config.write_text("[analysis]\nworkers = 0\n", encoding="utf-8")
+    store = tmp_path / "fleet.db"
+    for args in (["analyze", str(EXAMPLE)], ["fleet", "analyze", str(EXAMPLE), "--store", f"sqlite:///{store}"]):
+        result = runner.invoke(app, [*args, "--config", str(config)])
+        _one_error_line(result, "analysis.workers", ">= 1")
+    assert not store.exists()

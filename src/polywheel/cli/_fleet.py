@@ -88,10 +88,12 @@ def _analysis_settings(path: Path | None, calibration: Path | None = None) -> di
     (:func:`polywheel.cli._analyze.load_analysis_config`: flat or nested keys;
     ``POLYWHEEL_CONFIG`` names the file when ``--config`` is not given).
     """
-    from polywheel.cli._analyze import load_analysis_config
+    from polywheel.cli._analyze import analysis_workers, load_analysis_config
 
     overrides = None if calibration is None else {"calibration": str(calibration.resolve())}
-    return load_analysis_config(path, overrides)[0].to_flat_dict()
+    cfg, effective = load_analysis_config(path, overrides)
+    analysis_workers(effective)  # not used here, but a bad value is refused as `analyze` refuses it
+    return cfg.to_flat_dict()
 
 
 def _read_options_setting(config: Path | None, reader: ReaderFlags) -> dict[str, Any]:

@@ -422,8 +422,10 @@ def _check_sections(
         return None, None
     names = tuple(str(s).strip() for s in sections)
     if not names or len(set(names)) != len(names) or not all(_SECTION_RE.fullmatch(n) for n in names):
+        shown = repr(list(sections))
         raise ValueError(
-            "sections must be distinct names of 1-32 letters, digits, '_' or '-', was " + repr(list(sections))
+            "sections must be distinct names of 1-32 letters, digits, '_' or '-', was "
+            + (shown if len(shown) <= 80 else shown[:77] + "...")
         )
     if corrugated is None:
         return names, None
