@@ -182,6 +182,30 @@ class TestHistory:
         doc = json.loads(json.dumps(histories["T01/1/2R"].to_dict()))
         assert doc["orders"][0]["order"] == 16 and len(doc["orders"][0]["points"]) == 5
 
+    def test_no_rate_from_runs_hours_apart(self, store):
+        """Two runs an hour apart (two route sections of one train-day) differ by scatter, not growth."""
+        wheel = [("T01", "1L", 20, 0.010, 0.0)]
+        start = _fill(store, wheel, 1)
+        store.write_result(
+            {"content_hash": "sha256:later", "settings_hash": "h" * 64, "source": "/x/later.h5", "status": "ok",
+             "recorded_at": (start + timedelta(hours=1)).isoformat(), "train": "T01", "car": "1",
+             "channels": [{"channel": "axlebox_1L", "wheel_position": "1L", "orders": [
+                 {"order": 20, "frequency_hz": 600.0, "amplitude_mm": 0.014, "roughness_db": _level_db(0.014),
+                  "acceleration_ms2": 1.0, "severity": "low"}]}]},
+            run_id=1,
+        )
+        trend = wheel_history(store, "T01/1/1L").trends[20]
+        # a fit would give 0.096 mm/day and a crossing 4 hours on; the span is under a day
+        assert len(trend.times) == 2 and trend.fit is None and trend.status == "insufficient data"
+        assert trend.predicted_crossing is None and trend.current_amplitude_mm == pytest.approx(0.012)
+
+    def test_rate_from_runs_a_day_apart(self, store):
+        start = _fill(store, [("T01", "1L", 20, 0.010, 0.004)], 2)
+        trend = wheel_history(store, "T01/1/1L").trends[20]
+        assert trend.rate_mm_per_day == pytest.approx(0.004) and trend.status == "predicted"
+        true_cross = start + timedelta(days=(trend.threshold_mm - 0.010) / 0.004)
+        assert abs((trend.predicted_crossing - true_cross).total_seconds()) < 3600
+
     def test_raises(self, store):
         _fill(store, self.WHEELS[:1], 3)
         with pytest.raises(

@@ -53,6 +53,7 @@ __all__ = [
     "GrowthFit",
     "OrderTrend",
     "WheelHistory",
+    "MIN_TREND_SPAN_DAYS",
     "fit_growth",
     "wheel_id",
     "parse_wheel_id",
@@ -64,6 +65,11 @@ __all__ = [
 ]
 
 _SECONDS_PER_DAY = 86400.0
+
+#: A growth rate is fitted only to points spread over at least this many days. Runs minutes or hours
+#: apart (one train-day over several route sections) differ by the amplitude's own scatter (a few dB),
+#: not by growth: a rate from them would put a wheel's threshold crossing days away from noise alone.
+MIN_TREND_SPAN_DAYS = 1.0
 
 
 @dataclass(frozen=True)
@@ -387,12 +393,12 @@ def _analyse_trend(trend: OrderTrend) -> None:
     threshold = trend.threshold_mm
     last_t = float(t.max())
     crossed_idx = [i for i, d in enumerate(trend.roughness_db) if d >= trend.threshold_db]
-    if len(np.unique(t)) >= 2:
+    if len(np.unique(t)) >= 2 and float(np.ptp(t)) >= MIN_TREND_SPAN_DAYS:
         trend.fit = fit_growth(t, y)
         level = float(trend.fit.predict(last_t))
         trend.current_amplitude_mm = level
-    else:
-        trend.current_amplitude_mm = float(y[-1])
+    else:  # one point, or points too close in time for a rate: their mean is the current size
+        trend.current_amplitude_mm = float(np.mean(y))
         level = trend.current_amplitude_mm
     if crossed_idx and (trend.fit is None or level >= threshold):
         trend.status = "crossed"
