@@ -314,6 +314,10 @@ def _unalias(
 ) -> dict[str, Any]:
     """``data`` with the nested keys of aliased sections replaced by the flat keys they name."""
     out = dict(data)
+    for key, value in data.items():
+        homes = [s for s, names in aliases.items() if any(a.startswith(f"{key}.") for a in names)]
+        if key not in base and key not in SECTION_NAMES and isinstance(value, Mapping) and homes:
+            raise ConfigError(f"{where}: unknown section [{key}]: put it under [{homes[0]}.{key}]")
     for section, names in aliases.items():
         table = data.get(section)
         if isinstance(table, Mapping):

@@ -96,3 +96,16 @@ def test_toml_round_trip_with_real_defaults():
     assert data["analysis"]["max_order"] == 30 and data["io"]["units"] == 'g "quoted"'
     again = load_config(env={}, sections=sections, flags=data)
     assert again.values == cfg.values
+
+
+def test_stage_section_at_the_top_level_says_where_it_belongs(tmp_path):
+    """``[geometry]`` (a stage of ``[analysis]``) at the top level names its home, ``[analysis.geometry]``."""
+    from polywheel.cli._analyze import load_analysis_config
+
+    f = tmp_path / "run.toml"
+    f.write_text("[geometry]\ntrack_period_m = 6.45\n")
+    with pytest.raises(ConfigError, match=r"unknown section \[geometry\]: put it under \[analysis\.geometry\]"):
+        load_analysis_config(f)
+    f.write_text("[analysis.geometry]\ntrack_period_m = 6.45\n")
+    cfg, _ = load_analysis_config(f)
+    assert cfg.geometry.track_period_m == 6.45

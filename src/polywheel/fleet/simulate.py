@@ -44,6 +44,7 @@ __all__ = [
     "simulate_fleet",
     "FLEET_WHEELS",
     "DEFAULT_ORDERS",
+    "DEFAULT_CORRUGATION_ORDER",
     "is_simulated_catalog",
     "is_simulated_truth",
 ]
