@@ -172,7 +172,10 @@ def analyze_fleet(
     The files of one car recorded together (same train and car, times within
     ``group_tolerance_s``; :func:`polywheel.fleet.runs.group_runs`) are analysed as
     one multi-channel recording, so that the detector's cross-channel rules see
-    every axle box; results are stored per wheel.
+    every axle box; results are stored per wheel. The fleet's cross-recording rule
+    (a line that follows a route section, not a wheel) is a separate step over the
+    whole store: :func:`polywheel.fleet.track_place.apply_track_place`, which
+    ``polywheel fleet analyze`` runs after this.
 
     Parameters
     ----------
