@@ -219,6 +219,7 @@ def analyze(
             track=tracks.pop(name, None),  # not needed after its channel
             want_pictures=pictures,
             method=method,
+            spacing_known=resolved.geometry["fastener_spacing_m"]["source"] != "default",
         )
 
     numba_stages = cfg.preprocess == "anc" or (pictures and cfg.tf_picture)
@@ -313,12 +314,13 @@ def analyze_channel(
     ValueError
         On a too-low speed or a too-short record (naming ``channel``).
     """
-    cfg, _ = (config if config is not None else AnalysisConfig()).with_geometry()
+    cfg, sources = (config if config is not None else AnalysisConfig()).with_geometry()
     cf, ca, _ = _analyze_channel(
         x, fs=fs, speed_ms=speed_ms, radius_m=radius_m, cfg=cfg,
         cal=calibration if calibration is not None else default_calibration(),
         channel=channel, wheel_position=wheel_position, reference=reference, track=track,
         want_pictures=want_pictures, method=method if method is not None else cfg.line_method,
+        spacing_known=sources.get("fastener_spacing_m") != "polywheel.params",
     )
     return cf, ca
 
@@ -337,6 +339,7 @@ def _analyze_channel(
     track: TrackCancelled | None,
     want_pictures: bool,
     method: str,
+    spacing_known: bool,
 ) -> tuple[ChannelFindings, ChannelAnalysis, ChannelEvidence | None]:
     cfg = cfg.for_radius(radius_m)  # this wheel's order range (from the shortest wavelength searched)
     # 1. check the samples, keep the stretch at speed
@@ -378,9 +381,10 @@ def _analyze_channel(
     if rebuilt is not None and on_demand:
         samples = rebuilt
         del x
-        estimate = estimate_speed(rebuilt(), fs, v, radius_m, cfg, channel, samples=rebuilt)
+        estimate = estimate_speed(rebuilt(), fs, v, radius_m, cfg, channel, samples=rebuilt,
+                                  spacing_known=spacing_known)
     else:
-        estimate = estimate_speed(x, fs, v, radius_m, cfg, channel)
+        estimate = estimate_speed(x, fs, v, radius_m, cfg, channel, spacing_known=spacing_known)
     v = estimate.speed_ms
     warnings.extend(estimate.warnings)
     f_rev = (v / (2.0 * np.pi * radius_m) if v.strides != (0,) or v.size < 2

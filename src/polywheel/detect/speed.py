@@ -96,12 +96,15 @@ def running_stretch(v: np.ndarray, fs: float, channel: str) -> tuple[int, int, s
 
 def estimate_speed(
     x: np.ndarray, fs: float, v: np.ndarray, radius_m: float, cfg: AnalysisConfig, channel: str,
-    *, samples: Callable[[], np.ndarray] | None = None,
+    *, samples: Callable[[], np.ndarray] | None = None, spacing_known: bool = True,
 ) -> SpeedEstimate:
     """The speed the lines are read with (the given one, a fastener profile or a corrected one).
 
     ``samples``: a function giving ``x`` again (a long record's); ``x`` is then let go before the
     angle spectrum, which rebuilds it, so that the two whole records are not held together.
+    ``spacing_known``: the fastener spacing was given or measured. When it is only the default,
+    a speed profile from the fastener line keeps its shape but is scaled to the given speed
+    (the record's mean): its level would be the default spacing's, not the track's.
 
     Raises
     ------
@@ -115,6 +118,9 @@ def estimate_speed(
         profile, segment_peaks = _fastener_profile_and_peaks(x, fs, v_given, spacing)
         if profile is not None:
             v_prof, lo_kmh, hi_kmh = profile
+            if not spacing_known:
+                scale = v_given / float(np.mean(v_prof))
+                v_prof, lo_kmh, hi_kmh = v_prof * scale, lo_kmh * scale, hi_kmh * scale
             moves = (
                 f"speed not constant: the fastener passing line moves from {lo_kmh:.0f} to {hi_kmh:.0f} km/h "
                 f"between record segments, but one speed ({3.6 * v_given:.0f} km/h) was given; "
@@ -123,7 +129,9 @@ def estimate_speed(
                 v = v_prof
                 warnings.append(
                     f"{moves}used the speed profile estimated from that line "
-                    f"(v = f x {spacing:g} m) - give a speed channel"
+                    + (f"(v = f x {spacing:g} m)" if spacing_known else
+                       "(its shape, at the given mean speed: the fastener spacing is not known)")
+                    + " - give a speed channel"
                 )
             else:
                 warnings.append(
