@@ -18,7 +18,7 @@ CFG = AnalysisConfig(tf_picture=False)
 
 def test_speed_profile_from_the_fastener_line_keeps_the_given_mean_when_the_spacing_is_unknown():
     # sleepers at 0.60 m (not polywheel's 0.65 m default), only the mean speed of a 140 -> 172 km/h
-    # ramp given: read at f x 0.65 m the profile was 8 % fast and the polygon came out at order 17
+    # ramp given: read at f x 0.65 m the profile was 8 % fast and the polygon was missed
     veh = dataclasses.replace(INTERCITY, fastener_spacing=0.60)
     rec, truth = car_recording(veh, speed_kmh=((0.0, 140.0), (4.0, 172.0)), duration_s=4.0,
                                polygons={"2R": {16: 0.05}}, speed_channel=False, seed=4242)
