@@ -34,7 +34,11 @@ Two cases, one signature:
   order" (:func:`positions_known`) and ``rail_common``'s criteria judge the line.
 - **two axles of a bogie** (nominal wheelbase ``b``): the trailing axle sees
   the profile ``b`` later, ``Y_rear = Y_front exp(-i n b / R)``, matched within
-  ``track_line_tolerance``.
+  ``track_line_tolerance``, unless another axle box of that rail in the
+  record (same radius) carries the line under ``1 / track_line_amplitude_ratio``
+  of the pair's weaker one: the track reaches every wheel of the rail, and two
+  polygons of one order pass the pair test by chance (equal amplitudes: about
+  one pair in nine).
 
 Triggers: the same order-12 line with those phases on both axles of a rail.
 Does not: order-12 polygons of independent phases on the two wheels.
@@ -43,7 +47,7 @@ Does not: order-12 polygons of independent phases on the two wheels.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -158,6 +162,26 @@ def apply_measured(
     return [by_name[c.channel] for c in results]
 
 
+def _missing_on_rail(
+    evidence: RecordEvidence, pos: dict[str, Any], pair: tuple[str, str], order: int, weakest: float
+) -> bool:
+    """Whether another axle box of the pair's rail (same radius) shows order ``order`` under ``weakest`` (m/s²).
+
+    The track is seen by every wheel of the rail with nearly the same amplitude; a line on one bogie's pair
+    that the other axles of its rail do not carry is the pair's own (two polygons of one order whose
+    phases happen to differ by the wheelbase lag: about one pair in nine at equal amplitudes).
+    """
+    p0 = pos[pair[0]]
+    r0 = float(evidence.radii[pair[0]])
+    for m, pm in pos.items():
+        if m in pair or pm is None or pm.side != p0.side or m not in evidence.channels:
+            continue
+        line = evidence.channels[m].lines.get(order)
+        if line is not None and same_radius((r0, float(evidence.radii[m]))) and abs(line[0]) < weakest:
+            return True
+    return False
+
+
 def apply_pairs(
     results: list[ChannelFindings], evidence: RecordEvidence, cfg: TrackFixedRuleConfig
 ) -> list[ChannelFindings]:
@@ -184,6 +208,8 @@ def apply_pairs(
                 continue
             expected = complex(np.exp(-1j * n * wheelbase / r_f))
             if abs(y_r / y_f - expected) > cfg.pair_tolerance:
+                continue
+            if _missing_on_rail(evidence, pos, (front, rear), n, min(abs(y_f), abs(y_r)) / cfg.amplitude_ratio):
                 continue
             reason = (
                 f"track irregularity (same line on axles {pf.axle} and {pf.axle + 1} "
