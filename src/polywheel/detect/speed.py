@@ -20,6 +20,7 @@ import numpy as np
 
 from polywheel.detect.lines import angle_spectrum, refine_peak
 from polywheel.detect.orders import AngleSignal, OrderSpectrum, decimated_dft, fastener_order, hann
+from polywheel.detect.track_period import comb_harmonic
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
 if TYPE_CHECKING:
@@ -180,8 +181,6 @@ def _on_track_period(radius_m: float, period_m: float | None, n_revs: int) -> Ca
     """Whether an order is a harmonic of the track period (``None`` without one)."""
     if period_m is None:
         return None
-    from polywheel.detect.rules.track_period import comb_harmonic
-
     return lambda order: comb_harmonic(order, radius_m, period_m, n_revs) is not None
 
 

@@ -38,6 +38,10 @@ __all__ = [
     "track_period",
     "period_kind",
     "on_comb",
+    "nearest_harmonic",
+    "comb_harmonic",
+    "TOLERANCE_BINS",
+    "PERIOD_RESOLUTION",
 ]
 
 #: Periods searched (m): a slab (4.93-6.45 m, floating slabs up to ~25 m) or a rail joint (12.5, 25 m).
@@ -247,3 +251,37 @@ def on_comb(k1: float, snr: float, period: TrackPeriod, k: np.ndarray, ratio: np
         if j >= 1 and sel.any():
             around.append(float(np.max(ratio[sel])))
     return bool(around) and snr <= _OVER_NEIGHBOURS * float(np.mean(around))
+
+
+#: A line is on a comb harmonic within this many bins of the order spectrum ...
+TOLERANCE_BINS = 1.5
+#: ... and this relative resolution of the period times the harmonic's order (in quadrature).
+PERIOD_RESOLUTION = 0.002
+
+
+def nearest_harmonic(order: float, radius_m: float, period_m: float) -> tuple[int, float]:
+    """``(m, o_m)``: the harmonic of the period nearest ``order`` and its order ``m 2 pi R / L`` (``m`` may be 0)."""
+    step = 2.0 * math.pi * radius_m / period_m
+    m = int(round(order / step))
+    return m, m * step
+
+
+def comb_harmonic(order: float, radius_m: float, period_m: float, n_revs: int) -> tuple[int, float, float] | None:
+    """``(m, o_m, tolerance)`` when ``order`` lies on harmonic ``m`` (order ``o_m``) of the period, else ``None``.
+
+    The tolerance is :data:`TOLERANCE_BINS` bins of an ``n_revs`` record and
+    :data:`PERIOD_RESOLUTION` of ``o_m``, in quadrature.
+
+    Examples
+    --------
+    >>> m, o_m, tol = comb_harmonic(4.03, 0.46, 6.45, 60)
+    >>> m, round(o_m, 3)
+    (9, 4.033)
+    >>> comb_harmonic(4.25, 0.46, 6.45, 60) is None
+    True
+    """
+    m, o_m = nearest_harmonic(order, radius_m, period_m)
+    if m < 1:
+        return None
+    tol = math.hypot(TOLERANCE_BINS / max(n_revs, 1), PERIOD_RESOLUTION * o_m)
+    return (m, o_m, tol) if abs(order - o_m) <= tol else None

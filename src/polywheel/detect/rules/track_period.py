@@ -5,12 +5,12 @@ rail joint (12.5 m) excites every wheel at ``k v / L``, i.e. the orders ``k 2 pi
 R / L`` (every 0.45 order for 6.45 m on a 0.46 m wheel): a comb of lines, and a
 harmonic of it that falls near an integer order looks like a low-order
 polygon. The period is measured on the record from the lines every axle box
-shares (:mod:`polywheel.detect.track_period`) or given (``[geometry]
+shares (:mod:`polywheel.detect.track_period`) or given (``[analysis.geometry]
 track_period_m``, recording metadata ``track_period_m``).
 
 A line is the comb's when it sits on a harmonic ``m`` within the measurement's
-resolution (:data:`TOLERANCE_BINS` bins of the order spectrum and the
-period's relative resolution :data:`PERIOD_RESOLUTION` times the harmonic's
+resolution (:data:`~polywheel.detect.track_period.TOLERANCE_BINS` bins of the order spectrum and the
+period's relative resolution :data:`~polywheel.detect.track_period.PERIOD_RESOLUTION` times the harmonic's
 order, in quadrature) **and** does not stand :data:`MARGIN_DB` above the mean
 amplitude of its neighbouring harmonics ``m - 1`` and ``m + 1`` on this
 channel. The comb's envelope is smooth over one harmonic step: the joint's
@@ -40,40 +40,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from polywheel.detect.lines import LineCandidate
+from polywheel.detect.track_period import comb_harmonic
 
 if TYPE_CHECKING:
     from polywheel.detect.evidence import ChannelContext
     from polywheel.detect.orders import OrderSpectrum
 
-__all__ = ["CODE", "MARGIN_DB", "check", "comb_reason", "comb_harmonic"]
+__all__ = ["CODE", "MARGIN_DB", "check", "comb_reason"]
 
 CODE = "track_period"
 #: A line this far (dB) over the mean of its neighbouring comb harmonics is not the comb's.
 MARGIN_DB = 6.0
-#: The harmonic's order matches within this many bins of the order spectrum ...
-TOLERANCE_BINS = 1.5
-#: ... and this relative resolution of the period times the harmonic's order (in quadrature).
-PERIOD_RESOLUTION = 0.002
-
-
-def comb_harmonic(order: float, radius_m: float, period_m: float, n_revs: int) -> tuple[int, float, float] | None:
-    """``(m, o_m, tolerance)`` when ``order`` lies on harmonic ``m`` (order ``o_m``) of the period, else ``None``.
-
-    Examples
-    --------
-    >>> m, o_m, tol = comb_harmonic(4.03, 0.46, 6.45, 60)
-    >>> m, round(o_m, 3)
-    (9, 4.033)
-    >>> comb_harmonic(4.25, 0.46, 6.45, 60) is None
-    True
-    """
-    step = 2.0 * math.pi * radius_m / period_m
-    m = int(round(order / step))
-    if m < 1:
-        return None
-    o_m = m * step
-    tol = math.hypot(TOLERANCE_BINS / max(n_revs, 1), PERIOD_RESOLUTION * o_m)
-    return (m, o_m, tol) if abs(order - o_m) <= tol else None
 
 
 def _neighbours(spec: OrderSpectrum, step: float, m: int, tol: float) -> float | None:

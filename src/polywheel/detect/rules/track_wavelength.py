@@ -44,6 +44,7 @@ import numpy as np
 
 from polywheel.detect.lines import LineCandidate, dft_complex_grid
 from polywheel.detect.orders import AngleSignal
+from polywheel.detect.track_period import nearest_harmonic
 
 if TYPE_CHECKING:
     from polywheel.detect.evidence import ChannelContext
@@ -167,9 +168,10 @@ def _reference_lines(
         for ln in near
     ]
     if track_period_m is not None:  # a comb line, or one within a few bins of it (their peaks pull each other)
-        step = 2.0 * math.pi * ctx.radius_m / track_period_m
         n_revs = ctx.table.signal.n_revs
-        refs = [r for r in refs if abs(r[0].order - step * round(r[0].order / step)) * n_revs > _COMB_CLEAR_BINS]
+        refs = [r for r in refs
+                if abs(r[0].order - nearest_harmonic(r[0].order, ctx.radius_m, track_period_m)[1]) * n_revs
+                > _COMB_CLEAR_BINS]
     return sorted((r for r in refs if r[1]), key=lambda r: -r[0].snr)  # stable: the first of equals, as max()
 
 
