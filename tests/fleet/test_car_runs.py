@@ -8,9 +8,6 @@ the polygons it put on each wheel (independent of the detector).
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
-import sys
 from datetime import UTC, datetime, timedelta
 
 import numpy as np
@@ -21,6 +18,9 @@ from polywheel.fleet.discovery import RecordingItem
 from polywheel.fleet.runs import group_runs, run_hash
 from polywheel.io import Recording
 
+from .conftest import run_polywheel as _run
+from .conftest import stdout_json as _json
+
 T0 = datetime(2026, 1, 1, 8, tzinfo=UTC)
 
 
@@ -30,17 +30,6 @@ def _item(wheel, seconds, *, train="T01", car="1", name=None):
         path=name or f"/d/{train}_{car}_{wheel}_{seconds}.h5", train=train, car=car, wheel=wheel,
         recorded_at=when,
     )  # fmt: skip
-
-
-def _run(*args):
-    exe = shutil.which("polywheel")
-    cmd = [exe, *args] if exe else [sys.executable, "-m", "polywheel", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-
-
-def _json(result):
-    assert result.returncode == 0, result.stderr
-    return json.loads(result.stdout)
 
 
 # -- grouping ---------------------------------------------------------------------------

@@ -3,22 +3,15 @@
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
-import sys
 
 import pytest
 
+from .conftest import run_polywheel
+from .conftest import stdout_json as _json
+
 
 def _run(*args, cwd=None):
-    exe = shutil.which("polywheel")
-    cmd = [exe, *args] if exe else [sys.executable, "-m", "polywheel", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=cwd)
-
-
-def _json(result):
-    assert result.returncode == 0, result.stderr
-    return json.loads(result.stdout)
+    return run_polywheel(*args, cwd=cwd, timeout=300)
 
 
 def test_end_to_end(tmp_path):

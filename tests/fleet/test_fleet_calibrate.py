@@ -13,8 +13,6 @@ import json
 import math
 import shutil
 import statistics
-import subprocess
-import sys
 from datetime import datetime, timedelta
 from pathlib import Path
 
@@ -22,17 +20,12 @@ import numpy as np
 import pytest
 import sqlalchemy as sa
 from tests.fleet.conftest import STORE_KINDS
+from tests.fleet.conftest import run_polywheel as _run
 
 #: Days and seed of the simulated fleet (one train, one car, 8 wheels: 4 car runs).
 DAYS, SEED = 4, 3
 #: The wrong calibration reads amplitudes this many dB too high.
 WRONG_DB = 20 * math.log10(2.0)
-
-
-def _run(*args: str | Path, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    exe = shutil.which("polywheel")
-    cmd = [exe, *map(str, args)] if exe else [sys.executable, "-m", "polywheel", *map(str, args)]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=cwd)
 
 
 @pytest.fixture(scope="module")

@@ -12,22 +12,11 @@ from __future__ import annotations
 import csv
 import json
 import math
-import shutil
-import subprocess
-import sys
 
 import pytest
 
-
-def _run(*args):
-    exe = shutil.which("polywheel")
-    cmd = [exe, *args] if exe else [sys.executable, "-m", "polywheel", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-
-
-def _json(result):
-    assert result.returncode == 0, result.stderr
-    return json.loads(result.stdout)
+from .conftest import run_polywheel as _run
+from .conftest import stdout_json as _json
 
 
 def _orders_by_wheel(store: str) -> dict[str, dict[int, int]]:
