@@ -79,6 +79,7 @@ from polywheel._renamed import renamed_attribute, renamed_parameter
 from polywheel.detect.eemd_wvd_rows import kept_imfs, summed_pwvd_rows
 from polywheel.detect.method_band import EEMD_WVD_BAND_FRACTION, method_max_order
 from polywheel.detect.orders import order_tolerance
+from polywheel.detect.speed import MIN_SPEED_MPS
 
 if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
@@ -96,8 +97,6 @@ __all__ = [
     "eemd_wvd_line_table",
 ]
 
-#: Below this speed (m/s) there is no rotation to speak of (as the order-spectrum detector).
-MIN_SPEED_MPS = 2.0
 
 
 @dataclass(frozen=True)
