@@ -219,11 +219,8 @@ def cubic_spline(x: np.ndarray, y: np.ndarray) -> PPoly:
     n = x.size
     if n < 4 or x.ndim != 1 or y.shape != x.shape:
         return CubicSpline(x, y)
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-        raise ValueError("`x` and `y` must contain only finite values.")
-    dx = np.diff(x)
-    if np.any(dx <= 0):
-        raise ValueError("`x` must be strictly increasing sequence.")
+    _check_finite(y)
+    dx = _knot_steps(x)
     slope = np.diff(y) / dx
     a = _slope_matrix(x, dx)
     b = _slope_rhs(x, dx, slope)
@@ -232,6 +229,21 @@ def cubic_spline(x: np.ndarray, y: np.ndarray) -> PPoly:
     c = np.empty((4, n - 1))
     _hermite(s, slope, dx, y, c)
     return PPoly.construct_fast(c, x, extrapolate=True)
+
+
+def _check_finite(values: np.ndarray) -> None:
+    """``CubicSpline``'s error on a non-finite knot or value."""
+    if not np.all(np.isfinite(values)):
+        raise ValueError("`x` and `y` must contain only finite values.")
+
+
+def _knot_steps(x: np.ndarray) -> np.ndarray:
+    """``np.diff(x)``; ``CubicSpline``'s errors when ``x`` is not finite or not strictly increasing."""
+    _check_finite(x)
+    dx = np.diff(x)
+    if np.any(dx <= 0):
+        raise ValueError("`x` must be strictly increasing sequence.")
+    return dx
 
 
 def _slope_matrix(x: np.ndarray, dx: np.ndarray) -> np.ndarray:
@@ -302,11 +314,7 @@ def _knots_and_points(x: np.ndarray, at: np.ndarray) -> _KnotsAndPoints:
     kept = _kept  # one read: another thread may replace it meanwhile
     if kept is not None and kept.matches(x, at):
         return kept
-    if not np.all(np.isfinite(x)):
-        raise ValueError("`x` and `y` must contain only finite values.")
-    dx = np.diff(x)
-    if np.any(dx <= 0):
-        raise ValueError("`x` must be strictly increasing sequence.")
+    dx = _knot_steps(x)
     a = _slope_matrix(x, dx)
     dl, d, du, du2, ipiv, info = dgttrf(a[2, :-1], a[1], a[0, 1:])
     if info > 0:
@@ -334,7 +342,7 @@ def cubic_spline_values(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndar
     Raises
     ------
     ValueError
-        On a non-finite value or ``x`` not strictly increasing (as ``CubicSpline``).
+        As :func:`cubic_spline`.
     """
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
@@ -343,8 +351,7 @@ def cubic_spline_values(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndar
     if n < 4 or x.ndim != 1 or y.shape != x.shape or at.ndim != 1 or n > _VALUES_KEPT_MAX:
         return np.asarray(cubic_spline(x, y)(at))
     work = _knots_and_points(x, at)
-    if not np.all(np.isfinite(y)):
-        raise ValueError("`x` and `y` must contain only finite values.")
+    _check_finite(y)
     dx = work.dx
     slope = np.diff(y) / dx
     s, info = dgttrs(*work.factors, _slope_rhs(x, dx, slope), overwrite_b=1)
