@@ -17,7 +17,7 @@ warning names the speed range they would mean; the given speed is kept.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from polywheel.detect.geometry.common_lines import FASTENER_RANGE_M, TrackLine, fastener_line
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
@@ -70,10 +70,6 @@ def _at_mains(frequency_hz: float) -> bool:
     return False
 
 
-def _scaled(line: TrackLine, factor: float) -> TrackLine:
-    return TrackLine(line.spacing_m * factor, line.frequency_hz, line.snr, line.harmonic_snr, line.resolution)
-
-
 def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
     """Compare the given (mean) speed with the record's track-line families.
 
@@ -108,7 +104,7 @@ def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
             f"{line.spacing_m * factor:.3f} m. Probably {slip} (x{factor:.4g}): analysed at {corrected:.1f} km/h "
             "- check the speed (--speed-kmh / the speed column); speed_from_fastener = false keeps the given one"
         )
-        return SpeedCheck(factor=factor, slip=slip, warning=warning, fastener=_scaled(line, factor))
+        return SpeedCheck(factor=factor, slip=slip, warning=warning, fastener=replace(line, spacing_m=line.spacing_m * factor))
     strong = [t for t in candidates if t.snr >= _UNEXPLAINED_SNR]
     if not strong:
         return SpeedCheck()
