@@ -7,13 +7,16 @@ the angle-domain record the rules measure on.
 
 Extractor interface (:data:`EXTRACTORS` maps a method name to one)::
 
-    extractor(x, fs, speed_mps, radius_m, config, *, track=None) -> LineTable
+    extractor(x, fs, speed_mps, radius_m, config, *, track=None, angle=None) -> LineTable
 
 - ``x``: the channel's samples (m/s², mean removed, preprocessed);
 - ``fs``: sampling rate (Hz); ``speed_mps``: speed per sample (m/s);
 - ``radius_m``: rolling radius (m); ``config``: the :class:`AnalysisConfig`;
 - ``track``: the channel's track-cancelled record, if any (an extractor may
   ignore it);
+- ``angle``: :func:`angle_spectrum` of the same arguments when the speed stage
+  has computed it (an extractor reading the order spectrum need not resample
+  again);
 - returns candidate lines, each a :class:`LineCandidate` with ``order``
   (float), ``nearest`` (integer order), ``amplitude`` (m/s²), ``floor``
   (m/s²) and ``tolerance`` (orders).
