@@ -75,6 +75,28 @@ def test_spline_values_refuse_what_cubic_spline_refuses() -> None:
         cubic_spline_values(np.array([0.0, 1.0, np.inf, 2.0, 3.0, 4.0]), np.arange(6.0), at)
 
 
+@pytest.mark.parametrize(
+    ("x", "y"),
+    [
+        (np.arange(6.0), np.array([0.0, 1.0, np.nan, 0.0, 1.0, 2.0])),  # a value not finite
+        (np.array([0.0, 1.0, np.inf, 2.0, 3.0, 4.0]), np.arange(6.0)),  # a knot not finite
+        (np.array([0.0, 1.0, 1.0, 2.0, 3.0, 4.0]), np.arange(6.0)),  # knots not strictly increasing
+        (np.array([0.0, 2.0, 1.0, 3.0, 4.0, 5.0]), np.array([0.0, 1.0, np.nan, 0.0, 1.0, 2.0])),  # both
+    ],
+)
+def test_cubic_spline_refuses_as_scipy(x: np.ndarray, y: np.ndarray) -> None:
+    from scipy.interpolate import CubicSpline
+
+    from polywheel.detect.transforms import cubic_spline
+
+    with pytest.raises(ValueError) as scipys:
+        CubicSpline(x, y)
+    with pytest.raises(ValueError) as ours:
+        cubic_spline(x, y)
+    problem = "finite" if "finite" in str(scipys.value) else "increasing"  # what scipy refuses first
+    assert problem in str(ours.value)
+
+
 def test_factors_kept_within_the_scope_only(monkeypatch) -> None:
     """Within ``chirp_factors_kept`` a length's chirp-z factors are computed once however many other lengths
     come between (the small cache holds four); the bins are the same; outside, nothing is kept."""
