@@ -98,7 +98,6 @@ __all__ = [
 ]
 
 
-
 @dataclass(frozen=True)
 class EemdWvdLineConfig:
     """Settings of :func:`eemd_wvd_lines`.
