@@ -11,7 +11,7 @@ import typer
 
 from polywheel.cli._common import guarded
 
-__all__ = ["register", "template_text", "UNITS"]
+__all__ = ["register", "params_command", "template_text", "UNITS"]
 
 #: Unit of every parameter key (``section.key``); a key without one fails the template test.
 UNITS: dict[str, str] = {
@@ -101,17 +101,18 @@ def template_text() -> str:
     return "\n".join(out) + "\n"
 
 
+@guarded
+def params_command(
+    template: bool = typer.Option(
+        False, "--template", help="Print a commented parameter file (every key, its unit and source)."
+    ),
+) -> None:
+    """Print a parameter file to start from: polywheel params --template > my-vehicle.toml."""
+    if not template:
+        raise ValueError("give --template (polywheel params --template > my-vehicle.toml)")
+    typer.echo(template_text(), nl=False)
+
+
 def register(app: typer.Typer) -> None:
     """Add the `params` command to `app`."""
-
-    @app.command("params")
-    @guarded
-    def params_command(
-        template: bool = typer.Option(
-            False, "--template", help="Print a commented parameter file (every key, its unit and source)."
-        ),
-    ) -> None:
-        """Print a parameter file to start from: polywheel params --template > my-vehicle.toml."""
-        if not template:
-            raise ValueError("give --template (polywheel params --template > my-vehicle.toml)")
-        typer.echo(template_text(), nl=False)
+    app.command("params")(params_command)
