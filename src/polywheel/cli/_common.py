@@ -9,8 +9,9 @@ import logging
 import os
 import re
 import sys
+import typing
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -209,46 +210,38 @@ def echo_warnings(lines: Iterable[str]) -> None:
         typer.echo(f"warning: {state.shorten(cli_message(line))}", err=True)
 
 
+def _reader_flag(text: str) -> Any:
+    """A :class:`ReaderFlags` field: not given by default; ``text`` is its flag's help."""
+    return field(default=None, metadata={"help": text})
+
+
 @dataclass(frozen=True)
 class ReaderFlags:
     """The reader options given on the command line (``None``: not given).
 
     Each is also an ``[io]`` setting (:data:`polywheel.io.loading.IO_SETTINGS`):
     :meth:`as_io_flags` gives them as ``load_config`` flags, so that a flag beats
-    the file and the environment and its source is recorded.
+    the file and the environment and its source is recorded. A field's flag is
+    :func:`flag_of` its name, its help the field's ``metadata["help"]``.
     """
 
-    format: str | None = None
-    fs: float | None = None
-    units: str | None = None
-    speed_units: str | None = None
-    scale: float | None = None
-    time_units: str | None = None
-    time_column: str | None = None
-    decimal: str | None = None
-    delimiter: str | None = None
-    group: str | None = None
-    variable: str | None = None
+    format: str | None = _reader_flag("Read the file as this format (csv, tsv, h5, mat, tdms, wav, parquet) whatever its suffix.")
+    fs: float | None = _reader_flag("Sampling rate in Hz, for files without a time column or rate attribute.")
+    units: str | None = _reader_flag("Acceleration units of the channels when the file does not say: m/s^2, g or mg.")
+    speed_units: str | None = _reader_flag("Unit of the file's speed column when its name does not say: km/h, m/s or mph.")
+    scale: float | None = _reader_flag("Multiply the raw values by this (WAV: the full-scale value; ADC counts: one count) in --units.")
+    time_units: str | None = _reader_flag("Unit of the file's time stamps (s, ms, us, ns) when it does not say.")
+    time_column: str | None = _reader_flag("The column holding the time stamps when its name does not say "
+                                           "(e.g. Zeit; names polywheel knows: time, t, time_s, time_ms, timestamp ...).")
+    decimal: str | None = _reader_flag("Decimal mark of a CSV/TSV file: '.' or ',' (a ',' needs a ';' or tab delimiter).")
+    delimiter: str | None = _reader_flag("Field delimiter of a CSV/TSV file (default: sniffed, or an Excel sep= line).")
+    group: str | None = _reader_flag("HDF5 group or TDMS group holding the channels.")
+    variable: str | None = _reader_flag("MAT-file struct variable holding the channels.")
 
     def as_io_flags(self) -> dict[str, Any]:
         """``{"io.<setting>": value}`` for the flags given."""
         return {f"io.{f.name}": getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
 
-
-_READER_FLAG_HELP: dict[str, tuple[str, Any, str]] = {
-    "format": ("--format", str, "Read the file as this format (csv, tsv, h5, mat, tdms, wav, parquet) whatever its suffix."),
-    "fs": ("--fs", float, "Sampling rate in Hz, for files without a time column or rate attribute."),
-    "units": ("--units", str, "Acceleration units of the channels when the file does not say: m/s^2, g or mg."),
-    "speed_units": ("--speed-units", str, "Unit of the file's speed column when its name does not say: km/h, m/s or mph."),
-    "scale": ("--scale", float, "Multiply the raw values by this (WAV: the full-scale value; ADC counts: one count) in --units."),
-    "time_units": ("--time-units", str, "Unit of the file's time stamps (s, ms, us, ns) when it does not say."),
-    "time_column": ("--time-column", str, "The column holding the time stamps when its name does not say "
-                    "(e.g. Zeit; names polywheel knows: time, t, time_s, time_ms, timestamp ...)."),
-    "decimal": ("--decimal", str, "Decimal mark of a CSV/TSV file: '.' or ',' (a ',' needs a ';' or tab delimiter)."),
-    "delimiter": ("--delimiter", str, "Field delimiter of a CSV/TSV file (default: sniffed, or an Excel sep= line)."),
-    "group": ("--group", str, "HDF5 group or TDMS group holding the channels."),
-    "variable": ("--variable", str, "MAT-file struct variable holding the channels."),
-}
 
 def with_reader_options(func: F) -> F:
     """Give a command every reader flag (``--format --fs --units --speed-units --scale --time-units
@@ -267,7 +260,9 @@ def with_reader_options(func: F) -> F:
     sig = inspect.signature(func)
     if "reader" not in sig.parameters:
         raise TypeError(f"{func.__name__} needs a 'reader' parameter for with_reader_options")
-    names = [f.name for f in fields(ReaderFlags)]
+    reader_fields = fields(ReaderFlags)
+    names = [f.name for f in reader_fields]
+    kinds = typing.get_type_hints(ReaderFlags)
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -276,17 +271,16 @@ def with_reader_options(func: F) -> F:
 
     params = [p for p in sig.parameters.values() if p.name != "reader"]
     annotations = {k: v for k, v in getattr(func, "__annotations__", {}).items() if k != "reader"}
-    for name in names:
-        flag, kind, text = _READER_FLAG_HELP[name]
+    for f in reader_fields:
         params.append(
             inspect.Parameter(
-                name,
+                f.name,
                 inspect.Parameter.KEYWORD_ONLY,
-                default=typer.Option(None, flag, help=text, rich_help_panel="Reading the file"),
-                annotation=kind | None,
+                default=typer.Option(None, flag_of(f.name), help=f.metadata["help"], rich_help_panel="Reading the file"),
+                annotation=kinds[f.name],
             )
         )
-        annotations[name] = kind | None
+        annotations[f.name] = kinds[f.name]
     wrapper.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
     wrapper.__annotations__ = annotations
     return wrapper  # type: ignore[return-value]
