@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,8 @@ from polywheel.cli._common import (
     check_reader_options_apply,
     flag_of,
     guarded,
+    option_field,
+    option_group,
     read_json_document,
     resolve_reader_options,
     with_reader_options,
@@ -26,6 +29,30 @@ __all__ = ["register", "is_polywheel_calibration", "is_fit_report", "SpeedProgre
 
 #: Highest harmonic order of a simulated calibration by default (and of a fitted one).
 DEFAULT_MAX_ORDER = 40
+
+
+@dataclass(frozen=True)
+class MeasuredOptions:
+    """The options of ``calibrate`` that apply with ``--measured`` only (an option group)."""
+
+    report_json: Path | None = option_field("With --measured: also write the fit report (JSON) here.")
+    fitted_params: Path | None = option_field(
+        "With --measured: also write the fitted vehicle as a parameter file (TOML) for --params."
+    )
+    check: bool = option_field(
+        "With --measured: check the fitted table with the full simulator at the fitted parameters "
+        "(3 speeds, about 6 runs of 0.6-3.5 s of signal; --workers in parallel).",
+        False,
+    )
+    config: Path | None = option_field(
+        "With --measured: TOML file with the [io] reader settings and the [analysis] settings "
+        "the recordings are read and analysed with (as 'polywheel analyze --config')."
+    )
+
+    def given(self) -> list[str]:
+        """The flags of the options given, in the order above."""
+        return [flag_of(f.name) for f in fields(self) if getattr(self, f.name) not in (None, False)]
+
 
 def _clock(seconds: float) -> str:
     """``m:ss`` (``h:mm:ss`` from an hour)."""
@@ -140,6 +167,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("calibrate")
     @guarded
+    @option_group(MeasuredOptions, "measured_only")
     @with_reader_options
     def calibrate_command(
         params: Path | None = typer.Option(
@@ -179,24 +207,8 @@ def register(app: typer.Typer) -> None:
             help="Fit the calibration to workshop measurements of wheels instead of simulating: a CSV "
             "recording,wheel,order,amplitude_mm (or recording,wheel,wavelength_m,level_db); --params is the start.",
         ),
-        report_json: Path | None = typer.Option(
-            None, "--report-json", help="With --measured: also write the fit report (JSON) here."
-        ),
-        fitted_params: Path | None = typer.Option(
-            None, "--fitted-params",
-            help="With --measured: also write the fitted vehicle as a parameter file (TOML) for --params.",
-        ),
-        check: bool = typer.Option(
-            False, "--check",
-            help="With --measured: check the fitted table with the full simulator at the fitted parameters "
-            "(3 speeds, about 6 runs of 0.6-3.5 s of signal; --workers in parallel).",
-        ),
-        config: Path | None = typer.Option(
-            None, "--config",
-            help="With --measured: TOML file with the [io] reader settings and the [analysis] settings "
-            "the recordings are read and analysed with (as 'polywheel analyze --config').",
-        ),
         *,
+        measured_only: MeasuredOptions,
         reader: ReaderFlags,
     ) -> None:
         """Simulate the axle-box acceleration per mm of OOR by order and speed (the seed's Table 2).
@@ -220,7 +232,7 @@ def register(app: typer.Typer) -> None:
         from polywheel.params import default_parameters, load_parameters
 
         # [io] settings (file < environment < flags) are validated in both modes, and a bad one named
-        resolve_reader_options(config, reader)
+        resolve_reader_options(measured_only.config, reader)
         if measured is not None:
             given = [name for name, value in (
                 ("--speeds", speeds), ("--extend", extend), ("--large-amplitudes", large_amplitudes),
@@ -231,16 +243,14 @@ def register(app: typer.Typer) -> None:
             if given:
                 raise ValueError(f"--measured cannot be combined with {', '.join(given)} "
                                  f"(the fitted table covers orders 1-{DEFAULT_MAX_ORDER} at 30-400 km/h)")
-            _calibrate_measured(measured, out, params, 1 if workers is None else workers, report_json, fitted_params, check,
-                                config=config, reader=reader)
+            _calibrate_measured(measured, out, params, 1 if workers is None else workers, measured_only.report_json,
+                                measured_only.fitted_params, measured_only.check, config=measured_only.config,
+                                reader=reader)
             return
-        flags = [flag_of(key.removeprefix("io.")) for key in reader.as_io_flags()]
-        for name, given_value in (("--report-json", report_json is not None),
-                                  ("--fitted-params", fitted_params is not None), ("--check", check),
-                                  ("--config", config is not None), *((f, True) for f in flags)):
-            if given_value:
-                raise ValueError(f"{name} needs --measured (it is about the measured recordings; "
-                                 "the simulator mode reads none)")
+        needs_measured = measured_only.given() + [flag_of(key.removeprefix("io.")) for key in reader.as_io_flags()]
+        if needs_measured:
+            raise ValueError(f"{needs_measured[0]} needs --measured (it is about the measured recordings; "
+                             "the simulator mode reads none)")
         max_order = DEFAULT_MAX_ORDER if max_order is None else max_order
         if workers is not None and workers < 1:
             raise ValueError(f"--workers must be >= 1, was {workers}")

@@ -40,6 +40,8 @@ __all__ = [
     "echo_warnings",
     "findings_warning_lines",
     "ReaderFlags",
+    "option_field",
+    "option_group",
     "with_reader_options",
     "resolve_reader_options",
     "check_reader_options_apply",
@@ -210,9 +212,10 @@ def echo_warnings(lines: Iterable[str]) -> None:
         typer.echo(f"warning: {state.shorten(cli_message(line))}", err=True)
 
 
-def _reader_flag(text: str) -> Any:
-    """A :class:`ReaderFlags` field: not given by default; ``text`` is its flag's help."""
-    return field(default=None, metadata={"help": text})
+def option_field(help: str, default: Any = None, *, flag: str | None = None) -> Any:
+    """A field of an option group (:func:`option_group`): its flag's ``help``, its ``default``, and
+    its ``flag`` where that is not :func:`flag_of` the field's name."""
+    return field(default=default, metadata={"help": help, "flag": flag})
 
 
 @dataclass(frozen=True)
@@ -221,26 +224,71 @@ class ReaderFlags:
 
     Each is also an ``[io]`` setting (:data:`polywheel.io.loading.IO_SETTINGS`):
     :meth:`as_io_flags` gives them as ``load_config`` flags, so that a flag beats
-    the file and the environment and its source is recorded. A field's flag is
-    :func:`flag_of` its name, its help the field's ``metadata["help"]``.
+    the file and the environment and its source is recorded. The fields are the
+    options :func:`with_reader_options` gives a command (an :func:`option_group`).
     """
 
-    format: str | None = _reader_flag("Read the file as this format (csv, tsv, h5, mat, tdms, wav, parquet) whatever its suffix.")
-    fs: float | None = _reader_flag("Sampling rate in Hz, for files without a time column or rate attribute.")
-    units: str | None = _reader_flag("Acceleration units of the channels when the file does not say: m/s^2, g or mg.")
-    speed_units: str | None = _reader_flag("Unit of the file's speed column when its name does not say: km/h, m/s or mph.")
-    scale: float | None = _reader_flag("Multiply the raw values by this (WAV: the full-scale value; ADC counts: one count) in --units.")
-    time_units: str | None = _reader_flag("Unit of the file's time stamps (s, ms, us, ns) when it does not say.")
-    time_column: str | None = _reader_flag("The column holding the time stamps when its name does not say "
+    format: str | None = option_field("Read the file as this format (csv, tsv, h5, mat, tdms, wav, parquet) whatever its suffix.")
+    fs: float | None = option_field("Sampling rate in Hz, for files without a time column or rate attribute.")
+    units: str | None = option_field("Acceleration units of the channels when the file does not say: m/s^2, g or mg.")
+    speed_units: str | None = option_field("Unit of the file's speed column when its name does not say: km/h, m/s or mph.")
+    scale: float | None = option_field("Multiply the raw values by this (WAV: the full-scale value; ADC counts: one count) in --units.")
+    time_units: str | None = option_field("Unit of the file's time stamps (s, ms, us, ns) when it does not say.")
+    time_column: str | None = option_field("The column holding the time stamps when its name does not say "
                                            "(e.g. Zeit; names polywheel knows: time, t, time_s, time_ms, timestamp ...).")
-    decimal: str | None = _reader_flag("Decimal mark of a CSV/TSV file: '.' or ',' (a ',' needs a ';' or tab delimiter).")
-    delimiter: str | None = _reader_flag("Field delimiter of a CSV/TSV file (default: sniffed, or an Excel sep= line).")
-    group: str | None = _reader_flag("HDF5 group or TDMS group holding the channels.")
-    variable: str | None = _reader_flag("MAT-file struct variable holding the channels.")
+    decimal: str | None = option_field("Decimal mark of a CSV/TSV file: '.' or ',' (a ',' needs a ';' or tab delimiter).")
+    delimiter: str | None = option_field("Field delimiter of a CSV/TSV file (default: sniffed, or an Excel sep= line).")
+    group: str | None = option_field("HDF5 group or TDMS group holding the channels.")
+    variable: str | None = option_field("MAT-file struct variable holding the channels.")
 
     def as_io_flags(self) -> dict[str, Any]:
         """``{"io.<setting>": value}`` for the flags given."""
         return {f"io.{f.name}": getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
+
+
+def option_group(group: type, parameter: str, *, panel: str | None = None) -> Callable[[F], F]:
+    """A decorator giving a command every field of the dataclass ``group`` as an option, in place of
+    its keyword-only parameter ``parameter``: the command is called with them as one ``group``.
+
+    A field's option has the field's default, its ``metadata["help"]`` and as flag its
+    ``metadata["flag"]`` or else :func:`flag_of` its name (fields made by :func:`option_field`);
+    ``panel`` is the options' ``rich_help_panel``. They stand where ``parameter`` stands, so
+    ``--help`` lists them in that place.
+    """
+    group_fields = fields(group)
+    kinds = typing.get_type_hints(group)
+
+    def decorate(func: F) -> F:
+        sig = inspect.signature(func)
+        if parameter not in sig.parameters:
+            raise TypeError(f"{func.__name__} needs a '{parameter}' parameter for its {group.__name__} options")
+
+        @functools.wraps(func)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            given = {f.name: kwargs.pop(f.name) for f in group_fields if f.name in kwargs}
+            return func(*args, **{parameter: group(**given)}, **kwargs)
+
+        options = [
+            inspect.Parameter(
+                f.name,
+                inspect.Parameter.KEYWORD_ONLY,
+                default=typer.Option(
+                    f.default, f.metadata["flag"] or flag_of(f.name), help=f.metadata["help"], rich_help_panel=panel
+                ),
+                annotation=kinds[f.name],
+            )
+            for f in group_fields
+        ]
+        params: list[inspect.Parameter] = []
+        for p in sig.parameters.values():
+            params += options if p.name == parameter else [p]
+        annotations = {k: v for k, v in getattr(func, "__annotations__", {}).items() if k != parameter}
+        annotations.update({f.name: kinds[f.name] for f in group_fields})
+        wrapper.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
+        wrapper.__annotations__ = annotations
+        return wrapper  # type: ignore[return-value]
+
+    return decorate
 
 
 def with_reader_options(func: F) -> F:
@@ -257,33 +305,7 @@ def with_reader_options(func: F) -> F:
             io = resolve_reader_options(config, reader)   # [io] < environment < flags
 
     """
-    sig = inspect.signature(func)
-    if "reader" not in sig.parameters:
-        raise TypeError(f"{func.__name__} needs a 'reader' parameter for with_reader_options")
-    reader_fields = fields(ReaderFlags)
-    names = [f.name for f in reader_fields]
-    kinds = typing.get_type_hints(ReaderFlags)
-
-    @functools.wraps(func)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        flags = ReaderFlags(**{name: kwargs.pop(name, None) for name in names})
-        return func(*args, reader=flags, **kwargs)
-
-    params = [p for p in sig.parameters.values() if p.name != "reader"]
-    annotations = {k: v for k, v in getattr(func, "__annotations__", {}).items() if k != "reader"}
-    for f in reader_fields:
-        params.append(
-            inspect.Parameter(
-                f.name,
-                inspect.Parameter.KEYWORD_ONLY,
-                default=typer.Option(None, flag_of(f.name), help=f.metadata["help"], rich_help_panel="Reading the file"),
-                annotation=kinds[f.name],
-            )
-        )
-        annotations[f.name] = kinds[f.name]
-    wrapper.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
-    wrapper.__annotations__ = annotations
-    return wrapper  # type: ignore[return-value]
+    return option_group(ReaderFlags, "reader", panel="Reading the file")(func)
 
 
 def resolve_reader_options(
