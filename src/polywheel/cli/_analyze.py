@@ -15,6 +15,7 @@ from polywheel.cli._common import (
     EXIT_FAIL_ON,
     FLAT_VEHICLE_OPTION,
     QUIET_OPTION,
+    SPEED_KMH_OPTION,
     ReaderFlags,
     check_json_output,
     check_reader_options_apply,
@@ -313,9 +314,7 @@ def register(app: typer.Typer) -> None:
     @with_reader_options
     def analyze_command(
         file: Path = typer.Argument(..., help="Recording (CSV/TSV, HDF5, MAT, TDMS, WAV, Parquet)."),
-        speed_kmh: float | None = typer.Option(
-            None, "--speed-kmh", help="Constant train speed (km/h) for records without a speed column."
-        ),
+        speed_kmh: float | None = SPEED_KMH_OPTION,
         speed_column: str | None = typer.Option(
             None, "--speed-column", help="Column holding the speed (km/h; m/s if named *_ms)."
         ),

@@ -37,6 +37,7 @@ __all__ = [
     "cli_message",
     "QUIET_OPTION",
     "FLAT_VEHICLE_OPTION",
+    "SPEED_KMH_OPTION",
     "echo_warnings",
     "findings_warning_lines",
     "ReaderFlags",
@@ -171,6 +172,12 @@ FLAT_VEHICLE_OPTION: Any = typer.Option(
          "pad_stiffness_n_per_m, pad_damping_n_s_per_m, fastener_spacing_m, slab_mass_kg_per_m, "
          "slab_stiffness_n_per_m2, slab_damping_n_s_per_m2 (keys not given: the project's default "
          "vehicle); default: the project's default vehicle.",
+)
+
+
+#: ``--speed-kmh`` of ``analyze`` and ``fleet analyze``: the speed of a recording that has none.
+SPEED_KMH_OPTION: Any = typer.Option(
+    None, "--speed-kmh", help="Constant train speed (km/h) for records without a speed column."
 )
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import re
 import sys
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,11 +27,14 @@ from polywheel.cli._common import (
     EXIT_ERROR,
     FLAT_VEHICLE_OPTION,
     QUIET_OPTION,
+    SPEED_KMH_OPTION,
     ReaderFlags,
     echo_warnings,
     fail,
     given_reader_options,
     guarded,
+    option_field,
+    option_group,
     print_json,
     state,
     with_reader_options,
@@ -201,8 +205,24 @@ class _WarningsSeen:
         return lines
 
 
+@dataclass(frozen=True)
+class PlaceRuleOptions:
+    """The place rule's settings of ``fleet analyze`` (:func:`polywheel.fleet.track_place.track_place_verdicts`'
+    keywords; an option group)."""
+
+    window_days: float = option_field(
+        "Place rule: judge the runs of this many days before the latest (runs need a section).", 30.0,
+        flag="--track-window-days",
+    )
+    min_wheels: int = option_field(
+        "Place rule: fewest wheels showing a line at one section only.", 3, flag="--track-min-wheels"
+    )
+    min_trains: int = option_field("Place rule: ... of at least this many trains.", 2, flag="--track-min-trains")
+
+
 @fleet_app.command("analyze")
 @guarded
+@option_group(PlaceRuleOptions, "place_rule")
 @with_reader_options
 def fleet_analyze_command(
     paths: list[str] = typer.Argument(
@@ -242,9 +262,7 @@ def fleet_analyze_command(
         "--allow-outside",
         help="Accept catalog entries outside the catalog's folder (refused by default).",
     ),
-    speed_kmh: float | None = typer.Option(
-        None, "--speed-kmh", help="Speed for files that carry none."
-    ),
+    speed_kmh: float | None = SPEED_KMH_OPTION,
     group_tolerance: float | None = typer.Option(
         None,
         "--group-tolerance",
@@ -260,17 +278,10 @@ def fleet_analyze_command(
         help="Calibration file for every recording; default the store's calibration of each train "
         "(fleet calibrate), else the [analysis] calibration setting, else the shipped one.",
     ),
-    track_window_days: float = typer.Option(
-        30.0, "--track-window-days",
-        help="Place rule: judge the runs of this many days before the latest (runs need a section).",
-    ),
-    track_min_wheels: int = typer.Option(
-        3, "--track-min-wheels", help="Place rule: fewest wheels showing a line at one section only."
-    ),
-    track_min_trains: int = typer.Option(2, "--track-min-trains", help="Place rule: ... of at least this many trains."),
+    *,
+    place_rule: PlaceRuleOptions,
     flat_vehicle: Path | None = FLAT_VEHICLE_OPTION,
     quiet: bool = QUIET_OPTION,
-    *,
     reader: ReaderFlags,
 ) -> None:
     """Analyse many recordings on workers and write the findings to the store.
@@ -301,14 +312,12 @@ def fleet_analyze_command(
     tolerance = _group_tolerance(effective, group_tolerance)
     from polywheel.fleet.track_place import apply_track_place, track_place_verdicts
 
-    place_options: dict[str, Any] = {"window_days": track_window_days, "min_wheels": track_min_wheels,
-                     "min_trains": track_min_trains}
-    for flag, name in (("--track-window-days", "window_days"), ("--track-min-wheels", "min_wheels"),
-                       ("--track-min-trains", "min_trains")):
+    place_options: dict[str, Any] = asdict(place_rule)
+    for f in fields(place_rule):
         try:  # checks the options before any analysis
-            track_place_verdicts([], **{name: place_options[name]})
+            track_place_verdicts([], **{f.name: place_options[f.name]})
         except ValueError as exc:
-            fail(f"{flag}: {exc}")
+            fail(f"{f.metadata['flag']}: {exc}")
     items = discover(paths, glob=glob, allow_outside=allow_outside)
     if calibration is not None:
         try:
