@@ -107,6 +107,12 @@ class TestStore:
         )
         assert store.recordings()[0].status == "ok"
 
+    def test_a_started_run_has_counted_nothing(self, store):
+        _run(store)
+        (row,) = store.runs()
+        assert row["status"] == "running" and row["n_total"] == 1
+        assert (row["n_done"], row["n_skipped"], row["n_failed"]) == (0, 0, 0)
+
     def test_runs(self, store):
         run = _run(store)
         store.update_run(run, status="finished", n_done=3)

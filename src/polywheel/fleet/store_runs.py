@@ -48,7 +48,7 @@ class RunLifecycle:
         n_total: int,
         version: str,
     ) -> int:
-        """Insert a ``running`` run and return its id."""
+        """Insert a ``running`` run and return its id; its done, skipped and failed counts start at the columns' default, 0."""
         import socket
 
         with self.engine.begin() as conn:
@@ -62,9 +62,6 @@ class RunLifecycle:
                     engine=engine,
                     workers=workers,
                     n_total=n_total,
-                    n_done=0,
-                    n_skipped=0,
-                    n_failed=0,
                     host=socket.gethostname()[:255],
                     pid=os.getpid(),
                     heartbeat_at=_now(),
