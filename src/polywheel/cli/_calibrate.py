@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -29,6 +29,66 @@ __all__ = ["register", "is_polywheel_calibration", "is_fit_report", "SpeedProgre
 
 #: Highest harmonic order of a simulated calibration by default (and of a fitted one).
 DEFAULT_MAX_ORDER = 40
+
+
+@dataclass(frozen=True)
+class TableOptions:
+    """The options of ``calibrate``'s simulated table, without ``--measured`` (an option group)."""
+
+    speeds: str | None = option_field(
+        "Comma-separated speeds in km/h (default 30,40,...,100,120,150,175,...,400)."
+    )
+    max_order: int | None = option_field(
+        f"Highest harmonic order (default {DEFAULT_MAX_ORDER}: a 72 mm wavelength on a 0.46 m wheel)."
+    )
+    model: str = option_field("Simulator model: full or wheelset (quick).", "full")
+    large_amplitude: bool = option_field(
+        "Also tabulate single-order curves past loss of contact (about 25 times the linear runs).", False
+    )
+    large_amplitudes: str | None = option_field(
+        "Comma-separated OOR amplitudes in mm of those curves (implies --large-amplitude; "
+        "default 0.02,0.04,...,0.25)."
+    )
+    extend: Path | None = option_field(
+        "Add the large-amplitude curves to this existing calibration file instead of rebuilding "
+        "it (its linear table, orders, speeds and model are kept); --params must be those it was built with."
+    )
+
+    def speeds_kmh(self, default: Sequence[float]) -> list[float]:
+        """The ``--speeds`` as numbers (``default`` when not given).
+
+        Raises
+        ------
+        ValueError
+            If they are not numbers separated by commas.
+        """
+        if self.speeds is None:
+            return list(default)
+        try:
+            return [float(s) for s in self.speeds.split(",") if s.strip()]
+        except ValueError as exc:
+            raise ValueError(f"--speeds must be numbers separated by commas, was {self.speeds!r}") from exc
+
+    def amplitudes_mm(self, default: tuple[float, ...]) -> tuple[float, ...] | None:
+        """The large-amplitude curves' amplitudes: ``--large-amplitudes``, else ``default`` with
+        ``--large-amplitude`` or ``--extend``, else None (no curves).
+
+        Raises
+        ------
+        ValueError
+            If ``--large-amplitudes`` is not one or more numbers separated by commas.
+        """
+        if self.large_amplitudes is None:
+            return default if self.large_amplitude or self.extend is not None else None
+        try:
+            amps = tuple(float(a) for a in self.large_amplitudes.split(",") if a.strip())
+        except ValueError as exc:
+            raise ValueError(
+                f"--large-amplitudes must be numbers (mm) separated by commas, was {self.large_amplitudes!r}"
+            ) from exc
+        if not amps:
+            raise ValueError(f"--large-amplitudes must list at least one amplitude, was {self.large_amplitudes!r}")
+        return amps
 
 
 @dataclass(frozen=True)
@@ -167,6 +227,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("calibrate")
     @guarded
+    @option_group(TableOptions, "table")
     @option_group(MeasuredOptions, "measured_only")
     @with_reader_options
     def calibrate_command(
@@ -180,34 +241,13 @@ def register(app: typer.Typer) -> None:
             None, "--workers",
             help="Processes (one simulated run each; default: one per CPU this process may use).",
         ),
-        speeds: str | None = typer.Option(
-            None, "--speeds", help="Comma-separated speeds in km/h (default 30,40,...,100,120,150,175,...,400)."
-        ),
-        max_order: int | None = typer.Option(
-            None, "--max-order",
-            help=f"Highest harmonic order (default {DEFAULT_MAX_ORDER}: a 72 mm wavelength on a 0.46 m wheel).",
-        ),
-        model: str = typer.Option("full", "--model", help="Simulator model: full or wheelset (quick)."),
-        large_amplitude: bool = typer.Option(
-            False, "--large-amplitude",
-            help="Also tabulate single-order curves past loss of contact (about 25 times the linear runs).",
-        ),
-        large_amplitudes: str | None = typer.Option(
-            None, "--large-amplitudes",
-            help="Comma-separated OOR amplitudes in mm of those curves (implies --large-amplitude; "
-            "default 0.02,0.04,...,0.25).",
-        ),
-        extend: Path | None = typer.Option(
-            None, "--extend",
-            help="Add the large-amplitude curves to this existing calibration file instead of rebuilding "
-            "it (its linear table, orders, speeds and model are kept); --params must be those it was built with.",
-        ),
+        *,
+        table: TableOptions,
         measured: Path | None = typer.Option(
             None, "--measured",
             help="Fit the calibration to workshop measurements of wheels instead of simulating: a CSV "
             "recording,wheel,order,amplitude_mm (or recording,wheel,wavelength_m,level_db); --params is the start.",
         ),
-        *,
         measured_only: MeasuredOptions,
         reader: ReaderFlags,
     ) -> None:
@@ -235,10 +275,10 @@ def register(app: typer.Typer) -> None:
         resolve_reader_options(measured_only.config, reader)
         if measured is not None:
             given = [name for name, value in (
-                ("--speeds", speeds), ("--extend", extend), ("--large-amplitudes", large_amplitudes),
-                ("--max-order", max_order),
+                ("--speeds", table.speeds), ("--extend", table.extend), ("--large-amplitudes", table.large_amplitudes),
+                ("--max-order", table.max_order),
             ) if value is not None] + [name for name, on in (
-                ("--large-amplitude", large_amplitude), ("--model", model != "full"),
+                ("--large-amplitude", table.large_amplitude), ("--model", table.model != "full"),
             ) if on]
             if given:
                 raise ValueError(f"--measured cannot be combined with {', '.join(given)} "
@@ -251,31 +291,15 @@ def register(app: typer.Typer) -> None:
         if needs_measured:
             raise ValueError(f"{needs_measured[0]} needs --measured (it is about the measured recordings; "
                              "the simulator mode reads none)")
-        max_order = DEFAULT_MAX_ORDER if max_order is None else max_order
+        max_order = DEFAULT_MAX_ORDER if table.max_order is None else table.max_order
+        model, extend = table.model, table.extend
         if workers is not None and workers < 1:
             raise ValueError(f"--workers must be >= 1, was {workers}")
         if model not in ("full", "wheelset"):
             raise ValueError(f"--model must be 'full' or 'wheelset', was {model!r}")
-        if speeds is None:
-            speed_list = list(DEFAULT_SPEEDS_KMH)
-        else:
-            try:
-                speed_list = [float(s) for s in speeds.split(",") if s.strip()]
-            except ValueError as exc:
-                raise ValueError(f"--speeds must be numbers separated by commas, was {speeds!r}") from exc
-        amps: tuple[float, ...] | None = None
-        if large_amplitudes is not None:
-            try:
-                amps = tuple(float(a) for a in large_amplitudes.split(",") if a.strip())
-            except ValueError as exc:
-                raise ValueError(
-                    f"--large-amplitudes must be numbers (mm) separated by commas, was {large_amplitudes!r}"
-                ) from exc
-            if not amps:
-                raise ValueError(f"--large-amplitudes must list at least one amplitude, was {large_amplitudes!r}")
-        elif large_amplitude or extend is not None:
-            amps = DEFAULT_LARGE_AMPLITUDES_MM
-        if extend is not None and speeds is not None:
+        speed_list = table.speeds_kmh(DEFAULT_SPEEDS_KMH)
+        amps = table.amplitudes_mm(DEFAULT_LARGE_AMPLITUDES_MM)
+        if extend is not None and table.speeds is not None:
             raise ValueError("--speeds cannot be combined with --extend (the file's speeds are kept)")
         if extend is not None:
             require_input_file(extend, "calibration file")
