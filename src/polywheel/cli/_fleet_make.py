@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import typer
 
 from polywheel._files import require_input_file
-from polywheel.cli._common import fail, guarded, print_json
+from polywheel.cli._common import fail, guarded, option_field, option_group, print_json
 
 __all__ = [
     "DEFAULT_STORE",
@@ -131,7 +132,34 @@ def fleet_calibrate_command(
         typer.echo(line)
 
 
+@dataclass(frozen=True)
+class RouteOptions:
+    """The route of ``fleet simulate-fleet``: its sections and the one whose rails carry a
+    corrugation (an option group)."""
+
+    sections: str | None = option_field(
+        "Comma-separated route sections, e.g. A,B: each train-day records one run per section."
+    )
+    corrugated_section: str | None = option_field(
+        "The section whose rails carry a corrugation (one of --sections)."
+    )
+    corrugation_order: float | None = option_field(
+        "The corrugation's order on the nominal wheel (2 pi R / wavelength; with --corrugated-section) "
+        "[default: 17.03]."
+    )
+
+    def simulate_fleet_keywords(self, default_order: float) -> dict[str, Any]:
+        """The route as :func:`polywheel.fleet.simulate_fleet`'s keywords (``default_order``: the
+        corrugation's order when ``--corrugation-order`` is not given)."""
+        return {
+            "sections": None if self.sections is None else [x.strip() for x in self.sections.split(",")],
+            "corrugated_section": self.corrugated_section,
+            "corrugation_order": default_order if self.corrugation_order is None else self.corrugation_order,
+        }
+
+
 @guarded
+@option_group(RouteOptions, "route")
 def fleet_simulate_command(
     out: Path = typer.Option(..., "--out", help="Output directory."),
     trains: int = typer.Option(
@@ -157,25 +185,15 @@ def fleet_simulate_command(
     wheels: str | None = typer.Option(
         None, "--wheels", help="Comma-separated axle boxes recorded, e.g. 1L,1R (default all eight)."
     ),
-    sections: str | None = typer.Option(
-        None, "--sections",
-        help="Comma-separated route sections, e.g. A,B: each train-day records one run per section.",
-    ),
-    corrugated_section: str | None = typer.Option(
-        None, "--corrugated-section", help="The section whose rails carry a corrugation (one of --sections)."
-    ),
-    corrugation_order: float | None = typer.Option(
-        None, "--corrugation-order",
-        help="The corrugation's order on the nominal wheel (2 pi R / wavelength; with --corrugated-section) "
-        "[default: 17.03].",
-    ),
+    *,
+    route: RouteOptions,
     json_output: bool = JSON_SUMMARY_OPTION,
 ) -> None:
     """Write a synthetic fleet (catalog.csv + truth.json + one file per car, or per axle box, per day)."""
     from polywheel.fleet import simulate_fleet
     from polywheel.fleet.simulate import DEFAULT_CORRUGATION_ORDER, fair_duration_s
 
-    if corrugation_order is not None and corrugated_section is None:
+    if route.corrugation_order is not None and route.corrugated_section is None:
         fail("--corrugation-order needs --corrugated-section (the section whose rails carry the corrugation)")
 
     if duration is None:
@@ -192,9 +210,7 @@ def fleet_simulate_command(
         layout=layout,
         model=model,
         wheels=None if wheels is None else [w.strip() for w in wheels.split(",")],
-        sections=None if sections is None else [x.strip() for x in sections.split(",")],
-        corrugated_section=corrugated_section,
-        corrugation_order=DEFAULT_CORRUGATION_ORDER if corrugation_order is None else corrugation_order,
+        **route.simulate_fleet_keywords(DEFAULT_CORRUGATION_ORDER),
     )
     if json_output:
         print_json({k: result[k] for k in ("catalog", "truth", "n_recordings", "n_runs", "layout")})
