@@ -9,11 +9,10 @@ import logging
 import os
 import re
 import sys
-import typing
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, get_type_hints
 
 import typer
 
@@ -220,8 +219,11 @@ def echo_warnings(lines: Iterable[str]) -> None:
 
 
 def option_field(help: str, default: Any = None, *, flag: str | None = None) -> Any:
-    """A field of an option group (:func:`option_group`): its flag's ``help``, its ``default``, and
-    its ``flag`` where that is not :func:`flag_of` the field's name."""
+    """A field of an option group (:func:`option_group`).
+
+    ``help`` is its option's help, ``default`` its default, ``flag`` its flag where that is not
+    :func:`flag_of` the field's name.
+    """
     return field(default=default, metadata={"help": help, "flag": flag})
 
 
@@ -254,8 +256,10 @@ class ReaderFlags:
 
 
 def option_group(group: type, parameter: str, *, panel: str | None = None) -> Callable[[F], F]:
-    """A decorator giving a command every field of the dataclass ``group`` as an option, in place of
-    its keyword-only parameter ``parameter``: the command is called with them as one ``group``.
+    """A decorator giving a command the fields of the dataclass ``group`` as options.
+
+    They stand in place of the command's keyword-only parameter ``parameter``, and the command
+    is called with them as one ``group`` there.
 
     A field's option has the field's default, its ``metadata["help"]`` and as flag its
     ``metadata["flag"]`` or else :func:`flag_of` its name (fields made by :func:`option_field`);
@@ -263,7 +267,7 @@ def option_group(group: type, parameter: str, *, panel: str | None = None) -> Ca
     ``--help`` lists them in that place.
     """
     group_fields = fields(group)
-    kinds = typing.get_type_hints(group)
+    kinds = get_type_hints(group)
 
     def decorate(func: F) -> F:
         sig = inspect.signature(func)

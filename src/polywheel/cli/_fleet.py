@@ -207,8 +207,10 @@ class _WarningsSeen:
 
 @dataclass(frozen=True)
 class PlaceRuleOptions:
-    """The place rule's settings of ``fleet analyze`` (:func:`polywheel.fleet.track_place.track_place_verdicts`'
-    keywords; an option group)."""
+    """The place-rule options of ``fleet analyze`` (an option group).
+
+    The fields are :func:`polywheel.fleet.track_place.track_place_verdicts`' keywords.
+    """
 
     window_days: float = option_field(
         "Place rule: judge the runs of this many days before the latest (runs need a section).", 30.0,

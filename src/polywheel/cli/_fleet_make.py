@@ -134,8 +134,10 @@ def fleet_calibrate_command(
 
 @dataclass(frozen=True)
 class RouteOptions:
-    """The route of ``fleet simulate-fleet``: its sections and the one whose rails carry a
-    corrugation (an option group)."""
+    """The route options of ``fleet simulate-fleet`` (an option group).
+
+    Its sections and the one whose rails carry a corrugation.
+    """
 
     sections: str | None = option_field(
         "Comma-separated route sections, e.g. A,B: each train-day records one run per section."
@@ -149,8 +151,10 @@ class RouteOptions:
     )
 
     def simulate_fleet_keywords(self, default_order: float) -> dict[str, Any]:
-        """The route as :func:`polywheel.fleet.simulate_fleet`'s keywords (``default_order``: the
-        corrugation's order when ``--corrugation-order`` is not given)."""
+        """The route as :func:`polywheel.fleet.simulate_fleet`'s keywords.
+
+        ``default_order`` is the corrugation's order when ``--corrugation-order`` is not given.
+        """
         return {
             "sections": None if self.sections is None else [x.strip() for x in self.sections.split(",")],
             "corrugated_section": self.corrugated_section,
