@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,8 @@ from polywheel.cli._common import (
     check_reader_options_apply,
     flag_of,
     guarded,
+    option_field,
+    option_group,
     read_json_document,
     resolve_reader_options,
     with_reader_options,
@@ -26,6 +29,90 @@ __all__ = ["register", "is_polywheel_calibration", "is_fit_report", "SpeedProgre
 
 #: Highest harmonic order of a simulated calibration by default (and of a fitted one).
 DEFAULT_MAX_ORDER = 40
+
+
+@dataclass(frozen=True)
+class TableOptions:
+    """The options of ``calibrate``'s simulated table, without ``--measured`` (an option group)."""
+
+    speeds: str | None = option_field(
+        "Comma-separated speeds in km/h (default 30,40,...,100,120,150,175,...,400)."
+    )
+    max_order: int | None = option_field(
+        f"Highest harmonic order (default {DEFAULT_MAX_ORDER}: a 72 mm wavelength on a 0.46 m wheel)."
+    )
+    model: str = option_field("Simulator model: full or wheelset (quick).", "full")
+    large_amplitude: bool = option_field(
+        "Also tabulate single-order curves past loss of contact (about 25 times the linear runs).", False
+    )
+    large_amplitudes: str | None = option_field(
+        "Comma-separated OOR amplitudes in mm of those curves (implies --large-amplitude; "
+        "default 0.02,0.04,...,0.25)."
+    )
+    extend: Path | None = option_field(
+        "Add the large-amplitude curves to this existing calibration file instead of rebuilding "
+        "it (its linear table, orders, speeds and model are kept); --params must be those it was built with."
+    )
+
+    def speeds_kmh(self, default: Sequence[float]) -> list[float]:
+        """The ``--speeds`` as numbers (``default`` when not given).
+
+        Raises
+        ------
+        ValueError
+            If they are not numbers separated by commas.
+        """
+        if self.speeds is None:
+            return list(default)
+        try:
+            return [float(s) for s in self.speeds.split(",") if s.strip()]
+        except ValueError as exc:
+            raise ValueError(f"--speeds must be numbers separated by commas, was {self.speeds!r}") from exc
+
+    def amplitudes_mm(self, default: tuple[float, ...]) -> tuple[float, ...] | None:
+        """The large-amplitude curves' amplitudes: ``--large-amplitudes``, else ``default`` with
+        ``--large-amplitude`` or ``--extend``, else None (no curves).
+
+        Raises
+        ------
+        ValueError
+            If ``--large-amplitudes`` is not one or more numbers separated by commas.
+        """
+        if self.large_amplitudes is None:
+            return default if self.large_amplitude or self.extend is not None else None
+        try:
+            amps = tuple(float(a) for a in self.large_amplitudes.split(",") if a.strip())
+        except ValueError as exc:
+            raise ValueError(
+                f"--large-amplitudes must be numbers (mm) separated by commas, was {self.large_amplitudes!r}"
+            ) from exc
+        if not amps:
+            raise ValueError(f"--large-amplitudes must list at least one amplitude, was {self.large_amplitudes!r}")
+        return amps
+
+
+@dataclass(frozen=True)
+class MeasuredOptions:
+    """The options of ``calibrate`` that apply with ``--measured`` only (an option group)."""
+
+    report_json: Path | None = option_field("With --measured: also write the fit report (JSON) here.")
+    fitted_params: Path | None = option_field(
+        "With --measured: also write the fitted vehicle as a parameter file (TOML) for --params."
+    )
+    check: bool = option_field(
+        "With --measured: check the fitted table with the full simulator at the fitted parameters "
+        "(3 speeds, about 6 runs of 0.6-3.5 s of signal; --workers in parallel).",
+        False,
+    )
+    config: Path | None = option_field(
+        "With --measured: TOML file with the [io] reader settings and the [analysis] settings "
+        "the recordings are read and analysed with (as 'polywheel analyze --config')."
+    )
+
+    def given(self) -> list[str]:
+        """The flags of the options given, in the order above."""
+        return [flag_of(f.name) for f in fields(self) if getattr(self, f.name) not in (None, False)]
+
 
 def _clock(seconds: float) -> str:
     """``m:ss`` (``h:mm:ss`` from an hour)."""
@@ -140,6 +227,8 @@ def register(app: typer.Typer) -> None:
 
     @app.command("calibrate")
     @guarded
+    @option_group(TableOptions, "table")
+    @option_group(MeasuredOptions, "measured_only")
     @with_reader_options
     def calibrate_command(
         params: Path | None = typer.Option(
@@ -152,51 +241,14 @@ def register(app: typer.Typer) -> None:
             None, "--workers",
             help="Processes (one simulated run each; default: one per CPU this process may use).",
         ),
-        speeds: str | None = typer.Option(
-            None, "--speeds", help="Comma-separated speeds in km/h (default 30,40,...,100,120,150,175,...,400)."
-        ),
-        max_order: int | None = typer.Option(
-            None, "--max-order",
-            help=f"Highest harmonic order (default {DEFAULT_MAX_ORDER}: a 72 mm wavelength on a 0.46 m wheel).",
-        ),
-        model: str = typer.Option("full", "--model", help="Simulator model: full or wheelset (quick)."),
-        large_amplitude: bool = typer.Option(
-            False, "--large-amplitude",
-            help="Also tabulate single-order curves past loss of contact (about 25 times the linear runs).",
-        ),
-        large_amplitudes: str | None = typer.Option(
-            None, "--large-amplitudes",
-            help="Comma-separated OOR amplitudes in mm of those curves (implies --large-amplitude; "
-            "default 0.02,0.04,...,0.25).",
-        ),
-        extend: Path | None = typer.Option(
-            None, "--extend",
-            help="Add the large-amplitude curves to this existing calibration file instead of rebuilding "
-            "it (its linear table, orders, speeds and model are kept); --params must be those it was built with.",
-        ),
+        *,
+        table: TableOptions,
         measured: Path | None = typer.Option(
             None, "--measured",
             help="Fit the calibration to workshop measurements of wheels instead of simulating: a CSV "
             "recording,wheel,order,amplitude_mm (or recording,wheel,wavelength_m,level_db); --params is the start.",
         ),
-        report_json: Path | None = typer.Option(
-            None, "--report-json", help="With --measured: also write the fit report (JSON) here."
-        ),
-        fitted_params: Path | None = typer.Option(
-            None, "--fitted-params",
-            help="With --measured: also write the fitted vehicle as a parameter file (TOML) for --params.",
-        ),
-        check: bool = typer.Option(
-            False, "--check",
-            help="With --measured: check the fitted table with the full simulator at the fitted parameters "
-            "(3 speeds, about 6 runs of 0.6-3.5 s of signal; --workers in parallel).",
-        ),
-        config: Path | None = typer.Option(
-            None, "--config",
-            help="With --measured: TOML file with the [io] reader settings and the [analysis] settings "
-            "the recordings are read and analysed with (as 'polywheel analyze --config').",
-        ),
-        *,
+        measured_only: MeasuredOptions,
         reader: ReaderFlags,
     ) -> None:
         """Simulate the axle-box acceleration per mm of OOR by order and speed (the seed's Table 2).
@@ -220,52 +272,34 @@ def register(app: typer.Typer) -> None:
         from polywheel.params import default_parameters, load_parameters
 
         # [io] settings (file < environment < flags) are validated in both modes, and a bad one named
-        resolve_reader_options(config, reader)
+        resolve_reader_options(measured_only.config, reader)
         if measured is not None:
             given = [name for name, value in (
-                ("--speeds", speeds), ("--extend", extend), ("--large-amplitudes", large_amplitudes),
-                ("--max-order", max_order),
+                ("--speeds", table.speeds), ("--extend", table.extend), ("--large-amplitudes", table.large_amplitudes),
+                ("--max-order", table.max_order),
             ) if value is not None] + [name for name, on in (
-                ("--large-amplitude", large_amplitude), ("--model", model != "full"),
+                ("--large-amplitude", table.large_amplitude), ("--model", table.model != "full"),
             ) if on]
             if given:
                 raise ValueError(f"--measured cannot be combined with {', '.join(given)} "
                                  f"(the fitted table covers orders 1-{DEFAULT_MAX_ORDER} at 30-400 km/h)")
-            _calibrate_measured(measured, out, params, 1 if workers is None else workers, report_json, fitted_params, check,
-                                config=config, reader=reader)
+            _calibrate_measured(measured, out, params, 1 if workers is None else workers, measured_only.report_json,
+                                measured_only.fitted_params, measured_only.check, config=measured_only.config,
+                                reader=reader)
             return
-        flags = [flag_of(key.removeprefix("io.")) for key in reader.as_io_flags()]
-        for name, given_value in (("--report-json", report_json is not None),
-                                  ("--fitted-params", fitted_params is not None), ("--check", check),
-                                  ("--config", config is not None), *((f, True) for f in flags)):
-            if given_value:
-                raise ValueError(f"{name} needs --measured (it is about the measured recordings; "
-                                 "the simulator mode reads none)")
-        max_order = DEFAULT_MAX_ORDER if max_order is None else max_order
+        needs_measured = measured_only.given() + [flag_of(key.removeprefix("io.")) for key in reader.as_io_flags()]
+        if needs_measured:
+            raise ValueError(f"{needs_measured[0]} needs --measured (it is about the measured recordings; "
+                             "the simulator mode reads none)")
+        max_order = DEFAULT_MAX_ORDER if table.max_order is None else table.max_order
+        model, extend = table.model, table.extend
         if workers is not None and workers < 1:
             raise ValueError(f"--workers must be >= 1, was {workers}")
         if model not in ("full", "wheelset"):
             raise ValueError(f"--model must be 'full' or 'wheelset', was {model!r}")
-        if speeds is None:
-            speed_list = list(DEFAULT_SPEEDS_KMH)
-        else:
-            try:
-                speed_list = [float(s) for s in speeds.split(",") if s.strip()]
-            except ValueError as exc:
-                raise ValueError(f"--speeds must be numbers separated by commas, was {speeds!r}") from exc
-        amps: tuple[float, ...] | None = None
-        if large_amplitudes is not None:
-            try:
-                amps = tuple(float(a) for a in large_amplitudes.split(",") if a.strip())
-            except ValueError as exc:
-                raise ValueError(
-                    f"--large-amplitudes must be numbers (mm) separated by commas, was {large_amplitudes!r}"
-                ) from exc
-            if not amps:
-                raise ValueError(f"--large-amplitudes must list at least one amplitude, was {large_amplitudes!r}")
-        elif large_amplitude or extend is not None:
-            amps = DEFAULT_LARGE_AMPLITUDES_MM
-        if extend is not None and speeds is not None:
+        speed_list = table.speeds_kmh(DEFAULT_SPEEDS_KMH)
+        amps = table.amplitudes_mm(DEFAULT_LARGE_AMPLITUDES_MM)
+        if extend is not None and table.speeds is not None:
             raise ValueError("--speeds cannot be combined with --extend (the file's speeds are kept)")
         if extend is not None:
             require_input_file(extend, "calibration file")

@@ -10,9 +10,9 @@ import os
 import re
 import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, get_type_hints
 
 import typer
 
@@ -36,9 +36,12 @@ __all__ = [
     "cli_message",
     "QUIET_OPTION",
     "FLAT_VEHICLE_OPTION",
+    "SPEED_KMH_OPTION",
     "echo_warnings",
     "findings_warning_lines",
     "ReaderFlags",
+    "option_field",
+    "option_group",
     "with_reader_options",
     "resolve_reader_options",
     "check_reader_options_apply",
@@ -171,6 +174,12 @@ FLAT_VEHICLE_OPTION: Any = typer.Option(
 )
 
 
+#: ``--speed-kmh`` of ``analyze`` and ``fleet analyze``: the speed of a recording that has none.
+SPEED_KMH_OPTION: Any = typer.Option(
+    None, "--speed-kmh", help="Constant train speed (km/h) for records without a speed column."
+)
+
+
 def findings_warning_lines(findings: Any) -> list[str]:
     """The warnings of a :class:`~polywheel.detect.Findings`, one line each, grouped per channel.
 
@@ -209,46 +218,89 @@ def echo_warnings(lines: Iterable[str]) -> None:
         typer.echo(f"warning: {state.shorten(cli_message(line))}", err=True)
 
 
+def option_field(help: str, default: Any = None, *, flag: str | None = None) -> Any:
+    """A field of an option group (:func:`option_group`).
+
+    ``help`` is its option's help, ``default`` its default, ``flag`` its flag where that is not
+    :func:`flag_of` the field's name.
+    """
+    return field(default=default, metadata={"help": help, "flag": flag})
+
+
 @dataclass(frozen=True)
 class ReaderFlags:
     """The reader options given on the command line (``None``: not given).
 
     Each is also an ``[io]`` setting (:data:`polywheel.io.loading.IO_SETTINGS`):
     :meth:`as_io_flags` gives them as ``load_config`` flags, so that a flag beats
-    the file and the environment and its source is recorded.
+    the file and the environment and its source is recorded. The fields are the
+    options :func:`with_reader_options` gives a command (an :func:`option_group`).
     """
 
-    format: str | None = None
-    fs: float | None = None
-    units: str | None = None
-    speed_units: str | None = None
-    scale: float | None = None
-    time_units: str | None = None
-    time_column: str | None = None
-    decimal: str | None = None
-    delimiter: str | None = None
-    group: str | None = None
-    variable: str | None = None
+    format: str | None = option_field("Read the file as this format (csv, tsv, h5, mat, tdms, wav, parquet) whatever its suffix.")
+    fs: float | None = option_field("Sampling rate in Hz, for files without a time column or rate attribute.")
+    units: str | None = option_field("Acceleration units of the channels when the file does not say: m/s^2, g or mg.")
+    speed_units: str | None = option_field("Unit of the file's speed column when its name does not say: km/h, m/s or mph.")
+    scale: float | None = option_field("Multiply the raw values by this (WAV: the full-scale value; ADC counts: one count) in --units.")
+    time_units: str | None = option_field("Unit of the file's time stamps (s, ms, us, ns) when it does not say.")
+    time_column: str | None = option_field("The column holding the time stamps when its name does not say "
+                                           "(e.g. Zeit; names polywheel knows: time, t, time_s, time_ms, timestamp ...).")
+    decimal: str | None = option_field("Decimal mark of a CSV/TSV file: '.' or ',' (a ',' needs a ';' or tab delimiter).")
+    delimiter: str | None = option_field("Field delimiter of a CSV/TSV file (default: sniffed, or an Excel sep= line).")
+    group: str | None = option_field("HDF5 group or TDMS group holding the channels.")
+    variable: str | None = option_field("MAT-file struct variable holding the channels.")
 
     def as_io_flags(self) -> dict[str, Any]:
         """``{"io.<setting>": value}`` for the flags given."""
         return {f"io.{f.name}": getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
 
 
-_READER_FLAG_HELP: dict[str, tuple[str, Any, str]] = {
-    "format": ("--format", str, "Read the file as this format (csv, tsv, h5, mat, tdms, wav, parquet) whatever its suffix."),
-    "fs": ("--fs", float, "Sampling rate in Hz, for files without a time column or rate attribute."),
-    "units": ("--units", str, "Acceleration units of the channels when the file does not say: m/s^2, g or mg."),
-    "speed_units": ("--speed-units", str, "Unit of the file's speed column when its name does not say: km/h, m/s or mph."),
-    "scale": ("--scale", float, "Multiply the raw values by this (WAV: the full-scale value; ADC counts: one count) in --units."),
-    "time_units": ("--time-units", str, "Unit of the file's time stamps (s, ms, us, ns) when it does not say."),
-    "time_column": ("--time-column", str, "The column holding the time stamps when its name does not say "
-                    "(e.g. Zeit; names polywheel knows: time, t, time_s, time_ms, timestamp ...)."),
-    "decimal": ("--decimal", str, "Decimal mark of a CSV/TSV file: '.' or ',' (a ',' needs a ';' or tab delimiter)."),
-    "delimiter": ("--delimiter", str, "Field delimiter of a CSV/TSV file (default: sniffed, or an Excel sep= line)."),
-    "group": ("--group", str, "HDF5 group or TDMS group holding the channels."),
-    "variable": ("--variable", str, "MAT-file struct variable holding the channels."),
-}
+def option_group(group: type, parameter: str, *, panel: str | None = None) -> Callable[[F], F]:
+    """A decorator giving a command the fields of the dataclass ``group`` as options.
+
+    They stand in place of the command's keyword-only parameter ``parameter``, and the command
+    is called with them as one ``group`` there.
+
+    A field's option has the field's default, its ``metadata["help"]`` and as flag its
+    ``metadata["flag"]`` or else :func:`flag_of` its name (fields made by :func:`option_field`);
+    ``panel`` is the options' ``rich_help_panel``. They stand where ``parameter`` stands, so
+    ``--help`` lists them in that place.
+    """
+    group_fields = fields(group)
+    kinds = get_type_hints(group)
+
+    def decorate(func: F) -> F:
+        sig = inspect.signature(func)
+        if parameter not in sig.parameters:
+            raise TypeError(f"{func.__name__} needs a '{parameter}' parameter for its {group.__name__} options")
+
+        @functools.wraps(func)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            given = {f.name: kwargs.pop(f.name) for f in group_fields if f.name in kwargs}
+            return func(*args, **{parameter: group(**given)}, **kwargs)
+
+        options = [
+            inspect.Parameter(
+                f.name,
+                inspect.Parameter.KEYWORD_ONLY,
+                default=typer.Option(
+                    f.default, f.metadata["flag"] or flag_of(f.name), help=f.metadata["help"], rich_help_panel=panel
+                ),
+                annotation=kinds[f.name],
+            )
+            for f in group_fields
+        ]
+        params: list[inspect.Parameter] = []
+        for p in sig.parameters.values():
+            params += options if p.name == parameter else [p]
+        annotations = {k: v for k, v in getattr(func, "__annotations__", {}).items() if k != parameter}
+        annotations.update({f.name: kinds[f.name] for f in group_fields})
+        wrapper.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
+        wrapper.__annotations__ = annotations
+        return wrapper  # type: ignore[return-value]
+
+    return decorate
+
 
 def with_reader_options(func: F) -> F:
     """Give a command every reader flag (``--format --fs --units --speed-units --scale --time-units
@@ -264,32 +316,7 @@ def with_reader_options(func: F) -> F:
             io = resolve_reader_options(config, reader)   # [io] < environment < flags
 
     """
-    sig = inspect.signature(func)
-    if "reader" not in sig.parameters:
-        raise TypeError(f"{func.__name__} needs a 'reader' parameter for with_reader_options")
-    names = [f.name for f in fields(ReaderFlags)]
-
-    @functools.wraps(func)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        flags = ReaderFlags(**{name: kwargs.pop(name, None) for name in names})
-        return func(*args, reader=flags, **kwargs)
-
-    params = [p for p in sig.parameters.values() if p.name != "reader"]
-    annotations = {k: v for k, v in getattr(func, "__annotations__", {}).items() if k != "reader"}
-    for name in names:
-        flag, kind, text = _READER_FLAG_HELP[name]
-        params.append(
-            inspect.Parameter(
-                name,
-                inspect.Parameter.KEYWORD_ONLY,
-                default=typer.Option(None, flag, help=text, rich_help_panel="Reading the file"),
-                annotation=kind | None,
-            )
-        )
-        annotations[name] = kind | None
-    wrapper.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
-    wrapper.__annotations__ = annotations
-    return wrapper  # type: ignore[return-value]
+    return option_group(ReaderFlags, "reader", panel="Reading the file")(func)
 
 
 def resolve_reader_options(
