@@ -158,7 +158,12 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
     """Every line the rules leave in each view of ``case``, with its features and truth."""
     import polywheel.detect.analysis as analysis
     from polywheel.detect import AnalysisConfig, analyze
-    from polywheel.detect.attribution import AttributionModel, attribute, partner_dominance
+    from polywheel.detect.attribution import (
+        AttributionModel,
+        attribute,
+        partner_dominance,
+        rail_witnesses,
+    )
 
     keep_all = AttributionModel(drop_below=0.0, confirm_at=0.0)
     seen: dict[str, Any] = {}
@@ -194,11 +199,13 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
             w = c.channel.removeprefix("axlebox_")
             for o in c.orders:
                 x = f.attribution_features.get((c.channel, int(o.order)))
-                partner = partner_dominance(o, c.channel, seen["evidence"]) if view != "channel" else \
-                    partner_dominance(o, c.channel, whole_ev)
+                ev_view = seen["evidence"] if view != "channel" else whole_ev
+                partner = partner_dominance(o, c.channel, ev_view)
+                rail = rail_witnesses(o, c.channel, ev_view, cfg)
                 stated.append({"wheel": w, "order": int(o.order), "mm": round(float(o.amplitude_mm), 5),
                                "x": [round(float(v), 4) for v in (x or ())],
                                "partner": None if partner is None else round(partner, 4),
+                               "rail": [round(rail[0], 4), rail[1]],
                                "unresolved": o.attribution == "unresolved", "possible": list(o.possible_wheels),
                                "true": int(o.order) in {int(n) for n in truth.get(w, {})}})
         want = [{"wheel": w, "order": int(n)} for w in wheels for n in truth.get(w, {})]
@@ -312,9 +319,14 @@ def _rail_boxes(r: dict[str, Any], wheel: str) -> int:
 
 
 def _ambiguous(s: dict[str, Any], model: Any, rail_boxes: int) -> bool:
+    """Stated "unresolved" by a recorded neighbour, the rail or the axle partner under ``model``; the
+    rail's pattern over the boxes analysed at this box's speed where the collect stored it (``rail``:
+    :func:`polywheel.detect.attribution.rail_witnesses`), else the ``rail_alike`` feature over
+    ``rail_boxes``."""
     from polywheel.detect.attribution import is_ambiguous
 
-    return bool(s["x"]) and is_ambiguous(s["x"], model, rail_boxes=rail_boxes, partner=s.get("partner"))
+    alike, boxes = s["rail"] if s.get("rail") is not None else (None, rail_boxes)
+    return bool(s["x"]) and is_ambiguous(s["x"], model, rail_boxes=boxes, partner=s.get("partner"), rail_alike=alike)
 
 
 def _unresolved(s: dict[str, Any], model: Any, rail_boxes: int) -> bool:

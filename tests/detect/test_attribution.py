@@ -19,6 +19,7 @@ from polywheel.detect.attribution import (
     is_ambiguous,
     on_its_rail,
     probability,
+    rail_witnesses,
 )
 from polywheel.dynamics import Scenario, simulate
 from polywheel.params import Harmonic
@@ -156,3 +157,40 @@ def test_a_line_far_under_its_axle_partners_is_unresolved_whatever_its_probabili
     for bad in (-0.1, 1.0):
         with pytest.raises(ValueError, match="copy_ratio_at"):
             AttributionModel(copy_ratio_at=bad)
+
+
+def _rail_evidence(rates: dict[str, float], amps: dict[str, float], n: int = 23):
+    """Four R axle boxes of one wheel size holding order ``n`` at ``amps`` (floor 0.01 m/s^2), each
+    analysed at its revolution rate ``rates`` (Hz)."""
+    import numpy as np
+
+    from polywheel.calibration.model import default_calibration
+    from polywheel.detect.evidence import ChannelEvidence, RecordEvidence
+    from polywheel.io.recording import WheelPosition
+
+    chans = {f"axlebox_{w}": ChannelEvidence(
+        lines={n: (complex(amps[w]), 0.01)}, mean_speed_kmh=3.6 * rates[w] * 2 * math.pi * 0.46, signal=lambda: None,
+        samples=np.zeros(8), fs=1e4, rev_rate_hz=rates[w], refined_orders={n: float(n)}, cancelled_max_order=0,
+        distance_scale=None) for w in rates}
+    return RecordEvidence(channels=chans, positions={k: WheelPosition(int(k[-2]), "R") for k in chans},
+                          radii=dict.fromkeys(chans, 0.46), axle_positions={}, calibration=default_calibration(),
+                          wheelbase_m=2.5)
+
+
+def test_the_rails_pattern_is_read_only_on_boxes_analysed_at_the_lines_speed():
+    from polywheel.detect.findings import OrderFinding
+
+    o = OrderFinding(order=23, frequency_hz=506.0, amplitude_mm=0.008, roughness_db=0.0, acceleration_ms2=7.0,
+                     severity="low")
+    amps = {"1R": 7.0, "2R": 4.3, "3R": 6.9, "4R": 0.014}  # car 44's R boxes: 4R shows nothing at order 23
+    ev = _rail_evidence({"1R": 22.0, "2R": 22.0, "3R": 22.0, "4R": 22.0}, amps)
+    # every box at one speed: 4R looked at the line's frequency and saw nothing; two of three alike
+    assert rail_witnesses(o, "axlebox_1R", ev, CFG) == (pytest.approx(2 / 3), 3)
+    # 4R analysed 2.8 % slower: its order 23 is 14 Hz below the line; it is no witness
+    ev = _rail_evidence({"1R": 22.0, "2R": 22.0, "3R": 22.0, "4R": 22.0 * 0.972}, amps)
+    assert rail_witnesses(o, "axlebox_1R", ev, CFG) == (1.0, 2)
+    x = _x(dominance=0.0, rail_alike=2 / 3)  # the feature counts every box of the wheel size
+    model = AttributionModel()
+    assert not on_its_rail(x, model, rail_boxes=3)
+    assert on_its_rail(x, model, rail_boxes=2, rail_alike=1.0) and is_ambiguous(x, model, rail_boxes=2, rail_alike=1.0)
+    assert not on_its_rail(x, model, rail_boxes=1, rail_alike=1.0)  # one other box: not a rail's pattern

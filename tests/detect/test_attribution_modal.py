@@ -76,6 +76,24 @@ def test_one_rails_corrugation_on_an_integer_order_is_stated_firmly_on_no_wheel(
         assert set(stated[(w, 13)].possible_wheels) >= {"1R", "2R", "3R", "4R"}, stated[(w, 13)]
 
 
+def test_a_box_read_at_another_speed_is_no_witness_against_its_rails_corrugation():
+    """Modal car 44 of the draw: corrugation of order 23 on rail R at 230 km/h (506 Hz), every wheel
+    round. The generator's sleepers are 0.669 m apart, so on 4R alone the fastener-line check
+    "corrects" the speed by -2.8 % (its nominal 0.65 m): 4R reads order 23 at 492 Hz, sees nothing
+    there, and the corrugation is on 3 of the 4 R boxes only. A box whose orders are not at the
+    others' frequencies is no witness: the line is alike on every other R box, the rail's, and it is
+    stated on no wheel as its polygon; a warning names the box read at another speed."""
+    f = analyze(_car(1055914521, 230.4, (), ("R", 23)), config=CFG)
+    box = f.channel("axlebox_4R")
+    assert abs(box.speed_kmh - 230.4) > 0.02 * 230.4  # the cause: 4R alone analysed at another speed
+    assert all(abs(c.speed_kmh - 230.4) < 0.1 for c in f.channels if c.channel != "axlebox_4R")
+    stated = _stated(f)
+    assert {("1R", 23), ("2R", 23), ("3R", 23)} <= set(stated)
+    assert all(o.attribution == "unresolved" and o.state == "tentative" for o in stated.values()), stated
+    assert set(stated[("1R", 23)].possible_wheels) >= {"1R", "2R", "3R"}
+    assert any("axlebox_4R at 224" in w and "different speeds" in w for w in f.warnings), f.warnings
+
+
 def test_a_copy_far_under_its_axle_partners_line_is_unresolved_and_names_the_partner():
     """Modal car 105 of the draw: order 3 on 4L (0.064 mm) and on 3R (0.042 mm) at 246 km/h; 4R is
     round. The wheelset carries 4L's line to 4R at the path's ratio, which the generator's own transfer

@@ -19,7 +19,9 @@ of every axle box in the file (:class:`~polywheel.detect.evidence.RecordEvidence
 - **the rail's** (a line alike on every recorded axle box of one rail, three or
   more of them: corrugation the exclusion rules leave because the other rail
   shows it too, as the wheelsets' cross-talk): stated ``unresolved`` even on the
-  strongest box, naming the rail's wheels (:func:`on_its_rail`);
+  strongest box, naming the rail's wheels (:func:`on_its_rail`); a box analysed
+  at another speed looked at other frequencies and is no witness
+  (:func:`rail_witnesses`; a warning names the boxes and their speeds);
 - **the axle partner's** (a line at most :attr:`AttributionModel.copy_ratio_at`
   of the same order on the other wheel of its wheelset: the two wheels are one
   rigid body, so a polygon always shows on the partner's box, and near the
@@ -86,6 +88,7 @@ __all__ = [
     "is_ambiguous",
     "is_dropped",
     "on_its_rail",
+    "rail_witnesses",
     "copy_of_partner",
     "partner_dominance",
     "line_features",
@@ -230,10 +233,44 @@ def probability(x: Sequence[float], model: AttributionModel = DEFAULT_MODEL) -> 
     return 1.0 / (1.0 + math.exp(-max(-40.0, min(40.0, s))))
 
 
-def _comparable(m: str, evidence: RecordEvidence) -> list[str]:
-    """Other recorded channels whose integer orders sit at ``m``'s frequencies (one wheel size)."""
+def _comparable(m: str, evidence: RecordEvidence, same_rate: bool = False) -> list[str]:
+    """Other recorded channels of ``m``'s wheel size; with ``same_rate``, also analysed at ``m``'s
+    revolution rate: only then do their integer orders sit at ``m``'s frequencies.
+
+    Order ``n`` of a channel is read at ``n`` times its revolution rate, the speed it was analysed at
+    over its wheel's radius; two channels' order-``n`` lines are one frequency only when those rates
+    agree (within :data:`~polywheel.detect.grouping.RADIUS_TOLERANCE`, the tolerance of one wheel size
+    at one speed). A channel whose speed alone was corrected (the fastener-line check reading a sleeper
+    spacing off its nominal one) reads every order a few per cent away from the others' frequencies:
+    its "nothing at order ``n``" says nothing about the line they see there. The features
+    (:func:`line_features`) compare by wheel size, as the shipped weights were fitted; the rail's
+    rule (:func:`rail_witnesses`) asks only the boxes that looked at the line's frequency.
+    """
     r = float(evidence.radii[m])
-    return [k for k in evidence.channels if k != m and abs(float(evidence.radii[k]) - r) <= RADIUS_TOLERANCE * r]
+    ev = evidence.channels.get(m)
+    rate = ev.rev_rate_hz if ev is not None and same_rate else None
+    return [k for k in evidence.channels if k != m and abs(float(evidence.radii[k]) - r) <= RADIUS_TOLERANCE * r
+            and (rate is None or abs(evidence.channels[k].rev_rate_hz - rate) <= RADIUS_TOLERANCE * rate)]
+
+
+def rail_witnesses(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: AnalysisConfig) -> tuple[float, int]:
+    """``(rail_alike, boxes)`` of line ``o`` on ``m`` over the other axle boxes of ``m``'s rail analysed
+    at ``m``'s revolution rate (:func:`_comparable` with ``same_rate``): the fraction of those holding
+    the order that show it above detection within a factor 2 of ``m``'s, and how many such boxes the
+    rail has. The ``rail_alike`` feature of :func:`line_features` counts every box of the wheel size.
+    """
+    n = int(o.order)
+    ev = evidence.channels.get(m)
+    rail = _rail_boxes(m, evidence, same_rate=True)
+    if ev is None or n not in ev.lines:
+        return 0.0, len(rail)
+    own = max(abs(ev.lines[n][0]), 1e-12)
+    holding = [k for k in rail if n in evidence.channels[k].lines]
+    if not holding:
+        return 0.0, len(rail)
+    alike = [abs(z) > cfg.detection_snr * fl and 0.5 <= abs(z) / own <= 2.0
+             for z, fl in (evidence.channels[k].lines[n] for k in holding)]
+    return float(np.mean(alike)), len(rail)
 
 
 def line_features(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: AnalysisConfig) -> tuple[float, ...]:
@@ -349,13 +386,14 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
     if unplaced and any(c.orders for c in results if c.channel in unplaced):
         warnings.append(f"channel(s) {', '.join(unplaced)} have no wheel position: their findings are "
                         "unresolved (any wheel of the car could be the source)")
+    warnings += _rate_mismatch_warnings(recorded, evidence)
     feats: dict[tuple[str, int], tuple[float, ...]] = {}
     out: list[ChannelFindings] = []
     for cf in results:
         m = cf.channel
         kept: list[OrderFinding] = []
         dropped: list[ExcludedLine] = []
-        rail = _rail_boxes(m, evidence)
+        rail = _rail_boxes(m, evidence, same_rate=True)
         for o in cf.orders:
             own = str(cf.wheel_position) if cf.wheel_position else m.removeprefix("axlebox_")
             sources = [] if m in unplaced else unrecorded_sources(o, m, evidence, recorded, model, cf.speed_kmh)
@@ -367,9 +405,10 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
                 dropped.append(_dropped(o, m, probability((*x[:-1], 0.0), model), evidence))
                 continue
             partner = partner_dominance(o, m, evidence)
-            ambiguous = is_ambiguous(x, model, rail_boxes=len(rail), partner=partner)
+            alike, n_rail = rail_witnesses(o, m, evidence, cfg)
+            ambiguous = is_ambiguous(x, model, rail_boxes=n_rail, partner=partner, rail_alike=alike)
             stronger = _stronger_wheels(o, m, evidence) if ambiguous else []
-            if ambiguous and on_its_rail(x, model, len(rail)):
+            if ambiguous and on_its_rail(x, model, n_rail, rail_alike=alike):
                 stronger += _alike_wheels(o, m, rail, evidence)
             near = min(x[0], x[1]) < math.log(model.tentative_margin)
             state = "confirmed" if p >= model.confirm_at and not near and not ambiguous else "tentative"
@@ -383,6 +422,31 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
     return Attributed(channels=out, warnings=tuple(warnings), features=feats)
 
 
+def _rate_mismatch_warnings(recorded: Sequence[str], evidence: RecordEvidence) -> list[str]:
+    """One warning when recorded channels of one wheel size were analysed at revolution rates that
+    differ (:func:`_comparable`): each group and its speed are named, and lines are weighed only
+    within a group."""
+    groups: list[list[str]] = []
+    for m in recorded:
+        if m not in evidence.channels:
+            continue
+        near = set(_comparable(m, evidence, same_rate=True))
+        for g in groups:
+            if g[0] in near:
+                g.append(m)
+                break
+        else:
+            groups.append([m])
+    mixed = [g for g in groups if any(abs(float(evidence.radii[g[0]]) - float(evidence.radii[h[0]]))
+                                      <= RADIUS_TOLERANCE * float(evidence.radii[g[0]]) for h in groups if h is not g)]
+    if not mixed:
+        return []
+    text = "; ".join(f"{', '.join(g)} at {evidence.channels[g[0]].mean_speed_kmh:.1f} km/h" for g in mixed)
+    return [f"axle boxes of one wheel size were analysed at different speeds ({text}): their orders are not "
+            "the same frequencies, so a line is weighed only against the boxes analysed at its speed; "
+            "one car runs at one speed, so some of these speeds are wrong"]
+
+
 def is_dropped(x: Sequence[float], model: AttributionModel) -> bool:
     """A recorded neighbour's line: improbable as this wheel's (as if every candidate was recorded)
     and, when an unrecorded wheel could be the source too, stronger on a recorded axle box."""
@@ -391,15 +455,17 @@ def is_dropped(x: Sequence[float], model: AttributionModel) -> bool:
 
 
 def is_ambiguous(x: Sequence[float], model: AttributionModel, rail_boxes: int = 0,
-                 partner: float | None = None) -> bool:
+                 partner: float | None = None, rail_alike: float | None = None) -> bool:
     """Kept, but it could be a recorded neighbour's (stronger there, not probable enough as this
     wheel's: one order on several wheels of a rail looks so too), the rail's
     (:func:`on_its_rail`) or the axle partner's (:func:`copy_of_partner`): stated ``unresolved``.
 
     ``rail_boxes`` is the number of the other recorded axle boxes of this box's rail (one wheel size);
-    ``partner`` the line's :func:`partner_dominance` (None without a recorded partner).
+    ``partner`` the line's :func:`partner_dominance` (None without a recorded partner);
+    ``rail_alike`` the rail's pattern over the boxes analysed at this box's speed
+    (:func:`rail_witnesses`; None: the feature ``x[6]``).
     """
-    return on_its_rail(x, model, rail_boxes) or copy_of_partner(partner, model) or (
+    return on_its_rail(x, model, rail_boxes, rail_alike) or copy_of_partner(partner, model) or (
         x[2] < 0.0 and probability((*x[:-1], 0.0), model) < model.resolve_at)
 
 
@@ -444,7 +510,8 @@ def partner_dominance(o: OrderFinding, m: str, evidence: RecordEvidence) -> floa
     return None
 
 
-def on_its_rail(x: Sequence[float], model: AttributionModel, rail_boxes: int) -> bool:
+def on_its_rail(x: Sequence[float], model: AttributionModel, rail_boxes: int,
+                rail_alike: float | None = None) -> bool:
     """The line is on (nearly) every recorded axle box of its rail, alike within a factor 2.
 
     A rail's line (corrugation, or any periodic feature of one rail over the whole record) reaches
@@ -453,16 +520,22 @@ def on_its_rail(x: Sequence[float], model: AttributionModel, rail_boxes: int) ->
     the phases; ``rail_common`` where the other rail shows nothing). A polygon towers over its
     copies on the other wheels of the rail, so one polygon rarely makes that pattern; one order on
     every wheel of a rail is stated ``unresolved`` too, with those wheels named.
+
+    ``rail_alike`` is that fraction over the boxes analysed at this box's speed and ``rail_boxes``
+    their number (:func:`rail_witnesses`): a box read at another speed looked at other frequencies,
+    and its silence is no evidence against the rail's line. None: the feature ``x[6]``.
     """
-    return rail_boxes >= model.rail_min_boxes - 1 and x[6] >= model.rail_alike_at - 1e-9
+    alike = x[6] if rail_alike is None else rail_alike
+    return rail_boxes >= model.rail_min_boxes - 1 and alike >= model.rail_alike_at - 1e-9
 
 
-def _rail_boxes(m: str, evidence: RecordEvidence) -> list[str]:
-    """The other recorded axle boxes of ``m``'s rail with ``m``'s wheel size."""
+def _rail_boxes(m: str, evidence: RecordEvidence, same_rate: bool = False) -> list[str]:
+    """The other recorded axle boxes of ``m``'s rail with ``m``'s wheel size (and, with ``same_rate``,
+    analysed at ``m``'s revolution rate)."""
     pos = evidence.positions.get(m)
     if pos is None:
         return []
-    return [k for k in _comparable(m, evidence) if (q := evidence.positions.get(k)) is not None and q.side == pos.side]
+    return [k for k in _comparable(m, evidence, same_rate) if (q := evidence.positions.get(k)) is not None and q.side == pos.side]
 
 
 def _alike_wheels(o: OrderFinding, m: str, rail: Sequence[str], evidence: RecordEvidence) -> list[str]:
