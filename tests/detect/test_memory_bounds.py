@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import polywheel.detect.speed as speed
-from polywheel.detect import analyze
+from polywheel.detect import AnalysisConfig, analyze
 from polywheel.detect.orders import angle_resample
 from polywheel.detect.transforms import partial_dft
 from polywheel.io import Recording
@@ -511,7 +511,7 @@ def test_rules_read_the_samples_rebuilt_on_demand(monkeypatch, case):
     """A long record is rebuilt for its angle spectrum and its rules: the same values, the same findings.
 
     ``ramp``: the lines move, so the fixed-frequency rule reads the time record; ``corrected``: the
-    given speed is 1 % high, the fastener line corrects it and the lines are read from a second
+    given speed is 1 % high, the fastener line (its spacing given) corrects it and the lines are read from a second
     resampling (of the record rebuilt again).
     """
     import polywheel.detect.analysis as analysis
@@ -530,7 +530,9 @@ def test_rules_read_the_samples_rebuilt_on_demand(monkeypatch, case):
     def rec() -> Recording:
         return Recording(channels={"axlebox_1L": x}, fs=FS, speed=speed_mps)
 
-    want = analyze(rec()).to_dict()
+    # the record's fastener spacing given: only then is the speed corrected from the line
+    cfg = AnalysisConfig(fastener_spacing_m=0.65) if case == "corrected" else None
+    want = analyze(rec(), config=cfg).to_dict()
     assert 12 in [o["order"] for o in want["channels"][0]["orders"]]
     assert any("speed corrected" in w for w in want["channels"][0]["warnings"]) == (case == "corrected")
     seen = []
@@ -542,7 +544,7 @@ def test_rules_read_the_samples_rebuilt_on_demand(monkeypatch, case):
 
     _force_long_paths(monkeypatch)
     monkeypatch.setattr(analysis, "_first_exclusion", spy)
-    assert analyze(rec()).to_dict() == want
+    assert analyze(rec(), config=cfg).to_dict() == want
     ctx = seen[0]
     assert callable(ctx.samples) and ctx.sample_count == n
     np.testing.assert_array_equal(ctx.time_samples(), x - x.mean())

@@ -96,11 +96,24 @@ def test_speed_correction_ignores_a_polygon_sideband():
 
 
 def test_speed_correction_still_corrects_a_wrong_speed():
+    # the generator's fastener spacing (0.65 m) given: the line is then a measure of the speed
+    sig = generate(polygon_mm={14: 0.03}, speed_kmh=300.0, seed=3)
+    rec = Recording(channels={"axlebox_1L": sig.acc}, fs=sig.fs, speed=300 / 3.6 * 1.025, wheel_radius=0.46)
+    f = analyze(rec, config=CFG.replace(fastener_spacing_m=0.65)).channels[0]
+    assert [o.order for o in f.orders] == [14]
+    assert any(w.startswith("speed corrected by -2.4") for w in f.warnings)
+
+
+def test_speed_against_the_default_spacing_is_warned_not_corrected():
+    # the same record with the spacing not given: v = f l_s cannot tell a 2.5 % speed error from a track
+    # whose spacing is 0.65 x 1.025 = 0.666 m, so the given speed stands and the warning names both readings
     sig = generate(polygon_mm={14: 0.03}, speed_kmh=300.0, seed=3)
     rec = Recording(channels={"axlebox_1L": sig.acc}, fs=sig.fs, speed=300 / 3.6 * 1.025, wheel_radius=0.46)
     f = analyze(rec, config=CFG).channels[0]
-    assert [o.order for o in f.orders] == [14]
-    assert any(w.startswith("speed corrected by -2.4") for w in f.warnings)
+    assert f.speed_kmh == pytest.approx(300 * 1.025)
+    assert not any(w.startswith("speed corrected") for w in f.warnings)
+    said = [w for w in f.warnings if w.startswith("speed not corrected")]
+    assert len(said) == 1 and "-2.4" in said[0] and "0.666 m" in said[0]
 
 
 # -- 6. orders above ~0.4 fs are not judged -------------------------------------------------

@@ -452,6 +452,7 @@ def _analyze_channel(
         observable_hz=f_obs,
         calibration=cal,
         comb_orders=frozenset(local[0].comb_orders) if local else frozenset(),
+        given_speed_ratio=None if spacing_known else given_speed_mean / v_mean,
     )
 
     # 5b. rules on each line (not the comb's), sizing between those that need no size and those that do

@@ -78,6 +78,10 @@ class ChannelContext(_TimeRecord):
     comb_orders : frozenset of int
         The orders of a local defect's comb found on this wheel (a flat; empty without one): lines at
         these integer orders are the impact's, not a fastener line a distance scale could be read from.
+    given_speed_ratio : float or None
+        The given (mean) speed over the one used, when the fastener spacing is only the default: the
+        fastener line then gives the distance scale only up to the track's unknown spacing, and the
+        given speed is a distance scale as good. ``None`` when the spacing was given or measured.
     """
 
     samples: np.ndarray | Callable[[], np.ndarray]
@@ -94,6 +98,7 @@ class ChannelContext(_TimeRecord):
     _memo: dict[str, object] = field(default_factory=dict, repr=False)
     n_samples: int | None = None
     comb_orders: frozenset[int] = frozenset()
+    given_speed_ratio: float | None = None
 
     def memo(self, key: str, compute: Callable[[], T]) -> T:
         """``compute()`` once per channel: what several lines' checks share (e.g. a scale read on the record)."""

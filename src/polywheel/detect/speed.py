@@ -5,7 +5,8 @@
   (``v / l_s``, whatever the wheel): when the line moves between record
   segments a speed profile is estimated from it (:func:`fastener_speed_profile`)
   or a warning says so; a clear line off its nominal order corrects the
-  speed (:func:`fastener_speed_ratio`);
+  speed when the fastener spacing is known (:func:`fastener_speed_ratio`;
+  against the default spacing it is only warned);
 - an implausible speed (above :data:`MAX_PLAUSIBLE_SPEED_KMH`) is warned.
 """
 
@@ -120,7 +121,9 @@ def estimate_speed(
     angle spectrum, which rebuilds it, so that the two whole records are not held together.
     ``spacing_known``: the fastener spacing was given or measured. When it is only the default,
     a speed profile from the fastener line keeps its shape but is scaled to the given speed
-    (the record's mean): its level would be the default spacing's, not the track's.
+    (the record's mean): its level would be the default spacing's, not the track's; and a
+    constant speed is not corrected from the line (:func:`fastener_speed_ratio`), only warned:
+    within its 5 % window a spacing and a speed error cannot be told apart.
 
     Raises
     ------
@@ -177,12 +180,22 @@ def estimate_speed(
     if cfg.speed_from_fastener:
         ratio = fastener_speed_ratio(spec, floor, fastener_order(radius_m, spacing),
                                      skip=_on_track_period(radius_m, cfg.track_period_m, spec.n_revs))
-        if ratio is not None:
+        if ratio is not None and spacing_known:
             v = _constant_view(v[0] * ratio, v.size) if _is_constant_view(v) else v * ratio
             angle = None  # read at the given speed, not the corrected one
             warnings.append(
                 f"speed corrected by {100 * (ratio - 1):+.2f}% from the fastener passing line "
                 f"(v = f x {spacing:g} m)"
+            )
+        elif ratio is not None:
+            # v = f l_s: against a spacing nobody gave, the line's offset is the track's spacing
+            # (0.55-0.70 m on real lines) as much as a speed error; correcting the speed would move
+            # every polygon line by the same fraction when the spacing is the cause
+            warnings.append(
+                f"speed not corrected: the fastener passing line is {100 * (ratio - 1):+.2f}% off where the given "
+                f"speed puts it with the default spacing {spacing:g} m - either the speed is off by that much or "
+                f"the track's spacing is {spacing / ratio:.3f} m; the given speed is used (give "
+                "fastener_spacing_m to have the speed corrected from the line)"
             )
     if float(v.max()) * 3.6 > MAX_PLAUSIBLE_SPEED_KMH:
         warnings.append(

@@ -16,7 +16,11 @@ order over its nominal ``2 pi R / l_s`` is the scale ``1 + e`` every polygon
 order shares. A polygon of order ``n`` is then at ``n (1 + e)`` within
 ``n * hypot(radius uncertainty, spacing uncertainty)`` and the estimation
 error of the two orders (``SIGMA_K`` standard deviations); a line further
-off is the track's. Without a clear fastener line the speed's own
+off is the track's. When the spacing is only the default (neither given nor
+measured), the line's scale is the default spacing's, not the track's (real
+spacings are 0.55-0.70 m): a polygon may then lie anywhere between ``n (1 + e)``
+and ``n`` times the given speed over the one used (the given speed's scale),
+and only a line off both is judged. Without a clear fastener line the speed's own
 uncertainty (``speed_uncertainty``) is the scale's, which the candidate
 tolerance already allows: the rule then does not run; nor when the line's
 second harmonic gives another scale (a tone fixed in frequency, mains or
@@ -211,13 +215,23 @@ def check(
     expected = n * (1.0 + e)
     rel = math.hypot(max(radius_uncertainty, RADIUS_UNCERTAINTY), SPACING_UNCERTAINTY)
     allowance = n * rel + SIGMA_K * math.hypot(order_sigma(line.snr, sig.n_revs), n * sigma_e)
-    if abs(o - expected) <= allowance:
+    off = abs(o - expected)
+    where = f"{expected:.3f} with the distance scale of the fastener line"
+    if ctx.given_speed_ratio is not None:
+        # the spacing is only the default: the fastener line's scale holds if the track has that spacing,
+        # the given speed's if the speed is right; a polygon lies at either, or between (both a little off)
+        at_given = n * ctx.given_speed_ratio
+        lo, hi = min(expected, at_given), max(expected, at_given)
+        off = max(lo - o, o - hi, 0.0)
+        where = (f"{lo:.3f}-{hi:.3f} between the distance scales of the fastener line at the default spacing "
+                 "and of the given speed")
+    if off <= allowance:
         return None
     wavelength_mm = 1e3 * 2.0 * math.pi * ctx.radius_m / (o / (1.0 + e))
     drift = 360.0 * (o - expected)
     return (
-        f"fixed to the track, not to the wheel: a steady line at order {o:.3f}, {abs(o - expected):.3f} from "
-        f"where a polygon of order {n} lies ({expected:.3f} with the distance scale of the fastener line; a "
+        f"fixed to the track, not to the wheel: a steady line at order {o:.3f}, {off:.3f} from "
+        f"where a polygon of order {n} lies ({where}; a "
         f"polygon may be {allowance:.3f} off); its phase drifts {drift:+.0f} deg per wheel revolution, i.e. it "
         f"is locked to the distance run: a wavelength of {wavelength_mm:.2f} mm along the track (rail "
         "corrugation?); to confirm across recordings, the same wavelength at the same place of the route on "
