@@ -7,11 +7,15 @@ spacing from 0.55-0.70 m and gives the exact speed, so its truth is known on bot
 polygons are at their integer orders at the given speed. Cars 43 and 38 of the seeded draw of
 ``benchmarks/attribution_families.py``; before the fix the speed was "corrected" from the line
 (-2.4 %, +0.9 %) and the polygons lost to ``non_integer`` (car 43) and ``track_wavelength`` (car 38).
+Cars 54 and 34: spacings 12-13 % under the default, so the geometry stage measured them from the
+record's line at the given speed; that measure says nothing of the speed, yet 2-3 of the 8 channels
+had theirs "corrected" by 0.2-0.9 % (the residual between two reads of one line), which split the car.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 import pytest
@@ -24,10 +28,14 @@ CFG = AnalysisConfig(tf_picture=False)
 
 
 @functools.lru_cache(maxsize=2)
-def _car(seed: int, speed_kmh: float, polygons: tuple):
+def _car(seed: int, speed_kmh: float, polygons: tuple, corrugation: tuple = (), hum: bool = False):
     car = random_car(np.random.default_rng(seed))
-    rec, _ = modal_car_recording(car, speed_kmh=speed_kmh, duration_s=2.0,
-                                 polygons={w: {n: mm} for w, n, mm in polygons}, hum=False, seed=seed)
+    corr = None
+    if corrugation:
+        rail, order = corrugation
+        corr = {rail: (2 * math.pi * car.wheel_radius / order, 0.01)}
+    rec, _ = modal_car_recording(car, speed_kmh=speed_kmh, duration_s=2.0, corrugation=corr,
+                                 polygons={w: {n: mm} for w, n, mm in polygons}, hum=hum, seed=seed)
     return car, rec
 
 
@@ -71,3 +79,26 @@ def test_a_polygon_at_the_given_speeds_scale_is_not_taken_for_a_track_wavelength
     stated = _stated(f)
     assert set(stated) == {("3L", 6)} and stated[("3L", 6)].attribution == "wheel"
     assert not any(e.rule == "track_wavelength" for c in f.channels for e in c.excluded)
+
+
+def _speeds_given(f, kmh: float) -> bool:
+    return all(c.speed_kmh == pytest.approx(kmh) for c in f.channels)
+
+
+def test_a_spacing_measured_at_the_given_speed_corrects_no_channels_speed():
+    # round wheels, corrugation on one rail at order 8: before, 2L and 4R ran 0.2 % fast and the R rail's
+    # line was left on 1R and 2R
+    car, rec = _car(1050177177, 67.1, (), ("R", 8))
+    f = analyze(rec, config=CFG)
+    assert f.geometry["fastener_spacing_m"]["source"] == "measured"
+    assert f.geometry["fastener_spacing_m"]["value"] == pytest.approx(car.sleeper_spacing, rel=0.01)
+    assert _speeds_given(f, 67.1)
+    assert _stated(f) == {}
+
+
+def test_a_polygon_beside_a_measured_spacing_is_stated():
+    car, rec = _car(807155757, 100.4, (("3L", 22, 0.012),), hum=True)
+    f = analyze(rec, config=CFG)
+    assert f.geometry["fastener_spacing_m"]["source"] == "measured" and _speeds_given(f, 100.4)
+    stated = _stated(f)
+    assert set(stated) == {("3L", 22)} and stated[("3L", 22)].attribution == "wheel"

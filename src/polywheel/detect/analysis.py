@@ -229,7 +229,7 @@ def analyze(
             # flats inform them; its pictures and roughness spectrum are never shown
             want_pictures=pictures and name in report,
             method=method,
-            spacing_known=resolved.geometry["fastener_spacing_m"]["source"] != "default",
+            spacing_known=resolved.geometry["fastener_spacing_m"]["source"] in ("config", "metadata"),  # given
             want_roughness=name in report, roughness_after_record=True,  # finish_roughness builds it below
         )
 

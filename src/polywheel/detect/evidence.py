@@ -79,9 +79,10 @@ class ChannelContext(_TimeRecord):
         The orders of a local defect's comb found on this wheel (a flat; empty without one): lines at
         these integer orders are the impact's, not a fastener line a distance scale could be read from.
     given_speed_ratio : float or None
-        The given (mean) speed over the one used, when the fastener spacing is only the default: the
-        fastener line then gives the distance scale only up to the track's unknown spacing, and the
-        given speed is a distance scale as good. ``None`` when the spacing was given or measured.
+        The given (mean) speed over the one used, when the fastener spacing was not given (the default,
+        or measured from the record at the given speed): the fastener line then gives the distance
+        scale only up to the track's unknown spacing, and the given speed is a distance scale as good.
+        ``None`` when the spacing was given (settings or metadata).
     """
 
     samples: np.ndarray | Callable[[], np.ndarray]

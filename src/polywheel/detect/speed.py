@@ -5,8 +5,8 @@
   (``v / l_s``, whatever the wheel): when the line moves between record
   segments a speed profile is estimated from it (:func:`fastener_speed_profile`)
   or a warning says so; a clear line off its nominal order corrects the
-  speed when the fastener spacing is known (:func:`fastener_speed_ratio`;
-  against the default spacing it is only warned);
+  speed when the fastener spacing is given (:func:`fastener_speed_ratio`;
+  against the default or a measured one it is only warned);
 - an implausible speed (above :data:`MAX_PLAUSIBLE_SPEED_KMH`) is warned.
 """
 
@@ -119,11 +119,12 @@ def estimate_speed(
 
     ``samples``: a function giving ``x`` again (a long record's); ``x`` is then let go before the
     angle spectrum, which rebuilds it, so that the two whole records are not held together.
-    ``spacing_known``: the fastener spacing was given or measured. When it is only the default,
-    a speed profile from the fastener line keeps its shape but is scaled to the given speed
-    (the record's mean): its level would be the default spacing's, not the track's; and a
-    constant speed is not corrected from the line (:func:`fastener_speed_ratio`), only warned:
-    within its 5 % window a spacing and a speed error cannot be told apart.
+    ``spacing_known``: the fastener spacing was given (settings or metadata). When it is only the
+    default or measured from the record at the given speed, a speed profile from the fastener line
+    keeps its shape but is scaled to the given speed (the record's mean): its level would be that
+    spacing's, not the track's; and a constant speed is not corrected from the line
+    (:func:`fastener_speed_ratio`), only warned beyond ``cfg.speed_uncertainty``: within its 5 %
+    window a spacing and a speed error cannot be told apart.
 
     Raises
     ------
@@ -187,15 +188,18 @@ def estimate_speed(
                 f"speed corrected by {100 * (ratio - 1):+.2f}% from the fastener passing line "
                 f"(v = f x {spacing:g} m)"
             )
-        elif ratio is not None:
-            # v = f l_s: against a spacing nobody gave, the line's offset is the track's spacing
+        elif ratio is not None and abs(ratio - 1.0) > cfg.speed_uncertainty:
+            # v = f l_s: against a spacing nobody gave (the default, or one read from this line at the
+            # given speed, which says nothing of the speed), the line's offset is the track's spacing
             # (0.55-0.70 m on real lines) as much as a speed error; correcting the speed would move
-            # every polygon line by the same fraction when the spacing is the cause
+            # every polygon line by the same fraction when the spacing is the cause. Said when the
+            # offset is beyond the given speed's own uncertainty (within it the two agree)
             warnings.append(
                 f"speed not corrected: the fastener passing line is {100 * (ratio - 1):+.2f}% off where the given "
-                f"speed puts it with the default spacing {spacing:g} m - either the speed is off by that much or "
-                f"the track's spacing is {spacing / ratio:.3f} m; the given speed is used (give "
-                "fastener_spacing_m to have the speed corrected from the line)"
+                f"speed puts it with the spacing {spacing:g} m, which was not given (the default, or the record's "
+                f"line read at the given speed) - either the speed is off by that much or the track's spacing is "
+                f"{spacing / ratio:.3f} m; the given speed is used (give fastener_spacing_m to have the speed "
+                "corrected from the line)"
             )
     if float(v.max()) * 3.6 > MAX_PLAUSIBLE_SPEED_KMH:
         warnings.append(

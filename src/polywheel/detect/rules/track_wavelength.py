@@ -16,8 +16,8 @@ order over its nominal ``2 pi R / l_s`` is the scale ``1 + e`` every polygon
 order shares. A polygon of order ``n`` is then at ``n (1 + e)`` within
 ``n * hypot(radius uncertainty, spacing uncertainty)`` and the estimation
 error of the two orders (``SIGMA_K`` standard deviations); a line further
-off is the track's. When the spacing is only the default (neither given nor
-measured), the line's scale is the default spacing's, not the track's (real
+off is the track's. When the spacing was not given (the default, or measured
+from the record at the given speed), the line's scale is that spacing's, not the track's (real
 spacings are 0.55-0.70 m): a polygon may then lie anywhere between ``n (1 + e)``
 and ``n`` times the given speed over the one used (the given speed's scale),
 and only a line off both is judged. Without a clear fastener line the speed's own
@@ -218,13 +218,14 @@ def check(
     off = abs(o - expected)
     where = f"{expected:.3f} with the distance scale of the fastener line"
     if ctx.given_speed_ratio is not None:
-        # the spacing is only the default: the fastener line's scale holds if the track has that spacing,
+        # the spacing was not given: the fastener line's scale holds if the track has that spacing,
         # the given speed's if the speed is right; a polygon lies at either, or between (both a little off)
         at_given = n * ctx.given_speed_ratio
         lo, hi = min(expected, at_given), max(expected, at_given)
         off = max(lo - o, o - hi, 0.0)
-        where = (f"{lo:.3f}-{hi:.3f} between the distance scales of the fastener line at the default spacing "
-                 "and of the given speed")
+        if hi - lo >= 0.0005:  # the two scales apart at the precision shown
+            where = (f"{lo:.3f}-{hi:.3f} between the distance scales of the fastener line at a "
+                     "spacing not given and of the given speed")
     if off <= allowance:
         return None
     wavelength_mm = 1e3 * 2.0 * math.pi * ctx.radius_m / (o / (1.0 + e))
