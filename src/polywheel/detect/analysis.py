@@ -229,7 +229,7 @@ def analyze(
             # flats inform them; its pictures and roughness spectrum are never shown
             want_pictures=pictures and name in report,
             method=method,
-            spacing_known=resolved.geometry["fastener_spacing_m"]["source"] != "default",
+            spacing_known=resolved.geometry["fastener_spacing_m"]["source"] in ("config", "metadata"),  # given
             want_roughness=name in report, roughness_after_record=True,  # finish_roughness builds it below
         )
 
@@ -452,6 +452,7 @@ def _analyze_channel(
         observable_hz=f_obs,
         calibration=cal,
         comb_orders=frozenset(local[0].comb_orders) if local else frozenset(),
+        given_speed_ratio=None if spacing_known else given_speed_mean / v_mean,
     )
 
     # 5b. rules on each line (not the comb's), sizing between those that need no size and those that do
