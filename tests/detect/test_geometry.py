@@ -166,17 +166,19 @@ def test_geometry_round_trips_through_json():
 
 
 def test_distance_run_kept_for_the_same_speed_only():
-    """The distance run is kept for the next reader of the same speed and rate (read-only): the trapezoid of
-    the speed, and another speed or rate its own."""
+    """Within an analysis the distance run is kept for the next reader of the same speed and rate
+    (read-only): the trapezoid of the speed, and another speed or rate its own."""
+    from polywheel.detect.analysis_cache import analysis_cache
     from polywheel.detect.geometry.axles import distance_run
 
     fs = 1000.0
     v = 50.0 + np.sin(np.arange(5000) / 300.0)
-    d = distance_run(v, fs)
-    want = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)))
-    assert d is not None and d.tobytes() == want.tobytes() and not d.flags.writeable
-    assert distance_run(v.copy(), fs) is d
-    faster = distance_run(v * 1.01, fs)
-    assert faster is not None and faster[-1] == pytest.approx(1.01 * d[-1])
-    assert distance_run(v, 2 * fs)[-1] == pytest.approx(d[-1] / 2)
-    assert distance_run(np.full(5000, -1.0), fs) is None
+    with analysis_cache():
+        d = distance_run(v, fs)
+        want = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)))
+        assert d is not None and d.tobytes() == want.tobytes() and not d.flags.writeable
+        assert distance_run(v.copy(), fs) is d
+        faster = distance_run(v * 1.01, fs)
+        assert faster is not None and faster[-1] == pytest.approx(1.01 * d[-1])
+        assert distance_run(v, 2 * fs)[-1] == pytest.approx(d[-1] / 2)
+        assert distance_run(np.full(5000, -1.0), fs) is None

@@ -172,30 +172,30 @@ def test_order_spectrum_is_taken_once_per_signal(monkeypatch):
     assert wide.amplitude[7 * n_revs] == pytest.approx(2.0, rel=0.05)
 
 
-def test_resampling_grids_kept_for_the_next_channel_are_its_own(monkeypatch):
-    """The channels of a car at one speed share their angle grids (kept from the last call): the same bits as
-    grids built afresh, and a signal's arrays are its own (writing into one leaves the next channel's alone)."""
-    import polywheel.detect.orders as orders
+def test_resampling_grids_kept_for_the_next_channel_are_its_own():
+    """Within an analysis the channels of a car at one speed share their angle grids (kept from the last
+    call): the same bits as grids built afresh (outside one), and a signal's arrays are its own (writing
+    into one leaves the next channel's alone)."""
+    from polywheel.detect.analysis_cache import analysis_cache
 
     rng = np.random.default_rng(3)
     fs, n = 5_000.0, 20_000
     v = 60.0 + np.cumsum(rng.normal(0.0, 1e-3, n))
     records = [rng.standard_normal(n) for _ in range(3)]
-    kept = [angle_resample(x, fs, v, 0.46) for x in records]
-    fresh = []
-    for x in records:
-        monkeypatch.setattr(orders, "_kept_times", None)
-        fresh.append(angle_resample(x, fs, v, 0.46))
-    for a, b in zip(kept, fresh, strict=True):
-        for name in ("values", "revs", "times", "speed"):
-            assert getattr(a, name).tobytes() == getattr(b, name).tobytes()
-    kept[0].times[:] = 0.0
-    kept[0].speed[:] = 0.0
-    again = angle_resample(records[1], fs, v, 0.46)
-    assert again.times.tobytes() == fresh[1].times.tobytes()
-    assert again.speed.tobytes() == fresh[1].speed.tobytes()
-    other = angle_resample(records[1], fs, v * 1.01, 0.46)  # another speed: its own grid
-    assert other.times.tobytes() != fresh[1].times.tobytes()
+    fresh = [angle_resample(x, fs, v, 0.46) for x in records]
+    with analysis_cache() as cache:
+        kept = [angle_resample(x, fs, v, 0.46) for x in records]
+        assert cache.hits["orders.angle_times"] == 2
+        for a, b in zip(kept, fresh, strict=True):
+            for name in ("values", "revs", "times", "speed"):
+                assert getattr(a, name).tobytes() == getattr(b, name).tobytes()
+        kept[0].times[:] = 0.0
+        kept[0].speed[:] = 0.0
+        again = angle_resample(records[1], fs, v, 0.46)
+        assert again.times.tobytes() == fresh[1].times.tobytes()
+        assert again.speed.tobytes() == fresh[1].speed.tobytes()
+        other = angle_resample(records[1], fs, v * 1.01, 0.46)  # another speed: its own grid
+        assert other.times.tobytes() != fresh[1].times.tobytes()
 
 
 def test_fine_search_reads_each_signal_as_its_own():

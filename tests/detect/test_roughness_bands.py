@@ -215,31 +215,35 @@ def test_uncertainty_read_again_when_the_calibration_changes():
     stated uncertainty changed, or another speed, is read again, not given the kept values."""
     import dataclasses
 
+    from polywheel.detect.analysis_cache import analysis_cache
     from polywheel.detect.roughness import _uncertainty_db
 
-    cal = dataclasses.replace(default_calibration(), metadata=dict(default_calibration().metadata))
-    orders = [1.0, 5.0, 12.0, 30.0]
-    assert _uncertainty_db(orders, cal, 80.0) == cal.uncertainty_db_at_orders(orders, 80.0)
-    first = _uncertainty_db(orders, cal, 250.0)
-    assert first == cal.uncertainty_db_at_orders(orders, 250.0) != cal.uncertainty_db_at_orders(orders, 80.0)
-    cal.metadata["uncertainty_db"] = 7.5
-    cal.metadata.setdefault("provenance", {"kind": "simulated"})
-    changed = _uncertainty_db(orders, cal, 250.0)
-    assert changed == cal.uncertainty_db_at_orders(orders, 250.0)
-    assert min(changed) >= 7.5 and changed != first
+    with analysis_cache():  # kept within an analysis
+        cal = dataclasses.replace(default_calibration(), metadata=dict(default_calibration().metadata))
+        orders = [1.0, 5.0, 12.0, 30.0]
+        assert _uncertainty_db(orders, cal, 80.0) == cal.uncertainty_db_at_orders(orders, 80.0)
+        first = _uncertainty_db(orders, cal, 250.0)
+        assert first == cal.uncertainty_db_at_orders(orders, 250.0) != cal.uncertainty_db_at_orders(orders, 80.0)
+        cal.metadata["uncertainty_db"] = 7.5
+        cal.metadata.setdefault("provenance", {"kind": "simulated"})
+        changed = _uncertainty_db(orders, cal, 250.0)
+        assert changed == cal.uncertainty_db_at_orders(orders, 250.0)
+        assert min(changed) >= 7.5 and changed != first
 
 
 def test_band_layout_of_one_wheel_is_not_another_wheels():
     """The band layout is kept for the next wheel of the same orders and radius: a wheel of another radius
     or order range gets its own bands (the orders of each band are those whose wavelength lies inside it)."""
+    from polywheel.detect.analysis_cache import analysis_cache
     from polywheel.detect.roughness import _band_layout
 
-    for radius, top in ((0.46, 120), (0.46, 120), (0.42, 120), (0.46, 60)):
-        orders = np.arange(1, top + 1)
-        nominal, bands, empty, members, tuples, band_of = _band_layout(orders, radius)
-        _, lo, hi = third_octave_bands(2 * math.pi * radius, 2 * math.pi * radius / top)
-        for b, idx, ns in zip(bands, members, tuples, strict=True):
-            lam = 2 * math.pi * radius / orders[idx]
-            assert np.all((lam >= lo[b]) & (lam < hi[b])) and ns == tuple(orders[idx].tolist())
-            assert all(band_of[n] == nominal[b] for n in ns)
-        assert sorted(band_of) == sorted(n for ns in tuples for n in ns)
+    with analysis_cache():  # kept within an analysis
+        for radius, top in ((0.46, 120), (0.46, 120), (0.42, 120), (0.46, 60)):
+            orders = np.arange(1, top + 1)
+            nominal, bands, empty, members, tuples, band_of = _band_layout(orders, radius)
+            _, lo, hi = third_octave_bands(2 * math.pi * radius, 2 * math.pi * radius / top)
+            for b, idx, ns in zip(bands, members, tuples, strict=True):
+                lam = 2 * math.pi * radius / orders[idx]
+                assert np.all((lam >= lo[b]) & (lam < hi[b])) and ns == tuple(orders[idx].tolist())
+                assert all(band_of[n] == nominal[b] for n in ns)
+            assert sorted(band_of) == sorted(n for ns in tuples for n in ns)

@@ -28,9 +28,8 @@ the typed :class:`~polywheel.detect.evidence.RecordEvidence`.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
-from typing import TypeVar
 
 import numpy as np
 
@@ -44,6 +43,7 @@ from polywheel.calibration.reading import (
     calibration_order,
     line_acceleration,
 )
+from polywheel.detect.analysis_cache import current_cache, in_cache, with_analysis_cache
 from polywheel.detect.attribution import attribute, evidence_channels
 from polywheel.detect.config import AnalysisConfig
 from polywheel.detect.evidence import ChannelContext, ChannelEvidence, RecordEvidence
@@ -101,7 +101,6 @@ from polywheel.io.validate import clipping_fraction
 __all__ = ["analyze", "analyze_channel", "LineCandidate", "MAX_PLAUSIBLE_SPEED_KMH", "DEFAULT_METHOD"]
 
 log = logging.getLogger(__name__)
-_T = TypeVar("_T")
 
 #: The line extractor used unless another ``method`` is named.
 DEFAULT_METHOD = "order-spectrum"
@@ -119,6 +118,7 @@ SATURATED_MIN_FRACTION = 1e-4
 CALIBRATION_RADIUS_WARNING = 0.03
 
 
+@with_analysis_cache  # the work the channels and stages share, kept for this call only
 def analyze(
     recording: Recording,
     *,
@@ -234,7 +234,9 @@ def analyze(
         )
 
     numba_stages = cfg.preprocess == "anc" or (pictures and cfg.tf_picture)
-    channel_results = _map_in_order(one_channel, names, 1 if numba_stages else workers)
+    # in order, lazily one at a time or in threads, each with this analysis's cache
+    channel_results = ordered_map(in_cache(current_cache(), one_channel), names, 1 if numba_stages else workers,
+                                  pool="thread")
     for i, (name, (cf, ca, ev)) in enumerate(zip(names, channel_results, strict=True)):
         if resolved.warnings:
             cf = replace(cf, warnings=(*resolved.warnings, *cf.warnings))
@@ -281,6 +283,7 @@ def analyze(
     )
 
 
+@with_analysis_cache
 @renamed_parameter("speed_ms", "speed_mps")
 def analyze_channel(
     x: np.ndarray,
@@ -510,11 +513,6 @@ def _analyze_channel(
 
 
 # -- helpers of the stages ------------------------------------------------------
-def _map_in_order(fn: Callable[[str], _T], names: Sequence[str], workers: int) -> Iterator[_T]:
-    """``fn`` of each name, in order: lazily one at a time, or ``workers`` threads at once."""
-    yield from ordered_map(fn, names, workers, pool="thread")
-
-
 def _channels_to_analyse(recording: Recording, channels: Sequence[str] | None, cfg: AnalysisConfig) -> list[str]:
     names = list(channels) if channels is not None else list(recording.channel_names)
     if channels is None and cfg.reference_channel in names and cfg.preprocess == "anc":

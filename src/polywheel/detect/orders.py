@@ -25,6 +25,7 @@ import scipy.fft
 from scipy.interpolate import PPoly
 
 from polywheel._renamed import renamed_parameter
+from polywheel.detect.analysis_cache import current_cache, keep, kept
 from polywheel.detect.centred import CentredRecord
 from polywheel.detect.decimated_dft import band_pieces, decimated_dft, hann_piece
 from polywheel.detect.transforms import cubic_spline, cubic_spline_values
@@ -246,9 +247,10 @@ def angle_resample(
     return sig
 
 
-#: :func:`_angle_times` keeps its last grids up to this many samples (~2 MB each at 76k).
+#: :func:`_angle_times` keeps its grids up to this many samples (~2 MB each at 76k).
 _TIMES_KEPT_MAX = 1 << 18
-_kept_times: tuple[tuple[float, float, int | None], np.ndarray, tuple] | None = None
+#: The analysis cache's slot of :func:`_angle_times` (key, speed, grids).
+_TIMES_SLOT = "orders.angle_times"
 
 
 def _angle_times(
@@ -257,14 +259,14 @@ def _angle_times(
     """``(t, grid, t_grid, v_grid, n_revs, samples_per_rev)`` of :func:`angle_resample` (a record of ``v.size``
     samples): its times, the angle grid, the times the wheel reaches it and the speed there.
 
-    The last call's again (``t`` read-only, the others copies) when ``v``, ``fs``, ``radius_m`` and
-    ``samples_per_rev`` are the same: the channels of a car at one speed share them.
+    Within an analysis the last call's again (``t`` read-only, the others copies) when ``v``, ``fs``,
+    ``radius_m`` and ``samples_per_rev`` are the same: the channels of a car at one speed share them
+    (:mod:`polywheel.detect.analysis_cache`).
     """
-    global _kept_times
     key = (float(fs), float(radius_m), samples_per_rev)
-    kept = _kept_times  # one read: another thread may replace it meanwhile
-    if kept is not None and kept[0] == key and kept[1].shape == v.shape and np.array_equal(kept[1], v):
-        t, grid, t_grid, v_grid, n_revs, spr = kept[2]
+    got = kept(_TIMES_SLOT, lambda e: e[0] == key and e[1].shape == v.shape and np.array_equal(e[1], v))
+    if got is not None:
+        t, grid, t_grid, v_grid, n_revs, spr = got[2]
         return t, grid.copy(), t_grid.copy(), v_grid.copy(), n_revs, spr
     t = np.arange(v.size) / fs
     rate = v / (2.0 * math.pi * radius_m)  # rev/s
@@ -283,9 +285,9 @@ def _angle_times(
     t_grid = np.interp(grid, revs, t)
     del revs
     v_grid = np.interp(t_grid, t, v)
-    if v.size <= _TIMES_KEPT_MAX:
+    if v.size <= _TIMES_KEPT_MAX and current_cache() is not None:
         t.flags.writeable = False
-        _kept_times = (key, v.copy(), (t, grid.copy(), t_grid.copy(), v_grid.copy(), n_revs, spr))
+        keep(_TIMES_SLOT, (key, v.copy(), (t, grid.copy(), t_grid.copy(), v_grid.copy(), n_revs, spr)))
     return t, grid, t_grid, v_grid, n_revs, spr
 
 

@@ -54,6 +54,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from polywheel._median import median
+from polywheel.detect.analysis_cache import keep, kept
 from polywheel.detect.limit_curves import LimitCurve, resolve_limit_curve
 from polywheel.detect.roughness_types import RoughnessLines, RoughnessSpectrum
 
@@ -207,24 +208,24 @@ def roughness_lines(
     )
 
 
-#: The last :func:`_uncertainty_db` read: the channels of one record read the same orders at one speed.
-_uncertainty_kept: tuple[Calibration, tuple[Any, ...], list[float]] | None = None
+#: The analysis cache's slot of :func:`_uncertainty_db`: the channels of one record read the same orders
+#: at one speed.
+_UNCERTAINTY_SLOT = "roughness.uncertainty_db"
 
 
 def _uncertainty_db(orders: list[float], cal: Calibration, speed_kmh: float) -> list[float]:
-    """``cal.uncertainty_db_at_orders(orders, speed_kmh)``, the last one's kept (the same values).
+    """``cal.uncertainty_db_at_orders(orders, speed_kmh)``, the analysis's last one kept (the same values).
 
     What it reads of the calibration (the provenance it reports, whether its file gives the
     uncertainty, the wheel radius) is part of the key, so a changed calibration is read again.
     """
-    global _uncertainty_kept
     key = (tuple(orders), float(speed_kmh), repr(cal.provenance), "uncertainty_db" in cal.metadata,
            cal.wheel_radius_m)
-    kept = _uncertainty_kept
-    if kept is not None and kept[0] is cal and kept[1] == key:
-        return kept[2]
+    got = kept(_UNCERTAINTY_SLOT, lambda e: e[0] is cal and e[1] == key)
+    if got is not None:
+        return got[2]
     values = cal.uncertainty_db_at_orders(orders, speed_kmh)
-    _uncertainty_kept = (cal, key, values)
+    keep(_UNCERTAINTY_SLOT, (cal, key, values))
     return values
 
 
@@ -332,9 +333,9 @@ def _speed_column(table: np.ndarray, cal: Calibration, speed_kmh: float) -> np.n
     return np.asarray((1.0 - w) * table[:, j0] + w * table[:, j1], dtype=np.float64)
 
 
-#: The last :func:`_band_layout` (the wheels of a car share their orders and radius).
 _BandLayout = tuple[np.ndarray, list[int], list[float], list[np.ndarray], list[tuple[int, ...]], dict[int, float]]
-_layout_kept: tuple[tuple[float, str], _BandLayout] | None = None
+#: The analysis cache's slot of :func:`_band_layout` (the wheels of a car share their orders and radius).
+_LAYOUT_SLOT = "roughness.band_layout"
 
 
 def _band_layout(orders: np.ndarray, radius_m: float) -> _BandLayout:
@@ -342,14 +343,14 @@ def _band_layout(orders: np.ndarray, radius_m: float) -> _BandLayout:
     the nominal centres of those with no order, each covered band's orders (indices of ``orders``, and the
     orders themselves), and each covered order's band (nominal centre).
 
-    The last layout is kept (its index arrays read-only) for the next wheel of the same orders and radius.
+    Within an analysis the last layout is kept (its index arrays read-only) for the next wheel of the
+    same orders and radius.
     """
-    global _layout_kept
     arr = np.asarray(orders)
     key = (float(radius_m), arr.dtype.str + arr.tobytes().hex())
-    kept = _layout_kept
-    if kept is not None and kept[0] == key:
-        return kept[1]
+    got = kept(_LAYOUT_SLOT, lambda e: e[0] == key)
+    if got is not None:
+        return got[1]
     circumference = 2.0 * math.pi * radius_m
     lam_orders = circumference / orders
     nominal, lo, hi = third_octave_bands(circumference, float(lam_orders[-1]))
@@ -372,7 +373,7 @@ def _band_layout(orders: np.ndarray, radius_m: float) -> _BandLayout:
     order_tuples = [tuple(int(n) for n in orders[idx]) for idx in members]
     band_of = {n: float(nominal[b]) for b, ns in zip(bands, order_tuples, strict=True) for n in ns}
     layout = (nominal, bands, empty, members, order_tuples, band_of)
-    _layout_kept = (key, layout)
+    keep(_LAYOUT_SLOT, (key, layout))
     return layout
 
 

@@ -25,6 +25,8 @@ from scipy.interpolate import CubicSpline, PPoly
 from scipy.linalg import LinAlgError, solve_banded
 from scipy.linalg.lapack import dgttrf, dgttrs
 
+from polywheel.detect.analysis_cache import current_cache, keep, kept
+
 __all__ = ["partial_dft", "real_partial_dft", "chirp_factors_kept", "keeps_chirp_factors", "cubic_spline",
            "cubic_spline_values"]
 
@@ -293,15 +295,16 @@ class _KnotsAndPoints:
                 and np.array_equal(x, self.x) and np.array_equal(at, self.at))
 
 
-_kept: _KnotsAndPoints | None = None
+#: The analysis cache's slot of :func:`_knots_and_points`.
+_KNOTS_SLOT = "transforms.spline_knots_and_points"
 
 
 def _knots_and_points(x: np.ndarray, at: np.ndarray) -> _KnotsAndPoints:
-    """The kept :class:`_KnotsAndPoints` when ``x`` and ``at`` are the last call's, else new ones (kept)."""
-    global _kept
-    kept = _kept  # one read: another thread may replace it meanwhile
-    if kept is not None and kept.matches(x, at):
-        return kept
+    """The analysis's kept :class:`_KnotsAndPoints` when ``x`` and ``at`` are its last call's, else new ones
+    (kept within an analysis: :mod:`polywheel.detect.analysis_cache`)."""
+    got = kept(_KNOTS_SLOT, lambda e: e.matches(x, at))
+    if got is not None:
+        return got
     if not np.all(np.isfinite(x)):
         raise ValueError("`x` and `y` must contain only finite values.")
     dx = np.diff(x)
@@ -315,9 +318,11 @@ def _knots_and_points(x: np.ndarray, at: np.ndarray) -> _KnotsAndPoints:
     interval = np.clip(np.searchsorted(x, at, side="right") - 1, 0, x.size - 2)
     offset = at - x[interval]
     offset2 = offset * offset
+    if current_cache() is None:  # nothing kept outside an analysis: no copies of the knots and points
+        return _KnotsAndPoints(x, at, dx, (dl, d, du, du2, ipiv), interval, offset, offset2, offset2 * offset)
     new = _KnotsAndPoints(x.copy(), at.copy(), dx, (dl, d, du, du2, ipiv), interval, offset, offset2,
                           offset2 * offset)
-    _kept = new
+    keep(_KNOTS_SLOT, new)
     return new
 
 
@@ -326,8 +331,8 @@ def cubic_spline_values(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndar
 
     What does not depend on ``y`` -- the slope system's factors (LAPACK ``gttrf``, whose
     solve ``gttrs`` repeats ``gtsv``'s elimination step for step) and each point's interval,
-    offset, its square and cube -- is kept for the next call with the same ``x`` and ``at`` (up to
-    :data:`_VALUES_KEPT_MAX` knots; checked by equality, one call's worth kept). The
+    offset, its square and cube -- is kept within an analysis for the next call with the same ``x``
+    and ``at`` (up to :data:`_VALUES_KEPT_MAX` knots; checked by equality, one call's worth kept). The
     polynomial is summed as ``PPoly`` sums it (``c3 + c2 s + c1 s^2 + c0 s^3``, the powers by
     repeated products), in NumPy.
 

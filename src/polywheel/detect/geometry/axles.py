@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from polywheel._renamed import renamed_parameter
+from polywheel.detect.analysis_cache import current_cache, keep, kept
 from polywheel.detect.grouping import radius_of
 from polywheel.detect.transforms import keeps_chirp_factors, partial_dft, real_partial_dft
 
@@ -81,27 +82,27 @@ def rails_of(recording: Recording) -> dict[str, list[str]]:
     return out
 
 
-#: The last :func:`distance_run` (fs, speed, distance; up to this many samples): the spatial spectra, the
-#: axle search and the track cancellation of a record read the same one.
-_distance_kept: tuple[float, np.ndarray, np.ndarray] | None = None
+#: The analysis's last :func:`distance_run` (fs, speed, distance; up to this many samples): the spatial
+#: spectra, the axle search and the track cancellation of a record read the same one.
 _DISTANCE_KEPT_MAX = 1 << 20
+_DISTANCE_SLOT = "axles.distance_run"
 
 
 @renamed_parameter("speed_ms", "speed_mps")
 def distance_run(speed_mps: np.ndarray, fs: float) -> np.ndarray | None:
     """Distance run (m) at each sample, the trapezoid of the speed from 0 (read-only); ``None`` for
-    fewer than 16 samples or a speed not finite and > 0 throughout."""
-    global _distance_kept
+    fewer than 16 samples or a speed not finite and > 0 throughout. Within an analysis the last one is
+    kept for the next reader of the same speed and rate (:mod:`polywheel.detect.analysis_cache`)."""
     v = np.asarray(speed_mps, dtype=np.float64)
-    kept = _distance_kept  # one read: another thread may replace it meanwhile
-    if kept is not None and kept[0] == float(fs) and kept[1].shape == v.shape and np.array_equal(kept[1], v):
-        return kept[2]
+    got = kept(_DISTANCE_SLOT, lambda e: e[0] == float(fs) and e[1].shape == v.shape and np.array_equal(e[1], v))
+    if got is not None:
+        return got[2]
     if v.size < 16 or not np.all(np.isfinite(v)) or float(v.min()) <= 0.0:
         return None
     distance = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)))
     distance.flags.writeable = False
-    if v.size <= _DISTANCE_KEPT_MAX:
-        _distance_kept = (float(fs), v.copy(), distance)
+    if v.size <= _DISTANCE_KEPT_MAX and current_cache() is not None:
+        keep(_DISTANCE_SLOT, (float(fs), v.copy(), distance))
     return distance
 
 
