@@ -307,15 +307,15 @@ def _fastener_profile_and_peaks(
     search: _FastenerSearch = _DEFAULT_SEARCH,
     *,
     segment_peaks: bool = True,
-) -> tuple[tuple[np.ndarray, float, float] | None, list[tuple[float, float]] | None]:
-    """:func:`fastener_speed_profile`, and each segment's :func:`band_peak` as :func:`smeared_lines` takes it.
+) -> tuple[tuple[np.ndarray, float, float] | None, Callable[[], list[tuple[float, float]]] | None]:
+    """:func:`fastener_speed_profile`, and a function giving each segment's :func:`band_peak` as
+    :func:`smeared_lines` takes it.
 
-    The profile's segment spectra are zero-padded to twice the length
-    :func:`band_peak` pads the same segments to, so every second bin of
-    theirs is its bin: :func:`smeared_lines` reads its segment peaks from
-    them instead of transforming each segment again. The peaks are ``None``
-    when not asked for, when the segments are too short for
-    :func:`smeared_lines` or when the profile did not transform them.
+    The profile windows the same segments :func:`band_peak` reads: the function transforms those
+    windowed segments (at ``band_peak``'s own length) when :func:`smeared_lines` asks, which it
+    does only when the whole record's spectrum does not settle the check alone. It is ``None``
+    when not asked for, when the segments are too short for :func:`smeared_lines` or when the
+    profile did not window them.
     """
     seg = x.size // search.n_segments
     if seg < 64:
@@ -330,30 +330,14 @@ def _fastener_profile_and_peaks(
     k_a, freqs, sel1, sel2_band, val = bins
     n_bins = nfft // 2 + 1
     w = hann(seg)
-    peaks: list[tuple[float, float]] | None = None
-    smear_band = None
-    if segment_peaks and seg >= _SMEAR_MIN_SEGMENT and nfft == 2 * _band_peak_nfft(seg):
-        peaks = []
-        smear_band = _smear_band(nfft // 2, fs)  # band_peak's bins: every second one of these
     # the segments as rows, each transformed as alone (a transform per row: the same values)
     xw = np.empty((search.n_segments, seg))
     for i in range(search.n_segments):
         xs = x[i * seg : (i + 1) * seg]
         np.multiply(xs - xs.mean(), w, out=xw[i])
-    if peaks is not None:
-        if smear_band is not None:
-            # every second bin of the nfft-point spectrum: band_peak's own nfft / 2 points, a row at a
-            # time (one 2-D call was no faster inside the analysis), the band (a run of bins) alone made real
-            first, last = smear_band
-            half = np.empty((search.n_segments, last - first + 1))
-            for i, row in enumerate(xw):
-                half[i] = np.abs(np.fft.rfft(row, nfft // 2)[first : last + 1])
-            half *= 2.0
-            half /= w.sum()
-            peaks.extend(zip(half.max(axis=1).tolist(), _median(half, axis=1).tolist(), strict=True))
-            del half
-        else:
-            peaks.extend([(0.0, math.inf)] * search.n_segments)
+    peaks = None
+    if segment_peaks and seg >= _SMEAR_MIN_SEGMENT and nfft == 2 * _band_peak_nfft(seg):
+        peaks = functools.partial(_segment_band_peaks, xw, nfft // 2, _smear_band(nfft // 2, fs), float(w.sum()))
     # the bins the fastener test reads (the band to its second harmonic's reach), not the whole spectrum
     band = np.abs(partial_dft(xw, nfft, k_a, freqs.size))
     t_c, v_c = [], []
@@ -364,6 +348,23 @@ def _fastener_profile_and_peaks(
             t_c.append((i + 0.5) * seg / fs)
             v_c.append(f_k * spacing_m)
     return _profile_fit(t_c, v_c, x.size, fs, search.min_spread, search.max_residual), peaks
+
+
+def _segment_band_peaks(
+    xw: np.ndarray, n: int, smear_band: tuple[int, int] | None, w_sum: float
+) -> list[tuple[float, float]]:
+    """Each windowed segment's (row of ``xw``) :func:`band_peak` in the smear check's band, from its
+    ``n``-point spectrum (``band_peak``'s own length): a row at a time (one 2-D call was no faster inside
+    the analysis), the band (a run of bins) alone made real; ``w_sum``: the window's sum."""
+    if smear_band is None:
+        return [(0.0, math.inf)] * xw.shape[0]
+    first, last = smear_band
+    half = np.empty((xw.shape[0], last - first + 1))
+    for i, row in enumerate(xw):
+        half[i] = np.abs(np.fft.rfft(row, n)[first : last + 1])
+    half *= 2.0
+    half /= w_sum
+    return list(zip(half.max(axis=1).tolist(), _median(half, axis=1).tolist(), strict=True))
 
 
 @functools.lru_cache(maxsize=16)
@@ -506,7 +507,7 @@ def smeared_lines(
     min_snr: float = 10.0,
     max_ratio: float = 0.5,
     *,
-    segment_peaks: list[tuple[float, float]] | None = None,
+    segment_peaks: list[tuple[float, float]] | Callable[[], list[tuple[float, float]]] | None = None,
     overwrite: bool = False,
 ) -> float | None:
     """How much (%) the strongest line loses over the whole record against its segments, when it moves.
@@ -518,8 +519,10 @@ def smeared_lines(
     over the band median) in at least 4 of ``n_segments`` segments and a
     whole-record peak under ``max_ratio`` of their median peak, the loss in
     percent is returned; else ``None``. ``segment_peaks``: each segment's
-    :func:`band_peak` ``(peak, median)`` when already known (the speed
-    stage reads them from the fastener profile's segment spectra).
+    :func:`band_peak` ``(peak, median)`` when already known, or a function
+    giving them (the speed stage reads them from the fastener profile's
+    segment spectra, only when the whole record's peak does not already
+    reach ``max_ratio`` of the largest any segment can have).
     ``overwrite``: the whole-record :func:`band_peak` may use ``x`` as its
     work space (``x`` is then destroyed; a long record's caller rebuilds it).
     """
@@ -527,15 +530,21 @@ def smeared_lines(
     if seg < _SMEAR_MIN_SEGMENT:
         return None
     f_hi = OBSERVABLE_FRACTION_OF_FS * fs
+    # every fourth bin of the padded spectrum is a quarter-length transform's: when those bins alone
+    # reach max_ratio (with a margin far above rounding) of the segments' median peak, so does the whole
+    # band's peak; when they reach it of the largest bound any segment's peak can have, the segments'
+    # spectra are not needed
+    low = _band_peak_lower_bound(x[: n_segments * seg], fs, f_lo, f_hi)
+    if low is not None and low >= max_ratio * _segment_peak_bound(x, n_segments, seg) * (1.0 + _LOWER_BOUND_MARGIN):
+        return None
+    if callable(segment_peaks):
+        segment_peaks = segment_peaks()
     if segment_peaks is None:
         segment_peaks = [band_peak(x[i * seg : (i + 1) * seg], fs, f_lo, f_hi) for i in range(n_segments)]
     seg_peaks = [p for p, med in segment_peaks if med > 0 and p >= min_snr * med]
     if len(seg_peaks) < 4:
         return None
     reference = float(np.median(seg_peaks))
-    # every fourth bin of the padded spectrum is a quarter-length transform's: when those bins alone
-    # reach max_ratio (with a margin far above rounding), so does the whole band's peak
-    low = _band_peak_lower_bound(x[: n_segments * seg], fs, f_lo, f_hi)
     if low is not None and low >= max_ratio * reference * (1.0 + _LOWER_BOUND_MARGIN):
         return None
     whole, _ = band_peak(x[: n_segments * seg], fs, f_lo, f_hi, median=False, overwrite=overwrite)
@@ -545,6 +554,18 @@ def smeared_lines(
 
 #: A lower bound of :func:`band_peak`'s peak decides only when it clears the threshold by this (relative).
 _LOWER_BOUND_MARGIN = 1e-9
+
+
+def _segment_peak_bound(x: np.ndarray, n_segments: int, seg: int) -> float:
+    """An upper bound of every segment's :func:`band_peak` peak: ``|sum_n y_n e^(-i w n)| <= sum_n |y_n|`` of
+    the windowed segment ``y`` at any frequency, as ``2 sum |y| / sum(w)`` (the FFT's rounding is far below
+    :data:`_LOWER_BOUND_MARGIN`, which the caller adds)."""
+    w = hann(seg)
+    bound = 0.0
+    for i in range(n_segments):
+        xs = x[i * seg : (i + 1) * seg]
+        bound = max(bound, float(np.abs((xs - xs.mean()) * w).sum()))
+    return 2.0 * bound / float(w.sum()) * (1.0 + _LOWER_BOUND_MARGIN)
 
 
 def _band_peak_lower_bound(xs: np.ndarray, fs: float, f_lo: float, f_hi: float) -> float | None:
