@@ -119,3 +119,27 @@ def test_report_folder_embeds_the_revolution_plot(tmp_path):
     start = page.index('<figure class="flat-revolution" data-channel="axlebox_2L">')
     assert 'src="data:image/png;base64,' in page[start:start + 400]  # self-contained, as the other plots
     assert (tmp_path / "rep" / "00_axlebox_2L_revolution.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_noise_by_order_read_only_when_enough_orders_pass_the_white_noise(monkeypatch):
+    """Each order's noise is at least the white noise's, so a record with fewer than ``MIN_COMB_ORDERS``
+    orders over ``COMB_SNR`` times it has no comb: white noise with one polygon line gives no finding without
+    the per-revolution spectra; an impact every revolution (a comb of many orders) still reads them and is
+    found, as the whole average gives it."""
+    import polywheel.detect.local_defects as ld
+
+    calls: list[int] = []
+    real = ld._noise_by_order
+
+    def counted(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(ld, "_noise_by_order", counted)
+    rng = np.random.default_rng(2)
+    polygon = rng.normal(0.0, 1.0, SPR * NREV) + 3.0 * np.sin(2 * np.pi * 9 * np.arange(SPR * NREV) / SPR)
+    assert _find(polygon) is None and not calls
+    flat = _find(_record((100.0,), (1.0,), 1))
+    assert calls == [1] and flat is not None
+    avg = ld.revolution_average(_record((100.0,), (1.0,), 1), SPR, NREV)
+    assert avg.noise_by_order.size == SPR // 2 + 1 and np.all(avg.noise_by_order >= 0)

@@ -326,23 +326,39 @@ def revolution_average(values: np.ndarray, samples_per_rev: int, n_revs: int) ->
     ValueError
         On fewer than :data:`MIN_REVS` revolutions.
     """
+    return _noise_by_order(*_average_and_white_noise(values, samples_per_rev, n_revs))
+
+
+def _average_and_white_noise(
+    values: np.ndarray, samples_per_rev: int, n_revs: int
+) -> tuple[RevolutionAverage, np.ndarray | None, np.ndarray | None]:
+    """:func:`revolution_average` but for its ``noise_by_order`` (empty), with the residual about the
+    mean (the whole record's) or the per-order power sum (a long record's) it is built from."""
     if n_revs < MIN_REVS:
         raise ValueError(f"a revolution average needs >= {MIN_REVS} revolutions, got {n_revs}")
     spr = int(samples_per_rev)
     revs = np.asarray(values[: spr * n_revs], dtype=np.float64).reshape(n_revs, spr)
     mean = revs.mean(axis=0)
     dof = math.sqrt(n_revs / max(n_revs - 1, 1))
+    resid = power_sum = None
     if revs.size > _AVERAGE_DIRECT_MAX:
         resid_std, power_sum = _residual_moments(revs, mean)
     else:
         resid = revs - mean
         resid_std = float(resid.std())
-        power_sum = None
     noise = float(resid_std * dof / math.sqrt(n_revs))
     coeffs = np.fft.rfft(mean) * (2.0 / spr)
     # white noise of rms s over spr samples gives order amplitudes of rms s * sqrt(2 / spr)
     noise_order = noise * math.sqrt(2.0 / spr)
+    return RevolutionAverage(mean, revs, noise, coeffs, noise_order, np.zeros(0)), resid, power_sum
+
+
+def _noise_by_order(avg: RevolutionAverage, resid: np.ndarray | None, power_sum: np.ndarray | None) -> RevolutionAverage:
+    """``avg`` with its ``noise_by_order``: the spread of the single revolutions' coefficients, per order."""
+    spr, n_revs = avg.revs.shape[1], avg.revs.shape[0]
+    dof = math.sqrt(n_revs / max(n_revs - 1, 1))
     if power_sum is None:
+        assert resid is not None
         per_rev = np.abs(np.fft.rfft(resid, axis=1) * (2.0 / spr)) ** 2
         del resid
         by_order = np.sqrt(per_rev.mean(axis=0)) * dof / math.sqrt(n_revs)
@@ -350,7 +366,7 @@ def revolution_average(values: np.ndarray, samples_per_rev: int, n_revs: int) ->
         by_order = np.sqrt(power_sum / n_revs) * dof / math.sqrt(n_revs)
     padded = np.pad(by_order, 2, mode="edge")
     smooth = median(np.lib.stride_tricks.sliding_window_view(padded, 5), axis=1)
-    return RevolutionAverage(mean, revs, noise, coeffs, noise_order, smooth)
+    return replace(avg, noise_by_order=smooth)
 
 
 def _residual_moments(revs: np.ndarray, mean: np.ndarray) -> tuple[float, np.ndarray]:
@@ -485,9 +501,14 @@ def find_local_defect(
     if n_revs < MIN_REVS:
         return None, (), ()
     limits = limits if limits is not None else LIMIT_PRESETS[DEFAULT_LIMITS]
-    avg = revolution_average(values, samples_per_rev, n_revs)
+    avg, resid, power_sum = _average_and_white_noise(values, samples_per_rev, n_revs)
     f_rev = speed_mps / (2 * math.pi * radius_m)
     n_max = min(int(0.4 * fs // f_rev), avg.coeffs.size - 1)
+    # each order's noise is at least the white noise's: too few orders over that make no comb
+    if int(np.count_nonzero(np.abs(avg.coeffs[1 : n_max + 1]) > COMB_SNR * avg.noise_order)) < MIN_COMB_ORDERS:
+        return None, (), ()
+    avg = _noise_by_order(avg, resid, power_sum)
+    del resid
     comb, standout = _comb(avg, n_max)
     if comb.size < MIN_COMB_ORDERS:
         return None, (), ()
