@@ -30,6 +30,7 @@ import numpy as np
 from polywheel._median import median
 from polywheel._renamed import renamed_parameter
 from polywheel.detect.geometry.axles import distance_run
+from polywheel.detect.orders import hann
 
 __all__ = [
     "FASTENER_RANGE_M",
@@ -110,7 +111,7 @@ def spatial_spectra(
     nfft = _PAD * (1 << int(math.ceil(math.log2(n))))
     k = np.fft.rfftfreq(nfft, step)
     top = int(np.searchsorted(k, 3.2 * SEARCH_BAND_PER_M[1]))
-    w = np.hanning(n)
+    w = hann(n)  # np.hanning(n), kept for the next record of this length
     ratios = []
     for r in records:
         x = np.interp(grid, s, np.asarray(r[:n], dtype=np.float64))

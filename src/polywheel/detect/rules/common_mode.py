@@ -29,6 +29,7 @@ from polywheel.detect.evidence import (
     in_phase_and_alike,
 )
 from polywheel.detect.findings import ChannelFindings
+from polywheel.detect.orders import periodic_hann
 from polywheel.detect.rules import track_fixed
 from polywheel.detect.rules._rule import Rule
 from polywheel.io.recording import WheelPosition
@@ -58,7 +59,7 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: track_f
                 lines.append((o.order, refined, refined * float(ev[c.channel].rev_rate_hz)))
     if not lines:
         return results
-    window = np.hanning(size + 1)[:-1]
+    window = periodic_hann(size)  # np.hanning(size + 1)[:-1], kept for the next record of this length
     times = np.arange(size) / fs
     by_name = {c.channel: c for c in results}
     for order, refined, freq in lines:
