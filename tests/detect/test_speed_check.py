@@ -187,6 +187,23 @@ def test_smear_check_reads_the_segments_only_when_the_whole_record_does_not_sett
     assert loss == smeared_lines(swept, fs)
 
 
+def test_smear_lower_bound_is_at_most_the_whole_records_peak():
+    """Every fourth or eighth bin of the padded spectrum (the folded record's DFT) is one of its bins: their
+    largest never exceeds ``band_peak``'s peak, and a line between two of them is read less than 2.5 dB low
+    (the eighth bins lie at most 1.2 record bins apart: a Hann window loses 2.1 dB at 0.6 bin)."""
+    from polywheel.detect.speed import _band_peak_lower_bound, band_peak
+
+    fs = 20_000.0
+    rng = np.random.default_rng(8)
+    for _ in range(60):
+        n = int(rng.integers(2_000, 90_000))
+        f = rng.uniform(40.0, 0.38 * fs)
+        x = np.sin(2 * np.pi * f * np.arange(n) / fs + rng.uniform(0, 2 * np.pi)) + 0.1 * rng.standard_normal(n)
+        low = _band_peak_lower_bound(x, fs, 20.0, 0.4 * fs)
+        peak, _ = band_peak(x, fs, 20.0, 0.4 * fs, median=False)
+        assert low is not None and 10 ** (-2.5 / 20) * peak <= low <= peak * (1 + 1e-12)
+
+
 @pytest.mark.filterwarnings("ignore:invalid value encountered")
 def test_spread_of_a_constant_view_is_numpys():
     """Whether the speed's spread is zero, for a view of one number without scanning it: ``np.ptp``'s answer

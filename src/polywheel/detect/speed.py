@@ -569,25 +569,42 @@ def _segment_peak_bound(x: np.ndarray, n_segments: int, seg: int) -> float:
 
 
 def _band_peak_lower_bound(xs: np.ndarray, fs: float, f_lo: float, f_hi: float) -> float | None:
-    """A lower bound of :func:`band_peak`'s largest peak from every fourth bin of its padded spectrum.
+    """A lower bound of :func:`band_peak`'s largest peak from every fourth or eighth bin of its padded spectrum.
 
-    ``band_peak`` pads to ``nfft >= 4 xs.size``; bin ``4 j`` of that transform is bin
-    ``j`` of the ``nfft / 4``-point one (still at least ``xs.size``: the same
-    samples, zero-padded), so the band's largest of those bins is at most its
-    largest peak (to rounding), at a quarter of the work. ``None`` where
-    ``band_peak`` takes its piecewise path or no such bin lies in the band.
+    ``band_peak`` pads to ``nfft >= 4 xs.size``; bin ``q j`` of that transform is bin ``j`` of
+    the ``nfft / q``-point DFT of the windowed record folded onto ``nfft / q`` points (the sum
+    of its stretches of that length: the same phases; for ``q = 4`` no fold, the record
+    zero-padded), so the band's largest of those bins is at most its largest peak (to
+    rounding), at a ``q``-th of the work. Every eighth bin where those lie at most
+    :data:`_COARSE_BIN_SPACING` of the record's own resolution apart (a line between two is
+    then read at most ~2.1 dB low: a Hann window at 0.6 bin), else every fourth. ``None`` where ``band_peak`` takes its
+    piecewise path or no such bin lies in the band.
     """
     nfft = _band_peak_nfft(xs.size)
     if nfft > _DIRECT_FFT_MAX:
         return None
-    # the bins 4 j that band_peak selects (its band's first and last bin k, as rfftfreq rounds k val)
+    q = 8 if 8 * xs.size <= _COARSE_BIN_SPACING * nfft else 4
+    # the bins q j that band_peak selects (its band's first and last bin k, as rfftfreq rounds k val)
     k_lo, k_hi = _band_bins(1.0 / (nfft * (1.0 / fs)), nfft // 2, f_lo, f_hi)
-    j_lo, j_hi = -(-k_lo // 4), k_hi // 4
+    j_lo, j_hi = -(-k_lo // q), k_hi // q
     if j_hi < j_lo:
         return None
     w = hann(xs.size)
-    a = np.abs(np.fft.rfft((xs - xs.mean()) * w, nfft // 4)[j_lo : j_hi + 1])
+    y = (xs - xs.mean()) * w
+    size = nfft // q
+    if size < y.size:  # folded: sum_n y[n] exp(-2 pi i q j n / nfft) with n taken modulo nfft / q
+        folded = y[:size].copy()
+        for start in range(size, y.size, size):
+            piece = y[start : start + size]
+            folded[: piece.size] += piece
+        y = folded
+    a = np.abs(np.fft.rfft(y, size)[j_lo : j_hi + 1])
     return float(2.0 * a.max() / w.sum())
+
+
+#: :func:`_band_peak_lower_bound` reads every eighth bin when they lie at most this many of the record's
+#: resolution bins (``fs / xs.size``) apart.
+_COARSE_BIN_SPACING = 1.2
 
 
 #: Above this many points the padded spectrum of :func:`band_peak` is computed in pieces of
