@@ -141,3 +141,22 @@ def test_fastener_reference_is_read_once_per_channel(monkeypatch):
     assert analyze(rec, config=CFG).to_dict() == findings.to_dict()
     assert all(sum(abs(o / fastener_order - 1.0) <= tw.FASTENER_WINDOW for o in orders) >= 2
                for orders in calls.values())
+
+
+def test_fine_search_stays_within_its_reach():
+    """``precise_order`` moves at most a bin and half a grid step from the order it searches around (its grid
+    spans a bin either side; the parabola is clipped to half a step): what lets the rule keep a line that close
+    to its polygon's order without the search. Lines anywhere between bins, noise or none."""
+    import polywheel.detect.rules.track_wavelength as tw
+
+    rng = np.random.default_rng(5)
+    fs, v = 5000.0, 30.0
+    for _ in range(40):
+        n_rev = int(rng.integers(8, 60))
+        t = np.arange(int(n_rev * 2 * math.pi * R / v * fs)) / fs
+        line = rng.uniform(3.0, 30.0)
+        x = np.sin(2 * math.pi * line * v * t / (2 * math.pi * R) + rng.uniform(0, 6)) + rng.uniform(0, 3) * (
+            rng.standard_normal(t.size))
+        sig = angle_resample(x, fs, v, R)
+        centre = line + rng.uniform(-2.0, 2.0) / sig.n_revs
+        assert abs(precise_order(sig, centre) - centre) <= tw._search_reach(sig.n_revs)

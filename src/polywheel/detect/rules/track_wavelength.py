@@ -92,6 +92,13 @@ def _precise_orders(sig: AngleSignal, orders: tuple[float, ...]) -> list[float]:
     return [_peak(grid, amps[i * _SEARCH_POINTS : (i + 1) * _SEARCH_POINTS]) for i, grid in enumerate(grids)]
 
 
+def _search_reach(n_revs: int) -> float:
+    """How far (orders) :func:`precise_order` can move from the order it searches around: the grid's bin
+    either side and half a grid step beyond (:func:`_peak`), with a margin far above the rounding."""
+    res = 1.0 / n_revs
+    return res * (1.0 + 1.0 / (_SEARCH_POINTS - 1)) + 1e-9
+
+
 def _peak(grid: np.ndarray, amp: np.ndarray) -> float:
     """The order of :func:`precise_order`'s peak of ``amp`` over ``grid`` (log-parabolic between grid points)."""
     k = int(np.argmax(amp))
@@ -207,10 +214,12 @@ def check(
         return None  # the speed's own uncertainty: already the candidate tolerance
     e, sigma_e = scale
     n = line.nearest
-    o = precise_order(sig, line.order)
     expected = n * (1.0 + e)
     rel = math.hypot(max(radius_uncertainty, RADIUS_UNCERTAINTY), SPACING_UNCERTAINTY)
     allowance = n * rel + SIGMA_K * math.hypot(order_sigma(line.snr, sig.n_revs), n * sigma_e)
+    if abs(line.order - expected) + _search_reach(sig.n_revs) <= allowance:
+        return None  # wherever the fine search puts the peak, it lies within the allowance: no search
+    o = precise_order(sig, line.order)
     if abs(o - expected) <= allowance:
         return None
     wavelength_mm = 1e3 * 2.0 * math.pi * ctx.radius_m / (o / (1.0 + e))
