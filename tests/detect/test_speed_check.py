@@ -159,31 +159,36 @@ def test_smear_band_is_the_run_of_bins_in_the_band():
     assert _smear_band(64, 40.0) is None  # the observable limit lies below the band's lower edge
 
 
-def test_smear_check_reads_the_segments_only_when_the_whole_record_does_not_settle_it():
+def test_smear_check_reads_the_segments_only_while_the_whole_record_does_not_settle_it():
     """A line at one frequency keeps its amplitude over the whole record: the check says nothing, and no
     segment's peak can exceed the sum of its windowed samples' magnitudes, so the whole record's spectrum
-    settles it without the segment spectra. A line sweeping 400 -> 1000 Hz in 3 s is smeared over the
-    whole record (each sixth sweeps 100 Hz): the segments are read, and the loss is the one their own
-    ``band_peak`` gives (over 50 %: the check's threshold)."""
+    settles it without the segment spectra. Under noise as strong as the line each bound is loose, but once
+    four segments are read their clear peaks fix the median whatever the last two hold. A line sweeping
+    400 -> 1000 Hz in 3 s is smeared over the whole record (each sixth sweeps 100 Hz): every segment is
+    read, and the loss is the one their own ``band_peak`` gives (over 50 %: the check's threshold)."""
     from polywheel.detect.speed import band_peak, smeared_lines
 
     fs, n = 20_000.0, 60_000
     t = np.arange(n) / fs
     rng = np.random.default_rng(4)
     steady = np.sin(2 * np.pi * 480.0 * t) + 0.01 * rng.standard_normal(n)
+    noisy = 0.3 * np.sin(2 * np.pi * 480.0 * t) + rng.standard_normal(n)
     swept = np.sin(2 * np.pi * (400.0 * t + 100.0 * t * t)) + 0.01 * rng.standard_normal(n)
-    calls: list[int] = []
+    read: list[int] = []
 
     def peaks_of(x):
-        def peaks():
-            calls.append(1)
+        def peak(i):
+            read.append(i)
             seg = n // 6
-            return [band_peak(x[i * seg : (i + 1) * seg], fs, 20.0, 0.4 * fs) for i in range(6)]
-        return peaks
+            return band_peak(x[i * seg : (i + 1) * seg], fs, 20.0, 0.4 * fs)
+        return peak
 
-    assert smeared_lines(steady, fs, segment_peaks=peaks_of(steady)) is None and not calls
+    assert smeared_lines(steady, fs, segment_peaks=peaks_of(steady)) is None and not read
+    assert smeared_lines(noisy, fs, segment_peaks=peaks_of(noisy)) is None and read == [0, 1, 2, 3]
+    assert smeared_lines(noisy, fs) is None
+    read.clear()
     loss = smeared_lines(swept, fs, segment_peaks=peaks_of(swept))
-    assert calls == [1] and loss is not None and loss > 50.0
+    assert read == list(range(6)) and loss is not None and loss > 50.0
     assert loss == smeared_lines(swept, fs)
 
 

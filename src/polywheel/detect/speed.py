@@ -307,9 +307,9 @@ def _fastener_profile_and_peaks(
     search: _FastenerSearch = _DEFAULT_SEARCH,
     *,
     segment_peaks: bool = True,
-) -> tuple[tuple[np.ndarray, float, float] | None, Callable[[], list[tuple[float, float]]] | None]:
-    """:func:`fastener_speed_profile`, and a function giving each segment's :func:`band_peak` as
-    :func:`smeared_lines` takes it.
+) -> tuple[tuple[np.ndarray, float, float] | None, Callable[[int], tuple[float, float]] | None]:
+    """:func:`fastener_speed_profile`, and a function giving a segment's :func:`band_peak` (by its
+    index) as :func:`smeared_lines` takes it.
 
     The profile windows the same segments :func:`band_peak` reads: the function transforms those
     windowed segments (at ``band_peak``'s own length) when :func:`smeared_lines` asks, which it
@@ -337,7 +337,7 @@ def _fastener_profile_and_peaks(
         np.multiply(xs - xs.mean(), w, out=xw[i])
     peaks = None
     if segment_peaks and seg >= _SMEAR_MIN_SEGMENT and nfft == 2 * _band_peak_nfft(seg):
-        peaks = functools.partial(_segment_band_peaks, xw, nfft // 2, _smear_band(nfft // 2, fs), float(w.sum()))
+        peaks = functools.partial(_segment_band_peak, xw, nfft // 2, _smear_band(nfft // 2, fs), float(w.sum()))
     # the bins the fastener test reads (the band to its second harmonic's reach), not the whole spectrum
     band = np.abs(partial_dft(xw, nfft, k_a, freqs.size))
     t_c, v_c = [], []
@@ -350,21 +350,19 @@ def _fastener_profile_and_peaks(
     return _profile_fit(t_c, v_c, x.size, fs, search.min_spread, search.max_residual), peaks
 
 
-def _segment_band_peaks(
-    xw: np.ndarray, n: int, smear_band: tuple[int, int] | None, w_sum: float
-) -> list[tuple[float, float]]:
-    """Each windowed segment's (row of ``xw``) :func:`band_peak` in the smear check's band, from its
-    ``n``-point spectrum (``band_peak``'s own length): a row at a time (one 2-D call was no faster inside
-    the analysis), the band (a run of bins) alone made real; ``w_sum``: the window's sum."""
+def _segment_band_peak(
+    xw: np.ndarray, n: int, smear_band: tuple[int, int] | None, w_sum: float, i: int
+) -> tuple[float, float]:
+    """Windowed segment ``i``'s (row of ``xw``) :func:`band_peak` in the smear check's band, from its
+    ``n``-point spectrum (``band_peak``'s own length), the band (a run of bins) alone made real;
+    ``w_sum``: the window's sum."""
     if smear_band is None:
-        return [(0.0, math.inf)] * xw.shape[0]
+        return 0.0, math.inf
     first, last = smear_band
-    half = np.empty((xw.shape[0], last - first + 1))
-    for i, row in enumerate(xw):
-        half[i] = np.abs(np.fft.rfft(row, n)[first : last + 1])
+    half = np.abs(np.fft.rfft(xw[i], n)[first : last + 1])
     half *= 2.0
     half /= w_sum
-    return list(zip(half.max(axis=1).tolist(), _median(half, axis=1).tolist(), strict=True))
+    return float(half.max()), float(_median(half))
 
 
 @functools.lru_cache(maxsize=16)
@@ -507,7 +505,7 @@ def smeared_lines(
     min_snr: float = 10.0,
     max_ratio: float = 0.5,
     *,
-    segment_peaks: list[tuple[float, float]] | Callable[[], list[tuple[float, float]]] | None = None,
+    segment_peaks: list[tuple[float, float]] | Callable[[int], tuple[float, float]] | None = None,
     overwrite: bool = False,
 ) -> float | None:
     """How much (%) the strongest line loses over the whole record against its segments, when it moves.
@@ -520,9 +518,12 @@ def smeared_lines(
     whole-record peak under ``max_ratio`` of their median peak, the loss in
     percent is returned; else ``None``. ``segment_peaks``: each segment's
     :func:`band_peak` ``(peak, median)`` when already known, or a function
-    giving them (the speed stage reads them from the fastener profile's
-    segment spectra, only when the whole record's peak does not already
-    reach ``max_ratio`` of the largest any segment can have).
+    giving segment ``i``'s (the speed stage reads them from the fastener
+    profile's windowed segments). The segments are read one at a time, and
+    only until a lower bound of the whole record's peak reaches ``max_ratio``
+    of the largest median peak the segments not yet read could give
+    (:func:`_smear_settled`: each segment's peak is at most
+    :func:`_segment_peak_bounds`): the same answer.
     ``overwrite``: the whole-record :func:`band_peak` may use ``x`` as its
     work space (``x`` is then destroyed; a long record's caller rebuilds it).
     """
@@ -530,18 +531,21 @@ def smeared_lines(
     if seg < _SMEAR_MIN_SEGMENT:
         return None
     f_hi = OBSERVABLE_FRACTION_OF_FS * fs
-    # every fourth bin of the padded spectrum is a quarter-length transform's: when those bins alone
-    # reach max_ratio (with a margin far above rounding) of the segments' median peak, so does the whole
-    # band's peak; when they reach it of the largest bound any segment's peak can have, the segments'
-    # spectra are not needed
+    # every fourth or eighth bin of the padded spectrum: when those bins alone reach max_ratio (with a
+    # margin far above rounding) of the segments' median peak, so does the whole band's peak
     low = _band_peak_lower_bound(x[: n_segments * seg], fs, f_lo, f_hi)
-    if low is not None and low >= max_ratio * _segment_peak_bound(x, n_segments, seg) * (1.0 + _LOWER_BOUND_MARGIN):
-        return None
-    if callable(segment_peaks):
-        segment_peaks = segment_peaks()
-    if segment_peaks is None:
-        segment_peaks = [band_peak(x[i * seg : (i + 1) * seg], fs, f_lo, f_hi) for i in range(n_segments)]
-    seg_peaks = [p for p, med in segment_peaks if med > 0 and p >= min_snr * med]
+    bounds = _segment_peak_bounds(x, n_segments, seg) if low is not None else None
+    peaks: list[tuple[float, float]] = []
+    for i in range(n_segments):
+        if bounds is not None and _smear_settled(peaks, bounds[i:], low, min_snr, max_ratio):
+            return None
+        if isinstance(segment_peaks, list):
+            peaks.append(segment_peaks[i])
+        elif segment_peaks is not None:
+            peaks.append(segment_peaks(i))
+        else:
+            peaks.append(band_peak(x[i * seg : (i + 1) * seg], fs, f_lo, f_hi))
+    seg_peaks = [p for p, med in peaks if med > 0 and p >= min_snr * med]
     if len(seg_peaks) < 4:
         return None
     reference = float(np.median(seg_peaks))
@@ -552,20 +556,44 @@ def smeared_lines(
     return 100.0 * (1.0 - ratio) if ratio < max_ratio else None
 
 
+def _smear_settled(
+    read: list[tuple[float, float]], bounds: list[float], low: float | None, min_snr: float, max_ratio: float
+) -> bool:
+    """Whether :func:`smeared_lines` says nothing whatever the segments not yet read hold: with the
+    ``read`` segments' ``(peak, median)`` and an upper bound of each other's peak (``bounds``),
+    either fewer than 4 clear lines can come out, or the lower bound ``low`` of the whole record's
+    peak reaches ``max_ratio`` of the largest median of the clear peaks they can give (the median
+    grows with each value: the largest of ``t`` unread segments, ``t = 0 ..``, at their bounds)."""
+    if low is None:
+        return False
+    clear = [p for p, med in read if med > 0 and p >= min_snr * med]
+    top = sorted(bounds, reverse=True)
+    largest = None
+    for t in range(len(top) + 1):
+        if len(clear) + t < 4:
+            continue
+        values = sorted(clear + top[:t])
+        k = len(values)
+        median = values[k // 2] if k % 2 else (values[k // 2 - 1] + values[k // 2]) / 2.0
+        largest = median if largest is None else max(largest, median)
+    return largest is None or low >= max_ratio * largest * (1.0 + _LOWER_BOUND_MARGIN)
+
+
 #: A lower bound of :func:`band_peak`'s peak decides only when it clears the threshold by this (relative).
 _LOWER_BOUND_MARGIN = 1e-9
 
 
-def _segment_peak_bound(x: np.ndarray, n_segments: int, seg: int) -> float:
-    """An upper bound of every segment's :func:`band_peak` peak: ``|sum_n y_n e^(-i w n)| <= sum_n |y_n|`` of
-    the windowed segment ``y`` at any frequency, as ``2 sum |y| / sum(w)`` (the FFT's rounding is far below
-    :data:`_LOWER_BOUND_MARGIN`, which the caller adds)."""
+def _segment_peak_bounds(x: np.ndarray, n_segments: int, seg: int) -> list[float]:
+    """An upper bound of each segment's :func:`band_peak` peak: ``|sum_n y_n e^(-i w n)| <= sum_n |y_n|`` of
+    the windowed segment ``y`` at any frequency, as ``2 sum |y| / sum(w)`` (raised by
+    :data:`_LOWER_BOUND_MARGIN`, far above the FFT's rounding)."""
     w = hann(seg)
-    bound = 0.0
+    scale = 2.0 / float(w.sum()) * (1.0 + _LOWER_BOUND_MARGIN)
+    out = []
     for i in range(n_segments):
         xs = x[i * seg : (i + 1) * seg]
-        bound = max(bound, float(np.abs((xs - xs.mean()) * w).sum()))
-    return 2.0 * bound / float(w.sum()) * (1.0 + _LOWER_BOUND_MARGIN)
+        out.append(float(np.abs((xs - xs.mean()) * w).sum()) * scale)
+    return out
 
 
 def _band_peak_lower_bound(xs: np.ndarray, fs: float, f_lo: float, f_hi: float) -> float | None:
