@@ -182,3 +182,21 @@ def test_distance_run_kept_for_the_same_speed_only():
         assert faster is not None and faster[-1] == pytest.approx(1.01 * d[-1])
         assert distance_run(v, 2 * fs)[-1] == pytest.approx(d[-1] / 2)
         assert distance_run(np.full(5000, -1.0), fs) is None
+
+
+def test_band_lags_are_the_whole_inverse_transforms():
+    """The wide axle search reads its lags from the kept bins alone (one chirp-z transform): the circular
+    cross-correlation the whole ``irfft`` gives, to rounding, and its peak at the delay put in."""
+    from polywheel.detect.geometry.axles import _band_correlation, _delay_band, _one_piece
+
+    rng = np.random.default_rng(6)
+    m, step = 20_000, 0.0035
+    keep = _delay_band(m, step, 0.46, [0.46] * 4, 0.6)
+    assert _one_piece(2 * m, keep) and keep.any()
+    track = np.convolve(rng.standard_normal(m + 400), np.hanning(200), mode="same")
+    a, b = track[:m], track[137 : m + 137] + 0.2 * rng.standard_normal(m)
+    whole, norm = _band_correlation(a, b, keep, 2000)
+    band, norm_b = _band_correlation(a, b, keep, 2000, band_lags=True)
+    assert norm_b == norm
+    np.testing.assert_allclose(band, whole, rtol=0, atol=1e-12 * np.abs(whole).max())
+    assert abs(int(np.argmax(band)) - 2000 - 137) <= 1  # b(X) = a(X + 137 steps): the lag, to a step

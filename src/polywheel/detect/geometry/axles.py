@@ -236,7 +236,8 @@ def _one_piece(n: int, keep: np.ndarray) -> bool:
 
 
 def _band_correlation(
-    a: np.ndarray, b: np.ndarray, keep: np.ndarray, lags: int, *, spectrum_a: np.ndarray | None = None
+    a: np.ndarray, b: np.ndarray, keep: np.ndarray, lags: int, *, spectrum_a: np.ndarray | None = None,
+    band_lags: bool = False,
 ) -> tuple[np.ndarray, float]:
     """Circular cross-correlation at lags ``-lags..lags`` of ``a`` and ``b`` zero-padded to ``2 a.size``,
     through the spectral bins ``keep``, and its normaliser ``sqrt(E_a E_b)`` (as ``irfft`` scales).
@@ -245,7 +246,9 @@ def _band_correlation(
     between the first and last kept one are computed (:func:`~polywheel.detect.transforms.partial_dft`), and
     the lags from them by one more chirp-z transform: the values agree with
     the one-piece ``irfft`` to rounding. ``spectrum_a``: ``_band_spectrum(a, keep)``
-    when already computed.
+    when already computed. ``band_lags``: on the one-piece path too, the lags from the kept bins
+    alone (the same chirp-z transform: a few hundred bins to ``2 lags + 1`` lags instead of an
+    ``irfft`` of the whole spectrum).
     """
     n = 2 * a.size
     kept = np.flatnonzero(keep)
@@ -255,11 +258,14 @@ def _band_correlation(
     else:
         fa = _band_spectrum(a, keep) if spectrum_a is None else spectrum_a
         fb = None
+    in_band = kept.size > 0 and 0 < kept[0] and kept[-1] < n // 2
     if one_piece:
         fb = np.fft.rfft(b, n) * keep
-        corr = np.fft.irfft(fa * fb.conj(), n)
         norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / n
-        return np.concatenate((corr[-lags:], corr[: lags + 1])), norm
+        if not (band_lags and in_band):
+            corr = np.fft.irfft(fa * fb.conj(), n)
+            return np.concatenate((corr[-lags:], corr[: lags + 1])), norm
+        fa, fb = fa[kept[0] : kept[-1] + 1], fb[kept[0] : kept[-1] + 1]
     if kept.size == 0:
         return np.zeros(2 * lags + 1), 0.0
     if kept[0] == 0 or kept[-1] >= n // 2:
@@ -267,7 +273,8 @@ def _band_correlation(
     k0, k1 = int(kept[0]), int(kept[-1])
     if fb is None:
         fb = _band_spectrum(b, keep)
-    norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / n
+    if not one_piece:
+        norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / n
     cross = fa * fb.conj()
     # irfft: (1/n) (X_0 + 2 Re sum_{0<k<n/2} X_k e^{2 pi i k t / n}); only kept bins are non-zero.
     # With t = u - lags (u = 0 .. 2 lags) and k = k0 + j the sum is
@@ -468,7 +475,8 @@ def _search_positions(
     spectrum_a = _band_spectrum(a, keep)  # the first axle's, read against each other axle's
     for x, (d_lo, d_hi) in zip(records[1:], windows, strict=True):
         b = np.interp(grid, distance[:n], x[:n])
-        corr, norm = _band_correlation(a, _zero_padded(b - b.mean(), padded), keep, lags, spectrum_a=spectrum_a)
+        corr, norm = _band_correlation(a, _zero_padded(b - b.mean(), padded), keep, lags, spectrum_a=spectrum_a,
+                                       band_lags=True)  # its peaks are measured again by _refine_positions
         if norm <= 0:
             return None
         lag_m = (np.arange(-lags, lags + 1)) * step
