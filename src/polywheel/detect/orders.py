@@ -674,8 +674,9 @@ def segment_amplitudes(
         vals = all_vals[lo : lo + rows]
         vals = vals - vals.mean(axis=1, keepdims=True)
         for i, o in enumerate(orders):
-            k = np.exp(-2j * math.pi * o * r) * w if kernels is None else kernels[i]
-            amps[i, lo : lo + rows] = 2.0 * np.abs((vals * k).sum(axis=1)) / wsum
+            k = (np.exp(-2j * math.pi * o * r) * w if kernels is None else kernels[i])[0]
+            # the real record against the kernel's two parts: two matrix-vector products, not a complex product
+            amps[i, lo : lo + rows] = 2.0 * np.abs(vals @ k.real + 1j * (vals @ k.imag)) / wsum
         del vals
         # each segment's mean time, from the times of these rows only (computed on demand when not kept)
         hi = min(n_seg, lo + rows)
