@@ -98,3 +98,15 @@ def test_factors_kept_within_the_scope_only(monkeypatch) -> None:
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * np.abs(want).max())
     partial_dft(x, 7001, 40, 50)
     assert len(calls) == 6
+
+
+@pytest.mark.parametrize("n", [7, 999, 69_921])
+def test_chirp_table_of_an_odd_length_is_its_exponentials(n: int) -> None:
+    """``exp(i pi s^2 / n)`` for every ``s < n`` of an odd ``n``, the second half from the first
+    (``c[n - r] = -c[r]``): the exponentials themselves, to rounding."""
+    from polywheel.detect.transforms import _chirp_table
+
+    s = np.arange(n, dtype=np.int64)
+    want = np.exp((1j * np.pi / n) * ((s * s) % (2 * n)))
+    for length in (n, n // 2 + 3, n - 1):
+        np.testing.assert_allclose(_chirp_table(n, length), want[:length], rtol=0, atol=1e-13)

@@ -127,7 +127,16 @@ def _chirp_table(n: int, length: int) -> np.ndarray:
     For an even ``n`` (``h = n / 2``) the chirp is symmetric about ``h``: ``(h + r)^2 - (h - r)^2 = 2 n r``,
     so ``c[h + r] = c[h - r]``, and ``(h - r)^2 = h^2 - n r + r^2`` gives ``c[h - r] = i^h (-1)^r c[r]``:
     up to ``n`` points need the exponentials of the first quarter only, the rest by exact unit factors.
+    For an odd ``n``, ``(n - r)^2 = n^2 - 2 n r + r^2`` and ``n^2 = n`` (mod ``2 n``) give
+    ``c[n - r] = -c[r]``: the first half's exponentials, the rest negated.
     """
+    if n % 2 and n // 2 + 2 < length <= n:
+        h = n // 2 + 1  # c[0 .. h - 1] directly; c[n - r] for r = 1 .. n - h from them
+        s = np.arange(h, dtype=np.int64)
+        out = np.empty(length, dtype=np.complex128)
+        out[:h] = np.exp((1j * math.pi / n) * ((s * s) % (2 * n)))
+        np.negative(out[n - np.arange(h, length, dtype=np.int64)], out=out[h:])
+        return out
     if n % 2 or length <= n // 4 + 2 or length > n:
         s = np.arange(length, dtype=np.int64)
         return np.exp((1j * math.pi / n) * ((s * s) % (2 * n)))
