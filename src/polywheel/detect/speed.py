@@ -337,7 +337,7 @@ def _fastener_profile_and_peaks(
         np.multiply(xs - xs.mean(), w, out=xw[i])
     peaks = None
     if segment_peaks and seg >= _SMEAR_MIN_SEGMENT and nfft == 2 * _band_peak_nfft(seg):
-        peaks = functools.partial(_segment_band_peak, xw, nfft // 2, _smear_band(nfft // 2, fs), float(w.sum()))
+        peaks = _SegmentPeaks(xw, nfft // 2, _smear_band(nfft // 2, fs), float(w.sum()))
     # the bins the fastener test reads (the band to its second harmonic's reach), not the whole spectrum
     band = np.abs(partial_dft(xw, nfft, k_a, freqs.size))
     t_c, v_c = [], []
@@ -350,19 +350,29 @@ def _fastener_profile_and_peaks(
     return _profile_fit(t_c, v_c, x.size, fs, search.min_spread, search.max_residual), peaks
 
 
-def _segment_band_peak(
-    xw: np.ndarray, n: int, smear_band: tuple[int, int] | None, w_sum: float, i: int
-) -> tuple[float, float]:
-    """Windowed segment ``i``'s (row of ``xw``) :func:`band_peak` in the smear check's band, from its
-    ``n``-point spectrum (``band_peak``'s own length), the band (a run of bins) alone made real;
-    ``w_sum``: the window's sum."""
-    if smear_band is None:
-        return 0.0, math.inf
-    first, last = smear_band
-    half = np.abs(np.fft.rfft(xw[i], n)[first : last + 1])
-    half *= 2.0
-    half /= w_sum
-    return float(half.max()), float(_median(half))
+@dataclass(frozen=True, eq=False)
+class _SegmentPeaks:
+    """Each windowed segment's (row of ``xw``) :func:`band_peak` in the smear check's band by its index,
+    from its ``n``-point spectrum (``band_peak``'s own length), the band (a run of bins) alone made real;
+    ``w_sum``: the window's sum. :meth:`bounds` are :func:`_segment_peak_bounds` of the same rows."""
+
+    xw: np.ndarray
+    n: int
+    smear_band: tuple[int, int] | None
+    w_sum: float
+
+    def __call__(self, i: int) -> tuple[float, float]:
+        if self.smear_band is None:
+            return 0.0, math.inf
+        first, last = self.smear_band
+        half = np.abs(np.fft.rfft(self.xw[i], self.n)[first : last + 1])
+        half *= 2.0
+        half /= self.w_sum
+        return float(half.max()), float(_median(half))
+
+    def bounds(self) -> list[float]:
+        scale = 2.0 / self.w_sum * (1.0 + _LOWER_BOUND_MARGIN)
+        return [float(np.abs(row).sum()) * scale for row in self.xw]
 
 
 @functools.lru_cache(maxsize=16)
@@ -534,7 +544,11 @@ def smeared_lines(
     # every fourth or eighth bin of the padded spectrum: when those bins alone reach max_ratio (with a
     # margin far above rounding) of the segments' median peak, so does the whole band's peak
     low = _band_peak_lower_bound(x[: n_segments * seg], fs, f_lo, f_hi)
-    bounds = _segment_peak_bounds(x, n_segments, seg) if low is not None else None
+    bounds = None
+    if low is not None and isinstance(segment_peaks, _SegmentPeaks) and segment_peaks.xw.shape == (n_segments, seg):
+        bounds = segment_peaks.bounds()  # the profile's windowed segments are these (the same values)
+    elif low is not None:
+        bounds = _segment_peak_bounds(x, n_segments, seg)
     peaks: list[tuple[float, float]] = []
     for i in range(n_segments):
         if bounds is not None and _smear_settled(peaks, bounds[i:], low, min_snr, max_ratio):
