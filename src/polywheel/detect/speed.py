@@ -31,6 +31,12 @@ from polywheel.detect.orders import (
     fastener_order,
     hann,
 )
+from polywheel.detect.smear_bounds import (
+    LOWER_BOUND_MARGIN,
+    SegmentPeaks,
+    segment_peak_bounds,
+    smear_settled,
+)
 from polywheel.detect.transforms import partial_dft
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
@@ -337,7 +343,7 @@ def _fastener_profile_and_peaks(
         np.multiply(xs - xs.mean(), w, out=xw[i])
     peaks = None
     if segment_peaks and seg >= _SMEAR_MIN_SEGMENT and nfft == 2 * _band_peak_nfft(seg):
-        peaks = _SegmentPeaks(xw, nfft // 2, _smear_band(nfft // 2, fs), float(w.sum()))
+        peaks = SegmentPeaks(xw, nfft // 2, _smear_band(nfft // 2, fs), float(w.sum()))
     # the bins the fastener test reads (the band to its second harmonic's reach), not the whole spectrum
     band = np.abs(partial_dft(xw, nfft, k_a, freqs.size))
     t_c, v_c = [], []
@@ -348,31 +354,6 @@ def _fastener_profile_and_peaks(
             t_c.append((i + 0.5) * seg / fs)
             v_c.append(f_k * spacing_m)
     return _profile_fit(t_c, v_c, x.size, fs, search.min_spread, search.max_residual), peaks
-
-
-@dataclass(frozen=True, eq=False)
-class _SegmentPeaks:
-    """Each windowed segment's (row of ``xw``) :func:`band_peak` in the smear check's band by its index,
-    from its ``n``-point spectrum (``band_peak``'s own length), the band (a run of bins) alone made real;
-    ``w_sum``: the window's sum. :meth:`bounds` are :func:`_segment_peak_bounds` of the same rows."""
-
-    xw: np.ndarray
-    n: int
-    smear_band: tuple[int, int] | None
-    w_sum: float
-
-    def __call__(self, i: int) -> tuple[float, float]:
-        if self.smear_band is None:
-            return 0.0, math.inf
-        first, last = self.smear_band
-        half = np.abs(np.fft.rfft(self.xw[i], self.n)[first : last + 1])
-        half *= 2.0
-        half /= self.w_sum
-        return float(half.max()), float(_median(half))
-
-    def bounds(self) -> list[float]:
-        scale = 2.0 / self.w_sum * (1.0 + _LOWER_BOUND_MARGIN)
-        return [float(np.abs(row).sum()) * scale for row in self.xw]
 
 
 @functools.lru_cache(maxsize=16)
@@ -532,8 +513,8 @@ def smeared_lines(
     profile's windowed segments). The segments are read one at a time, and
     only until a lower bound of the whole record's peak reaches ``max_ratio``
     of the largest median peak the segments not yet read could give
-    (:func:`_smear_settled`: each segment's peak is at most
-    :func:`_segment_peak_bounds`): the same answer.
+    (:func:`~polywheel.detect.smear_bounds.smear_settled`: each segment's peak is at most
+    :func:`~polywheel.detect.smear_bounds.segment_peak_bounds`): the same answer.
     ``overwrite``: the whole-record :func:`band_peak` may use ``x`` as its
     work space (``x`` is then destroyed; a long record's caller rebuilds it).
     """
@@ -545,13 +526,13 @@ def smeared_lines(
     # margin far above rounding) of the segments' median peak, so does the whole band's peak
     low = _band_peak_lower_bound(x[: n_segments * seg], fs, f_lo, f_hi)
     bounds = None
-    if low is not None and isinstance(segment_peaks, _SegmentPeaks) and segment_peaks.xw.shape == (n_segments, seg):
+    if low is not None and isinstance(segment_peaks, SegmentPeaks) and segment_peaks.xw.shape == (n_segments, seg):
         bounds = segment_peaks.bounds()  # the profile's windowed segments are these (the same values)
     elif low is not None:
-        bounds = _segment_peak_bounds(x, n_segments, seg)
+        bounds = segment_peak_bounds(x, n_segments, seg)
     peaks: list[tuple[float, float]] = []
     for i in range(n_segments):
-        if bounds is not None and _smear_settled(peaks, bounds[i:], low, min_snr, max_ratio):
+        if bounds is not None and smear_settled(peaks, bounds[i:], low, min_snr, max_ratio):
             return None
         if isinstance(segment_peaks, list):
             peaks.append(segment_peaks[i])
@@ -563,51 +544,11 @@ def smeared_lines(
     if len(seg_peaks) < 4:
         return None
     reference = float(np.median(seg_peaks))
-    if low is not None and low >= max_ratio * reference * (1.0 + _LOWER_BOUND_MARGIN):
+    if low is not None and low >= max_ratio * reference * (1.0 + LOWER_BOUND_MARGIN):
         return None
     whole, _ = band_peak(x[: n_segments * seg], fs, f_lo, f_hi, median=False, overwrite=overwrite)
     ratio = whole / reference
     return 100.0 * (1.0 - ratio) if ratio < max_ratio else None
-
-
-def _smear_settled(
-    read: list[tuple[float, float]], bounds: list[float], low: float | None, min_snr: float, max_ratio: float
-) -> bool:
-    """Whether :func:`smeared_lines` says nothing whatever the segments not yet read hold: with the
-    ``read`` segments' ``(peak, median)`` and an upper bound of each other's peak (``bounds``),
-    either fewer than 4 clear lines can come out, or the lower bound ``low`` of the whole record's
-    peak reaches ``max_ratio`` of the largest median of the clear peaks they can give (the median
-    grows with each value: the largest of ``t`` unread segments, ``t = 0 ..``, at their bounds)."""
-    if low is None:
-        return False
-    clear = [p for p, med in read if med > 0 and p >= min_snr * med]
-    top = sorted(bounds, reverse=True)
-    largest = None
-    for t in range(len(top) + 1):
-        if len(clear) + t < 4:
-            continue
-        values = sorted(clear + top[:t])
-        k = len(values)
-        median = values[k // 2] if k % 2 else (values[k // 2 - 1] + values[k // 2]) / 2.0
-        largest = median if largest is None else max(largest, median)
-    return largest is None or low >= max_ratio * largest * (1.0 + _LOWER_BOUND_MARGIN)
-
-
-#: A lower bound of :func:`band_peak`'s peak decides only when it clears the threshold by this (relative).
-_LOWER_BOUND_MARGIN = 1e-9
-
-
-def _segment_peak_bounds(x: np.ndarray, n_segments: int, seg: int) -> list[float]:
-    """An upper bound of each segment's :func:`band_peak` peak: ``|sum_n y_n e^(-i w n)| <= sum_n |y_n|`` of
-    the windowed segment ``y`` at any frequency, as ``2 sum |y| / sum(w)`` (raised by
-    :data:`_LOWER_BOUND_MARGIN`, far above the FFT's rounding)."""
-    w = hann(seg)
-    scale = 2.0 / float(w.sum()) * (1.0 + _LOWER_BOUND_MARGIN)
-    out = []
-    for i in range(n_segments):
-        xs = x[i * seg : (i + 1) * seg]
-        out.append(float(np.abs((xs - xs.mean()) * w).sum()) * scale)
-    return out
 
 
 def _band_peak_lower_bound(xs: np.ndarray, fs: float, f_lo: float, f_hi: float) -> float | None:
