@@ -32,6 +32,12 @@ from polywheel.detect.orders import (
     fastener_order,
     hann,
 )
+from polywheel.detect.smear_bounds import (
+    LOWER_BOUND_MARGIN,
+    SegmentPeaks,
+    segment_peak_bounds,
+    smear_settled,
+)
 from polywheel.detect.transforms import partial_dft
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
@@ -324,15 +330,15 @@ def _fastener_profile_and_peaks(
     search: _FastenerSearch = _DEFAULT_SEARCH,
     *,
     segment_peaks: bool = True,
-) -> tuple[tuple[np.ndarray, float, float] | None, list[tuple[float, float]] | None]:
-    """:func:`fastener_speed_profile`, and each segment's :func:`band_peak` as :func:`smeared_lines` takes it.
+) -> tuple[tuple[np.ndarray, float, float] | None, Callable[[int], tuple[float, float]] | None]:
+    """:func:`fastener_speed_profile`, and a function giving a segment's :func:`band_peak` (by its
+    index) as :func:`smeared_lines` takes it.
 
-    The profile's segment spectra are zero-padded to twice the length
-    :func:`band_peak` pads the same segments to, so every second bin of
-    theirs is its bin: :func:`smeared_lines` reads its segment peaks from
-    them instead of transforming each segment again. The peaks are ``None``
-    when not asked for, when the segments are too short for
-    :func:`smeared_lines` or when the profile did not transform them.
+    The profile windows the same segments :func:`band_peak` reads: the function transforms those
+    windowed segments (at ``band_peak``'s own length) when :func:`smeared_lines` asks, which it
+    does only when the whole record's spectrum does not settle the check alone. It is ``None``
+    when not asked for, when the segments are too short for :func:`smeared_lines` or when the
+    profile did not window them.
     """
     seg = x.size // search.n_segments
     if seg < 64:
@@ -347,30 +353,14 @@ def _fastener_profile_and_peaks(
     k_a, freqs, sel1, sel2_band, val = bins
     n_bins = nfft // 2 + 1
     w = hann(seg)
-    peaks: list[tuple[float, float]] | None = None
-    smear_band = None
-    if segment_peaks and seg >= _SMEAR_MIN_SEGMENT and nfft == 2 * _band_peak_nfft(seg):
-        peaks = []
-        smear_band = _smear_band(nfft // 2, fs)  # band_peak's bins: every second one of these
     # the segments as rows, each transformed as alone (a transform per row: the same values)
     xw = np.empty((search.n_segments, seg))
     for i in range(search.n_segments):
         xs = x[i * seg : (i + 1) * seg]
         np.multiply(xs - xs.mean(), w, out=xw[i])
-    if peaks is not None:
-        if smear_band is not None:
-            # every second bin of the nfft-point spectrum: band_peak's own nfft / 2 points, a row at a
-            # time (one 2-D call was no faster inside the analysis), the band (a run of bins) alone made real
-            first, last = smear_band
-            half = np.empty((search.n_segments, last - first + 1))
-            for i, row in enumerate(xw):
-                half[i] = np.abs(np.fft.rfft(row, nfft // 2)[first : last + 1])
-            half *= 2.0
-            half /= w.sum()
-            peaks.extend(zip(half.max(axis=1).tolist(), _median(half, axis=1).tolist(), strict=True))
-            del half
-        else:
-            peaks.extend([(0.0, math.inf)] * search.n_segments)
+    peaks = None
+    if segment_peaks and seg >= _SMEAR_MIN_SEGMENT and nfft == 2 * _band_peak_nfft(seg):
+        peaks = SegmentPeaks(xw, nfft // 2, _smear_band(nfft // 2, fs), float(w.sum()))
     # the bins the fastener test reads (the band to its second harmonic's reach), not the whole spectrum
     band = np.abs(partial_dft(xw, nfft, k_a, freqs.size))
     t_c, v_c = [], []
@@ -523,7 +513,7 @@ def smeared_lines(
     min_snr: float = 10.0,
     max_ratio: float = 0.5,
     *,
-    segment_peaks: list[tuple[float, float]] | None = None,
+    segment_peaks: list[tuple[float, float]] | Callable[[int], tuple[float, float]] | None = None,
     overwrite: bool = False,
 ) -> float | None:
     """How much (%) the strongest line loses over the whole record against its segments, when it moves.
@@ -535,8 +525,13 @@ def smeared_lines(
     over the band median) in at least 4 of ``n_segments`` segments and a
     whole-record peak under ``max_ratio`` of their median peak, the loss in
     percent is returned; else ``None``. ``segment_peaks``: each segment's
-    :func:`band_peak` ``(peak, median)`` when already known (the speed
-    stage reads them from the fastener profile's segment spectra).
+    :func:`band_peak` ``(peak, median)`` when already known, or a function
+    giving segment ``i``'s (the speed stage reads them from the fastener
+    profile's windowed segments). The segments are read one at a time, and
+    only until a lower bound of the whole record's peak reaches ``max_ratio``
+    of the largest median peak the segments not yet read could give
+    (:func:`~polywheel.detect.smear_bounds.smear_settled`: each segment's peak is at most
+    :func:`~polywheel.detect.smear_bounds.segment_peak_bounds`): the same answer.
     ``overwrite``: the whole-record :func:`band_peak` may use ``x`` as its
     work space (``x`` is then destroyed; a long record's caller rebuilds it).
     """
@@ -544,46 +539,72 @@ def smeared_lines(
     if seg < _SMEAR_MIN_SEGMENT:
         return None
     f_hi = OBSERVABLE_FRACTION_OF_FS * fs
-    if segment_peaks is None:
-        segment_peaks = [band_peak(x[i * seg : (i + 1) * seg], fs, f_lo, f_hi) for i in range(n_segments)]
-    seg_peaks = [p for p, med in segment_peaks if med > 0 and p >= min_snr * med]
+    # every fourth or eighth bin of the padded spectrum: when those bins alone reach max_ratio (with a
+    # margin far above rounding) of the segments' median peak, so does the whole band's peak
+    low = _band_peak_lower_bound(x[: n_segments * seg], fs, f_lo, f_hi)
+    bounds = None
+    if low is not None and isinstance(segment_peaks, SegmentPeaks) and segment_peaks.xw.shape == (n_segments, seg):
+        bounds = segment_peaks.bounds()  # the profile's windowed segments are these (the same values)
+    elif low is not None:
+        bounds = segment_peak_bounds(x, n_segments, seg)
+    peaks: list[tuple[float, float]] = []
+    for i in range(n_segments):
+        if bounds is not None and smear_settled(peaks, bounds[i:], low, min_snr, max_ratio):
+            return None
+        if isinstance(segment_peaks, list):
+            peaks.append(segment_peaks[i])
+        elif segment_peaks is not None:
+            peaks.append(segment_peaks(i))
+        else:
+            peaks.append(band_peak(x[i * seg : (i + 1) * seg], fs, f_lo, f_hi))
+    seg_peaks = [p for p, med in peaks if med > 0 and p >= min_snr * med]
     if len(seg_peaks) < 4:
         return None
     reference = float(np.median(seg_peaks))
-    # every fourth bin of the padded spectrum is a quarter-length transform's: when those bins alone
-    # reach max_ratio (with a margin far above rounding), so does the whole band's peak
-    low = _band_peak_lower_bound(x[: n_segments * seg], fs, f_lo, f_hi)
-    if low is not None and low >= max_ratio * reference * (1.0 + _LOWER_BOUND_MARGIN):
+    if low is not None and low >= max_ratio * reference * (1.0 + LOWER_BOUND_MARGIN):
         return None
     whole, _ = band_peak(x[: n_segments * seg], fs, f_lo, f_hi, median=False, overwrite=overwrite)
     ratio = whole / reference
     return 100.0 * (1.0 - ratio) if ratio < max_ratio else None
 
 
-#: A lower bound of :func:`band_peak`'s peak decides only when it clears the threshold by this (relative).
-_LOWER_BOUND_MARGIN = 1e-9
-
-
 def _band_peak_lower_bound(xs: np.ndarray, fs: float, f_lo: float, f_hi: float) -> float | None:
-    """A lower bound of :func:`band_peak`'s largest peak from every fourth bin of its padded spectrum.
+    """A lower bound of :func:`band_peak`'s largest peak from every fourth or eighth bin of its padded spectrum.
 
-    ``band_peak`` pads to ``nfft >= 4 xs.size``; bin ``4 j`` of that transform is bin
-    ``j`` of the ``nfft / 4``-point one (still at least ``xs.size``: the same
-    samples, zero-padded), so the band's largest of those bins is at most its
-    largest peak (to rounding), at a quarter of the work. ``None`` where
-    ``band_peak`` takes its piecewise path or no such bin lies in the band.
+    ``band_peak`` pads to ``nfft >= 4 xs.size``; bin ``q j`` of that transform is bin ``j`` of
+    the ``nfft / q``-point DFT of the windowed record folded onto ``nfft / q`` points (the sum
+    of its stretches of that length: the same phases; for ``q = 4`` no fold, the record
+    zero-padded), so the band's largest of those bins is at most its largest peak (to
+    rounding), at a ``q``-th of the work. Every eighth bin where those lie at most
+    :data:`_COARSE_BIN_SPACING` of the record's own resolution apart (a line between two is
+    then read at most ~2.1 dB low: a Hann window at 0.6 bin), else every fourth. ``None`` where ``band_peak`` takes its
+    piecewise path or no such bin lies in the band.
     """
     nfft = _band_peak_nfft(xs.size)
     if nfft > _DIRECT_FFT_MAX:
         return None
-    # the bins 4 j that band_peak selects (its band's first and last bin k, as rfftfreq rounds k val)
+    q = 8 if 8 * xs.size <= _COARSE_BIN_SPACING * nfft else 4
+    # the bins q j that band_peak selects (its band's first and last bin k, as rfftfreq rounds k val)
     k_lo, k_hi = _band_bins(1.0 / (nfft * (1.0 / fs)), nfft // 2, f_lo, f_hi)
-    j_lo, j_hi = -(-k_lo // 4), k_hi // 4
+    j_lo, j_hi = -(-k_lo // q), k_hi // q
     if j_hi < j_lo:
         return None
     w = hann(xs.size)
-    a = np.abs(np.fft.rfft((xs - xs.mean()) * w, nfft // 4)[j_lo : j_hi + 1])
+    y = (xs - xs.mean()) * w
+    size = nfft // q
+    if size < y.size:  # folded: sum_n y[n] exp(-2 pi i q j n / nfft) with n taken modulo nfft / q
+        folded = y[:size].copy()
+        for start in range(size, y.size, size):
+            piece = y[start : start + size]
+            folded[: piece.size] += piece
+        y = folded
+    a = np.abs(np.fft.rfft(y, size)[j_lo : j_hi + 1])
     return float(2.0 * a.max() / w.sum())
+
+
+#: :func:`_band_peak_lower_bound` reads every eighth bin when they lie at most this many of the record's
+#: resolution bins (``fs / xs.size``) apart.
+_COARSE_BIN_SPACING = 1.2
 
 
 #: Above this many points the padded spectrum of :func:`band_peak` is computed in pieces of

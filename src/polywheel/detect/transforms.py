@@ -25,6 +25,8 @@ from scipy.interpolate import CubicSpline, PPoly
 from scipy.linalg import LinAlgError, solve_banded
 from scipy.linalg.lapack import dgttrf, dgttrs
 
+from polywheel.detect.analysis_cache import current_cache, keep, kept
+
 __all__ = ["partial_dft", "real_partial_dft", "chirp_factors_kept", "keeps_chirp_factors", "cubic_spline",
            "cubic_spline_values"]
 
@@ -125,7 +127,16 @@ def _chirp_table(n: int, length: int) -> np.ndarray:
     For an even ``n`` (``h = n / 2``) the chirp is symmetric about ``h``: ``(h + r)^2 - (h - r)^2 = 2 n r``,
     so ``c[h + r] = c[h - r]``, and ``(h - r)^2 = h^2 - n r + r^2`` gives ``c[h - r] = i^h (-1)^r c[r]``:
     up to ``n`` points need the exponentials of the first quarter only, the rest by exact unit factors.
+    For an odd ``n``, ``(n - r)^2 = n^2 - 2 n r + r^2`` and ``n^2 = n`` (mod ``2 n``) give
+    ``c[n - r] = -c[r]``: the first half's exponentials, the rest negated.
     """
+    if n % 2 and n // 2 + 2 < length <= n:
+        h = n // 2 + 1  # c[0 .. h - 1] directly; c[n - r] for r = 1 .. n - h from them
+        s = np.arange(h, dtype=np.int64)
+        out = np.empty(length, dtype=np.complex128)
+        out[:h] = np.exp((1j * math.pi / n) * ((s * s) % (2 * n)))
+        np.negative(out[n - np.arange(h, length, dtype=np.int64)], out=out[h:])
+        return out
     if n % 2 or length <= n // 4 + 2 or length > n:
         s = np.arange(length, dtype=np.int64)
         return np.exp((1j * math.pi / n) * ((s * s) % (2 * n)))
@@ -305,15 +316,16 @@ class _KnotsAndPoints:
                 and np.array_equal(x, self.x) and np.array_equal(at, self.at))
 
 
-_kept: _KnotsAndPoints | None = None
+#: The analysis cache's slot of :func:`_knots_and_points`.
+_KNOTS_SLOT = "transforms.spline_knots_and_points"
 
 
 def _knots_and_points(x: np.ndarray, at: np.ndarray) -> _KnotsAndPoints:
-    """The kept :class:`_KnotsAndPoints` when ``x`` and ``at`` are the last call's, else new ones (kept)."""
-    global _kept
-    kept = _kept  # one read: another thread may replace it meanwhile
-    if kept is not None and kept.matches(x, at):
-        return kept
+    """The analysis's kept :class:`_KnotsAndPoints` when ``x`` and ``at`` are its last call's, else new ones
+    (kept within an analysis: :mod:`polywheel.detect.analysis_cache`)."""
+    got = kept(_KNOTS_SLOT, lambda e: e.matches(x, at))
+    if got is not None:
+        return got
     dx = _knot_steps(x)
     a = _slope_matrix(x, dx)
     dl, d, du, du2, ipiv, info = dgttrf(a[2, :-1], a[1], a[0, 1:])
@@ -323,9 +335,11 @@ def _knots_and_points(x: np.ndarray, at: np.ndarray) -> _KnotsAndPoints:
     interval = np.clip(np.searchsorted(x, at, side="right") - 1, 0, x.size - 2)
     offset = at - x[interval]
     offset2 = offset * offset
+    if current_cache() is None:  # nothing kept outside an analysis: no copies of the knots and points
+        return _KnotsAndPoints(x, at, dx, (dl, d, du, du2, ipiv), interval, offset, offset2, offset2 * offset)
     new = _KnotsAndPoints(x.copy(), at.copy(), dx, (dl, d, du, du2, ipiv), interval, offset, offset2,
                           offset2 * offset)
-    _kept = new
+    keep(_KNOTS_SLOT, new)
     return new
 
 
@@ -334,8 +348,8 @@ def cubic_spline_values(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndar
 
     What does not depend on ``y`` -- the slope system's factors (LAPACK ``gttrf``, whose
     solve ``gttrs`` repeats ``gtsv``'s elimination step for step) and each point's interval,
-    offset, its square and cube -- is kept for the next call with the same ``x`` and ``at`` (up to
-    :data:`_VALUES_KEPT_MAX` knots; checked by equality, one call's worth kept). The
+    offset, its square and cube -- is kept within an analysis for the next call with the same ``x``
+    and ``at`` (up to :data:`_VALUES_KEPT_MAX` knots; checked by equality, one call's worth kept). The
     polynomial is summed as ``PPoly`` sums it (``c3 + c2 s + c1 s^2 + c0 s^3``, the powers by
     repeated products), in NumPy.
 

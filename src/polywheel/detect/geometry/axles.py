@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from polywheel._renamed import renamed_parameter
+from polywheel.detect.analysis_cache import current_cache, keep, kept
 from polywheel.detect.grouping import radius_of
 from polywheel.detect.transforms import keeps_chirp_factors, partial_dft, real_partial_dft
 
@@ -81,27 +82,27 @@ def rails_of(recording: Recording) -> dict[str, list[str]]:
     return out
 
 
-#: The last :func:`distance_run` (fs, speed, distance; up to this many samples): the spatial spectra, the
-#: axle search and the track cancellation of a record read the same one.
-_distance_kept: tuple[float, np.ndarray, np.ndarray] | None = None
+#: The analysis's last :func:`distance_run` (fs, speed, distance; up to this many samples): the spatial
+#: spectra, the axle search and the track cancellation of a record read the same one.
 _DISTANCE_KEPT_MAX = 1 << 20
+_DISTANCE_SLOT = "axles.distance_run"
 
 
 @renamed_parameter("speed_ms", "speed_mps")
 def distance_run(speed_mps: np.ndarray, fs: float) -> np.ndarray | None:
     """Distance run (m) at each sample, the trapezoid of the speed from 0 (read-only); ``None`` for
-    fewer than 16 samples or a speed not finite and > 0 throughout."""
-    global _distance_kept
+    fewer than 16 samples or a speed not finite and > 0 throughout. Within an analysis the last one is
+    kept for the next reader of the same speed and rate (:mod:`polywheel.detect.analysis_cache`)."""
     v = np.asarray(speed_mps, dtype=np.float64)
-    kept = _distance_kept  # one read: another thread may replace it meanwhile
-    if kept is not None and kept[0] == float(fs) and kept[1].shape == v.shape and np.array_equal(kept[1], v):
-        return kept[2]
+    got = kept(_DISTANCE_SLOT, lambda e: e[0] == float(fs) and e[1].shape == v.shape and np.array_equal(e[1], v))
+    if got is not None:
+        return got[2]
     if v.size < 16 or not np.all(np.isfinite(v)) or float(v.min()) <= 0.0:
         return None
     distance = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)))
     distance.flags.writeable = False
-    if v.size <= _DISTANCE_KEPT_MAX:
-        _distance_kept = (float(fs), v.copy(), distance)
+    if v.size <= _DISTANCE_KEPT_MAX and current_cache() is not None:
+        keep(_DISTANCE_SLOT, (float(fs), v.copy(), distance))
     return distance
 
 
@@ -235,7 +236,8 @@ def _one_piece(n: int, keep: np.ndarray) -> bool:
 
 
 def _band_correlation(
-    a: np.ndarray, b: np.ndarray, keep: np.ndarray, lags: int, *, spectrum_a: np.ndarray | None = None
+    a: np.ndarray, b: np.ndarray, keep: np.ndarray, lags: int, *, spectrum_a: np.ndarray | None = None,
+    band_lags: bool = False,
 ) -> tuple[np.ndarray, float]:
     """Circular cross-correlation at lags ``-lags..lags`` of ``a`` and ``b`` zero-padded to ``2 a.size``,
     through the spectral bins ``keep``, and its normaliser ``sqrt(E_a E_b)`` (as ``irfft`` scales).
@@ -244,7 +246,9 @@ def _band_correlation(
     between the first and last kept one are computed (:func:`~polywheel.detect.transforms.partial_dft`), and
     the lags from them by one more chirp-z transform: the values agree with
     the one-piece ``irfft`` to rounding. ``spectrum_a``: ``_band_spectrum(a, keep)``
-    when already computed.
+    when already computed. ``band_lags``: on the one-piece path too, the lags from the kept bins
+    alone (the same chirp-z transform: a few hundred bins to ``2 lags + 1`` lags instead of an
+    ``irfft`` of the whole spectrum).
     """
     n = 2 * a.size
     kept = np.flatnonzero(keep)
@@ -254,11 +258,14 @@ def _band_correlation(
     else:
         fa = _band_spectrum(a, keep) if spectrum_a is None else spectrum_a
         fb = None
+    in_band = kept.size > 0 and 0 < kept[0] and kept[-1] < n // 2
     if one_piece:
         fb = np.fft.rfft(b, n) * keep
-        corr = np.fft.irfft(fa * fb.conj(), n)
         norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / n
-        return np.concatenate((corr[-lags:], corr[: lags + 1])), norm
+        if not (band_lags and in_band):
+            corr = np.fft.irfft(fa * fb.conj(), n)
+            return np.concatenate((corr[-lags:], corr[: lags + 1])), norm
+        fa, fb = fa[kept[0] : kept[-1] + 1], fb[kept[0] : kept[-1] + 1]
     if kept.size == 0:
         return np.zeros(2 * lags + 1), 0.0
     if kept[0] == 0 or kept[-1] >= n // 2:
@@ -266,7 +273,8 @@ def _band_correlation(
     k0, k1 = int(kept[0]), int(kept[-1])
     if fb is None:
         fb = _band_spectrum(b, keep)
-    norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / n
+    if not one_piece:
+        norm = math.sqrt(float(np.sum(np.abs(fa) ** 2) * np.sum(np.abs(fb) ** 2))) / n
     cross = fa * fb.conj()
     # irfft: (1/n) (X_0 + 2 Re sum_{0<k<n/2} X_k e^{2 pi i k t / n}); only kept bins are non-zero.
     # With t = u - lags (u = 0 .. 2 lags) and k = k0 + j the sum is
@@ -467,7 +475,8 @@ def _search_positions(
     spectrum_a = _band_spectrum(a, keep)  # the first axle's, read against each other axle's
     for x, (d_lo, d_hi) in zip(records[1:], windows, strict=True):
         b = np.interp(grid, distance[:n], x[:n])
-        corr, norm = _band_correlation(a, _zero_padded(b - b.mean(), padded), keep, lags, spectrum_a=spectrum_a)
+        corr, norm = _band_correlation(a, _zero_padded(b - b.mean(), padded), keep, lags, spectrum_a=spectrum_a,
+                                       band_lags=True)  # its peaks are measured again by _refine_positions
         if norm <= 0:
             return None
         lag_m = (np.arange(-lags, lags + 1)) * step
