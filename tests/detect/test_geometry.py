@@ -130,7 +130,9 @@ def test_single_channel_fastener_line_is_measured():
 
 def test_default_spacing_kept_within_the_speed_window():
     # 0.65 m support and a speed 2 % low: a spacing and a speed error cannot be told apart within
-    # the speed stage's 5 % window, so the default spacing stands and the speed is corrected as before
+    # the speed stage's 5 % window, so the default spacing stands; with no spacing given the speed is
+    # not corrected from the line either (it moved every polygon in modal cars whose spacing was the
+    # cause), and a warning names both readings: a speed 2 % off, or a spacing of 0.65 x 0.98 m
     rec = car_recording(spacing=0.65, speed_kmh=300.0, seed=13)
     slow = Recording(
         channels=rec.channels, fs=FS, speed=rec.speed * 0.98, wheel_radius=R, positions=rec.positions
@@ -139,7 +141,9 @@ def test_default_spacing_kept_within_the_speed_window():
     fast = f.geometry["fastener_spacing_m"]
     assert fast["source"] == "default" and fast["value"] == 0.65
     assert fast["measured"] == pytest.approx(0.65 * 0.98, rel=0.003)
-    assert f.channels[0].speed_kmh == pytest.approx(300.0, rel=0.002)
+    assert f.channels[0].speed_kmh == pytest.approx(294.0, rel=0.002)
+    said = [w for w in f.channels[0].warnings if w.startswith("speed not corrected")]
+    assert said and f"{0.65 * 0.98:.3f} m" in said[0], f.channels[0].warnings
 
 
 def test_given_geometry_is_used_and_a_disagreement_warned():
