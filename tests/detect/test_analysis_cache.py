@@ -125,3 +125,16 @@ def test_an_analysis_within_an_analysis_has_its_own_cache(nested):
                 keep("slot", 2)
                 assert inner is not outer
         assert kept("slot", lambda e: True) == 1
+
+
+def test_a_decorated_function_opens_its_own_cache_at_every_call():
+    @analysis_cache.with_analysis_cache
+    def caches(again: bool) -> list:
+        """The caches seen, this call's first."""
+        return [current_cache()] + (caches(False) if again else [])
+
+    first, second = caches(True), caches(False)
+    assert all(c is not None for c in first + second)
+    assert len({id(c) for c in first + second}) == 3  # a call within a call has its own too
+    assert current_cache() is None
+    assert caches.__name__ == "caches" and caches.__doc__ == "The caches seen, this call's first."

@@ -122,6 +122,20 @@ def test_factors_kept_within_the_scope_only(monkeypatch) -> None:
     assert len(calls) == 6
 
 
+def test_a_decorated_function_keeps_factors_for_its_own_call_only() -> None:
+    import polywheel.detect.transforms as transforms
+
+    @transforms.keeps_chirp_factors
+    def scope() -> object:
+        """The kept factors' store of this call."""
+        return transforms._kept_factors.get()
+
+    first, second = scope(), scope()
+    assert first is not None and second is not None and first is not second
+    assert transforms._kept_factors.get() is None
+    assert scope.__name__ == "scope" and scope.__doc__ == "The kept factors' store of this call."
+
+
 @pytest.mark.parametrize("n", [7, 999, 69_921])
 def test_chirp_table_of_an_odd_length_is_its_exponentials(n: int) -> None:
     """``exp(i pi s^2 / n)`` for every ``s < n`` of an odd ``n``, the second half from the first

@@ -15,7 +15,6 @@ nothing is kept at all: every call computes its own.
 from __future__ import annotations
 
 import contextlib
-import functools
 import threading
 from collections.abc import Callable, Iterator
 from contextvars import ContextVar
@@ -85,13 +84,7 @@ def analysis_cache() -> Iterator[AnalysisCache]:
 
 def with_analysis_cache(fn: Callable[_P, _R]) -> Callable[_P, _R]:
     """``fn`` run within its own :func:`analysis_cache` (an analysis: one per call)."""
-
-    @functools.wraps(fn)
-    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> _R:
-        with analysis_cache():
-            return fn(*args, **kwargs)
-
-    return wrapper
+    return analysis_cache()(fn)  # contextlib's decorator form: entered anew at every call
 
 
 def in_cache(cache: AnalysisCache | None, fn: Callable[_P, _R]) -> Callable[_P, _R]:

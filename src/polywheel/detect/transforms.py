@@ -201,13 +201,7 @@ _R = TypeVar("_R")
 
 def keeps_chirp_factors(fn: Callable[_P, _R]) -> Callable[_P, _R]:
     """``fn`` run within :func:`chirp_factors_kept`."""
-
-    @functools.wraps(fn)
-    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> _R:
-        with chirp_factors_kept():
-            return fn(*args, **kwargs)
-
-    return wrapper
+    return chirp_factors_kept()(fn)  # contextlib's decorator form: entered anew at every call
 
 
 def cubic_spline(x: np.ndarray, y: np.ndarray) -> PPoly:
