@@ -1,4 +1,4 @@
-"""The typed-in Tables 2 and 3 against the seed paper's own text."""
+"""The typed-in Tables 2 and 3 (package data files) against the seed paper's own text."""
 
 from __future__ import annotations
 
@@ -89,6 +89,17 @@ class TestSpotChecks:
             pub.table2(1, 210)
         with pytest.raises(ValueError, match="amplitude_mm"):
             pub.table3(0.015, 200)
+
+    def test_a_damaged_table_file_is_refused(self, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        # the data file with a speed column missing, and with a row too few
+        monkeypatch.setattr(pub.resources, "files", lambda package: tmp_path)
+        (tmp_path / "short.csv").write_text("order,200,225\n1,108,122\n", encoding="utf-8")
+        with pytest.raises(RuntimeError, match=r"short.csv: not a table of order 1..25 by speeds"):
+            pub._read_table("short.csv", "order", pub.ORDERS)
+        rows = "".join(f"{a:.2f},1,2,3,4,5,6,7\n" for a in pub.AMPLITUDES_MM[:-1])
+        (tmp_path / "few.csv").write_text("amplitude_mm,200,225,250,275,300,325,350\n" + rows, encoding="utf-8")
+        with pytest.raises(RuntimeError, match="the installed polywheel is damaged"):
+            pub._read_table("few.csv", "amplitude_mm", pub.AMPLITUDES_MM)
 
 
 def _seed_rows(text: str, first: str, n: int) -> np.ndarray:
