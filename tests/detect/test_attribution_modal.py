@@ -78,12 +78,14 @@ def test_one_rails_corrugation_on_an_integer_order_is_stated_firmly_on_no_wheel(
 
 def test_a_box_read_at_another_speed_is_no_witness_against_its_rails_corrugation():
     """Modal car 44 of the draw: corrugation of order 23 on rail R at 230 km/h (506 Hz), every wheel
-    round. The generator's sleepers are 0.669 m apart, so on 4R alone the fastener-line check
-    "corrects" the speed by -2.8 % (its nominal 0.65 m): 4R reads order 23 at 492 Hz, sees nothing
-    there, and the corrugation is on 3 of the 4 R boxes only. A box whose orders are not at the
-    others' frequencies is no witness: the line is alike on every other R box, the rail's, and it is
-    stated on no wheel as its polygon; a warning names the box read at another speed."""
-    f = analyze(_car(1055914521, 230.4, (), ("R", 23)), config=CFG)
+    round. The generator's sleepers are 0.669 m apart; given the nominal 0.65 m (a user's word for the
+    track), the fastener-line check "corrects" the speed on 4R alone by -2.8 %: 4R reads order 23 at
+    492 Hz, sees nothing there, and the corrugation is on 3 of the 4 R boxes only. A box whose orders
+    are not at the others' frequencies is no witness: the line is alike on every other R box, the
+    rail's, and it is stated on no wheel as its polygon; a warning names the box read at another speed.
+    With no spacing given, no round wheel's line corrects the speed, and nothing is stated."""
+    assert not any(c.orders for c in analyze(_car(1055914521, 230.4, (), ("R", 23)), config=CFG).channels)
+    f = analyze(_car(1055914521, 230.4, (), ("R", 23)), config=CFG.replace(fastener_spacing_m=0.65))
     box = f.channel("axlebox_4R")
     assert abs(box.speed_kmh - 230.4) > 0.02 * 230.4  # the cause: 4R alone analysed at another speed
     assert all(abs(c.speed_kmh - 230.4) < 0.1 for c in f.channels if c.channel != "axlebox_4R")

@@ -104,10 +104,23 @@ def test_speed_correction_still_corrects_a_wrong_speed():
     assert any(w.startswith("speed corrected by -2.4") for w in f.warnings)
 
 
-def test_speed_against_the_default_spacing_is_warned_not_corrected():
-    # the same record with the spacing not given: v = f l_s cannot tell a 2.5 % speed error from a track
-    # whose spacing is 0.65 x 1.025 = 0.666 m, so the given speed stands and the warning names both readings
+def test_speed_against_the_default_spacing_is_corrected_when_the_wheel_lines_say_so():
+    # the same record with the spacing not given: v = f l_s alone cannot tell a 2.5 % speed error from a
+    # track whose spacing is 0.65 x 1.025 = 0.666 m; the wheel's own line can: order 14 of the true
+    # distance run reads 14 x 1.025 = 14.35 at the given speed, an integer only at the corrected one
     sig = generate(polygon_mm={14: 0.03}, speed_kmh=300.0, seed=3)
+    rec = Recording(channels={"axlebox_1L": sig.acc}, fs=sig.fs, speed=300 / 3.6 * 1.025, wheel_radius=0.46)
+    f = analyze(rec, config=CFG).channels[0]
+    assert f.speed_kmh == pytest.approx(300.0, rel=0.002)
+    assert [o.order for o in f.orders] == [14]
+    said = [w for w in f.warnings if w.startswith("speed corrected by -2.4")]
+    assert len(said) == 1 and "a spacing not given" in said[0], f.warnings
+
+
+def test_speed_against_the_default_spacing_without_a_wheel_line_is_warned_not_corrected():
+    # a round wheel: no line of its own decides between the two readings, so the given speed stands
+    # and the warning names both (a speed 2.5 % off, or a spacing of 0.666 m)
+    sig = generate(polygon_mm={}, speed_kmh=300.0, seed=3)
     rec = Recording(channels={"axlebox_1L": sig.acc}, fs=sig.fs, speed=300 / 3.6 * 1.025, wheel_radius=0.46)
     f = analyze(rec, config=CFG).channels[0]
     assert f.speed_kmh == pytest.approx(300 * 1.025)

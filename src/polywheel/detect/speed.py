@@ -38,6 +38,7 @@ from polywheel.detect.smear_bounds import (
     segment_peak_bounds,
     smear_settled,
 )
+from polywheel.detect.speed_scale import wheel_lines_scale
 from polywheel.detect.transforms import partial_dft
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
@@ -185,16 +186,21 @@ def estimate_speed(
             f"short record ({sig.n_revs} revolutions): persistence (corrugation) test is weak"
         )
     if cfg.speed_from_fastener:
-        ratio = fastener_speed_ratio(spec, floor, fastener_order(radius_m, spacing),
+        o_fast = fastener_order(radius_m, spacing)
+        ratio = fastener_speed_ratio(spec, floor, o_fast,
                                      skip=_on_track_period(radius_m, cfg.track_period_m, spec.n_revs))
-        if ratio is not None and spacing_known:
+        # against a spacing nobody gave, the line's offset is the speed's only if the wheel lines agree
+        lines_say = None if ratio is None or spacing_known else wheel_lines_scale(spec, floor, ratio, o_fast)
+        if ratio is not None and (spacing_known or lines_say == "speed"):
             v = _constant_view(v[0] * ratio, v.size) if _is_constant_view(v) else v * ratio
             angle = None  # read at the given speed, not the corrected one
             warnings.append(
                 f"speed corrected by {100 * (ratio - 1):+.2f}% from the fastener passing line "
-                f"(v = f x {spacing:g} m)"
+                + (f"(v = f x {spacing:g} m)" if spacing_known else
+                   f"(v = f x {spacing:g} m, a spacing not given: the record's strongest wheel lines sit on "
+                   "integer orders at the corrected speed, not at the given one)")
             )
-        elif ratio is not None and abs(ratio - 1.0) > cfg.speed_uncertainty:
+        elif ratio is not None and abs(ratio - 1.0) > cfg.speed_uncertainty:  # and no wheel line says "speed"
             # v = f l_s: against a spacing nobody gave (the default, or one read from this line at the
             # given speed, which says nothing of the speed), the line's offset is the track's spacing
             # (0.55-0.70 m on real lines) as much as a speed error; correcting the speed would move
