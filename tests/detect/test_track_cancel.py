@@ -113,6 +113,38 @@ def test_analyze_reads_order_1_from_the_cancelled_record():
     assert not any(o == 1 and abs(a / 0.4 - 1) < 0.05 for o, a in raw_1l)
 
 
+def test_a_stretch_of_twelve_revolutions_is_cancelled_past_order_1():
+    # 2 s at 100 km/h over a 20 m car: the stretch every axle has seen is 35.6 m, 12 revolutions of
+    # a 0.46 m wheel, i.e. 12 bins per order. A half-order band holds 6 bins, under the 8 a
+    # transfer estimate needs; whole-order bands hold 12. Before, the cancellation ended at order
+    # 0.75 and order 1 was read from the raw record (issue 22: simulator car 13, a round car
+    # stated "order 1" from the track's 2-4 m irregularity).
+    rec = _rail_recording(speed_kmh=100.0, duration=2.0, polygons={"1L": (1, 0.4, 0.7)}, seed=9)
+    v = rec.speed_series()
+    stretch = 100 / 3.6 * 2.0 - (TRUE_POSITIONS[1] - TRUE_POSITIONS[4])
+    assert int(stretch / (2 * math.pi * R)) == 12
+    out = cancel_track(rec, v, CFG)
+    assert set(out) == set(rec.channel_names)
+    assert all(t.max_order >= 1.5 for t in out.values())
+    raw_line, raw_floor = _line(rec.channels["axlebox_1L"], float(v[0]), 1)
+    line, floor = _line(out["axlebox_1L"].values, float(v[0]), 1)
+    assert raw_floor > 10 * raw_line / 4  # the raw record buries the 0.4 m/s² line
+    assert line == pytest.approx(0.4, rel=0.05)  # the polygon is kept
+    assert floor < raw_floor / 10
+    for name in ("axlebox_2L", "axlebox_3L", "axlebox_4L"):  # and put on no other wheel of its rail
+        assert _line(out[name].values, float(v[0]), 1)[0] < 0.05 * 0.4
+
+
+@pytest.mark.parametrize(("n_revs", "width"), [(40, 0.5), (16, 0.5), (15, 1.0), (12, 1.0), (8, 1.0)])
+def test_bands_hold_at_least_eight_bins_and_stay_centred_on_integer_orders(n_revs, width):
+    from polywheel.detect.track_cancel import band_orders
+
+    got = band_orders(n_revs)
+    assert got == width
+    assert got * n_revs >= 8  # n_revs bins per order on a stretch of n_revs whole revolutions
+    assert (1.0 / got) % 1 == 0  # band b spans ((b + 0.5) w, (b + 1.5) w]: centres (b + 1) w hit every integer
+
+
 def test_wrong_nominal_axle_positions_are_refined():
     # the vehicle's bogies are 17.5 m apart, the config says 18.2 m
     rec = _rail_recording(polygons={"1L": (1, 0.4, 0.7)}, seed=2)

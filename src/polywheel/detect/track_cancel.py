@@ -16,7 +16,8 @@ Steps, per rail with at least ``MIN_AXLES`` axle boxes:
 1. distances from the speed; the axle positions measured from the data
    (:func:`polywheel.detect.geometry.axles.measure_axle_positions`);
 2. the spectra of the aligned records over the stretch every axle has seen;
-3. in bands half an order wide, the common transfer ``h`` as the principal
+3. in bands half an order wide (whole orders on a stretch of fewer than 16
+   revolutions, :func:`band_orders`), the common transfer ``h`` as the principal
    vector of the cross-spectral matrix, by iteratively reweighted fits so that
    bins holding a polygon line (not common to the axles) do not steer it; the
    band is cancelled while that rank-one part holds ``track_coherence`` of the
@@ -54,12 +55,34 @@ if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
     from polywheel.io.recording import Recording
 
-__all__ = ["TrackCancelled", "cancel_track", "MIN_AXLES"]
+__all__ = ["TrackCancelled", "cancel_track", "band_orders", "MIN_AXLES"]
 
 log = logging.getLogger(__name__)
 
 #: Band width (orders of the rail's median wheel) of one transfer estimate.
 _BAND_ORDERS = 0.5
+#: Bins one band's transfer is estimated from (at least): a rank-one fit of four axle boxes over
+#: fewer bins holds most of the power whatever the bins hold.
+_MIN_BAND_BINS = 8
+
+
+def band_orders(n_revs: int) -> float:
+    """The band width (orders) of the transfer estimates on a stretch of ``n_revs`` revolutions.
+
+    The spectrum of a whole number of revolutions has ``n_revs`` bins per order, so a half-order
+    band holds ``n_revs / 2`` bins; where that is under :data:`_MIN_BAND_BINS` (a stretch of fewer
+    than 16 revolutions: a 2 s record of a 20 m car at 80-120 km/h) the bands are whole orders,
+    still centred on the integer orders. Half-order bands there would end the cancellation
+    after the first band, and order 1 would be read from the raw record, where the track's
+    long-wave irregularity (2-4 m, order 1 of a 0.46 m wheel) stands at the size of a
+    0.05-0.1 mm eccentricity.
+
+    Examples
+    --------
+    >>> band_orders(24), band_orders(16), band_orders(12), band_orders(8)
+    (0.5, 0.5, 1.0, 1.0)
+    """
+    return _BAND_ORDERS if n_revs * _BAND_ORDERS >= _MIN_BAND_BINS else 2 * _BAND_ORDERS
 
 
 _IRLS_STEPS = 4
@@ -161,9 +184,10 @@ def _cancel_rail(
     aligned = np.array([np.interp(grid, distance + p, x) for x, p in zip(records, positions, strict=True)])
     aligned -= aligned.mean(axis=1, keepdims=True)
     order_of_bin = np.arange(m // 2 + 1) / (m * step) * 2 * math.pi * radius
-    n_bands = int(min(cfg.track_cancel_max_order, order_of_bin[-1]) / _BAND_ORDERS)
+    width = band_orders(n_revs)
+    n_bands = int(min(cfg.track_cancel_max_order, order_of_bin[-1]) / width)
     # only the bins the bands read (up to the last band's upper edge, as the loop computes it)
-    reach = int(np.searchsorted(order_of_bin, ((n_bands - 1) + 1.5) * _BAND_ORDERS, side="right"))
+    reach = int(np.searchsorted(order_of_bin, ((n_bands - 1) + 1.5) * width, side="right"))
     spectra = _low_bins(aligned, max(reach, 1))
     order_of_bin = order_of_bin[: spectra.shape[1]]
     transfer = np.zeros_like(spectra)
@@ -171,10 +195,10 @@ def _cancel_rail(
     top_bin = 0
     first_coherence = 0.0
     for b in range(n_bands):
-        edge_lo, edge_hi = (b + 0.5) * _BAND_ORDERS if b else 0.0, (b + 1.5) * _BAND_ORDERS
+        edge_lo, edge_hi = (b + 0.5) * width if b else 0.0, (b + 1.5) * width
         sel = np.flatnonzero((order_of_bin > edge_lo) & (order_of_bin <= edge_hi))
         sel = sel[sel > 0]
-        if sel.size < 8:
+        if sel.size < _MIN_BAND_BINS:
             break
         h, coherence, spread = _common_transfer(spectra[:, sel])
         if b == 0:
