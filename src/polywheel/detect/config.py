@@ -215,9 +215,11 @@ class AnalysisConfig:
     speed_from_fastener : bool
         Correct the given speed from the fastener passing line (``v = f l_s``,
         independent of the wheel) when it is clear and within 5 % of where the
-        given speed puts it; a warning says by how much. Only with a given
-        ``fastener_spacing_m`` (settings or metadata): against the default or a measured spacing
-        the line's offset is only warned (it is the track's spacing as much as a speed error).
+        given speed puts it; a warning says by how much. With a given ``fastener_spacing_m``
+        (settings or metadata) always; against the default or a measured spacing (the line's
+        offset is the track's spacing as much as a speed error) only when the record's strong
+        wheel lines sit on integer orders at the corrected speed and not at the given one, else
+        the offset is warned and the given speed used.
     speed_profile_from_fastener : bool
         When one constant speed is given but the fastener passing line moves
         between record segments (the train accelerates), analyse with the

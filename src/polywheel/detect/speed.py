@@ -6,7 +6,8 @@
   segments a speed profile is estimated from it (:func:`fastener_speed_profile`)
   or a warning says so; a clear line off its nominal order corrects the
   speed when the fastener spacing is given (:func:`fastener_speed_ratio`;
-  against the default or a measured one it is only warned);
+  against the default or a measured one only when the record's own wheel lines
+  agree, :func:`~polywheel.detect.speed_scale.wheel_lines_scale`, else it is warned);
 - an implausible speed (above :data:`MAX_PLAUSIBLE_SPEED_KMH`) is warned.
 """
 
@@ -129,9 +130,11 @@ def estimate_speed(
     ``spacing_known``: the fastener spacing was given (settings or metadata). When it is only the
     default or measured from the record at the given speed, a speed profile from the fastener line
     keeps its shape but is scaled to the given speed (the record's mean): its level would be that
-    spacing's, not the track's; and a constant speed is not corrected from the line
-    (:func:`fastener_speed_ratio`), only warned beyond ``cfg.speed_uncertainty``: within its 5 %
-    window a spacing and a speed error cannot be told apart.
+    spacing's, not the track's; and the line alone does not correct a constant speed
+    (:func:`fastener_speed_ratio`): within its 5 % window a spacing and a speed error cannot be
+    told apart. The record's strong wheel lines decide (:func:`~polywheel.detect.speed_scale.wheel_lines_scale`:
+    integer orders at the corrected speed and not at the given one); without them the offset is
+    warned beyond ``cfg.speed_uncertainty`` and the given speed used.
 
     Raises
     ------
