@@ -26,6 +26,9 @@ Usage::
     python benchmarks/attribution_families.py rotate /tmp/attr.jsonl --copy-ties off   # ties: the copy rule off
     python benchmarks/attribution_families.py round /tmp/attr.jsonl   # lines stated "wheel" on round cars
     python benchmarks/attribution_families.py flicker --files 12   # decisions across files of one run
+
+Files holding one axle box's channel each (every box of each car, no neighbour to compare with):
+``benchmarks/attribution_single.py`` (the same cases and ``build``).
 """
 
 from __future__ import annotations
