@@ -41,7 +41,7 @@ import json
 import math
 import sys
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -219,23 +219,26 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
-def collect(families: Iterable[str], n: int, out: Path) -> int:
-    """Collect ``n`` cars of each family into ``out`` (JSON lines; appended, cars already there skipped)."""
+def append_cases(families: Iterable[str], n: int, out: Path,
+                 rows_of: Callable[[dict[str, Any]], list[dict[str, Any]]]) -> None:
+    """Append ``rows_of(case)`` for the ``n`` cars of each family to ``out`` (JSON lines), skipping
+    the cars already there: a collect stopped half way goes on where it stopped."""
     done = set()
     if out.exists():
-        for line in out.read_text().splitlines():
-            r = json.loads(line)
-            done.add((r["family"], r["car"]))
+        done = {(r["family"], r["car"]) for r in map(json.loads, out.read_text().splitlines())}
     with out.open("a") as fh:
         for fam in families:
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             for case in cases(fam, n):
-                if (fam, case["car"]) in done:
-                    continue
-                for row in collect_case(case):
-                    fh.write(json.dumps(row) + "\n")
-                fh.flush()
-            print(f"{fam}: {n} cars in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+                if (fam, case["car"]) not in done:
+                    fh.writelines(json.dumps(row) + "\n" for row in rows_of(case))
+                    fh.flush()
+            print(f"{fam}: {n} cars collected in {time.process_time() - t0:.0f} CPU s", file=sys.stderr)
+
+
+def collect(families: Iterable[str], n: int, out: Path) -> int:
+    """Collect ``n`` cars of each family into ``out`` (JSON lines; appended, cars already there skipped)."""
+    append_cases(families, n, out, collect_case)
     return 0
 
 

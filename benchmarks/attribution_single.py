@@ -36,12 +36,11 @@ import contextlib
 import io
 import json
 import sys
-import time
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from attribution_families import FAMILIES, WHEELS, build, cases, reliability
+from attribution_families import FAMILIES, WHEELS, append_cases, build, reliability
 
 
 def collect_single(case: dict[str, Any], wheels: Iterable[str]) -> list[dict[str, Any]]:
@@ -69,19 +68,7 @@ def collect_single(case: dict[str, Any], wheels: Iterable[str]) -> list[dict[str
 def collect(families: Iterable[str], n: int, wheels: tuple[str, ...], out: Path) -> None:
     """Collect the one-channel files of ``n`` cars (and the ``n // 3`` same-order cars) of each family
     into ``out`` (JSON lines; appended; cars already there skipped)."""
-    done = set()
-    if out.exists():
-        done = {(r["family"], r["car"]) for r in map(json.loads, out.read_text().splitlines())}
-    with out.open("a") as fh:
-        for fam in families:
-            t0 = time.process_time()
-            for case in cases(fam, n):
-                if (fam, case["car"]) in done:
-                    continue
-                for row in collect_single(case, wheels):
-                    fh.write(json.dumps(row) + "\n")
-                fh.flush()
-            print(f"{fam}: {n} cars collected in {time.process_time() - t0:.0f} CPU s", file=sys.stderr)
+    append_cases(families, n, out, lambda case: collect_single(case, wheels))
 
 
 def classify(s: dict[str, Any], r: dict[str, Any]) -> str:
