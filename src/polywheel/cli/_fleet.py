@@ -31,6 +31,7 @@ from polywheel.cli._common import (
     ReaderFlags,
     echo_warnings,
     fail,
+    flag_of,
     given_reader_options,
     guarded,
     option_field,
@@ -319,7 +320,7 @@ def fleet_analyze_command(
         try:  # checks the options before any analysis
             track_place_verdicts([], **{f.name: place_options[f.name]})
         except ValueError as exc:
-            fail(f"{f.metadata['flag']}: {exc}")
+            fail(f"{f.metadata['flag'] or flag_of(f.name)}: {exc}")
     items = discover(paths, glob=glob, allow_outside=allow_outside)
     if calibration is not None:
         try:

@@ -28,8 +28,9 @@ the typed :class:`~polywheel.detect.evidence.RecordEvidence`.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -45,6 +46,7 @@ from polywheel.calibration.reading import (
 )
 from polywheel.detect.analysis_cache import current_cache, in_cache, with_analysis_cache
 from polywheel.detect.attribution import attribute, evidence_channels
+from polywheel.detect.car_speed import CarSpeedHook, analyze_at_car_speed
 from polywheel.detect.config import AnalysisConfig
 from polywheel.detect.evidence import ChannelContext, ChannelEvidence, RecordEvidence
 from polywheel.detect.extractors import extract_lines
@@ -62,18 +64,15 @@ from polywheel.detect.lines import (
     LineCandidate,
     LineTable,
     low_order_record_warning,
-    record_for_resampling,
 )
 from polywheel.detect.local_defects import attribute_channels, local_defect_stage
 from polywheel.detect.method_band import limit_order_range
 from polywheel.detect.orders import (
-    AngleSignal,
-    CentredRecord,
-    angle_resample,
     fastener_order,
     harmonic_frequencies,
 )
 from polywheel.detect.pictures import anc, pictures
+from polywheel.detect.rebuilt_records import REBUILDABLE_SIGNAL, rebuild_samples, rebuild_signal
 from polywheel.detect.roughness import (
     PendingRoughness,
     finish_roughness,
@@ -205,19 +204,24 @@ def analyze(
     # the record's speed cross-check, fastener spacing and axle positions (polywheel.detect.geometry.record)
     resolved = resolve_geometry(recording, speed, cfg, geometry_sources)
     cfg, speed, axle_positions = resolved.config, resolved.speed_mps, resolved.axle_positions
-    if float(speed.min()) >= MIN_SPEED_MPS and cfg.track_cancellation and cfg.preprocess != "anc":
+    tracks_at_speed = float(speed.min()) >= MIN_SPEED_MPS and cfg.track_cancellation and cfg.preprocess != "anc"
+    if tracks_at_speed:
         tracks = cancel_track(recording, speed, cfg, axle_positions)
 
     results: list[ChannelFindings] = []
     details: dict[str, ChannelAnalysis] = {}
     evidence: dict[str, ChannelEvidence] = {}
 
-    def one_channel(name: str) -> tuple[ChannelFindings, ChannelAnalysis, ChannelEvidence | None]:
+    spacing_given = resolved.geometry["fastener_spacing_m"]["source"] in ("config", "metadata")
+    votes = None if spacing_given or not cfg.speed_from_fastener else CarSpeedHook()
+
+    def one_channel(name: str, factor: float = 1.0, hook: CarSpeedHook | None = votes,
+                    ) -> tuple[ChannelFindings, ChannelAnalysis, ChannelEvidence | None]:
         pos = recording.positions.get(name)
         return _analyze_channel(
             recording.channels[name],
             fs=recording.fs,
-            speed_mps=speed,
+            speed_mps=speed if factor == 1.0 else speed * factor,
             radius_m=radius_of(recording, name),
             cfg=cfg,
             cal=calibration,
@@ -229,14 +233,25 @@ def analyze(
             # flats inform them; its pictures and roughness spectrum are never shown
             want_pictures=pictures and name in report,
             method=method,
-            spacing_known=resolved.geometry["fastener_spacing_m"]["source"] in ("config", "metadata"),  # given
+            spacing_known=spacing_given,
             want_roughness=name in report, roughness_after_record=True,  # finish_roughness builds it below
+            car_speed=hook,
         )
+
+    def again(boxes: Sequence[str], factor: float, hook: CarSpeedHook) -> list[Any]:
+        """``boxes`` analysed at the car's speed (their track-cancelled records made at it)."""
+        if tracks_at_speed:
+            tracks.update(cancel_track(recording, speed * factor, cfg, axle_positions and {
+                k: p * factor for k, p in axle_positions.items()}))
+        return list(ordered_map(in_cache(current_cache(), lambda n: one_channel(n, factor, hook)), boxes,
+                                1 if numba_stages else workers, pool="thread"))
 
     numba_stages = cfg.preprocess == "anc" or (pictures and cfg.tf_picture)
     # in order, lazily one at a time or in threads, each with this analysis's cache
-    channel_results = ordered_map(in_cache(current_cache(), one_channel), names, 1 if numba_stages else workers,
-                                  pool="thread")
+    channel_results: Iterable[Any] = ordered_map(in_cache(current_cache(), one_channel), names,
+                                                 1 if numba_stages else workers, pool="thread")
+    if votes is not None:  # one car, one speed: the boxes its decision puts elsewhere analysed again
+        channel_results = analyze_at_car_speed(names, list(channel_results), votes, again)
     for i, (name, (cf, ca, ev)) in enumerate(zip(names, channel_results, strict=True)):
         if resolved.warnings:
             cf = replace(cf, warnings=(*resolved.warnings, *cf.warnings))
@@ -362,6 +377,7 @@ def _analyze_channel(
     spacing_known: bool,
     want_roughness: bool = True,
     roughness_after_record: bool = False,
+    car_speed: CarSpeedHook | None = None,
 ) -> tuple[ChannelFindings, ChannelAnalysis, ChannelEvidence | None]:
     explicit_range = cfg.max_order is not None
     cfg = cfg.for_radius(radius_m)  # this wheel's order range (from the shortest wavelength searched)
@@ -396,18 +412,22 @@ def _analyze_channel(
     # a long record's samples are not held beside its angle signal: the angle resampling, the
     # rules, the pictures and the record rules rebuild them from the recording (the same
     # operations, the same values)
-    rebuilt = None if preprocessed else _rebuild_samples(given, start, stop, trimmed is not None)
+    rebuilt = None if preprocessed else rebuild_samples(given, start, stop, trimmed is not None)
     n_x = x.size
     on_demand = rebuilt is not None and n_x > _SAMPLES_ON_DEMAND_MIN
     x_rms = _rms(x)
     samples: np.ndarray | Callable[[], np.ndarray] = x
+    decided = None if car_speed is None else car_speed.decided  # the car's word on the second pass
     if rebuilt is not None and on_demand:
         samples = rebuilt
         del x
         estimate = estimate_speed(rebuilt(), fs, v, radius_m, cfg, channel, samples=rebuilt,
-                                  spacing_known=spacing_known)
+                                  spacing_known=spacing_known, fastener_decision=decided)
     else:
-        estimate = estimate_speed(x, fs, v, radius_m, cfg, channel, spacing_known=spacing_known)
+        estimate = estimate_speed(x, fs, v, radius_m, cfg, channel, spacing_known=spacing_known,
+                                  fastener_decision=decided)
+    if car_speed is not None:
+        estimate = car_speed.said(channel, estimate)
     given_speed_mean = float(np.mean(v))  # a flat's comb can pull the check off: then the given speed is kept
     v, speed_warnings, flat_checked = speed_checked_for_flat(samples, fs, v, estimate.speed_mps, radius_m,
                                                              estimate.warnings)
@@ -455,7 +475,9 @@ def _analyze_channel(
         observable_hz=f_obs,
         calibration=cal,
         comb_orders=frozenset(local[0].comb_orders) if local else frozenset(),
-        given_speed_ratio=None if spacing_known else given_speed_mean / v_mean,
+        # the given speed is a distance scale too, unless the wheel lines showed it off (corrected on their word)
+        given_speed_ratio=None if spacing_known or (estimate.vote and estimate.vote.factor != 1.0)
+        else given_speed_mean / v_mean,
     )
 
     # 5b. rules on each line (not the comb's), sizing between those that need no size and those that do
@@ -707,48 +729,6 @@ def _channel_analysis(
     return findings, analysis
 
 
-#: Extractors whose ``LineTable.signal`` is ``angle_resample(x, fs, speed, radius)`` of their input,
-#: so the record rules can rebuild it instead of keeping it.
-_REBUILDABLE_SIGNAL = frozenset({"order-spectrum", "eemd-wvd"})
-
-
-def _rebuild_samples(given: np.ndarray, start: int, stop: int, trimmed: bool) -> Callable[[], np.ndarray]:
-    """A function giving the channel's analysed record again: the same operations, the same values."""
-    return _RebuiltSamples(given, start, stop, trimmed)
-
-
-class _RebuiltSamples:
-    """``samples()``: the channel's trimmed, mean-removed record built again; ``centred()`` the
-    same as a :class:`~.orders.CentredRecord` (the same values a slice at a time, for the
-    angle resampling)."""
-
-    def __init__(self, given: np.ndarray, start: int, stop: int, trimmed: bool) -> None:
-        self.given, self.start, self.stop, self.trimmed = given, start, stop, trimmed
-
-    def _record(self) -> np.ndarray:
-        x = np.asarray(self.given, dtype=np.float64)
-        return x[self.start : self.stop] if self.trimmed else x
-
-    def __call__(self) -> np.ndarray:
-        x = self._record()
-        return x - x.mean()
-
-    def centred(self) -> CentredRecord:
-        return CentredRecord(self._record())
-
-
-def _rebuild_signal(
-    samples: np.ndarray | Callable[[], np.ndarray], fs: float, v: np.ndarray, radius_m: float
-) -> Callable[[], AngleSignal]:
-    # a constant speed is kept as one number: angle_resample broadcasts it to the same values
-    speed: float | np.ndarray = float(v[0]) if v.size and float(np.ptp(v)) == 0.0 else v
-
-    def signal() -> AngleSignal:
-        return angle_resample(record_for_resampling(samples), fs, speed, radius_m)
-
-    return signal
-
-
 def _evidence(
     table: LineTable,
     samples: np.ndarray | Callable[[], np.ndarray],
@@ -782,11 +762,11 @@ def _evidence(
     }
     if cancelled is not None:
         lines.update(cancelled.lines())
-    rebuild = method in _REBUILDABLE_SIGNAL and table.signal.values.size > _KEEP_SIGNAL_MAX
+    rebuild = method in REBUILDABLE_SIGNAL and table.signal.values.size > _KEEP_SIGNAL_MAX
     return ChannelEvidence(
         lines=lines,
         mean_speed_kmh=mean_speed_kmh,
-        signal=_rebuild_signal(samples, fs, v, radius_m) if rebuild else table.signal,
+        signal=rebuild_signal(samples, fs, v, radius_m) if rebuild else table.signal,
         samples=samples,
         n_samples=n_samples,
         fs=fs,

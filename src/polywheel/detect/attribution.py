@@ -495,7 +495,10 @@ def partner_dominance(o: OrderFinding, m: str, evidence: RecordEvidence) -> floa
     """ln(line / the same order on ``m``'s recorded axle partner); None without a partner.
 
     The partner is the recorded channel on the other wheel of ``m``'s axle with ``m``'s wheel size
-    (its integer orders sit at ``m``'s frequencies) that holds the line.
+    that holds the line. Its integer orders sit at ``m``'s frequencies when the two were analysed at
+    one speed: always without a given fastener spacing (one speed a car,
+    :mod:`polywheel.detect.car_speed`); with a given one, each box corrects its speed from its own
+    fastener line, and boxes read at different speeds are warned (:func:`_rate_mismatch_warnings`).
     """
     pos = evidence.positions.get(m)
     ev = evidence.channels.get(m)

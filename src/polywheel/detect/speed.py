@@ -17,7 +17,7 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -39,7 +39,7 @@ from polywheel.detect.smear_bounds import (
     segment_peak_bounds,
     smear_settled,
 )
-from polywheel.detect.speed_scale import wheel_lines_scale
+from polywheel.detect.speed_scale import SpeedVote, decide, wheel_line_votes
 from polywheel.detect.transforms import partial_dft
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
@@ -88,6 +88,9 @@ class SpeedEstimate:
     #: ``angle_spectrum(x, fs, speed_mps, radius_m, cfg)`` as this stage computed it, handed to the
     #: line extractor so that the record is not resampled twice; ``None`` after a correction.
     angle: AngleSpectrum | None = None
+    #: What the fastener line and the wheel lines said, when the spacing was not given and the line
+    #: gave a ratio (:func:`~polywheel.detect.speed_scale.car_speed` pools them over a car).
+    vote: SpeedVote | None = None
 
 
 def running_stretch(v: np.ndarray, fs: float, channel: str) -> tuple[int, int, str | None]:
@@ -122,6 +125,7 @@ def running_stretch(v: np.ndarray, fs: float, channel: str) -> tuple[int, int, s
 def estimate_speed(
     x: np.ndarray, fs: float, v: np.ndarray, radius_m: float, cfg: AnalysisConfig, channel: str,
     *, samples: Callable[[], np.ndarray] | None = None, spacing_known: bool = True,
+    fastener_decision: Literal["given"] | None = None,
 ) -> SpeedEstimate:
     """The speed the lines are read with (the given one, a fastener profile or a corrected one).
 
@@ -134,7 +138,9 @@ def estimate_speed(
     (:func:`fastener_speed_ratio`): within its 5 % window a spacing and a speed error cannot be
     told apart. The record's strong wheel lines decide (:func:`~polywheel.detect.speed_scale.wheel_lines_scale`:
     integer orders at the corrected speed and not at the given one); without them the offset is
-    warned beyond ``cfg.speed_uncertainty`` and the given speed used.
+    warned beyond ``cfg.speed_uncertainty`` and the given speed used. What they said is the
+    result's ``vote``, for the car's decision (:func:`~polywheel.detect.speed_scale.car_speed`);
+    ``fastener_decision="given"``: the car decided, the line corrects nothing here.
 
     Raises
     ------
@@ -188,12 +194,16 @@ def estimate_speed(
         warnings.append(
             f"short record ({sig.n_revs} revolutions): persistence (corrugation) test is weak"
         )
+    vote: SpeedVote | None = None
     if cfg.speed_from_fastener:
         o_fast = fastener_order(radius_m, spacing)
         ratio = fastener_speed_ratio(spec, floor, o_fast,
                                      skip=_on_track_period(radius_m, cfg.track_period_m, spec.n_revs))
         # against a spacing nobody gave, the line's offset is the speed's only if the wheel lines agree
-        lines_say = None if ratio is None or spacing_known else wheel_lines_scale(spec, floor, ratio, o_fast)
+        votes = (0.0, 0.0) if ratio is None or spacing_known else wheel_line_votes(spec, floor, ratio, o_fast)
+        lines_say = "given" if fastener_decision == "given" else decide(*votes)
+        if ratio is not None and not spacing_known:
+            vote = SpeedVote(ratio, *votes, factor=ratio if lines_say == "speed" else 1.0)
         if ratio is not None and (spacing_known or lines_say == "speed"):
             v = _constant_view(v[0] * ratio, v.size) if _is_constant_view(v) else v * ratio
             angle = None  # read at the given speed, not the corrected one
@@ -221,7 +231,7 @@ def estimate_speed(
             f"implausible speed {3.6 * float(v.max()):.0f} km/h (above {MAX_PLAUSIBLE_SPEED_KMH:g} km/h): "
             "a km/h column read as m/s? The orders and amplitudes are not trustworthy"
         )
-    return SpeedEstimate(speed_mps=v, warnings=tuple(warnings), angle=angle)
+    return SpeedEstimate(speed_mps=v, warnings=tuple(warnings), angle=angle, vote=vote)
 
 
 def _on_track_period(radius_m: float, period_m: float | None, n_revs: int) -> Callable[[float], bool] | None:

@@ -58,8 +58,8 @@ def _read_table(name: str, row_label: str, rows: tuple[float, ...]) -> np.ndarra
     header, *body = csv.reader(io.StringIO(text))
     if (
         header != [row_label, *map(str, SPEEDS_KMH)]
+        or any(len(r) != len(header) for r in body)  # a blank or short row too
         or [float(r[0]) for r in body] != [float(r) for r in rows]
-        or any(len(r) != len(header) for r in body)
     ):
         raise RuntimeError(
             f"package data {name}: not a table of {row_label} {rows[0]}..{rows[-1]} by speeds {SPEEDS_KMH} km/h "

@@ -9,8 +9,9 @@ Order of the steps (:func:`resolve_geometry`):
 3. the fastener spacing: a given one (config, recording metadata) is used and a
    clear disagreement with the record warned; else the record's support line
    when it lies outside ``speed_ratio_window`` of the default (inside it the
-   default stands and the speed stage corrects the speed from the line, as
-   before: within that window a spacing and a speed error cannot be told apart);
+   default stands: within that window a spacing and a speed error cannot be told
+   apart, and the speed stage corrects the speed from the line only when the
+   wheels' own lines agree, one speed for the car: :mod:`polywheel.detect.car_speed`);
 4. the track's long period (:func:`polywheel.detect.geometry.period.track_period`):
    slab length or rail-joint spacing from the comb of lines the channels share
    (outside the fastener line's), beside a given one (config, metadata), which

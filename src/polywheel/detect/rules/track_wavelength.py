@@ -238,7 +238,7 @@ def check(
     if off <= allowance:
         return None
     wavelength_mm = 1e3 * 2.0 * math.pi * ctx.radius_m / (o / (1.0 + e))
-    drift = 360.0 * (o - expected)
+    drift = 360.0 * (o - min(max(o, lo), hi))  # against the nearest place a polygon may lie
     return (
         f"fixed to the track, not to the wheel: a steady line at order {o:.3f}, {off:.3f} from "
         f"where a polygon of order {n} lies ({where}; a "
