@@ -15,10 +15,10 @@ from .test_track_cancel import CFG, _rail_recording
 
 
 def test_one_axle_search_one_resampling_and_one_transform_per_channel(monkeypatch):
-    import polywheel.detect.analysis as analysis
     import polywheel.detect.geometry.record as record
     import polywheel.detect.lines as lines
     import polywheel.detect.orders as orders
+    import polywheel.detect.rebuilt_records as rebuilt_records
     import polywheel.detect.track_cancel as track_cancel
 
     rec = _rail_recording(duration=2.0, polygons={"2L": (12, 1.0, 0.3)}, seed=3)
@@ -39,7 +39,7 @@ def test_one_axle_search_one_resampling_and_one_transform_per_channel(monkeypatc
         resampled.append(x.size)
         return real_resample(x, *args, **kwargs)
 
-    for mod in (orders, lines, analysis):  # the local-defect stage imports it from orders when it runs
+    for mod in (orders, lines, rebuilt_records):  # the local-defect stage imports it from orders when it runs
         monkeypatch.setattr(mod, "angle_resample", resample)
     transforms: Counter[int] = Counter()
     reads: Counter[int] = Counter()
