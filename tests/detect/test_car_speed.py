@@ -1,12 +1,13 @@
-"""One car, one speed: the axle boxes' speed votes pooled (``detect.speed_scale.car_speed``) and the
-boxes the car's decision puts at another speed analysed again (``detect.car_speed``)."""
+"""One car, one speed: the axle boxes' speed votes pooled and the boxes the car's decision puts at
+another speed analysed again (``detect.car_speed``)."""
 
 import numpy as np
 import pytest
 from tests.validation.independent_car import POLYWHEEL_DEFAULT, car_recording
 
 from polywheel.detect import AnalysisConfig, analyze
-from polywheel.detect.speed_scale import SAME_SPEED, SpeedVote, car_speed
+from polywheel.detect.car_speed import SAME_SPEED, car_speed
+from polywheel.detect.speed_scale import SpeedVote
 from polywheel.io.recording import Recording
 
 CFG = AnalysisConfig(tf_picture=False)

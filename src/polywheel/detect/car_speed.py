@@ -1,4 +1,4 @@
-"""One speed for a car: the axle boxes' speed stages pooled (:func:`polywheel.detect.speed_scale.car_speed`).
+"""One speed for a car: the axle boxes' speed stages pooled (:func:`car_speed`).
 
 Each axle box's speed stage reads the fastener line and its own wheel lines
 (:func:`polywheel.detect.speed.estimate_speed`). Against a spacing nobody gave, only the wheel
@@ -11,18 +11,58 @@ analysed again at it (:func:`analyze_at_car_speed`), with a note saying so.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Literal, TypeVar
 
-from polywheel.detect.speed_scale import SpeedVote, car_speed
+from polywheel.detect.speed_scale import SpeedVote, decide
 
 if TYPE_CHECKING:
     from polywheel.detect.speed import SpeedEstimate
 
-__all__ = ["CarSpeedHook", "analyze_at_car_speed"]
+__all__ = ["SAME_SPEED", "CarSpeed", "CarSpeedHook", "car_speed", "analyze_at_car_speed"]
 
 _T = TypeVar("_T")
+
+#: Two boxes analysed at speeds within this (relative) are at one speed (the smallest correction the
+#: fastener line makes, :data:`polywheel.detect.speed.FASTENER_MIN_CORRECTION`).
+SAME_SPEED = 0.002
+
+
+@dataclass(frozen=True)
+class CarSpeed:
+    """The car's decision: the speed factor every box is read at, and the boxes to read again."""
+
+    factor: float
+    redo: tuple[str, ...]
+    decided_by: tuple[str, ...] = ()
+
+
+def car_speed(votes: Mapping[str, SpeedVote], names: tuple[str, ...]) -> CarSpeed:
+    """Pool the axle boxes' votes (``votes``: the boxes whose fastener line gave a ratio) into one
+    speed factor for the car's boxes ``names``.
+
+    "speed" (:func:`decide` on the summed votes): the factor is the voting boxes' ratio (the
+    vote-weighted median), and every box analysed at another factor (beyond :data:`SAME_SPEED`)
+    is read again at it, those without a fastener line or a line of their own included. Otherwise
+    the given speed (factor 1): a box that corrected its speed on its own lines alone is read
+    again at the given one.
+    """
+    speed = sum(v.speed for v in votes.values())
+    given = sum(v.given for v in votes.values())
+    if decide(speed, given) == "speed":
+        voters = sorted((v.ratio, v.speed, n) for n, v in votes.items() if v.speed > 0)
+        half, acc = 0.5 * sum(w for _, w, _ in voters), 0.0
+        factor = voters[-1][0]
+        for r, w, _ in voters:
+            acc += w
+            if acc >= half:
+                factor = r
+                break
+        at = {n: votes[n].factor if n in votes else 1.0 for n in names}
+        redo = tuple(n for n in names if abs(at[n] / factor - 1.0) > SAME_SPEED)
+        return CarSpeed(factor, redo, tuple(n for _, _, n in voters))
+    return CarSpeed(1.0, tuple(n for n in names if n in votes and votes[n].factor != 1.0))
 
 
 @dataclass

@@ -89,7 +89,7 @@ class SpeedEstimate:
     #: line extractor so that the record is not resampled twice; ``None`` after a correction.
     angle: AngleSpectrum | None = None
     #: What the fastener line and the wheel lines said, when the spacing was not given and the line
-    #: gave a ratio (:func:`~polywheel.detect.speed_scale.car_speed` pools them over a car).
+    #: gave a ratio (:func:`~polywheel.detect.car_speed.car_speed` pools them over a car).
     vote: SpeedVote | None = None
 
 
@@ -139,7 +139,7 @@ def estimate_speed(
     told apart. The record's strong wheel lines decide (:func:`~polywheel.detect.speed_scale.wheel_lines_scale`:
     integer orders at the corrected speed and not at the given one); without them the offset is
     warned beyond ``cfg.speed_uncertainty`` and the given speed used. What they said is the
-    result's ``vote``, for the car's decision (:func:`~polywheel.detect.speed_scale.car_speed`);
+    result's ``vote``, for the car's decision (:func:`~polywheel.detect.car_speed.car_speed`);
     ``fastener_decision="given"``: the car decided, the line corrects nothing here.
 
     Raises

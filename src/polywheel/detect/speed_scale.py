@@ -16,7 +16,6 @@ line, or votes on both sides, nothing is decided and the given speed stands
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -25,8 +24,7 @@ import numpy as np
 from polywheel.detect.lines import refine_peak
 from polywheel.detect.orders import OrderSpectrum
 
-__all__ = ["WHEEL_LINE_SNR", "SAME_SPEED", "SpeedVote", "CarSpeed", "wheel_line_votes", "wheel_lines_scale",
-           "decide", "car_speed"]
+__all__ = ["WHEEL_LINE_SNR", "SpeedVote", "wheel_line_votes", "wheel_lines_scale", "decide"]
 
 #: A line this far over its floor is strong enough to vote (the fastener ratio's own SNR).
 WHEEL_LINE_SNR = 10.0
@@ -40,9 +38,6 @@ _FASTENER_CLEAR_BINS = 3.0
 _MAX_LINES = 12
 #: One scale wins when its votes outweigh the other's by this factor.
 _MARGIN = 2.0
-#: Two boxes analysed at speeds within this (relative) are at one speed (the smallest correction the
-#: fastener line makes, :data:`polywheel.detect.speed.FASTENER_MIN_CORRECTION`).
-SAME_SPEED = 0.002
 
 
 def wheel_lines_scale(
@@ -124,7 +119,7 @@ def decide(speed: float, given: float) -> Literal["speed", "given"] | None:
 
 @dataclass(frozen=True)
 class SpeedVote:
-    """What one axle box's speed stage read, for the car's decision (:func:`car_speed`).
+    """What one axle box's speed stage read, for the car's decision (:func:`polywheel.detect.car_speed.car_speed`).
 
     Attributes
     ----------
@@ -140,42 +135,6 @@ class SpeedVote:
     speed: float
     given: float
     factor: float
-
-
-@dataclass(frozen=True)
-class CarSpeed:
-    """The car's decision: the speed factor every box is read at, and the boxes to read again."""
-
-    factor: float
-    redo: tuple[str, ...]
-    decided_by: tuple[str, ...] = ()
-
-
-def car_speed(votes: Mapping[str, SpeedVote], names: tuple[str, ...]) -> CarSpeed:
-    """Pool the axle boxes' votes (``votes``: the boxes whose fastener line gave a ratio) into one
-    speed factor for the car's boxes ``names``.
-
-    "speed" (:func:`decide` on the summed votes): the factor is the voting boxes' ratio (the
-    vote-weighted median), and every box analysed at another factor (beyond :data:`SAME_SPEED`)
-    is read again at it, those without a fastener line or a line of their own included. Otherwise
-    the given speed (factor 1): a box that corrected its speed on its own lines alone is read
-    again at the given one.
-    """
-    speed = sum(v.speed for v in votes.values())
-    given = sum(v.given for v in votes.values())
-    if decide(speed, given) == "speed":
-        voters = sorted((v.ratio, v.speed, n) for n, v in votes.items() if v.speed > 0)
-        half, acc = 0.5 * sum(w for _, w, _ in voters), 0.0
-        factor = voters[-1][0]
-        for r, w, _ in voters:
-            acc += w
-            if acc >= half:
-                factor = r
-                break
-        at = {n: votes[n].factor if n in votes else 1.0 for n in names}
-        redo = tuple(n for n in names if abs(at[n] / factor - 1.0) > SAME_SPEED)
-        return CarSpeed(factor, redo, tuple(n for _, _, n in voters))
-    return CarSpeed(1.0, tuple(n for n in names if n in votes and votes[n].factor != 1.0))
 
 
 def _on_fastener_family(order: float, fastener_order: float, ratio: float, res: float) -> bool:
