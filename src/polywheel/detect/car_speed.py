@@ -15,6 +15,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Literal, TypeVar
 
+import numpy as np
+
 from polywheel.detect.speed_scale import SpeedVote, decide
 
 if TYPE_CHECKING:
@@ -52,13 +54,8 @@ def car_speed(votes: Mapping[str, SpeedVote], names: tuple[str, ...]) -> CarSpee
     given = sum(v.given for v in votes.values())
     if decide(speed, given) == "speed":
         voters = sorted((v.ratio, v.speed, n) for n, v in votes.items() if v.speed > 0)
-        half, acc = 0.5 * sum(w for _, w, _ in voters), 0.0
-        factor = voters[-1][0]
-        for r, w, _ in voters:
-            acc += w
-            if acc >= half:
-                factor = r
-                break
+        weight = np.cumsum([w for _, w, _ in voters])
+        factor = voters[int(np.searchsorted(weight, 0.5 * weight[-1]))][0]  # the vote-weighted median
         at = {n: votes[n].factor if n in votes else 1.0 for n in names}
         redo = tuple(n for n in names if abs(at[n] / factor - 1.0) > SAME_SPEED)
         return CarSpeed(factor, redo, tuple(n for _, _, n in voters))

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from scipy.signal import find_peaks
 
 from polywheel.detect.lines import refine_peak
 from polywheel.detect.orders import OrderSpectrum
@@ -88,8 +89,8 @@ def wheel_line_votes(
     speed only, and at the given speed only (the parameters of :func:`wheel_lines_scale`)."""
     amp = spec.amplitude
     res = spec.resolution
-    k = np.arange(max(1, int(0.5 / res)), amp.size - 1)
-    peaks = k[(amp[k] >= amp[k - 1]) & (amp[k] >= amp[k + 1]) & (amp[k] >= min_snr * floor[k])]
+    lo = max(1, int(0.5 / res))  # orders from 0.5 up: bin lo - 1 is the first one's left neighbour
+    peaks = lo - 1 + find_peaks(amp[lo - 1 :], height=min_snr * floor[lo - 1 :])[0]
     votes = {"speed": 0.0, "given": 0.0}
     for j in peaks[np.argsort(-amp[peaks], kind="stable")][:_MAX_LINES]:
         o = refine_peak(amp, int(j), res)
