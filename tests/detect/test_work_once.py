@@ -14,6 +14,16 @@ from polywheel.detect import analyze
 from .test_track_cancel import CFG, _rail_recording
 
 
+def _counted(real, calls: list[int]):
+    """``real``, with one entry appended to ``calls`` at each call."""
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    return counted
+
+
 def test_one_axle_search_one_resampling_and_one_transform_per_channel(monkeypatch):
     import polywheel.detect.geometry.record as record
     import polywheel.detect.lines as lines
@@ -24,12 +34,7 @@ def test_one_axle_search_one_resampling_and_one_transform_per_channel(monkeypatc
     rec = _rail_recording(duration=2.0, polygons={"2L": (12, 1.0, 0.3)}, seed=3)
     n = rec.n_samples
     searches: list[int] = []
-    real_search = record.measure_axle_positions
-
-    def search(*args, **kwargs):
-        searches.append(1)
-        return real_search(*args, **kwargs)
-
+    search = _counted(record.measure_axle_positions, searches)
     monkeypatch.setattr(record, "measure_axle_positions", search)
     monkeypatch.setattr(track_cancel, "measure_axle_positions", search)
     resampled: list[int] = []
@@ -74,12 +79,7 @@ def test_one_roughness_spectrum_per_reported_channel(monkeypatch):
 
     rec = _rail_recording(duration=2.0, polygons={"2L": (12, 1.0, 0.3)}, seed=3)
     built: list[int] = []
-    real = roughness.roughness_spectrum
-
-    def counted(*args, **kwargs):
-        built.append(1)
-        return real(*args, **kwargs)
-
+    counted = _counted(roughness.roughness_spectrum, built)
     monkeypatch.setattr(roughness, "roughness_spectrum", counted)
     monkeypatch.setattr(analysis, "roughness_spectrum", counted)
     findings = analyze(rec, config=CFG)
