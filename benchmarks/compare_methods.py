@@ -14,7 +14,7 @@ Methods:
   detector with its exclusion rules;
 - ``eemd-wvd``: ``analyze(..., method="eemd-wvd")``, the same rules and severity on the
   EEMD-WVD ridge lines (skipped when the detector has no ``method``);
-- ``eemd-wvd-raw``: :func:`polywheel.detect.eemd_wvd_lines.eemd_wvd_candidates` per channel +
+- ``eemd-wvd-raw``: :meth:`polywheel.detect.eemd_wvd_lines.EemdWvdLines.candidates` per channel +
   the calibration's inversion (``Calibration.amplitude_mm``) + the reporting threshold
   ``min_amplitude_mm`` and nothing else (no cross-talk, sideband, track or corrugation rule),
   so its extras include the cross-talk that the rules remove.
@@ -72,7 +72,7 @@ def _eemd_wvd(rec) -> dict[str, dict[int, float]]:
 def _eemd_wvd_raw(rec) -> dict[str, dict[int, float]]:
     from polywheel.calibration.model import default_calibration
     from polywheel.detect import AnalysisConfig
-    from polywheel.detect.eemd_wvd_lines import eemd_wvd_candidates
+    from polywheel.detect.eemd_wvd_lines import eemd_wvd_lines
 
     cfg = AnalysisConfig()
     cal = default_calibration()
@@ -82,7 +82,8 @@ def _eemd_wvd_raw(rec) -> dict[str, dict[int, float]]:
     out: dict[str, dict[int, float]] = {}
     for name, x in rec.channels.items():
         found = {}
-        for c in eemd_wvd_candidates(x, fs=rec.fs, speed_mps=v, radius_m=radius, max_order=cfg.max_order):
+        lines = eemd_wvd_lines(x, fs=rec.fs, speed_mps=v, radius_m=radius, max_order=cfg.max_order)
+        for c in lines.candidates():
             mm = cal.amplitude_mm(c.amplitude, c.nearest * cal.wheel_radius_m / radius, speed_kmh)
             if mm >= cfg.min_amplitude_mm:
                 found[c.nearest] = mm

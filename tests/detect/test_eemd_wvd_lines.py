@@ -99,12 +99,24 @@ def test_same_seed_same_result():
 
 def test_candidates_have_the_line_candidate_fields():
     x = _tones([(4, 10.0), (13, 3.0)], noise=0.5)
-    cands = eemd_wvd_candidates(x, fs=FS, speed_mps=V300, radius_m=R, max_order=25)
+    cands = eemd_wvd_lines(x, fs=FS, speed_mps=V300, radius_m=R, max_order=25).candidates()
     assert [c.nearest for c in cands] == [4, 13]
     for c in cands:
         assert abs(c.order - c.nearest) <= c.tolerance <= 0.3
         assert c.floor > 0 and c.snr > 4
         assert c.frequency_hz == pytest.approx(c.order * F_REV, rel=1e-3)
+    # max_order is the result's: a line above it is analysed by no candidate
+    low = eemd_wvd_lines(x, fs=FS, speed_mps=V300, radius_m=R, max_order=10)
+    assert low.max_order == 10 and [c.nearest for c in low.candidates()] == [4]
+
+
+def test_eemd_wvd_candidates_is_the_deprecated_spelling_of_candidates():
+    x = _tones([(4, 10.0), (13, 3.0)], noise=0.5, duration=0.5)
+    with pytest.warns(DeprecationWarning, match=r"use eemd_wvd_lines\(\.\.\.\)\.candidates\(\)") as caught:
+        old = eemd_wvd_candidates(x, fs=FS, speed_mps=V300, radius_m=R, max_order=20)
+    assert caught[0].filename == __file__  # the warning points at the caller
+    assert [c.nearest for c in old] == [4, 13]
+    assert old == eemd_wvd_lines(x, fs=FS, speed_mps=V300, radius_m=R, max_order=20).candidates()
 
 
 def test_long_record_is_cut_into_segments_with_their_own_seeds():
@@ -291,8 +303,12 @@ def test_seed_is_rngs_deprecated_old_name():
     np.testing.assert_array_equal(old.profile, new.profile)  # the same draw under either name
     with pytest.raises(TypeError, match="both `rng` and its old name `seed`"):
         eemd_wvd_lines(x, fs=FS, speed_mps=V300, radius_m=R, rng=4, seed=4)
-    with pytest.warns(DeprecationWarning, match="eemd_wvd_candidates"):
-        eemd_wvd_candidates(x, fs=FS, speed_mps=V300, radius_m=R, seed=4)
+    with (
+        pytest.warns(DeprecationWarning, match=r"eemd_wvd_candidates\(\.\.\.\) is deprecated"),
+        pytest.warns(DeprecationWarning, match=r"eemd_wvd_candidates\(seed=\.\.\.\) is deprecated: use rng="),
+    ):
+        old_cands = eemd_wvd_candidates(x, fs=FS, speed_mps=V300, radius_m=R, seed=4)
+    assert old_cands == new.candidates()
     # a SeedSequence of the same seed is the same source as the int (scipy's rng accepts both)
     same = eemd_wvd_lines(x, fs=FS, speed_mps=V300, radius_m=R, rng=np.random.SeedSequence(4))
     np.testing.assert_array_equal(same.profile, new.profile)

@@ -68,14 +68,15 @@ Steps and choices
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.signal
 from scipy.ndimage import median_filter
 
-from polywheel._renamed import renamed_attribute, renamed_parameter
+from polywheel._renamed import REMOVED_IN, renamed_attribute, renamed_parameter
 from polywheel.detect.eemd_wvd_rows import kept_imfs, summed_pwvd_rows
 from polywheel.detect.method_band import EEMD_WVD_BAND_FRACTION, method_max_order
 from polywheel.detect.orders import order_tolerance
@@ -264,6 +265,8 @@ class EemdWvdLines:
         Ridge lines by ascending order (integer or not).
     orders : ndarray
         Order grid of the profiles.
+    max_order : int
+        Highest harmonic order analysed (``max_order`` of :func:`eemd_wvd_lines`).
     profile : ndarray
         Mean band amplitude (m/s², ``sqrt`` of the band energy) of the Eq. 14 sum per order.
     floor : ndarray
@@ -287,6 +290,7 @@ class EemdWvdLines:
 
     lines: tuple[EemdWvdLine, ...]
     orders: np.ndarray = field(repr=False)
+    max_order: int
     profile: np.ndarray = field(repr=False)
     floor: np.ndarray = field(repr=False)
     kept_imfs: tuple[tuple[int, ...], ...]
@@ -303,6 +307,28 @@ class EemdWvdLines:
         """The lines within tolerance of an integer order 1 .. `max_order` (all when None)."""
         top = math.inf if max_order is None else max_order
         return tuple(ln for ln in self.lines if ln.is_harmonic and ln.nearest <= top)
+
+    def candidates(self) -> list[EemdWvdCandidate]:
+        """The harmonic lines as candidates for the detector's rules, by ascending order.
+
+        One candidate per integer order 1 .. :attr:`max_order` that has a ridge line within its
+        tolerance (the strongest when several), with the fields of the order-spectrum
+        ``LineCandidate`` (``order``, ``nearest``, ``amplitude``, ``floor``, ``tolerance``) plus
+        ``persistence`` (the ridge's presence) and ``frequency_hz`` (see the example of
+        :func:`eemd_wvd_lines`).
+        """
+        return [
+            EemdWvdCandidate(
+                order=ln.order,
+                nearest=ln.nearest,
+                amplitude=ln.amplitude,
+                floor=ln.floor,
+                tolerance=ln.tolerance,
+                persistence=ln.presence,
+                frequency_hz=ln.frequency_hz,
+            )
+            for ln in _strongest_per_order(self.lines, self.max_order)
+        ]
 
 
 @dataclass(frozen=True)
@@ -472,6 +498,8 @@ def eemd_wvd_lines(
     >>> res = eemd_wvd_lines(x, fs=fs, speed_mps=v, radius_m=r)
     >>> [(ln.nearest, round(ln.frequency_hz)) for ln in res.harmonic()]
     [(24, 692)]
+    >>> [(c.nearest, round(c.persistence, 2)) for c in res.candidates()]
+    [(24, 1.0)]
     """
     from polywheel import signal as pws
     from polywheel.signal._checks import as_seed_sequence
@@ -597,6 +625,7 @@ def eemd_wvd_lines(
     return EemdWvdLines(
         lines=tuple(lines),
         orders=orders,
+        max_order=int(max_order),
         profile=np.sqrt(np.maximum(p14, 0.0)),
         floor=np.sqrt(f14),
         kept_imfs=tuple(kept_all),
@@ -612,55 +641,31 @@ def eemd_wvd_lines(
 
 @renamed_parameter("speed_ms", "speed_mps")
 @renamed_parameter("seed", "rng")
-def eemd_wvd_candidates(
-    x,
-    *,
-    fs: float,
-    speed_mps: float | np.ndarray,
-    radius_m: float,
-    max_order: int = 25,
-    config: EemdWvdLineConfig | None = None,
-    reference=None,
-    rng: int | np.random.SeedSequence | np.random.Generator | None = None,
-) -> list[EemdWvdCandidate]:
-    """The harmonic lines of :func:`eemd_wvd_lines` as candidates for the detector's rules.
-
-    One candidate per integer order 1 .. `max_order` that has a ridge line within its tolerance
-    (the strongest when several), with the fields of the order-spectrum ``LineCandidate``
-    (``order``, ``nearest``, ``amplitude``, ``floor``, ``tolerance``) plus ``persistence`` (the
-    ridge's presence) and ``frequency_hz``, for ``method="eemd-wvd"``.
+def eemd_wvd_candidates(x, **kwargs: Any) -> list[EemdWvdCandidate]:
+    """The old spelling of ``eemd_wvd_lines(x, **kwargs).candidates()`` (deprecated).
 
     Parameters
     ----------
-    x, fs, speed_mps, radius_m, max_order, config, reference, rng
+    x, **kwargs
         As :func:`eemd_wvd_lines` (``seed=`` is ``rng``'s deprecated old name).
 
     Returns
     -------
     list of EemdWvdCandidate
-        By ascending order.
+        :meth:`EemdWvdLines.candidates`.
 
-    Raises
-    ------
-    ValueError
-        As :func:`eemd_wvd_lines`.
+    Warns
+    -----
+    DeprecationWarning
+        Always: use ``eemd_wvd_lines(...).candidates()`` (removed in polywheel 0.3).
     """
-    res = eemd_wvd_lines(
-        x, fs=fs, speed_mps=speed_mps, radius_m=radius_m, max_order=max_order, config=config,
-        reference=reference, rng=rng,
+    warnings.warn(
+        f"eemd_wvd_candidates(...) is deprecated: use eemd_wvd_lines(...).candidates() "
+        f"(removed in polywheel {REMOVED_IN})",
+        DeprecationWarning,
+        stacklevel=4,  # past the two renamed_parameter wrappers, at the caller
     )
-    return [
-        EemdWvdCandidate(
-            order=ln.order,
-            nearest=ln.nearest,
-            amplitude=ln.amplitude,
-            floor=ln.floor,
-            tolerance=ln.tolerance,
-            persistence=ln.presence,
-            frequency_hz=ln.frequency_hz,
-        )
-        for ln in _strongest_per_order(res.lines, max_order)
-    ]
+    return eemd_wvd_lines(x, **kwargs).candidates()
 
 
 def config_from_analysis(config: AnalysisConfig) -> EemdWvdLineConfig:
