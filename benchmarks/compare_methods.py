@@ -82,7 +82,7 @@ def _eemd_wvd_raw(rec) -> dict[str, dict[int, float]]:
     out: dict[str, dict[int, float]] = {}
     for name, x in rec.channels.items():
         found = {}
-        lines = eemd_wvd_lines(x, fs=rec.fs, speed_mps=v, radius_m=radius, max_order=cfg.max_order)
+        lines = eemd_wvd_lines(x, fs=rec.fs, speed_mps=v, radius_m=radius, max_order=cfg.max_order_for(radius))
         for c in lines.candidates():
             mm = cal.amplitude_mm(c.amplitude, c.nearest * cal.wheel_radius_m / radius, speed_kmh)
             if mm >= cfg.min_amplitude_mm:
