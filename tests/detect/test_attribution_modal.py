@@ -65,16 +65,16 @@ def test_a_travelling_low_order_polygon_is_not_stated_firmly_on_its_neighbour(se
     assert o is None or o.attribution == "unresolved" and wheel in o.possible_wheels
 
 
-def test_one_rails_corrugation_on_an_integer_order_is_stated_firmly_on_no_wheel():
+def test_one_rails_corrugation_on_an_integer_order_is_stated_on_no_wheel():
+    """Class 2: the R rail's order 13 on every R box (within 0.86-1.16x of each other) and on the L boxes
+    at 0.24-0.32x of them, the wheelsets' cross-talk; the axle delays are measured, but the phases do not
+    place the line on the track (track_fixed), so ``rail_common``'s pattern decides."""
     f = analyze(_car(653402022, 55.5, (), ("R", 13)), config=CFG)
-    stated = _stated(f)
-    assert stated  # the rules leave the line on every box (class 2) ...
-    # ... the attribution states none as a wheel's: a rail's line is alike on every box of that rail
-    # (the R boxes within 0.86-1.16x of each other), so the strongest R box is not its source either
-    assert all(o.state == "tentative" and o.attribution == "unresolved" for o in stated.values())
-    for w in ("1R", "2R", "3R", "4R"):
-        assert set(stated[(w, 13)].possible_wheels) >= {"1R", "2R", "3R", "4R"}, stated[(w, 13)]
-
+    assert not _stated(f), _stated(f)
+    for c in f.channels:
+        assert any(e.rule == "rail_common" and round(e.order_estimate or 0) == 13 for e in c.excluded), c.channel
+        reason = next(e.reason for e in c.excluded if e.rule == "rail_common")
+        assert ("cross-talk of the R rail's line" in reason) == c.channel.endswith("L"), reason
 
 def test_a_box_read_at_another_speed_is_no_witness_against_its_rails_corrugation():
     """Modal car 44 of the draw: corrugation of order 23 on rail R at 230 km/h (506 Hz), every wheel

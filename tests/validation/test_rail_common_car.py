@@ -3,7 +3,8 @@
 Whole cars from the independent generator (``independent_car``), speeds,
 orders and seeds outside ``car_grid``'s. Truth is what the generator put in:
 a round car on a corrugated rail must show no order (``rail_common`` takes
-the line when ``track_fixed`` has no measured positions to judge by), and one
+the line when ``track_fixed`` has no measured positions to judge by, or when
+their phases do not place it on the track), and one
 polygon order on all eight wheels (independent phases) must be found on
 every wheel.
 """
@@ -27,6 +28,22 @@ def test_round_metro_on_a_corrugated_rail_without_measured_positions():
     assert all(not c.orders for c in f.channels), {c.channel: [o.order for o in c.orders] for c in f.channels}
     for w in ("1R", "2R", "3R", "4R"):
         assert any(e.rule == "rail_common" and round(e.order_estimate or 0) == 19
+                   for e in f.channel(f"axlebox_{w}").excluded), w
+
+
+def test_round_intercity_on_a_corrugated_rail_with_biased_measured_positions():
+    """Independent car 30 of ``benchmarks/attribution_families.py``: order 10 of the L rail at 176 km/h.
+    The axle delays are measured (the inner axles 4 cm off, both wheelbases long by the same 3 cm, so
+    their spread says 1 cm) and the phases miss the track's by 0.8-0.9 rad at the inner axles; the
+    one-rail pattern is whole (every L box within 1.3x, the R boxes at a fifth, stated on none)."""
+    lam = 2 * math.pi * INTERCITY.wheel_radius / 10
+    rec, _ = car_recording(INTERCITY, speed_kmh=176.0, duration_s=2.0, corrugation={"L": (lam, 0.01)}, hum=False,
+                           seed=67397768)
+    f = analyze(rec, config=CFG)
+    assert f.geometry["wheelbase_m"]["source"] == "measured"
+    assert all(not c.orders for c in f.channels), {c.channel: [o.order for o in c.orders] for c in f.channels}
+    for w in ("1L", "2L", "3L", "4L"):
+        assert any(e.rule == "rail_common" and round(e.order_estimate or 0) == 10
                    for e in f.channel(f"axlebox_{w}").excluded), w
 
 

@@ -71,7 +71,27 @@ def test_incomplete_patterns_are_kept():
     unlike = {"1L": {14: 0.03}, "2L": {14: 0.005}, "3L": {14: 0.005}, "4L": {14: 0.005}}
     two_sizes = {w: {14: 0.008} for w in ("1L", "2L", "3L", "4L")}
     for orders, kw in ((three, {}), (unlike, {}), (two_sizes, {"radii": {"4L": 0.38}}),
-                       (two_sizes, {"wheels": ("1L", "1R", "2L", "2R", "3L", "3R", "4L")}),
-                       (two_sizes, {"measured": True})):  # measured delays: track_fixed's phases decide
+                       (two_sizes, {"wheels": ("1L", "1R", "2L", "2R", "3L", "3R", "4L")})):
         kept, dropped = _run(orders, **kw)
         assert not any(dropped.values()), (orders, kw)
+
+
+def test_measured_positions_do_not_keep_the_pattern():
+    """A line track_fixed's phases did not place on the track is still the rail's when the pattern is whole:
+    measured positions carry a bias their spread does not show (the independent intercity car: both
+    wheelbases read 3 cm long, the inner axles 4 cm off, 0.9 rad at order 10, with a spread of 1 cm)."""
+    two_sizes = {w: {14: 0.008} for w in ("1L", "2L", "3L", "4L")}
+    kept, dropped = _run(two_sizes, measured=True)
+    assert all(dropped[w] == [14] and kept[w] == [] for w in ("1L", "2L", "3L", "4L"))
+
+
+def test_the_other_rails_cross_talk_goes_with_the_rails_line():
+    # every R box at 0.012-0.013 mm, every L box at 0.0041-0.0044 mm (under 1/2.5 of the R rail's smallest)
+    rails = {**{f"{a}R": {13: 0.012 + 0.0003 * a} for a in range(1, 5)},
+             **{f"{a}L": {13: 0.0040 + 0.0001 * a} for a in range(1, 5)}}
+    kept, dropped = _run(rails)
+    assert all(dropped[w] == [13] and kept[w] == [] for w in WHEELS)
+    # the L wheels carrying it at more than 1/2.5 of the R rail's smallest: polygons there, or both rails' line
+    rails.update({f"{a}L": {13: 0.006} for a in range(1, 5)})
+    kept, dropped = _run(rails)
+    assert all(kept[w] == [13] for w in WHEELS) and not any(dropped.values())

@@ -1,4 +1,4 @@
-"""``track_fixed``'s phase test widened by the measured positions' error, and ``rail_common`` past it.
+"""``track_fixed``'s phase test widened by the measured positions' error, and ``rail_common`` after it.
 
 Hand-made evidence with known axle positions: a track line's phases are
 ``o p_true / R`` on each axle; positions measured ``dx`` off move the phase
@@ -96,15 +96,20 @@ def test_track_line_within_the_widened_tolerance_is_the_tracks():
     assert not any(widened[w] for w in ("1R", "2R", "3R", "4R"))
 
 
-def test_polygons_with_their_own_phases_are_kept_on_a_well_measured_rail():
+def test_lines_of_their_own_phases_on_a_well_measured_rail_fall_to_the_one_rail_pattern():
+    """Phases that miss the track's on a well-measured rail do not keep a line that only one rail's
+    wheels carry, alike: measured positions can be biased beyond their spread, and polygons of one order
+    on every wheel of one side, none on the other, are the risk ``rail_common`` takes."""
     rng = np.random.default_rng(20261216)
     phases = rng.uniform(0.0, 2 * np.pi, 4)
     lines = _set_lines({a: s * np.exp(1j * p) for a, s, p in zip(TRUE_X, (0.8, 0.4, 0.6, 0.5), phases, strict=True)})
     measured = {a: x + ERRORS_L[a] for a, x in TRUE_X.items()}
     tolerance = np.hypot(0.6, ORDER * 0.01 / R)  # 0.71 rad
     assert _max_deviation(lines, measured) > tolerance
+    assert not any(_run(lines, 0.01).values())  # the phases do not place it on the track
     out = _run(lines, 0.01, rules=("track_fixed", "rail_common"))
-    assert not any(out.values())  # neither the phases nor the one-rail pattern (the positions decide)
+    assert all(out[w] == ["rail_common"] for w in ("1L", "2L", "3L", "4L"))
+    assert not any(out[w] for w in ("1R", "2R", "3R", "4R"))
 
 
 def test_positions_too_coarse_for_the_order_leave_the_line_to_rail_common():

@@ -1,17 +1,19 @@
-"""``rail_common``: one order on every axle box of one rail, alike, and on no axle box of the other.
+"""``rail_common``: one order on every axle box of one rail, alike, and on the other only as cross-talk.
 
 Why a round wheel makes it: rail corrugation (or any periodic feature of one
 rail) at wavelength ``lambda`` is at the order ``2 pi R / lambda`` of every
 wheel of that rail, with nearly the same size on each (they all roll over it),
 and on the other rail only as cross-talk through the wheelsets. ``track_fixed``
-proves it by the phases once the axle delays are removed; this rule is its
-fallback on a rail whose delays were not measured (short records at low
-speed, where the long waves do not correlate between axles) and, order by
-order, where they were measured too coarsely for the order's phases
-(:func:`polywheel.detect.rules.track_fixed.positions_known`: the positions'
-error moves the phase by more than 1 rad). Where they were measured well
-enough the phases decide: polygons of one order on every wheel of a rail
-(fleet-wide polygonisation) have their own phases and are kept.
+proves it by the phases once the axle delays are removed; this rule judges
+every line that test left: on a rail whose delays were not measured (short
+records at low speed, where the long waves do not correlate between axles),
+where they were measured too coarsely for the order's phases, and where they
+were measured but the phases missed. Measured positions carry a bias their
+spread does not show: on the independent intercity car (2.56 m wheelbase,
+19 m bogie centres) both wheelbases read 3 cm long, so the spread of the four
+lengths says 1 cm while the inner axles are 4 cm off, 0.9 rad at order 10,
+beyond the phase test's tolerance; the track's line was then stated on every
+wheel of the rail.
 
 Why polygons do not make that pattern: the two wheels of a wheelset are turned
 together on the lathe and turn together on the track at one speed, so what
@@ -22,8 +24,11 @@ at once. The rule asks for that pattern in full: at least ``MIN_AXLES`` live
 axle boxes on the rail, the order reported on every one of them, their sizes
 within ``track_line_amplitude_ratio`` of each other (the leading and trailing
 axles of a bogie respond differently to one input: ``track_fixed``'s bound),
-every wheelset's other wheel analysed and none of them reporting the order,
-and one wheel size on the rail (else one wavelength is not one order).
+every wheelset's other wheel analysed, none of them reporting the order
+beyond cross-talk (over the rail's smallest by less than that same ratio: the
+other rail's line sits beneath the rail's own spread), and one wheel size on
+the rail (else one wavelength is not one order). The other rail's lines of
+that order go with it, as its cross-talk.
 
 Risk: a real polygon of one order on every wheel of one side only (say, a
 side-specific wear mechanism acting on every wheelset) is excluded as the
@@ -31,10 +36,10 @@ rail's; the excluded line keeps its reason, and a fleet sees such a wheel
 again on another track where the corrugation is absent.
 
 Triggers: order 14 at 0.008 mm on 1L, 2L, 3L and 4L, nothing at 14 on the R
-wheels, no measured axle positions (or positions 2 cm off on 0.44 m wheels).
-Does not: the same with positions measured to 1 cm, order 14 on all eight
-wheels (both rails), order 14 on three L wheels with the fourth without it,
-or 0.03 mm on 1L beside 0.005 mm on 2L-4L.
+wheels (or at most 0.003 mm there), with or without measured axle positions.
+Does not: order 14 on all eight wheels (both rails, alike), order 14 on three
+L wheels with the fourth without it, 0.03 mm on 1L beside 0.005 mm on 2L-4L,
+or the R wheels at 0.006 mm beside 0.008 mm on the L wheels.
 """
 
 from __future__ import annotations
@@ -53,7 +58,7 @@ _OTHER = {"L": "R", "R": "L"}
 
 
 def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: track_fixed.Settings) -> list[ChannelFindings]:
-    """Exclude, on every axle box of a rail, each order that only that rail's wheels report, alike.
+    """Exclude, on every axle box of a rail, each order its wheels report alike and the other rail only as cross-talk.
 
     Parameters
     ----------
@@ -62,7 +67,8 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: track_f
     evidence : RecordEvidence
         Wheel positions and radii; a channel is live when it left evidence.
     cfg : track_fixed.Settings
-        ``amplitude_ratio``: the largest size over the smallest on the rail.
+        ``amplitude_ratio``: the largest size over the smallest on the rail, and the least factor by
+        which the other rail's line must be under the rail's smallest.
 
     Returns
     -------
@@ -82,26 +88,34 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: track_f
             continue  # a wheelset whose other wheel is not seen: "absent there" is not known
         if not same_radius(float(evidence.radii[n]) for n in names):
             continue
-        on_other = {o.order for n in partners for o in by_name[n].orders}
-        common = set.intersection(*({o.order for o in by_name[n].orders} for n in names)) - on_other
+        common = set.intersection(*({o.order for o in by_name[n].orders} for n in names))
         for order in sorted(common):
-            if track_fixed.positions_known(evidence, names, order):
-                continue  # the delays are measured well enough at this order: track_fixed judged it by the phases
             sizes = [next(o.amplitude_mm for o in by_name[n].orders if o.order == order) for n in names]
             if min(sizes) <= 0 or max(sizes) > cfg.amplitude_ratio * min(sizes):
                 continue
+            other = [o.amplitude_mm for n in partners for o in by_name[n].orders if o.order == order]
+            if other and max(other) * cfg.amplitude_ratio > min(sizes):
+                continue  # the other rail carries it beyond cross-talk: a polygon there, or both rails'
             wheels = ", ".join(str(evidence.positions[n]) for n in names)
+            elsewhere = "on none of the other rail" if not other else (
+                f"on the other rail at most {max(other):.3f} mm, its cross-talk through the wheelsets")
             reason = (
                 f"the {side} rail's (corrugation or another feature of that rail): order {order} on every "
-                f"axle box of the rail ({wheels}, {min(sizes):.3f}-{max(sizes):.3f} mm) and on none of the "
-                f"other rail; the two wheels of a wheelset do not polygonise apart on every axle"
+                f"axle box of the rail ({wheels}, {min(sizes):.3f}-{max(sizes):.3f} mm) and {elsewhere}; "
+                f"the two wheels of a wheelset do not polygonise apart on every axle"
             )
             exclude_order(by_name, names, order, reason, rule=CODE, order_estimate=float(order))
+            if other:
+                exclude_order(by_name, partners, order,
+                              f"cross-talk of the {side} rail's line at order {order} (every axle box of that rail, "
+                              f"{min(sizes):.3f}-{max(sizes):.3f} mm) through the wheelsets",
+                              rule=CODE, order_estimate=float(order))
     return [by_name[c.channel] for c in results]
 
 
 #: This rule's entry in the registry (:data:`polywheel.detect.rules.RULES`).
 RULE = Rule(
-    CODE, "record", apply, "one order on every axle box of one rail, alike, and on none of the other", order=150,
+    CODE, "record", apply, "one order on every axle box of one rail, alike, and on the other only as cross-talk",
+    order=150,
     settings=track_fixed.Settings,
 )

@@ -31,7 +31,8 @@ Two cases, one signature:
   (1 rad: a tolerance of 1.17 rad, about a third of the circle each side of
   the mean) four independent polygon phases would pass too often for the test
   to tell them from a track line; there the positions are "not known at this
-  order" (:func:`positions_known`) and ``rail_common``'s criteria judge the line.
+  order" (:func:`positions_known`). ``rail_common``'s criteria then judge
+  every line this test did not place on the track.
 - **two axles of a bogie** (nominal wheelbase ``b``): the trailing axle sees
   the profile ``b`` later, ``Y_rear = Y_front exp(-i n b / R)``, matched within
   ``track_line_tolerance``, unless another axle box of that rail in the
