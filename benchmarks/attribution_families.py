@@ -386,6 +386,7 @@ def score(rows: list[dict[str, Any]], model: Any) -> dict[str, Any]:
     conf: list[tuple[float, bool]] = []
     conf_partial: list[tuple[float, bool]] = []
     n_amb = n_amb_true = wheel_fp = wtp = wfn = 0
+    w25 = [0, 0, 0]  # tp, fp, fn of the lines stated "wheel", orders 1-25 (the seed's harmonics)
     for r in rows:
         kept = []
         for s in r["stated"]:
@@ -408,6 +409,10 @@ def score(rows: list[dict[str, Any]], model: Any) -> dict[str, Any]:
             wheel_fp += len(firm - want)
             wtp += len(firm & want)
             wfn += len(want - firm)
+            firm25, want25 = {k for k in firm if k[1] <= 25}, {k for k in want if k[1] <= 25}
+            w25[0] += len(firm25 & want25)
+            w25[1] += len(firm25 - want25)
+            w25[2] += len(want25 - firm25)
             if r["kind"] in ("round", "corrugation"):
                 round_cars += 1
                 round_flagged += bool(got)
@@ -436,7 +441,7 @@ def score(rows: list[dict[str, Any]], model: Any) -> dict[str, Any]:
             "channel_wheel_f1": f1(chan_wtp, chan_wfp, chan_wfn), "channel_wheel_fp": chan_wfp,
             "partial_wheel_on_round": partial_wheel_on_round, "partial_wheel_wrong": firm_wrong,
             "partial_recall": partial_tp / partial_want if partial_want else 1.0, "partial_want": partial_want,
-            "wheel_f1": f1(wtp, wheel_fp, wfn), "ambiguous": n_amb, "ambiguous_true": n_amb_true, "wheel_fp": wheel_fp,
+            "wheel_f1": f1(wtp, wheel_fp, wfn), "wheel_f1_25": f1(*w25), "ambiguous": n_amb, "ambiguous_true": n_amb_true, "wheel_fp": wheel_fp,
             "reliability": reliability(conf), "reliability_partial": reliability(conf_partial),
             "firm_partial_wrong": sum(1 for p, t in conf_partial if p >= model.confirm_at and not t)}
 
@@ -492,11 +497,12 @@ def rotate(path: Path, shipped: bool, copy_ties: str = "protect") -> int:
     none = AttributionModel(drop_below=0.0, confirm_at=0.0, resolve_at=0.0, rail_alike_at=RAIL_ALIKE_GRID[0],
                             copy_ratio_at=0.0)
     print("| held out | cars | model | F1 whole car (every stated line) | extra / missed | F1 of lines stated 'wheel' | "
-          "extra stated 'wheel' | unresolved (true) | "
+          "orders 1-25 | extra stated 'wheel' | unresolved (true) | "
           "round cars flagged | --channel F1 | partial: 'wheel' on a round wheel | partial recall |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     worst: dict[str, float] = {}
     worst_wheel: dict[str, float] = {}
+    worst_wheel25: dict[str, float] = {}
     rel_all: dict[str, list[Any]] = {}
     for held in fams:
         test = [r for r in rows if r["family"] == held]
@@ -509,14 +515,15 @@ def rotate(path: Path, shipped: bool, copy_ties: str = "protect") -> int:
             s = score(test, m)
             worst[name] = min(worst.get(name, 1.0), s["f1"])
             worst_wheel[name] = min(worst_wheel.get(name, 1.0), s["wheel_f1"])
+            worst_wheel25[name] = min(worst_wheel25.get(name, 1.0), s["wheel_f1_25"])
             print(f"| {held} | {len({r['car'] for r in test})} | {name} | {s['f1']:.3f} | {s['fp']} / {s['fn']} | "
-                  f"{s['wheel_f1']:.3f} | {s['wheel_fp']} | {s['ambiguous']} ({s['ambiguous_true']}) | "
+                  f"{s['wheel_f1']:.3f} | {s['wheel_f1_25']:.3f} | {s['wheel_fp']} | {s['ambiguous']} ({s['ambiguous_true']}) | "
                   f"{s['round_flagged']} ('wheel' {s['round_flagged_wheel']})/{s['round_cars']} | {s['channel_f1']:.3f} "
                   f"('wheel' {s['channel_wheel_f1']:.3f}, extra {s['channel_wheel_fp']}) | "
                   f"{s['partial_wheel_on_round']} (wrong 'wheel' {s['partial_wheel_wrong']}) | "
                   f"{s['partial_recall']:.2f} of {s['partial_want']} |")
             if name.startswith("fit on the other two"):
-                print(f"|  |  | ({_model_text(m)}) |  |  |  |  |  |  |  |  |  |")
+                print(f"|  |  | ({_model_text(m)}) |  |  |  |  |  |  |  |  |  |  |")
             if name == "rules only":  # main's confidence 1 - 1/SNR^2 is >= 0.94 for every stated line
                 n_w = sum(n for _, n, _, _ in s["reliability"])
                 n_p = sum(n for _, n, _, _ in s["reliability_partial"])
@@ -531,7 +538,7 @@ def rotate(path: Path, shipped: bool, copy_ties: str = "protect") -> int:
     print()
     for name, v in worst.items():
         print(f"worst-family whole-car F1, {name}: every stated line {v:.3f}, lines stated 'wheel' "
-              f"{worst_wheel[name]:.3f}")
+              f"{worst_wheel[name]:.3f} (orders 1-25: {worst_wheel25[name]:.3f})")
     print("\nreliability (held-out family; stated confidence bin: lines, mean confidence, fraction true)")
     for name, per in rel_all.items():
         for held, table in per:
