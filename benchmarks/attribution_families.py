@@ -490,7 +490,7 @@ def rotate(path: Path, shipped: bool, copy_ties: str = "protect") -> int:
     rows = load(path)
     fams = [f for f in FAMILIES if any(r["family"] == f for r in rows)]
     none = AttributionModel(drop_below=0.0, confirm_at=0.0, resolve_at=0.0, rail_alike_at=RAIL_ALIKE_GRID[0],
-                            copy_ratio_at=0.0)
+                            copy_ratio_at=0.0, wheel_at=0.0)
     print("| held out | cars | model | F1 whole car (every stated line) | extra / missed | F1 of lines stated 'wheel' | "
           "extra stated 'wheel' | unresolved (true) | "
           "round cars flagged | --channel F1 | partial: 'wheel' on a round wheel | partial recall |")
@@ -640,7 +640,8 @@ def round_lines(path: Path) -> int:
 def _model_text(m: Any, digits: int = 2) -> str:
     return (f"intercept {m.intercept:.{digits}f}, weights ({', '.join(f'{w:.{digits}f}' for w in m.weights)}), "
             f"unresolved {m.unresolved_intercept:.{digits}f} + {m.unresolved_scale:.{digits}f} x score, "
-            f"drop below {m.drop_below:.2f}, unresolved below {m.resolve_at:.2f} when stronger elsewhere, "
+            f"drop below {m.drop_below:.2f}, unresolved below {m.resolve_at:.2f} when stronger elsewhere "
+            f"(below {m.wheel_at:.2f} when not), "
             f"unresolved at rail_alike >= {m.rail_alike_at:.2f}, or at most {m.copy_ratio_at:.2f} of the axle partner")
 
 

@@ -17,6 +17,7 @@ from polywheel.detect.attribution import (
     AttributionModel,
     copy_of_partner,
     is_ambiguous,
+    is_improbable,
     on_its_rail,
     probability,
     rail_witnesses,
@@ -124,8 +125,9 @@ def test_phase_lock_is_one_in_and_against_phase_and_minus_one_in_quadrature():
     assert phase_lock(0j, 1.0 + 0j, big) == 0.0
 
 
-def _x(dominance: float = 0.0, rail_alike: float = 0.0, snr_margin: float = 3.0) -> tuple[float, ...]:
-    x = dict.fromkeys(FEATURES, 0.0) | {"size_margin": 2.0, "snr_margin": snr_margin, "dominance": dominance,
+def _x(dominance: float = 0.0, rail_alike: float = 0.0, snr_margin: float = 3.0,
+       size_margin: float = 2.0) -> tuple[float, ...]:
+    x = dict.fromkeys(FEATURES, 0.0) | {"size_margin": size_margin, "snr_margin": snr_margin, "dominance": dominance,
                                         "rail_alike": rail_alike, "beside": 3.0, "persistence": 1.0}
     return tuple(x[k] for k in FEATURES)
 
@@ -157,6 +159,21 @@ def test_a_line_far_under_its_axle_partners_is_unresolved_whatever_its_probabili
     for bad in (-0.1, 1.0):
         with pytest.raises(ValueError, match="copy_ratio_at"):
             AttributionModel(copy_ratio_at=bad)
+
+
+def test_the_strongest_line_below_even_odds_is_unresolved_and_a_stronger_neighbour_keeps_resolve_at():
+    model = AttributionModel(resolve_at=0.3)
+    weak = _x(dominance=0.5, size_margin=0.5, snr_margin=0.2)  # no box shows it stronger, weak margins
+    assert probability(weak, model) < 0.5  # more likely not this wheel's polygon than it is ...
+    assert is_improbable(weak, model) and is_ambiguous(weak, model)  # ... so not stated "wheel"
+    assert not is_ambiguous(weak, AttributionModel(resolve_at=0.3, wheel_at=0.0))  # the rule off
+    # stronger on a neighbour: resolve_at decides, not wheel_at
+    near = _x(dominance=-0.1, snr_margin=0.0)
+    assert 0.3 < probability(near, model) < 0.5
+    assert not is_ambiguous(near, model) and is_ambiguous(near, AttributionModel(resolve_at=0.55))
+    for bad in (-0.1, 1.1):
+        with pytest.raises(ValueError, match="wheel_at"):
+            AttributionModel(wheel_at=bad)
 
 
 def _rail_evidence(rates: dict[str, float], amps: dict[str, float], n: int = 23):

@@ -193,3 +193,20 @@ def test_a_copy_on_a_wheelset_of_another_radius_sits_at_the_source_wheels_order(
     near = [e.order_estimate for e in f.channel("axlebox_3L").excluded
             if e.order_estimate is not None and abs(e.order_estimate - 7.76) < 0.05]
     assert near, "the copy is read at 8 x 0.97 on 3L"
+
+
+def test_the_strongest_line_of_its_order_is_not_stated_wheel_below_even_odds():
+    """Modal car 15 of the draw: order 5 on 2R (0.0205 mm) at 65 km/h, every other wheel round. 1R
+    shows a weak line at order 3 (19 Hz, under 1.3x its detection level, no other box showing it above
+    detection); no recorded box shows it stronger, so no neighbour's rule asks about it, and its own
+    evidence gives it a probability under 1/2 of being 1R's polygon. Stated "wheel", it would
+    contradict its own confidence: it is unresolved (tentative, 1R named), and 2R's polygon stays."""
+    from polywheel.detect.attribution import DEFAULT_MODEL
+
+    stated = _stated(analyze(_car(215006003, 65.4, (("2R", 5, 0.0205),)), config=CFG))
+    assert (stated[("2R", 5)].attribution, stated[("2R", 5)].state) == ("wheel", "confirmed")
+    weak = stated.get(("1R", 3))
+    assert weak is None or weak.attribution == "unresolved" and weak.state == "tentative", weak
+    if weak is not None:
+        assert weak.confidence < DEFAULT_MODEL.wheel_at and weak.possible_wheels[0] == "1R"
+    assert [k for k, o in stated.items() if o.attribution == "wheel"] == [("2R", 5)]

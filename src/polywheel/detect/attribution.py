@@ -26,7 +26,11 @@ of every axle box in the file (:class:`~polywheel.detect.evidence.RecordEvidence
   of the same order on the other wheel of its wheelset: the two wheels are one
   rigid body, so a polygon always shows on the partner's box, and near the
   wheelset and frame resonances at 0.2-0.7x its size): stated ``unresolved``
-  whatever its probability, naming the partner (:func:`copy_of_partner`).
+  whatever its probability, naming the partner (:func:`copy_of_partner`);
+- **not probable enough**: a line that a recorded axle box shows stronger and that is less
+  probable than :attr:`AttributionModel.resolve_at`, or that none shows stronger and that is less
+  probable than :attr:`AttributionModel.wheel_at` (one half: "wheel" would contradict its own
+  confidence), is stated ``unresolved`` (:func:`is_improbable`).
 
 The track's and the resonances' lines stay exclusions (their rules keep their
 codes); what they leave becomes the features :data:`FEATURES` of a logistic
@@ -41,8 +45,9 @@ Each stated order gets:
 - ``attribution``: ``"wheel"``, or ``"unresolved"`` when an unrecorded wheel
   (or a channel with no wheel position) could be its source, or a recorded
   axle box shows it stronger and it is less probable than
-  :attr:`AttributionModel.resolve_at`, with ``possible_wheels`` naming the
-  candidates (this wheel first);
+  :attr:`AttributionModel.resolve_at` (none does: :attr:`AttributionModel.wheel_at`),
+  or by the rail's and the axle partner's rules above, with ``possible_wheels``
+  naming the candidates (this wheel first);
 - ``confidence``: the probability above (fitted; its reliability on a family it
   was not fitted on is in the benchmark history, and it is not calibrated there:
   over-confident on the modal family);
@@ -87,6 +92,7 @@ __all__ = [
     "evidence_channels",
     "is_ambiguous",
     "is_dropped",
+    "is_improbable",
     "on_its_rail",
     "rail_witnesses",
     "copy_of_partner",
@@ -156,6 +162,11 @@ class AttributionModel:
         A line at most this fraction of the same order on the recorded axle partner (the other wheel
         of its wheelset, one wheel size) is stated ``unresolved`` with the partner named
         (:func:`copy_of_partner`); 0 never.
+    wheel_at : float
+        A line that no recorded axle box shows stronger is stated ``unresolved`` below this
+        probability (:func:`is_improbable`). Not fitted: 1/2 is where the probability says the line
+        is more likely not this wheel's polygon than it is, so "wheel" would contradict its own
+        ``confidence``.
     """
 
     intercept: float = -3.040
@@ -171,6 +182,7 @@ class AttributionModel:
     rail_alike_at: float = 1.0
     rail_min_boxes: int = MIN_AXLES
     copy_ratio_at: float = 1 / 3
+    wheel_at: float = 0.5
 
     def __post_init__(self) -> None:
         if len(self.weights) != len(FEATURES):
@@ -183,6 +195,8 @@ class AttributionModel:
             raise ValueError("AttributionModel: rail_alike_at > 0 and rail_min_boxes >= 2")
         if not 0.0 <= self.copy_ratio_at < 1.0:
             raise ValueError(f"AttributionModel: copy_ratio_at must be in [0, 1), got {self.copy_ratio_at}")
+        if not 0.0 <= self.wheel_at <= 1.0:
+            raise ValueError(f"AttributionModel: wheel_at must be in [0, 1], got {self.wheel_at}")
 
 
 #: The shipped model: weights fitted on 120 cars of three generator families (40 each: the
@@ -408,6 +422,9 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             alike, n_rail = rail_witnesses(o, m, evidence, cfg)
             ambiguous = is_ambiguous(x, model, rail_boxes=n_rail, partner=partner, rail_alike=alike)
             stronger = _stronger_wheels(o, m, evidence) if ambiguous else []
+            weak_own = ambiguous and x[2] >= 0.0 and is_improbable(x, model)
+            if weak_own:  # no box shows it stronger: name this wheel and those showing it at all
+                stronger += _showing_wheels(o, m, evidence, cfg)
             if ambiguous and on_its_rail(x, model, n_rail, rail_alike=alike):
                 stronger += _alike_wheels(o, m, rail, evidence)
             near = min(x[0], x[1]) < math.log(model.tentative_margin)
@@ -416,7 +433,8 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             candidates = [] if m in unplaced else [w for w in (*stronger, *sources) if w != own]
             kept.append(replace(o, confidence=round(p, 3), state=state,
                                 attribution="unresolved" if unresolved or ambiguous else "wheel",
-                                possible_wheels=(own, *dict.fromkeys(candidates)) if candidates else ()))
+                                possible_wheels=(own, *dict.fromkeys(candidates))
+                                if candidates or (weak_own and m not in unplaced) else ()))
         out.append(replace(cf, orders=tuple(kept), excluded=(*dropped, *cf.excluded)) if dropped or kept
                    else cf)
     return Attributed(channels=out, warnings=tuple(warnings), features=feats)
@@ -465,8 +483,28 @@ def is_ambiguous(x: Sequence[float], model: AttributionModel, rail_boxes: int = 
     ``rail_alike`` the rail's pattern over the boxes analysed at this box's speed
     (:func:`rail_witnesses`; None: the feature ``x[6]``).
     """
-    return on_its_rail(x, model, rail_boxes, rail_alike) or copy_of_partner(partner, model) or (
-        x[2] < 0.0 and probability((*x[:-1], 0.0), model) < model.resolve_at)
+    return on_its_rail(x, model, rail_boxes, rail_alike) or copy_of_partner(partner, model) or is_improbable(x, model)
+
+
+def is_improbable(x: Sequence[float], model: AttributionModel) -> bool:
+    """Not probable enough to be stated this wheel's polygon (as if every candidate was recorded):
+    below ``model.resolve_at`` when a recorded axle box shows the line stronger, below
+    ``model.wheel_at`` when none does.
+
+    The strongest line of its order is no neighbour's copy, but its size, margins and width may
+    still say it is more likely noise, a hump or a resonance than a polygon: stated "wheel" it
+    would contradict its own confidence.
+
+    Examples
+    --------
+    >>> m = AttributionModel()
+    >>> is_improbable((0.5, 0.2, 0.5, 0.0, 1.0, 0.0, 0.0, 0.2, 0.0, 0.0), m)  # strongest, weak
+    True
+    >>> is_improbable((2.0, 2.0, 0.5, 0.0, 1.0, 0.0, 0.0, 3.0, 0.0, 0.0), m)  # strongest, clear
+    False
+    """
+    p = probability((*x[:-1], 0.0), model)
+    return p < (model.resolve_at if x[2] < 0.0 else model.wheel_at)
 
 
 def copy_of_partner(partner: float | None, model: AttributionModel) -> bool:
@@ -560,6 +598,17 @@ def _stronger_wheels(o: OrderFinding, m: str, evidence: RecordEvidence) -> list[
     for k in _comparable(m, evidence):
         other = evidence.channels[k].lines
         if n in other and abs(other[n][0]) > own:
+            found.append((abs(other[n][0]), str(evidence.positions.get(k) or k)))
+    return [w for _, w in sorted(found, reverse=True)]
+
+
+def _showing_wheels(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: AnalysisConfig) -> list[str]:
+    """The other recorded wheels showing line ``o`` above detection, strongest first."""
+    n = int(o.order)
+    found = []
+    for k in _comparable(m, evidence):
+        other = evidence.channels[k].lines
+        if n in other and abs(other[n][0]) > cfg.detection_snr * other[n][1]:
             found.append((abs(other[n][0]), str(evidence.positions.get(k) or k)))
     return [w for _, w in sorted(found, reverse=True)]
 
