@@ -166,6 +166,7 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
         attribute,
         partner_dominance,
         rail_witnesses,
+        shared_partner_path,
     )
 
     keep_all = AttributionModel(drop_below=0.0, confirm_at=0.0)
@@ -205,10 +206,12 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
                 ev_view = seen["evidence"] if view != "channel" else whole_ev
                 partner = partner_dominance(o, c.channel, ev_view)
                 rail = rail_witnesses(o, c.channel, ev_view, cfg)
+                path = shared_partner_path(o, c.channel, ev_view, cfg, keep_all)
                 stated.append({"wheel": w, "order": int(o.order), "mm": round(float(o.amplitude_mm), 5),
                                "x": [round(float(v), 4) for v in (x or ())],
                                "partner": None if partner is None else round(partner, 4),
                                "rail": [round(rail[0], 4), rail[1]],
+                               "path": None if path is None else round(path, 4),
                                "unresolved": o.attribution == "unresolved", "possible": list(o.possible_wheels),
                                "true": int(o.order) in {int(n) for n in truth.get(w, {})}})
         want = [{"wheel": w, "order": int(n)} for w in wheels for n in truth.get(w, {})]
@@ -332,7 +335,8 @@ def _ambiguous(s: dict[str, Any], model: Any, rail_boxes: int) -> bool:
     from polywheel.detect.attribution import is_ambiguous
 
     alike, boxes = s["rail"] if s.get("rail") is not None else (None, rail_boxes)
-    return bool(s["x"]) and is_ambiguous(s["x"], model, rail_boxes=boxes, partner=s.get("partner"), rail_alike=alike)
+    return bool(s["x"]) and is_ambiguous(s["x"], model, rail_boxes=boxes, partner=s.get("partner"), rail_alike=alike,
+                                         path=s.get("path"))
 
 
 def _unresolved(s: dict[str, Any], model: Any, rail_boxes: int) -> bool:
@@ -490,7 +494,7 @@ def rotate(path: Path, shipped: bool, copy_ties: str = "protect") -> int:
     rows = load(path)
     fams = [f for f in FAMILIES if any(r["family"] == f for r in rows)]
     none = AttributionModel(drop_below=0.0, confirm_at=0.0, resolve_at=0.0, rail_alike_at=RAIL_ALIKE_GRID[0],
-                            copy_ratio_at=0.0, wheel_at=0.0)
+                            copy_ratio_at=0.0, wheel_at=0.0, path_match_at=0.0)
     print("| held out | cars | model | F1 whole car (every stated line) | extra / missed | F1 of lines stated 'wheel' | "
           "extra stated 'wheel' | unresolved (true) | "
           "round cars flagged | --channel F1 | partial: 'wheel' on a round wheel | partial recall |")

@@ -211,3 +211,54 @@ def test_the_rails_pattern_is_read_only_on_boxes_analysed_at_the_lines_speed():
     assert not on_its_rail(x, model, rail_boxes=3)
     assert on_its_rail(x, model, rail_boxes=2, rail_alike=1.0) and is_ambiguous(x, model, rail_boxes=2, rail_alike=1.0)
     assert not on_its_rail(x, model, rail_boxes=1, rail_alike=1.0)  # one other box: not a rail's pattern
+
+
+def _car_evidence(lines: dict[str, complex], n: int = 6, floor: float = 0.01):
+    """Axle boxes ``lines`` (wheel label -> complex line at order ``n``) of one wheel size and speed."""
+    import numpy as np
+
+    from polywheel.calibration.model import default_calibration
+    from polywheel.detect.evidence import ChannelEvidence, RecordEvidence
+    from polywheel.io.recording import WheelPosition
+
+    chans = {f"axlebox_{w}": ChannelEvidence(
+        lines={n: (z, floor)}, mean_speed_kmh=80.0, signal=lambda: None, samples=np.zeros(8), fs=1e4,
+        rev_rate_hz=7.7, refined_orders={n: float(n)}, cancelled_max_order=0, distance_scale=None)
+        for w, z in lines.items()}
+    return RecordEvidence(channels=chans, positions={k: WheelPosition(int(k[-2]), k[-1]) for k in chans},
+                          radii=dict.fromkeys(chans, 0.46), axle_positions={}, calibration=default_calibration(),
+                          wheelbase_m=2.5)
+
+
+def test_a_partner_ratio_repeated_on_a_wheelset_of_the_other_bogie_is_a_copy():
+    import cmath
+
+    from polywheel.detect.attribution import on_shared_path, shared_partner_path
+    from polywheel.detect.findings import OrderFinding
+
+    o = OrderFinding(order=6, frequency_hz=46.0, amplitude_mm=0.02, roughness_db=0.0, acceleration_ms2=0.6,
+                     severity="low")
+    path = 0.6 * cmath.exp(-0.5j)  # the wheelset's path from one wheel to its partner's box
+    lines = {"2L": 1.0 + 0j, "2R": path * 1.0, "3R": 0.8j, "3L": path * 0.8j * 1.05,  # two polygons, two copies
+             "1L": 0.5 + 0j, "1R": 0.5 * path,  # wheelset 1 (this bogie) repeats the pattern: left out
+             "4L": 0.1 * path, "4R": 0.1 + 0j}  # wheelset 4: under path_source_at
+    model = AttributionModel()
+    ev = _car_evidence(lines)
+    d = shared_partner_path(o, "axlebox_2R", ev, CFG, model)
+    assert d == pytest.approx(abs(path - path * 1.05) / abs(path))  # 3L / 3R, not wheelset 1 of its own bogie
+    assert on_shared_path(d, model) and on_shared_path(shared_partner_path(o, "axlebox_3L", ev, CFG, model), model)
+    assert shared_partner_path(o, "axlebox_2L", ev, CFG, model) is None  # the stronger of its wheelset
+    # a line of 2R's own beside 2L's: its ratio to 2L's is the other wheelset's by chance only
+    own = _car_evidence(lines | {"2R": 0.6 * cmath.exp(2.0j)})
+    assert not on_shared_path(shared_partner_path(o, "axlebox_2R", own, CFG, model), model)
+    # the other bogie's wheelset too weak to carry a source (under path_source_at of 2L's line): no witness
+    weak = _car_evidence(lines | {"3R": 0.2j, "3L": path * 0.2j})
+    assert shared_partner_path(o, "axlebox_2R", weak, CFG, model) is None
+    # one bogie recorded: no other wheelset to compare with
+    bogie = _car_evidence({w: z for w, z in lines.items() if w[0] in "12"})
+    assert shared_partner_path(o, "axlebox_2R", bogie, CFG, model) is None
+    x = _x(dominance=math.log(0.6), snr_margin=6.0)  # probable by its own evidence, over copy_ratio_at
+    assert not is_ambiguous(x, model, partner=math.log(0.6)) and is_ambiguous(x, model, partner=math.log(0.6), path=d)
+    assert not is_ambiguous(x, AttributionModel(path_match_at=0.0), partner=math.log(0.6), path=d)  # off
+    with pytest.raises(ValueError, match="path_match_at"):
+        AttributionModel(path_match_at=-0.1)

@@ -210,3 +210,27 @@ def test_the_strongest_line_of_its_order_is_not_stated_wheel_below_even_odds():
     if weak is not None:
         assert weak.confidence < DEFAULT_MODEL.wheel_at and weak.possible_wheels[0] == "1R"
     assert [k for k, o in stated.items() if o.attribution == "wheel"] == [("2R", 5)]
+
+
+def test_a_partner_copy_repeated_in_the_other_bogie_is_unresolved_and_names_the_partner():
+    """Modal car 110 of the draw: order 6 on 2L, 3R, 4L and 4R at 79 km/h (49 Hz); 2R and 3L are round.
+    The generator's own transfer (``car_transfer``, apart from the recording) carries a polygon to the
+    partner's box at one ratio on wheelsets 2 and 3 (the car is symmetric), 0.51 at -23 deg: the copies
+    on 2R and 3L are 0.6x of their partners', over ``copy_ratio_at``, and each is probable by its own
+    evidence. Their two ratios agree, which two polygons beside their partners' would only by chance:
+    both are stated unresolved with the partner named first; the four polygons stay "wheel"."""
+    from tests.validation.modal_car import WHEELS, car_transfer
+
+    seed, speed = 431553028, 79.1
+    car = random_car(np.random.default_rng(seed))
+    h = car_transfer(np.array([6 * speed / 3.6 / (2 * math.pi * car.wheel_radius)]), car)[0]
+    i = WHEELS.index
+    t2, t3 = h[i("2R"), i("2L")] / h[i("2L"), i("2L")], h[i("3L"), i("3R")] / h[i("3R"), i("3R")]
+    assert abs(t2 - t3) < 0.05 * abs(t2) and 0.4 < abs(t2) < 0.7  # one path, over a third
+    poly = (("3R", 6, 0.0516), ("4L", 6, 0.0447), ("4R", 6, 0.0651), ("2L", 6, 0.0296))
+    stated = _stated(analyze(_car(seed, speed, poly), config=CFG))
+    for copy, source in (("3L", "3R"), ("2R", "2L")):
+        o = stated[(copy, 6)]
+        assert (o.attribution, o.state) == ("unresolved", "tentative"), o
+        assert o.possible_wheels[:2] == (copy, source)
+    assert all(stated[(w, 6)].attribution == "wheel" for w, _, _ in poly)

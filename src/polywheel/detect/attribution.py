@@ -26,7 +26,11 @@ of every axle box in the file (:class:`~polywheel.detect.evidence.RecordEvidence
   of the same order on the other wheel of its wheelset: the two wheels are one
   rigid body, so a polygon always shows on the partner's box, and near the
   wheelset and frame resonances at 0.2-0.7x its size): stated ``unresolved``
-  whatever its probability, naming the partner (:func:`copy_of_partner`);
+  whatever its probability, naming the partner (:func:`copy_of_partner`); so is a line whose
+  ratio to the partner's (complex) is repeated on a wheelset of the other bogie, within
+  :attr:`AttributionModel.path_match_at`: the wheelsets of a car are alike, so one path carries a
+  polygon to its partner's box on each, and one ratio on two wheelsets is a polygon and its copy
+  twice (:func:`shared_partner_path`);
 - **not probable enough**: a line that a recorded axle box shows stronger and that is less
   probable than :attr:`AttributionModel.resolve_at`, or that none shows stronger and that is less
   probable than :attr:`AttributionModel.wheel_at` (one half: "wheel" would contradict its own
@@ -95,6 +99,8 @@ __all__ = [
     "is_improbable",
     "on_its_rail",
     "rail_witnesses",
+    "shared_partner_path",
+    "on_shared_path",
     "copy_of_partner",
     "partner_dominance",
     "line_features",
@@ -162,6 +168,14 @@ class AttributionModel:
         A line at most this fraction of the same order on the recorded axle partner (the other wheel
         of its wheelset, one wheel size) is stated ``unresolved`` with the partner named
         (:func:`copy_of_partner`); 0 never.
+    path_match_at : float
+        A line on the weaker box of its wheelset is stated ``unresolved`` with the partner named when
+        its ratio to the partner's line is within this relative distance of the same ratio on a
+        wheelset of the other bogie (:func:`shared_partner_path`); 0 never.
+    path_source_at : float
+        That other wheelset's stronger line is at least this fraction of the partner's: a source of
+        its own, not a copy from this bogie (those reach at most 0.05x in the simulator and
+        independent families, 0.12x in the modal one).
     wheel_at : float
         A line that no recorded axle box shows stronger is stated ``unresolved`` below this
         probability (:func:`is_improbable`). Not fitted: 1/2 is where the probability says the line
@@ -182,6 +196,8 @@ class AttributionModel:
     rail_alike_at: float = 1.0
     rail_min_boxes: int = MIN_AXLES
     copy_ratio_at: float = 1 / 3
+    path_match_at: float = 0.2
+    path_source_at: float = 0.25
     wheel_at: float = 0.5
 
     def __post_init__(self) -> None:
@@ -195,6 +211,8 @@ class AttributionModel:
             raise ValueError("AttributionModel: rail_alike_at > 0 and rail_min_boxes >= 2")
         if not 0.0 <= self.copy_ratio_at < 1.0:
             raise ValueError(f"AttributionModel: copy_ratio_at must be in [0, 1), got {self.copy_ratio_at}")
+        if not (self.path_match_at >= 0.0 and self.path_source_at > 0.0):
+            raise ValueError("AttributionModel: path_match_at >= 0 and path_source_at > 0")
         if not 0.0 <= self.wheel_at <= 1.0:
             raise ValueError(f"AttributionModel: wheel_at must be in [0, 1], got {self.wheel_at}")
 
@@ -420,8 +438,12 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
                 continue
             partner = partner_dominance(o, m, evidence)
             alike, n_rail = rail_witnesses(o, m, evidence, cfg)
-            ambiguous = is_ambiguous(x, model, rail_boxes=n_rail, partner=partner, rail_alike=alike)
+            path = shared_partner_path(o, m, evidence, cfg, model)
+            ambiguous = is_ambiguous(x, model, rail_boxes=n_rail, partner=partner, rail_alike=alike, path=path)
             stronger = _stronger_wheels(o, m, evidence) if ambiguous else []
+            if on_shared_path(path, model):  # the partner's polygon: named first
+                mate = _partner(m, evidence)
+                stronger = [str(evidence.positions.get(mate)), *stronger] if mate else stronger
             weak_own = ambiguous and x[2] >= 0.0 and is_improbable(x, model)
             if weak_own:  # no box shows it stronger: name this wheel and those showing it at all
                 stronger += _showing_wheels(o, m, evidence, cfg)
@@ -473,17 +495,34 @@ def is_dropped(x: Sequence[float], model: AttributionModel) -> bool:
 
 
 def is_ambiguous(x: Sequence[float], model: AttributionModel, rail_boxes: int = 0,
-                 partner: float | None = None, rail_alike: float | None = None) -> bool:
+                 partner: float | None = None, rail_alike: float | None = None, path: float | None = None) -> bool:
     """Kept, but it could be a recorded neighbour's (stronger there, not probable enough as this
     wheel's: one order on several wheels of a rail looks so too), the rail's
-    (:func:`on_its_rail`) or the axle partner's (:func:`copy_of_partner`): stated ``unresolved``.
+    (:func:`on_its_rail`) or the axle partner's (:func:`copy_of_partner`, or its ratio to the
+    partner's line repeated on a wheelset of the other bogie: :func:`shared_partner_path`): stated
+    ``unresolved``.
 
     ``rail_boxes`` is the number of the other recorded axle boxes of this box's rail (one wheel size);
     ``partner`` the line's :func:`partner_dominance` (None without a recorded partner);
     ``rail_alike`` the rail's pattern over the boxes analysed at this box's speed
-    (:func:`rail_witnesses`; None: the feature ``x[6]``).
+    (:func:`rail_witnesses`; None: the feature ``x[6]``); ``path`` the line's
+    :func:`shared_partner_path` (None: no such wheelset).
     """
-    return on_its_rail(x, model, rail_boxes, rail_alike) or copy_of_partner(partner, model) or is_improbable(x, model)
+    return (on_its_rail(x, model, rail_boxes, rail_alike) or copy_of_partner(partner, model)
+            or on_shared_path(path, model) or is_improbable(x, model))
+
+
+def on_shared_path(path: float | None, model: AttributionModel) -> bool:
+    """``path`` (:func:`shared_partner_path`) is within ``model.path_match_at`` (0: never).
+
+    Examples
+    --------
+    >>> on_shared_path(0.09, AttributionModel()), on_shared_path(0.5, AttributionModel())
+    (True, False)
+    >>> on_shared_path(None, AttributionModel()), on_shared_path(0.0, AttributionModel(path_match_at=0.0))
+    (False, False)
+    """
+    return path is not None and model.path_match_at > 0.0 and path <= model.path_match_at
 
 
 def is_improbable(x: Sequence[float], model: AttributionModel) -> bool:
@@ -527,6 +566,67 @@ def copy_of_partner(partner: float | None, model: AttributionModel) -> bool:
     False
     """
     return partner is not None and model.copy_ratio_at > 0.0 and partner <= math.log(model.copy_ratio_at)
+
+
+def _partner(m: str, evidence: RecordEvidence, same_rate: bool = False) -> str | None:
+    """The recorded channel on the other wheel of ``m``'s axle with ``m``'s wheel size (None: none)."""
+    pos = evidence.positions.get(m)
+    if pos is None:
+        return None
+    for k in _comparable(m, evidence, same_rate):
+        q = evidence.positions.get(k)
+        if q is not None and q.axle == pos.axle and q.side != pos.side:
+            return k
+    return None
+
+
+def shared_partner_path(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: AnalysisConfig,
+                        model: AttributionModel = DEFAULT_MODEL) -> float | None:
+    """How far line ``o``'s ratio to its stronger axle partner's is from the same ratio on a wheelset
+    of the other bogie: ``min |rho - rho_b| / |rho|``, ``rho`` = this line / the partner's (complex),
+    ``rho_b`` = the weaker / the stronger line of order ``o`` on wheelset ``b``.
+
+    The wheelsets and bogies of a car are alike, so the path from one wheel of a wheelset to its
+    partner's axle box is one transfer at a frequency, whichever wheelset and side (the car is
+    symmetric left to right and front to back): a polygon and its copy on the partner stand in that
+    ratio on every wheelset that carries one source. Two wheelsets in different bogies showing one
+    complex ratio are two such pairs; a polygon of this wheel beside the partner's would match the
+    other wheelset's ratio by chance only. The other wheelset's stronger line must be above detection
+    and at least ``model.path_source_at`` of this wheelset's (a source, not a copy of this bogie's
+    lines; the other wheelset of one bogie is left out: it carries this wheelset's lines at the
+    bogie's ratio and would repeat its pattern whatever the sources). Only boxes analysed at this
+    box's revolution rate are compared. None when this line is not the weaker of its wheelset or no
+    such wheelset is recorded.
+
+    Notes
+    -----
+    The simulator's copies clear of their floor, one source in their bogie, agree across the bogies
+    within 0.09 (``benchmarks/history/2026-12-24-modal5.md``); ``model.path_match_at`` is 0.2.
+    """
+    n = int(o.order)
+    pos, ev = evidence.positions.get(m), evidence.channels.get(m)
+    mate = _partner(m, evidence, same_rate=True)
+    if pos is None or ev is None or mate is None or n not in ev.lines or n not in evidence.channels[mate].lines:
+        return None
+    own, source = ev.lines[n][0], evidence.channels[mate].lines[n][0]
+    if abs(source) <= abs(own) or abs(own) == 0.0:
+        return None
+    rho = own / source
+    axles: dict[int, dict[str, tuple[complex, float]]] = {}
+    for k in _comparable(m, evidence, same_rate=True):
+        q = evidence.positions.get(k)
+        if q is not None and bogie_of(q) != bogie_of(pos) and n in evidence.channels[k].lines:
+            axles.setdefault(q.axle, {})[q.side] = evidence.channels[k].lines[n]
+    best: float | None = None
+    for sides in axles.values():
+        if len(sides) != 2:
+            continue
+        (zs, fs), (zw, _) = sorted(sides.values(), key=lambda t: -abs(t[0]))
+        if abs(zs) <= cfg.detection_snr * fs or abs(zs) < model.path_source_at * abs(source):
+            continue
+        d = abs(rho - zw / zs) / abs(rho)
+        best = d if best is None else min(best, d)
+    return best
 
 
 def partner_dominance(o: OrderFinding, m: str, evidence: RecordEvidence) -> float | None:
