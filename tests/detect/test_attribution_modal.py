@@ -58,7 +58,9 @@ def test_channel_selects_what_is_reported_not_the_evidence(seed, speed, wheel, o
                    "where the path is not mass-like and its phase is not in or against phase; phase_locked lowers "
                    "the first's confidence a little, the second's not, and these records do not measure the path "
                    "(the boxes' broadband coherence is under the noise at 50-150 Hz); the axle partner's rule "
-                   "(copy_ratio_at 1/3) takes copies under 1/3 of the partner's, and these are 0.65x and 0.72x")
+                   "(copy_ratio_at 1/3) takes copies under 1/3 of the partner's, and these are 0.65x and 0.72x; the "
+                   "shared path (shared_partner_path) needs a wheelset of the other bogie with its own polygon, "
+                   "and these cars have one")
 @_TRAVEL
 def test_a_travelling_low_order_polygon_is_not_stated_firmly_on_its_neighbour(seed, speed, wheel, order, mm, copy):
     o = _stated(analyze(_car(seed, speed, ((wheel, order, mm),)), config=CFG)).get((copy, order))

@@ -442,7 +442,7 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             ambiguous = is_ambiguous(x, model, rail_boxes=n_rail, partner=partner, rail_alike=alike, path=path)
             stronger = _stronger_wheels(o, m, evidence) if ambiguous else []
             if on_shared_path(path, model):  # the partner's polygon: named first
-                mate = _partner(m, evidence)
+                mate = _partner(m, evidence, same_rate=True)
                 stronger = [str(evidence.positions.get(mate)), *stronger] if mate else stronger
             weak_own = ambiguous and x[2] >= 0.0 and is_improbable(x, model)
             if weak_own:  # no box shows it stronger: name this wheel and those showing it at all
@@ -596,7 +596,8 @@ def shared_partner_path(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: 
     lines; the other wheelset of one bogie is left out: it carries this wheelset's lines at the
     bogie's ratio and would repeat its pattern whatever the sources). Only boxes analysed at this
     box's revolution rate are compared. None when this line is not the weaker of its wheelset or no
-    such wheelset is recorded.
+    such wheelset is recorded. Where the bogies differ (a motor and a trailer bogie), their paths
+    differ and the ratios rarely meet: the rule then says nothing rather than something wrong.
 
     Notes
     -----
