@@ -601,8 +601,9 @@ def shared_partner_path(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: 
 
     Notes
     -----
-    The simulator's copies clear of their floor, one source in their bogie, agree across the bogies
-    within 0.09 (``benchmarks/history/2026-12-24-modal5.md``); ``model.path_match_at`` is 0.2.
+    In the simulator, 8 of 14 pairs of copies at SNR > 10 agree across the bogies within 0.09, and each
+    of the others shares a bogie with a second source (``benchmarks/history/2026-12-24-modal5.md``);
+    ``model.path_match_at`` is 0.2.
     """
     n = int(o.order)
     pos, ev = evidence.positions.get(m), evidence.channels.get(m)
