@@ -58,7 +58,9 @@ def test_channel_selects_what_is_reported_not_the_evidence(seed, speed, wheel, o
                    "where the path is not mass-like and its phase is not in or against phase; phase_locked lowers "
                    "the first's confidence a little, the second's not, and these records do not measure the path "
                    "(the boxes' broadband coherence is under the noise at 50-150 Hz); the axle partner's rule "
-                   "(copy_ratio_at 1/3) takes copies under 1/3 of the partner's, and these are 0.65x and 0.72x")
+                   "(copy_ratio_at 1/3) takes copies under 1/3 of the partner's, and these are 0.65x and 0.72x; the "
+                   "shared path (shared_partner_path) needs a wheelset of the other bogie with its own polygon, "
+                   "and these cars have one")
 @_TRAVEL
 def test_a_travelling_low_order_polygon_is_not_stated_firmly_on_its_neighbour(seed, speed, wheel, order, mm, copy):
     o = _stated(analyze(_car(seed, speed, ((wheel, order, mm),)), config=CFG)).get((copy, order))
@@ -193,3 +195,44 @@ def test_a_copy_on_a_wheelset_of_another_radius_sits_at_the_source_wheels_order(
     near = [e.order_estimate for e in f.channel("axlebox_3L").excluded
             if e.order_estimate is not None and abs(e.order_estimate - 7.76) < 0.05]
     assert near, "the copy is read at 8 x 0.97 on 3L"
+
+
+def test_the_strongest_line_of_its_order_is_not_stated_wheel_below_even_odds():
+    """Modal car 15 of the draw: order 5 on 2R (0.0205 mm) at 65 km/h, every other wheel round. 1R
+    shows a weak line at order 3 (19 Hz, under 1.3x its detection level, no other box showing it above
+    detection); no recorded box shows it stronger, so no neighbour's rule asks about it, and its own
+    evidence gives it a probability under 1/2 of being 1R's polygon. Stated "wheel", it would
+    contradict its own confidence: it is unresolved (tentative, 1R named), and 2R's polygon stays."""
+    from polywheel.detect.attribution import DEFAULT_MODEL
+
+    stated = _stated(analyze(_car(215006003, 65.4, (("2R", 5, 0.0205),)), config=CFG))
+    assert (stated[("2R", 5)].attribution, stated[("2R", 5)].state) == ("wheel", "confirmed")
+    weak = stated.get(("1R", 3))
+    assert weak is None or weak.attribution == "unresolved" and weak.state == "tentative", weak
+    if weak is not None:
+        assert weak.confidence < DEFAULT_MODEL.wheel_at and weak.possible_wheels[0] == "1R"
+    assert [k for k, o in stated.items() if o.attribution == "wheel"] == [("2R", 5)]
+
+
+def test_a_partner_copy_repeated_in_the_other_bogie_is_unresolved_and_names_the_partner():
+    """Modal car 110 of the draw: order 6 on 2L, 3R, 4L and 4R at 79 km/h (49 Hz); 2R and 3L are round.
+    The generator's own transfer (``car_transfer``, apart from the recording) carries a polygon to the
+    partner's box at one ratio on wheelsets 2 and 3 (the car is symmetric), 0.51 at -23 deg: the copies
+    on 2R and 3L are 0.6x of their partners', over ``copy_ratio_at``, and each is probable by its own
+    evidence. Their two ratios agree, which two polygons beside their partners' would only by chance:
+    both are stated unresolved with the partner named first; the four polygons stay "wheel"."""
+    from tests.validation.modal_car import WHEELS, car_transfer
+
+    seed, speed = 431553028, 79.1
+    car = random_car(np.random.default_rng(seed))
+    h = car_transfer(np.array([6 * speed / 3.6 / (2 * math.pi * car.wheel_radius)]), car)[0]
+    i = WHEELS.index
+    t2, t3 = h[i("2R"), i("2L")] / h[i("2L"), i("2L")], h[i("3L"), i("3R")] / h[i("3R"), i("3R")]
+    assert abs(t2 - t3) < 0.05 * abs(t2) and 0.4 < abs(t2) < 0.7  # one path, over a third
+    poly = (("3R", 6, 0.0516), ("4L", 6, 0.0447), ("4R", 6, 0.0651), ("2L", 6, 0.0296))
+    stated = _stated(analyze(_car(seed, speed, poly), config=CFG))
+    for copy, source in (("3L", "3R"), ("2R", "2L")):
+        o = stated[(copy, 6)]
+        assert (o.attribution, o.state) == ("unresolved", "tentative"), o
+        assert o.possible_wheels[:2] == (copy, source)
+    assert all(stated[(w, 6)].attribution == "wheel" for w, _, _ in poly)

@@ -26,7 +26,15 @@ of every axle box in the file (:class:`~polywheel.detect.evidence.RecordEvidence
   of the same order on the other wheel of its wheelset: the two wheels are one
   rigid body, so a polygon always shows on the partner's box, and near the
   wheelset and frame resonances at 0.2-0.7x its size): stated ``unresolved``
-  whatever its probability, naming the partner (:func:`copy_of_partner`).
+  whatever its probability, naming the partner (:func:`copy_of_partner`); so is a line whose
+  ratio to the partner's (complex) is repeated on a wheelset of the other bogie, within
+  :attr:`AttributionModel.path_match_at`: the wheelsets of a car are alike, so one path carries a
+  polygon to its partner's box on each, and one ratio on two wheelsets is a polygon and its copy
+  twice (:func:`shared_partner_path`);
+- **not probable enough**: a line that a recorded axle box shows stronger and that is less
+  probable than :attr:`AttributionModel.resolve_at`, or that none shows stronger and that is less
+  probable than :attr:`AttributionModel.wheel_at` (one half: "wheel" would contradict its own
+  confidence), is stated ``unresolved`` (:func:`is_improbable`).
 
 The track's and the resonances' lines stay exclusions (their rules keep their
 codes); what they leave becomes the features :data:`FEATURES` of a logistic
@@ -41,8 +49,9 @@ Each stated order gets:
 - ``attribution``: ``"wheel"``, or ``"unresolved"`` when an unrecorded wheel
   (or a channel with no wheel position) could be its source, or a recorded
   axle box shows it stronger and it is less probable than
-  :attr:`AttributionModel.resolve_at`, with ``possible_wheels`` naming the
-  candidates (this wheel first);
+  :attr:`AttributionModel.resolve_at` (none does: :attr:`AttributionModel.wheel_at`),
+  or by the rail's and the axle partner's rules above, with ``possible_wheels``
+  naming the candidates (this wheel first);
 - ``confidence``: the probability above (fitted; its reliability on a family it
   was not fitted on is in the benchmark history, and it is not calibrated there:
   over-confident on the modal family);
@@ -87,8 +96,11 @@ __all__ = [
     "evidence_channels",
     "is_ambiguous",
     "is_dropped",
+    "is_improbable",
     "on_its_rail",
     "rail_witnesses",
+    "shared_partner_path",
+    "on_shared_path",
     "copy_of_partner",
     "partner_dominance",
     "line_features",
@@ -156,6 +168,19 @@ class AttributionModel:
         A line at most this fraction of the same order on the recorded axle partner (the other wheel
         of its wheelset, one wheel size) is stated ``unresolved`` with the partner named
         (:func:`copy_of_partner`); 0 never.
+    path_match_at : float
+        A line on the weaker box of its wheelset is stated ``unresolved`` with the partner named when
+        its ratio to the partner's line is within this relative distance of the same ratio on a
+        wheelset of the other bogie (:func:`shared_partner_path`); 0 never.
+    path_source_at : float
+        That other wheelset's stronger line is at least this fraction of the partner's: a source of
+        its own, not a copy from this bogie (those reach at most 0.05x in the simulator and
+        independent families, 0.12x in the modal one).
+    wheel_at : float
+        A line that no recorded axle box shows stronger is stated ``unresolved`` below this
+        probability (:func:`is_improbable`). Not fitted: 1/2 is where the probability says the line
+        is more likely not this wheel's polygon than it is, so "wheel" would contradict its own
+        ``confidence``.
     """
 
     intercept: float = -3.040
@@ -171,6 +196,9 @@ class AttributionModel:
     rail_alike_at: float = 1.0
     rail_min_boxes: int = MIN_AXLES
     copy_ratio_at: float = 1 / 3
+    path_match_at: float = 0.2
+    path_source_at: float = 0.25
+    wheel_at: float = 0.5
 
     def __post_init__(self) -> None:
         if len(self.weights) != len(FEATURES):
@@ -183,6 +211,10 @@ class AttributionModel:
             raise ValueError("AttributionModel: rail_alike_at > 0 and rail_min_boxes >= 2")
         if not 0.0 <= self.copy_ratio_at < 1.0:
             raise ValueError(f"AttributionModel: copy_ratio_at must be in [0, 1), got {self.copy_ratio_at}")
+        if not (self.path_match_at >= 0.0 and self.path_source_at > 0.0):
+            raise ValueError("AttributionModel: path_match_at >= 0 and path_source_at > 0")
+        if not 0.0 <= self.wheel_at <= 1.0:
+            raise ValueError(f"AttributionModel: wheel_at must be in [0, 1], got {self.wheel_at}")
 
 
 #: The shipped model: weights fitted on 120 cars of three generator families (40 each: the
@@ -406,8 +438,15 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
                 continue
             partner = partner_dominance(o, m, evidence)
             alike, n_rail = rail_witnesses(o, m, evidence, cfg)
-            ambiguous = is_ambiguous(x, model, rail_boxes=n_rail, partner=partner, rail_alike=alike)
+            path = shared_partner_path(o, m, evidence, cfg, model)
+            ambiguous = is_ambiguous(x, model, rail_boxes=n_rail, partner=partner, rail_alike=alike, path=path)
             stronger = _stronger_wheels(o, m, evidence) if ambiguous else []
+            if on_shared_path(path, model):  # the partner's polygon: named first
+                mate = _partner(m, evidence, same_rate=True)
+                stronger = [str(evidence.positions.get(mate)), *stronger] if mate else stronger
+            weak_own = ambiguous and x[2] >= 0.0 and is_improbable(x, model)
+            if weak_own:  # no box shows it stronger: name this wheel and those showing it at all
+                stronger += _showing_wheels(o, m, evidence, cfg)
             if ambiguous and on_its_rail(x, model, n_rail, rail_alike=alike):
                 stronger += _alike_wheels(o, m, rail, evidence)
             near = min(x[0], x[1]) < math.log(model.tentative_margin)
@@ -416,7 +455,8 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             candidates = [] if m in unplaced else [w for w in (*stronger, *sources) if w != own]
             kept.append(replace(o, confidence=round(p, 3), state=state,
                                 attribution="unresolved" if unresolved or ambiguous else "wheel",
-                                possible_wheels=(own, *dict.fromkeys(candidates)) if candidates else ()))
+                                possible_wheels=(own, *dict.fromkeys(candidates))
+                                if candidates or (weak_own and m not in unplaced) else ()))
         out.append(replace(cf, orders=tuple(kept), excluded=(*dropped, *cf.excluded)) if dropped or kept
                    else cf)
     return Attributed(channels=out, warnings=tuple(warnings), features=feats)
@@ -455,18 +495,55 @@ def is_dropped(x: Sequence[float], model: AttributionModel) -> bool:
 
 
 def is_ambiguous(x: Sequence[float], model: AttributionModel, rail_boxes: int = 0,
-                 partner: float | None = None, rail_alike: float | None = None) -> bool:
+                 partner: float | None = None, rail_alike: float | None = None, path: float | None = None) -> bool:
     """Kept, but it could be a recorded neighbour's (stronger there, not probable enough as this
     wheel's: one order on several wheels of a rail looks so too), the rail's
-    (:func:`on_its_rail`) or the axle partner's (:func:`copy_of_partner`): stated ``unresolved``.
+    (:func:`on_its_rail`) or the axle partner's (:func:`copy_of_partner`, or its ratio to the
+    partner's line repeated on a wheelset of the other bogie: :func:`shared_partner_path`): stated
+    ``unresolved``.
 
     ``rail_boxes`` is the number of the other recorded axle boxes of this box's rail (one wheel size);
     ``partner`` the line's :func:`partner_dominance` (None without a recorded partner);
     ``rail_alike`` the rail's pattern over the boxes analysed at this box's speed
-    (:func:`rail_witnesses`; None: the feature ``x[6]``).
+    (:func:`rail_witnesses`; None: the feature ``x[6]``); ``path`` the line's
+    :func:`shared_partner_path` (None: no such wheelset).
     """
-    return on_its_rail(x, model, rail_boxes, rail_alike) or copy_of_partner(partner, model) or (
-        x[2] < 0.0 and probability((*x[:-1], 0.0), model) < model.resolve_at)
+    return (on_its_rail(x, model, rail_boxes, rail_alike) or copy_of_partner(partner, model)
+            or on_shared_path(path, model) or is_improbable(x, model))
+
+
+def on_shared_path(path: float | None, model: AttributionModel) -> bool:
+    """``path`` (:func:`shared_partner_path`) is within ``model.path_match_at`` (0: never).
+
+    Examples
+    --------
+    >>> on_shared_path(0.09, AttributionModel()), on_shared_path(0.5, AttributionModel())
+    (True, False)
+    >>> on_shared_path(None, AttributionModel()), on_shared_path(0.0, AttributionModel(path_match_at=0.0))
+    (False, False)
+    """
+    return path is not None and model.path_match_at > 0.0 and path <= model.path_match_at
+
+
+def is_improbable(x: Sequence[float], model: AttributionModel) -> bool:
+    """Not probable enough to be stated this wheel's polygon (as if every candidate was recorded):
+    below ``model.resolve_at`` when a recorded axle box shows the line stronger, below
+    ``model.wheel_at`` when none does.
+
+    The strongest line of its order is no neighbour's copy, but its size, margins and width may
+    still say it is more likely noise, a hump or a resonance than a polygon: stated "wheel" it
+    would contradict its own confidence.
+
+    Examples
+    --------
+    >>> m = AttributionModel()
+    >>> is_improbable((0.5, 0.2, 0.5, 0.0, 1.0, 0.0, 0.0, 0.2, 0.0, 0.0), m)  # strongest, weak
+    True
+    >>> is_improbable((2.0, 2.0, 0.5, 0.0, 1.0, 0.0, 0.0, 3.0, 0.0, 0.0), m)  # strongest, clear
+    False
+    """
+    p = probability((*x[:-1], 0.0), model)
+    return p < (model.resolve_at if x[2] < 0.0 else model.wheel_at)
 
 
 def copy_of_partner(partner: float | None, model: AttributionModel) -> bool:
@@ -489,6 +566,69 @@ def copy_of_partner(partner: float | None, model: AttributionModel) -> bool:
     False
     """
     return partner is not None and model.copy_ratio_at > 0.0 and partner <= math.log(model.copy_ratio_at)
+
+
+def _partner(m: str, evidence: RecordEvidence, same_rate: bool = False) -> str | None:
+    """The recorded channel on the other wheel of ``m``'s axle with ``m``'s wheel size (None: none)."""
+    pos = evidence.positions.get(m)
+    if pos is None:
+        return None
+    for k in _comparable(m, evidence, same_rate):
+        q = evidence.positions.get(k)
+        if q is not None and q.axle == pos.axle and q.side != pos.side:
+            return k
+    return None
+
+
+def shared_partner_path(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: AnalysisConfig,
+                        model: AttributionModel = DEFAULT_MODEL) -> float | None:
+    """How far line ``o``'s ratio to its stronger axle partner's is from the same ratio on a wheelset
+    of the other bogie: ``min |rho - rho_b| / |rho|``, ``rho`` = this line / the partner's (complex),
+    ``rho_b`` = the weaker / the stronger line of order ``o`` on wheelset ``b``.
+
+    The wheelsets and bogies of a car are alike, so the path from one wheel of a wheelset to its
+    partner's axle box is one transfer at a frequency, whichever wheelset and side (the car is
+    symmetric left to right and front to back): a polygon and its copy on the partner stand in that
+    ratio on every wheelset that carries one source. Two wheelsets in different bogies showing one
+    complex ratio are two such pairs; a polygon of this wheel beside the partner's would match the
+    other wheelset's ratio by chance only. The other wheelset's stronger line must be above detection
+    and at least ``model.path_source_at`` of this wheelset's (a source, not a copy of this bogie's
+    lines; the other wheelset of one bogie is left out: it carries this wheelset's lines at the
+    bogie's ratio and would repeat its pattern whatever the sources). Only boxes analysed at this
+    box's revolution rate are compared. None when this line is not the weaker of its wheelset or no
+    such wheelset is recorded. Where the bogies differ (a motor and a trailer bogie), their paths
+    differ and the ratios rarely meet: the rule then says nothing rather than something wrong.
+
+    Notes
+    -----
+    In the simulator, 8 of 14 pairs of copies at SNR > 10 agree across the bogies within 0.09, and each
+    of the others shares a bogie with a second source (``benchmarks/history/2026-12-24-modal5.md``);
+    ``model.path_match_at`` is 0.2.
+    """
+    n = int(o.order)
+    pos, ev = evidence.positions.get(m), evidence.channels.get(m)
+    mate = _partner(m, evidence, same_rate=True)
+    if pos is None or ev is None or mate is None or n not in ev.lines or n not in evidence.channels[mate].lines:
+        return None
+    own, source = ev.lines[n][0], evidence.channels[mate].lines[n][0]
+    if abs(source) <= abs(own) or abs(own) == 0.0:
+        return None
+    rho = own / source
+    axles: dict[int, dict[str, tuple[complex, float]]] = {}
+    for k in _comparable(m, evidence, same_rate=True):
+        q = evidence.positions.get(k)
+        if q is not None and bogie_of(q) != bogie_of(pos) and n in evidence.channels[k].lines:
+            axles.setdefault(q.axle, {})[q.side] = evidence.channels[k].lines[n]
+    best: float | None = None
+    for sides in axles.values():
+        if len(sides) != 2:
+            continue
+        (zs, fs), (zw, _) = sorted(sides.values(), key=lambda t: -abs(t[0]))
+        if abs(zs) <= cfg.detection_snr * fs or abs(zs) < model.path_source_at * abs(source):
+            continue
+        d = abs(rho - zw / zs) / abs(rho)
+        best = d if best is None else min(best, d)
+    return best
 
 
 def partner_dominance(o: OrderFinding, m: str, evidence: RecordEvidence) -> float | None:
@@ -560,6 +700,17 @@ def _stronger_wheels(o: OrderFinding, m: str, evidence: RecordEvidence) -> list[
     for k in _comparable(m, evidence):
         other = evidence.channels[k].lines
         if n in other and abs(other[n][0]) > own:
+            found.append((abs(other[n][0]), str(evidence.positions.get(k) or k)))
+    return [w for _, w in sorted(found, reverse=True)]
+
+
+def _showing_wheels(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: AnalysisConfig) -> list[str]:
+    """The other recorded wheels showing line ``o`` above detection, strongest first."""
+    n = int(o.order)
+    found = []
+    for k in _comparable(m, evidence):
+        other = evidence.channels[k].lines
+        if n in other and abs(other[n][0]) > cfg.detection_snr * other[n][1]:
             found.append((abs(other[n][0]), str(evidence.positions.get(k) or k)))
     return [w for _, w in sorted(found, reverse=True)]
 
