@@ -31,7 +31,8 @@ TRUE_X = {1: 10.0, 2: 7.2, 3: -5.0, 4: -7.8}
 ERRORS_L = {1: 0.0, 2: 0.012, 3: -0.015, 4: 0.010}
 
 
-def _run(lines_l: dict[int, complex], uncertainty_m: float, rules: tuple[str, ...] = ("track_fixed",)):
+def _run(lines_l: dict[int, complex], uncertainty_m: float, rules: tuple[str, ...] = ("track_fixed",),
+         errors_l: dict[int, float] = ERRORS_L):
     names = [f"axlebox_{w}" for w in WHEELS]
     lines = {n: lines_l.get(int(n[-2]), 0j) if n.endswith("L") else 0j for n in names}
     results = [
@@ -45,7 +46,7 @@ def _run(lines_l: dict[int, complex], uncertainty_m: float, rules: tuple[str, ..
                              signal=lambda n=n: n,  # type: ignore[arg-type,return-value]
                              samples=np.zeros(8), fs=10_000.0, rev_rate_hz=25.0, refined_orders={ORDER: float(ORDER)},
                              cancelled_max_order=0, distance_scale=1.0) for n in names}
-    measured = {n: TRUE_X[int(n[-2])] + (ERRORS_L[int(n[-2])] if n.endswith("L") else 0.0) for n in names}
+    measured = {n: TRUE_X[int(n[-2])] + (errors_l[int(n[-2])] if n.endswith("L") else 0.0) for n in names}
     record = RecordEvidence(channels=ev, positions={n: WheelPosition(axle=int(n[-2]), side=n[-1]) for n in names},
                             radii=dict.fromkeys(names, R), axle_positions=measured,
                             calibration=flat_calibration(), wheelbase_m=2.8,
@@ -96,21 +97,29 @@ def test_track_line_within_the_widened_tolerance_is_the_tracks():
     assert not any(widened[w] for w in ("1R", "2R", "3R", "4R"))
 
 
-def test_lines_of_their_own_phases_on_a_well_measured_rail_fall_to_the_one_rail_pattern():
-    """Phases that miss the track's on a well-measured rail do not keep a line that only one rail's
-    wheels carry, alike: measured positions can be biased beyond their spread, and polygons of one order
-    on every wheel of one side, none on the other, are the risk ``rail_common`` takes."""
+def test_polygons_with_their_own_phases_are_kept_on_a_well_measured_rail():
     rng = np.random.default_rng(20261216)
     phases = rng.uniform(0.0, 2 * np.pi, 4)
     lines = _set_lines({a: s * np.exp(1j * p) for a, s, p in zip(TRUE_X, (0.8, 0.4, 0.6, 0.5), phases, strict=True)})
     measured = {a: x + ERRORS_L[a] for a, x in TRUE_X.items()}
-    tolerance = np.hypot(0.6, ORDER * 0.01 / R)  # 0.71 rad
-    assert _max_deviation(lines, measured) > tolerance
-    assert not any(_run(lines, 0.01).values())  # the phases do not place it on the track
+    # beyond hypot(0.6, MAX_POSITION_PHASE_RAD) = 1.17 rad: the phases are the wheels' own
+    assert _max_deviation(lines, measured) > track_fixed.phase_tolerance(0.6, track_fixed.MAX_POSITION_PHASE_RAD)
     out = _run(lines, 0.01, rules=("track_fixed", "rail_common"))
+    assert not any(out.values())  # neither the phases nor the one-rail pattern (the phases decide)
+
+
+def test_a_track_line_on_biased_positions_falls_to_the_one_rail_pattern():
+    """Both wheelbases read 2.5 cm long (the inner axles off, the outer not): the spread of the four
+    lengths says nothing of it, and the phases miss the track's by 0.97 rad, past the test's 0.71 rad
+    but within the 1.17 rad past which they would be the wheels' own; the one-rail pattern decides."""
+    lines = _track_line()
+    biased = {1: 0.0, 2: -0.025, 3: 0.025, 4: 0.0}
+    deviation = _max_deviation(lines, {a: x + biased[a] for a, x in TRUE_X.items()})
+    assert np.hypot(0.6, ORDER * 0.01 / R) < deviation < track_fixed.phase_tolerance(0.6, 1.0)
+    assert not any(_run(lines, 0.01, errors_l=biased).values())  # not the track's by the phases
+    out = _run(lines, 0.01, rules=("track_fixed", "rail_common"), errors_l=biased)
     assert all(out[w] == ["rail_common"] for w in ("1L", "2L", "3L", "4L"))
     assert not any(out[w] for w in ("1R", "2R", "3R", "4R"))
-
 
 def test_positions_too_coarse_for_the_order_leave_the_line_to_rail_common():
     rng = np.random.default_rng(7)

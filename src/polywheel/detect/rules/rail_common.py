@@ -8,7 +8,11 @@ proves it by the phases once the axle delays are removed; this rule judges
 every line that test left: on a rail whose delays were not measured (short
 records at low speed, where the long waves do not correlate between axles),
 where they were measured too coarsely for the order's phases, and where they
-were measured but the phases missed. Measured positions carry a bias their
+were measured but the phases missed by less than the widest tolerance the
+phase test means something at (``hypot(0.6, MAX_POSITION_PHASE_RAD)``, 1.17
+rad; beyond it the phases are the wheels' own, and the line is kept: polygons
+of one order on every wheel of a rail, fleet-wide polygonisation, are told
+from the track there). Measured positions carry a bias their
 spread does not show: on the independent intercity car (2.56 m wheelbase,
 19 m bogie centres) both wheelbases read 3 cm long, so the spread of the four
 lengths says 1 cm while the inner axles are 4 cm off, 0.9 rad at order 10,
@@ -36,8 +40,10 @@ rail's; the excluded line keeps its reason, and a fleet sees such a wheel
 again on another track where the corrugation is absent.
 
 Triggers: order 14 at 0.008 mm on 1L, 2L, 3L and 4L, nothing at 14 on the R
-wheels (or at most 0.003 mm there), with or without measured axle positions.
-Does not: order 14 on all eight wheels (both rails, alike), order 14 on three
+wheels (or at most 0.003 mm there), with no measured axle positions or with
+phases that miss the track's by under 1.17 rad.
+Does not: phases 1.2 rad or more off the track's on measured positions, order
+14 on all eight wheels (both rails, alike), order 14 on three
 L wheels with the fourth without it, 0.03 mm on 1L beside 0.005 mm on 2L-4L,
 or the R wheels at 0.006 mm beside 0.008 mm on the L wheels.
 """
@@ -96,6 +102,8 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: track_f
             other = [o.amplitude_mm for n in partners for o in by_name[n].orders if o.order == order]
             if other and max(other) * cfg.amplitude_ratio > min(sizes):
                 continue  # the other rail carries it beyond cross-talk: a polygon there, or both rails'
+            if track_fixed.own_phases(names, evidence, order, cfg.phase_tolerance):
+                continue  # measured delays, and the phases are the wheels' own, not the track's
             wheels = ", ".join(str(evidence.positions[n]) for n in names)
             elsewhere = "on none of the other rail" if not other else (
                 f"on the other rail at most {max(other):.3f} mm, its cross-talk through the wheelsets")

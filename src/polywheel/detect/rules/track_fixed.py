@@ -47,6 +47,7 @@ Does not: order-12 polygons of independent phases on the two wheels.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -137,6 +138,73 @@ def positions_known(evidence: RecordEvidence, names: Sequence[str], order: float
     return error <= MAX_POSITION_PHASE_RAD
 
 
+def _rail_scale(names: Sequence[str], evidence: RecordEvidence) -> float | None:
+    """The one distance scale of the rail's channels, or None when their orders or scales differ."""
+    radii = [float(evidence.radii[n]) for n in names]
+    given = [evidence.channels[n].distance_scale for n in names]
+    scales = [s for s in given if s is not None]
+    if not same_radius(radii) or len(scales) < len(given) or np.ptp(scales) > _SCALE_TOLERANCE:
+        return None  # orders differ from wheel to wheel, or the distances are not one scale of the measured ones
+    return float(scales[0])
+
+
+def _measured_orders(names: Sequence[str], evidence: RecordEvidence, orders: Sequence[int]) -> dict[int, float]:
+    """Of ``orders``, those the phases can judge on the rail ``names``, each with the mean refined order
+    its line is read at (not read from the track-cancelled record; positions known at that order)."""
+    ev = evidence.channels
+    judged: dict[int, float] = {}
+    for n_ord in orders:
+        if any(n_ord <= ev[n].cancelled_max_order for n in names):
+            continue
+        refined = [ev[n].refined_orders[n_ord] for n in names if n_ord in ev[n].refined_orders]
+        if refined and positions_known(evidence, names, n_ord):
+            judged[n_ord] = float(np.mean(refined))
+    return judged
+
+
+def delay_removed_lines(
+    names: Sequence[str], evidence: RecordEvidence, judged: Mapping[int, float], scale: float, base_rad: float
+) -> dict[int, tuple[np.ndarray, float]]:
+    """Order -> (the line amplitudes ``Y_j exp(-i o p_j / R)`` of the rail ``names``, the phase test's tolerance).
+
+    A track line's are in phase; ``judged`` is :func:`_measured_orders`' map, ``scale`` the rail's
+    distance scale, ``base_rad`` the lines' own phase spread (``phase_tolerance`` of the settings).
+    """
+    ev, positions = evidence.channels, evidence.axle_positions
+    radii = np.array([float(evidence.radii[n]) for n in names])
+    # one channel's angle signal at a time (the evidence rebuilds it), every order read on it
+    lines: dict[str, dict[int, complex]] = {}
+    for n in names:
+        sig = ev[n].angle_signal()
+        lines[n] = {n_ord: dft_complex(sig, o) for n_ord, o in judged.items()}
+        del sig
+    out = {}
+    for n_ord, o in judged.items():
+        z = np.array([lines[n][n_ord] * np.exp(-1j * o * scale * positions[n] / r) for n, r in zip(names, radii, strict=True)])
+        error = position_phase_error(o, float(radii.max()), scale, evidence.axle_position_uncertainty_m)
+        out[n_ord] = (z, phase_tolerance(base_rad, error))
+    return out
+
+
+def own_phases(names: Sequence[str], evidence: RecordEvidence, order: int, base_rad: float) -> bool:
+    """Whether order ``order``'s lines on the rail ``names`` have phases of their own, not the track's.
+
+    True when the axle positions are measured well enough at this order and, the delays removed, a
+    phase lies beyond the widest tolerance the test means something at (``hypot(base_rad,
+    MAX_POSITION_PHASE_RAD)``, 1.17 rad at the default 0.6): measured positions can be biased beyond
+    their spread, so a line between the test's tolerance and that bound is neither the track's by its
+    phases nor shown to be the wheels'.
+    """
+    if not names or any(n not in evidence.axle_positions for n in names):
+        return False
+    scale = _rail_scale(names, evidence)
+    judged = _measured_orders(names, evidence, [order]) if scale is not None else {}
+    if not judged or scale is None:
+        return False
+    z, _ = delay_removed_lines(names, evidence, judged, scale, base_rad)[order]
+    return not in_phase_and_alike(z, math.inf, phase_tolerance(base_rad, MAX_POSITION_PHASE_RAD))
+
+
 def apply_measured(
     results: list[ChannelFindings], evidence: RecordEvidence, cfg: Settings
 ) -> list[ChannelFindings]:
@@ -144,41 +212,16 @@ def apply_measured(
     positions = evidence.axle_positions
     if not positions:
         return results
-    spread = evidence.axle_position_uncertainty_m
     by_name = {c.channel: c for c in results}
-    ev = evidence.channels
-    names_with = [n for n in positions if n in by_name and n in ev]
+    names_with = [n for n in positions if n in by_name and n in evidence.channels]
     for side, names in group_channels(names_with, evidence.positions, "rail").items():
-        if len(names) < MIN_AXLES:
+        if len(names) < MIN_AXLES or (scale := _rail_scale(names, evidence)) is None:
             continue
-        radii = np.array([float(evidence.radii[n]) for n in names])
-        given = [ev[n].distance_scale for n in names]
-        scales = [s for s in given if s is not None]
-        if not same_radius(radii) or len(scales) < len(given) or np.ptp(scales) > _SCALE_TOLERANCE:
-            continue  # orders differ from wheel to wheel, or the distances are not one scale of the measured ones
-        scale = float(scales[0])
         reported = sorted({o.order for n in names for o in by_name[n].orders})
-        judged: dict[int, float] = {}  # integer order -> the mean refined order its line is read at
-        for n_ord in reported:
-            if any(n_ord <= ev[n].cancelled_max_order for n in names):
-                continue
-            refined = [ev[n].refined_orders[n_ord] for n in names if n_ord in ev[n].refined_orders]
-            if refined and positions_known(evidence, names, n_ord):  # else rail_common judges it
-                judged[n_ord] = float(np.mean(refined))
+        judged = _measured_orders(names, evidence, reported)  # the rest: rail_common judges them
         if not judged:
             continue
-        # one channel's angle signal at a time (the evidence rebuilds it), every order read on it
-        lines: dict[str, dict[int, complex]] = {}
-        for n in names:
-            sig = ev[n].angle_signal()
-            lines[n] = {n_ord: dft_complex(sig, o) for n_ord, o in judged.items()}
-            del sig
-        for n_ord, o in judged.items():
-            z = np.array([
-                lines[n][n_ord] * np.exp(-1j * o * scale * positions[n] / r)
-                for n, r in zip(names, radii, strict=True)
-            ])
-            tolerance = phase_tolerance(cfg.phase_tolerance, position_phase_error(o, float(radii.max()), scale, spread))
+        for n_ord, (z, tolerance) in delay_removed_lines(names, evidence, judged, scale, cfg.phase_tolerance).items():
             if not in_phase_and_alike(z, cfg.amplitude_ratio, tolerance):
                 continue
             axles = ", ".join(str(p.axle) for n in names if (p := evidence.positions[n]) is not None)
@@ -186,7 +229,7 @@ def apply_measured(
                 "fixed to the track (rail corrugation or another periodic feature): the same line, "
                 f"in phase after the axle delays, on axles {axles} of the {side} rail"
             )
-            exclude_order(by_name, names, n_ord, reason, rule=CODE, order_estimate=round(o, 3))
+            exclude_order(by_name, names, n_ord, reason, rule=CODE, order_estimate=round(judged[n_ord], 3))
     return [by_name[c.channel] for c in results]
 
 
