@@ -1,11 +1,13 @@
-"""Attribution across three generator families: fit on two, score on the third, report the worst.
+"""Attribution across four generator families: fit on the others, score on each held out, report the worst.
 
-Families (structurally different; none shares physics with another):
+Families (the first three structurally different; none shares physics with another):
 
 - ``simulator``: :mod:`polywheel.dynamics` (the project's own simulator);
 - ``independent``: ``tests/validation/independent_car.py`` (receptance car, random preset);
 - ``modal``: ``tests/validation/modal_car.py`` (discrete sleepers, flexible frame, patch filter,
-  bracket-mounted sensors; random geometry).
+  bracket-mounted sensors; random geometry);
+- ``simvar``: the project's simulator on a vehicle and track drawn per car from wide ranges
+  (``benchmarks/simvar_family.py``; added after the rules were written, so none was tuned on it).
 
 Each family draws the same kinds of case (seeded): round cars (some with hum or whole-record
 corrugation on an integer order of one rail), one or two polygonal wheels with orders 1-36
@@ -13,7 +15,7 @@ corrugation on an integer order of one rail), one or two polygonal wheels with o
 as one axle box and as one wheelset (partial cars). Every line the exclusion rules leave is kept
 with its attribution features (:data:`polywheel.detect.attribution.FEATURES`) and its truth
 (is it this wheel's polygon). Then, in each rotation, the logistic weights and the drop threshold
-are chosen on two families and scored once on the third: wheel-level F1 of the whole car (stated
+are chosen on the other families and scored once on the held-out one: wheel-level F1 of the whole car (stated
 = kept), round-wheel cars flagged, partial cars' lines stated "wheel" on a round wheel, partial
 recall, and a reliability table of the stated confidence (held-out). The rule set is judged by
 its worst family.
@@ -50,7 +52,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-FAMILIES = ("simulator", "independent", "modal")
+FAMILIES = ("simulator", "independent", "modal", "simvar")
 WHEELS = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
 DURATION_S = 2.0
 #: ``AttributionModel.rail_alike_at`` tried (with three other boxes on a rail: 1, 2 or 3 of them alike);
@@ -133,6 +135,10 @@ def build(case: dict[str, Any]) -> Any:
                                corrugation={case["corr_rail"]: (lam, 0.01)} if lam else None,
                                hum=case["hum"], seed=seed)
         return rec
+    if fam == "simvar":  # benchmarks/simvar_family.py: the simulator on a vehicle and track drawn per car
+        from simvar_family import simvar_recording
+
+        return simvar_recording(case, _observable, DURATION_S)
     from polywheel.dynamics import Scenario, simulate
     from polywheel.excitation.track import Corrugation
     from polywheel.params import Harmonic
@@ -513,8 +519,9 @@ def rotate(path: Path, shipped: bool, copy_ties: str = "protect") -> int:
         train = [r for r in rows if r["family"] != held]
         models = {"rules only": none, "shipped": DEFAULT_MODEL}
         if not shipped and len(fams) > 1:
-            models["fit on the other two"] = choose(train, DEFAULT_MODEL, platt=False, copy_ties=copy_ties)
-            models["fit on the other two, cross-family Platt"] = choose(train, DEFAULT_MODEL, copy_ties=copy_ties)
+            others = f"fit on the other {('one', 'two', 'three')[len(fams) - 2] if len(fams) <= 4 else len(fams) - 1}"
+            models[others] = choose(train, DEFAULT_MODEL, platt=False, copy_ties=copy_ties)
+            models[others + ", cross-family Platt"] = choose(train, DEFAULT_MODEL, copy_ties=copy_ties)
         for name, m in models.items():
             s = score(test, m)
             worst[name] = min(worst.get(name, 1.0), s["f1"])
@@ -526,7 +533,7 @@ def rotate(path: Path, shipped: bool, copy_ties: str = "protect") -> int:
                   f"('wheel' {s['channel_wheel_f1']:.3f}, extra {s['channel_wheel_fp']}) | "
                   f"{s['partial_wheel_on_round']} (wrong 'wheel' {s['partial_wheel_wrong']}) | "
                   f"{s['partial_recall']:.2f} of {s['partial_want']} |")
-            if name.startswith("fit on the other two"):
+            if name.startswith("fit on the other"):
                 print(f"|  |  | ({_model_text(m)}) |  |  |  |  |  |  |  |  |  |  |")
             if name == "rules only":  # main's confidence 1 - 1/SNR^2 is >= 0.94 for every stated line
                 n_w = sum(n for _, n, _, _ in s["reliability"])
@@ -613,12 +620,16 @@ def _radius(case: dict[str, Any]) -> float:
         from tests.validation.independent_car import HIDDEN, HIGH_SPEED, INTERCITY, METRO
 
         return float((METRO, INTERCITY, HIGH_SPEED, HIDDEN)[int(rng.integers(0, 4))].wheel_radius)
+    if case["family"] == "simvar":
+        from simvar_family import draw_car
+
+        return draw_car(case).wheel_radius
     return 0.46
 
 
 def round_lines(path: Path) -> int:
     """Every line stated "wheel" on a round car (round or corrugated; whole car and ``--channel``)
-    under the weights fitted on the other two families: its features and the same order's size on
+    under the weights fitted on the other families: its features and the same order's size on
     every axle box relative to this one."""
     from polywheel.detect.attribution import DEFAULT_MODEL, FEATURES
 
@@ -653,7 +664,8 @@ def _model_text(m: Any, digits: int = 2) -> str:
             f"unresolved {m.unresolved_intercept:.{digits}f} + {m.unresolved_scale:.{digits}f} x score, "
             f"drop below {m.drop_below:.2f}, unresolved below {m.resolve_at:.2f} when stronger elsewhere "
             f"(below {m.wheel_at:.2f} when not), "
-            f"unresolved at rail_alike >= {m.rail_alike_at:.2f}, or at most {m.copy_ratio_at:.2f} of the axle partner")
+            + (f"unresolved at rail_alike >= {m.rail_alike_at:.2f}" if m.rail_alike_at <= 1 else "rail rule off")
+            + f", or at most {m.copy_ratio_at:.2f} of the axle partner")
 
 
 def main(argv: list[str] | None = None) -> int:
