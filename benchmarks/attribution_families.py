@@ -21,6 +21,9 @@ its worst family.
 Usage::
 
     python benchmarks/attribution_families.py collect --cars 60 --out /tmp/attr.jsonl   # 80 cars per family
+    python benchmarks/attribution_families.py collect --cars 60 --radius-spread-mm 2 --out /tmp/worn.jsonl
+    # worn radii: each wheel nominal + uniform(-1, +1) mm; --radii-given nominal: the recording states
+    # the nominal radius on every channel (wear unknown to the user)
     python benchmarks/attribution_families.py rotate /tmp/attr.jsonl
     python benchmarks/attribution_families.py rotate /tmp/attr.jsonl --shipped   # score the shipped model
     python benchmarks/attribution_families.py rotate /tmp/attr.jsonl --copy-ties off   # ties: the copy rule off
@@ -93,14 +96,35 @@ def cases(family: str, n: int, seed: int = 22) -> list[dict[str, Any]]:
     return out
 
 
-def _observable(case: dict[str, Any], radius: float) -> None:
-    """Drop polygon orders above 1.5 kHz (beyond the observable band of every family)."""
+def _observable(case: dict[str, Any], radius: float | dict[str, float]) -> None:
+    """Drop polygon orders above 1.5 kHz (beyond the observable band of every family), each wheel's
+    against its own radius (one radius for the car, or per wheel)."""
     v = case["speed_kmh"] / 3.6
     for w in list(case["polygons"]):
+        r = radius[w] if isinstance(radius, dict) else radius
         case["polygons"][w] = {n: mm for n, mm in case["polygons"][w].items()
-                               if n * v / (2 * math.pi * radius) <= 1500.0}
+                               if n * v / (2 * math.pi * r) <= 1500.0}
         if not case["polygons"][w]:
             del case["polygons"][w]
+
+
+def wheel_radii(case: dict[str, Any], nominal: float) -> dict[str, float] | None:
+    """Worn radii (m) of ``case``'s wheels: ``nominal`` + uniform(-S/2, +S/2) mm per wheel, S =
+    ``case["radius_spread_mm"]``, from the car's own stream (the case's other draws are untouched);
+    None at S = 0 (every wheel ``nominal``: the cases of before)."""
+    spread = float(case.get("radius_spread_mm", 0.0))
+    if spread <= 0:
+        return None
+    dev = np.random.default_rng([case["seed"], 7]).uniform(-spread / 2, spread / 2, len(WHEELS))
+    return {w: nominal + float(d) * 1e-3 for w, d in zip(WHEELS, dev, strict=True)}
+
+
+def _as_given(rec: Any, case: dict[str, Any], nominal: float) -> Any:
+    """``rec`` with the radii a user gives: the worn ones (``case["radii_given"]`` "exact", the
+    generators' own) or ``nominal`` for every channel ("nominal": wear unknown to the user)."""
+    if case.get("radii_given", "exact") == "exact" or not case.get("radius_spread_mm", 0.0):
+        return rec
+    return dataclasses.replace(rec, wheel_radius=dict.fromkeys(rec.channels, nominal))
 
 
 def build(case: dict[str, Any]) -> Any:
@@ -111,12 +135,13 @@ def build(case: dict[str, Any]) -> Any:
         from tests.validation.modal_car import modal_car_recording, random_car
 
         car = random_car(rng)
-        _observable(case, car.wheel_radius)
+        radii = wheel_radii(case, car.wheel_radius)
+        _observable(case, radii or car.wheel_radius)
         lam = 2 * math.pi * car.wheel_radius / case["corr_order"] if case["corr_order"] else 0.0
         rec, _ = modal_car_recording(car, speed_kmh=speed, duration_s=DURATION_S, polygons=case["polygons"],
                                      corrugation={case["corr_rail"]: (lam, 0.01)} if lam else None,
-                                     hum=case["hum"], seed=seed)
-        return rec
+                                     hum=case["hum"], seed=seed, radii=radii)
+        return _as_given(rec, case, car.wheel_radius)
     if fam == "independent":
         from tests.validation.independent_car import (
             HIDDEN,
@@ -127,18 +152,20 @@ def build(case: dict[str, Any]) -> Any:
         )
 
         veh = (METRO, INTERCITY, HIGH_SPEED, HIDDEN)[int(rng.integers(0, 4))]
-        _observable(case, veh.wheel_radius)
+        radii = wheel_radii(case, veh.wheel_radius)
+        _observable(case, radii or veh.wheel_radius)
         lam = 2 * math.pi * veh.wheel_radius / case["corr_order"] if case["corr_order"] else 0.0
         rec, _ = car_recording(veh, speed_kmh=speed, duration_s=DURATION_S, polygons=case["polygons"],
                                corrugation={case["corr_rail"]: (lam, 0.01)} if lam else None,
-                               hum=case["hum"], seed=seed)
-        return rec
+                               hum=case["hum"], seed=seed, radii=radii)
+        return _as_given(rec, case, veh.wheel_radius)
     from polywheel.dynamics import Scenario, simulate
     from polywheel.excitation.track import Corrugation
     from polywheel.params import Harmonic
 
     radius = 0.46
-    _observable(case, radius)
+    radii = wheel_radii(case, radius)
+    _observable(case, radii or radius)
     corr = None
     if case["corr_order"]:
         lam = 2 * math.pi * radius / case["corr_order"]
@@ -146,8 +173,8 @@ def build(case: dict[str, Any]) -> Any:
     sc = Scenario(speed_kmh=speed, duration=DURATION_S, track_irregularity="chinese", noise_rms=0.5, seed=seed,
                   polygons={w: tuple(Harmonic(n, mm * 1e-3, phase=float(rng.uniform(0, 6.28)))
                                      for n, mm in p.items()) for w, p in case["polygons"].items()},
-                  corrugation=corr)
-    return simulate(sc)
+                  corrugation=corr, **({"wheel_radii": radii} if radii else {}))
+    return _as_given(simulate(sc), case, radius)
 
 
 def _views(case: dict[str, Any]) -> list[tuple[str, list[str]]]:
@@ -216,32 +243,51 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
                                "true": int(o.order) in {int(n) for n in truth.get(w, {})}})
         want = [{"wheel": w, "order": int(n)} for w in wheels for n in truth.get(w, {})]
         rows.append({"family": case["family"], "car": case["car"], "kind": case["kind"], "view": view,
+                     **_wear(case.get("radius_spread_mm", 0.0), case.get("radii_given", "exact")),
                      **({"lines": raw} if view == "whole" else {}),
                      "speed_kmh": case["speed_kmh"], "wheels": wheels, "round": [w for w in wheels if w not in truth],
                      "stated": stated, "want": want})
     return rows
 
 
+def _wear(spread_mm: float, given: str) -> dict[str, Any]:
+    """What a case and its rows carry of the worn radii: nothing at S = 0 (the rows of before)."""
+    return {"radius_spread_mm": spread_mm, "radii_given": given} if spread_mm > 0 else {}
+
+
 def append_cases(families: Iterable[str], n: int, out: Path,
-                 rows_of: Callable[[dict[str, Any]], list[dict[str, Any]]]) -> None:
+                 rows_of: Callable[[dict[str, Any]], list[dict[str, Any]]],
+                 spread_mm: float = 0.0, given: str = "exact") -> None:
     """Append ``rows_of(case)`` for the ``n`` cars of each family to ``out`` (JSON lines), skipping
-    the cars already there: a collect stopped half way goes on where it stopped."""
+    the cars already there: a collect stopped half way goes on where it stopped. ``spread_mm`` and
+    ``given``: the wheels' worn radii (:func:`wheel_radii`) and the radii the recording states
+    ("exact" or "nominal"); a file collected with other radii is not appended to."""
+    wear = _wear(spread_mm, given)
     done = set()
     if out.exists():
-        done = {(r["family"], r["car"]) for r in map(json.loads, out.read_text().splitlines())}
+        old = list(map(json.loads, out.read_text().splitlines()))
+        other = {(r.get("radius_spread_mm", 0.0), r.get("radii_given", "exact")) for r in old} - {
+            (wear.get("radius_spread_mm", 0.0), wear.get("radii_given", "exact"))}
+        if other:
+            raise SystemExit(f"error: {out} holds cars collected with radius spread / radii given {sorted(other)}; "
+                             "collect this setting into another file")
+        done = {(r["family"], r["car"]) for r in old}
     with out.open("a") as fh:
         for fam in families:
             t0 = time.process_time()
             for case in cases(fam, n):
+                case.update(wear)
                 if (fam, case["car"]) not in done:
                     fh.writelines(json.dumps(row) + "\n" for row in rows_of(case))
                     fh.flush()
             print(f"{fam}: {n} cars collected in {time.process_time() - t0:.0f} CPU s", file=sys.stderr)
 
 
-def collect(families: Iterable[str], n: int, out: Path) -> int:
-    """Collect ``n`` cars of each family into ``out`` (JSON lines; appended, cars already there skipped)."""
-    append_cases(families, n, out, collect_case)
+def collect(families: Iterable[str], n: int, out: Path, spread_mm: float = 0.0, given: str = "exact") -> int:
+    """Collect ``n`` cars of each family into ``out`` (JSON lines; appended, cars already there
+    skipped); wheels' radii nominal + uniform(-``spread_mm``/2, +``spread_mm``/2) mm, stated to the
+    detector as drawn (``given`` "exact") or as the nominal radius ("nominal")."""
+    append_cases(families, n, out, collect_case, spread_mm, given)
     return 0
 
 
@@ -663,6 +709,10 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--cars", type=int, default=40)
     c.add_argument("--families", default=",".join(FAMILIES))
     c.add_argument("--out", type=Path, required=True)
+    c.add_argument("--radius-spread-mm", type=float, default=0.0,
+                   help="worn radii: each wheel nominal + uniform(-S/2, +S/2) mm (default 0: one radius per car)")
+    c.add_argument("--radii-given", choices=("exact", "nominal"), default="exact",
+                   help="the radii the recording states: each wheel's own, or the nominal one for every channel")
     r = sub.add_parser("rotate")
     r.add_argument("path", type=Path)
     r.add_argument("--shipped", action="store_true")
@@ -684,7 +734,11 @@ def main(argv: list[str] | None = None) -> int:
         if bad or not 1 <= args.cars <= 99:  # the same-order cars are numbered from 100
             print(f"error: families must be among {', '.join(FAMILIES)} and --cars in 1-99", file=sys.stderr)
             return 2
-        return collect(fams, args.cars, args.out)
+        if not 0 <= args.radius_spread_mm <= 50 or (args.radii_given == "nominal" and not args.radius_spread_mm):
+            print("error: --radius-spread-mm must be in 0-50 mm, and --radii-given nominal needs a spread > 0",
+                  file=sys.stderr)
+            return 2
+        return collect(fams, args.cars, args.out, args.radius_spread_mm, args.radii_given)
     if args.cmd == "round":
         return round_lines(args.path)
     return rotate(args.path, args.shipped, args.copy_ties)

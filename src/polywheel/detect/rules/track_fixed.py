@@ -41,6 +41,11 @@ Two cases, one signature:
   polygons of one order pass the pair test by chance (equal amplitudes: about
   one pair in nine).
 
+Wheels worn to unequal radii (within :func:`~polywheel.detect.grouping.same_radius`) read one track
+wavelength ``L`` at unequal orders ``2 pi R_j / L``; both cases read each wheel's line at its own order
+of that wavelength (:func:`same_wavelength_orders`), not at one order number on every wheel (whose
+phases drift apart over the record: issue 22, worn radii).
+
 Triggers: the same order-12 line with those phases on both axles of a rail.
 Does not: order-12 polygons of independent phases on the two wheels.
 """
@@ -162,25 +167,43 @@ def _measured_orders(names: Sequence[str], evidence: RecordEvidence, orders: Seq
     return judged
 
 
+def same_wavelength_orders(order: float, radii: Sequence[float] | np.ndarray) -> np.ndarray:
+    """The order on each wheel of ``radii`` of one track wavelength, ``order`` its mean over them.
+
+    A line fixed to the track (wavelength ``L``) is at order ``2 pi R_j / L`` on wheel ``j``: wheels
+    of worn, unequal radii read it at unequal orders, and a line read at one order on each drifts in
+    phase by ``2 pi dn N`` over a record of ``N`` revolutions (``dn = n dR / R``: 1.7 rad at order 24
+    and ``dR`` 1.7 mm over 17 revolutions). At equal radii every wheel reads ``order`` itself.
+    """
+    r = np.asarray(radii, dtype=float)
+    if float(np.ptp(r)) == 0.0:
+        return np.full(r.size, float(order))
+    return float(order) * r / float(np.mean(r))
+
+
 def delay_removed_lines(
     names: Sequence[str], evidence: RecordEvidence, judged: Mapping[int, float], scale: float, base_rad: float
 ) -> dict[int, tuple[np.ndarray, float]]:
-    """Order -> (the line amplitudes ``Y_j exp(-i o p_j / R)`` of the rail ``names``, the phase test's tolerance).
+    """Order -> (the line amplitudes ``Y_j exp(-i o_j p_j / R_j)`` of the rail ``names``, the phase test's tolerance).
 
     A track line's are in phase; ``judged`` is :func:`_measured_orders`' map, ``scale`` the rail's
     distance scale, ``base_rad`` the lines' own phase spread (``phase_tolerance`` of the settings).
+    Each wheel's line is read at the order of one track wavelength on that wheel
+    (:func:`same_wavelength_orders`: the judged order itself where the radii are equal).
     """
     ev, positions = evidence.channels, evidence.axle_positions
     radii = np.array([float(evidence.radii[n]) for n in names])
+    at = {n_ord: same_wavelength_orders(o, radii) for n_ord, o in judged.items()}
     # one channel's angle signal at a time (the evidence rebuilds it), every order read on it
     lines: dict[str, dict[int, complex]] = {}
-    for n in names:
+    for j, n in enumerate(names):
         sig = ev[n].angle_signal()
-        lines[n] = {n_ord: dft_complex(sig, o) for n_ord, o in judged.items()}
+        lines[n] = {n_ord: dft_complex(sig, float(at[n_ord][j])) for n_ord in judged}
         del sig
     out = {}
     for n_ord, o in judged.items():
-        z = np.array([lines[n][n_ord] * np.exp(-1j * o * scale * positions[n] / r) for n, r in zip(names, radii, strict=True)])
+        z = np.array([lines[n][n_ord] * np.exp(-1j * o_j * scale * positions[n] / r)
+                      for n, r, o_j in zip(names, radii, at[n_ord], strict=True)])
         error = position_phase_error(o, float(radii.max()), scale, evidence.axle_position_uncertainty_m)
         out[n_ord] = (z, phase_tolerance(base_rad, error))
     return out
@@ -253,6 +276,23 @@ def _missing_on_rail(
     return False
 
 
+def _pair_lines(evidence: RecordEvidence, front: str, rear: str, n: int, wheelbase: float) -> tuple[complex, complex, complex]:
+    """``(Y_front, Y_rear, exp(-i k b))`` of order ``n`` on an axle pair of one rail, ``k`` the track's wavenumber.
+
+    At equal radii the lines are the evidence's own (``k = n / R``); worn, unequal radii put one track
+    wavelength at unequal orders on the two wheels (:func:`same_wavelength_orders`), so each line is
+    read off its wheel's angle signal at its own order of that wavelength.
+    """
+    r_f, r_r = float(evidence.radii[front]), float(evidence.radii[rear])
+    ev = evidence.channels
+    if r_f == r_r:
+        return ev[front].lines[n][0], ev[rear].lines[n][0], complex(np.exp(-1j * n * wheelbase / r_f))
+    o_f, o_r = same_wavelength_orders(n, (r_f, r_r))
+    y_f = dft_complex(ev[front].angle_signal(), float(o_f))
+    y_r = dft_complex(ev[rear].angle_signal(), float(o_r))
+    return y_f, y_r, complex(np.exp(-1j * float(o_f) * wheelbase / r_f))
+
+
 def apply_pairs(
     results: list[ChannelFindings], evidence: RecordEvidence, cfg: Settings
 ) -> list[ChannelFindings]:
@@ -274,10 +314,9 @@ def apply_pairs(
             continue
         common = {o.order for o in by_name[front].orders} & {o.order for o in by_name[rear].orders}
         for n in sorted(common):
-            y_f, y_r = evidence.channels[front].lines[n][0], evidence.channels[rear].lines[n][0]
+            y_f, y_r, expected = _pair_lines(evidence, front, rear, n, wheelbase)
             if y_f == 0:
                 continue
-            expected = complex(np.exp(-1j * n * wheelbase / r_f))
             if abs(y_r / y_f - expected) > cfg.pair_tolerance:
                 continue
             if _missing_on_rail(evidence, pos, (front, rear), n, min(abs(y_f), abs(y_r)) / cfg.amplitude_ratio):
