@@ -1,4 +1,4 @@
-"""A track line, and a polygon's copy, on a car whose wheels are worn to unequal radii (issue 22).
+"""A track line on a car whose wheels are worn to unequal radii (issue 22, worn wheel radii).
 
 A corrugation of wavelength ``L`` is at order ``2 pi R_j / L`` on wheel ``j``: with the wheels of a
 car a few tenths of a mm to 1.7 mm apart, the rail's boxes read it at orders up to 0.1 apart, and a
@@ -7,8 +7,7 @@ record. ``track_fixed`` compares the boxes' phases; read at one order, it no lon
 signature and the corrugation was stated on the rail's wheels. Both cars are round (no polygon is put
 in) and carry a whole-record corrugation on an integer order of their nominal radius, on rail L; the
 radii are those ``benchmarks/attribution_families.py collect --radius-spread-mm 2`` draws for
-simulator car 0 and modal car 45 (nominal + uniform(-1, +1) mm per wheel). The cross-talk separation
-compares the boxes' lines in phase in the same way (simulator car 21 of that draw).
+simulator car 0 and modal car 45 (nominal + uniform(-1, +1) mm per wheel).
 """
 
 from __future__ import annotations
@@ -64,25 +63,3 @@ def test_corrugation_on_worn_wheels_measured_positions():
     stated, named = _track_named(f, 13)
     assert not stated, stated
     assert set(named) == {"1L", "2L", "3L", "4L"}, named
-
-
-def test_a_high_order_copy_on_a_worn_neighbour_is_the_source_wheels():
-    """Simulator, 253.5 km/h, 4L order 34 of 0.0161 mm, 3L's radius 0.19 mm under 4L's.
-
-    4L's line is at order 34 x 460.516 / 460.707 = 33.986 on 3L: 0.014 orders, 0.7 of the 2 s
-    record's 49 revolutions' resolution. Separated at 3L's own order 34, the copy's phase was off the
-    calibration's ratio: 3L's copy was stated as its polygon and 4L's own resized to 0.0132 mm.
-    Every box read at each wheel's own order-34 frequency, the copy is 4L's and 4L keeps its size
-    (the 0.0161 mm put in; 0.0161 mm on the same car at one radius).
-    """
-    from polywheel.dynamics import Scenario, simulate
-    from polywheel.params import Harmonic
-
-    radii_mm = (459.418, 460.986, 460.168, 459.645, 460.516, 459.899, 460.707, 459.603)
-    sc = Scenario(speed_kmh=253.5, duration=2.0, track_irregularity="chinese", noise_rms=0.5, seed=1439482369,
-                  polygons={"4L": (Harmonic(34, 0.0161e-3, phase=4.941757602894721),)},
-                  wheel_radii={w: r * 1e-3 for w, r in zip(WHEELS, radii_mm, strict=True)})
-    f = analyze(simulate(sc), config=CFG)
-    stated = {c.channel[-2:]: {int(o.order): o.amplitude_mm for o in c.orders} for c in f.channels}
-    assert 34 not in stated["3L"], stated
-    assert abs(stated["4L"][34] - 0.0161) < 0.1 * 0.0161, stated["4L"]

@@ -10,10 +10,7 @@ threshold (or ``min_amplitude_mm``, or under ``crosstalk_margin`` of what it
 receives) gets the line excluded; a kept line is resized to its own part.
 Needs wheel positions. Where the radii differ within the bogie, each axle (one
 wheelset, one radius) is separated on its own; the ratios are read at the
-calibration order of the same frequency (order ``n R_cal / R``). Radii that differ
-within :func:`~polywheel.detect.grouping.same_radius` (worn wheels) put one order at
-a few frequencies: each box's line is separated at its own frequency, every box read
-there (:func:`same_frequency_lines`).
+calibration order of the same frequency (order ``n R_cal / R``).
 
 Triggers: a polygon on 1L with its tabulated cross-talk on 1R. Does not:
 polygons of independent size on both wheels.
@@ -33,7 +30,6 @@ from polywheel.calibration.reading import calibration_order
 from polywheel.detect.evidence import RecordEvidence
 from polywheel.detect.findings import SEVERITY_CLASSES, ChannelFindings, ExcludedLine
 from polywheel.detect.grouping import group_channels, same_radius
-from polywheel.detect.orders import dft_complex
 from polywheel.detect.rules._rule import Rule
 from polywheel.detect.rules.track_fixed import layout_unmet
 from polywheel.detect.severity import roughness_level_db, severity_class
@@ -120,31 +116,6 @@ def separation_groups(names: list[str], evidence: RecordEvidence) -> list[list[s
     return groups
 
 
-def same_frequency_lines(members: Sequence[str], orders: Sequence[int], evidence: RecordEvidence
-                         ) -> dict[int, list[np.ndarray]]:
-    """Order -> per member ``i``, every member's line at ``i``'s order-``n`` frequency; empty at equal radii.
-
-    Wheel ``j``'s order ``n`` is at order ``n R_k / R_j`` on box ``k``: on wheels worn to unequal radii
-    a box's own integer order is another frequency than its neighbour's, and a separation that read
-    each box at its own order would compare lines that drift apart in phase over the record. Orders
-    read from the track-cancelled record are left to the evidence's own lines (the raw angle signal
-    still holds the track there).
-    """
-    ev = evidence.channels
-    radii = np.array([float(evidence.radii[m]) for m in members])
-    if float(np.ptp(radii)) == 0.0:
-        return {}
-    orders = [n for n in orders if all(n > ev[m].cancelled_max_order for m in members)]
-    out: dict[int, list[np.ndarray]] = {n: [np.zeros(len(members), dtype=complex) for _ in members] for n in orders}
-    for k, m in enumerate(members):  # one angle signal at a time (the evidence rebuilds it)
-        sig = ev[m].angle_signal()
-        for n in orders:
-            for i in range(len(members)):
-                out[n][i][k] = dft_complex(sig, n * float(radii[k] / radii[i]))
-        del sig
-    return out
-
-
 def apply(
     results: list[ChannelFindings],
     evidence: RecordEvidence,
@@ -168,7 +139,6 @@ def apply(
         radius = float(np.mean([float(evidence.radii[m]) for m in members]))
         speed_kmh = float(np.mean([ev[m].mean_speed_kmh for m in members]))
         found = sorted({o.order for m in members for o in by_name[m].orders})
-        worn = same_frequency_lines(members, [n for n in found if n <= cal.orders[-1]], evidence)
         for n in found:
             if n > cal.orders[-1]:
                 continue
@@ -195,26 +165,18 @@ def apply(
                             np.interp(speed_kmh, cal.speeds_kmh, re) + 1j * np.interp(speed_kmh, cal.speeds_kmh, im)
                         )
                     mat[i, j] = entries[key]
-            y_at = worn.get(n)
             y = np.array([ev[m].lines[n][0] for m in members])
             try:
-                src = np.linalg.solve(mat, y) if y_at is None else None
+                src = np.linalg.solve(mat, y)
             except np.linalg.LinAlgError:
                 continue
+            strongest = members[int(np.argmax(np.abs(src)))]
             for i, m in enumerate(members):
                 cf = by_name[m]
                 hit = [o for o in cf.orders if o.order == n]
                 if not hit:
                     continue
                 o = hit[0]
-                if y_at is not None:  # unequal radii: every box read at this wheel's order-n frequency
-                    y = y_at[i]
-                    try:
-                        src = np.linalg.solve(mat, y)
-                    except np.linalg.LinAlgError:
-                        continue
-                assert src is not None
-                strongest = members[int(np.argmax(np.abs(src)))]
                 floor = ev[m].lines[n][1]
                 own = float(abs(src[i]))
                 received = float(abs(y[i] - src[i]))  # what the other wheels put on this box
