@@ -181,6 +181,22 @@ def same_wavelength_orders(order: float, radii: Sequence[float] | np.ndarray) ->
     return float(order) * r / float(np.mean(r))
 
 
+def _read_lines(
+    evidence: RecordEvidence, names: Sequence[str], at: Mapping[int, np.ndarray]
+) -> dict[str, dict[int, complex]]:
+    """Channel -> order -> its complex line, order ``n`` read on channel ``names[j]`` at ``at[n][j]``.
+
+    One channel's angle signal at a time (the evidence may rebuild it on each call), every order
+    read on it before the next.
+    """
+    lines: dict[str, dict[int, complex]] = {n: {} for n in names}
+    for j, n in enumerate(names if at else ()):  # no order: no signal built
+        sig = evidence.channels[n].angle_signal()
+        lines[n] = {n_ord: dft_complex(sig, float(orders[j])) for n_ord, orders in at.items()}
+        del sig
+    return lines
+
+
 def delay_removed_lines(
     names: Sequence[str], evidence: RecordEvidence, judged: Mapping[int, float], scale: float, base_rad: float
 ) -> dict[int, tuple[np.ndarray, float]]:
@@ -191,15 +207,10 @@ def delay_removed_lines(
     Each wheel's line is read at the order of one track wavelength on that wheel
     (:func:`same_wavelength_orders`: the judged order itself where the radii are equal).
     """
-    ev, positions = evidence.channels, evidence.axle_positions
+    positions = evidence.axle_positions
     radii = np.array([float(evidence.radii[n]) for n in names])
     at = {n_ord: same_wavelength_orders(o, radii) for n_ord, o in judged.items()}
-    # one channel's angle signal at a time (the evidence rebuilds it), every order read on it
-    lines: dict[str, dict[int, complex]] = {}
-    for j, n in enumerate(names):
-        sig = ev[n].angle_signal()
-        lines[n] = {n_ord: dft_complex(sig, float(at[n_ord][j])) for n_ord in judged}
-        del sig
+    lines = _read_lines(evidence, names, at)
     out = {}
     for n_ord, o in judged.items():
         z = np.array([lines[n][n_ord] * np.exp(-1j * o_j * scale * positions[n] / r)
@@ -276,21 +287,24 @@ def _missing_on_rail(
     return False
 
 
-def _pair_lines(evidence: RecordEvidence, front: str, rear: str, n: int, wheelbase: float) -> tuple[complex, complex, complex]:
-    """``(Y_front, Y_rear, exp(-i k b))`` of order ``n`` on an axle pair of one rail, ``k`` the track's wavenumber.
+def _pair_lines(
+    evidence: RecordEvidence, front: str, rear: str, orders: Sequence[int], wheelbase: float
+) -> dict[int, tuple[complex, complex, complex]]:
+    """Order ``n`` -> ``(Y_front, Y_rear, exp(-i k b))`` on an axle pair of one rail, ``k`` the track's wavenumber.
 
     At equal radii the lines are the evidence's own (``k = n / R``); worn, unequal radii put one track
     wavelength at unequal orders on the two wheels (:func:`same_wavelength_orders`), so each line is
-    read off its wheel's angle signal at its own order of that wavelength.
+    read off its wheel's angle signal at its own order of that wavelength (:func:`_read_lines`).
     """
     r_f, r_r = float(evidence.radii[front]), float(evidence.radii[rear])
     ev = evidence.channels
     if r_f == r_r:
-        return ev[front].lines[n][0], ev[rear].lines[n][0], complex(np.exp(-1j * n * wheelbase / r_f))
-    o_f, o_r = same_wavelength_orders(n, (r_f, r_r))
-    y_f = dft_complex(ev[front].angle_signal(), float(o_f))
-    y_r = dft_complex(ev[rear].angle_signal(), float(o_r))
-    return y_f, y_r, complex(np.exp(-1j * float(o_f) * wheelbase / r_f))
+        return {n: (ev[front].lines[n][0], ev[rear].lines[n][0], complex(np.exp(-1j * n * wheelbase / r_f)))
+                for n in orders}
+    at = {n: same_wavelength_orders(n, (r_f, r_r)) for n in orders}
+    lines = _read_lines(evidence, (front, rear), at)
+    return {n: (lines[front][n], lines[rear][n], complex(np.exp(-1j * float(at[n][0]) * wheelbase / r_f)))
+            for n in orders}
 
 
 def apply_pairs(
@@ -312,9 +326,8 @@ def apply_pairs(
         r_f, r_r = float(evidence.radii[front]), float(evidence.radii[rear])
         if not same_radius((r_f, r_r)):
             continue
-        common = {o.order for o in by_name[front].orders} & {o.order for o in by_name[rear].orders}
-        for n in sorted(common):
-            y_f, y_r, expected = _pair_lines(evidence, front, rear, n, wheelbase)
+        common = sorted({o.order for o in by_name[front].orders} & {o.order for o in by_name[rear].orders})
+        for n, (y_f, y_r, expected) in _pair_lines(evidence, front, rear, common, wheelbase).items():
             if y_f == 0:
                 continue
             if abs(y_r / y_f - expected) > cfg.pair_tolerance:
