@@ -69,7 +69,7 @@ neighbour cannot be told from the same order on that neighbour.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
@@ -568,14 +568,16 @@ def copy_of_partner(partner: float | None, model: AttributionModel) -> bool:
     return partner is not None and model.copy_ratio_at > 0.0 and partner <= math.log(model.copy_ratio_at)
 
 
-def _partner(m: str, evidence: RecordEvidence, same_rate: bool = False) -> str | None:
-    """The recorded channel on the other wheel of ``m``'s axle with ``m``'s wheel size (None: none)."""
+def _partner(m: str, evidence: RecordEvidence, same_rate: bool = False, holding: int | None = None) -> str | None:
+    """The recorded channel on the other wheel of ``m``'s axle with ``m``'s wheel size (None: none);
+    with ``holding``, the first such that left a line of that order."""
     pos = evidence.positions.get(m)
     if pos is None:
         return None
     for k in _comparable(m, evidence, same_rate):
         q = evidence.positions.get(k)
-        if q is not None and q.axle == pos.axle and q.side != pos.side:
+        if (q is not None and q.axle == pos.axle and q.side != pos.side
+                and (holding is None or holding in evidence.channels[k].lines)):
             return k
     return None
 
@@ -640,17 +642,12 @@ def partner_dominance(o: OrderFinding, m: str, evidence: RecordEvidence) -> floa
     :mod:`polywheel.detect.car_speed`); with a given one, each box corrects its speed from its own
     fastener line, and boxes read at different speeds are warned (:func:`_rate_mismatch_warnings`).
     """
-    pos = evidence.positions.get(m)
     ev = evidence.channels.get(m)
     n = int(o.order)
-    if pos is None or ev is None or n not in ev.lines:
+    if ev is None or n not in ev.lines or (k := _partner(m, evidence, holding=n)) is None:
         return None
-    for k in _comparable(m, evidence):
-        q = evidence.positions.get(k)
-        if q is not None and q.axle == pos.axle and q.side != pos.side and n in evidence.channels[k].lines:
-            own = max(abs(ev.lines[n][0]), 1e-12)
-            return math.log(own / max(abs(evidence.channels[k].lines[n][0]), 1e-12))
-    return None
+    own = max(abs(ev.lines[n][0]), 1e-12)
+    return math.log(own / max(abs(evidence.channels[k].lines[n][0]), 1e-12))
 
 
 def on_its_rail(x: Sequence[float], model: AttributionModel, rail_boxes: int,
@@ -681,38 +678,39 @@ def _rail_boxes(m: str, evidence: RecordEvidence, same_rate: bool = False) -> li
     return [k for k in _comparable(m, evidence, same_rate) if (q := evidence.positions.get(k)) is not None and q.side == pos.side]
 
 
+def _wheels_showing(o: OrderFinding, boxes: Sequence[str], evidence: RecordEvidence,
+                    keep: Callable[[complex, float], bool]) -> list[str]:
+    """The wheels (or channels) of ``boxes`` whose line of ``o``'s order, ``(amplitude, floor)``,
+    passes ``keep``, the strongest first."""
+    n = int(o.order)
+    found = [(abs(line[0]), str(evidence.positions.get(k) or k)) for k in boxes
+             if (line := evidence.channels[k].lines.get(n)) is not None and keep(*line)]
+    return [w for _, w in sorted(found, reverse=True)]
+
+
+def _own_amplitude(o: OrderFinding, m: str, evidence: RecordEvidence) -> float:
+    """|line| of ``o``'s order on ``m`` (0 where ``m`` left no such line)."""
+    lines = evidence.channels[m].lines if m in evidence.channels else {}
+    n = int(o.order)
+    return abs(lines[n][0]) if n in lines else 0.0
+
+
 def _alike_wheels(o: OrderFinding, m: str, rail: Sequence[str], evidence: RecordEvidence) -> list[str]:
     """The wheels of ``rail`` showing line ``o`` within a factor 2 of ``m``'s, the strongest first."""
-    n = int(o.order)
-    lines = evidence.channels[m].lines if m in evidence.channels else {}
-    own = abs(lines[n][0]) if n in lines else 0.0
-    found = [(abs(evidence.channels[k].lines[n][0]), str(evidence.positions.get(k) or k)) for k in rail
-             if n in evidence.channels[k].lines and 0.5 * own <= abs(evidence.channels[k].lines[n][0]) <= 2.0 * own]
-    return [w for _, w in sorted(found, reverse=True)]
+    own = _own_amplitude(o, m, evidence)
+    return _wheels_showing(o, rail, evidence, lambda z, _: 0.5 * own <= abs(z) <= 2.0 * own)
 
 
 def _stronger_wheels(o: OrderFinding, m: str, evidence: RecordEvidence) -> list[str]:
     """The recorded wheels showing line ``o`` stronger than ``m`` does, strongest first."""
-    n = int(o.order)
-    lines = evidence.channels[m].lines if m in evidence.channels else {}
-    own = abs(lines[n][0]) if n in lines else 0.0
-    found = []
-    for k in _comparable(m, evidence):
-        other = evidence.channels[k].lines
-        if n in other and abs(other[n][0]) > own:
-            found.append((abs(other[n][0]), str(evidence.positions.get(k) or k)))
-    return [w for _, w in sorted(found, reverse=True)]
+    own = _own_amplitude(o, m, evidence)
+    return _wheels_showing(o, _comparable(m, evidence), evidence, lambda z, _: abs(z) > own)
 
 
 def _showing_wheels(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: AnalysisConfig) -> list[str]:
     """The other recorded wheels showing line ``o`` above detection, strongest first."""
-    n = int(o.order)
-    found = []
-    for k in _comparable(m, evidence):
-        other = evidence.channels[k].lines
-        if n in other and abs(other[n][0]) > cfg.detection_snr * other[n][1]:
-            found.append((abs(other[n][0]), str(evidence.positions.get(k) or k)))
-    return [w for _, w in sorted(found, reverse=True)]
+    return _wheels_showing(o, _comparable(m, evidence), evidence,
+                           lambda z, floor: abs(z) > cfg.detection_snr * floor)
 
 
 def _dropped(o: OrderFinding, m: str, p: float, evidence: RecordEvidence) -> ExcludedLine:
