@@ -238,18 +238,20 @@ def analyze(
             car_speed=hook,
         )
 
+    numba_stages = cfg.preprocess == "anc" or (pictures and cfg.tf_picture)
+
+    def each(fn: Callable[[str], Any], boxes: Sequence[str]) -> Iterable[Any]:
+        """``fn`` of each box, in order: lazily one at a time or in threads, each with this analysis's cache."""
+        return ordered_map(in_cache(current_cache(), fn), boxes, 1 if numba_stages else workers, pool="thread")
+
     def again(boxes: Sequence[str], factor: float, hook: CarSpeedHook) -> list[Any]:
         """``boxes`` analysed at the car's speed (their track-cancelled records made at it)."""
         if tracks_at_speed:
             tracks.update(cancel_track(recording, speed * factor, cfg, axle_positions and {
                 k: p * factor for k, p in axle_positions.items()}))
-        return list(ordered_map(in_cache(current_cache(), lambda n: one_channel(n, factor, hook)), boxes,
-                                1 if numba_stages else workers, pool="thread"))
+        return list(each(lambda n: one_channel(n, factor, hook), boxes))
 
-    numba_stages = cfg.preprocess == "anc" or (pictures and cfg.tf_picture)
-    # in order, lazily one at a time or in threads, each with this analysis's cache
-    channel_results: Iterable[Any] = ordered_map(in_cache(current_cache(), one_channel), names,
-                                                 1 if numba_stages else workers, pool="thread")
+    channel_results = each(one_channel, names)
     if votes is not None:  # one car, one speed: the boxes its decision puts elsewhere analysed again
         channel_results = analyze_at_car_speed(names, list(channel_results), votes, again)
     for i, (name, (cf, ca, ev)) in enumerate(zip(names, channel_results, strict=True)):
