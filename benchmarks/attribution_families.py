@@ -84,7 +84,10 @@ def _draw_case(rng: np.random.Generator, family: str, k: int) -> dict[str, Any]:
 
 def cases(family: str, n: int, seed: int = 22) -> list[dict[str, Any]]:
     """``n`` seeded cases of ``family`` (the same draw for every family but its seed offset), then
-    ``n // 3`` cars (numbered from 100) with one order on 2-4 wheels (fleet-wide polygonisation)."""
+    ``n // 3`` cars (numbered from 100) with one order on 2-4 wheels (fleet-wide polygonisation),
+    then ``n // 6`` cars (numbered from 200) with corrugation of both rails alike (order 3-25, the
+    fastener line's orders among them), round or with one polygon on one wheel (the simulator and
+    ``simvar`` corrugate both rails in every corrugation case)."""
     rng = np.random.default_rng([seed, FAMILIES.index(family)])
     out = [_draw_case(rng, family, k) for k in range(n)]
     rng = np.random.default_rng([seed, FAMILIES.index(family), 1])
@@ -96,7 +99,23 @@ def cases(family: str, n: int, seed: int = 22) -> list[dict[str, Any]]:
         case.update(kind="same-order", corr_order=0, polygons={
             str(w): {n_order: round(float(np.exp(rng.uniform(math.log(lo), math.log(hi)))), 4)} for w in wheels})
         out.append(case)
+    rng = np.random.default_rng([seed, FAMILIES.index(family), 2])
+    for k in range(n // 6):
+        case = _draw_case(rng, family, 200 + k)
+        case.update(corr_order=int(rng.integers(3, 26)), corr_rail="both")
+        if case["kind"] in ("two", "same-order"):
+            first = next(iter(case["polygons"]))
+            case["polygons"] = {first: case["polygons"][first]}
+        case["kind"] = "single" if case["polygons"] else "corrugation"
+        out.append(case)
     return out
+
+
+def _rails(case: dict[str, Any], lam: float) -> dict[str, tuple[float, float]] | None:
+    """The corrugation (wavelength m, 0.01 mm) per rail of ``case``: its rail, or both rails alike."""
+    if not lam:
+        return None
+    return dict.fromkeys(("L", "R") if case["corr_rail"] == "both" else (case["corr_rail"],), (lam, 0.01))
 
 
 def _observable(case: dict[str, Any], radius: float | dict[str, float]) -> None:
@@ -142,7 +161,7 @@ def build(case: dict[str, Any]) -> Any:
         _observable(case, radii or car.wheel_radius)
         lam = 2 * math.pi * car.wheel_radius / case["corr_order"] if case["corr_order"] else 0.0
         rec, _ = modal_car_recording(car, speed_kmh=speed, duration_s=DURATION_S, polygons=case["polygons"],
-                                     corrugation={case["corr_rail"]: (lam, 0.01)} if lam else None,
+                                     corrugation=_rails(case, lam),
                                      hum=case["hum"], seed=seed, radii=radii)
         return _as_given(rec, case, car.wheel_radius)
     if fam == "independent":
@@ -159,7 +178,7 @@ def build(case: dict[str, Any]) -> Any:
         _observable(case, radii or veh.wheel_radius)
         lam = 2 * math.pi * veh.wheel_radius / case["corr_order"] if case["corr_order"] else 0.0
         rec, _ = car_recording(veh, speed_kmh=speed, duration_s=DURATION_S, polygons=case["polygons"],
-                               corrugation={case["corr_rail"]: (lam, 0.01)} if lam else None,
+                               corrugation=_rails(case, lam),
                                hum=case["hum"], seed=seed, radii=radii)
         return _as_given(rec, case, veh.wheel_radius)
     if fam == "simvar":  # benchmarks/simvar_family.py: the simulator on a vehicle and track drawn per car
@@ -198,6 +217,7 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
     from polywheel.detect.attribution import (
         AttributionModel,
         attribute,
+        on_both_rails,
         partner_dominance,
         rail_witnesses,
         shared_partner_path,
@@ -241,11 +261,12 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
                 partner = partner_dominance(o, c.channel, ev_view)
                 rail = rail_witnesses(o, c.channel, ev_view, cfg)
                 path = shared_partner_path(o, c.channel, ev_view, cfg, keep_all)
+                both = len(on_both_rails(o, c.channel, ev_view, cfg))
                 stated.append({"wheel": w, "order": int(o.order), "mm": round(float(o.amplitude_mm), 5),
                                "x": [round(float(v), 4) for v in (x or ())],
                                "partner": None if partner is None else round(partner, 4),
                                "rail": [round(rail[0], 4), rail[1]],
-                               "path": None if path is None else round(path, 4),
+                               "path": None if path is None else round(path, 4), "both": both,
                                "unresolved": o.attribution == "unresolved", "possible": list(o.possible_wheels),
                                "true": int(o.order) in {int(n) for n in truth.get(w, {})}})
         want = [{"wheel": w, "order": int(n)} for w in wheels for n in truth.get(w, {})]
@@ -387,6 +408,8 @@ def _ambiguous(s: dict[str, Any], model: Any, rail_boxes: int) -> bool:
     ``rail_boxes``."""
     from polywheel.detect.attribution import is_ambiguous
 
+    if s.get("both"):  # alike on every box of both rails (files collected before it was stored: never)
+        return True
     alike, boxes = s["rail"] if s.get("rail") is not None else (None, rail_boxes)
     return bool(s["x"]) and is_ambiguous(s["x"], model, rail_boxes=boxes, partner=s.get("partner"), rail_alike=alike,
                                          path=s.get("path"))
@@ -432,6 +455,13 @@ def _p(model: Any, x: list[float]) -> float:
     return probability(x, model)
 
 
+def _stated_p(s: dict[str, Any], model: Any) -> float:
+    """The confidence line ``s`` is stated with under ``model``: at most one over the number of wheels
+    it is alike on when it is on both rails (:func:`polywheel.detect.attribution.on_both_rails`)."""
+    p = _p(model, s["x"]) if s["x"] else 1.0
+    return min(p, 1.0 / s["both"]) if s.get("both") else p
+
+
 def score(rows: list[dict[str, Any]], model: Any) -> dict[str, Any]:
     """Whole-car and partial-car numbers of ``rows`` under ``model`` (drop below ``model.drop_below``)."""
     tp = fp = fn = 0
@@ -447,7 +477,7 @@ def score(rows: list[dict[str, Any]], model: Any) -> dict[str, Any]:
     for r in rows:
         kept = []
         for s in r["stated"]:
-            p = _p(model, s["x"]) if s["x"] else 1.0
+            p = _stated_p(s, model)
             if s["x"] and _is_dropped(s["x"], model):
                 continue
             kept.append((s, p))

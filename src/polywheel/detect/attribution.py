@@ -22,6 +22,10 @@ of every axle box in the file (:class:`~polywheel.detect.evidence.RecordEvidence
   strongest box, naming the rail's wheels (:func:`on_its_rail`); a box analysed
   at another speed looked at other frequencies and is no witness
   (:func:`rail_witnesses`; a warning names the boxes and their speeds);
+- **both rails'** (a line alike on every recorded axle box of both rails, three or more a rail:
+  corrugation of both rails or the fastener line on an integer order where the axle positions are
+  not known; or one order on all eight wheels, which no box can tell apart): stated ``unresolved``
+  naming every wheel, its confidence at most one over their number (:func:`on_both_rails`);
 - **the axle partner's** (a line at most :attr:`AttributionModel.copy_ratio_at`
   of the same order on the other wheel of its wheelset: the two wheels are one
   rigid body, so a polygon always shows on the partner's box, and near the
@@ -97,6 +101,7 @@ __all__ = [
     "is_ambiguous",
     "is_dropped",
     "is_improbable",
+    "on_both_rails",
     "on_its_rail",
     "rail_witnesses",
     "shared_partner_path",
@@ -439,8 +444,12 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             partner = partner_dominance(o, m, evidence)
             alike, n_rail = rail_witnesses(o, m, evidence, cfg)
             path = shared_partner_path(o, m, evidence, cfg, model)
-            ambiguous = is_ambiguous(x, model, rail_boxes=n_rail, partner=partner, rail_alike=alike, path=path)
-            stronger = _stronger_wheels(o, m, evidence) if ambiguous else []
+            car_wide = on_both_rails(o, m, evidence, cfg)
+            ambiguous = bool(car_wide) or is_ambiguous(x, model, rail_boxes=n_rail, partner=partner,
+                                                       rail_alike=alike, path=path)
+            if car_wide:  # one of k alike wheels at most, if any wheel's: the line cannot favour this one
+                p = min(p, 1.0 / len(car_wide))
+            stronger = [*car_wide[1:], *_stronger_wheels(o, m, evidence)] if ambiguous else []
             if on_shared_path(path, model):  # the partner's polygon: named first
                 mate = _partner(m, evidence, same_rate=True)
                 stronger = [str(evidence.positions.get(mate)), *stronger] if mate else stronger
@@ -667,6 +676,43 @@ def on_its_rail(x: Sequence[float], model: AttributionModel, rail_boxes: int,
     """
     alike = x[6] if rail_alike is None else rail_alike
     return rail_boxes >= model.rail_min_boxes - 1 and alike >= model.rail_alike_at - 1e-9
+
+
+def on_both_rails(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: AnalysisConfig) -> list[str]:
+    """The wheels of a line alike on every recorded axle box of both rails, the strongest first; else [].
+
+    Corrugation of both rails, or the fastener passing line on an integer order, reaches every wheel
+    of the car with nearly one size. So would one polygon order of one size on all eight wheels,
+    which no recorded box can tell apart: such a line is stated ``unresolved``, naming those wheels,
+    whatever its probability. One polygon (with its copies, 0.2-1x on the other boxes) or one order
+    on two to four wheels does not make the pattern: every box of both rails must show the line above
+    detection within a factor 2 of this box's (the rail's own test, :func:`rail_witnesses`), with
+    ``MIN_AXLES`` or more boxes a rail, one wheel size and one revolution rate (:func:`_comparable`).
+    Where the axle positions are known, ``track_fixed`` excludes the track's lines by their phases
+    first; this is what is left when they are not (short records at low speed, a vehicle's geometry
+    the file does not give).
+
+    It was written after the ``simvar`` family (our simulator on drawn vehicles and tracks) showed
+    corrugation of both rails and fastener lines on orders 4-5 stated on all eight wheels; on the
+    other families no true polygon makes the pattern (``benchmarks/history/2026-12-24-lead5.md``).
+    """
+    n = int(o.order)
+    ev = evidence.channels.get(m)
+    pos = evidence.positions.get(m)
+    if ev is None or pos is None or n not in ev.lines:
+        return []
+    own = abs(ev.lines[n][0])
+    placed = {k: q.side for k in _comparable(m, evidence, same_rate=True) if (q := evidence.positions.get(k)) is not None}
+    boxes, sides = list(placed), [pos.side, *placed.values()]
+    if len(set(sides)) < 2 or min(sides.count(s) for s in set(sides)) < MIN_AXLES:
+        return []
+
+    def alike(line: tuple[complex, float] | None) -> bool:
+        return line is not None and abs(line[0]) > cfg.detection_snr * line[1] and 0.5 * own <= abs(line[0]) <= 2.0 * own
+
+    if not all(alike(evidence.channels[k].lines.get(n)) for k in boxes):
+        return []
+    return [str(pos), *_wheels_showing(o, boxes, evidence, lambda z, _: True)]
 
 
 def _rail_boxes(m: str, evidence: RecordEvidence, same_rate: bool = False) -> list[str]:

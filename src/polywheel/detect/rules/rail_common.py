@@ -43,7 +43,8 @@ Triggers: order 14 at 0.008 mm on 1L, 2L, 3L and 4L, nothing at 14 on the R
 wheels (or at most 0.003 mm there), with no measured axle positions or with
 phases that miss the track's by under 1.17 rad.
 Does not: phases 1.2 rad or more off the track's on measured positions, order
-14 on all eight wheels (both rails, alike), order 14 on three
+14 on all eight wheels (both rails, alike: the attribution states it
+``unresolved``, :func:`polywheel.detect.attribution.on_both_rails`), order 14 on three
 L wheels with the fourth without it, 0.03 mm on 1L beside 0.005 mm on 2L-4L,
 or the R wheels at 0.006 mm beside 0.008 mm on the L wheels.
 """
