@@ -432,8 +432,11 @@ def _p(model: Any, x: list[float]) -> float:
     return probability(x, model)
 
 
-def score(rows: list[dict[str, Any]], model: Any) -> dict[str, Any]:
-    """Whole-car and partial-car numbers of ``rows`` under ``model`` (drop below ``model.drop_below``)."""
+def score(rows: list[dict[str, Any]], model: Any, confidence: bool = True) -> dict[str, Any]:
+    """Whole-car and partial-car numbers of ``rows`` under ``model`` (drop below ``model.drop_below``);
+    ``confidence`` False: the reliability tables are left empty (no decision depends on them)."""
+    from attribution_named import stated
+
     tp = fp = fn = 0
     round_cars, round_flagged, round_flagged_wheel = 0, 0, 0
     partial_wheel_on_round, partial_tp, partial_want = 0, 0, 0
@@ -444,10 +447,12 @@ def score(rows: list[dict[str, Any]], model: Any) -> dict[str, Any]:
     conf_partial: list[tuple[float, bool]] = []
     n_amb = n_amb_true = wheel_fp = wtp = wfn = 0
     w25 = [0, 0, 0]  # tp, fp, fn of the lines stated "wheel", orders 1-25 (the seed's harmonics)
+    whole_lines = {(r["family"], r["car"]): r["lines"] for r in rows if r["view"] == "whole"}
     for r in rows:
         kept = []
-        for s in r["stated"]:
-            p = _p(model, s["x"]) if s["x"] else 1.0
+        for s in r["stated"]:  # the confidence stated (capped by the rules naming k wheels: attribution_named)
+            p = stated(r, s, model, whole_lines[(r["family"], r["car"])], _rail_boxes(r, s["wheel"])) \
+                if s["x"] and confidence and r["view"] != "channel" else 1.0
             if s["x"] and _is_dropped(s["x"], model):
                 continue
             kept.append((s, p))
@@ -539,7 +544,7 @@ def choose(rows: list[dict[str, Any]], base: Any, platt: bool = True, copy_ties:
             for thr in np.arange(0.3, 0.81, 0.05):
                 m = dataclasses.replace(base, **fitted, drop_below=0.0, resolve_at=float(thr), rail_alike_at=rail_at,
                                         copy_ratio_at=copy_at)
-                worst = min(score([r for r in rows if r["family"] == f], m)["wheel_f1"] for f in fams)
+                worst = min(score([r for r in rows if r["family"] == f], m, confidence=False)["wheel_f1"] for f in fams)
                 key = (round(worst, 4), rail_at, sign * copy_at, -abs(float(thr) - 0.5))
                 if key > best_key:
                     best, best_key = m, key

@@ -95,6 +95,8 @@ def test_a_box_read_at_another_speed_is_no_witness_against_its_rails_corrugation
     assert {("1R", 23), ("2R", 23), ("3R", 23)} <= set(stated)
     assert all(o.attribution == "unresolved" and o.state == "tentative" for o in stated.values()), stated
     assert set(stated[("1R", 23)].possible_wheels) >= {"1R", "2R", "3R"}
+    # none is a wheel's polygon: left among k alike wheels, none claims more than 1/k (it claimed 0.74-0.88)
+    assert all(o.confidence <= 1 / len(o.possible_wheels) + 5e-4 for o in stated.values()), stated
     assert any("axlebox_4R at 224" in w and "different speeds" in w for w in f.warnings), f.warnings
 
 
@@ -119,6 +121,8 @@ def test_a_copy_far_under_its_axle_partners_line_is_unresolved_and_names_the_par
     assert copy.amplitude_mm < DEFAULT_MODEL.copy_ratio_at * source.amplitude_mm
     assert copy.attribution == "unresolved" and copy.state == "tentative", copy
     assert copy.possible_wheels[0] == "4R" and "4L" in copy.possible_wheels
+    # the rule leaves it among the named wheels: no more than an even share (its probability was 0.79)
+    assert copy.confidence <= 1 / len(copy.possible_wheels) + 5e-4
 
 
 def test_a_box_file_states_a_neighbours_line_unresolved_and_names_it():
@@ -235,4 +239,5 @@ def test_a_partner_copy_repeated_in_the_other_bogie_is_unresolved_and_names_the_
         o = stated[(copy, 6)]
         assert (o.attribution, o.state) == ("unresolved", "tentative"), o
         assert o.possible_wheels[:2] == (copy, source)
+        assert o.confidence <= 1 / len(o.possible_wheels) + 5e-4  # an even share at most (was 0.60-0.85)
     assert all(stated[(w, 6)].attribution == "wheel" for w, _, _ in poly)

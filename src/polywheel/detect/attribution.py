@@ -52,9 +52,11 @@ Each stated order gets:
   :attr:`AttributionModel.resolve_at` (none does: :attr:`AttributionModel.wheel_at`),
   or by the rail's and the axle partner's rules above, with ``possible_wheels``
   naming the candidates (this wheel first);
-- ``confidence``: the probability above (fitted; its reliability on a family it
-  was not fitted on is in the benchmark history, and it is not calibrated there:
-  over-confident on the modal family);
+- ``confidence``: the probability above (fitted), at most ``1 / k`` for a line the
+  rail's, the axle partner's or the shared path's rule states unresolved among ``k``
+  named wheels (:func:`~polywheel.detect.confidence.stated_confidence`; the decisions
+  use the probability). Its reliability on families it was not fitted on is in the
+  benchmark history (``benchmarks/history/2026-12-24-calib6.md``);
 - ``state``: ``"confirmed"``, or ``"tentative"`` for a line near a threshold
   or of middling confidence (a decision that could flip from file to file).
 
@@ -76,6 +78,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from polywheel.calibration.reading import calibration_order
+from polywheel.detect.confidence import stated_confidence
 from polywheel.detect.evidence import RecordEvidence
 from polywheel.detect.findings import ChannelFindings, ExcludedLine, OrderFinding
 from polywheel.detect.geometry.axles import MIN_AXLES
@@ -453,10 +456,13 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             state = "confirmed" if p >= model.confirm_at and not near and not ambiguous else "tentative"
             # a channel without a position names no wheel: its stronger boxes are channels, not wheels
             candidates = [] if m in unplaced else [w for w in (*stronger, *sources) if w != own]
-            kept.append(replace(o, confidence=round(p, 3), state=state,
+            possible = (own, *dict.fromkeys(candidates)) if candidates or (weak_own and m not in unplaced) else ()
+            by_rule = on_its_rail(x, model, n_rail, rail_alike=alike) or copy_of_partner(partner, model) \
+                or on_shared_path(path, model)
+            stated = stated_confidence(p, len(possible)) if by_rule and possible else p
+            kept.append(replace(o, confidence=round(stated, 3), state=state,
                                 attribution="unresolved" if unresolved or ambiguous else "wheel",
-                                possible_wheels=(own, *dict.fromkeys(candidates))
-                                if candidates or (weak_own and m not in unplaced) else ()))
+                                possible_wheels=possible))
         out.append(replace(cf, orders=tuple(kept), excluded=(*dropped, *cf.excluded)) if dropped or kept
                    else cf)
     return Attributed(channels=out, warnings=tuple(warnings), features=feats)
