@@ -222,6 +222,7 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
         rail_witnesses,
         shared_partner_path,
     )
+    from polywheel.detect.order_precision import off_order_sigmas
 
     keep_all = AttributionModel(drop_below=0.0, confirm_at=0.0)
     seen: dict[str, Any] = {}
@@ -262,11 +263,14 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
                 rail = rail_witnesses(o, c.channel, ev_view, cfg)
                 path = shared_partner_path(o, c.channel, ev_view, cfg, keep_all)
                 both = len(on_both_rails(o, c.channel, ev_view, cfg))
+                off_z = off_order_sigmas(int(o.order), ev_view.channels[c.channel], cfg) \
+                    if c.channel in ev_view.channels else 0.0
                 stated.append({"wheel": w, "order": int(o.order), "mm": round(float(o.amplitude_mm), 5),
                                "x": [round(float(v), 4) for v in (x or ())],
                                "partner": None if partner is None else round(partner, 4),
                                "rail": [round(rail[0], 4), rail[1]],
                                "path": None if path is None else round(path, 4), "both": both,
+                               "off_z": round(off_z, 3),
                                "unresolved": o.attribution == "unresolved", "possible": list(o.possible_wheels),
                                "true": int(o.order) in {int(n) for n in truth.get(w, {})}})
         want = [{"wheel": w, "order": int(n)} for w in wheels for n in truth.get(w, {})]
@@ -407,8 +411,11 @@ def _ambiguous(s: dict[str, Any], model: Any, rail_boxes: int) -> bool:
     :func:`polywheel.detect.attribution.rail_witnesses`), else the ``rail_alike`` feature over
     ``rail_boxes``."""
     from polywheel.detect.attribution import is_ambiguous
+    from polywheel.detect.order_precision import OFF_ORDER_SIGMAS
 
-    if s.get("both"):  # alike on every box of both rails (files collected before it was stored: never)
+    # alike on every box of both rails, or off its order beyond its precision (files collected before
+    # they were stored: never)
+    if s.get("both") or s.get("off_z", 0.0) > OFF_ORDER_SIGMAS:
         return True
     alike, boxes = s["rail"] if s.get("rail") is not None else (None, rail_boxes)
     return bool(s["x"]) and is_ambiguous(s["x"], model, rail_boxes=boxes, partner=s.get("partner"), rail_alike=alike,

@@ -65,6 +65,7 @@ def classify(r: dict[str, Any], s: dict[str, Any], model: Any, lines: Lines, rai
         on_its_rail,
         on_shared_path,
     )
+    from polywheel.detect.order_precision import OFF_ORDER_SIGMAS
 
     x, w, n = s["x"], s["wheel"], s["order"]
     seen = [v for v in r["wheels"] if v != w]
@@ -76,6 +77,7 @@ def classify(r: dict[str, Any], s: dict[str, Any], model: Any, lines: Lines, rai
     copy = copy_of_partner(s.get("partner"), model)
     path = on_shared_path(s.get("path"), model)
     improbable = is_improbable(x, model)
+    off_order = s.get("off_z", 0.0) > OFF_ORDER_SIGMAS  # polywheel.detect.order_precision
     if s.get("both"):  # the collect stored the product's rule (polywheel.detect.attribution.on_both_rails)
         car = car_alike(lines, w, n, r["wheels"]) or [f"wheel {i}" for i in range(1, s["both"])]
     elif car_rule and "both" not in s and r["view"] in ("whole", "channel"):
@@ -83,20 +85,21 @@ def classify(r: dict[str, Any], s: dict[str, Any], model: Any, lines: Lines, rai
     else:
         car = []
     sources = [v for v in s.get("possible", []) if v not in r["wheels"]] if x[-1] > 0.5 else []
-    ambiguous = rail or copy or path or improbable or bool(car)
+    ambiguous = rail or copy or path or improbable or bool(car) or off_order
     if not ambiguous and not sources:
         return "wheel", 1
     named = [v for v, a in sorted(amps.items(), key=lambda t: -t[1][0]) if a[0] > own_a] if ambiguous else []
     mate = f"{w[0]}{'R' if w[1] == 'L' else 'L'}"
     if path and mate in r["wheels"]:
         named.insert(0, mate)
-    if improbable and x[2] >= 0.0:  # no box stronger: this wheel and those showing it at all
+    if off_order or improbable and x[2] >= 0.0:  # this wheel and those showing it at all
         named += [v for v, a in amps.items() if a[0] > DETECTION_SNR * a[1]]
     if rail:
         named += [v for v, a in amps.items() if v[-1] == w[-1] and 0.5 * own_a <= a[0] <= 2.0 * own_a]
     named += car
     k = 1 + len(dict.fromkeys(v for v in (*named, *sources) if v != w))
     why = ("car" if car else "rail" if rail else "copy" if copy else "path" if path
+           else "off its order" if off_order
            else "improbable, stronger box" if improbable and x[2] < 0 else "improbable, own" if improbable
            else "unrecorded")
     return why, k

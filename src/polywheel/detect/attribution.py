@@ -26,6 +26,10 @@ of every axle box in the file (:class:`~polywheel.detect.evidence.RecordEvidence
   corrugation of both rails or the fastener line on an integer order where the axle positions are
   not known; or one order on all eight wheels, which no box can tell apart): stated ``unresolved``
   naming every wheel, its confidence at most one over their number (:func:`on_both_rails`);
+- **a hump's** (a line whose peak lies more than :data:`~polywheel.detect.order_precision.OFF_ORDER_SIGMAS`
+  of its read-out precision off its integer order: a mode excited by the track's long waves in a
+  short record, not a polygon, whose line sits at its order): stated ``unresolved``, naming this
+  wheel and those showing it (:func:`~polywheel.detect.order_precision.off_order_sigmas`);
 - **the axle partner's** (a line at most :attr:`AttributionModel.copy_ratio_at`
   of the same order on the other wheel of its wheelset: the two wheels are one
   rigid body, so a polygon always shows on the partner's box, and near the
@@ -87,6 +91,7 @@ from polywheel.detect.evidence import RecordEvidence
 from polywheel.detect.findings import ChannelFindings, ExcludedLine, OrderFinding
 from polywheel.detect.geometry.axles import MIN_AXLES
 from polywheel.detect.grouping import RADIUS_TOLERANCE, bogie_of
+from polywheel.detect.order_precision import OFF_ORDER_SIGMAS, off_order_sigmas
 from polywheel.detect.rules.crosstalk import crosstalk_table
 from polywheel.io.recording import Recording, WheelPosition
 
@@ -448,13 +453,15 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             alike, n_rail = rail_witnesses(o, m, evidence, cfg)
             path = shared_partner_path(o, m, evidence, cfg, model)
             car_wide = on_both_rails(o, m, evidence, cfg)
-            ambiguous = bool(car_wide) or is_ambiguous(x, model, rail_boxes=n_rail, partner=partner,
+            off_order = m in evidence.channels and \
+                off_order_sigmas(int(o.order), evidence.channels[m], cfg) > OFF_ORDER_SIGMAS
+            ambiguous = bool(car_wide) or off_order or is_ambiguous(x, model, rail_boxes=n_rail, partner=partner,
                                                        rail_alike=alike, path=path)
             stronger = [*car_wide[1:], *_stronger_wheels(o, m, evidence)] if ambiguous else []
             if on_shared_path(path, model):  # the partner's polygon: named first
                 mate = _partner(m, evidence, same_rate=True)
                 stronger = [str(evidence.positions.get(mate)), *stronger] if mate else stronger
-            weak_own = ambiguous and x[2] >= 0.0 and is_improbable(x, model)
+            weak_own = ambiguous and (off_order or x[2] >= 0.0 and is_improbable(x, model))
             if weak_own:  # no box shows it stronger: name this wheel and those showing it at all
                 stronger += _showing_wheels(o, m, evidence, cfg)
             if ambiguous and on_its_rail(x, model, n_rail, rail_alike=alike):
