@@ -34,7 +34,7 @@ __all__ = ["OFF_ORDER_SIGMAS", "PEAK_BIAS_BINS", "off_order_sigmas", "order_sigm
 OFF_ORDER_SIGMAS = 3.0
 #: The largest bias (bins) of the peak reading: a Monte Carlo of sinusoids at integer orders in white
 #: noise through the order spectrum (7-40 revolutions, orders 1-30) read them at most 0.046 bins off
-#: at amplitude-to-noise ratios over 30 (``benchmarks/history/2026-12-24-lead5.md``).
+#: at amplitude-to-noise ratios over 30 (``benchmarks/order_peak_bias.py``).
 PEAK_BIAS_BINS = 0.05
 _PEAK_SPREAD_BINS = math.sqrt(6.0) / (2.0 * math.pi)  # at unit amplitude-to-noise ratio
 
