@@ -187,7 +187,7 @@ def _rail_evidence(rates: dict[str, float], amps: dict[str, float], n: int = 23)
 
     chans = {f"axlebox_{w}": ChannelEvidence(
         lines={n: (complex(amps[w]), 0.01)}, mean_speed_kmh=3.6 * rates[w] * 2 * math.pi * 0.46, signal=lambda: None,
-        samples=np.zeros(8), fs=1e4, rev_rate_hz=rates[w], refined_orders={n: float(n)}, cancelled_max_order=0,
+        samples=np.zeros(8), n_samples=20000, fs=1e4, rev_rate_hz=rates[w], refined_orders={n: float(n)}, cancelled_max_order=0,
         distance_scale=None) for w in rates}
     return RecordEvidence(channels=chans, positions={k: WheelPosition(int(k[-2]), "R") for k in chans},
                           radii=dict.fromkeys(chans, 0.46), axle_positions={}, calibration=default_calibration(),
@@ -222,7 +222,7 @@ def _car_evidence(lines: dict[str, complex], n: int = 6, floor: float = 0.01):
     from polywheel.io.recording import WheelPosition
 
     chans = {f"axlebox_{w}": ChannelEvidence(
-        lines={n: (z, floor)}, mean_speed_kmh=80.0, signal=lambda: None, samples=np.zeros(8), fs=1e4,
+        lines={n: (z, floor)}, mean_speed_kmh=80.0, signal=lambda: None, samples=np.zeros(8), n_samples=20000, fs=1e4,
         rev_rate_hz=7.7, refined_orders={n: float(n)}, cancelled_max_order=0, distance_scale=None)
         for w, z in lines.items()}
     return RecordEvidence(channels=chans, positions={k: WheelPosition(int(k[-2]), k[-1]) for k in chans},

@@ -31,7 +31,7 @@ def _evidence(amps: dict[str, float], n: int = 19, rates: dict[str, float] | Non
     rates = rates or dict.fromkeys(amps, 10.0)
     chans = {f"axlebox_{w}": ChannelEvidence(
         lines={n: (complex(a), 0.01)}, mean_speed_kmh=3.6 * rates[w] * 2 * math.pi * 0.46, signal=lambda: None,
-        samples=np.zeros(8), fs=1e4, rev_rate_hz=rates[w], refined_orders={n: float(n)}, cancelled_max_order=0,
+        samples=np.zeros(8), n_samples=20000, fs=1e4, rev_rate_hz=rates[w], refined_orders={n: float(n)}, cancelled_max_order=0,
         distance_scale=None) for w, a in amps.items()}
     return RecordEvidence(channels=chans, positions={f"axlebox_{w}": WheelPosition(int(w[0]), w[1]) for w in amps},
                           radii=dict.fromkeys(chans, 0.46), axle_positions={}, calibration=default_calibration(),

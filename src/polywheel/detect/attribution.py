@@ -91,6 +91,7 @@ from polywheel.detect.evidence import RecordEvidence
 from polywheel.detect.findings import ChannelFindings, ExcludedLine, OrderFinding
 from polywheel.detect.geometry.axles import MIN_AXLES
 from polywheel.detect.grouping import RADIUS_TOLERANCE, bogie_of
+from polywheel.detect.line_witnesses import line_witnesses, rail_line_boxes
 from polywheel.detect.order_precision import OFF_ORDER_SIGMAS, off_order_sigmas
 from polywheel.detect.rules.crosstalk import crosstalk_table
 from polywheel.io.recording import Recording, WheelPosition
@@ -299,14 +300,14 @@ def _comparable(m: str, evidence: RecordEvidence, same_rate: bool = False) -> li
 
 
 def rail_witnesses(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: AnalysisConfig) -> tuple[float, int]:
-    """``(rail_alike, boxes)`` of line ``o`` on ``m`` over the other axle boxes of ``m``'s rail analysed
-    at ``m``'s revolution rate (:func:`_comparable` with ``same_rate``): the fraction of those holding
-    the order that show it above detection within a factor 2 of ``m``'s, and how many such boxes the
-    rail has. The ``rail_alike`` feature of :func:`line_features` counts every box of the wheel size.
+    """``(rail_alike, boxes)`` of line ``o`` on ``m`` over the other axle boxes of ``m``'s rail that read
+    its frequency at the same order (:func:`_rail_line_boxes`): the fraction of those holding the order
+    that show it above detection within a factor 2 of ``m``'s, and how many such boxes the rail has.
+    The ``rail_alike`` feature of :func:`line_features` counts every box of the wheel size.
     """
     n = int(o.order)
     ev = evidence.channels.get(m)
-    rail = _rail_boxes(m, evidence, same_rate=True)
+    rail = rail_line_boxes(m, n, evidence)
     if ev is None or n not in ev.lines:
         return 0.0, len(rail)
     own = max(abs(ev.lines[n][0]), 1e-12)
@@ -438,7 +439,6 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
         m = cf.channel
         kept: list[OrderFinding] = []
         dropped: list[ExcludedLine] = []
-        rail = _rail_boxes(m, evidence, same_rate=True)
         for o in cf.orders:
             own = str(cf.wheel_position) if cf.wheel_position else m.removeprefix("axlebox_")
             sources = [] if m in unplaced else unrecorded_sources(o, m, evidence, recorded, model, cf.speed_kmh)
@@ -465,7 +465,7 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             if weak_own:  # no box shows it stronger: name this wheel and those showing it at all
                 stronger += _showing_wheels(o, m, evidence, cfg)
             if ambiguous and on_its_rail(x, model, n_rail, rail_alike=alike):
-                stronger += _alike_wheels(o, m, rail, evidence)
+                stronger += _alike_wheels(o, m, rail_line_boxes(m, int(o.order), evidence), evidence)
             near = min(x[0], x[1]) < math.log(model.tentative_margin)
             state = "confirmed" if p >= model.confirm_at and not near and not ambiguous else "tentative"
             # a channel without a position names no wheel: its stronger boxes are channels, not wheels
@@ -698,7 +698,8 @@ def on_both_rails(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: Analys
     whatever its probability. One polygon (with its copies, 0.2-1x on the other boxes) or one order
     on two to four wheels does not make the pattern: every box of both rails must show the line above
     detection within a factor 2 of this box's (the rail's own test, :func:`rail_witnesses`), with
-    ``MIN_AXLES`` or more boxes a rail, one wheel size and one revolution rate (:func:`_comparable`).
+    ``MIN_AXLES`` or more boxes a rail, each reading the line's frequency at its order
+    (:func:`_line_witnesses`: worn wheels of other sizes too, where the line falls in the same bin).
     Where the axle positions are known, ``track_fixed`` excludes the track's lines by their phases
     first; this is what is left when they are not (short records at low speed, a vehicle's geometry
     the file does not give).
@@ -713,7 +714,7 @@ def on_both_rails(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: Analys
     if ev is None or pos is None or n not in ev.lines:
         return []
     own = abs(ev.lines[n][0])
-    placed = {k: q.side for k in _comparable(m, evidence, same_rate=True) if (q := evidence.positions.get(k)) is not None}
+    placed = {k: q.side for k in line_witnesses(m, n, evidence) if (q := evidence.positions.get(k)) is not None}
     boxes, sides = list(placed), [pos.side, *placed.values()]
     if len(set(sides)) < 2 or min(sides.count(s) for s in set(sides)) < MIN_AXLES:
         return []
@@ -726,13 +727,12 @@ def on_both_rails(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: Analys
     return [str(pos), *_wheels_showing(o, boxes, evidence, lambda z, _: True)]
 
 
-def _rail_boxes(m: str, evidence: RecordEvidence, same_rate: bool = False) -> list[str]:
-    """The other recorded axle boxes of ``m``'s rail with ``m``'s wheel size (and, with ``same_rate``,
-    analysed at ``m``'s revolution rate)."""
+def _rail_boxes(m: str, evidence: RecordEvidence) -> list[str]:
+    """The other recorded axle boxes of ``m``'s rail with ``m``'s wheel size."""
     pos = evidence.positions.get(m)
     if pos is None:
         return []
-    return [k for k in _comparable(m, evidence, same_rate) if (q := evidence.positions.get(k)) is not None and q.side == pos.side]
+    return [k for k in _comparable(m, evidence) if (q := evidence.positions.get(k)) is not None and q.side == pos.side]
 
 
 def _wheels_showing(o: OrderFinding, boxes: Sequence[str], evidence: RecordEvidence,
