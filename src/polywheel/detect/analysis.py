@@ -58,7 +58,7 @@ from polywheel.detect.findings import (
     OrderFinding,
 )
 from polywheel.detect.flat_speed import speed_checked_for_flat
-from polywheel.detect.geometry.record import resolve_geometry
+from polywheel.detect.geometry.record import resolve_geometry, unmeasured_spacing_warning
 from polywheel.detect.grouping import radius_of
 from polywheel.detect.lines import (
     LineCandidate,
@@ -213,6 +213,10 @@ def analyze(
     evidence: dict[str, ChannelEvidence] = {}
 
     spacing_given = resolved.geometry["fastener_spacing_m"]["source"] in ("config", "metadata")
+    # the support line read inside the default's window (the default stands for the speed stage): where it lies,
+    # when common to 3 or more boxes (on one or two, a polygon with its harmonic reads the same)
+    common = not spacing_given and len(recording.channels) >= 3
+    line_spacing = resolved.geometry["fastener_spacing_m"].get("measured") if common else None
     votes = None if spacing_given or not cfg.speed_from_fastener else CarSpeedHook()
 
     def one_channel(name: str, factor: float = 1.0, hook: CarSpeedHook | None = votes,
@@ -234,6 +238,7 @@ def analyze(
             want_pictures=pictures and name in report,
             method=method,
             spacing_known=spacing_given,
+            support_spacing_m=None if line_spacing is None else line_spacing * factor,
             want_roughness=name in report, roughness_after_record=True,  # finish_roughness builds it below
             car_speed=hook,
         )
@@ -280,6 +285,8 @@ def analyze(
     attributed = attribute(results, record, cfg)
     # the spectrum without the lines the record rules and the attribution took out
     results = [finish_roughness(r) for r in attributed.channels if r.channel in report]
+    unmeasured = unmeasured_spacing_warning(recording, resolved.geometry, {r.channel: tuple(
+        int(o.order) for o in r.orders) for r in results})
 
     settings = cfg.to_dict()
     settings["calibration_source"] = calibration.metadata.get("source", cfg.calibration or "default")
@@ -291,7 +298,7 @@ def analyze(
         settings=settings,
         source=str(source) if source else None,
         version=__version__,
-        warnings=(*resolved.warnings, *attributed.warnings, *_evidence_note(report, names)),
+        warnings=(*resolved.warnings, *attributed.warnings, *_evidence_note(report, names), *filter(None, [unmeasured])),
         skipped_rules=_skipped_rules(names, recording.positions, cfg),
         pictures={k: v for k, v in details.items() if k in report},
         attribution_features={k: v for k, v in attributed.features.items() if k[0] in report},
@@ -380,6 +387,7 @@ def _analyze_channel(
     want_roughness: bool = True,
     roughness_after_record: bool = False,
     car_speed: CarSpeedHook | None = None,
+    support_spacing_m: float | None = None,
 ) -> tuple[ChannelFindings, ChannelAnalysis, ChannelEvidence | None]:
     explicit_range = cfg.max_order is not None
     cfg = cfg.for_radius(radius_m)  # this wheel's order range (from the shortest wavelength searched)
@@ -472,7 +480,9 @@ def _analyze_channel(
         speed_mps=v,
         radius_m=radius_m,
         table=table,
-        fast_orders=fastener_order(radius_m, cfg.geometry.fastener_spacing_m) * np.arange(1, cfg.fastener_harmonics + 1),
+        # the record's support line (spacing read at the speed given here) at the speed in force, else the spacing's
+        fast_orders=fastener_order(radius_m, cfg.geometry.fastener_spacing_m if support_spacing_m is None else
+                                   support_spacing_m * v_mean / given_speed_mean) * np.arange(1, cfg.fastener_harmonics + 1),
         observable_order=n_obs,
         observable_hz=f_obs,
         calibration=cal,

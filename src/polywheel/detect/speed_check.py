@@ -19,7 +19,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from polywheel.detect.geometry.common_lines import FASTENER_RANGE_M, TrackLine, fastener_line
+from polywheel.detect.geometry.common_lines import (
+    FASTENER_RANGE_M,
+    TrackLine,
+    at_mains,
+    fastener_line,
+)
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
 __all__ = ["SLIPS", "SpeedCheck", "check_speed"]
@@ -31,9 +36,6 @@ SLIPS: tuple[tuple[float, str], ...] = (
     (1.609344, "a speed in mph given as km/h"),
     (1.0 / 1.609344, "a speed in km/h given as mph"),
 )
-#: Interference lines: multiples of these (Hz) within this relative tolerance.
-_MAINS_HZ = (50.0 / 3.0, 50.0, 60.0)
-_MAINS_TOLERANCE = 0.003
 #: A line this far over its floor is strong enough to warn about when it fits no speed.
 _UNEXPLAINED_SNR = 30.0
 #: Below this speed (km/h) a corrected speed is not believed.
@@ -62,14 +64,6 @@ class SpeedCheck:
     fastener: TrackLine | None = None
 
 
-def _at_mains(frequency_hz: float) -> bool:
-    for base in _MAINS_HZ:
-        n = round(frequency_hz / base)
-        if n >= 1 and abs(frequency_hz - n * base) <= _MAINS_TOLERANCE * frequency_hz:
-            return True
-    return False
-
-
 def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
     """Compare the given (mean) speed with the record's track-line families.
 
@@ -89,7 +83,7 @@ def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
     at_given = fastener_line(lines)
     if at_given is not None or not lines:
         return SpeedCheck(fastener=at_given)
-    candidates = [t for t in lines if not _at_mains(t.frequency_hz)]
+    candidates = [t for t in lines if not at_mains(t.frequency_hz)]
     for factor, slip in SLIPS:
         corrected = given_kmh * factor
         if not _MIN_CORRECTED_KMH <= corrected <= MAX_PLAUSIBLE_SPEED_KMH:

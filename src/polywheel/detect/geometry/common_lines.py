@@ -23,6 +23,7 @@ uses that to find a speed typed in the wrong unit.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,8 @@ __all__ = [
     "spatial_spectra",
     "track_lines",
     "fastener_line",
+    "lone_support_line",
+    "at_mains",
     "vehicle_geometry",
     "geometry_entry",
 ]
@@ -53,6 +56,15 @@ LINE_SNR = 10.0
 HARMONIC_SNR = 4.0
 #: The harmonic may sit this far (relative) from twice the fundamental, or 2 bins, whichever is more.
 HARMONIC_TOLERANCE = 0.003
+#: A support line without its second harmonic is taken only with both boxes of this many axles recorded ...
+LONE_LINE_MIN_AXLES = 2
+#: ... the two boxes of every such axle in phase within this (degrees) ...
+LONE_LINE_PHASE_DEG = 30.0
+#: ... and alike within this factor (chosen on the simvar family: 0-3 degrees and 1.1 there).
+LONE_LINE_AMPLITUDE_RATIO = 1.5
+#: Interference lines: multiples of these (Hz) within this relative tolerance.
+MAINS_HZ = (50.0 / 3.0, 50.0, 60.0)
+MAINS_TOLERANCE = 0.003
 #: Floor: running median over this many bins of the zero-padded spectrum.
 _FLOOR_BINS = 201
 #: At most this many samples per channel are read (ample for a line that recurs every metre).
@@ -246,6 +258,100 @@ def fastener_line(lines: list[TrackLine], scale: float = 1.0) -> TrackLine | Non
         if lo <= t.spacing_m * scale <= hi:
             return t
     return None
+
+
+def at_mains(frequency_hz: float) -> bool:
+    """Whether ``frequency_hz`` is a multiple of a mains or traction-supply frequency (:data:`MAINS_HZ`)."""
+    for base in MAINS_HZ:
+        n = round(frequency_hz / base)
+        if n >= 1 and abs(frequency_hz - n * base) <= MAINS_TOLERANCE * frequency_hz:
+            return True
+    return False
+
+
+@renamed_parameter("speed_ms", "speed_mps")
+def lone_support_line(
+    records: list[np.ndarray],
+    axle_pairs: list[tuple[int, int]],
+    fs: float,
+    speed_mps: np.ndarray,
+    spectra: tuple[np.ndarray, np.ndarray, float],
+    skip: Callable[[float, float], bool] | None = None,
+) -> TrackLine | None:
+    """The support line as a fundamental alone, told from a polygon by the two rails, or ``None``.
+
+    Over some tracks (a rigid slab, stiff pads) the support line's second harmonic stays below the
+    floor, and :func:`track_lines` finds no family. The sleepers (or paired fasteners) carry both
+    rails, so the two boxes of an axle see the line in phase and alike; a polygon is its own
+    wheel's (its partner sees it weaker and at its own phase, another wheel's of the same order has its own
+    phase), and the median over the boxes leaves out a line on few of them. So the strongest
+    local maximum of the median spectrum at a plausible spacing (:data:`FASTENER_RANGE_M`), at
+    least :data:`LINE_SNR` over its floor, not ``skip(k1, snr)`` and not hum (a mains frequency
+    in phase on every box), is taken when the boxes of every axle in ``axle_pairs`` (at
+    least :data:`LONE_LINE_MIN_AXLES`) agree within :data:`LONE_LINE_PHASE_DEG` and
+    :data:`LONE_LINE_AMPLITUDE_RATIO`.
+
+    Parameters
+    ----------
+    records : list of 1-D array
+        The axle-box accelerations ``spectra`` was computed from (m/s²).
+    axle_pairs : list of (int, int)
+        Indices into ``records`` of the left and right box of each axle recorded on both rails.
+    fs : float
+        Sampling rate (Hz).
+    speed_mps : 1-D array
+        Speed per sample (m/s) the spectra were computed with.
+    spectra : (k, ratio, step)
+        :func:`spatial_spectra` of ``records``.
+    skip : callable, optional
+        ``skip(k1, snr)``: a line not to take (a harmonic of the track's comb).
+
+    Returns
+    -------
+    TrackLine or None
+        Its ``harmonic_snr`` is the largest ratio within 2 bins of twice its spatial frequency.
+    """
+    if len(axle_pairs) < LONE_LINE_MIN_AXLES:
+        return None
+    k, ratio, step = spectra
+    dk = float(k[1])
+    lo = int(np.searchsorted(k, 1.0 / FASTENER_RANGE_M[1]))
+    hi = min(int(np.searchsorted(k, 1.0 / FASTENER_RANGE_M[0])), k.size - 2)
+    inner = ratio[lo:hi]
+    peaks = lo + np.flatnonzero((inner >= ratio[lo - 1 : hi - 1]) & (inner > ratio[lo + 1 : hi + 1]) & (inner >= LINE_SNR))
+    v = np.asarray(speed_mps, dtype=np.float64)
+    n = min(min(r.size for r in records), v.size, _MAX_SAMPLES)
+    s = distance_run(v[:n], fs)
+    if s is None or not peaks.size:
+        return None
+    grid = step * np.arange(n)
+    w = hann(n)
+    boxes = [np.interp(grid, s, np.asarray(r[:n], dtype=np.float64)) for r in records]
+    v_mean = float(np.mean(v[:n]))
+    for p in sorted(peaks, key=lambda j: -ratio[j]):
+        k1 = _refined(ratio, int(p), dk)
+        if skip is not None and skip(k1, float(ratio[p])):
+            continue
+        probe = w * np.exp(-2j * np.pi * k1 * grid)
+        z = {i: complex(np.dot(boxes[i] - boxes[i].mean(), probe)) for pair in axle_pairs for i in pair}
+        first = z[axle_pairs[0][0]]
+        # a tone of the supply reaches every box at once; the track's line reaches each axle as it passes
+        hum = at_mains(k1 * v_mean) and all(_alike(zi, first, amplitude=False) for zi in z.values())
+        if not hum and all(_alike(z[a], z[b]) for a, b in axle_pairs):
+            j2 = int(np.argmin(np.abs(k - 2 * k1)))
+            harmonic = float(np.max(ratio[max(j2 - 2, 0) : j2 + 3]))
+            return _track_line(k1, v_mean, float(ratio[p]), harmonic, dk)
+    return None
+
+
+def _alike(a: complex, b: complex, amplitude: bool = True) -> bool:
+    """Whether two boxes' complex amplitudes of a line agree in phase (:data:`LONE_LINE_PHASE_DEG`) and,
+    with ``amplitude``, in size (:data:`LONE_LINE_AMPLITUDE_RATIO`)."""
+    if a == 0 or b == 0:
+        return False
+    q = a / b
+    return abs(math.degrees(math.atan2(q.imag, q.real))) <= LONE_LINE_PHASE_DEG and (
+        not amplitude or 1.0 / LONE_LINE_AMPLITUDE_RATIO <= abs(q) <= LONE_LINE_AMPLITUDE_RATIO)
 
 
 def vehicle_geometry(

@@ -8,10 +8,15 @@ Order of the steps (:func:`resolve_geometry`):
    known unit slip is corrected (exact factor) and said;
 3. the fastener spacing: a given one (config, recording metadata) is used and a
    clear disagreement with the record warned; else the record's support line
+   (a family; without one, the fundamental alone in phase and alike on both
+   boxes of every axle: :func:`~polywheel.detect.geometry.common_lines.lone_support_line`)
    when it lies outside ``speed_ratio_window`` of the default (inside it the
    default stands: within that window a spacing and a speed error cannot be told
    apart, and the speed stage corrects the speed from the line only when the
-   wheels' own lines agree, one speed for the car: :mod:`polywheel.detect.car_speed`);
+   wheels' own lines agree, one speed for the car: :mod:`polywheel.detect.car_speed`;
+   the fastener rule reads the line where it lies, ``"measured"``). No support line:
+   ``"measured": None``, and :func:`unmeasured_spacing_warning` names a stated
+   order that may be the fastener line;
 4. the track's long period (:func:`polywheel.detect.geometry.period.track_period`):
    slab length or rail-joint spacing from the comb of lines the channels share
    (outside the fastener line's), beside a given one (config, metadata), which
@@ -23,7 +28,9 @@ Order of the steps (:func:`resolve_geometry`):
 
 The result's ``geometry`` is ``Findings.geometry``: per quantity ``{"value",
 "source": "measured" | "config" | "metadata" | "default", "uncertainty"?,
-"measured"?}``; ``speed_check`` is added when the speed was corrected or doubted.
+"measured"?}`` (the fastener spacing's ``"measured"`` is ``None`` when the record showed no support
+line, ``"harmonic": False`` when it was read without its harmonic); ``speed_check`` is added when
+the speed was corrected or doubted.
 """
 
 from __future__ import annotations
@@ -36,14 +43,18 @@ import numpy as np
 from polywheel._renamed import renamed_attribute, renamed_parameter
 from polywheel.detect.geometry.axles import measure_axle_positions
 from polywheel.detect.geometry.common_lines import (
+    FASTENER_RANGE_M,
+    LONE_LINE_MIN_AXLES,
     TrackLine,
     fastener_line,
     geometry_entry,
+    lone_support_line,
     spatial_spectra,
     track_lines,
     vehicle_geometry,
 )
 from polywheel.detect.geometry.period import PERIOD_RANGE_M, on_comb, period_kind, track_period
+from polywheel.detect.grouping import radius_of
 from polywheel.detect.speed import FASTENER_RATIO_WINDOW, MIN_SPEED_MPS
 from polywheel.detect.speed_check import check_speed
 
@@ -51,7 +62,7 @@ if TYPE_CHECKING:
     from polywheel.detect.config import AnalysisConfig
     from polywheel.io.recording import Recording
 
-__all__ = ["ResolvedGeometry", "resolve_geometry", "SOURCE_NAMES"]
+__all__ = ["ResolvedGeometry", "resolve_geometry", "unmeasured_spacing_warning", "SOURCE_NAMES"]
 
 #: ``with_geometry``'s source names -> those of ``Findings.geometry``.
 SOURCE_NAMES = {"config": "config", "recording": "metadata", "polywheel.params": "default"}
@@ -120,12 +131,12 @@ def resolve_geometry(
     src = {k: SOURCE_NAMES.get(v, v) for k, v in sources.items()}
     out = ResolvedGeometry(config=cfg, speed_mps=speed_mps, wheelbase_m=cfg.geometry.wheelbase_m)
     running = float(speed_mps.min()) >= MIN_SPEED_MPS
-    live = [
-        np.asarray(x) for x in recording.channels.values() if x.size and float(np.std(x)) > _DEAD_RMS_MS2
-    ]
+    live_names = [n for n, x in recording.channels.items() if x.size and float(np.std(x)) > _DEAD_RMS_MS2]
+    live = [np.asarray(recording.channels[n]) for n in live_names]
     spectra = spatial_spectra(live, float(recording.fs), speed_mps) if running and live else None
     lines = track_lines(live, float(recording.fs), speed_mps, spectra=spectra) if spectra is not None else []
 
+    comb = None
     if spectra is not None and lines:
         # a slab or joint comb's harmonics pair up into families too (harmonic 8 of 4.93 m at 0.616 m, with
         # harmonic 16): found first against the nominal fastener spacing, they are not taken for the support line
@@ -140,6 +151,7 @@ def resolve_geometry(
 
     # speed cross-check
     support: TrackLine | None = fastener_line(lines)
+    lone: TrackLine | None = None  # the support line found without its harmonic
     factor = 1.0
     if cfg.speed_from_fastener and lines:
         given_kmh = 3.6 * float(np.mean(speed_mps))
@@ -156,6 +168,19 @@ def resolve_geometry(
             out.speed_mps = speed_mps * check.factor
             factor = check.factor
         support = check.fastener
+    if support is None and factor == 1.0 and spectra is not None:
+        # no family: the support line may stand without its harmonic (a slab, stiff pads), told by the two rails
+        if comb is None:
+            comb = track_period(spectra[0], spectra[1], exclude_spacings_m=(cfg.geometry.fastener_spacing_m,))
+        k, ratio, _ = spectra
+        long_period = comb
+
+        def harmonic_of_comb(k1: float, snr: float) -> bool:
+            return long_period is not None and on_comb(k1, snr, long_period, k, ratio)
+
+        support = lone = lone_support_line(
+            live, _axle_pairs(recording, live_names), float(recording.fs), speed_mps, spectra, skip=harmonic_of_comb
+        )
 
     # fastener spacing
     spacing = cfg.geometry.fastener_spacing_m
@@ -178,8 +203,12 @@ def resolve_geometry(
             out.config = cfg.replace(fastener_spacing_m=measured)
         else:
             entry = geometry_entry(spacing, fast_src, measured=measured)
+        if lone is not None:
+            entry["harmonic"] = False  # the fundamental alone, in phase on both rails
     else:
         entry = geometry_entry(spacing, fast_src)
+        if fast_src == "default" and running:
+            entry["measured"] = None  # the record shows no support line: the default stands unchecked
     out.geometry["fastener_spacing_m"] = entry
     _track_period(out, spectra, lines, support, spacing, src, cfg, factor)
 
@@ -218,6 +247,48 @@ def resolve_geometry(
     if "leading_axle" in found:
         out.geometry["leading_axle"] = geometry_entry(int(found["leading_axle"]["value"]), "measured")
     return out
+
+
+def unmeasured_spacing_warning(
+    recording: Recording, geometry: dict[str, Any], stated: dict[str, tuple[int, ...]]
+) -> str | None:
+    """The warning when a stated order may be the fastener passing line of a spacing nobody gave or measured.
+
+    The default spacing stands unchecked when the record shows no support line
+    (``geometry["fastener_spacing_m"]["measured"]`` is ``None``). With both boxes of fewer than
+    :data:`~polywheel.detect.geometry.common_lines.LONE_LINE_MIN_AXLES` axles recorded, a support
+    line without its harmonic cannot be told from a polygon: a stated order ``n`` of a wheel of
+    radius ``R`` at a plausible spacing ``2 pi R / n`` (:data:`FASTENER_RANGE_M`) may be it.
+    ``stated``: channel -> its stated orders.
+    """
+    entry = geometry.get("fastener_spacing_m", {})
+    if entry.get("source") != "default" or entry.get("measured", 0.0) is not None:
+        return None
+    if len(_axle_pairs(recording, list(recording.channels))) >= LONE_LINE_MIN_AXLES:
+        return None
+    lo, hi = FASTENER_RANGE_M
+    maybe = []
+    for name, orders in stated.items():
+        radius = radius_of(recording, name)
+        maybe += [f"order {n} on {name} ({2 * np.pi * radius / n:.3f} m)" for n in orders
+                  if lo <= 2 * np.pi * radius / n <= hi]
+    if not maybe:
+        return None
+    return (
+        f"geometry: the fastener spacing was not given and the record shows no support line to measure it from (too "
+        f"few axle boxes to tell a support line without its harmonic from a polygon): {', '.join(maybe)} may be the "
+        f"fastener passing line at that spacing rather than a polygon - give fastener_spacing_m"
+    )
+
+
+def _axle_pairs(recording: Recording, names: list[str]) -> list[tuple[int, int]]:
+    """Indices into ``names`` of the left and right box of each axle recorded on both rails."""
+    sides: dict[int, dict[str, int]] = {}
+    for i, n in enumerate(names):
+        p = recording.positions.get(n)
+        if p is not None:
+            sides.setdefault(p.axle, {})[p.side] = i
+    return [(s["L"], s["R"]) for _, s in sorted(sides.items()) if "L" in s and "R" in s]
 
 
 def _fastener_families(lines: list[TrackLine], refs: tuple[float, ...]) -> tuple[float, ...]:
