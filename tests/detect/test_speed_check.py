@@ -63,6 +63,31 @@ def test_lines_that_fit_no_speed_are_warned_and_the_speed_kept():
     assert check.factor == 1.0 and check.warning is not None and "check the speed" in check.warning
 
 
+def test_a_family_whose_double_is_a_plausible_spacing_is_no_mph_slip():
+    # 0.325 m at 44 km/h: x1.609 is 0.523 m (mph typed as km/h) and x2 is 0.65 m (the support line's second
+    # harmonic, its fundamental under the floor): both plausible, so the speed stands and both are said
+    check = check_speed([_line(0.325, 44.0)], 44.0)
+    assert check.factor == 1.0 and check.fastener is None
+    assert check.warning is not None and "second harmonic of a support line at 0.650 m" in check.warning
+    assert "70.8 km/h" in check.warning  # 44 x 1.609344
+    # a true mph slip on 0.65 m: 0.404 m at the given speed, doubled 0.808 m (not plausible): corrected
+    assert check_speed([_line(0.65 / 1.609344, 44.0)], 44.0).factor == pytest.approx(1.609344)
+
+
+def test_a_car_whose_support_line_shows_only_its_harmonic_keeps_its_speed_and_polygon():
+    # the independent generator's high-speed car on 0.65 m sleepers at 43.9 km/h (attribution_families
+    # independent car 7): the line family at 0.325 m was once read as an mph slip (x1.609), every order moved
+    from tests.validation.independent_car import HIGH_SPEED
+    from tests.validation.independent_car import car_recording as independent_car
+
+    rec, _ = independent_car(HIGH_SPEED, speed_kmh=43.9, duration_s=2.0, polygons={"1L": {6: 0.0409}}, corrugation=None,
+                             hum=False, seed=809140806, radii=None)
+    f = analyze(rec, config=AnalysisConfig(tf_picture=False))
+    assert f.geometry["speed_check"]["factor"] == 1.0
+    assert all(c.speed_kmh == pytest.approx(43.9) for c in f.channels)
+    assert [o.order for o in f.channel("axlebox_1L").orders] == [6]
+
+
 def test_analyze_at_a_slipped_speed_finds_the_polygon():
     rec = car_recording(wheelbase=2.5, bogies=17.5, spacing=0.60, polygons={"2R": (18, 1.0)}, seed=21, duration=2.0)
     slipped = Recording(channels=rec.channels, fs=FS, speed=rec.speed / 3.6, wheel_radius=R, positions=rec.positions)

@@ -11,7 +11,9 @@ times that factor, and every channel says so (:func:`check_speed`).
 
 A family at a mains frequency (16.7, 50, 60 Hz and multiples) is never taken
 for a slipped support line: electrical hum also has harmonics and is the same
-on every channel. When the lines fit neither the given speed nor a slip, a
+on every channel. Nor is a family whose spacing, doubled, is plausible at the given speed: it may be
+the support line's second harmonic with its fundamental under the floor (the speed is kept and both
+readings are warned). When the lines fit neither the given speed nor a slip, a
 warning names the speed range they would mean; the given speed is kept.
 """
 
@@ -91,6 +93,16 @@ def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
         line = fastener_line(candidates, factor)
         if line is None:
             continue
+        if fastener_line([line], 2.0) is not None:
+            # as plausible: the support line's second harmonic, its fundamental under the floor (at metro
+            # speeds under the P2 resonance; 0.325 m read x1.609 is 0.523 m, x2 0.65 m)
+            return SpeedCheck(warning=(
+                f"speed: the record's strongest common line family ({line.frequency_hz:.1f} Hz with harmonics, "
+                f"spacing {line.spacing_m:.3f} m at the given {given_kmh:.1f} km/h) is either the fastener passing "
+                f"line at {corrected:.1f} km/h ({slip}, x{factor:.4g}; spacing {line.spacing_m * factor:.3f} m) or the "
+                f"second harmonic of a support line at {2 * line.spacing_m:.3f} m whose fundamental is under the floor; "
+                "the given speed is used - check the speed (--speed-kmh / the speed column)"
+            ))
         warning = (
             f"speed: the given {given_kmh:.1f} km/h cannot be right - the record's fastener passing line "
             f"({line.frequency_hz:.1f} Hz, with its harmonics on every axle box) would mean a support spacing of "
