@@ -26,6 +26,7 @@ _WHERE = {
     "spatial_spectra": "common_lines",
     "track_lines": "common_lines",
     "fastener_line": "common_lines",
+    "lone_support_line": "common_lines",
     "vehicle_geometry": "common_lines",
     "geometry_entry": "common_lines",
     "PERIOD_RANGE_M": "period",

@@ -269,7 +269,6 @@ def at_mains(frequency_hz: float) -> bool:
     return False
 
 
-@renamed_parameter("speed_ms", "speed_mps")
 def lone_support_line(
     records: list[np.ndarray],
     axle_pairs: list[tuple[int, int]],
