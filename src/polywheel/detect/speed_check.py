@@ -11,7 +11,9 @@ times that factor, and every channel says so (:func:`check_speed`).
 
 A family at a mains frequency (16.7, 50, 60 Hz and multiples) is never taken
 for a slipped support line: electrical hum also has harmonics and is the same
-on every channel. When the lines fit neither the given speed nor a slip, a
+on every channel. Nor is a family whose spacing, doubled, is plausible at the given speed: it may be
+the support line's second harmonic with its fundamental under the floor (the speed is kept and both
+readings are warned). When the lines fit neither the given speed nor a slip, a
 warning names the speed range they would mean; the given speed is kept.
 """
 
@@ -19,7 +21,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from polywheel.detect.geometry.common_lines import FASTENER_RANGE_M, TrackLine, fastener_line
+from polywheel.detect.geometry.common_lines import (
+    FASTENER_RANGE_M,
+    TrackLine,
+    at_mains,
+    fastener_line,
+)
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
 __all__ = ["SLIPS", "SpeedCheck", "check_speed"]
@@ -31,9 +38,6 @@ SLIPS: tuple[tuple[float, str], ...] = (
     (1.609344, "a speed in mph given as km/h"),
     (1.0 / 1.609344, "a speed in km/h given as mph"),
 )
-#: Interference lines: multiples of these (Hz) within this relative tolerance.
-_MAINS_HZ = (50.0 / 3.0, 50.0, 60.0)
-_MAINS_TOLERANCE = 0.003
 #: A line this far over its floor is strong enough to warn about when it fits no speed.
 _UNEXPLAINED_SNR = 30.0
 #: Below this speed (km/h) a corrected speed is not believed.
@@ -62,14 +66,6 @@ class SpeedCheck:
     fastener: TrackLine | None = None
 
 
-def _at_mains(frequency_hz: float) -> bool:
-    for base in _MAINS_HZ:
-        n = round(frequency_hz / base)
-        if n >= 1 and abs(frequency_hz - n * base) <= _MAINS_TOLERANCE * frequency_hz:
-            return True
-    return False
-
-
 def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
     """Compare the given (mean) speed with the record's track-line families.
 
@@ -89,7 +85,7 @@ def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
     at_given = fastener_line(lines)
     if at_given is not None or not lines:
         return SpeedCheck(fastener=at_given)
-    candidates = [t for t in lines if not _at_mains(t.frequency_hz)]
+    candidates = [t for t in lines if not at_mains(t.frequency_hz)]
     for factor, slip in SLIPS:
         corrected = given_kmh * factor
         if not _MIN_CORRECTED_KMH <= corrected <= MAX_PLAUSIBLE_SPEED_KMH:
@@ -97,6 +93,16 @@ def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
         line = fastener_line(candidates, factor)
         if line is None:
             continue
+        if fastener_line([line], 2.0) is not None:
+            # as plausible: the support line's second harmonic, its fundamental under the floor (at metro
+            # speeds under the P2 resonance; 0.325 m read x1.609 is 0.523 m, x2 0.65 m)
+            return SpeedCheck(warning=(
+                f"speed: the record's strongest common line family ({line.frequency_hz:.1f} Hz with harmonics, "
+                f"spacing {line.spacing_m:.3f} m at the given {given_kmh:.1f} km/h) is either the fastener passing "
+                f"line at {corrected:.1f} km/h ({slip}, x{factor:.4g}; spacing {line.spacing_m * factor:.3f} m) or the "
+                f"second harmonic of a support line at {2 * line.spacing_m:.3f} m whose fundamental is under the floor; "
+                "the given speed is used - check the speed (--speed-kmh / the speed column)"
+            ))
         warning = (
             f"speed: the given {given_kmh:.1f} km/h cannot be right - the record's fastener passing line "
             f"({line.frequency_hz:.1f} Hz, with its harmonics on every axle box) would mean a support spacing of "
