@@ -91,7 +91,12 @@ from polywheel.detect.evidence import RecordEvidence
 from polywheel.detect.findings import ChannelFindings, ExcludedLine, OrderFinding
 from polywheel.detect.geometry.axles import MIN_AXLES
 from polywheel.detect.grouping import RADIUS_TOLERANCE, bogie_of
-from polywheel.detect.line_witnesses import line_witnesses, rail_line_boxes
+from polywheel.detect.line_witnesses import (
+    rail_line_boxes,
+    read_witness_lines,
+    wheels_by_line,
+    witness_lines,
+)
 from polywheel.detect.order_precision import OFF_ORDER_SIGMAS, off_order_sigmas
 from polywheel.detect.rules.crosstalk import crosstalk_table
 from polywheel.io.recording import Recording, WheelPosition
@@ -301,21 +306,17 @@ def _comparable(m: str, evidence: RecordEvidence, same_rate: bool = False) -> li
 
 def rail_witnesses(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: AnalysisConfig) -> tuple[float, int]:
     """``(rail_alike, boxes)`` of line ``o`` on ``m`` over the other axle boxes of ``m``'s rail that read
-    its frequency at the same order (:func:`_rail_line_boxes`): the fraction of those holding the order
+    its frequency (:func:`~polywheel.detect.line_witnesses.rail_line_boxes`): the fraction of those
     that show it above detection within a factor 2 of ``m``'s, and how many such boxes the rail has.
     The ``rail_alike`` feature of :func:`line_features` counts every box of the wheel size.
     """
     n = int(o.order)
     ev = evidence.channels.get(m)
     rail = rail_line_boxes(m, n, evidence)
-    if ev is None or n not in ev.lines:
+    if ev is None or n not in ev.lines or not rail:
         return 0.0, len(rail)
     own = max(abs(ev.lines[n][0]), 1e-12)
-    holding = [k for k in rail if n in evidence.channels[k].lines]
-    if not holding:
-        return 0.0, len(rail)
-    alike = [abs(z) > cfg.detection_snr * fl and 0.5 <= abs(z) / own <= 2.0
-             for z, fl in (evidence.channels[k].lines[n] for k in holding)]
+    alike = [abs(z) > cfg.detection_snr * fl and 0.5 <= abs(z) / own <= 2.0 for z, fl in rail.values()]
     return float(np.mean(alike)), len(rail)
 
 
@@ -433,6 +434,7 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
         warnings.append(f"channel(s) {', '.join(unplaced)} have no wheel position: their findings are "
                         "unresolved (any wheel of the car could be the source)")
     warnings += _rate_mismatch_warnings(recorded, evidence)
+    read_witness_lines(evidence, [(c.channel, int(o.order)) for c in results for o in c.orders])
     feats: dict[tuple[str, int], tuple[float, ...]] = {}
     out: list[ChannelFindings] = []
     for cf in results:
@@ -699,7 +701,7 @@ def on_both_rails(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: Analys
     on two to four wheels does not make the pattern: every box of both rails must show the line above
     detection within a factor 2 of this box's (the rail's own test, :func:`rail_witnesses`), with
     ``MIN_AXLES`` or more boxes a rail, each reading the line's frequency at its order
-    (:func:`_line_witnesses`: worn wheels of other sizes too, where the line falls in the same bin).
+    (:func:`~polywheel.detect.line_witnesses.witness_lines`: worn wheels of other sizes read at it).
     Where the axle positions are known, ``track_fixed`` excludes the track's lines by their phases
     first; this is what is left when they are not (short records at low speed, a vehicle's geometry
     the file does not give).
@@ -714,17 +716,13 @@ def on_both_rails(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: Analys
     if ev is None or pos is None or n not in ev.lines:
         return []
     own = abs(ev.lines[n][0])
-    placed = {k: q.side for k in line_witnesses(m, n, evidence) if (q := evidence.positions.get(k)) is not None}
-    boxes, sides = list(placed), [pos.side, *placed.values()]
+    lines = {k: line for k, line in witness_lines(m, n, evidence).items() if evidence.positions.get(k) is not None}
+    sides = [pos.side, *(q.side for k in lines if (q := evidence.positions.get(k)) is not None)]
     if len(set(sides)) < 2 or min(sides.count(s) for s in set(sides)) < MIN_AXLES:
         return []
-
-    def alike(line: tuple[complex, float] | None) -> bool:
-        return line is not None and abs(line[0]) > cfg.detection_snr * line[1] and 0.5 * own <= abs(line[0]) <= 2.0 * own
-
-    if not all(alike(evidence.channels[k].lines.get(n)) for k in boxes):
+    if not all(abs(z) > cfg.detection_snr * fl and 0.5 * own <= abs(z) <= 2.0 * own for z, fl in lines.values()):
         return []
-    return [str(pos), *_wheels_showing(o, boxes, evidence, lambda z, _: True)]
+    return [str(pos), *wheels_by_line(lines, evidence, lambda z, _: True)]
 
 
 def _rail_boxes(m: str, evidence: RecordEvidence) -> list[str]:
@@ -752,10 +750,10 @@ def _own_amplitude(o: OrderFinding, m: str, evidence: RecordEvidence) -> float:
     return abs(lines[n][0]) if n in lines else 0.0
 
 
-def _alike_wheels(o: OrderFinding, m: str, rail: Sequence[str], evidence: RecordEvidence) -> list[str]:
-    """The wheels of ``rail`` showing line ``o`` within a factor 2 of ``m``'s, the strongest first."""
+def _alike_wheels(o: OrderFinding, m: str, rail: Mapping[str, tuple[complex, float]], evidence: RecordEvidence) -> list[str]:
+    """The wheels of ``rail`` (box: its line at ``o``'s frequency) within a factor 2 of ``m``'s, the strongest first."""
     own = _own_amplitude(o, m, evidence)
-    return _wheels_showing(o, rail, evidence, lambda z, _: 0.5 * own <= abs(z) <= 2.0 * own)
+    return wheels_by_line(rail, evidence, lambda z, _: 0.5 * own <= abs(z) <= 2.0 * own)
 
 
 def _stronger_wheels(o: OrderFinding, m: str, evidence: RecordEvidence) -> list[str]:

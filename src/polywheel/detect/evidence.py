@@ -151,6 +151,10 @@ class ChannelEvidence(_TimeRecord):
         Used / given speed when one constant factor relates them (else ``None``).
     n_samples : int or None
         Length of the time record when ``samples`` is a function (else its size is used).
+    off_bin_lines : dict of float -> complex
+        Lines the cross-box rules read on the angle signal at orders off its whole-order bins (another
+        box's line frequency on a wheel of another size, :mod:`polywheel.detect.line_witnesses`),
+        kept so that the signal is built once for them all.
 
     Notes
     -----
@@ -170,6 +174,7 @@ class ChannelEvidence(_TimeRecord):
     cancelled_max_order: int
     distance_scale: float | None
     n_samples: int | None = None
+    off_bin_lines: dict[float, complex] = field(default_factory=dict, repr=False, compare=False)
 
     def angle_signal(self) -> AngleSignal:
         """The record in the angle domain; rebuilt on each call when stored as a function."""

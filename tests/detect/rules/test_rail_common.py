@@ -95,3 +95,12 @@ def test_the_other_rails_cross_talk_goes_with_the_rails_line():
     rails.update({f"{a}L": {13: 0.006} for a in range(1, 5)})
     kept, dropped = _run(rails)
     assert all(kept[w] == [13] for w in WHEELS) and not any(dropped.values())
+
+
+def test_worn_wheels_of_a_rail_read_one_track_wavelength_at_one_whole_order():
+    """Radii 0.398-0.404 m (1.5 % apart, beyond one wheel size's 0.5 %): a track wavelength at order 14
+    of the mean reads at orders 13.9-14.1 on them, stated "order 14" on every box, so the pattern is the rail's
+    (issue 22, worn wheels); at 0.38 m beside 0.40 m it would read at 13.5, another whole order (kept)."""
+    worn = {"1L": 0.400, "2L": 0.404, "3L": 0.398, "4L": 0.402}
+    kept, dropped = _run({w: {14: 0.008} for w in worn}, radii=worn)
+    assert all(dropped[w] == [14] and kept[w] == [] for w in worn)

@@ -30,9 +30,11 @@ within ``track_line_amplitude_ratio`` of each other (the leading and trailing
 axles of a bogie respond differently to one input: ``track_fixed``'s bound),
 every wheelset's other wheel analysed, none of them reporting the order
 beyond cross-talk (over the rail's smallest by less than that same ratio: the
-other rail's line sits beneath the rail's own spread), and one wheel size on
-the rail (else one wavelength is not one order). The other rail's lines of
-that order go with it, as its cross-talk.
+other rail's line sits beneath the rail's own spread), and wheels whose sizes
+read one track wavelength at that one whole order (``2 pi R_k / L`` within half
+an order of it on every wheel, ``track_fixed.same_wavelength_orders``: worn
+wheels a few mm apart, not two wheel sizes). The other rail's lines of that
+order go with it, as its cross-talk.
 
 Risk: a real polygon of one order on every wheel of one side only (say, a
 side-specific wear mechanism acting on every wheelset) is excluded as the
@@ -51,10 +53,12 @@ or the R wheels at 0.006 mm beside 0.008 mm on the L wheels.
 
 from __future__ import annotations
 
+import numpy as np
+
 from polywheel.detect.evidence import RecordEvidence, exclude_order
 from polywheel.detect.findings import ChannelFindings
 from polywheel.detect.geometry.axles import MIN_AXLES
-from polywheel.detect.grouping import group_channels, same_radius
+from polywheel.detect.grouping import group_channels
 from polywheel.detect.rules import track_fixed
 from polywheel.detect.rules._rule import Rule
 
@@ -93,10 +97,11 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: track_f
         partner_axles = {p.axle for n in partners if (p := evidence.positions[n]) is not None}
         if not axles <= partner_axles:
             continue  # a wheelset whose other wheel is not seen: "absent there" is not known
-        if not same_radius(float(evidence.radii[n]) for n in names):
-            continue
+        radii = [float(evidence.radii[n]) for n in names]
         common = set.intersection(*({o.order for o in by_name[n].orders} for n in names))
         for order in sorted(common):
+            if float(np.max(np.abs(track_fixed.same_wavelength_orders(order, radii) - order))) > 0.5:
+                continue  # one track wavelength reads at another whole order on some wheel of the rail
             sizes = [next(o.amplitude_mm for o in by_name[n].orders if o.order == order) for n in names]
             if min(sizes) <= 0 or max(sizes) > cfg.amplitude_ratio * min(sizes):
                 continue
