@@ -26,6 +26,7 @@ __all__ = ["SAME_LINE_BINS", "line_witnesses", "rail_line_boxes", "read_witness_
 #: window keeps 85 % of a line's amplitude half a bin off its bin (so "alike within a factor 2" holds).
 SAME_LINE_BINS = 0.5
 
+
 def _order_on(n: int, rate: float, e: ChannelEvidence) -> tuple[float, bool] | None:
     """The order at which box ``e`` reads frequency ``n rate``, and whether its order-``n`` bin holds it;
     None where the box cannot say (no speed, the order outside its lines, or a track-cancelled one)."""
