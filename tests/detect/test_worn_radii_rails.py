@@ -34,15 +34,10 @@ def _no_wheel_line(f, order: int) -> None:
 
 def test_corrugation_of_both_rails_on_worn_wheels_is_no_wheels_polygon():
     """Simulator (both rails corrugated), 130.2 km/h, order 14 of 0.46 m."""
-    from polywheel.dynamics import Scenario, simulate
-    from polywheel.excitation.track import Corrugation
+    from tests.detect.test_worn_radii_track import corrugated_worn_car
 
     radii_mm = (459.004, 460.337, 461.597, 457.551, 457.714, 460.067, 461.013, 461.029)
-    sc = Scenario(speed_kmh=130.2, duration=2.0, track_irregularity="chinese", noise_rms=0.5, seed=1395858,
-                  corrugation=Corrugation(wavelength=2 * math.pi * 0.46 / 14, amplitude=0.01e-3, start=-100.0,
-                                          length=1e4),
-                  wheel_radii={w: r * 1e-3 for w, r in zip(WHEELS, radii_mm, strict=True)})
-    _no_wheel_line(analyze(simulate(sc), config=CFG), 14)
+    _no_wheel_line(analyze(corrugated_worn_car(130.2, 14, 1395858, radii_mm), config=CFG), 14)
 
 
 def test_corrugation_of_one_rail_on_worn_wheels_is_no_wheels_polygon():

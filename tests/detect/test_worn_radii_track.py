@@ -22,6 +22,19 @@ CFG = AnalysisConfig(tf_picture=False)
 WHEELS = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
 
 
+def corrugated_worn_car(speed_kmh: float, order: int, seed: int, radii_mm: tuple[float, ...]):
+    """The simulator for 2 s: a round car on wheels of ``radii_mm`` (in ``WHEELS`` order), both rails
+    corrugated over the whole record at ``order`` of the nominal 0.46 m wheel."""
+    from polywheel.dynamics import Scenario, simulate
+    from polywheel.excitation.track import Corrugation
+
+    sc = Scenario(speed_kmh=speed_kmh, duration=2.0, track_irregularity="chinese", noise_rms=0.5, seed=seed,
+                  corrugation=Corrugation(wavelength=2 * math.pi * 0.46 / order, amplitude=0.01e-3, start=-100.0,
+                                          length=1e4),
+                  wheel_radii={w: r * 1e-3 for w, r in zip(WHEELS, radii_mm, strict=True)})
+    return simulate(sc)
+
+
 def _track_named(f, order: int) -> tuple[dict[str, list[int]], list[str]]:
     """(orders stated near ``order`` per box, the boxes whose line there is excluded as the track's)."""
     stated = {c.channel[-2:]: [int(o.order) for o in c.orders if abs(o.order - order) <= 1] for c in f.channels}
@@ -33,15 +46,8 @@ def _track_named(f, order: int) -> tuple[dict[str, list[int]], list[str]]:
 
 def test_corrugation_on_worn_wheels_two_axles_of_a_rail():
     """Simulator, 88.5 km/h, order 24 of 0.46 m: each bogie's axle pair of a rail is the track's (the pair test)."""
-    from polywheel.dynamics import Scenario, simulate
-    from polywheel.excitation.track import Corrugation
-
     radii_mm = (460.957, 460.391, 459.215, 459.866, 460.688, 459.381, 459.471, 459.446)
-    sc = Scenario(speed_kmh=88.5, duration=2.0, track_irregularity="chinese", noise_rms=0.5, seed=35520358,
-                  corrugation=Corrugation(wavelength=2 * math.pi * 0.46 / 24, amplitude=0.01e-3, start=-100.0,
-                                          length=1e4),
-                  wheel_radii={w: r * 1e-3 for w, r in zip(WHEELS, radii_mm, strict=True)})
-    f = analyze(simulate(sc), config=CFG)
+    f = analyze(corrugated_worn_car(88.5, 24, 35520358, radii_mm), config=CFG)
     stated, named = _track_named(f, 24)
     assert not stated, stated
     assert {"1L", "2L", "3L", "4L"} <= set(named), named
