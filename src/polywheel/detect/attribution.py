@@ -738,9 +738,8 @@ def _wheels_showing(o: OrderFinding, boxes: Sequence[str], evidence: RecordEvide
     """The wheels (or channels) of ``boxes`` whose line of ``o``'s order, ``(amplitude, floor)``,
     passes ``keep``, the strongest first."""
     n = int(o.order)
-    found = [(abs(line[0]), str(evidence.positions.get(k) or k)) for k in boxes
-             if (line := evidence.channels[k].lines.get(n)) is not None and keep(*line)]
-    return [w for _, w in sorted(found, reverse=True)]
+    lines = {k: line for k in boxes if (line := evidence.channels[k].lines.get(n)) is not None}
+    return wheels_by_line(lines, evidence, keep)
 
 
 def _own_amplitude(o: OrderFinding, m: str, evidence: RecordEvidence) -> float:

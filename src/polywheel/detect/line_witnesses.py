@@ -19,8 +19,7 @@ import numpy as np
 from polywheel.detect.evidence import ChannelEvidence, RecordEvidence
 from polywheel.detect.orders import dft_complex_grid
 
-__all__ = ["SAME_LINE_BINS", "line_witnesses", "rail_line_boxes", "read_witness_lines", "wheels_by_line",
-           "witness_lines"]
+__all__ = ["SAME_LINE_BINS", "rail_line_boxes", "read_witness_lines", "wheels_by_line", "witness_lines"]
 
 #: A box's order-``n`` bin within this many bins of a line's frequency holds that line: the Hann
 #: window keeps 85 % of a line's amplitude half a bin off its bin (so "alike within a factor 2" holds).
@@ -88,11 +87,6 @@ def witness_lines(m: str, n: int, evidence: RecordEvidence) -> dict[str, tuple[c
         e = evidence.channels[k]
         out[k] = e.lines[n] if in_bin else (e.off_bin_lines[at], e.lines[round(at)][1])
     return out
-
-
-def line_witnesses(m: str, n: int, evidence: RecordEvidence) -> list[str]:
-    """The other channels that looked at the frequency of ``m``'s order-``n`` line (:func:`witness_lines`)."""
-    return list(witness_lines(m, n, evidence))
 
 
 def rail_line_boxes(m: str, n: int, evidence: RecordEvidence) -> dict[str, tuple[complex, float]]:

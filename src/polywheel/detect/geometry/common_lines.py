@@ -173,14 +173,9 @@ def track_lines(
     k, ratio, step = spectra
     dk = float(k[1])
     n_samples = min(min(r.size for r in records), _MAX_SAMPLES)
-    lo, hi = int(np.searchsorted(k, band_per_m[0])), int(np.searchsorted(k, band_per_m[1]))
-    hi = min(hi, k.size - 2)
-    inner = ratio[lo:hi]
-    prev, nxt = ratio[lo - 1 : hi - 1], ratio[lo + 1 : hi + 1]
-    peaks = lo + np.flatnonzero((inner >= prev) & (inner > nxt) & (inner >= LINE_SNR))
     v_mean = float(np.mean(np.asarray(speed_mps, dtype=np.float64)[:n_samples]))
     out: list[TrackLine] = []
-    for p in sorted(peaks, key=lambda j: -ratio[j]):
+    for p in _strong_peaks(k, ratio, band_per_m):
         k1 = _refined(ratio, int(p), dk)
         width = max(2 * dk, HARMONIC_TOLERANCE * 2 * k1)
         near = np.flatnonzero(np.abs(k - 2 * k1) <= width)
@@ -192,6 +187,15 @@ def track_lines(
         out.append(_track_line(k1, v_mean, float(ratio[p]), float(ratio[j]), dk))
         out.extend(_subharmonic_families(ratio, k, k1, float(ratio[p]), dk, v_mean, out))
     return out
+
+
+def _strong_peaks(k: np.ndarray, ratio: np.ndarray, band_per_m: tuple[float, float]) -> list[int]:
+    """Indices of the local maxima of ``ratio`` at spatial frequencies ``band_per_m`` (1/m) that stand
+    :data:`LINE_SNR` over the floor, the strongest first."""
+    lo, hi = int(np.searchsorted(k, band_per_m[0])), min(int(np.searchsorted(k, band_per_m[1])), k.size - 2)
+    inner = ratio[lo:hi]
+    peaks = lo + np.flatnonzero((inner >= ratio[lo - 1 : hi - 1]) & (inner > ratio[lo + 1 : hi + 1]) & (inner >= LINE_SNR))
+    return sorted((int(j) for j in peaks), key=lambda j: -ratio[j])
 
 
 def _subharmonic_families(
@@ -314,20 +318,17 @@ def lone_support_line(
         return None
     k, ratio, step = spectra
     dk = float(k[1])
-    lo = int(np.searchsorted(k, 1.0 / FASTENER_RANGE_M[1]))
-    hi = min(int(np.searchsorted(k, 1.0 / FASTENER_RANGE_M[0])), k.size - 2)
-    inner = ratio[lo:hi]
-    peaks = lo + np.flatnonzero((inner >= ratio[lo - 1 : hi - 1]) & (inner > ratio[lo + 1 : hi + 1]) & (inner >= LINE_SNR))
+    peaks = _strong_peaks(k, ratio, (1.0 / FASTENER_RANGE_M[1], 1.0 / FASTENER_RANGE_M[0]))
     v = np.asarray(speed_mps, dtype=np.float64)
     n = min(min(r.size for r in records), v.size, _MAX_SAMPLES)
     s = distance_run(v[:n], fs)
-    if s is None or not peaks.size:
+    if s is None or not peaks:
         return None
     grid = step * np.arange(n)
     w = hann(n)
     boxes = [np.interp(grid, s, np.asarray(r[:n], dtype=np.float64)) for r in records]
     v_mean = float(np.mean(v[:n]))
-    for p in sorted(peaks, key=lambda j: -ratio[j]):
+    for p in peaks:
         k1 = _refined(ratio, int(p), dk)
         if skip is not None and skip(k1, float(ratio[p])):
             continue
