@@ -60,6 +60,7 @@ def test_line_of_an_unrecorded_neighbour_is_unresolved(files):
     for o in f.channel("axlebox_1L").orders:
         assert o.attribution == "unresolved", o
         assert o.possible_wheels[0] == "1L" and "2L" in o.possible_wheels
+        assert "unrecorded_wheel" in o.unresolved_because
     assert 20 in _orders(f, "axlebox_1L")  # still shown (recall of a recorded wheel's polygon needs it)
 
 
@@ -71,7 +72,7 @@ def test_no_position_means_unresolved_said_once():
                      wheel_radius=float(rec.wheel_radius["axlebox_2L"]))
     f = analyze(anon, config=CFG)
     (o,) = [o for o in f.channels[0].orders if o.order == 20]
-    assert o.attribution == "unresolved" and o.possible_wheels == ()
+    assert o.attribution == "unresolved" and o.possible_wheels == () and o.unresolved_because[0] == "no_position"
     assert sum("no wheel position" in w for w in f.warnings) == 1
 
 

@@ -99,5 +99,6 @@ def test_both_rails_corrugation_on_an_unknown_vehicle_is_no_wheels_polygon(rail_
         assert o.attribution == "unresolved", (channel, o)
         assert len(o.possible_wheels) == 8 and o.possible_wheels[0] == channel.removeprefix("axlebox_")
         assert o.confidence <= 1 / 8 + 1e-9
+        assert o.unresolved_because[0] == "both_rails"  # the track, told to the user before any wheel's copy
     (seven,) = [o for o in f.channel("axlebox_3L").orders if o.order == 7]
     assert seven.attribution == "wheel" and seven.amplitude_mm == pytest.approx(0.05, rel=0.35)

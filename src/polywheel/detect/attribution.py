@@ -99,6 +99,7 @@ from polywheel.detect.line_witnesses import (
 )
 from polywheel.detect.order_precision import OFF_ORDER_SIGMAS, off_order_sigmas
 from polywheel.detect.rules.crosstalk import crosstalk_table
+from polywheel.detect.unresolved import unresolved_reasons
 from polywheel.io.recording import Recording, WheelPosition
 
 if TYPE_CHECKING:
@@ -473,12 +474,16 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             # a channel without a position names no wheel: its stronger boxes are channels, not wheels
             candidates = [] if m in unplaced else [w for w in (*stronger, *sources) if w != own]
             possible = (own, *dict.fromkeys(candidates)) if candidates or (weak_own and m not in unplaced) else ()
-            by_rule = bool(car_wide) or on_its_rail(x, model, n_rail, rail_alike=alike) \
-                or copy_of_partner(partner, model) or on_shared_path(path, model)
+            because = unresolved_reasons(
+                no_position=m in unplaced, both_rails=bool(car_wide), off_order=off_order, unrecorded_wheel=bool(sources),
+                rail=ambiguous and on_its_rail(x, model, n_rail, rail_alike=alike),
+                partner_copy=ambiguous and copy_of_partner(partner, model), partner_path=on_shared_path(path, model),
+                improbable=ambiguous and is_improbable(x, model), stronger_elsewhere=x[2] < 0.0)
+            by_rule = bool({"both_rails", "rail", "partner_copy", "partner_path"} & set(because))
             stated = stated_confidence(p, len(possible)) if by_rule and possible else p
             kept.append(replace(o, confidence=round(stated, 3), state=state,
                                 attribution="unresolved" if unresolved or ambiguous else "wheel",
-                                possible_wheels=possible))
+                                possible_wheels=possible, unresolved_because=because))
         out.append(replace(cf, orders=tuple(kept), excluded=(*dropped, *cf.excluded)) if dropped or kept
                    else cf)
     return Attributed(channels=out, warnings=tuple(warnings), features=feats)

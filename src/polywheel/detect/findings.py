@@ -38,6 +38,7 @@ __all__ = [
     "SEVERITY_CLASSES",
     "ATTRIBUTIONS",
     "FINDING_STATES",
+    "UNRESOLVED_REASONS",
     "CHANNEL_STATUSES",
 ]
 
@@ -47,6 +48,19 @@ CHANNEL_STATUSES: tuple[str, ...] = ("judged", "not_judged")
 #: Whose polygon a stated order is, and how firmly it is stated (:mod:`polywheel.detect.attribution`).
 ATTRIBUTIONS: tuple[str, ...] = ("wheel", "unresolved")
 FINDING_STATES: tuple[str, ...] = ("confirmed", "tentative")
+#: Why a stated order is ``"unresolved"``: the alternatives to this wheel's polygon that the evidence
+#: could not rule out, in the order :func:`polywheel.detect.unresolved.unresolved_reasons` lists them
+#: (the words: ``polywheel.report.text``). ``no_position``: the channel names no wheel (or shares its
+#: wheel with another channel); ``both_rails``: alike on every axle box of both rails (corrugation of
+#: both rails, a support line, or one order on every wheel); ``rail``: alike on every axle box of its
+#: rail (that rail's corrugation, or one order on each of its wheels); ``partner_copy``: much weaker
+#: than on the axle partner; ``partner_path``: its ratio to the axle partner's line repeats on the
+#: other bogie (the partner's polygon through the wheelset); ``off_order``: its peak lies off the
+#: whole order (a resonance hump); ``unrecorded_wheel``: a wheel not in the file could be the source;
+#: ``stronger_elsewhere``: stronger on another axle box and not probable enough as this wheel's;
+#: ``weak``: not probable enough as a polygon (noise, a hump, a resonance).
+UNRESOLVED_REASONS: tuple[str, ...] = ("no_position", "both_rails", "rail", "partner_copy", "partner_path",
+                                       "off_order", "unrecorded_wheel", "stronger_elsewhere", "weak")
 
 
 
@@ -98,6 +112,9 @@ class OrderFinding:
     #: ``"confirmed"``, or ``"tentative"`` for a line near a threshold, of middling ``confidence``
     #: or unresolved.
     state: str = "confirmed"
+    #: Why an ``"unresolved"`` order is so: the codes of :data:`UNRESOLVED_REASONS` that hold, in that
+    #: tuple's order; ``()`` for ``"wheel"`` and in findings made before it existed.
+    unresolved_because: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.severity not in SEVERITY_CLASSES:
@@ -107,6 +124,12 @@ class OrderFinding:
         if self.state not in FINDING_STATES:
             raise ValueError(f"state must be one of {FINDING_STATES}, was {self.state!r}")
         object.__setattr__(self, "possible_wheels", tuple(str(w) for w in self.possible_wheels))
+        because = tuple(str(r) for r in self.unresolved_because)
+        if unknown_reasons := [r for r in because if r not in UNRESOLVED_REASONS]:
+            raise ValueError(f"unresolved_because must be among {UNRESOLVED_REASONS}, got {unknown_reasons!r}")
+        if because and self.attribution != "unresolved":
+            raise ValueError(f"unresolved_because {because!r} given for an order attributed {self.attribution!r}")
+        object.__setattr__(self, "unresolved_because", because)
         # JSON gives lists: kept as tuples so that findings read back compare equal
         if self.amplitude_range_mm is not None:
             lo, hi = (float(x) for x in self.amplitude_range_mm)

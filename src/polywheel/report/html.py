@@ -39,6 +39,7 @@ from polywheel.report.text import (
     level_text,
     severity_text,
     uncertainty_text,
+    unresolved_text,
     worst_finding,
 )
 
@@ -536,7 +537,8 @@ def _attribution_cell(o: Any) -> str:
     if getattr(o, "attribution", "wheel") == "wheel":
         return "wheel"
     wheels = tuple(getattr(o, "possible_wheels", ()) or ())
-    return "unresolved: " + (" / ".join(wheels) if wheels else "any wheel (no position)")
+    why = unresolved_text(o)
+    return "unresolved: " + (" / ".join(wheels) if wheels else "any wheel (no position)") + (f" ({why})" if why else "")
 
 
 def _judged(channel: ChannelFindings) -> bool:

@@ -27,6 +27,7 @@ __all__ = [
     "severity_text",
     "uncertainty_text",
     "order_text",
+    "unresolved_text",
     "worst_finding",
     "headline",
     "calibration_note",
@@ -112,9 +113,36 @@ def order_text(o: OrderFinding, thresholds_db: Sequence[float] = DEFAULT_SEVERIT
     )
 
 
+#: What each code of :data:`polywheel.detect.findings.UNRESOLVED_REASONS` says to the user;
+#: ``{rail}`` is the wheel's rail ("left" / "right").
+UNRESOLVED_WORDS: dict[str, str] = {
+    "no_position": "the channel names no wheel of its own",
+    "both_rails": "alike on every axle box of both rails: may be corrugation of both rails or a support line",
+    "rail": "alike on every axle box of the {rail} rail: may be that rail's corrugation",
+    "partner_copy": "much weaker than on its axle partner: may be the partner's polygon",
+    "partner_path": "weaker than its axle partner's line as on the other bogie: may be the partner's polygon",
+    "off_order": "its peak lies off the whole order: may be a resonance excited by the track",
+    "unrecorded_wheel": "a wheel not in the file may put it here",
+    "stronger_elsewhere": "stronger on another axle box: may be that wheel's polygon",
+    "weak": "weak for a polygon: may be noise or a resonance",
+}
+
+
+def unresolved_text(o: OrderFinding, first_only: bool = False) -> str:
+    """Why an unresolved line is so, in words (``""`` when it says nothing: a "wheel" line, or
+    findings made before the reasons were kept): ``"alike on every axle box of the left rail: ..."``,
+    the reasons joined by ``"; "``; with ``first_only`` the first, and how many more."""
+    rail = {"L": "left", "R": "right"}.get(str((getattr(o, "possible_wheels", ()) or ("",))[0])[-1:], "same")
+    words = [UNRESOLVED_WORDS[r].format(rail=rail) for r in getattr(o, "unresolved_because", ()) or ()]
+    if first_only and len(words) > 1:
+        return f"{words[0]} (+{len(words) - 1} more)"
+    return "; ".join(words)
+
+
 def attribution_text(o: OrderFinding) -> str:
     """``""`` for a confirmed line of this wheel; else ``"; tentative (p=0.55)"`` and/or
-    ``"; unresolved: 1L, 2L or 2R (p=0.40)"`` (whose polygon it may be, this wheel first)."""
+    ``"; unresolved: 1L, 2L or 2R (p=0.40) - stronger on another axle box: ..."`` (whose polygon it may
+    be, this wheel first, and why: :func:`unresolved_text`)."""
     attribution = getattr(o, "attribution", "wheel")
     state = getattr(o, "state", "confirmed")
     if attribution == "wheel" and state == "confirmed":
@@ -126,7 +154,8 @@ def attribution_text(o: OrderFinding) -> str:
         wheels = tuple(getattr(o, "possible_wheels", ()) or ())
         who = (", ".join(wheels[:-1]) + " or " + wheels[-1]) if len(wheels) > 1 else (wheels or ("any wheel",))[0]
         parts.append(f"unresolved: {who}")
-    return "; " + "; ".join(parts) + f" (p={o.confidence:.2f})"
+    why = unresolved_text(o, first_only=True) if attribution == "unresolved" else ""
+    return "; " + "; ".join(parts) + f" (p={o.confidence:.2f})" + (f" - {why}" if why else "")
 
 
 def worst_finding(findings: Findings) -> tuple[ChannelFindings, OrderFinding] | None:
