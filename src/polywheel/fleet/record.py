@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from typing import Any
 
+from polywheel.detect.findings import UNRESOLVED_REASONS
 from polywheel.fleet.names import CAR_CHARS, TRAIN_CHARS, check_vehicle_name
 from polywheel.fleet.store_schema import RULE_CODE_CHARS, check_section
 
@@ -105,7 +106,9 @@ class FleetRecord:
             If it lacks ``content_hash``, ``settings_hash``, ``source`` or
             ``status``; has an unknown record or channel status, a not-judged
             channel with orders or without a reason, a malformed excluded line
-            (non-finite value, rule code not a short string), a train or car name
+            (non-finite value, rule code not a short string), an order whose
+            ``unresolved_because`` is not a list of codes of
+            :data:`polywheel.detect.findings.UNRESOLVED_REASONS`, a train or car name
             :func:`polywheel.fleet.names.check_vehicle_name` refuses, a malformed
             file entry, ``skipped_rules`` that are not a dict, or a bad section.
         """
@@ -158,6 +161,21 @@ def _check_channel(ch: Any) -> None:
         raise ValueError(f"channel {ch.get('channel')!r}: a not_judged channel needs a status_reason and no orders")
     for line in ch.get("excluded_lines") or []:
         _check_excluded_line(line, ch.get("channel"))
+    for order in ch.get("orders") or []:
+        _check_unresolved_because(order, ch.get("channel"))
+
+
+def _check_unresolved_because(order: Any, channel: Any) -> None:
+    """Refuse reasons the store's comma-separated column cannot hold as codes (before anything is written)."""
+    because = order.get("unresolved_because") if isinstance(order, Mapping) else None
+    if not because:
+        return
+    where = f"channel {channel!r}: order {order.get('order')!r}: unresolved_because"
+    if isinstance(because, str) or not isinstance(because, list | tuple):
+        raise ValueError(f"{where} must be a list of codes, was {because!r:.60}")
+    unknown = [r for r in because if r not in UNRESOLVED_REASONS]
+    if unknown:
+        raise ValueError(f"{where} must be among {UNRESOLVED_REASONS}, got {unknown!r:.80}")
 
 
 def _check_excluded_line(line: Any, channel: Any) -> None:

@@ -132,7 +132,10 @@ class Queries:
             ``roughness_db``, ``acceleration_ms2``, ``severity``, the uncertainty
             ``line_acceleration_ms2``, None before schema 7, ``finding_id`` and
             ``track_place_reason``, schema 8: set when the fleet found the finding to be
-            the track's at the run's section, see :mod:`polywheel.fleet.track_place`), and
+            the track's at the run's section, see :mod:`polywheel.fleet.track_place`;
+            ``attribution``, ``possible_wheels`` and ``state``, schema 11, None / ``()``: not
+            attributed; ``unresolved_because``, schema 12, the codes of
+            :data:`polywheel.detect.findings.UNRESOLVED_REASONS`, ``()`` on older rows), and
             the roughness spectrum's worst band ``roughness_worst_wavelength_m`` /
             ``roughness_worst_exceedance_db`` (schema 9; None: no spectrum).
         """
@@ -199,6 +202,7 @@ class Queries:
                     "attribution": row["attribution"],
                     "possible_wheels": tuple(filter(None, (row["possible_wheels"] or "").split(","))),
                     "state": row["state"],
+                    "unresolved_because": tuple(filter(None, (row["unresolved_because"] or "").split(","))),
                 }
             )
         out = []

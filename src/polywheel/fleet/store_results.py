@@ -206,6 +206,7 @@ class ResultWriter:
                                     "attribution": o.get("attribution"),
                                     "possible_wheels": ",".join(o.get("possible_wheels") or ()) or None,
                                     "state": o.get("state"),
+                                    "unresolved_because": ",".join(o.get("unresolved_because") or ()) or None,
                                 }
                                 for o in orders
                             ],

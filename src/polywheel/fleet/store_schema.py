@@ -48,6 +48,11 @@ Tables
     wavelength and exceedance in ``roughness_worst_wavelength_m`` /
     ``roughness_worst_exceedance_db`` (dB over the limit); NULL on older rows and
     on a channel that was not judged.
+``findings.attribution``, ``possible_wheels``, ``state`` (schema 11) and ``unresolved_because`` (schema 12)
+    Whose polygon a finding is and how firmly (:mod:`polywheel.detect.attribution`): ``"wheel"`` or
+    ``"unresolved"`` with the wheels it may be on (comma-separated, this wheel first), ``"confirmed"``
+    or ``"tentative"``, and why an unresolved one is so (comma-separated codes of
+    :data:`polywheel.detect.findings.UNRESOLVED_REASONS`); NULL on older rows: not known.
 ``recordings.section`` and ``findings.track_place_reason`` (schema 8)
     The route section (place) a run was recorded on, from a catalog or the file's
     metadata, and the fleet's verdict that a finding is the track's at that section,
@@ -149,7 +154,7 @@ def _child_key(name: str, parent: str) -> sa.Column:
 
 
 def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
-    """The five base tables of schema ``version`` (1, 3, 4, 5, 6, 7, 8 or 9) on ``md``.
+    """The five base tables of schema ``version`` (1, 3, 4, 5, 6, 7, 8, 9, 11 or 12) on ``md``.
 
     ``excluded_lines`` (schema 4) is defined on its own, on :data:`metadata` only.
     """
@@ -201,6 +206,8 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
             sa.Column("possible_wheels", sa.String(POSSIBLE_SEVERITIES_CHARS)),
             sa.Column("state", sa.String(16)),
         ]
+    if version >= 12:
+        finding_extra.append(sa.Column("unresolved_because", sa.Text))
     schema_version = sa.Table(
         "schema_version",
         md,
@@ -285,7 +292,7 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
     recordings_table,
     channel_results_table,
     findings_table,
-) = _define_tables(metadata, version=11)
+) = _define_tables(metadata, version=12)
 _V1_TABLES = _define_tables(_metadata_v1, version=1)
 #: The version-3 tables (migration 3 rebuilds ``channel_results`` on SQLite as schema 3 had it).
 _V3_TABLES = _define_tables(sa.MetaData(), version=3)
@@ -555,6 +562,12 @@ def _migration_11(conn: Connection) -> None:
     conn.execute(sa.text("ALTER TABLE findings ADD COLUMN state VARCHAR(16)"))
 
 
+def _migration_12(conn: Connection) -> None:
+    """Why an unresolved finding is so: ``findings.unresolved_because`` (comma-separated codes of
+    :data:`polywheel.detect.findings.UNRESOLVED_REASONS`, in that order; NULL on older rows: not known)."""
+    conn.execute(sa.text("ALTER TABLE findings ADD COLUMN unresolved_because TEXT"))
+
+
 #: Schema migrations in order; migration ``i`` (1-based) brings a store from version ``i-1`` to ``i``.
 MIGRATIONS: tuple[Callable[[Connection], None], ...] = (
     _migration_1,
@@ -568,6 +581,7 @@ MIGRATIONS: tuple[Callable[[Connection], None], ...] = (
     _migration_9,
     _migration_10,
     _migration_11,
+    _migration_12,
 )
 #: The schema version this code writes.
 SCHEMA_VERSION = len(MIGRATIONS)

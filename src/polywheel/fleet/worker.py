@@ -24,7 +24,9 @@ findings into a record the coordinator writes:
                    "worst_severity": "medium",
                    "orders": [{"order": 20, "frequency_hz": …, "amplitude_mm": …,
                                "roughness_db": …, "acceleration_ms2": …, "severity": …,
-                               "line_acceleration_ms2": …}],
+                               "line_acceleration_ms2": …,
+                               "attribution": "wheel" | "unresolved", "possible_wheels": ["2L", "1L"],
+                               "state": "confirmed" | "tentative", "unresolved_because": ["rail"]}],
                    "excluded_lines": [{"frequency_hz": …, "order_estimate": … | None,
                                        "acceleration_ms2": …, "rule": "fastener",
                                        "reason": "…"}]}],
@@ -348,6 +350,7 @@ def _channel_record(ch: Mapping[str, Any], severities: tuple[str, ...]) -> dict[
             "attribution": str(o.get("attribution", "wheel")),
             "possible_wheels": [str(w) for w in o.get("possible_wheels") or []],
             "state": str(o.get("state", "confirmed")),
+            "unresolved_because": [str(r) for r in o.get("unresolved_because") or []],
         }
         for o in ch.get("orders", [])
     ]

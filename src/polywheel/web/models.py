@@ -226,6 +226,12 @@ class StoredOrder(BaseModel):
         default_factory=list, description="When unresolved: the wheels whose polygon it may be, this wheel first."
     )
     state: str | None = Field(default=None, description="'confirmed' or 'tentative' (near the threshold).")
+    unresolved_because: list[str] = Field(
+        default_factory=list,
+        description="When unresolved: why, as codes (both_rails, rail, partner_copy, ...; empty: stored before "
+        "the reasons were kept).",
+    )
+    unresolved_words: str = Field(default="", description="The same reasons in words, as the reports say them.")
 
 
 class ExcludedLine(BaseModel):

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import math
 from datetime import UTC, datetime
-from typing import Any
+from types import SimpleNamespace
+from typing import TYPE_CHECKING, Any, cast
 
 import sqlalchemy as sa
 
@@ -26,6 +27,10 @@ from polywheel.fleet.store import (
     recordings_table,
     runs_table,
 )
+from polywheel.report.text import UNRESOLVED_WORDS, unresolved_text
+
+if TYPE_CHECKING:
+    from polywheel.detect.findings import OrderFinding
 
 __all__ = ["RecordingNotFound", "stored_recording"]
 
@@ -45,6 +50,16 @@ def _num(value: Any) -> float | None:
         return None
     value = float(value)
     return value if math.isfinite(value) else None
+
+
+def _reasons_words(because: list[str], possible_wheels: list[str]) -> str:
+    """Why a stored unresolved order is so, in the words the terminal and HTML report use
+    (:func:`polywheel.report.text.unresolved_text`); a code this polywheel has no words for
+    (written by a newer one) is shown as it is, not dropped."""
+    known = tuple(r for r in because if r in UNRESOLVED_WORDS)
+    # unresolved_text reads only these two attributes of the line
+    line = cast("OrderFinding", SimpleNamespace(possible_wheels=tuple(possible_wheels), unresolved_because=known))
+    return "; ".join(filter(None, [unresolved_text(line), *(r for r in because if r not in UNRESOLVED_WORDS)]))
 
 
 def _flats_by_channel(store: Store, recording_id: int) -> dict[str, list[dict[str, Any]]]:
@@ -80,7 +95,8 @@ def stored_recording(store: Store, recording_id: int) -> dict[str, Any]:
         ``recording_id``, ``source``, ``recorded_at``, ``train``, ``car``,
         ``status``, ``error``, ``run_id``, ``analysed_at``, ``settings_hash``,
         ``calibration_kind``, ``section``, ``skipped_rules``, ``files`` and
-        ``channels`` (each with its ``orders``, ``excluded_lines`` and ``local_defects``, the wheel flats).
+        ``channels`` (each with its ``orders``, ``excluded_lines`` and ``local_defects``, the wheel flats;
+        an order's ``unresolved_because`` are its codes, ``unresolved_words`` the same in words).
 
     Raises
     ------
@@ -117,6 +133,8 @@ def stored_recording(store: Store, recording_id: int) -> dict[str, Any]:
     by_channel: dict[int, list[dict[str, Any]]] = {}
     for row in findings:
         lo, hi = _num(row["amplitude_lo_mm"]), _num(row["amplitude_hi_mm"])
+        wheels = [w for w in (row["possible_wheels"] or "").split(",") if w]
+        because = [r for r in (row["unresolved_because"] or "").split(",") if r]  # NULL: stored before schema 12
         by_channel.setdefault(row["channel_result_id"], []).append(
             {
                 "order": row["harmonic_order"],
@@ -132,8 +150,10 @@ def stored_recording(store: Store, recording_id: int) -> dict[str, Any]:
                 "confidence": _num(row["confidence"]),
                 # NULL on rows stored before attribution: not attributed, shown as such (not as "wheel")
                 "attribution": row["attribution"],
-                "possible_wheels": [w for w in (row["possible_wheels"] or "").split(",") if w],
+                "possible_wheels": wheels,
                 "state": row["state"],
+                "unresolved_because": because,
+                "unresolved_words": _reasons_words(because, wheels),
             }
         )
     lines_by_channel: dict[int, list[dict[str, Any]]] = {}
