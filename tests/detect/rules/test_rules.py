@@ -249,6 +249,34 @@ def test_crosstalk_residue():
     assert _codes(rule("crosstalk_residue").apply(results, ev, config=CFG)) == {"axlebox_1L": [], "axlebox_1R": []}
 
 
+
+def test_crosstalk_residue_on_wheels_of_two_sizes_compares_the_measured_frequencies():
+    # 1R and 2R (one rail of a bogie) 0.36 % apart in radius, read at one speed: 2R's order-30 polygon
+    # reaches 1R's box at 2R's frequency, which 1R reads at order 30 R_1R / R_2R = 29.89; a polygon of
+    # 1R's own sits at 30.00, three bins and many sigmas away in a 2 s record
+    r2 = R * 1.0036
+    f_rev = {"axlebox_1R": F_REV, "axlebox_2R": F_REV * R / r2}
+
+    def evidence(refined_1r):
+        evs = {n: ChannelEvidence(lines={30: (complex(a), 0.01)}, mean_speed_kmh=300.0, signal=None,  # type: ignore[arg-type]
+                                  samples=np.zeros(8), n_samples=20_000, fs=10_000.0, rev_rate_hz=f_rev[n],
+                                  refined_orders={30: o}, cancelled_max_order=0, distance_scale=1.0)
+               for n, a, o in (("axlebox_1R", 1.0, refined_1r), ("axlebox_2R", 5.0, 30.0))}
+        return RecordEvidence(channels=evs, positions={n: WheelPosition(axle=int(n[-2]), side="R") for n in evs},
+                              radii={"axlebox_1R": R, "axlebox_2R": r2}, axle_positions={}, calibration=CAL,
+                              wheelbase_m=2.5)
+
+    def line(name, acc):
+        return OrderFinding(order=30, frequency_hz=round(30 * f_rev[name], 3), amplitude_mm=0.02, roughness_db=26.0,
+                            acceleration_ms2=acc, severity="medium")
+
+    results = [_channel("axlebox_1R", line("axlebox_1R", 1.0)), _channel("axlebox_2R", line("axlebox_2R", 5.0))]
+    copy = rule("crosstalk_residue").apply(results, evidence(30.0 * R / r2), config=CFG)
+    assert _codes(copy) == {"axlebox_1R": ["crosstalk_residue"], "axlebox_2R": []}
+    own = rule("crosstalk_residue").apply(results, evidence(30.0), config=CFG)
+    assert _codes(own) == {"axlebox_1R": [], "axlebox_2R": []}
+
+
 # -- the registry -------------------------------------------------------------------
 def test_registry_order_and_unique_codes():
     assert RULE_CODES == (

@@ -8,7 +8,10 @@ the same frequency elsewhere, or under ``crosstalk_neighbour_ratio`` of it
 when that line is on the same axle or the same rail of the same bogie (the
 paths whose cross-talk is strong; along the rail at least
 :data:`ALONG_RAIL_RATIO`). Lines are compared by frequency, not by
-order, so that a wheel of another radius is compared at its own order.
+order, so that a wheel of another radius is compared at its own order; where
+the radii differ and both boxes were read at one speed, by the frequency each
+line's peak was measured at (:func:`measured_match`): a copy sits at its
+source's frequency, a polygon of this wheel at its own order.
 
 Triggers: 0.1 m/s² at order 20 on 1R beside 5 m/s² on 1L. Does not: 2 m/s² beside 5.
 """
@@ -23,6 +26,7 @@ from polywheel._settings import Unmet
 from polywheel.detect.evidence import RecordEvidence
 from polywheel.detect.findings import ChannelFindings, ExcludedLine, OrderFinding
 from polywheel.detect.grouping import bogie_of
+from polywheel.detect.order_precision import OFF_ORDER_SIGMAS, order_sigma
 from polywheel.detect.rules import crosstalk
 from polywheel.detect.rules._rule import Rule
 from polywheel.io.recording import WheelPosition
@@ -52,7 +56,10 @@ def apply(
     pos = {c.channel: evidence.positions.get(c.channel) for c in results}
     rel = math.hypot(speed_uncertainty, radius_uncertainty)
 
-    def near(a: OrderFinding, b: OrderFinding) -> bool:
+    def near(m: str, a: OrderFinding, k: str, b: OrderFinding) -> bool:
+        measured = measured_match(m, a, k, b, evidence, radius_uncertainty)
+        if measured is not None:
+            return measured
         f_rev = a.frequency_hz / a.order
         tol = min(max_order_tolerance, max(MIN_MATCH_ORDERS, a.order * rel)) * f_rev
         return abs(a.frequency_hz - b.frequency_hz) <= tol
@@ -76,7 +83,8 @@ def apply(
                 if other.channel == cf.channel:
                     continue
                 ratio = neighbour_ratio(cf.channel, other.channel)
-                src = [p for p in other.orders if near(o, p) and o.acceleration_ms2 < ratio * p.acceleration_ms2]
+                src = [p for p in other.orders
+                       if near(cf.channel, o, other.channel, p) and o.acceleration_ms2 < ratio * p.acceleration_ms2]
                 if src:
                     weak.append((o, other.channel, ratio))
                     break
@@ -99,6 +107,36 @@ def apply(
         out.append(cf)
     return out
 
+
+def measured_match(m: str, a: OrderFinding, k: str, b: OrderFinding, evidence: RecordEvidence,
+                   radius_uncertainty: float) -> bool | None:
+    """Whether line ``a`` of ``m`` and ``b`` of ``k`` are at one measured frequency, where wheels of
+    two sizes were read at one speed; None where that does not apply (the tolerant test decides).
+
+    A copy of ``k``'s polygon on ``m``'s box is at ``k``'s frequency, read on ``m`` off its integer
+    order (``n R_m / R_k``); a polygon of ``m`` sits on ``m``'s own order. Each line's frequency is
+    its peak (the refined order) times its wheel's revolution rate: the speed is one for both and
+    scales both alike, so only the peak readings' spread and the radii's uncertainty part them
+    (:func:`~polywheel.detect.order_precision.order_sigma`, three sigmas). At one wheel size (the
+    same revolution rate) the two lines share their integer order's frequency and the tolerant
+    test stands; so does it for boxes read at different speeds (the speed then parts them too).
+    """
+    ea, eb = evidence.channels.get(m), evidence.channels.get(k)
+    if ea is None or eb is None or float(evidence.radii[m]) == float(evidence.radii[k]):
+        return None
+    if not math.isclose(ea.mean_speed_kmh, eb.mean_speed_kmh, rel_tol=1e-9):
+        return None
+    hz = []
+    for ev, o in ((ea, a), (eb, b)):
+        n = int(o.order)
+        refined, line = ev.refined_orders.get(n), ev.lines.get(n)
+        n_revs = ev.sample_count / ev.fs * ev.rev_rate_hz if ev.fs > 0 else 0.0
+        if refined is None or line is None or line[1] <= 0 or abs(line[0]) <= 0 or n_revs <= 0:
+            return None
+        sigma = order_sigma(n, abs(line[0]) / line[1], n_revs, 0.0, radius_uncertainty)
+        hz.append((float(refined) * ev.rev_rate_hz, sigma * ev.rev_rate_hz))
+    (fa, sa), (fb, sb) = hz
+    return abs(fa - fb) <= OFF_ORDER_SIGMAS * math.hypot(sa, sb)
 
 
 def _requires(names: Sequence[str], positions: Mapping[str, WheelPosition | None]) -> list[Unmet]:
