@@ -240,6 +240,33 @@ def test_crosstalk_separation():
     assert all(c.orders and not c.excluded for c in out)
 
 
+def test_crosstalk_separation_reads_a_line_off_its_whole_order_where_it_peaks():
+    # the pattern of test_crosstalk_separation, its peak two bins above order 20 on every box (a worn
+    # wheel given the nominal radius): at the whole order the boxes hold only leakage, which the
+    # separation would read as no source at all
+    names = ["axlebox_1L", "axlebox_1R", "axlebox_2L", "axlebox_2R"]
+    results = [_channel(n, _finding(20)) for n in names]
+    at = 20.1  # 20 revolutions: 0.05 of an order a bin
+
+    def evidence(peak):
+        evs = {n: ChannelEvidence(lines={20: (0.002 * np.exp(1j * k), 1e-3)}, mean_speed_kmh=300.0,
+                                  signal=None, samples=np.zeros(8), n_samples=20_000, fs=10_000.0,  # type: ignore[arg-type]
+                                  rev_rate_hz=10.0, refined_orders={20: peak}, cancelled_max_order=0,
+                                  distance_scale=1.0,
+                                  off_bin_lines={at: 1.0 + 0j if n == "axlebox_1L" else 0.2 + 0j})
+               for k, n in enumerate(names)}
+        return RecordEvidence(channels=evs, positions={n: WheelPosition(axle=int(n[-2]), side=n[-1]) for n in names},
+                              radii=dict.fromkeys(names, R), axle_positions={},
+                              calibration=_crosstalk_calibration(), wheelbase_m=2.5)
+
+    out = rule("crosstalk").apply(results, evidence(at), config=CFG)
+    assert _codes(out) == {"axlebox_1L": [], "axlebox_1R": ["crosstalk"], "axlebox_2L": ["crosstalk"],
+                           "axlebox_2R": ["crosstalk"]}
+    # its peak within half a bin of the order: the whole order's line is the line (here: leakage only)
+    out = rule("crosstalk").apply(results, evidence(20.02), config=CFG)
+    assert all(c.excluded for c in out)
+
+
 def test_crosstalk_residue():
     results = [_channel("axlebox_1L", _finding(20, acc=5.0)), _channel("axlebox_1R", _finding(20, acc=0.1))]
     ev = _evidence({"axlebox_1L": {}, "axlebox_1R": {}})

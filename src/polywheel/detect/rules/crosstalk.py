@@ -27,9 +27,10 @@ import numpy as np
 from polywheel._settings import Unmet, non_negative_number, part_settings, setting
 from polywheel.calibration.model import Calibration
 from polywheel.calibration.reading import calibration_order
-from polywheel.detect.evidence import RecordEvidence
+from polywheel.detect.evidence import ChannelEvidence, RecordEvidence
 from polywheel.detect.findings import SEVERITY_CLASSES, ChannelFindings, ExcludedLine
 from polywheel.detect.grouping import group_channels, same_radius
+from polywheel.detect.orders import dft_complex_grid
 from polywheel.detect.rules._rule import Rule
 from polywheel.detect.rules.track_fixed import layout_unmet
 from polywheel.detect.severity import roughness_level_db, severity_class
@@ -165,7 +166,7 @@ def apply(
                             np.interp(speed_kmh, cal.speeds_kmh, re) + 1j * np.interp(speed_kmh, cal.speeds_kmh, im)
                         )
                     mat[i, j] = entries[key]
-            y = np.array([ev[m].lines[n][0] for m in members])
+            y = np.array(group_lines(members, n, by_name, evidence))
             try:
                 src = np.linalg.solve(mat, y)
             except np.linalg.LinAlgError:
@@ -217,6 +218,37 @@ def apply(
                 by_name[m] = cf
     return [by_name[c.channel] for c in results]
 
+
+def group_lines(members: Sequence[str], n: int, by_name: Mapping[str, ChannelFindings],
+                evidence: RecordEvidence) -> list[complex]:
+    """The complex order-``n`` line of each of ``members`` (one wheel size), read where it peaks.
+
+    Each box's line is its DFT at the whole order ``n``, where a polygon of a wheel of the given
+    radius peaks. A line whose peak lies more than half a bin off ``n`` there (a worn wheel given
+    the nominal radius: order ``n R_given / R_true``) is read at that peak on every box instead (the
+    boxes of one wheel size read one frequency at one order): at the whole order, a Hann-windowed
+    DFT two bins off the peak holds little of the line and a phase of no use, and the separation
+    would take the source's line for noise.
+    """
+    ev = evidence.channels
+    stated = [(o.acceleration_ms2, m) for m in members for o in by_name[m].orders if o.order == n]
+    if stated:
+        m_src = max(stated)[1]
+        at = ev[m_src].refined_orders.get(n)
+        e = ev[m_src]
+        n_revs = e.sample_count / e.fs * e.rev_rate_hz if e.fs > 0 else 0.0
+        if at is not None and abs(float(at) - n) * n_revs > 0.5:
+            return [off_bin_line(ev[m], float(at)) for m in members]
+    return [ev[m].lines[n][0] for m in members]
+
+
+def off_bin_line(e: ChannelEvidence, order: float) -> complex:
+    """``e``'s line at a non-integer ``order`` (kept on ``e.off_bin_lines``: its angle signal built once)."""
+    if order not in e.off_bin_lines:
+        sig = e.angle_signal()
+        e.off_bin_lines[order] = complex(dft_complex_grid(sig, np.array([order], dtype=np.float64))[0])
+        del sig
+    return e.off_bin_lines[order]
 
 
 def is_enabled(settings: Settings) -> bool:
