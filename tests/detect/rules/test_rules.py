@@ -265,6 +265,16 @@ def test_crosstalk_separation_reads_a_line_off_its_whole_order_where_it_peaks():
     # its peak within half a bin of the order: the whole order's line is the line (here: leakage only)
     out = rule("crosstalk").apply(results, evidence(20.02), config=CFG)
     assert all(c.excluded for c in out)
+    # a second worn wheel, 2L, with a polygon of its own peaking four bins lower: each is separated at
+    # its own frequency (read at 1L's peak, 2L's line would be 1L's copy there)
+    ev = evidence(at)
+    ev.channels["axlebox_2L"].refined_orders[20] = 19.9
+    for n, e in ev.channels.items():
+        e.off_bin_lines[19.9] = 0.8 + 0j if n == "axlebox_2L" else 0.16 + 0j
+    results[2] = _channel("axlebox_2L", _finding(20, acc=4.0))
+    out = rule("crosstalk").apply(results, ev, config=CFG)
+    assert _codes(out) == {"axlebox_1L": [], "axlebox_1R": ["crosstalk"], "axlebox_2L": [],
+                           "axlebox_2R": ["crosstalk"]}
 
 
 def test_crosstalk_residue():

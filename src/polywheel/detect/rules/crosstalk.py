@@ -18,6 +18,7 @@ polygons of independent size on both wheels.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from typing import Any
@@ -166,80 +167,93 @@ def apply(
                             np.interp(speed_kmh, cal.speeds_kmh, re) + 1j * np.interp(speed_kmh, cal.speeds_kmh, im)
                         )
                     mat[i, j] = entries[key]
-            y = np.array(group_lines(members, n, by_name, evidence))
-            try:
-                src = np.linalg.solve(mat, y)
-            except np.linalg.LinAlgError:
-                continue
-            strongest = members[int(np.argmax(np.abs(src)))]
-            for i, m in enumerate(members):
-                cf = by_name[m]
-                hit = [o for o in cf.orders if o.order == n]
-                if not hit:
+            for judged, lines in frequency_groups(members, n, by_name, evidence):
+                y = np.array(lines)
+                try:
+                    src = np.linalg.solve(mat, y)
+                except np.linalg.LinAlgError:
                     continue
-                o = hit[0]
-                floor = ev[m].lines[n][1]
-                own = float(abs(src[i]))
-                received = float(abs(y[i] - src[i]))  # what the other wheels put on this box
-                # own and y are whole-record coherent DFT lines: scale by the same measure (the
-                # finding's acceleration is a segment RMS under varying speed)
-                y_abs = float(abs(y[i]))
-                scale = own / y_abs if y_abs > 0 else 0.0
-                amp_mm = o.amplitude_mm * scale
-                if (
-                    own < detection_snr * floor
-                    or amp_mm < min_amplitude_mm
-                    or own < cfg.margin * received
-                ):
-                    reason = (
-                        f"cross-talk from wheel {pos[strongest]} (own part {own:.3g} m/s²)"
-                        if strongest != m
-                        else f"below detection threshold after cross-talk separation ({own:.3g} m/s²)"
-                    )
-                    ex = ExcludedLine(
-                        frequency_hz=o.frequency_hz,
-                        acceleration_ms2=o.acceleration_ms2,
-                        reason=reason,
-                        order_estimate=float(n),
-                        rule=CODE,
-                    )
-                    cf = replace(cf, orders=tuple(x for x in cf.orders if x is not o),
-                                 excluded=(ex, *cf.excluded))
-                elif abs(scale - 1.0) > RESIZE_TOLERANCE:
-                    level = roughness_level_db(amp_mm)
-                    sev = severity_class(level, severity_thresholds_db)
-                    if o.severity == "critical" and _SEVERITY_RANK(o.severity) > _SEVERITY_RANK(sev):
-                        sev = o.severity  # kept critical for contact loss
-                    new = replace(o, amplitude_mm=round(amp_mm, 5), roughness_db=round(level, 2),
-                                  acceleration_ms2=round(own, 4), severity=sev,
-                                  line_acceleration_ms2=None if o.line_acceleration_ms2 is None
-                                  else round(o.line_acceleration_ms2 * scale, 6))
-                    cf = replace(cf, orders=tuple(new if x is o else x for x in cf.orders))
-                by_name[m] = cf
+                strongest = members[int(np.argmax(np.abs(src)))]
+                for i, m in enumerate(members):
+                    cf = by_name[m]
+                    hit = [o for o in cf.orders if o.order == n]
+                    if not hit or m not in judged:
+                        continue
+                    o = hit[0]
+                    floor = ev[m].lines[n][1]
+                    own = float(abs(src[i]))
+                    received = float(abs(y[i] - src[i]))  # what the other wheels put on this box
+                    # own and y are whole-record coherent DFT lines: scale by the same measure (the
+                    # finding's acceleration is a segment RMS under varying speed)
+                    y_abs = float(abs(y[i]))
+                    scale = own / y_abs if y_abs > 0 else 0.0
+                    amp_mm = o.amplitude_mm * scale
+                    if (
+                        own < detection_snr * floor
+                        or amp_mm < min_amplitude_mm
+                        or own < cfg.margin * received
+                    ):
+                        reason = (
+                            f"cross-talk from wheel {pos[strongest]} (own part {own:.3g} m/s²)"
+                            if strongest != m
+                            else f"below detection threshold after cross-talk separation ({own:.3g} m/s²)"
+                        )
+                        ex = ExcludedLine(
+                            frequency_hz=o.frequency_hz,
+                            acceleration_ms2=o.acceleration_ms2,
+                            reason=reason,
+                            order_estimate=float(n),
+                            rule=CODE,
+                        )
+                        cf = replace(cf, orders=tuple(x for x in cf.orders if x is not o),
+                                     excluded=(ex, *cf.excluded))
+                    elif abs(scale - 1.0) > RESIZE_TOLERANCE:
+                        level = roughness_level_db(amp_mm)
+                        sev = severity_class(level, severity_thresholds_db)
+                        if o.severity == "critical" and _SEVERITY_RANK(o.severity) > _SEVERITY_RANK(sev):
+                            sev = o.severity  # kept critical for contact loss
+                        new = replace(o, amplitude_mm=round(amp_mm, 5), roughness_db=round(level, 2),
+                                      acceleration_ms2=round(own, 4), severity=sev,
+                                      line_acceleration_ms2=None if o.line_acceleration_ms2 is None
+                                      else round(o.line_acceleration_ms2 * scale, 6))
+                        cf = replace(cf, orders=tuple(new if x is o else x for x in cf.orders))
+                    by_name[m] = cf
     return [by_name[c.channel] for c in results]
 
 
-def group_lines(members: Sequence[str], n: int, by_name: Mapping[str, ChannelFindings],
-                evidence: RecordEvidence) -> list[complex]:
-    """The complex order-``n`` line of each of ``members`` (one wheel size), read where it peaks.
+def frequency_groups(members: Sequence[str], n: int, by_name: Mapping[str, ChannelFindings],
+                     evidence: RecordEvidence) -> list[tuple[set[str], list[complex]]]:
+    """The order-``n`` lines of ``members`` (one wheel size) as separated together: for each frequency
+    they are stated at, the boxes stated there and every member's complex line read at it.
 
-    Each box's line is its DFT at the whole order ``n``, where a polygon of a wheel of the given
-    radius peaks. A line whose peak lies more than half a bin off ``n`` there (a worn wheel given
-    the nominal radius: order ``n R_given / R_true``) is read at that peak on every box instead (the
-    boxes of one wheel size read one frequency at one order): at the whole order, a Hann-windowed
-    DFT two bins off the peak holds little of the line and a phase of no use, and the separation
-    would take the source's line for noise.
+    A polygon of a wheel of the given radius peaks at the whole order ``n``, where each box's line is
+    its DFT at ``n``; the copies of a source sit at the source's frequency on every box. A worn wheel
+    given the nominal radius peaks at ``n R_given / R_true``, more than half a bin off ``n``: the DFT
+    at ``n`` holds little of its line and a phase of no use, and the separation would take the
+    source's polygon for noise. So the stated lines are grouped by where they peak (within a bin of
+    the strongest of a group), and each group is separated at its own frequency, every box read
+    there. Lines that all peak within half a bin of ``n`` are one group read at ``n`` (as before).
     """
     ev = evidence.channels
-    stated = [(o.acceleration_ms2, m) for m in members for o in by_name[m].orders if o.order == n]
-    if stated:
-        m_src = max(stated)[1]
-        at = ev[m_src].refined_orders.get(n)
-        e = ev[m_src]
+    groups: list[tuple[float, float, set[str]]] = []  # (peak order, one bin in orders, boxes stated there)
+    stated = sorted(((o.acceleration_ms2, m) for m in members for o in by_name[m].orders if o.order == n),
+                    reverse=True)
+    for _, m in stated:
+        e = ev[m]
         n_revs = e.sample_count / e.fs * e.rev_rate_hz if e.fs > 0 else 0.0
-        if at is not None and abs(float(at) - n) * n_revs > 0.5:
-            return [off_bin_line(ev[m], float(at)) for m in members]
-    return [ev[m].lines[n][0] for m in members]
+        peak = float(e.refined_orders.get(n, n))
+        near = [g for g in groups if abs(peak - g[0]) <= g[1]]
+        if near:
+            near[0][2].add(m)
+        else:
+            groups.append((peak, 1.0 / n_revs if n_revs > 0 else math.inf, {m}))
+    out = []
+    for peak, one_bin, boxes in groups:
+        if abs(peak - n) <= 0.5 * one_bin:
+            out.append((boxes, [ev[m].lines[n][0] for m in members]))
+        else:
+            out.append((boxes, [off_bin_line(ev[m], peak) for m in members]))
+    return out
 
 
 def off_bin_line(e: ChannelEvidence, order: float) -> complex:
