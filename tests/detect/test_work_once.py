@@ -123,3 +123,47 @@ def test_sizing_reads_the_table_once_per_segment_speed(monkeypatch):
         seg_speeds = speed[: segments * cfg.segment_revolutions * spr].reshape(segments, -1).mean(axis=1)
         assert segments >= 4 and len(speeds) == len(set(seg_speeds.tolist())) + inversion
         assert persistence == 1.0 and amp_mm == want
+
+
+def _track_period_searches(monkeypatch, spacings_m: tuple[float, ...]) -> tuple[list[tuple[float, ...]], float]:
+    """The exclusions of each comb search ``resolve_geometry`` makes when the record's common lines are
+    families at ``spacings_m`` (or at those times the nominal fastener spacing where negative), none a
+    support family, and no comb is found; and that nominal spacing."""
+    import numpy as np
+
+    import polywheel.detect.geometry.record as record
+    from polywheel.detect import AnalysisConfig
+    from polywheel.detect.geometry.common_lines import TrackLine
+
+    rec = _rail_recording(duration=1.0, polygons={}, seed=3)
+    cfg, sources = AnalysisConfig(tf_picture=False, speed_from_fastener=False).with_geometry(rec.metadata)
+    l0 = float(cfg.geometry.fastener_spacing_m)
+    spaced = [s if s > 0 else -s * l0 for s in spacings_m]
+    k = np.arange(64) / 10.0
+    monkeypatch.setattr(record, "spatial_spectra", lambda *a, **kw: (k, np.ones(k.size), 0.0))
+    monkeypatch.setattr(record, "track_lines", lambda *a, **kw: [
+        TrackLine(spacing_m=s, frequency_hz=25.0 / s, snr=8.0, harmonic_snr=1.0, resolution=1e-3) for s in spaced])
+    monkeypatch.setattr(record, "fastener_line", lambda lines: None)
+    monkeypatch.setattr(record, "lone_support_line", lambda *a, **kw: None)
+    monkeypatch.setattr(record, "measure_axle_positions", lambda *a, **kw: {})
+    searches: list[tuple[float, ...]] = []
+
+    def track_period(k, ratio, *, exclude_spacings_m=(), range_m=record.PERIOD_RANGE_M):
+        searches.append(tuple(exclude_spacings_m))
+        return None
+
+    monkeypatch.setattr(record, "track_period", track_period)
+    speed = np.full(rec.n_samples, 25.0)
+    record.resolve_geometry(rec, speed, cfg, sources)
+    return searches, l0
+
+
+def test_one_comb_search_for_the_support_line_where_its_answer_is_the_same(monkeypatch):
+    """No support family and no comb: the lone support line's comb search against the nominal spacing is
+    the first search where that one excluded the nominal spacing alone (a common line at 5 m), so it is not
+    made again; the track period's own search (its spacings in force) follows."""
+    searches, l0 = _track_period_searches(monkeypatch, (5.0,))
+    assert searches == [(l0,), (l0,)]
+    # a family at twice the spacing: the first search left it out too; the second, against l0 alone, is made
+    searches, l0 = _track_period_searches(monkeypatch, (5.0, -2.0))
+    assert searches == [(l0, 2 * l0), (l0,), (l0, 2 * l0)]

@@ -45,7 +45,7 @@ from polywheel.calibration.reading import (
     line_acceleration,
 )
 from polywheel.detect.analysis_cache import current_cache, in_cache, with_analysis_cache
-from polywheel.detect.attribution import attribute, evidence_channels
+from polywheel.detect.attribution import attribute, evidence_channels, planned_reads
 from polywheel.detect.car_speed import CarSpeedHook, analyze_at_car_speed
 from polywheel.detect.config import AnalysisConfig
 from polywheel.detect.evidence import ChannelContext, ChannelEvidence, RecordEvidence
@@ -83,6 +83,7 @@ from polywheel.detect.roughness import (
 from polywheel.detect.rules import RULES, Rule, unmet_requirements
 from polywheel.detect.rules.non_integer import radius_hints
 from polywheel.detect.severity import roughness_level_db, severity_class
+from polywheel.detect.signal_reads import read_planned
 from polywheel.detect.sizing import amplitude_uncertainty, size_line
 from polywheel.detect.speed import (
     MAX_PLAUSIBLE_SPEED_KMH,
@@ -279,7 +280,10 @@ def analyze(
         wheelbase_m=resolved.wheelbase_m,
         axle_position_uncertainty_m=resolved.axle_position_uncertainty_m,
     )
-    for rule in _rules("record", cfg):
+    record_rules = _rules("record", cfg)
+    # what the record rules and the attribution read off the boxes' signals: one build of each
+    read_planned(results, record, [r.reads for r in record_rules if r.reads is not None], [planned_reads])
+    for rule in record_rules:
         results = rule.apply(results, record, config=cfg)
     results = attribute_channels(results, record.radii, ExcludedLine)  # one impact heard on several boxes: its wheel keeps it
     attributed = attribute(results, record, cfg)

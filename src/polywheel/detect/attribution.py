@@ -96,6 +96,7 @@ from polywheel.detect.line_witnesses import (
     read_witness_lines,
     wheels_by_line,
     witness_lines,
+    witness_orders,
 )
 from polywheel.detect.order_precision import OFF_ORDER_SIGMAS, off_order_sigmas
 from polywheel.detect.rules.crosstalk import crosstalk_table
@@ -414,6 +415,12 @@ def unrecorded_sources(o: OrderFinding, m: str, evidence: RecordEvidence, record
         if o.amplitude_mm <= max(tabulated, model.min_crosstalk_ratio) * model.max_polygon_mm:
             found.append((tabulated, label))
     return [label for _, label in sorted(found, key=lambda t: -t[0])]  # the likeliest source first
+
+
+def planned_reads(results: Sequence[ChannelFindings], evidence: RecordEvidence) -> dict[str, set[float]]:
+    """Box -> the orders :func:`attribute` will read its angle signal at for ``results``' lines (the
+    witnesses of each line off their bins, :func:`~polywheel.detect.line_witnesses.witness_orders`)."""
+    return witness_orders(evidence, [(c.channel, int(o.order)) for c in results for o in c.orders])
 
 
 def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: AnalysisConfig,

@@ -152,9 +152,10 @@ class ChannelEvidence(_TimeRecord):
     n_samples : int or None
         Length of the time record when ``samples`` is a function (else its size is used).
     off_bin_lines : dict of float -> complex
-        Lines the cross-box rules read on the angle signal at orders off its whole-order bins (another
-        box's line frequency on a wheel of another size, :mod:`polywheel.detect.line_witnesses`),
-        kept so that the signal is built once for them all.
+        Lines the record rules and the attribution read on the angle signal at orders off its
+        whole-order bins (a refined order, one track wavelength on a worn wheel, another box's line
+        frequency on a wheel of another size), by the order read, kept so that the signal is built once
+        for them all (:mod:`polywheel.detect.signal_reads`).
 
     Notes
     -----

@@ -5,8 +5,8 @@ reads the frequency ``n rate_m`` of ``m``'s order-``n`` line at its own order ``
 within half a bin of its order-``n`` bin (equal wheels, or worn ones at low orders) its stored line
 is that frequency's; bins away (a worn wheel 1 % larger at order 20, a box analysed at another
 speed) the stored line says nothing of it, and the box's angle signal is read at that order
-instead, as ``track_fixed`` reads a track wavelength on wheels of unequal radii. The noise floor is
-the box's at the whole order nearest that one. Orders the track-cancelled view covers are not read
+instead (:mod:`polywheel.detect.signal_reads`), as ``track_fixed`` reads a track wavelength on
+wheels of unequal radii. The noise floor is the box's at the whole order nearest that one. Orders the track-cancelled view covers are not read
 again (the stored lines come from the cancelled record there): such a box is no witness.
 """
 
@@ -14,12 +14,11 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
 
-import numpy as np
-
 from polywheel.detect.evidence import ChannelEvidence, RecordEvidence
-from polywheel.detect.orders import dft_complex_grid
+from polywheel.detect.signal_reads import read_lines
 
-__all__ = ["SAME_LINE_BINS", "rail_line_boxes", "read_witness_lines", "wheels_by_line", "witness_lines"]
+__all__ = ["SAME_LINE_BINS", "rail_line_boxes", "read_witness_lines", "wheels_by_line", "witness_lines",
+           "witness_orders"]
 
 #: A box's order-``n`` bin within this many bins of a line's frequency holds that line: the Hann
 #: window keeps 85 % of a line's amplitude half a bin off its bin (so "alike within a factor 2" holds).
@@ -51,23 +50,23 @@ def _wanted(m: str, n: int, evidence: RecordEvidence) -> dict[str, tuple[float, 
             if k != m and (got := _order_on(n, own.rev_rate_hz, e)) is not None and (got[1] or not cancelled)}
 
 
-def read_witness_lines(evidence: RecordEvidence, lines: Iterable[tuple[str, int]]) -> None:
-    """Read, once per box, every order at which the cross-box rules will look for ``lines`` (channel,
-    order) off the box's bins: each box's angle signal is built once (it may be rebuilt on each call,
-    :class:`~polywheel.detect.evidence.ChannelEvidence`) and the reads are kept on the box."""
+def witness_orders(evidence: RecordEvidence, lines: Iterable[tuple[str, int]]) -> dict[str, set[float]]:
+    """Box -> the orders off its bins at which the cross-box rules will look for ``lines`` (channel, order)."""
     todo: dict[str, set[float]] = {}
     for m, n in lines:
         if m not in evidence.channels:
             continue
         for k, (at, in_bin) in _wanted(m, n, evidence).items():
-            if not in_bin and at not in evidence.channels[k].off_bin_lines:
+            if not in_bin:
                 todo.setdefault(k, set()).add(at)
-    for k, orders in todo.items():
-        e = evidence.channels[k]
-        grid = np.array(sorted(orders), dtype=np.float64)
-        sig = e.angle_signal()
-        e.off_bin_lines.update(zip(grid.tolist(), dft_complex_grid(sig, grid).tolist(), strict=True))
-        del sig
+    return todo
+
+
+def read_witness_lines(evidence: RecordEvidence, lines: Iterable[tuple[str, int]]) -> None:
+    """Read, once per box, every order at which the cross-box rules will look for ``lines`` (channel,
+    order) off the box's bins (:func:`witness_orders`, :func:`polywheel.detect.signal_reads.read_lines`:
+    each box's angle signal built once, the reads kept on the box)."""
+    read_lines(evidence, witness_orders(evidence, lines))
 
 
 def witness_lines(m: str, n: int, evidence: RecordEvidence) -> dict[str, tuple[complex, float]]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from polywheel.detect import AnalysisConfig
+from polywheel.detect import AnalysisConfig, signal_reads
 from polywheel.detect.evidence import ChannelEvidence, RecordEvidence
 from polywheel.detect.findings import ChannelFindings, OrderFinding
 from polywheel.detect.rules import rail_common, rule, track_fixed
@@ -62,7 +62,8 @@ def _run(lines_l: dict[int, complex], uncertainty_m: float, rules: tuple[str, ..
 @pytest.fixture(autouse=True)
 def _known_lines(monkeypatch):
     """The line of channel ``n`` at any order is ``_LINES[n]`` (the angle record stands for its DFT)."""
-    monkeypatch.setattr(track_fixed, "dft_complex", lambda sig, order: _LINES[sig])
+    monkeypatch.setattr(signal_reads, "dft_complex_grid",
+                        lambda sig, orders: np.full(len(orders), _LINES[sig], dtype=np.complex128))
 
 
 _LINES: dict[str, complex] = {}

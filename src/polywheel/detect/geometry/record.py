@@ -137,11 +137,12 @@ def resolve_geometry(
     lines = track_lines(live, float(recording.fs), speed_mps, spectra=spectra) if spectra is not None else []
 
     comb = None
+    searched: tuple[float, ...] | None = None  # the spacings the comb search excluded, once it ran
     if spectra is not None and lines:
         # a slab or joint comb's harmonics pair up into families too (harmonic 8 of 4.93 m at 0.616 m, with
         # harmonic 16): found first against the nominal fastener spacing, they are not taken for the support line
-        comb = track_period(spectra[0], spectra[1], exclude_spacings_m=_fastener_families(
-            lines, (cfg.geometry.fastener_spacing_m,)))
+        searched = _fastener_families(lines, (cfg.geometry.fastener_spacing_m,))
+        comb = track_period(spectra[0], spectra[1], exclude_spacings_m=searched)
         if comb is not None:
             kept = [t for t in lines if not on_comb(1.0 / t.spacing_m, t.snr, comb, spectra[0], spectra[1])]
             # no support family left: it is inside the comb (a slab of a whole number of fastener bays, e.g.
@@ -169,8 +170,15 @@ def resolve_geometry(
             factor = check.factor
         support = check.fastener
     if support is None and factor == 1.0 and spectra is not None:
-        # no family: the support line may stand without its harmonic (a slab, stiff pads), told by the two rails
-        if comb is None:
+        # no family: the support line may stand without its harmonic (a slab, stiff pads), told by the two rails;
+        # its candidates on the long period's comb are skipped, the comb searched against the nominal spacing.
+        # Where the search above excluded that spacing alone (no line at 2 or 3 times it) its answer stands:
+        # the same search. Where it also excluded such lines (a feature every second or third bay), this one
+        # may build a comb of them, the support line among its harmonics (1 / l is 2 or 3 times their
+        # frequency): those lines are the fasteners', not a slab's or a joint's, so the search above is the
+        # sounder one. This search is kept there as it was, the change not shown right: no recording of the
+        # findings digest or of the worn-radii families reaches that case (benchmarks/history/2026-12-24-debt7.md).
+        if comb is None and searched != (cfg.geometry.fastener_spacing_m,):
             comb = track_period(spectra[0], spectra[1], exclude_spacings_m=(cfg.geometry.fastener_spacing_m,))
         k, ratio, _ = spectra
         long_period = comb

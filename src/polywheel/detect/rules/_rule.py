@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
@@ -64,6 +64,10 @@ class Rule:
         ``"warning_only"``: it only adds notes to kept lines, never excludes.
     enabled_when : callable
         ``enabled_when(settings) -> bool`` on its own settings (default: always).
+    reads : callable or None
+        A record rule that reads lines off the boxes' angle signals: ``reads(results, evidence) ->
+        {channel: orders}``, every order it may read on these findings, read before the record rules on
+        one build of each signal (:mod:`polywheel.detect.signal_reads`); ``None``: it reads none.
     """
 
     code: str
@@ -76,6 +80,7 @@ class Rule:
     requires: Requires = runs_on_any_layout
     capabilities: frozenset[str] = field(default_factory=frozenset)
     enabled_when: Callable[[Any], bool] = _always
+    reads: Callable[..., Mapping[str, Iterable[float]]] | None = None
 
     def __post_init__(self) -> None:
         if self.settings is not None:

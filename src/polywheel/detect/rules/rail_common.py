@@ -53,6 +53,8 @@ or the R wheels at 0.006 mm beside 0.008 mm on the L wheels.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
+
 import numpy as np
 
 from polywheel.detect.evidence import RecordEvidence, exclude_order
@@ -61,11 +63,47 @@ from polywheel.detect.geometry.axles import MIN_AXLES
 from polywheel.detect.grouping import group_channels
 from polywheel.detect.rules import track_fixed
 from polywheel.detect.rules._rule import Rule
+from polywheel.detect.signal_reads import add_reads
 
 __all__ = ["CODE", "apply"]
 
 CODE = "rail_common"
 _OTHER = {"L": "R", "R": "L"}
+
+
+def _rails(results: list[ChannelFindings], evidence: RecordEvidence) -> Iterator[tuple[str, list[str], list[str]]]:
+    """``(side, its axle boxes, the other rail's)`` of each rail with ``MIN_AXLES`` live boxes, one an axle,
+    whose every wheelset's other wheel is analysed."""
+    live = [c.channel for c in results if c.channel in evidence.channels]
+    rails = group_channels(live, evidence.positions, "rail")
+    for side, names in rails.items():
+        axles = {p.axle for n in names if (p := evidence.positions[n]) is not None}
+        if len(names) < MIN_AXLES or len(axles) != len(names):
+            continue
+        partners = rails.get(_OTHER.get(str(side), ""), [])
+        partner_axles = {p.axle for n in partners if (p := evidence.positions[n]) is not None}
+        if axles <= partner_axles:  # else a wheelset whose other wheel is not seen: "absent there" is not known
+            yield str(side), names, partners
+
+
+def _one_wavelength_orders(names: list[str], by_name: Mapping[str, ChannelFindings],
+                           evidence: RecordEvidence) -> list[int]:
+    """The orders every box of ``names`` reports whose one track wavelength reads at that whole order on
+    every wheel of the rail."""
+    radii = [float(evidence.radii[n]) for n in names]
+    common = set.intersection(*({o.order for o in by_name[n].orders} for n in names))
+    return [order for order in sorted(common)
+            if float(np.max(np.abs(track_fixed.same_wavelength_orders(order, radii) - order))) <= 0.5]
+
+
+def reads(results: list[ChannelFindings], evidence: RecordEvidence) -> dict[str, set[float]]:
+    """Channel -> the orders :func:`apply` may read its angle signal at on ``results`` (the rule's
+    ``reads``: the phases of ``track_fixed.own_phases``, :mod:`polywheel.detect.signal_reads`)."""
+    by_name = {c.channel: c for c in results}
+    wanted: dict[str, set[float]] = {}
+    for _, names, _ in _rails(results, evidence):
+        add_reads(wanted, track_fixed.phase_reads(names, evidence, _one_wavelength_orders(names, by_name, evidence)))
+    return wanted
 
 
 def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: track_fixed.Settings) -> list[ChannelFindings]:
@@ -87,21 +125,8 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: track_f
         ``results`` with those orders moved to the excluded lines (rule ``rail_common``).
     """
     by_name = {c.channel: c for c in results}
-    live = [c.channel for c in results if c.channel in evidence.channels]
-    rails = group_channels(live, evidence.positions, "rail")
-    for side, names in rails.items():
-        axles = {p.axle for n in names if (p := evidence.positions[n]) is not None}
-        if len(names) < MIN_AXLES or len(axles) != len(names):
-            continue
-        partners = rails.get(_OTHER.get(str(side), ""), [])
-        partner_axles = {p.axle for n in partners if (p := evidence.positions[n]) is not None}
-        if not axles <= partner_axles:
-            continue  # a wheelset whose other wheel is not seen: "absent there" is not known
-        radii = [float(evidence.radii[n]) for n in names]
-        common = set.intersection(*({o.order for o in by_name[n].orders} for n in names))
-        for order in sorted(common):
-            if float(np.max(np.abs(track_fixed.same_wavelength_orders(order, radii) - order))) > 0.5:
-                continue  # one track wavelength reads at another whole order on some wheel of the rail
+    for side, names, partners in _rails(results, evidence):
+        for order in _one_wavelength_orders(names, by_name, evidence):
             sizes = [next(o.amplitude_mm for o in by_name[n].orders if o.order == order) for n in names]
             if min(sizes) <= 0 or max(sizes) > cfg.amplitude_ratio * min(sizes):
                 continue
@@ -131,5 +156,5 @@ def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: track_f
 RULE = Rule(
     CODE, "record", apply, "one order on every axle box of one rail, alike, and on the other only as cross-talk",
     order=150,
-    settings=track_fixed.Settings,
+    settings=track_fixed.Settings, reads=reads,
 )

@@ -53,7 +53,7 @@ Does not: order-12 polygons of independent phases on the two wheels.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -63,8 +63,8 @@ from polywheel.detect.evidence import RecordEvidence, exclude_order, in_phase_an
 from polywheel.detect.findings import ChannelFindings
 from polywheel.detect.geometry.axles import MIN_AXLES
 from polywheel.detect.grouping import group_channels, same_radius
-from polywheel.detect.orders import dft_complex
 from polywheel.detect.rules._rule import Rule
+from polywheel.detect.signal_reads import add_reads, lines_at
 from polywheel.io.recording import WheelPosition
 
 CODE = "track_fixed"
@@ -181,20 +181,33 @@ def same_wavelength_orders(order: float, radii: Sequence[float] | np.ndarray) ->
     return float(order) * r / float(np.mean(r))
 
 
+def _wavelength_orders(names: Sequence[str], evidence: RecordEvidence,
+                       judged: Mapping[int, float]) -> dict[int, np.ndarray]:
+    """Order -> the order each wheel of ``names`` reads its track wavelength at (:func:`same_wavelength_orders`)."""
+    radii = np.array([float(evidence.radii[n]) for n in names])
+    return {n_ord: same_wavelength_orders(o, radii) for n_ord, o in judged.items()}
+
+
+def _box_reads(names: Sequence[str], at: Mapping[int, np.ndarray]) -> dict[str, list[float]]:
+    """Channel -> the orders it is read at, order ``n`` on ``names[j]`` at ``at[n][j]`` (no order: none)."""
+    return {n: [float(orders[j]) for orders in at.values()] for j, n in enumerate(names)} if at else {}
+
+
 def _read_lines(
     evidence: RecordEvidence, names: Sequence[str], at: Mapping[int, np.ndarray]
 ) -> dict[str, dict[int, complex]]:
-    """Channel -> order -> its complex line, order ``n`` read on channel ``names[j]`` at ``at[n][j]``.
+    """Channel -> order -> its complex line, order ``n`` read on channel ``names[j]`` at ``at[n][j]``
+    (:func:`polywheel.detect.signal_reads.lines_at`: read before the rules where :func:`reads` planned it)."""
+    read = lines_at(evidence, _box_reads(names, at))
+    return {n: {n_ord: read[n][float(orders[j])] for n_ord, orders in at.items()} for j, n in enumerate(names)}
 
-    One channel's angle signal at a time (the evidence may rebuild it on each call), every order
-    read on it before the next.
-    """
-    lines: dict[str, dict[int, complex]] = {n: {} for n in names}
-    for j, n in enumerate(names if at else ()):  # no order: no signal built
-        sig = evidence.channels[n].angle_signal()
-        lines[n] = {n_ord: dft_complex(sig, float(orders[j])) for n_ord, orders in at.items()}
-        del sig
-    return lines
+
+def phase_reads(names: Sequence[str], evidence: RecordEvidence, orders: Sequence[int]) -> dict[str, list[float]]:
+    """Channel -> the orders :func:`delay_removed_lines` reads it at to judge ``orders`` on the rail ``names``
+    by the phases (as :func:`own_phases` and :func:`apply_measured` do; none where they cannot judge)."""
+    if not names or any(n not in evidence.axle_positions for n in names) or _rail_scale(names, evidence) is None:
+        return {}
+    return _box_reads(names, _wavelength_orders(names, evidence, _measured_orders(names, evidence, orders)))
 
 
 def delay_removed_lines(
@@ -209,7 +222,7 @@ def delay_removed_lines(
     """
     positions = evidence.axle_positions
     radii = np.array([float(evidence.radii[n]) for n in names])
-    at = {n_ord: same_wavelength_orders(o, radii) for n_ord, o in judged.items()}
+    at = _wavelength_orders(names, evidence, judged)
     lines = _read_lines(evidence, names, at)
     out = {}
     for n_ord, o in judged.items():
@@ -239,18 +252,24 @@ def own_phases(names: Sequence[str], evidence: RecordEvidence, order: int, base_
     return not in_phase_and_alike(z, math.inf, phase_tolerance(base_rad, MAX_POSITION_PHASE_RAD))
 
 
+def _measured_rails(results: list[ChannelFindings], evidence: RecordEvidence) -> Iterator[tuple[str, list[str], float]]:
+    """The rails the measured-positions case judges: ``(side, its axle boxes, their distance scale)``."""
+    positions = evidence.axle_positions
+    if not positions:
+        return
+    reported = {c.channel for c in results}
+    names_with = [n for n in positions if n in reported and n in evidence.channels]
+    for side, names in group_channels(names_with, evidence.positions, "rail").items():
+        if len(names) >= MIN_AXLES and (scale := _rail_scale(names, evidence)) is not None:
+            yield str(side), names, scale
+
+
 def apply_measured(
     results: list[ChannelFindings], evidence: RecordEvidence, cfg: Settings
 ) -> list[ChannelFindings]:
     """The measured-positions case: every axle box of a rail in phase once the axle delays are removed."""
-    positions = evidence.axle_positions
-    if not positions:
-        return results
     by_name = {c.channel: c for c in results}
-    names_with = [n for n in positions if n in by_name and n in evidence.channels]
-    for side, names in group_channels(names_with, evidence.positions, "rail").items():
-        if len(names) < MIN_AXLES or (scale := _rail_scale(names, evidence)) is None:
-            continue
+    for side, names, scale in _measured_rails(results, evidence):
         reported = sorted({o.order for n in names for o in by_name[n].orders})
         judged = _measured_orders(names, evidence, reported)  # the rest: rail_common judges them
         if not judged:
@@ -307,13 +326,10 @@ def _pair_lines(
             for n in orders}
 
 
-def apply_pairs(
-    results: list[ChannelFindings], evidence: RecordEvidence, cfg: Settings
-) -> list[ChannelFindings]:
-    """The two-axle case: both axles of one rail in a bogie see the same profile ``wheelbase_m`` apart."""
-    by_name = {c.channel: c for c in results}
+def _bogie_pairs(results: list[ChannelFindings], evidence: RecordEvidence) -> Iterator[tuple[str, str, WheelPosition]]:
+    """The two-axle case's pairs: ``(front box, rear box, front's position)``, both axles of one rail in a
+    bogie, of one radius (:func:`~polywheel.detect.grouping.same_radius`)."""
     pos = {c.channel: evidence.positions.get(c.channel) for c in results}
-    wheelbase = evidence.wheelbase_m
     for front, pf in pos.items():
         if pf is None or pf.axle % 2 == 0:
             continue
@@ -321,12 +337,23 @@ def apply_pairs(
             (m for m, pm in pos.items() if pm is not None and pm.axle == pf.axle + 1 and pm.side == pf.side),
             None,
         )
-        if rear is None:
-            continue
-        r_f, r_r = float(evidence.radii[front]), float(evidence.radii[rear])
-        if not same_radius((r_f, r_r)):
-            continue
-        common = sorted({o.order for o in by_name[front].orders} & {o.order for o in by_name[rear].orders})
+        if rear is not None and same_radius((float(evidence.radii[front]), float(evidence.radii[rear]))):
+            yield front, rear, pf
+
+
+def _common_orders(by_name: Mapping[str, ChannelFindings], front: str, rear: str) -> list[int]:
+    return sorted({o.order for o in by_name[front].orders} & {o.order for o in by_name[rear].orders})
+
+
+def apply_pairs(
+    results: list[ChannelFindings], evidence: RecordEvidence, cfg: Settings
+) -> list[ChannelFindings]:
+    """The two-axle case: both axles of one rail in a bogie see the same profile ``wheelbase_m`` apart."""
+    by_name = {c.channel: c for c in results}
+    pos = {c.channel: evidence.positions.get(c.channel) for c in results}
+    wheelbase = evidence.wheelbase_m
+    for front, rear, pf in _bogie_pairs(results, evidence):
+        common = _common_orders(by_name, front, rear)
         for n, (y_f, y_r, expected) in _pair_lines(evidence, front, rear, common, wheelbase).items():
             if y_f == 0:
                 continue
@@ -340,6 +367,22 @@ def apply_pairs(
             )
             exclude_order(by_name, (front, rear), n, reason, rule=CODE, order_estimate=float(n))
     return [by_name[c.channel] for c in results]
+
+
+def reads(results: list[ChannelFindings], evidence: RecordEvidence) -> dict[str, set[float]]:
+    """Channel -> the orders :func:`apply` may read its angle signal at on ``results`` (the rule's
+    ``reads``, :mod:`polywheel.detect.signal_reads`): every reported line the measured rails judge, and
+    the common lines of each worn pair. A superset where the measured case takes lines out first."""
+    by_name = {c.channel: c for c in results}
+    wanted: dict[str, set[float]] = {}
+    for _, names, _ in _measured_rails(results, evidence):
+        add_reads(wanted, phase_reads(names, evidence, sorted({o.order for n in names for o in by_name[n].orders})))
+    for front, rear, _ in _bogie_pairs(results, evidence):
+        r_f, r_r = float(evidence.radii[front]), float(evidence.radii[rear])
+        if r_f != r_r and front in evidence.channels and rear in evidence.channels:
+            add_reads(wanted, _box_reads((front, rear), {n: same_wavelength_orders(n, (r_f, r_r))
+                                                         for n in _common_orders(by_name, front, rear)}))
+    return wanted
 
 
 def apply(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Settings) -> list[ChannelFindings]:
@@ -417,5 +460,5 @@ def requires(names: Sequence[str], positions: Mapping[str, WheelPosition | None]
 #: This rule's entry in the registry (:data:`polywheel.detect.rules.RULES`).
 RULE = Rule(
     CODE, "record", apply, "a line fixed to the track, seen by the axles of a rail", order=110,
-    settings=Settings, requires=requires,
+    settings=Settings, requires=requires, reads=reads,
 )
