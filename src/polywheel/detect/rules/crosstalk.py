@@ -18,9 +18,8 @@ polygons of independent size on both wheels.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -28,13 +27,14 @@ import numpy as np
 from polywheel._settings import Unmet, non_negative_number, part_settings, setting
 from polywheel.calibration.model import Calibration
 from polywheel.calibration.reading import calibration_order
-from polywheel.detect.evidence import ChannelEvidence, RecordEvidence
+from polywheel.detect.evidence import RecordEvidence
 from polywheel.detect.findings import SEVERITY_CLASSES, ChannelFindings, ExcludedLine
 from polywheel.detect.grouping import group_channels, same_radius
-from polywheel.detect.orders import dft_complex_grid
+from polywheel.detect.order_precision import OFF_ORDER_SIGMAS, order_sigma
 from polywheel.detect.rules._rule import Rule
 from polywheel.detect.rules.track_fixed import layout_unmet
 from polywheel.detect.severity import roughness_level_db, severity_class
+from polywheel.detect.signal_reads import add_reads, lines_at
 from polywheel.io.recording import WheelPosition
 
 CODE = "crosstalk"
@@ -126,6 +126,8 @@ def apply(
     detection_snr: float,
     min_amplitude_mm: float,
     severity_thresholds_db: tuple[float, float, float],
+    speed_uncertainty: float,
+    radius_uncertainty: float,
 ) -> list[ChannelFindings]:
     """Attribute each order line to the wheel(s) it comes from, within each bogie."""
     cal = evidence.calibration
@@ -167,7 +169,8 @@ def apply(
                             np.interp(speed_kmh, cal.speeds_kmh, re) + 1j * np.interp(speed_kmh, cal.speeds_kmh, im)
                         )
                     mat[i, j] = entries[key]
-            for judged, lines in frequency_groups(members, n, by_name, evidence):
+            for judged, lines in frequency_groups(members, n, by_name, evidence,
+                                                  (speed_uncertainty, radius_uncertainty)):
                 y = np.array(lines)
                 try:
                     src = np.linalg.solve(mat, y)
@@ -222,7 +225,8 @@ def apply(
 
 
 def frequency_groups(members: Sequence[str], n: int, by_name: Mapping[str, ChannelFindings],
-                     evidence: RecordEvidence) -> list[tuple[set[str], list[complex]]]:
+                     evidence: RecordEvidence, scale_uncertainty: tuple[float, float],
+                     ) -> list[tuple[set[str], list[complex]]]:
     """The order-``n`` lines of ``members`` (one wheel size) as separated together: for each frequency
     they are stated at, the boxes stated there and every member's complex line read at it.
 
@@ -232,37 +236,73 @@ def frequency_groups(members: Sequence[str], n: int, by_name: Mapping[str, Chann
     at ``n`` holds little of its line and a phase of no use, and the separation would take the
     source's polygon for noise. So the stated lines are grouped by where they peak (within a bin of
     the strongest of a group), and each group is separated at its own frequency, every box read
-    there. Lines that all peak within half a bin of ``n`` are one group read at ``n`` (as before).
+    there. Lines that all peak within half a bin of ``n`` are one group read at ``n`` (as before);
+    so is a group whose peak lies further off ``n`` than a polygon's can (more than
+    :data:`~polywheel.detect.order_precision.OFF_ORDER_SIGMAS` of
+    :func:`~polywheel.detect.order_precision.order_sigma`, with ``scale_uncertainty`` = (speed,
+    radius) uncertainty): a hump of the track's long waves, which the separation judges at ``n``.
     """
     ev = evidence.channels
-    groups: list[tuple[float, float, set[str]]] = []  # (peak order, one bin in orders, boxes stated there)
+    groups = peak_groups(members, n, by_name, evidence)
+    off_peak = {g.peak for g in groups if g.off_bin and g.snr > 0 and abs(g.peak - n) <= OFF_ORDER_SIGMAS * order_sigma(
+        n, g.snr, g.n_revs, *scale_uncertainty)}
+    read = lines_at(evidence, {m: off_peak for m in members}) if off_peak else {}
+    return [(g.boxes, [read[m][g.peak] if g.peak in off_peak else ev[m].lines[n][0] for m in members])
+            for g in groups]
+
+
+@dataclass(frozen=True)
+class PeakGroup:
+    """Stated lines of one order on boxes of one wheel size that peak within a bin of the strongest's."""
+
+    peak: float  #: the strongest's peak (order)
+    n_revs: float  #: its record's revolutions (a bin is 1 / n_revs of an order)
+    snr: float  #: its line's peak over the floor
+    off_bin: bool  #: the peak is more than half a bin off the whole order
+    boxes: set[str]
+
+
+def peak_groups(members: Sequence[str], n: int, by_name: Mapping[str, ChannelFindings],
+                evidence: RecordEvidence) -> list[PeakGroup]:
+    """The stated order-``n`` lines of ``members`` grouped by where they peak, strongest first."""
+    ev = evidence.channels
+    groups: list[PeakGroup] = []
     stated = sorted(((o.acceleration_ms2, m) for m in members for o in by_name[m].orders if o.order == n),
                     reverse=True)
-    for _, m in stated:
+    for acceleration, m in stated:
         e = ev[m]
-        n_revs = e.sample_count / e.fs * e.rev_rate_hz if e.fs > 0 else 0.0
         peak = float(e.refined_orders.get(n, n))
-        near = [g for g in groups if abs(peak - g[0]) <= g[1]]
+        near = [g for g in groups if g.n_revs > 0 and abs(peak - g.peak) * g.n_revs <= 1.0]
         if near:
-            near[0][2].add(m)
-        else:
-            groups.append((peak, 1.0 / n_revs if n_revs > 0 else math.inf, {m}))
-    out = []
-    for peak, one_bin, boxes in groups:
-        if abs(peak - n) <= 0.5 * one_bin:
-            out.append((boxes, [ev[m].lines[n][0] for m in members]))
-        else:
-            out.append((boxes, [off_bin_line(ev[m], peak) for m in members]))
-    return out
+            near[0].boxes.add(m)
+            continue
+        n_revs = e.sample_count / e.fs * e.rev_rate_hz if e.fs > 0 else 0.0
+        floor = e.lines[n][1]
+        groups.append(PeakGroup(peak, n_revs, acceleration / floor if floor > 0 else 0.0,
+                                n_revs > 0 and abs(peak - n) * n_revs > 0.5, {m}))
+    return groups
 
 
-def off_bin_line(e: ChannelEvidence, order: float) -> complex:
-    """``e``'s line at a non-integer ``order`` (kept on ``e.off_bin_lines``: its angle signal built once)."""
-    if order not in e.off_bin_lines:
-        sig = e.angle_signal()
-        e.off_bin_lines[order] = complex(dft_complex_grid(sig, np.array([order], dtype=np.float64))[0])
-        del sig
-    return e.off_bin_lines[order]
+def reads(results: list[ChannelFindings], evidence: RecordEvidence) -> dict[str, set[float]]:
+    """Channel -> the orders :func:`apply` may read its angle signal at (the rule's ``reads``,
+    :mod:`polywheel.detect.signal_reads`): each stated line's peak more than half a bin off its whole
+    order, on every box of its separation group (a superset of what :func:`frequency_groups` reads)."""
+    by_name = {c.channel: c for c in results}
+    wanted: dict[str, set[float]] = {}
+    for members in separation_groups([c.channel for c in results], evidence):
+        if len(members) < 2 or any(m not in evidence.channels for m in members):
+            continue
+        for n in sorted({o.order for m in members for o in by_name[m].orders}):
+            # every stated box's own off-bin peak: the rules before this one may take out a group's strongest
+            peaks = []
+            for m in members:
+                e = evidence.channels[m]
+                peak = float(e.refined_orders.get(n, n))
+                if e.fs > 0 and any(o.order == n for o in by_name[m].orders) and \
+                        abs(peak - n) * e.sample_count / e.fs * e.rev_rate_hz > 0.5:
+                    peaks.append(peak)
+            add_reads(wanted, {m: peaks for m in members} if peaks else {})
+    return wanted
 
 
 def is_enabled(settings: Settings) -> bool:
@@ -295,6 +335,6 @@ def requires(names: Sequence[str], positions: Mapping[str, WheelPosition | None]
 #: This rule's entry in the registry (:data:`polywheel.detect.rules.RULES`).
 RULE = Rule(
     CODE, "record", apply, "another wheel's line through the wheelset or the rail", order=130,
-    settings=Settings, requires=requires, enabled_when=is_enabled,
-    needs=("detection_snr", "min_amplitude_mm", "severity_thresholds_db"),
+    settings=Settings, requires=requires, enabled_when=is_enabled, reads=reads,
+    needs=("detection_snr", "min_amplitude_mm", "severity_thresholds_db", "speed_uncertainty", "radius_uncertainty"),
 )
