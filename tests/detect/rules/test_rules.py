@@ -259,12 +259,14 @@ def test_crosstalk_separation_reads_a_line_off_its_whole_order_where_it_peaks():
                               radii=dict.fromkeys(names, R), axle_positions={},
                               calibration=_crosstalk_calibration(), wheelbase_m=2.5)
 
-    out = rule("crosstalk").apply(results, evidence(at), config=CFG)
+    worn = CFG.replace(radius_uncertainty=0.005)  # radii given to 0.5 %: 20.1 is where a polygon of order 20 can be
+    out = rule("crosstalk").apply(results, evidence(at), config=worn)
     assert _codes(out) == {"axlebox_1L": [], "axlebox_1R": ["crosstalk"], "axlebox_2L": ["crosstalk"],
                            "axlebox_2R": ["crosstalk"]}
-    # its peak within half a bin of the order: the whole order's line is the line (here: leakage only)
-    out = rule("crosstalk").apply(results, evidence(20.02), config=CFG)
-    assert all(c.excluded for c in out)
+    # radii as given (the default): 20.1 is no place for a polygon of order 20; the line is judged at 20
+    # (here: leakage only), and so is one peaking within half a bin of the order
+    for peak, cfg in ((at, CFG), (20.02, worn)):
+        assert all(c.excluded for c in rule("crosstalk").apply(results, evidence(peak), config=cfg))
     # a second worn wheel, 2L, with a polygon of its own peaking four bins lower: each is separated at
     # its own frequency (read at 1L's peak, 2L's line would be 1L's copy there)
     ev = evidence(at)
@@ -272,7 +274,7 @@ def test_crosstalk_separation_reads_a_line_off_its_whole_order_where_it_peaks():
     for n, e in ev.channels.items():
         e.off_bin_lines[19.9] = 0.8 + 0j if n == "axlebox_2L" else 0.16 + 0j
     results[2] = _channel("axlebox_2L", _finding(20, acc=4.0))
-    out = rule("crosstalk").apply(results, ev, config=CFG)
+    out = rule("crosstalk").apply(results, ev, config=worn)
     assert _codes(out) == {"axlebox_1L": [], "axlebox_1R": ["crosstalk"], "axlebox_2L": [],
                            "axlebox_2R": ["crosstalk"]}
 

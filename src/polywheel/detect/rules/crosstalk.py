@@ -126,7 +126,6 @@ def apply(
     detection_snr: float,
     min_amplitude_mm: float,
     severity_thresholds_db: tuple[float, float, float],
-    speed_uncertainty: float,
     radius_uncertainty: float,
 ) -> list[ChannelFindings]:
     """Attribute each order line to the wheel(s) it comes from, within each bogie."""
@@ -169,8 +168,7 @@ def apply(
                             np.interp(speed_kmh, cal.speeds_kmh, re) + 1j * np.interp(speed_kmh, cal.speeds_kmh, im)
                         )
                     mat[i, j] = entries[key]
-            for judged, lines in frequency_groups(members, n, by_name, evidence,
-                                                  (speed_uncertainty, radius_uncertainty)):
+            for judged, lines in frequency_groups(members, n, by_name, evidence, radius_uncertainty):
                 y = np.array(lines)
                 try:
                     src = np.linalg.solve(mat, y)
@@ -225,8 +223,7 @@ def apply(
 
 
 def frequency_groups(members: Sequence[str], n: int, by_name: Mapping[str, ChannelFindings],
-                     evidence: RecordEvidence, scale_uncertainty: tuple[float, float],
-                     ) -> list[tuple[set[str], list[complex]]]:
+                     evidence: RecordEvidence, radius_uncertainty: float) -> list[tuple[set[str], list[complex]]]:
     """The order-``n`` lines of ``members`` (one wheel size) as separated together: for each frequency
     they are stated at, the boxes stated there and every member's complex line read at it.
 
@@ -237,15 +234,19 @@ def frequency_groups(members: Sequence[str], n: int, by_name: Mapping[str, Chann
     source's polygon for noise. So the stated lines are grouped by where they peak (within a bin of
     the strongest of a group), and each group is separated at its own frequency, every box read
     there. Lines that all peak within half a bin of ``n`` are one group read at ``n`` (as before);
-    so is a group whose peak lies further off ``n`` than a polygon's can (more than
+    so is a group whose peak lies further off ``n`` than a polygon's can: more than
     :data:`~polywheel.detect.order_precision.OFF_ORDER_SIGMAS` of
-    :func:`~polywheel.detect.order_precision.order_sigma`, with ``scale_uncertainty`` = (speed,
-    radius) uncertainty): a hump of the track's long waves, which the separation judges at ``n``.
+    :func:`~polywheel.detect.order_precision.order_sigma` with the radius uncertainty alone (the
+    speed's error is the car's, moves every wheel's lines alike and is taken out by the car's one
+    speed, :mod:`polywheel.detect.car_speed`): a hump, or a track line off the whole order, which
+    the separation judges at ``n``. With ``radius_uncertainty`` 0 (radii as given, the default) a
+    line is read at ``n``; a user who gives the radii with an uncertainty (worn wheels given one
+    nominal radius) has the worn wheels' polygons separated where they peak.
     """
     ev = evidence.channels
     groups = peak_groups(members, n, by_name, evidence)
     off_peak = {g.peak for g in groups if g.off_bin and g.snr > 0 and abs(g.peak - n) <= OFF_ORDER_SIGMAS * order_sigma(
-        n, g.snr, g.n_revs, *scale_uncertainty)}
+        n, g.snr, g.n_revs, 0.0, radius_uncertainty)}
     read = lines_at(evidence, {m: off_peak for m in members}) if off_peak else {}
     return [(g.boxes, [read[m][g.peak] if g.peak in off_peak else ev[m].lines[n][0] for m in members])
             for g in groups]
@@ -336,5 +337,5 @@ def requires(names: Sequence[str], positions: Mapping[str, WheelPosition | None]
 RULE = Rule(
     CODE, "record", apply, "another wheel's line through the wheelset or the rail", order=130,
     settings=Settings, requires=requires, enabled_when=is_enabled, reads=reads,
-    needs=("detection_snr", "min_amplitude_mm", "severity_thresholds_db", "speed_uncertainty", "radius_uncertainty"),
+    needs=("detection_snr", "min_amplitude_mm", "severity_thresholds_db", "radius_uncertainty"),
 )
