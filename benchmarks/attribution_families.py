@@ -24,17 +24,13 @@ Usage::
 
     python benchmarks/attribution_families.py collect --cars 60 --out /tmp/attr.jsonl   # 80 cars per family
     python benchmarks/attribution_families.py collect --cars 60 --families simulator,independent,modal \
-        --radius-spread-mm 2 --out /tmp/worn.jsonl
-    # worn radii: each wheel nominal + uniform(-1, +1) mm (simvar draws one radius per car); --radii-given
-    # nominal: the recording states the nominal radius on every channel (wear unknown to the user)
-    python benchmarks/attribution_families.py rotate /tmp/attr.jsonl
-    python benchmarks/attribution_families.py rotate /tmp/attr.jsonl --shipped   # score the shipped model
-    python benchmarks/attribution_families.py rotate /tmp/attr.jsonl --copy-ties off   # ties: the copy rule off
+        --radius-spread-mm 2 [--radii-given nominal [--radius-uncertainty 0.006]] --out /tmp/worn.jsonl
+    # worn radii: nominal + uniform(-1, +1) mm a wheel; nominal: the file states one radius (wear unknown)
+    python benchmarks/attribution_families.py rotate /tmp/attr.jsonl [--shipped] [--copy-ties off]
     python benchmarks/attribution_families.py round /tmp/attr.jsonl   # lines stated "wheel" on round cars
     python benchmarks/attribution_families.py flicker --files 12   # decisions across files of one run
 
-Files holding one axle box's channel each (every box of each car, no neighbour to compare with):
-``benchmarks/attribution_single.py`` (the same cases and ``build``).
+One-box files of the same cases: ``benchmarks/attribution_single.py``.
 """
 
 from __future__ import annotations
@@ -204,10 +200,8 @@ def build(case: dict[str, Any]) -> Any:
 
 
 def _views(case: dict[str, Any]) -> list[tuple[str, list[str]]]:
-    box = f"axlebox_{case['box']}"
     ax = case["axle"]
-    return [("whole", list(WHEELS)), ("box", [case["box"]]), ("wheelset", [f"{ax}L", f"{ax}R"]),
-            ("channel", [case["box"]])] + ([] if box else [])
+    return [("whole", list(WHEELS)), ("box", [case["box"]]), ("wheelset", [f"{ax}L", f"{ax}R"]), ("channel", [case["box"]])]
 
 
 def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
@@ -232,7 +226,7 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
         return attribute(r, e, c, keep_all)
 
     analysis.attribute = _attribute  # type: ignore[assignment]
-    cfg = AnalysisConfig(tf_picture=False)
+    cfg = AnalysisConfig(tf_picture=False, radius_uncertainty=float(case.get("radius_uncertainty", 0.0)))
     rec = build(case)
     truth = case["polygons"]
     rows: list[dict[str, Any]] = []
@@ -275,33 +269,40 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
                                "true": int(o.order) in {int(n) for n in truth.get(w, {})}})
         want = [{"wheel": w, "order": int(n)} for w in wheels for n in truth.get(w, {})]
         rows.append({"family": case["family"], "car": case["car"], "kind": case["kind"], "view": view,
-                     **_wear(case.get("radius_spread_mm", 0.0), case.get("radii_given", "exact")),
+                     **_wear(case.get("radius_spread_mm", 0.0), case.get("radii_given", "exact"),
+                             case.get("radius_uncertainty", 0.0)),
                      **({"lines": raw} if view == "whole" else {}),
                      "speed_kmh": case["speed_kmh"], "wheels": wheels, "round": [w for w in wheels if w not in truth],
                      "stated": stated, "want": want})
     return rows
 
 
-def _wear(spread_mm: float, given: str) -> dict[str, Any]:
-    """What a case and its rows carry of the worn radii: nothing at S = 0 (the rows of before)."""
-    return {"radius_spread_mm": spread_mm, "radii_given": given} if spread_mm > 0 else {}
+def _wear(spread_mm: float, given: str, uncertainty: float = 0.0) -> dict[str, Any]:
+    """What a case and its rows carry of the worn radii and the analysis's radius uncertainty: nothing
+    at S = 0 and 0 (the rows of before)."""
+    return ({"radius_spread_mm": spread_mm, "radii_given": given} if spread_mm > 0 else {}) | (
+        {"radius_uncertainty": uncertainty} if uncertainty else {})
+
+
+def _setting(r: dict[str, Any]) -> tuple[float, str, float]:
+    return r.get("radius_spread_mm", 0.0), r.get("radii_given", "exact"), r.get("radius_uncertainty", 0.0)
 
 
 def append_cases(families: Iterable[str], n: int, out: Path,
                  rows_of: Callable[[dict[str, Any]], list[dict[str, Any]]],
-                 spread_mm: float = 0.0, given: str = "exact") -> None:
+                 spread_mm: float = 0.0, given: str = "exact", uncertainty: float = 0.0) -> None:
     """Append ``rows_of(case)`` for the ``n`` cars of each family to ``out`` (JSON lines), skipping
     the cars already there: a collect stopped half way goes on where it stopped. ``spread_mm`` and
     ``given``: the wheels' worn radii (:func:`wheel_radii`) and the radii the recording states
-    ("exact" or "nominal"); a file collected with other radii is not appended to."""
-    wear = _wear(spread_mm, given)
+    ("exact" or "nominal"), ``uncertainty`` the analysis's ``radius_uncertainty``; a file collected with
+    other radii is not appended to."""
+    wear = _wear(spread_mm, given, uncertainty)
     done = set()
     if out.exists():
         old = list(map(json.loads, out.read_text().splitlines()))
-        other = {(r.get("radius_spread_mm", 0.0), r.get("radii_given", "exact")) for r in old} - {
-            (wear.get("radius_spread_mm", 0.0), wear.get("radii_given", "exact"))}
+        other = {_setting(r) for r in old} - {_setting(wear)}
         if other:
-            raise SystemExit(f"error: {out} holds cars collected with radius spread / radii given {sorted(other)}; "
+            raise SystemExit(f"error: {out} holds cars collected with radius spread / given / uncertainty {sorted(other)}; "
                              "collect this setting into another file")
         done = {(r["family"], r["car"]) for r in old}
     with out.open("a") as fh:
@@ -315,11 +316,11 @@ def append_cases(families: Iterable[str], n: int, out: Path,
             print(f"{fam}: {n} cars collected in {time.process_time() - t0:.0f} CPU s", file=sys.stderr)
 
 
-def collect(families: Iterable[str], n: int, out: Path, spread_mm: float = 0.0, given: str = "exact") -> int:
+def collect(families: Iterable[str], n: int, out: Path, spread_mm: float = 0.0, given: str = "exact",
+            uncertainty: float = 0.0) -> int:
     """Collect ``n`` cars of each family into ``out`` (JSON lines; appended, cars already there
-    skipped); wheels' radii nominal + uniform(-``spread_mm``/2, +``spread_mm``/2) mm, stated to the
-    detector as drawn (``given`` "exact") or as the nominal radius ("nominal")."""
-    append_cases(families, n, out, collect_case, spread_mm, given)
+    skipped); the radii as :func:`append_cases` says."""
+    append_cases(families, n, out, collect_case, spread_mm, given, uncertainty)
     return 0
 
 
@@ -761,6 +762,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="worn radii: each wheel nominal + uniform(-S/2, +S/2) mm (default 0: one radius per car)")
     c.add_argument("--radii-given", choices=("exact", "nominal"), default="exact",
                    help="the radii the recording states: each wheel's own, or the nominal one for every channel")
+    c.add_argument("--radius-uncertainty", type=float, default=0.0, help="the analysis's radius_uncertainty")
     r = sub.add_parser("rotate")
     r.add_argument("path", type=Path)
     r.add_argument("--shipped", action="store_true")
@@ -772,10 +774,7 @@ def main(argv: list[str] | None = None) -> int:
     fl.add_argument("--files", type=int, default=12)
     args = ap.parse_args(argv)
     if args.cmd == "flicker":
-        if args.files < 2:
-            print("error: --files must be >= 2", file=sys.stderr)
-            return 2
-        return flicker(args.files)
+        return flicker(args.files) if args.files >= 2 else ap.exit(2, "error: --files must be >= 2\n")
     if args.cmd == "collect":
         fams = [f.strip() for f in args.families.split(",") if f.strip()]
         bad = [f for f in fams if f not in FAMILIES]
@@ -790,7 +789,7 @@ def main(argv: list[str] | None = None) -> int:
             print("error: the simvar family draws one radius per car; leave it out of --families with "
                   "--radius-spread-mm", file=sys.stderr)
             return 2
-        return collect(fams, args.cars, args.out, args.radius_spread_mm, args.radii_given)
+        return collect(fams, args.cars, args.out, args.radius_spread_mm, args.radii_given, args.radius_uncertainty)
     if args.cmd == "round":
         return round_lines(args.path)
     return rotate(args.path, args.shipped, args.copy_ties)
