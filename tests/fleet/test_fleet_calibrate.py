@@ -21,6 +21,7 @@ import pytest
 import sqlalchemy as sa
 from tests.conftest import run_polywheel as _run
 from tests.fleet.conftest import STORE_KINDS
+from tests.fleet.old_rows import insert_old_recording
 
 #: Days and seed of the simulated fleet (one train, one car, 8 wheels: 4 car runs).
 DAYS, SEED = 4, 3
@@ -247,14 +248,7 @@ def test_migration_6_to_7_keeps_old_rows_which_cannot_be_reread(kind, tmp_path, 
     try:
         assert migrate(engine, target=6) == 6
         with engine.begin() as conn:
-            conn.execute(sa.text(
-                "INSERT INTO runs (id, started_at, status, settings_json, settings_hash, polywheel_version, engine, "
-                "n_total, n_done, n_skipped, n_failed) VALUES (1, '2026-01-01 00:00:00', 'finished', '{}', 's', '0', "
-                "'local', 1, 1, 0, 0)"))
-            conn.execute(sa.text(
-                "INSERT INTO recordings (id, content_hash, settings_hash, source, recorded_at, train, car, status, "
-                "retryable, run_id, analysed_at, n_channels, calibration_kind) VALUES (1, 'h', 's', 'old.h5', "
-                "'2026-01-01 08:00:00', 'T01', '1', 'ok', false, 1, '2026-01-01 09:00:00', 1, 'shipped-default')"))
+            insert_old_recording(conn, calibration_kind="shipped-default")
             conn.execute(sa.text(
                 "INSERT INTO channel_results (id, recording_id, channel, wheel_position, speed_kmh, polygon_detected, "
                 "worst_severity, status, n_excluded_lines) VALUES (1, 1, 'axlebox_1L', '1L', 300.0, true, 'medium', "

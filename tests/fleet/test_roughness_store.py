@@ -18,6 +18,8 @@ from polywheel.detect.roughness import RoughnessLines, roughness_spectrum
 from polywheel.fleet.history import fleet_status
 from polywheel.fleet.store import SCHEMA_VERSION, migrate, open_store, store_url
 
+from .old_rows import insert_old_recording
+
 T0 = datetime(2026, 1, 1, 8, tzinfo=UTC)
 
 
@@ -62,14 +64,7 @@ def test_migration_8_to_9_keeps_rows_without_a_spectrum(tmp_path):
     try:
         assert migrate(engine, target=8) == 8
         with engine.begin() as conn:
-            conn.execute(sa.text(
-                "INSERT INTO runs (id, started_at, status, settings_json, settings_hash, polywheel_version, engine, "
-                "n_total, n_done, n_skipped, n_failed) VALUES (1, '2026-01-01 00:00:00', 'finished', '{}', 's', '0', "
-                "'local', 1, 1, 0, 0)"))
-            conn.execute(sa.text(
-                "INSERT INTO recordings (id, content_hash, settings_hash, source, recorded_at, train, car, status, "
-                "retryable, run_id, analysed_at, n_channels) VALUES (1, 'h', 's', 'old.h5', '2026-01-01 08:00:00', "
-                "'T01', '1', 'ok', false, 1, '2026-01-01 09:00:00', 1)"))
+            insert_old_recording(conn)
             conn.execute(sa.text(
                 "INSERT INTO channel_results (id, recording_id, channel, wheel_position, speed_kmh, polygon_detected, "
                 "status, n_excluded_lines) VALUES (1, 1, 'axlebox_2L', '2L', 250.0, false, 'judged', 0)"))

@@ -15,20 +15,14 @@ from polywheel.detect.findings import ChannelFindings, OrderFinding
 from polywheel.fleet.store import SCHEMA_VERSION, migrate, open_store, store_url
 from polywheel.fleet.worker import analyze_task
 
+from .old_rows import insert_old_recording
 from .test_worker import _item
 
 
 def _write_v11_rows(engine) -> None:
     """One recording with one unresolved finding, as schema 11 stored it (no reasons column)."""
     with engine.begin() as conn:
-        conn.execute(sa.text(
-            "INSERT INTO runs (id, started_at, status, settings_json, settings_hash, polywheel_version, engine, "
-            "n_total, n_done, n_skipped, n_failed) VALUES (1, '2026-01-01 00:00:00', 'finished', '{}', 's', '0', "
-            "'local', 1, 1, 0, 0)"))
-        conn.execute(sa.text(
-            "INSERT INTO recordings (id, content_hash, settings_hash, source, recorded_at, train, car, status, "
-            "retryable, run_id, analysed_at, n_channels) VALUES (1, 'h', 's', 'old.h5', '2026-01-01 08:00:00', "
-            "'T01', '1', 'ok', false, 1, '2026-01-01 09:00:00', 1)"))
+        insert_old_recording(conn)
         conn.execute(sa.text(
             "INSERT INTO channel_results (id, recording_id, channel, wheel_position, speed_kmh, polygon_detected, "
             "worst_severity, status, n_excluded_lines) VALUES (1, 1, 'axlebox_2L', '2L', 300.0, true, 'medium', "

@@ -10,6 +10,8 @@ import sqlalchemy as sa
 
 from polywheel.fleet.track_place import apply_track_place, track_place_verdicts
 
+from .old_rows import insert_old_recording
+
 R = 0.46
 V_KMH = 300.0
 T0 = datetime(2026, 3, 1, 8, 0, tzinfo=UTC)
@@ -185,15 +187,7 @@ def test_migration_7_to_8_keeps_rows_and_stores_places(tmp_path):
     try:
         assert migrate(engine, target=7) == 7  # the schema main's code writes
         with engine.begin() as conn:
-            conn.execute(sa.text(
-                "INSERT INTO runs (id, started_at, status, settings_json, settings_hash, polywheel_version, engine, "
-                "n_total, n_done, n_skipped, n_failed) VALUES (1, '2026-01-01 00:00:00', 'finished', '{}', 's', '0', "
-                "'local', 1, 1, 0, 0)"))
-            conn.execute(sa.text(
-                "INSERT INTO recordings (id, content_hash, settings_hash, source, recorded_at, train, car, status, "
-                "retryable, run_id, analysed_at, n_channels, calibration_kind, calibration_hash) VALUES (1, 'h', 's', "
-                "'old.h5', '2026-01-01 08:00:00', 'T01', '1', 'ok', false, 1, '2026-01-01 09:00:00', 1, "
-                "'shipped-default', 'sha256:c')"))
+            insert_old_recording(conn, calibration_kind="shipped-default", calibration_hash="sha256:c")
             conn.execute(sa.text(
                 "INSERT INTO channel_results (id, recording_id, channel, wheel_position, speed_kmh, polygon_detected, "
                 "worst_severity, status, n_excluded_lines, wheel_radius_m) VALUES (1, 1, 'axlebox_1L', '1L', 300.0, "
