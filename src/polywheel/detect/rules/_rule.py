@@ -61,7 +61,9 @@ class Rule:
         ``requires(names, positions) -> [Unmet]``: the channels a record rule compares a
         wheel with, and what is missing from these (empty: it runs for every wheel).
     capabilities : frozenset of str
-        ``"warning_only"``: it only adds notes to kept lines, never excludes.
+        ``"warning_only"``: it only adds notes to kept lines, never excludes. ``"reads_ride"``: its
+        ``reads`` are planned on the boxes other rules read only (it may read none: a box it needs
+        and no other rule reads is built when it reads it).
     enabled_when : callable
         ``enabled_when(settings) -> bool`` on its own settings (default: always).
     reads : callable or None
@@ -97,6 +99,11 @@ class Rule:
     def warning_only(self) -> bool:
         """It only adds warnings to kept lines (never excludes)."""
         return "warning_only" in self.capabilities
+
+    @property
+    def reads_ride(self) -> bool:
+        """Its ``reads`` ride on the other rules' (planned only on the boxes they read)."""
+        return "reads_ride" in self.capabilities
 
     def enabled(self, config: AnalysisConfig) -> bool:
         """Whether it runs under ``config``."""
