@@ -131,9 +131,11 @@ def measured_match(m: str, a: OrderFinding, k: str, b: OrderFinding, evidence: R
         n = int(o.order)
         refined, line = ev.refined_orders.get(n), ev.lines.get(n)
         n_revs = ev.sample_count / ev.fs * ev.rev_rate_hz if ev.fs > 0 else 0.0
-        if refined is None or line is None or line[1] <= 0 or abs(line[0]) <= 0 or n_revs <= 0:
+        if refined is None or line is None or line[1] <= 0 or o.acceleration_ms2 <= 0 or n_revs <= 0:
             return None
-        sigma = order_sigma(n, abs(line[0]) / line[1], n_revs, 0.0, radius_uncertainty)
+        # the peak's SNR (the line's stated acceleration over the floor): off its whole order, the
+        # DFT at the order holds less of it
+        sigma = order_sigma(n, o.acceleration_ms2 / line[1], n_revs, 0.0, radius_uncertainty)
         hz.append((float(refined) * ev.rev_rate_hz, sigma * ev.rev_rate_hz))
     (fa, sa), (fb, sb) = hz
     return abs(fa - fb) <= OFF_ORDER_SIGMAS * math.hypot(sa, sb)
