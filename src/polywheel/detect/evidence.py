@@ -181,6 +181,12 @@ class ChannelEvidence(_TimeRecord):
         """The record in the angle domain; rebuilt on each call when stored as a function."""
         return self.signal() if callable(self.signal) else self.signal
 
+    @property
+    def n_revolutions(self) -> float:
+        """Wheel revolutions in the record (a bin of its order spectrum is ``1 / n_revolutions`` of an
+        order); 0 without a sampling rate."""
+        return self.sample_count / self.fs * self.rev_rate_hz if self.fs > 0 else 0.0
+
 
 @dataclass(frozen=True)
 class RecordEvidence:

@@ -31,8 +31,7 @@ def _order_on(n: int, rate: float, e: ChannelEvidence) -> tuple[float, bool] | N
     if e.rev_rate_hz <= 0 or e.fs <= 0:
         return None
     at = n * rate / e.rev_rate_hz
-    n_revs = e.sample_count / e.fs * e.rev_rate_hz
-    if abs(at - n) * n_revs <= SAME_LINE_BINS:
+    if abs(at - n) * e.n_revolutions <= SAME_LINE_BINS:
         return (float(n), True) if n in e.lines else None
     near = round(at)
     if near not in e.lines or near <= e.cancelled_max_order:

@@ -72,7 +72,7 @@ def off_order_sigmas(order: int, ev: ChannelEvidence, cfg: AnalysisConfig) -> fl
     ``order`` (0 where the channel holds no such line or no refined peak)."""
     line = ev.lines.get(order)
     refined = ev.refined_orders.get(order)
-    n_revs = ev.sample_count / ev.fs * ev.rev_rate_hz if ev.fs > 0 else 0.0
+    n_revs = ev.n_revolutions
     if line is None or refined is None or line[1] <= 0 or abs(line[0]) <= 0 or n_revs <= 0:
         return 0.0
     sigma = order_sigma(order, abs(line[0]) / line[1], n_revs, cfg.speed_uncertainty, cfg.radius_uncertainty)

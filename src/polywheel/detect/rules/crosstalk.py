@@ -27,9 +27,10 @@ import numpy as np
 from polywheel._settings import Unmet, non_negative_number, part_settings, setting
 from polywheel.calibration.model import Calibration
 from polywheel.calibration.reading import calibration_order
-from polywheel.detect.evidence import RecordEvidence
+from polywheel.detect.evidence import ChannelEvidence, RecordEvidence
 from polywheel.detect.findings import SEVERITY_CLASSES, ChannelFindings, ExcludedLine
 from polywheel.detect.grouping import group_channels, same_radius
+from polywheel.detect.line_witnesses import SAME_LINE_BINS
 from polywheel.detect.order_precision import OFF_ORDER_SIGMAS, order_sigma
 from polywheel.detect.rules._rule import Rule
 from polywheel.detect.rules.track_fixed import layout_unmet
@@ -277,11 +278,17 @@ def peak_groups(members: Sequence[str], n: int, by_name: Mapping[str, ChannelFin
         if near:
             near[0].boxes.add(m)
             continue
-        n_revs = e.sample_count / e.fs * e.rev_rate_hz if e.fs > 0 else 0.0
         floor = e.lines[n][1]
-        groups.append(PeakGroup(peak, n_revs, acceleration / floor if floor > 0 else 0.0,
-                                n_revs > 0 and abs(peak - n) * n_revs > 0.5, {m}))
+        groups.append(PeakGroup(peak, e.n_revolutions, acceleration / floor if floor > 0 else 0.0,
+                                _off_bin(peak, n, e), {m}))
     return groups
+
+
+def _off_bin(peak: float, n: int, e: ChannelEvidence) -> bool:
+    """A peak at order ``peak`` is not in box ``e``'s order-``n`` bin (more than
+    :data:`~polywheel.detect.line_witnesses.SAME_LINE_BINS` of a bin off ``n``)."""
+    n_revs = e.n_revolutions
+    return n_revs > 0 and abs(peak - n) * n_revs > SAME_LINE_BINS
 
 
 def reads(results: list[ChannelFindings], evidence: RecordEvidence) -> dict[str, set[float]]:
@@ -301,8 +308,7 @@ def reads(results: list[ChannelFindings], evidence: RecordEvidence) -> dict[str,
             for m in members:
                 e = evidence.channels[m]
                 peak = float(e.refined_orders.get(n, n))
-                if e.fs > 0 and any(o.order == n for o in by_name[m].orders) and \
-                        abs(peak - n) * e.sample_count / e.fs * e.rev_rate_hz > 0.5:
+                if any(o.order == n for o in by_name[m].orders) and _off_bin(peak, n, e):
                     peaks.append(peak)
             add_reads(wanted, {m: peaks for m in members} if peaks else {})
     return wanted

@@ -130,7 +130,7 @@ def measured_match(m: str, a: OrderFinding, k: str, b: OrderFinding, evidence: R
     for ev, o in ((ea, a), (eb, b)):
         n = int(o.order)
         refined, line = ev.refined_orders.get(n), ev.lines.get(n)
-        n_revs = ev.sample_count / ev.fs * ev.rev_rate_hz if ev.fs > 0 else 0.0
+        n_revs = ev.n_revolutions
         if refined is None or line is None or line[1] <= 0 or o.acceleration_ms2 <= 0 or n_revs <= 0:
             return None
         # the peak's SNR (the line's stated acceleration over the floor): off its whole order, the
