@@ -467,14 +467,16 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
                 off_order_sigmas(int(o.order), evidence.channels[m], cfg) > OFF_ORDER_SIGMAS
             ambiguous = bool(car_wide) or off_order or is_ambiguous(x, model, rail_boxes=n_rail, partner=partner,
                                                        rail_alike=alike, path=path)
+            on_rail, shared, improbable = on_its_rail(x, model, n_rail, rail_alike=alike), on_shared_path(path, model), \
+                is_improbable(x, model)  # each of is_ambiguous's rules makes the line ambiguous: who to name, and why
             stronger = [*car_wide[1:], *_stronger_wheels(o, m, evidence)] if ambiguous else []
-            if on_shared_path(path, model):  # the partner's polygon: named first
+            if shared:  # the partner's polygon: named first
                 mate = _partner(m, evidence, same_rate=True)
                 stronger = [str(evidence.positions.get(mate)), *stronger] if mate else stronger
-            weak_own = ambiguous and (off_order or x[2] >= 0.0 and is_improbable(x, model))
+            weak_own = off_order or x[2] >= 0.0 and improbable
             if weak_own:  # no box shows it stronger: name this wheel and those showing it at all
                 stronger += _showing_wheels(o, m, evidence, cfg)
-            if ambiguous and on_its_rail(x, model, n_rail, rail_alike=alike):
+            if on_rail:
                 stronger += _alike_wheels(o, m, rail_line_boxes(m, int(o.order), evidence), evidence)
             near = min(x[0], x[1]) < math.log(model.tentative_margin)
             state = "confirmed" if p >= model.confirm_at and not near and not ambiguous else "tentative"
@@ -483,9 +485,8 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             possible = (own, *dict.fromkeys(candidates)) if candidates or (weak_own and m not in unplaced) else ()
             because = unresolved_reasons(
                 no_position=m in unplaced, both_rails=bool(car_wide), off_order=off_order, unrecorded_wheel=bool(sources),
-                rail=ambiguous and on_its_rail(x, model, n_rail, rail_alike=alike),
-                partner_copy=ambiguous and copy_of_partner(partner, model), partner_path=on_shared_path(path, model),
-                improbable=ambiguous and is_improbable(x, model), stronger_elsewhere=x[2] < 0.0)
+                rail=on_rail, partner_copy=copy_of_partner(partner, model), partner_path=shared,
+                improbable=improbable, stronger_elsewhere=x[2] < 0.0)
             by_rule = bool({"both_rails", "rail", "partner_copy", "partner_path"} & set(because))
             stated = stated_confidence(p, len(possible)) if by_rule and possible else p
             kept.append(replace(o, confidence=round(stated, 3), state=state,
