@@ -28,6 +28,7 @@ __all__ = [
     "uncertainty_text",
     "order_text",
     "unresolved_text",
+    "reasons_text",
     "worst_finding",
     "headline",
     "calibration_note",
@@ -130,10 +131,16 @@ UNRESOLVED_WORDS: dict[str, str] = {
 
 def unresolved_text(o: OrderFinding, first_only: bool = False) -> str:
     """Why an unresolved line is so, in words (``""`` when it says nothing: a "wheel" line, or
-    findings made before the reasons were kept): ``"alike on every axle box of the left rail: ..."``,
-    the reasons joined by ``"; "``; with ``first_only`` the first, and how many more."""
-    rail = {"L": "left", "R": "right"}.get(str((getattr(o, "possible_wheels", ()) or ("",))[0])[-1:], "same")
-    words = [UNRESOLVED_WORDS[r].format(rail=rail) for r in getattr(o, "unresolved_because", ()) or ()]
+    findings made before the reasons were kept): :func:`reasons_text` of its reasons."""
+    return reasons_text(getattr(o, "unresolved_because", ()) or (), getattr(o, "possible_wheels", ()) or (), first_only)
+
+
+def reasons_text(because: Sequence[str], possible_wheels: Sequence[str], first_only: bool = False) -> str:
+    """``because`` (codes of :data:`UNRESOLVED_WORDS`) in words: ``"alike on every axle box of the left
+    rail: ..."``, the reasons joined by ``"; "``; with ``first_only`` the first, and how many more. The
+    rail is that of the first of ``possible_wheels`` (the line's own wheel)."""
+    rail = {"L": "left", "R": "right"}.get(str((possible_wheels or ("",))[0])[-1:], "same")
+    words = [UNRESOLVED_WORDS[r].format(rail=rail) for r in because]
     if first_only and len(words) > 1:
         return f"{words[0]} (+{len(words) - 1} more)"
     return "; ".join(words)

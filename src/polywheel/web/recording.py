@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import math
 from datetime import UTC, datetime
-from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any, cast
+from typing import Any
 
 import sqlalchemy as sa
 
@@ -27,10 +26,7 @@ from polywheel.fleet.store import (
     recordings_table,
     runs_table,
 )
-from polywheel.report.text import UNRESOLVED_WORDS, unresolved_text
-
-if TYPE_CHECKING:
-    from polywheel.detect.findings import OrderFinding
+from polywheel.report.text import UNRESOLVED_WORDS, reasons_text
 
 __all__ = ["RecordingNotFound", "stored_recording"]
 
@@ -54,12 +50,10 @@ def _num(value: Any) -> float | None:
 
 def _reasons_words(because: list[str], possible_wheels: list[str]) -> str:
     """Why a stored unresolved order is so, in the words the terminal and HTML report use
-    (:func:`polywheel.report.text.unresolved_text`); a code this polywheel has no words for
+    (:func:`polywheel.report.text.reasons_text`); a code this polywheel has no words for
     (written by a newer one) is shown as it is, not dropped."""
-    known = tuple(r for r in because if r in UNRESOLVED_WORDS)
-    # unresolved_text reads only these two attributes of the line
-    line = cast("OrderFinding", SimpleNamespace(possible_wheels=tuple(possible_wheels), unresolved_because=known))
-    return "; ".join(filter(None, [unresolved_text(line), *(r for r in because if r not in UNRESOLVED_WORDS)]))
+    known = [r for r in because if r in UNRESOLVED_WORDS]
+    return "; ".join(filter(None, [reasons_text(known, possible_wheels), *(r for r in because if r not in UNRESOLVED_WORDS)]))
 
 
 def _flats_by_channel(store: Store, recording_id: int) -> dict[str, list[dict[str, Any]]]:
