@@ -30,6 +30,7 @@ import numpy as np
 
 from polywheel._median import median
 from polywheel._renamed import renamed_parameter
+from polywheel.detect.evidence import in_phase_and_alike
 from polywheel.detect.geometry.axles import distance_run
 from polywheel.detect.orders import hann
 
@@ -345,13 +346,10 @@ def lone_support_line(
 
 
 def _alike(a: complex, b: complex, amplitude: bool = True) -> bool:
-    """Whether two boxes' complex amplitudes of a line agree in phase (:data:`LONE_LINE_PHASE_DEG`) and,
-    with ``amplitude``, in size (:data:`LONE_LINE_AMPLITUDE_RATIO`)."""
-    if a == 0 or b == 0:
-        return False
-    q = a / b
-    return abs(math.degrees(math.atan2(q.imag, q.real))) <= LONE_LINE_PHASE_DEG and (
-        not amplitude or 1.0 / LONE_LINE_AMPLITUDE_RATIO <= abs(q) <= LONE_LINE_AMPLITUDE_RATIO)
+    """Whether two boxes' complex amplitudes of a line agree in phase (:data:`LONE_LINE_PHASE_DEG` apart:
+    each within half of it of their mean) and, with ``amplitude``, in size (:data:`LONE_LINE_AMPLITUDE_RATIO`)."""
+    return in_phase_and_alike(np.array([a, b]), LONE_LINE_AMPLITUDE_RATIO if amplitude else math.inf,
+                              math.radians(LONE_LINE_PHASE_DEG / 2.0))
 
 
 def vehicle_geometry(
