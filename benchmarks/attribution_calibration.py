@@ -19,12 +19,13 @@ Remedies of the stated confidence (none changes a decision unless it says so):
   family got from weights fitted on the other training families (nested; the held-out family is
   never seen);
 - ``ridge 10`` / ``ridge 30``: shrinkage of the weights (changes the decisions: its F1 is shown);
-- ``car rule``: the lead's rule emulated (a line alike within a factor 2, above detection, on every
+- ``car rule``: the both-rails rule emulated (a line alike within a factor 2, above detection, on every
   box of both rails, >= 3 a rail, is stated unresolved naming those wheels).
 
 Usage::
 
-    python benchmarks/attribution_calibration.py /work/lead5/h0-attr60.jsonl
+    python benchmarks/attribution_families.py collect --cars 60 --out /tmp/attr.jsonl
+    python benchmarks/attribution_calibration.py /tmp/attr.jsonl
 """
 
 from __future__ import annotations
