@@ -46,6 +46,7 @@ from polywheel.calibration.reading import (
 )
 from polywheel.detect.analysis_cache import current_cache, in_cache, with_analysis_cache
 from polywheel.detect.attribution import attribute, evidence_channels, planned_reads
+from polywheel.detect.car_scale import analyze_at_car_scale
 from polywheel.detect.car_speed import CarSpeedHook, analyze_at_car_speed
 from polywheel.detect.config import AnalysisConfig
 from polywheel.detect.evidence import ChannelContext, ChannelEvidence, RecordEvidence
@@ -260,6 +261,7 @@ def analyze(
     channel_results = each(one_channel, names)
     if votes is not None:  # one car, one speed: the boxes its decision puts elsewhere analysed again
         channel_results = analyze_at_car_speed(names, list(channel_results), votes, again)
+    channel_results, scale_warnings = analyze_at_car_scale(list(channel_results), lambda n: radius_of(recording, n), again)
     for i, (name, (cf, ca, ev)) in enumerate(zip(names, channel_results, strict=True)):
         if resolved.warnings:
             cf = replace(cf, warnings=(*resolved.warnings, *cf.warnings))
@@ -303,7 +305,7 @@ def analyze(
         settings=settings,
         source=str(source) if source else None,
         version=__version__,
-        warnings=(*resolved.warnings, *attributed.warnings, *_evidence_note(report, names), *filter(None, [unmeasured])),
+        warnings=(*resolved.warnings, *scale_warnings, *attributed.warnings, *_evidence_note(report, names), *filter(None, [unmeasured])),
         skipped_rules=_skipped_rules(names, recording.positions, cfg),
         pictures={k: v for k, v in details.items() if k in report},
         attribution_features={k: v for k, v in attributed.features.items() if k[0] in report},
