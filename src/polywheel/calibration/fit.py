@@ -12,10 +12,13 @@ do not fix keeps about the prior's width and is reported as not identified
 (:data:`IDENTIFIED_FRACTION`).
 
 The correction: where the physical model leaves structured residuals over frequency, a
-quadratic B-spline in log frequency over the measured range (:data:`CORRECTION_COEFFICIENTS`
-coefficients, each bounded to ±:data:`CORRECTION_BOUND_DB`, a Gaussian prior of
-:data:`CORRECTION_PRIOR_DB` and a second-difference smoothness penalty), held constant
-outside the measured range. It is kept only when it lowers the leave-one-recording-out
+quadratic B-spline in log frequency over the measured range (each coefficient bounded to
+±:data:`CORRECTION_BOUND_DB`, a Gaussian prior of :data:`CORRECTION_PRIOR_DB` and a
+second-difference smoothness penalty), held constant outside the measured range. Its form (the
+number of coefficients and the penalty's width) is the one of :data:`CORRECTION_FORMS` with the
+lowest leave-one-recording-out cross-validation error: a mode the physical model lacks (-5 dB at
+400 Hz and +6 dB at 600 Hz on the modal car model of ``tests/validation/modal_car.py``) needs a
+finer, less stiff curve than a vehicle whose model fits. It is kept only when it lowers the
 cross-validation error.
 
 The cross-validation: each recording is left out in turn, the fit (physical and correction)
@@ -80,8 +83,13 @@ MODEL_ERROR_DB = 0.25
 #: log) is below this fraction of the prior's (a factor 1.32 for the prior's factor 3); otherwise the
 #: report says it is not: the measurements leave it within a factor of about 1.3 or wider.
 IDENTIFIED_FRACTION = 0.25
-CORRECTION_COEFFICIENTS = 5
-CORRECTION_BOUND_DB = 6.0
+#: The forms of the smooth correction tried, (coefficients, width in dB of the penalty on each second
+#: difference of them); the cross-validation chooses. The first was the only one before: five
+#: coefficients, stiff (no wiggle shorter than a factor of about e in frequency). The others: 32
+#: coefficients (a knot every 10 % of the measured range's log) from stiff to loose.
+CORRECTION_FORMS: tuple[tuple[int, float], ...] = ((5, 1.5), (32, 0.25), (32, 1.0), (32, 4.0))
+CORRECTION_COEFFICIENTS = CORRECTION_FORMS[0][0]
+CORRECTION_BOUND_DB = 10.0
 CORRECTION_PRIOR_DB = 3.0
 #: The model's wavenumber grid in the fit and the table (a 12 times finer, twice longer grid changes
 #: the table by < 0.005 dB at orders 1-40, 30-400 km/h).
@@ -222,12 +230,12 @@ def _fit_physical(d: _Data, params: ParameterSet, start: PhysicalParameters, nam
     return sol.x, cov, r
 
 
-def _basis(freq: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """Quadratic B-spline basis in log frequency on [lo, hi], held constant outside."""
+def _basis(freq: np.ndarray, lo: float, hi: float, size: int = CORRECTION_COEFFICIENTS) -> np.ndarray:
+    """Quadratic B-spline basis of ``size`` functions in log frequency on [lo, hi], held constant outside."""
     from scipy.interpolate import BSpline
 
     deg = 2
-    inner = np.linspace(math.log(lo), math.log(hi), CORRECTION_COEFFICIENTS - deg + 1)
+    inner = np.linspace(math.log(lo), math.log(hi), size - deg + 1)
     knots = np.concatenate(([inner[0]] * deg, inner, [inner[-1]] * deg))
     u = np.clip(np.log(freq), inner[0], inner[-1])
     return BSpline.design_matrix(u, knots, deg).toarray()
@@ -239,32 +247,36 @@ def correction_db(correction: dict[str, Any], frequency_hz: float) -> float:
         return 0.0
     lo, hi = (float(x) for x in correction["range_hz"])
     coef = np.asarray(correction["coefficients_db"], dtype=np.float64)
-    return float((_basis(np.asarray([frequency_hz]), lo, hi) @ coef)[0])
+    return float((_basis(np.asarray([frequency_hz]), lo, hi, coef.size) @ coef)[0])
 
 
-def _fit_correction(freq: np.ndarray, resid: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """Coefficients (dB) of the smooth bounded correction that removes ``resid`` (model - measured)."""
+def _fit_correction(freq: np.ndarray, resid: np.ndarray, lo: float, hi: float,
+                    form: tuple[int, float] = CORRECTION_FORMS[0]) -> np.ndarray:
+    """Coefficients (dB) of the smooth bounded correction of ``form`` (coefficients, penalty width dB)
+    that removes ``resid`` (model - measured)."""
     from scipy.optimize import lsq_linear
 
-    b = _basis(freq, lo, hi)
+    n, smooth_db = form
+    b = _basis(freq, lo, hi, n)
     sigma = max(float(np.sqrt(np.mean(resid**2))), 0.3)
-    n = CORRECTION_COEFFICIENTS
     second = np.diff(np.eye(n), 2, axis=0)
-    a = np.vstack((b / sigma, np.eye(n) / CORRECTION_PRIOR_DB, second / (CORRECTION_PRIOR_DB / 2)))
+    a = np.vstack((b / sigma, np.eye(n) / CORRECTION_PRIOR_DB, second / smooth_db))
     rhs = np.concatenate((-resid / sigma, np.zeros(n), np.zeros(n - 2)))
     return np.asarray(lsq_linear(a, rhs, bounds=(-CORRECTION_BOUND_DB, CORRECTION_BOUND_DB)).x)
 
 
 def _fold(job: tuple[_Data, int, ParameterSet, PhysicalParameters, tuple[str, ...], np.ndarray, float, float]
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+          ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Recording ``g`` left out: its pairs' prediction errors (dB) by the physical fit of the others, and
+    with each of :data:`CORRECTION_FORMS`' corrections fitted to the others' residuals."""
     d, g, params, start, names, x0, lo, hi = job
     keep = d.groups != g
     train = _Data(*(getattr(d, f.name)[keep] for f in dataclasses.fields(d)))
     test = _Data(*(getattr(d, f.name)[~keep] for f in dataclasses.fields(d)))
     x, _, r = _fit_physical(train, params, start, names, x0)
     pred = _model_db(x, test, params, start, names) - test.target_db
-    coef = _fit_correction(train.freq, r, lo, hi)
-    return np.flatnonzero(~keep), pred, pred + _basis(test.freq, lo, hi) @ coef
+    return np.flatnonzero(~keep), pred, [pred + _basis(test.freq, lo, hi, f[0]) @ _fit_correction(train.freq, r, lo, hi, f)
+                                         for f in CORRECTION_FORMS]
 
 
 def fit_calibration(
@@ -330,22 +342,27 @@ def fit_calibration(
     jobs = [(d, g, p, start, names, x, lo, hi) for g in range(n_rec)]
     folds = list(ordered_map(_fold, jobs, workers))
     cv_phys = np.zeros(d.orders.size)
-    cv_corr = np.zeros(d.orders.size)
+    cv_forms = np.zeros((len(CORRECTION_FORMS), d.orders.size))
     for idx, a, b in folds:
-        cv_phys[idx], cv_corr[idx] = a, b
+        cv_phys[idx] = a
+        for k, pred in enumerate(b):
+            cv_forms[k, idx] = pred
     err_phys = float(np.sqrt(np.mean(cv_phys**2)))
-    err_corr = float(np.sqrt(np.mean(cv_corr**2)))
-    coef = _fit_correction(d.freq, r, lo, hi) if correction and hi > lo else np.zeros(CORRECTION_COEFFICIENTS)
+    err_forms = np.sqrt(np.mean(cv_forms**2, axis=1))
+    best = int(np.argmin(err_forms))  # the first of equal errors: the stiffest
+    form, cv_corr, err_corr = CORRECTION_FORMS[best], cv_forms[best], float(err_forms[best])
+    size = form[0]
+    coef = _fit_correction(d.freq, r, lo, hi, form) if correction and hi > lo else np.zeros(size)
     applied = bool(correction and hi > lo and err_corr < err_phys)
     if not applied:
         why = "not asked for" if not correction else (
             "one frequency only" if hi <= lo else
             f"it does not lower the cross-validation error ({err_corr:.2f} vs {err_phys:.2f} dB)")
-        coef_used = np.zeros(CORRECTION_COEFFICIENTS)
+        coef_used = np.zeros(size)
     else:
         why = ""
         coef_used = coef
-    r_final = r + _basis(d.freq, lo, hi) @ coef_used
+    r_final = r + _basis(d.freq, lo, hi, size) @ coef_used
     cv_error = err_corr if applied else err_phys
 
     phys = _phys(x, start, names)
@@ -365,7 +382,7 @@ def fit_calibration(
     sens, force, crosstalk = sensitivity_table(o, s, p, phys, **_GRID)
     radius = p.vehicle.wheel_radius
     grid_f = o[:, None] * s[None, :] / 3.6 / (2 * math.pi * radius)
-    corr_db = (_basis(grid_f.ravel(), lo, hi) @ coef_used).reshape(grid_f.shape) if hi > lo else 0.0 * grid_f
+    corr_db = (_basis(grid_f.ravel(), lo, hi, size) @ coef_used).reshape(grid_f.shape) if hi > lo else 0.0 * grid_f
     sens = sens * 10 ** (corr_db / 20)
     v = p.vehicle
     scale = phys.unsprung_mass / (v.wheelset_mass + 2 * v.axlebox_mass)
@@ -381,12 +398,15 @@ def fit_calibration(
     corr_info = {
         "applied": applied,
         "why": why,
-        "form": f"quadratic B-spline in log frequency, {CORRECTION_COEFFICIENTS} coefficients bounded "
+        "form": f"quadratic B-spline in log frequency, {size} coefficients, second differences penalised at "
+                f"{form[1]:g} dB (the lowest cross-validation error of the forms tried), bounded "
                 f"+-{CORRECTION_BOUND_DB:g} dB, prior {CORRECTION_PRIOR_DB:g} dB, constant outside the measured range",
+        "cv_error_by_form_db": {f"{n}/{w:g}": round(float(e), 3)
+                                for (n, w), e in zip(CORRECTION_FORMS, err_forms, strict=True)},
         "range_hz": [lo, hi],
         "coefficients_db": [round(float(c), 4) for c in coef_used],
         "at_hz": [round(float(f), 2) for f in at_hz],
-        "values_db": [round(float(c), 3) for c in (_basis(at_hz, lo, hi) @ coef_used if hi > lo else [0.0])],
+        "values_db": [round(float(c), 3) for c in (_basis(at_hz, lo, hi, size) @ coef_used if hi > lo else [0.0])],
     }
     residuals = [
         {"recording": str(pp[0]), "wheel": str(pp[1]), "order": int(pp[2]), "speed_kmh": round(float(pp[3]), 2),

@@ -1,0 +1,148 @@
+"""Amplitude after ``calibrate --measured`` on vehicles of a model the calibration was not built with.
+
+Run: ``python benchmarks/calibrate_unseen.py [--vehicles 3] [--runs 12] [--held-out 24] [--workers 2]``
+
+Issue 22's check "amplitude after calibration from 12 measured runs of an unseen vehicle: <= 1.0 dB
+median, worst <= 3 dB" is measured from outside on real runs. This is its analogue on models that
+share no code with ``polywheel.dynamics``: per vehicle drawn from the modal car model
+(``tests/validation/modal_car.py``: flexible frame, car-body modes, sensor resonance, its own
+contact law and track) or the independent car model's presets, ``--runs`` car runs with known
+polygons (three wheels, two orders each, 0.015-0.06 mm, 60-320 km/h) are the workshop-measured
+wheels; the parameter file gives what an operator knows (wheelbase, bogie centres, wheel radius,
+fastener spacing). ``--held-out`` other runs of the same vehicle are analysed with the result and
+with the shipped calibration. Per vehicle: median and worst |amplitude error| (dB) of the true
+lines found stated "wheel", and of every true line found; the same with the shipped calibration.
+Seeded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+WHEELS = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
+
+
+def _runs(rng: np.random.Generator, n: int) -> list[tuple[float, dict[str, dict[int, float]]]]:
+    out = []
+    for _ in range(n):
+        speed = float(rng.uniform(60.0, 320.0))
+        polygons = {}
+        for w in rng.choice(WHEELS, size=3, replace=False):
+            orders = rng.choice(np.arange(2, 24), size=2, replace=False)
+            polygons[str(w)] = {int(o): float(rng.uniform(0.015, 0.06)) for o in orders}
+        out.append((speed, polygons))
+    return out
+
+
+def _vehicle(family: str, k: int) -> tuple[Any, str, Any]:
+    """The k-th vehicle of ``family``: (vehicle, its parameter file's text, recording function)."""
+    if family == "modal":
+        from tests.validation.modal_car import modal_car_recording, random_car
+
+        car = random_car(np.random.default_rng([22, k]), name=f"modal{k}")
+        toml = (f"[vehicle]\nhalf_wheelbase = {car.wheelbase / 2:.4f}\nhalf_bogie_distance = {car.bogie_distance / 2:.4f}\n"
+                f"wheel_radius = {car.wheel_radius:.4f}\n[track]\nfastener_spacing = {car.sleeper_spacing:.4f}\n")
+
+        def record(speed: float, polygons: dict, seed: int) -> Any:
+            return modal_car_recording(car, speed_kmh=speed, duration_s=2.0, polygons=polygons, hum=False, seed=seed)
+
+        return car, toml, record
+    from tests.validation.independent_car import HIDDEN, HIGH_SPEED, INTERCITY, METRO, car_recording
+
+    veh = (METRO, INTERCITY, HIGH_SPEED, HIDDEN)[k % 4]
+    toml = (f"[vehicle]\nhalf_wheelbase = {veh.wheelbase / 2:.4f}\nhalf_bogie_distance = {veh.bogie_distance / 2:.4f}\n"
+            f"wheel_radius = {veh.wheel_radius:.4f}\n[track]\nfastener_spacing = {veh.fastener_spacing:.4f}\n")
+
+    def record_independent(speed: float, polygons: dict, seed: int) -> Any:
+        return car_recording(veh, speed_kmh=speed, duration_s=2.0, polygons=polygons, seed=seed)
+
+    return veh, toml, record_independent
+
+
+def _errors(findings: Any, truth: Any) -> tuple[list[float], list[float]]:
+    """|dB| of the true lines stated "wheel", and of every true line stated."""
+    wheel, every = [], []
+    for c in findings.channels:
+        lines = truth.wheels.get(str(c.wheel_position), {})
+        for o in c.orders:
+            if o.order in lines:
+                e = abs(20 * math.log10(o.amplitude_mm / lines[o.order].mm))
+                every.append(e)
+                if o.attribution == "wheel":
+                    wheel.append(e)
+    return wheel, every
+
+
+def _summary(errs: list[float]) -> str:
+    return f"{np.median(errs):.2f} / {max(errs):.2f} ({len(errs)})" if errs else "- (0)"
+
+
+def one_vehicle(family: str, k: int, n_runs: int, n_held: int, workers: int) -> str:
+    from polywheel.calibration.model import load_calibration
+    from polywheel.detect import AnalysisConfig, analyze
+    from polywheel.io.formats import write_recording
+
+    _, toml, record = _vehicle(family, k)
+    rng = np.random.default_rng([12, k, len(family)])
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        rows = ["recording,wheel,order,amplitude_mm"]
+        for i, (speed, polygons) in enumerate(_runs(rng, n_runs)):
+            rec, truth = record(speed, polygons, 100 + i)
+            write_recording(rec, folder / f"cal{i:02d}.csv")
+            rows += [f"cal{i:02d}.csv,{w},{n},{line.mm}" for w, lines in truth.wheels.items() for n, line in lines.items()]
+        (folder / "measured.csv").write_text("\n".join(rows) + "\n", encoding="utf-8")
+        (folder / "vehicle.toml").write_text(toml, encoding="utf-8")
+        cmd = [sys.executable, "-m", "polywheel", "-q", "calibrate", "--measured", str(folder / "measured.csv"),
+               "--params", str(folder / "vehicle.toml"), "--out", str(folder / "cal.json"), "--workers", str(workers)]
+        res = subprocess.run(cmd, capture_output=True, text=True, check=False,
+                             env={**os.environ, "PYTHONPATH": str(ROOT / "src")})
+        if res.returncode != 0:
+            return f"| {family} {k} | calibrate failed: {res.stderr.strip()[-200:]} |"
+        cal = load_calibration(folder / "cal.json")
+    cfg = AnalysisConfig(tf_picture=False)
+    fit_w, fit_all, ship_w, ship_all = [], [], [], []
+    for i, (speed, polygons) in enumerate(_runs(rng, n_held)):
+        rec, truth = record(speed, polygons, 500 + i)
+        with contextlib.redirect_stderr(io.StringIO()):
+            w, a = _errors(analyze(rec, config=cfg, calibration=cal), truth)
+            sw, sa = _errors(analyze(rec, config=cfg), truth)
+        fit_w += w
+        fit_all += a
+        ship_w += sw
+        ship_all += sa
+    return (f"| {family} {k} | {_summary(fit_w)} | {_summary(fit_all)} | {_summary(ship_w)} | {_summary(ship_all)} |")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--families", default="modal,independent")
+    ap.add_argument("--vehicles", type=int, default=3)
+    ap.add_argument("--runs", type=int, default=12)
+    ap.add_argument("--held-out", type=int, default=24)
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    print("| vehicle | measured calibration: median / worst abs dB ('wheel' lines) | (every true line stated) "
+          "| shipped calibration ('wheel') | shipped (every) |")
+    print("|---|---|---|---|---|")
+    for family in args.families.split(","):
+        for k in range(args.vehicles):
+            print(one_vehicle(family, k, args.runs, args.held_out, args.workers), flush=True)
+
+
+if __name__ == "__main__":
+    main()
