@@ -29,6 +29,7 @@ added with :func:`polywheel.detect.extractors.register_extractor`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
@@ -166,27 +167,40 @@ def _tolerance(order: float, spec: OrderSpectrum, cfg: AnalysisConfig) -> float:
 def integer_order_candidates(
     spec: OrderSpectrum, floor: np.ndarray, cfg: AnalysisConfig, sig: AngleSignal
 ) -> list[LineCandidate]:
-    """The largest local maximum within the tolerance of each integer order, when ``detection_snr`` over the floor."""
+    """The largest local maximum within the tolerance of each integer order, when ``detection_snr`` over the floor.
+
+    With a ``radius_uncertainty`` the window is first searched as wide as it would be without it: a
+    line there is the order's own; only without one is the widened window read (else a strong line
+    beside it, a fastener harmonic 0.11 orders from order 9, takes the place of a weak polygon on
+    its order).
+    """
     out = []
-    amp = spec.amplitude
+    narrow = dataclasses.replace(cfg, radius_uncertainty=0.0) if cfg.radius_uncertainty > 0 else None
     for n in range(1, cfg.searched_max_order + 1):
-        tol = _tolerance(n, spec, cfg)
-        lo = max(1, int(math.ceil((n - tol) / spec.resolution)))
-        hi = min(amp.size - 2, int(math.floor((n + tol) / spec.resolution)))
-        if hi < lo:
-            continue
-        seg = amp[lo : hi + 1]
-        k = lo + int(np.argmax(seg))
-        if not (amp[k] >= amp[k - 1] and amp[k] >= amp[k + 1]):
-            continue  # the window sits on the flank of a line elsewhere
-        if amp[k] < cfg.detection_snr * floor[k]:
-            continue
-        o = refine_peak(amp, k, spec.resolution)
-        if abs(o - n) > tol:
-            continue
-        a = dft_amplitude(sig, o)
-        out.append(LineCandidate(order=o, amplitude=a, floor=float(floor[k]), nearest=n, tolerance=tol))
+        c = None if narrow is None else _candidate(n, _tolerance(n, spec, narrow), spec, floor, cfg, sig)
+        c = c or _candidate(n, _tolerance(n, spec, cfg), spec, floor, cfg, sig)
+        if c is not None:
+            out.append(c)
     return out
+
+
+def _candidate(n: int, tol: float, spec: OrderSpectrum, floor: np.ndarray, cfg: AnalysisConfig,
+               sig: AngleSignal) -> LineCandidate | None:
+    """The largest local maximum within ``tol`` of order ``n``, when ``detection_snr`` over the floor."""
+    amp = spec.amplitude
+    lo = max(1, int(math.ceil((n - tol) / spec.resolution)))
+    hi = min(amp.size - 2, int(math.floor((n + tol) / spec.resolution)))
+    if hi < lo:
+        return None
+    k = lo + int(np.argmax(amp[lo : hi + 1]))
+    if not (amp[k] >= amp[k - 1] and amp[k] >= amp[k + 1]):
+        return None  # the window sits on the flank of a line elsewhere
+    if amp[k] < cfg.detection_snr * floor[k]:
+        return None
+    o = refine_peak(amp, k, spec.resolution)
+    if abs(o - n) > tol:
+        return None
+    return LineCandidate(order=o, amplitude=dft_amplitude(sig, o), floor=float(floor[k]), nearest=n, tolerance=tol)
 
 
 def non_integer_peaks(
