@@ -172,13 +172,14 @@ def integer_order_candidates(
     With a ``radius_uncertainty`` the window is first searched as wide as it would be without it: a
     line there is the order's own; only without one is the widened window read (else a strong line
     beside it, a fastener harmonic 0.11 orders from order 9, takes the place of a weak polygon on
-    its order).
+    its order). A candidate carries the tolerance of the window it was found in.
     """
     out = []
     narrow = dataclasses.replace(cfg, radius_uncertainty=0.0) if cfg.radius_uncertainty > 0 else None
     for n in range(1, cfg.searched_max_order + 1):
         c = None if narrow is None else _candidate(n, _tolerance(n, spec, narrow), spec, floor, cfg, sig)
-        c = c or _candidate(n, _tolerance(n, spec, cfg), spec, floor, cfg, sig)
+        if c is None:
+            c = _candidate(n, _tolerance(n, spec, cfg), spec, floor, cfg, sig)
         if c is not None:
             out.append(c)
     return out
