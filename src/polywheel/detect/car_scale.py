@@ -108,9 +108,10 @@ class CarScale:
         """The lines, their orders at the factor and what it means for a wheel of ``radius_m``."""
         listed = ", ".join(f"{ln.channel.removeprefix('axlebox_')} {ln.order:.2f}" for ln in self.lines)
         integers = ", ".join(str(n) for n in self.orders)
+        worn = ": worn wheels?" if self.ratio < 1 else ""
         return (f"the strong lines off the integer orders ({listed}) are orders {integers} at {self.ratio:.4f} "
                 f"times the orders read: each wheel's rolling radius {self.ratio:.4f} times the one given "
-                f"({radius_m * self.ratio:.3f} m for {radius_m:.3f} m{': worn wheels?' if self.ratio < 1 else ''}) or the speed given "
+                f"({radius_m * self.ratio:.3f} m for {radius_m:.3f} m{worn}) or the speed given "
                 f"{100 * (self.ratio - 1):+.1f} % off the true one")
 
 
