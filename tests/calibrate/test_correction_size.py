@@ -67,7 +67,7 @@ def test_a_ripple_takes_a_finer_form_than_the_stiff_one_and_the_table_follows_it
     pairs = _pairs(4.0, seed=1)
     cal, report = fit_calibration(pairs, default_parameters(), fit_parameters=("unsprung_mass", "pad_stiffness"))
     by_form = report.correction["cv_error_by_form_db"]
-    stiff = "{}/{:g}".format(*CORRECTION_FORMS[0])
+    stiff = "{}/{:g}/{:g}".format(*CORRECTION_FORMS[0])
     assert report.correction["applied"] and len(report.correction["coefficients_db"]) > CORRECTION_FORMS[0][0]
     assert min(by_form.values()) < by_form[stiff]
     assert report.cv_error_db < 0.5 * report.cv_error_physical_db

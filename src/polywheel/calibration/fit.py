@@ -13,10 +13,10 @@ do not fix keeps about the prior's width and is reported as not identified
 
 The correction: where the physical model leaves structured residuals over frequency, a
 quadratic B-spline in log frequency over the measured range (each coefficient bounded to
-±:data:`CORRECTION_BOUND_DB`, a Gaussian prior of :data:`CORRECTION_PRIOR_DB` and a
-second-difference smoothness penalty), held constant outside the measured range. Its form (the
-number of coefficients and the penalty's width) is the one of :data:`CORRECTION_FORMS` with the
-lowest leave-one-recording-out cross-validation error: a mode the physical model lacks (-5 dB at
+±:data:`CORRECTION_BOUND_DB`, a Gaussian prior towards 0 dB and a second-difference smoothness
+penalty), held constant outside the measured range. Its form (the
+number of coefficients, the penalty's width and the prior's) is the one of :data:`CORRECTION_FORMS`
+with the lowest leave-one-recording-out cross-validation error: a mode the physical model lacks (-5 dB at
 400 Hz and +6 dB at 600 Hz on the modal car model of ``tests/validation/modal_car.py``) needs a
 finer, less stiff curve than a vehicle whose model fits. It is kept only when it lowers the
 cross-validation error.
@@ -84,13 +84,17 @@ MODEL_ERROR_DB = 0.25
 #: report says it is not: the measurements leave it within a factor of about 1.3 or wider.
 IDENTIFIED_FRACTION = 0.25
 #: The forms of the smooth correction tried, (coefficients, width in dB of the penalty on each second
-#: difference of them); the cross-validation chooses. The first was the only one before: five
-#: coefficients, stiff (no wiggle shorter than a factor of about e in frequency). The others: 32
-#: coefficients (a knot every 10 % of the measured range's log) from stiff to loose.
-CORRECTION_FORMS: tuple[tuple[int, float], ...] = ((5, 1.5), (32, 0.25), (32, 1.0), (32, 4.0))
+#: difference of them, width in dB of each coefficient's prior towards 0); the cross-validation
+#: chooses. The first was the only one before: five coefficients, stiff (no wiggle shorter than a
+#: factor of about e in frequency), a 3 dB prior. The others: 32 coefficients (a knot every 10 % of
+#: the measured range's log) from stiff to loose, with the 3 dB prior, and two with a 30 dB one (a
+#: sparsely measured end of the band then follows its neighbours' trend instead of falling back to 0).
+CORRECTION_FORMS: tuple[tuple[int, float, float], ...] = (
+    (5, 1.5, 3.0), (32, 0.25, 3.0), (32, 1.0, 3.0), (32, 4.0, 3.0), (32, 1.0, 30.0), (32, 4.0, 30.0),
+)
 CORRECTION_COEFFICIENTS = CORRECTION_FORMS[0][0]
 CORRECTION_BOUND_DB = 10.0
-CORRECTION_PRIOR_DB = 3.0
+CORRECTION_PRIOR_DB = CORRECTION_FORMS[0][2]
 #: The model's wavenumber grid in the fit and the table (a 12 times finer, twice longer grid changes
 #: the table by < 0.005 dB at orders 1-40, 30-400 km/h).
 _GRID: dict[str, Any] = {"du": 0.024, "kmax": 60.0}
@@ -251,16 +255,16 @@ def correction_db(correction: dict[str, Any], frequency_hz: float) -> float:
 
 
 def _fit_correction(freq: np.ndarray, resid: np.ndarray, lo: float, hi: float,
-                    form: tuple[int, float] = CORRECTION_FORMS[0]) -> np.ndarray:
-    """Coefficients (dB) of the smooth bounded correction of ``form`` (coefficients, penalty width dB)
-    that removes ``resid`` (model - measured)."""
+                    form: tuple[int, float, float] = CORRECTION_FORMS[0]) -> np.ndarray:
+    """Coefficients (dB) of the smooth bounded correction of ``form`` (coefficients, penalty width dB,
+    prior width dB) that removes ``resid`` (model - measured)."""
     from scipy.optimize import lsq_linear
 
-    n, smooth_db = form
+    n, smooth_db, prior_db = form
     b = _basis(freq, lo, hi, n)
     sigma = max(float(np.sqrt(np.mean(resid**2))), 0.3)
     second = np.diff(np.eye(n), 2, axis=0)
-    a = np.vstack((b / sigma, np.eye(n) / CORRECTION_PRIOR_DB, second / smooth_db))
+    a = np.vstack((b / sigma, np.eye(n) / prior_db, second / smooth_db))
     rhs = np.concatenate((-resid / sigma, np.zeros(n), np.zeros(n - 2)))
     return np.asarray(lsq_linear(a, rhs, bounds=(-CORRECTION_BOUND_DB, CORRECTION_BOUND_DB)).x)
 
@@ -399,10 +403,10 @@ def fit_calibration(
         "applied": applied,
         "why": why,
         "form": f"quadratic B-spline in log frequency, {size} coefficients, second differences penalised at "
-                f"{form[1]:g} dB (the lowest cross-validation error of the forms tried), bounded "
-                f"+-{CORRECTION_BOUND_DB:g} dB, prior {CORRECTION_PRIOR_DB:g} dB, constant outside the measured range",
-        "cv_error_by_form_db": {f"{n}/{w:g}": round(float(e), 3)
-                                for (n, w), e in zip(CORRECTION_FORMS, err_forms, strict=True)},
+                f"{form[1]:g} dB, prior {form[2]:g} dB (the lowest cross-validation error of the forms tried), "
+                f"bounded +-{CORRECTION_BOUND_DB:g} dB, constant outside the measured range",
+        "cv_error_by_form_db": {f"{n}/{w:g}/{pr:g}": round(float(e), 3)
+                                for (n, w, pr), e in zip(CORRECTION_FORMS, err_forms, strict=True)},
         "range_hz": [lo, hi],
         "coefficients_db": [round(float(c), 4) for c in coef_used],
         "at_hz": [round(float(f), 2) for f in at_hz],
