@@ -48,8 +48,8 @@ def _runs(rng: np.random.Generator, n: int) -> list[tuple[float, dict[str, dict[
     return out
 
 
-def _vehicle(family: str, k: int) -> tuple[Any, str, Any]:
-    """The k-th vehicle of ``family``: (vehicle, its parameter file's text, recording function)."""
+def _vehicle(family: str, k: int) -> tuple[str, Any]:
+    """The k-th vehicle of ``family``: (its parameter file's text, its recording function)."""
     if family == "modal":
         from tests.validation.modal_car import modal_car_recording, random_car
 
@@ -60,7 +60,7 @@ def _vehicle(family: str, k: int) -> tuple[Any, str, Any]:
         def record(speed: float, polygons: dict, seed: int) -> Any:
             return modal_car_recording(car, speed_kmh=speed, duration_s=2.0, polygons=polygons, hum=False, seed=seed)
 
-        return car, toml, record
+        return toml, record
     from tests.validation.independent_car import HIDDEN, HIGH_SPEED, INTERCITY, METRO, car_recording
 
     veh = (METRO, INTERCITY, HIGH_SPEED, HIDDEN)[k % 4]
@@ -70,7 +70,7 @@ def _vehicle(family: str, k: int) -> tuple[Any, str, Any]:
     def record_independent(speed: float, polygons: dict, seed: int) -> Any:
         return car_recording(veh, speed_kmh=speed, duration_s=2.0, polygons=polygons, seed=seed)
 
-    return veh, toml, record_independent
+    return toml, record_independent
 
 
 def _errors(findings: Any, truth: Any) -> tuple[list[float], list[float]]:
@@ -96,7 +96,7 @@ def one_vehicle(family: str, k: int, n_runs: int, n_held: int, workers: int) -> 
     from polywheel.detect import AnalysisConfig, analyze
     from polywheel.io.formats import write_recording
 
-    _, toml, record = _vehicle(family, k)
+    toml, record = _vehicle(family, k)
     rng = np.random.default_rng([12, k, len(family)])
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)

@@ -94,7 +94,6 @@ CORRECTION_FORMS: tuple[tuple[int, float, float], ...] = (
 )
 CORRECTION_COEFFICIENTS = CORRECTION_FORMS[0][0]
 CORRECTION_BOUND_DB = 10.0
-CORRECTION_PRIOR_DB = CORRECTION_FORMS[0][2]
 #: The model's wavenumber grid in the fit and the table (a 12 times finer, twice longer grid changes
 #: the table by < 0.005 dB at orders 1-40, 30-400 km/h).
 _GRID: dict[str, Any] = {"du": 0.024, "kmax": 60.0}

@@ -29,7 +29,6 @@ added with :func:`polywheel.detect.extractors.register_extractor`.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
@@ -153,12 +152,13 @@ def refine_peak(amp: np.ndarray, k: int, resolution: float, *, first_bin: int = 
     return (k + first_bin) * resolution
 
 
-def _tolerance(order: float, spec: OrderSpectrum, cfg: AnalysisConfig) -> float:
+def _tolerance(order: float, spec: OrderSpectrum, cfg: AnalysisConfig, radius_uncertainty: float | None = None) -> float:
+    """:func:`~polywheel.detect.orders.order_tolerance` under ``cfg``, at ``radius_uncertainty`` when given."""
     return order_tolerance(
         order,
         order_resolution=spec.resolution,
         speed_uncertainty=cfg.speed_uncertainty,
-        radius_uncertainty=cfg.radius_uncertainty,
+        radius_uncertainty=cfg.radius_uncertainty if radius_uncertainty is None else radius_uncertainty,
         resolution_bins=cfg.order_tolerance_bins,
         max_tolerance=cfg.max_order_tolerance,
     )
@@ -175,9 +175,8 @@ def integer_order_candidates(
     its order). A candidate carries the tolerance of the window it was found in.
     """
     out = []
-    narrow = dataclasses.replace(cfg, radius_uncertainty=0.0) if cfg.radius_uncertainty > 0 else None
     for n in range(1, cfg.searched_max_order + 1):
-        c = None if narrow is None else _candidate(n, _tolerance(n, spec, narrow), spec, floor, cfg, sig)
+        c = _candidate(n, _tolerance(n, spec, cfg, 0.0), spec, floor, cfg, sig) if cfg.radius_uncertainty > 0 else None
         if c is None:
             c = _candidate(n, _tolerance(n, spec, cfg), spec, floor, cfg, sig)
         if c is not None:
