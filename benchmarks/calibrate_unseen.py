@@ -6,7 +6,8 @@ Issue 22's check "amplitude after calibration from 12 measured runs of an unseen
 median, worst <= 3 dB" is measured from outside on real runs. This is its analogue on models that
 share no code with ``polywheel.dynamics``: per vehicle drawn from the modal car model
 (``tests/validation/modal_car.py``: flexible frame, car-body modes, sensor resonance, its own
-contact law and track) or the independent car model's presets, ``--runs`` car runs with known
+contact law and track), the independent car model's presets, or ``simvar`` (the project's simulator
+on a drawn vehicle and track: unsprung masses, suspension and track stiffness not given to the fit), ``--runs`` car runs with known
 polygons (three wheels, two orders each, 0.015-0.06 mm, 60-320 km/h) are the workshop-measured
 wheels; the parameter file gives what an operator knows (wheelbase, bogie centres, wheel radius,
 fastener spacing). ``--held-out`` other runs of the same vehicle are analysed with the result and
@@ -61,6 +62,8 @@ def _vehicle(family: str, k: int) -> tuple[str, Any]:
             return modal_car_recording(car, speed_kmh=speed, duration_s=2.0, polygons=polygons, hum=False, seed=seed)
 
         return toml, record
+    if family == "simvar":
+        return _simvar_vehicle(k)
     from tests.validation.independent_car import HIDDEN, HIGH_SPEED, INTERCITY, METRO, car_recording
 
     veh = (METRO, INTERCITY, HIGH_SPEED, HIDDEN)[k % 4]
@@ -71,6 +74,33 @@ def _vehicle(family: str, k: int) -> tuple[str, Any]:
         return car_recording(veh, speed_kmh=speed, duration_s=2.0, polygons=polygons, seed=seed)
 
     return toml, record_independent
+
+
+def _simvar_vehicle(k: int) -> tuple[str, Any]:
+    """The k-th vehicle of the ``simvar`` family (``simvar_family.draw_car``: the project's simulator with
+    unsprung masses, suspension, radius, geometry, rail and track drawn), held for every run."""
+    from types import SimpleNamespace
+
+    from polywheel.dynamics import Scenario, simulate
+    from polywheel.params import Harmonic
+    from simvar_family import draw_car
+
+    car = draw_car({"seed": 9000 + k})
+    v, t = car.params.vehicle, car.params.track
+    toml = (f"[vehicle]\nhalf_wheelbase = {v.half_wheelbase:.4f}\nhalf_bogie_distance = {v.half_bogie_distance:.4f}\n"
+            f"wheel_radius = {v.wheel_radius:.4f}\n[track]\nfastener_spacing = {t.fastener_spacing:.4f}\n")
+
+    def record_simvar(speed: float, polygons: dict, seed: int) -> Any:
+        rng = np.random.default_rng([seed, 3])
+        harmonics = {w: tuple(Harmonic(n, mm * 1e-3, phase=float(rng.uniform(0, 2 * math.pi))) for n, mm in p.items())
+                     for w, p in polygons.items()}
+        scenario = Scenario(speed_kmh=speed, duration=2.0, track_irregularity=car.track_irregularity,
+                            rail_roughness=car.rail_roughness, noise_rms=car.noise_rms, seed=seed, params=car.params,
+                            track_base=car.track_base, polygons=harmonics)
+        truth = SimpleNamespace(wheels={w: {n: SimpleNamespace(mm=mm) for n, mm in p.items()} for w, p in polygons.items()})
+        return simulate(scenario), truth
+
+    return toml, record_simvar
 
 
 def _errors(findings: Any, truth: Any) -> tuple[list[float], list[float]]:

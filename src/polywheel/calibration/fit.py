@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from polywheel._parallel import ordered_map
-from polywheel.calibration.model import Calibration
+from polywheel.calibration.model import EXTRAPOLATION_DB_PER_OCTAVE, Calibration
 from polywheel.calibration.pairs import MeasuredPair
 from polywheel.calibration.receptance import (
     FIT_PARAMETER_UNITS,
@@ -57,6 +57,7 @@ __all__ = [
     "min_pairs",
     "correction_db",
     "check_lines",
+    "frequency_gaps",
 ]
 
 #: The quantities fitted by default.
@@ -79,6 +80,11 @@ PRIOR_FACTOR = 3.0
 #: is not taken below it (the fitted parameters absorb that model error, their uncertainty must not
 #: hide it), and the calibration's ``uncertainty_db`` is not below it either.
 MODEL_ERROR_DB = 0.25
+#: A gap between measured line frequencies is named in the report when the uncertainty it adds at its
+#: middle reaches this (dB; a gap of 0.41 octave at :data:`~polywheel.calibration.model.EXTRAPOLATION_DB_PER_OCTAVE`).
+GAP_WARNING_DB = 1.5
+#: At most this many gaps are named, the widest.
+GAPS_LISTED = 3
 #: A fitted quantity counts as identified by the measurements when its standard uncertainty (of the
 #: log) is below this fraction of the prior's (a factor 1.32 for the prior's factor 3); otherwise the
 #: report says it is not: the measurements leave it within a factor of about 1.3 or wider.
@@ -430,6 +436,13 @@ def fit_calibration(
             f"not identified by these measurements: {', '.join(not_identified)} (each known to a factor "
             f"{math.exp(IDENTIFIED_FRACTION * math.log(PRIOR_FACTOR)):.2f} or worse, the prior alone gives "
             f"{PRIOR_FACTOR:g}; measure other orders or speeds, or set them in --params)")
+    gaps = frequency_gaps(d.freq)
+    if gaps:
+        listed = ", ".join(f"{a:.0f}-{b:.0f} Hz ({math.log2(b / a):.2f} octave)" for a, b, _ in gaps)
+        report.warnings.append(
+            f"the measured lines leave {listed} without a line: an amplitude read there is the trend between "
+            f"its neighbours, stated with up to {max(extra for _, _, extra in gaps):.1f} dB more uncertainty; "
+            "measure runs whose orders and speeds put lines there")
     for name, prm in parameters.items():
         if prm["fitted"] and abs(math.log(prm["value"] / prm["start"])) > 0.98 * math.log(BOUND_FACTOR):
             report.warnings.append(f"{name} stopped at its bound (x{prm['value'] / prm['start']:.2f} of the start)")
@@ -446,6 +459,8 @@ def fit_calibration(
         "uncertainty_db": max(cv_error, MODEL_ERROR_DB),
         "cv_error_db": cv_error,
         "coverage": coverage,
+        # Calibration.uncertainty_db widens with the distance from the nearest of them
+        "measured_frequencies_hz": sorted({round(float(f), 2) for f in d.freq}),
         "fit": report.to_dict(),
         "static_wheel_load_n": static,
         "polywheel_version": __version__,
@@ -459,6 +474,25 @@ def fit_calibration(
     cal = Calibration(orders=o, speeds_kmh=s, sensitivity=sens, contact_loss_ms2=contact_loss,
                       wheel_radius_m=radius, metadata=meta)
     return cal, report
+
+
+def frequency_gaps(frequencies_hz: Any, min_extra_db: float = GAP_WARNING_DB) -> list[tuple[float, float, float]]:
+    """The gaps between neighbouring measured line frequencies whose middle is far enough from both that
+    :meth:`Calibration.uncertainty_db` adds at least ``min_extra_db`` there (in quadrature), widest first,
+    at most :data:`GAPS_LISTED`.
+
+    Returns
+    -------
+    list of (float, float, float)
+        The gap's ends (Hz) and the uncertainty added at its middle (dB).
+    """
+    f = np.unique(np.asarray(frequencies_hz, dtype=np.float64))
+    out = []
+    for a, b in zip(f[:-1], f[1:], strict=True):
+        extra = EXTRAPOLATION_DB_PER_OCTAVE * math.log2(b / a) / 2
+        if extra >= min_extra_db:
+            out.append((float(a), float(b), extra))
+    return sorted(out, key=lambda g: -g[2])[:GAPS_LISTED]
 
 
 def check_lines(check: dict[str, Any]) -> list[str]:

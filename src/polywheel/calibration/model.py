@@ -339,7 +339,11 @@ class Calibration:
         (speed, order or frequency ``order v / (2 pi R)`` beyond the covered
         range, the table read flat or clipped there) widened in quadrature by
         :data:`EXTRAPOLATION_DB_PER_OCTAVE` per octave beyond the range (the
-        largest of the three distances).
+        largest of the three distances). A calibration fitted to measured wheels
+        (its ``measured_frequencies_hz``) counts the frequency's distance from the
+        nearest measured line instead, inside its range too: between two measured
+        lines far apart its table is only their trend, and its cross-validated
+        error, read at the measured lines, does not see that.
 
         Raises
         ------
@@ -365,6 +369,7 @@ class Calibration:
             bands = next(b for top_kmh, b in SHIPPED_UNCERTAINTY_DB_BY_SPEED if v <= top_kmh)
         speed_octaves = _octaves_outside(v, cov["speeds_kmh"]) if speed_ok else 0.0
         frequency = cov.get("frequency_hz")
+        measured = self._measured_frequencies()
         per_order = 2.0 * math.pi * self.wheel_radius_m
         out = []
         for order in orders:
@@ -373,10 +378,24 @@ class Calibration:
                 raise ValueError(f"order and speed_kmh must be finite and > 0, were {order!r}, {speed_kmh!r}")
             base = given_base if bands is None else next((u for top, u in bands if o <= top + 0.5), bands[-1][1])
             octaves = max(_octaves_outside(o, cov["orders"]), speed_octaves)
-            if frequency is not None:
-                octaves = max(octaves, _octaves_outside(o * v / 3.6 / per_order, frequency))
+            f = o * v / 3.6 / per_order
+            if measured is not None:
+                octaves = max(octaves, _octaves_from_nearest(f, measured))
+            elif frequency is not None:
+                octaves = max(octaves, _octaves_outside(f, frequency))
             out.append(float(math.hypot(base, EXTRAPOLATION_DB_PER_OCTAVE * octaves)))
         return out
+
+    def _measured_frequencies(self) -> np.ndarray | None:
+        """The frequencies (Hz, sorted) of the measured lines a ``measured`` calibration was fitted to;
+        ``None`` for other calibrations and for files written before they were recorded."""
+        given = self.metadata.get("measured_frequencies_hz")
+        if not given:
+            return None
+        freqs = np.sort(np.asarray(given, dtype=np.float64))
+        if freqs.ndim != 1 or not np.all(np.isfinite(freqs)) or freqs[0] <= 0:
+            raise ValueError("calibration measured_frequencies_hz must be a list of finite frequencies > 0")
+        return freqs
 
     def _uncertainty_basis(self) -> tuple[str, float, dict[str, Any]]:
         """:attr:`provenance`'s ``kind``, ``uncertainty_db`` and ``coverage`` (the metadata's own dict when it
@@ -538,6 +557,13 @@ def _octaves_outside(x: float, bounds: Any) -> float:
     if x > hi:
         return math.log2(x / hi)
     return 0.0
+
+
+def _octaves_from_nearest(x: float, sorted_freqs: np.ndarray) -> float:
+    """Octaves from ``x`` to the nearest of ``sorted_freqs`` (all > 0)."""
+    i = int(np.searchsorted(sorted_freqs, x))
+    near = sorted_freqs[max(i - 1, 0):i + 1]
+    return float(np.min(np.abs(np.log2(near / x))))
 
 
 def _faithful_part(amps: np.ndarray, acc: np.ndarray) -> tuple[int, float]:
