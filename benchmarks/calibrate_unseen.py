@@ -1,6 +1,7 @@
 """Amplitude after ``calibrate --measured`` on vehicles of a model the calibration was not built with.
 
-Run: ``python benchmarks/calibrate_unseen.py [--vehicles 3] [--runs 12] [--held-out 24] [--workers 2]``
+Run: ``python benchmarks/calibrate_unseen.py [--families modal,independent,simvar] [--vehicles 3] [--first 0]
+[--known-track-base] [--runs 12] [--held-out 24] [--workers 2]``
 
 Issue 22's check "amplitude after calibration from 12 measured runs of an unseen vehicle: <= 1.0 dB
 median, worst <= 3 dB" is measured from outside on real runs. This is its analogue on models that
@@ -49,8 +50,9 @@ def _runs(rng: np.random.Generator, n: int) -> list[tuple[float, dict[str, dict[
     return out
 
 
-def _vehicle(family: str, k: int) -> tuple[str, Any]:
-    """The k-th vehicle of ``family``: (its parameter file's text, its recording function)."""
+def _vehicle(family: str, k: int) -> tuple[str, Any, str]:
+    """The k-th vehicle of ``family``: (its parameter file's text, its recording function, the simulator's
+    ``track_base`` that its track is, or ``""`` for a model whose track is none of them)."""
     if family == "modal":
         from tests.validation.modal_car import modal_car_recording, random_car
 
@@ -61,7 +63,7 @@ def _vehicle(family: str, k: int) -> tuple[str, Any]:
         def record(speed: float, polygons: dict, seed: int) -> Any:
             return modal_car_recording(car, speed_kmh=speed, duration_s=2.0, polygons=polygons, hum=False, seed=seed)
 
-        return toml, record
+        return toml, record, ""
     if family == "simvar":
         return _simvar_vehicle(k)
     from tests.validation.independent_car import HIDDEN, HIGH_SPEED, INTERCITY, METRO, car_recording
@@ -73,10 +75,10 @@ def _vehicle(family: str, k: int) -> tuple[str, Any]:
     def record_independent(speed: float, polygons: dict, seed: int) -> Any:
         return car_recording(veh, speed_kmh=speed, duration_s=2.0, polygons=polygons, seed=seed)
 
-    return toml, record_independent
+    return toml, record_independent, ""
 
 
-def _simvar_vehicle(k: int) -> tuple[str, Any]:
+def _simvar_vehicle(k: int) -> tuple[str, Any, str]:
     """The k-th vehicle of the ``simvar`` family (``simvar_family.draw_car``: the project's simulator with
     unsprung masses, suspension, radius, geometry, rail and track drawn), held for every run."""
     from types import SimpleNamespace
@@ -100,7 +102,7 @@ def _simvar_vehicle(k: int) -> tuple[str, Any]:
         truth = SimpleNamespace(wheels={w: {n: SimpleNamespace(mm=mm) for n, mm in p.items()} for w, p in polygons.items()})
         return simulate(scenario), truth
 
-    return toml, record_simvar
+    return toml, record_simvar, car.track_base
 
 
 def _errors(findings: Any, truth: Any) -> tuple[list[float], list[float]]:
@@ -121,12 +123,12 @@ def _summary(errs: list[float]) -> str:
     return f"{np.median(errs):.2f} / {max(errs):.2f} ({len(errs)})" if errs else "- (0)"
 
 
-def one_vehicle(family: str, k: int, n_runs: int, n_held: int, workers: int) -> str:
+def one_vehicle(family: str, k: int, n_runs: int, n_held: int, workers: int, known_base: bool = False) -> str:
     from polywheel.calibration.model import load_calibration
     from polywheel.detect import AnalysisConfig, analyze
     from polywheel.io.formats import write_recording
 
-    toml, record = _vehicle(family, k)
+    toml, record, base = _vehicle(family, k)
     rng = np.random.default_rng([12, k, len(family)])
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -139,6 +141,8 @@ def one_vehicle(family: str, k: int, n_runs: int, n_held: int, workers: int) -> 
         (folder / "vehicle.toml").write_text(toml, encoding="utf-8")
         cmd = [sys.executable, "-m", "polywheel", "-q", "calibrate", "--measured", str(folder / "measured.csv"),
                "--params", str(folder / "vehicle.toml"), "--out", str(folder / "cal.json"), "--workers", str(workers)]
+        if known_base and base:
+            cmd += ["--track-base", base]
         res = subprocess.run(cmd, capture_output=True, text=True, check=False,
                              env={**os.environ, "PYTHONPATH": str(ROOT / "src")})
         if res.returncode != 0:
@@ -155,13 +159,18 @@ def one_vehicle(family: str, k: int, n_runs: int, n_held: int, workers: int) -> 
         fit_all += a
         ship_w += sw
         ship_all += sa
-    return (f"| {family} {k} | {_summary(fit_w)} | {_summary(fit_all)} | {_summary(ship_w)} | {_summary(ship_all)} |")
+    label = f"{family} {k}" + (f" ({base} given)" if known_base and base else "")
+    return (f"| {label} | {_summary(fit_w)} | {_summary(fit_all)} | {_summary(ship_w)} | {_summary(ship_all)} |")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--families", default="modal,independent")
     ap.add_argument("--vehicles", type=int, default=3)
+    ap.add_argument("--first", type=int, default=0, help="the first vehicle's number")
+    ap.add_argument("--known-track-base", action="store_true",
+                    help="give calibrate the vehicle's track base (--track-base; simvar only: the other models' "
+                    "tracks are none of the simulator's bases)")
     ap.add_argument("--runs", type=int, default=12)
     ap.add_argument("--held-out", type=int, default=24)
     ap.add_argument("--workers", type=int, default=2)
@@ -170,8 +179,8 @@ def main() -> None:
           "| shipped calibration ('wheel') | shipped (every) |")
     print("|---|---|---|---|---|")
     for family in args.families.split(","):
-        for k in range(args.vehicles):
-            print(one_vehicle(family, k, args.runs, args.held_out, args.workers), flush=True)
+        for k in range(args.first, args.first + args.vehicles):
+            print(one_vehicle(family, k, args.runs, args.held_out, args.workers, args.known_track_base), flush=True)
 
 
 if __name__ == "__main__":

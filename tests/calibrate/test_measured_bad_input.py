@@ -80,3 +80,17 @@ def test_simulator_options_refused(folder):
     meas.write_text(HEADER + "\n" + "\n".join(_rows()) + "\n", encoding="utf-8")
     res = runner.invoke(app, ["calibrate", "--measured", str(meas), "--speeds", "100,200"])
     assert res.exit_code == 2 and "cannot be combined with --speeds" in res.output
+
+
+def test_unknown_track_base_is_named(folder):
+    meas = folder / "meas.csv"
+    meas.write_text(HEADER + "\n" + "\n".join(_rows()) + "\n", encoding="utf-8")
+    out = folder / "cal.json"
+    res = runner.invoke(app, ["calibrate", "--measured", str(meas), "--out", str(out), "--track-base", "ballast"])
+    assert res.exit_code == 2 and "--track-base must be one of rigid-foundation, subgrade, rigid-slab" in res.output
+    assert not out.exists()
+
+
+def test_track_base_needs_measured(tmp_path):
+    res = runner.invoke(app, ["calibrate", "--out", str(tmp_path / "c.json"), "--track-base", "subgrade"])
+    assert res.exit_code == 2 and "--track-base needs --measured" in res.output

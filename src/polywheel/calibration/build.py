@@ -151,16 +151,18 @@ def _line_amplitudes(signals: dict[str, np.ndarray], fs: float, speed_ms: float,
 
 
 def simulate_calibration_run(params: ParameterSet, speed_kmh: float, wheel: str, orders: np.ndarray, amp_m: float,
-                    duration: float, model: str) -> tuple[Any, dict[str, Any]]:
+                    duration: float, model: str, track_base: str = "rigid-foundation") -> tuple[Any, dict[str, Any]]:
     """One calibration run: the car on a smooth track, no noise, ``orders`` of ``amp_m`` (m) on ``wheel``.
 
     Returns the simulated recording and the simulator's details (contact forces).
     """
-    return _simulate_polygons(params, speed_kmh, {wheel: tuple(int(n) for n in orders)}, amp_m, duration, model)
+    return _simulate_polygons(params, speed_kmh, {wheel: tuple(int(n) for n in orders)}, amp_m, duration, model,
+                              track_base)
 
 
 def _simulate_polygons(params: ParameterSet, speed_kmh: float, orders_by_wheel: dict[str, tuple[int, ...]],
-                       amp_m: float, duration: float, model: str) -> tuple[Any, dict[str, Any]]:
+                       amp_m: float, duration: float, model: str,
+                       track_base: str = "rigid-foundation") -> tuple[Any, dict[str, Any]]:
     """A calibration run with ``orders_by_wheel[w]`` of ``amp_m`` (m) on each wheel ``w`` (none: round wheels)."""
     from polywheel.dynamics import Scenario, simulate
     from polywheel.params import Harmonic
@@ -179,6 +181,7 @@ def _simulate_polygons(params: ParameterSet, speed_kmh: float, orders_by_wheel: 
         seed=0,
         params=params,
         model=model,
+        track_base=track_base,
     )
     return simulate(sc, return_details=True)
 

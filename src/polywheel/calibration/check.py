@@ -92,22 +92,23 @@ def _groups(orders: Sequence[int]) -> list[list[int]]:
     return groups
 
 
-def _check_speed(job: tuple[ParameterSet, float, tuple[int, ...], str]) -> dict[str, Any]:
+def _check_speed(job: tuple[ParameterSet, float, tuple[int, ...], str, str]) -> dict[str, Any]:
     from polywheel.calibration.build import calibration_line_amplitudes, simulate_calibration_run
 
-    params, speed_kmh, orders, model = job
+    params, speed_kmh, orders, model, track_base = job
     radius = params.vehicle.wheel_radius
     v = speed_kmh / 3.6
     duration = max(_MIN_DURATION_S, _MIN_REVOLUTIONS * 2 * math.pi * radius / v)
     amp_m = CHECK_AMPLITUDE_MM * 1e-3
     all_orders = np.asarray(orders)
-    rec0, _ = simulate_calibration_run(params, speed_kmh, "1L", np.zeros(0, dtype=int), amp_m, duration, model)
+    rec0, _ = simulate_calibration_run(params, speed_kmh, "1L", np.zeros(0, dtype=int), amp_m, duration, model,
+                                       track_base)
     base = calibration_line_amplitudes(rec0.channels["axlebox_1L"], rec0.fs, v, radius, all_orders)
     sens: dict[int, float] = {}
     groups = _groups(orders)
     for g in groups:
         sel = np.asarray(g)
-        rec, _ = simulate_calibration_run(params, speed_kmh, "1L", sel, amp_m, duration, model)
+        rec, _ = simulate_calibration_run(params, speed_kmh, "1L", sel, amp_m, duration, model, track_base)
         y = calibration_line_amplitudes(rec.channels["axlebox_1L"], rec.fs, v, radius, sel)
         for n, yn in zip(g, y, strict=True):
             sens[int(n)] = float(abs(yn - base[orders.index(n)]) / CHECK_AMPLITUDE_MM)
@@ -168,7 +169,8 @@ def check_calibration(
             raise ValueError(f"check cell order {n} at {v} km/h is not in the calibration's table")
         index[(int(n), float(v))] = (int(n) - int(cal.orders[0]), int(hit[0]))
     speeds = sorted({v for _n, v in index})
-    jobs = [(fitted_params, v, tuple(n for n, s in index if s == v), model) for v in speeds]
+    track_base = str(cal.metadata.get("track_base", "rigid-foundation"))  # the fitted model's (the simulator's names)
+    jobs = [(fitted_params, v, tuple(n for n, s in index if s == v), model, track_base) for v in speeds]
     results = list(ordered_map(_check_speed, jobs, workers, progress=progress))
     unc = float(cal.metadata.get("uncertainty_db", 0.0))
     corr = cal.metadata.get("fit", {}).get("correction", {})

@@ -41,6 +41,7 @@ from polywheel.calibration.model import EXTRAPOLATION_DB_PER_OCTAVE, Calibration
 from polywheel.calibration.pairs import MeasuredPair
 from polywheel.calibration.receptance import (
     FIT_PARAMETER_UNITS,
+    TRACK_BASES,
     WHEEL_NAMES,
     PhysicalParameters,
     sensitivity_table,
@@ -129,6 +130,8 @@ class FitReport:
     crosstalk_pass: dict[str, Any] = field(default_factory=dict)
     #: The full simulator's check (:func:`polywheel.calibration.check.check_calibration`), when run.
     check: dict[str, Any] | None = None
+    #: What carries the slab in the model fitted (:data:`~polywheel.calibration.receptance.TRACK_BASES`).
+    track_base: str = "rigid-foundation"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -142,6 +145,8 @@ class FitReport:
         """Terminal summary."""
         out = [f"fit: {self.n_pairs} measured pairs from {self.n_recordings} recordings, "
                f"residual RMS {self.rms_db:.2f} dB, leave-one-recording-out error {self.cv_error_db:.2f} dB"]
+        if self.track_base != TRACK_BASES[0]:
+            out.append(f"  track base: {self.track_base}")
         for name, p in self.parameters.items():
             if p["fitted"]:
                 out.append(
@@ -209,13 +214,14 @@ def _phys(x: np.ndarray, start: PhysicalParameters, names: Sequence[str]) -> Phy
 
 
 def _model_db(x: np.ndarray, d: _Data, params: ParameterSet, start: PhysicalParameters,
-              names: Sequence[str]) -> np.ndarray:
-    acc, _ = transfer_matrix(d.orders, d.speeds, params, _phys(x, start, names), radius_m=d.radii, **_GRID)
+              names: Sequence[str], base: str) -> np.ndarray:
+    acc, _ = transfer_matrix(d.orders, d.speeds, params, _phys(x, start, names), radius_m=d.radii,
+                             track_base=base, **_GRID)
     own = np.abs(acc[np.arange(d.orders.size), d.wheels, d.wheels])
     return 20 * np.log10(own)
 
 
-def _fit_physical(d: _Data, params: ParameterSet, start: PhysicalParameters, names: Sequence[str],
+def _fit_physical(d: _Data, params: ParameterSet, start: PhysicalParameters, names: Sequence[str], base: str,
                   x0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fitted log-ratios, their covariance, and the pair residuals (model - measured, dB)."""
     from scipy.optimize import least_squares
@@ -223,7 +229,7 @@ def _fit_physical(d: _Data, params: ParameterSet, start: PhysicalParameters, nam
     sigma_prior = math.log(PRIOR_FACTOR)
 
     def resid(x: np.ndarray) -> np.ndarray:
-        return np.concatenate((_model_db(x, d, params, start, names) - d.target_db, x / sigma_prior))
+        return np.concatenate((_model_db(x, d, params, start, names, base) - d.target_db, x / sigma_prior))
 
     lim = math.log(BOUND_FACTOR)
     x_init = np.zeros(len(names)) if x0 is None else np.clip(x0, -lim * 0.999, lim * 0.999)
@@ -274,16 +280,16 @@ def _fit_correction(freq: np.ndarray, resid: np.ndarray, lo: float, hi: float,
     return np.asarray(lsq_linear(a, rhs, bounds=(-CORRECTION_BOUND_DB, CORRECTION_BOUND_DB)).x)
 
 
-def _fold(job: tuple[_Data, int, ParameterSet, PhysicalParameters, tuple[str, ...], np.ndarray, float, float]
+def _fold(job: tuple[_Data, int, ParameterSet, PhysicalParameters, tuple[str, ...], str, np.ndarray, float, float]
           ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
     """Recording ``g`` left out: its pairs' prediction errors (dB) by the physical fit of the others, and
     with each of :data:`CORRECTION_FORMS`' corrections fitted to the others' residuals."""
-    d, g, params, start, names, x0, lo, hi = job
+    d, g, params, start, names, base, x0, lo, hi = job
     keep = d.groups != g
     train = _Data(*(getattr(d, f.name)[keep] for f in dataclasses.fields(d)))
     test = _Data(*(getattr(d, f.name)[~keep] for f in dataclasses.fields(d)))
-    x, _, r = _fit_physical(train, params, start, names, x0)
-    pred = _model_db(x, test, params, start, names) - test.target_db
+    x, _, r = _fit_physical(train, params, start, names, base, x0)
+    pred = _model_db(x, test, params, start, names, base) - test.target_db
     return np.flatnonzero(~keep), pred, [pred + _basis(test.freq, lo, hi, f[0]) @ _fit_correction(train.freq, r, lo, hi, f)
                                          for f in CORRECTION_FORMS]
 
@@ -298,6 +304,7 @@ def fit_calibration(
     speeds_kmh: Sequence[float] = TABLE_SPEEDS_KMH,
     workers: int = 1,
     vehicle: str = "",
+    track_base: str = "rigid-foundation",
 ) -> tuple[Calibration, FitReport]:
     """Fit the vehicle-track transfer to measured pairs; the calibration table from the fitted model.
 
@@ -318,6 +325,9 @@ def fit_calibration(
         Processes for the cross-validation folds.
     vehicle : str
         Name of the vehicle, for the provenance.
+    track_base : str
+        What carries the slab in the model, one of :data:`~polywheel.calibration.receptance.TRACK_BASES`
+        (the simulator's ``track_base``).
 
     Returns
     -------
@@ -326,8 +336,8 @@ def fit_calibration(
     Raises
     ------
     ValueError
-        Too few pairs for the parameters (or fewer than 2 recordings), an unknown parameter,
-        a malformed pair.
+        Too few pairs for the parameters (or fewer than 2 recordings), an unknown parameter or
+        track base, a malformed pair.
     """
     p = params or default_parameters()
     names = tuple(fit_parameters)
@@ -345,10 +355,12 @@ def fit_calibration(
     if n_rec < 2:
         raise ValueError("too few measurements: all pairs come from one recording; 2 or more are needed "
                          "(the error is cross-validated leaving one recording out)")
+    if track_base not in TRACK_BASES:
+        raise ValueError(f"track_base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
     start = PhysicalParameters.from_parameters(p)
-    x, cov, r = _fit_physical(d, p, start, names)
+    x, cov, r = _fit_physical(d, p, start, names, track_base)
     lo, hi = float(d.freq.min()), float(d.freq.max())
-    jobs = [(d, g, p, start, names, x, lo, hi) for g in range(n_rec)]
+    jobs = [(d, g, p, start, names, track_base, x, lo, hi) for g in range(n_rec)]
     folds = list(ordered_map(_fold, jobs, workers))
     cv_phys = np.zeros(d.orders.size)
     cv_forms = np.zeros((len(CORRECTION_FORMS), d.orders.size))
@@ -388,7 +400,7 @@ def fit_calibration(
 
     o = np.asarray(orders, dtype=np.int64)
     s = np.asarray(speeds_kmh, dtype=np.float64)
-    sens, force, crosstalk = sensitivity_table(o, s, p, phys, **_GRID)
+    sens, force, crosstalk = sensitivity_table(o, s, p, phys, track_base=track_base, **_GRID)
     radius = p.vehicle.wheel_radius
     grid_f = o[:, None] * s[None, :] / 3.6 / (2 * math.pi * radius)
     corr_db = (_basis(grid_f.ravel(), lo, hi, size) @ coef_used).reshape(grid_f.shape) if hi > lo else 0.0 * grid_f
@@ -428,7 +440,7 @@ def fit_calibration(
         parameters=parameters, residuals=residuals, rms_db=float(np.sqrt(np.mean(r_final**2))),
         cv_error_db=cv_error, cv_error_physical_db=err_phys,
         cv_error_corrected_db=err_corr if correction else None, correction=corr_info, coverage=coverage,
-        n_pairs=int(d.orders.size), n_recordings=n_rec,
+        n_pairs=int(d.orders.size), n_recordings=n_rec, track_base=track_base,
     )
     not_identified = [name for name, prm in parameters.items() if prm["fitted"] and not prm["identified"]]
     if not_identified:
@@ -456,6 +468,7 @@ def fit_calibration(
                        "description": f"fitted to {report.n_pairs} measured wheel orders in {n_rec} recordings",
                        # a wheel measured in two recordings counts twice (its position is all a pair knows)
                        "n_wheels": len({(tuple(pp)[0], tuple(pp)[1]) for pp in pairs}), "n_recordings": n_rec},
+        "track_base": track_base,
         "uncertainty_db": max(cv_error, MODEL_ERROR_DB),
         "cv_error_db": cv_error,
         "coverage": coverage,

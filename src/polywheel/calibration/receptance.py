@@ -11,7 +11,9 @@ time instead of integrated in time:
   ``k_H = 1.5 P0^(1/3) / G``;
 - track, one infinite rail per side: a Timoshenko (or Euler) beam on the
   fastener pads *smeared* over their spacing (``k_f / l_s``), over the slab
-  (an Euler beam, one rail's share) on the CA mortar on a rigid foundation;
+  (an Euler beam, one rail's share) on the CA mortar on a rigid foundation
+  (or on a foundation beam on the subgrade, or no slab: the simulator's three
+  ``track_base``);
   the moving-load receptance between wheels ``d`` apart is
   ``α(Ω, v, d) = (1/2π) ∫ e^{ikd} / D(k, Ω - k v) dk`` (load moving at ``v``,
   its own frequency ``Ω``), integrated numerically on a sinh-graded
@@ -42,6 +44,7 @@ from polywheel._checks import positive
 from polywheel.params import ParameterSet, default_parameters
 
 __all__ = [
+    "TRACK_BASES",
     "PhysicalParameters",
     "FIT_PARAMETER_UNITS",
     "transfer",
@@ -49,6 +52,9 @@ __all__ = [
     "sensitivity_table",
     "WHEEL_NAMES",
 ]
+
+#: The track bases modelled, those of the simulator (``polywheel.dynamics.scenario.TRACK_BASES``).
+TRACK_BASES = ("rigid-foundation", "subgrade", "rigid-slab")
 
 #: Wheel order of the vehicle model (the simulator's): axle 1 (leading) .. 4, left then right.
 WHEEL_NAMES: tuple[str, ...] = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
@@ -174,15 +180,33 @@ def _wavenumbers(du: float, kmax: float) -> tuple[np.ndarray, np.ndarray]:
     return k, w
 
 
-def _track_dynamic_stiffness(k: np.ndarray, omega: np.ndarray, params: ParameterSet, phys: PhysicalParameters,
-                             rail_theory: str) -> np.ndarray:
-    """``D(k, ω)`` of one rail on smeared pads over the slab (force per length per displacement)."""
+def _support_stiffness(k: np.ndarray, omega: np.ndarray, params: ParameterSet, phys: PhysicalParameters,
+                       track_base: str) -> np.ndarray:
+    """Dynamic stiffness (force per length per displacement) under one rail: the smeared pads over the
+    slab (one rail's share, an Euler beam) on the mortar, over a rigid foundation, over a foundation beam
+    on the subgrade (``"subgrade"``), or the pads on a rigid base (``"rigid-slab"``): the simulator's three
+    track bases. Each layer is in series with what is under it."""
     t = params.track
-    ls = t.fastener_spacing
-    kp = (phys.pad_stiffness + 1j * omega * phys.pad_damping) / ls
+    kp = (phys.pad_stiffness + 1j * omega * phys.pad_damping) / t.fastener_spacing
+    if track_base == "rigid-slab":
+        return kp
+    mortar = phys.mortar_stiffness + 1j * omega * t.mortar_damping
+    if track_base == "subgrade":
+        half = t.foundation_width / 2.0
+        eib = t.foundation_youngs_modulus * half * t.foundation_thickness**3 / 12.0
+        db = (eib * k**4 - t.foundation_density * half * t.foundation_thickness * omega**2
+              + t.subgrade_stiffness + 1j * omega * t.subgrade_damping)
+        mortar = mortar * db / (mortar + db)
     eis = t.slab_youngs_modulus * (t.slab_width / 2.0) * t.slab_thickness**3 / 12.0
-    ds = eis * k**4 - phys.slab_mass * omega**2 + phys.mortar_stiffness + 1j * omega * t.mortar_damping
-    support = kp * ds / (kp + ds)
+    ds = eis * k**4 - phys.slab_mass * omega**2 + mortar
+    return kp * ds / (kp + ds)
+
+
+def _track_dynamic_stiffness(k: np.ndarray, omega: np.ndarray, params: ParameterSet, phys: PhysicalParameters,
+                             rail_theory: str, track_base: str = "rigid-foundation") -> np.ndarray:
+    """``D(k, ω)`` of one rail on its support (:func:`_support_stiffness`; force per length per displacement)."""
+    t = params.track
+    support = _support_stiffness(k, omega, params, phys, track_base)
     ei = t.rail_youngs_modulus * t.rail_second_moment * (1.0 + 1j * t.rail_loss_factor * np.sign(omega))
     m = phys.rail_mass
     if rail_theory == "euler":
@@ -194,7 +218,7 @@ def _track_dynamic_stiffness(k: np.ndarray, omega: np.ndarray, params: Parameter
 
 def _rail_receptances(omega: np.ndarray, speed: np.ndarray, phase: np.ndarray, params: ParameterSet,
                       phys: PhysicalParameters, rail_theory: str, grid: tuple[np.ndarray, np.ndarray],
-                      at_zero: np.ndarray) -> np.ndarray:
+                      at_zero: np.ndarray, track_base: str = "rigid-foundation") -> np.ndarray:
     """Moving-load receptances ``α(Ω, v, d)`` (m/N), shape (n_cells, n_distances).
 
     ``phase`` is ``exp(i k d)`` (n_distances, n_k) for the distances ``d`` (response point minus
@@ -202,7 +226,7 @@ def _rail_receptances(omega: np.ndarray, speed: np.ndarray, phase: np.ndarray, p
     """
     k, w = grid
     d = _track_dynamic_stiffness(k[None, :], omega[:, None] - k[None, :] * speed[:, None], params, phys,
-                                 rail_theory)
+                                 rail_theory, track_base)
     out = (w[None, :] / d) @ phase.T / (2 * math.pi)
     if rail_theory != "euler":  # beyond the grid D ~ kGA k^2 (shear): the tail 2 / (2 pi kGA K) at d = 0
         t = params.track
@@ -219,6 +243,7 @@ def transfer_matrix(
     *,
     radius_m: float | Sequence[float] | np.ndarray | None = None,
     rail_theory: str = "timoshenko",
+    track_base: str = "rigid-foundation",
     du: float = 0.004,
     kmax: float = 80.0,
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -236,6 +261,10 @@ def transfer_matrix(
         Rolling radius per cell (default ``params.vehicle.wheel_radius``).
     rail_theory : {"timoshenko", "euler"}
         Rail beam theory.
+    track_base : {"rigid-foundation", "subgrade", "rigid-slab"}
+        What carries the slab, as the simulator's ``track_base``: the mortar on a rigid foundation,
+        on a foundation beam on the subgrade (``params.track``'s ``foundation_*`` and ``subgrade_*``),
+        or no slab (the pads on a rigid base).
     du, kmax : float
         Wavenumber grid: step in ``asinh(k)`` and the largest wavenumber (rad/m).
 
@@ -263,6 +292,8 @@ def transfer_matrix(
         raise ValueError("orders and speeds_kmh must be finite and > 0")
     if rail_theory not in ("timoshenko", "euler"):
         raise ValueError(f"rail_theory must be 'timoshenko' or 'euler', was {rail_theory!r}")
+    if track_base not in TRACK_BASES:
+        raise ValueError(f"track_base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
     radius = np.broadcast_to(
         np.asarray(p.vehicle.wheel_radius if radius_m is None else radius_m, dtype=np.float64), n.shape
     )
@@ -281,7 +312,7 @@ def transfer_matrix(
     z = kv[None] - omega[:, None, None] ** 2 * np.diag(m)[None] + 1j * omega[:, None, None] * cv[None]
     zinv_tw = np.linalg.solve(z, np.broadcast_to(tw.T, (n.size, *tw.T.shape)).astype(np.complex128))
     gv = tw[None] @ zinv_tw
-    alpha = _rail_receptances(omega, speed, phase, p, ph, rail_theory, (k, w), uniq == 0.0)
+    alpha = _rail_receptances(omega, speed, phase, p, ph, rail_theory, (k, w), uniq == 0.0, track_base)
     alpha = alpha[:, inv].reshape(n.size, 4, 4)
     a = np.zeros((n.size, 8, 8), dtype=np.complex128)
     a[:, left[:, None], left[None, :]] = alpha

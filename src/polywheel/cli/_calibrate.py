@@ -108,6 +108,11 @@ class MeasuredOptions:
         "With --measured: TOML file with the [io] reader settings and the [analysis] settings "
         "the recordings are read and analysed with (as 'polywheel analyze --config')."
     )
+    track_base: str | None = option_field(
+        "With --measured: what carries the slab in the fitted model, as 'simulate --track-base': "
+        "rigid-foundation (default), subgrade (a foundation beam on the subgrade: the [track] "
+        "foundation_* and subgrade_* settings of --params) or rigid-slab (no slab)."
+    )
 
     def given(self) -> list[str]:
         """The flags of the options given, in the order above."""
@@ -285,7 +290,7 @@ def register(app: typer.Typer) -> None:
                                  f"(the fitted table covers orders 1-{DEFAULT_MAX_ORDER} at 30-400 km/h)")
             _calibrate_measured(measured, out, params, 1 if workers is None else workers, measured_only.report_json,
                                 measured_only.fitted_params, measured_only.check, config=measured_only.config,
-                                reader=reader)
+                                reader=reader, track_base=measured_only.track_base or "rigid-foundation")
             return
         needs_measured = measured_only.given() + [flag_of(key.removeprefix("io.")) for key in reader.as_io_flags()]
         if needs_measured:
@@ -346,7 +351,8 @@ def register(app: typer.Typer) -> None:
 
 def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers: int,
                         report_json: Path | None, fitted_params: Path | None = None, check: bool = False,
-                        *, config: Path | None = None, reader: ReaderFlags | None = None) -> None:
+                        *, config: Path | None = None, reader: ReaderFlags | None = None,
+                        track_base: str = "rigid-foundation") -> None:
     """``polywheel calibrate --measured``: pairs from the recordings, the fit, the files.
 
     The recordings are read with the reader flags and ``[io]`` settings of ``config``
@@ -355,6 +361,7 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
     from polywheel._files import atomic_output, check_distinct_outputs, check_file_replaceable
     from polywheel.calibration.fit import DEFAULT_FIT_PARAMETERS, min_pairs
     from polywheel.calibration.measurements import read_measurements
+    from polywheel.calibration.receptance import TRACK_BASES
     from polywheel.calibration.workflow import calibrate_measured, save_fitted_parameters
     from polywheel.cli._analyze import load_analysis_config
     from polywheel.cli._common import check_json_output, write_json_output
@@ -363,6 +370,8 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
 
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, was {workers}")
+    if track_base not in TRACK_BASES:
+        raise ValueError(f"--track-base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
     require_input_file(measured, "measurement file")
     if params is not None:
         require_input_file(params, "parameter file")
@@ -412,7 +421,8 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
 
     result = calibrate_measured(rows, p, config=cfg, source=measured, workers=workers,
                                 vehicle=params.stem if params is not None else "", check=check, warn=warn,
-                                progress=progress, read_options=read_options)
+                                progress=progress, read_options=read_options,
+                                fit_options={"track_base": track_base})
     cal, report = result.calibration, result.report
     report.warnings[:0] = left_out
     cal.metadata["measurements"] = {"file": str(measured), "form": form, "rows": len(rows),
