@@ -143,8 +143,9 @@ def test_cli_check_and_fitted_params(tmp_path):
     assert min(freqs) < lo * 1.3 and max(freqs) > hi * 0.8  # spans the measured range
     # the full simulator agrees with the fitted table within the receptance model's own error there
     assert check["max_abs_db"] < 1.1
-    for c in check["cells"]:
-        assert c["exceeds"] is (abs(c["difference_db"]) > check["uncertainty_db"])
+    for c in check["cells"]:  # (the stored difference is rounded to 0.001 dB: not judged at the boundary)
+        if abs(abs(c["difference_db"]) - check["uncertainty_db"]) > 0.0005:
+            assert c["exceeds"] is (abs(c["difference_db"]) > check["uncertainty_db"])
     fitted = load_parameters(tmp_path / "fitted.toml")
     phys = PhysicalParameters.from_parameters(fitted).as_dict()
     for pname, p in cal.metadata["fit"]["parameters"].items():

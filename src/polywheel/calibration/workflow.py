@@ -7,11 +7,12 @@
 2. The own part of a line came from the *starting* calibration's cross-talk ratios, the fitted
    calibration carries the fitted vehicle's. Where those differ at a pair's cell (order, speed)
    by more than :data:`RATIO_TOLERANCE` (absolute, any relation of the bogie), the recording is
-   read again with the fitted calibration and the fit repeated once on the re-read pairs. The
-   report says how much that changed the pairs and the table. The pass has settled when the
-   refitted vehicle's ratios differ from those the pairs were re-read with by no more than
-   :data:`RATIO_TOLERANCE` at the pairs' cells (no more passes would change them); otherwise a
-   warning says so, with the table change of the pass (the size of the error still possible).
+   read again with the fitted calibration and the fit repeated on the re-read pairs, pass after
+   pass (at most :data:`MAX_CROSSTALK_PASSES`) until the refitted vehicle's ratios differ from
+   those the pairs were re-read with by no more than :data:`RATIO_TOLERANCE` at the pairs' cells:
+   it has settled. The report says how much the passes changed the pairs and the table; when the
+   passes run out unsettled, a warning says so, with the table change of the last pass (the size
+   of the error still possible).
 3. Optionally (``check=True``) the full simulator at the fitted parameters checks the table
    (:func:`~polywheel.calibration.check.check_calibration`).
 """
@@ -41,6 +42,11 @@ __all__ = [
 #: does not call for reading its recording again: it moves the own part by < 0.1 dB where the
 #: other wheels' lines are no stronger than the wheel's own.
 RATIO_TOLERANCE = 0.01
+#: Passes of reading the recordings again with the fitted vehicle's ratios and refitting, at most. Each
+#: moves the ratios less (on a vehicle of the independent car model 0.20, 0.05, 0.024, 0.011 after
+#: passes 1-4; on a modal car 0.076, 0.018, 0.005): one pass alone warned of table changes of up to
+#: 6 dB where the next passes moved the table by 0.55 dB and less.
+MAX_CROSSTALK_PASSES = 4
 
 
 @dataclass
@@ -107,7 +113,7 @@ def calibrate_measured(
     fit_options: dict[str, Any] | None = None,
     read_options: dict[str, Any] | None = None,
 ) -> MeasuredCalibration:
-    """Fit a calibration to measured wheels (pairs, fit, one cross-talk pass, optional simulator check).
+    """Fit a calibration to measured wheels (pairs, fit, cross-talk passes, optional simulator check).
 
     Parameters
     ----------
@@ -163,49 +169,63 @@ def calibrate_measured(
     cal, report = fit_calibration(pairs, p, workers=workers, vehicle=vehicle, **opts)
 
     change = ratio_change(pairs, first_cal, cal)
-    to_reread = sorted(rec for rec, d in change.items() if d > RATIO_TOLERANCE)
     info: dict[str, Any] = {
         "ratio_tolerance": RATIO_TOLERANCE,
         "largest_ratio_change": round(max(change.values(), default=0.0), 4),
-        "recordings_reread": to_reread,
+        "recordings_reread": sorted(rec for rec, d in change.items() if d > RATIO_TOLERANCE),
     }
-    if to_reread:
-        paths = {r.recording_text: r.recording for r in rows}
+    paths = {r.recording_text: r.recording for r in rows}
+    first_pairs, first_cv = len(pairs), report.cv_error_db
+    moved: list[float] = []
+    table_db = 0.0
+    n_passes = 0
+    while True:
+        to_reread = sorted(rec for rec, d in change.items() if d > RATIO_TOLERANCE)
+        if not to_reread or n_passes == MAX_CROSSTALK_PASSES:
+            break
+        n_passes += 1
         reread = collect_pairs(rows, config=cfg, source=source, workers=workers, calibration=cal,
                                recordings=[paths[t] for t in to_reread], progress=stage("re-read"),
                                read_options=read_options,
-                               warn=(lambda m: warn(f"second pass (fitted cross-talk): {m}")) if warn else None)
+                               warn=(lambda m: warn(f"second pass (fitted cross-talk): {m}"))
+                               if warn and n_passes == 1 else None)
         kept = [q for q in pairs if q.recording not in set(to_reread)]
         new_pairs = kept + reread
         old_acc = {(q.recording, q.wheel, q.order): q.acceleration_ms2 for q in pairs}
-        moved = [abs(20 * math.log10(q.acceleration_ms2 / old_acc[(q.recording, q.wheel, q.order)]))
-                 for q in reread if (q.recording, q.wheel, q.order) in old_acc]
+        moved += [abs(20 * math.log10(q.acceleration_ms2 / old_acc[(q.recording, q.wheel, q.order)]))
+                  for q in reread if (q.recording, q.wheel, q.order) in old_acc]
         cal2, report2 = fit_calibration(new_pairs, p, workers=workers, vehicle=vehicle, **opts)
         table_db = _table_change_db(cal, cal2)
-        still = max(ratio_change(new_pairs, cal, cal2).values(), default=0.0)
+        change = ratio_change(new_pairs, cal, cal2)
+        cal, report, pairs = cal2, report2, new_pairs
+    still = max(change.values(), default=0.0)
+    settled = still <= RATIO_TOLERANCE
+    if n_passes:
         info.update({
+            "passes": n_passes,
             "pairs_largest_change_db": round(max(moved, default=0.0), 3),
-            "pairs_before": len(pairs), "pairs_after": len(new_pairs),
+            "pairs_before": first_pairs, "pairs_after": len(pairs),
             "table_change_db": round(table_db, 3),
-            "cv_error_before_db": round(report.cv_error_db, 3),
-            "cv_error_after_db": round(report2.cv_error_db, 3),
+            "cv_error_before_db": round(first_cv, 3),
+            "cv_error_after_db": round(report.cv_error_db, 3),
             "ratio_change_after": round(still, 4),
-            "settled": bool(still <= RATIO_TOLERANCE),
+            "settled": settled,
             "summary": (
-                f"{len(to_reread)} recording(s) re-read with the fitted vehicle's ratios (they moved by up to "
-                f"{info['largest_ratio_change']:.3f}); pairs changed by up to {max(moved, default=0.0):.2f} dB, "
-                f"the table by up to {table_db:.2f} dB over the measured range; refitted ("
-                + ("settled" if still <= RATIO_TOLERANCE else f"not settled: ratios still move by {still:.3f}") + ")"
+                f"{len(info['recordings_reread'])} recording(s) re-read with the fitted vehicle's ratios (they moved "
+                f"by up to {info['largest_ratio_change']:.3f}) and refitted, {n_passes} pass(es); pairs changed by up "
+                f"to {max(moved, default=0.0):.2f} dB, the last pass moved the table by up to {table_db:.2f} dB over "
+                "the measured range (" + ("settled" if settled else f"not settled: ratios still move by {still:.3f}")
+                + ")"
             ),
         })
-        if still > RATIO_TOLERANCE:
-            report2.warnings.append(
-                f"the cross-talk has not settled: after one pass with the fitted vehicle's ratios they still move by "
-                f"{still:.3f} (tolerance {RATIO_TOLERANCE:g}); that pass changed the table by {table_db:.2f} dB, "
-                "amplitudes may be off by about that much")
-        cal, report, pairs = cal2, report2, new_pairs
+        if not settled:
+            report.warnings.append(
+                f"the cross-talk has not settled: after {n_passes} passes with the fitted vehicle's ratios they still "
+                f"move by {still:.3f} (tolerance {RATIO_TOLERANCE:g}); the last pass changed the table by "
+                f"{table_db:.2f} dB, amplitudes may be off by about that much")
     else:
         info.update({
+            "passes": 0,
             "settled": True,
             "summary": (f"the fitted vehicle's ratios differ from the starting calibration's by at most "
                         f"{info['largest_ratio_change']:.3f} at the measured cells (tolerance {RATIO_TOLERANCE:g}): "
