@@ -118,7 +118,11 @@ def test_fit_recovers_amplitudes_and_parameters(tmp_path, name, mass, contact, p
     if not c["identified"]:  # says so, with a wide uncertainty (the truth inside it, above), in the warnings too
         assert c["relative_uncertainty"] > 0.25
         assert any("not identified" in w and "contact_stiffness" in w for w in report.warnings)
-    assert res.calibration.metadata["crosstalk_pass"]["summary"]
+    passes = res.calibration.metadata["crosstalk_pass"]
+    # the simulator's vehicles are the fit's own model: the cross-talk passes settle (two were needed on
+    # each, one alone left the ratios moving by 0.06-0.14 and a warning)
+    assert passes["summary"] and passes["settled"]
+    assert not any("not settled" in w for w in report.warnings)
 
 
 @pytest.mark.slow
