@@ -120,7 +120,7 @@ def test_fit_recovers_amplitudes_and_parameters(tmp_path, name, mass, contact, p
         assert any("not identified" in w and "contact_stiffness" in w for w in report.warnings)
     passes = res.calibration.metadata["crosstalk_pass"]
     # the simulator's vehicles are the fit's own model: the cross-talk passes settle (two were needed on
-    # each, one alone left the ratios moving by 0.06-0.14 and a warning)
+    # each: after one the ratios still moved by more than the 0.01 tolerance, and a warning said so)
     assert passes["summary"] and passes["settled"]
     assert not any("not settled" in w for w in report.warnings)
 
