@@ -61,3 +61,17 @@ def test_the_fit_on_the_right_base_leaves_only_the_scatter(pairs):
 def test_an_unknown_base_is_refused(pairs):
     with pytest.raises(ValueError, match="track_base must be one of"):
         fit_calibration(pairs, track_base="ballast")
+
+
+def test_a_parameter_at_its_bound_names_the_track_base(pairs, monkeypatch):
+    """With the bounds drawn in so that the fit stops at one, the warning points to --track-base when
+    the model is on the rigid foundation (a missing resonance is the common cause), not otherwise."""
+    from polywheel.calibration import fit
+
+    monkeypatch.setattr(fit, "BOUND_FACTOR", 1.05)
+    names = ("unsprung_mass", "pad_stiffness")
+    _, rigid = fit_calibration(pairs, _soft_mortar(), fit_parameters=names, correction=False)
+    at_bound = [w for w in rigid.warnings if "stopped at its bound" in w]
+    assert at_bound and all("--track-base subgrade" in w for w in at_bound)
+    _, sub = fit_calibration(pairs, _soft_mortar(), fit_parameters=names, correction=False, track_base="subgrade")
+    assert not any("--track-base" in w for w in sub.warnings)

@@ -457,7 +457,10 @@ def fit_calibration(
             "measure runs whose orders and speeds put lines there")
     for name, prm in parameters.items():
         if prm["fitted"] and abs(math.log(prm["value"] / prm["start"])) > 0.98 * math.log(BOUND_FACTOR):
-            report.warnings.append(f"{name} stopped at its bound (x{prm['value'] / prm['start']:.2f} of the start)")
+            hint = ("; the model may lack a resonance of this vehicle or track (a slab on a subgrade: "
+                    "--track-base subgrade)" if track_base == TRACK_BASES[0] else "")
+            report.warnings.append(f"{name} stopped at its bound (x{prm['value'] / prm['start']:.2f} of the start)"
+                                   + hint)
     from polywheel import __version__
     from polywheel.params import parameters_to_dict
 
