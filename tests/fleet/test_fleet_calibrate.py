@@ -298,3 +298,22 @@ def test_reread_with_the_analysis_calibration_changes_nothing(analysed, store_co
             assert new["amplitude_uncertainty_db"] == pytest.approx(f["amplitude_uncertainty_db"], abs=0.01)
             n += 1
     assert n == 8 * DAYS
+
+
+def test_an_unknown_track_base_is_refused_before_the_store_is_touched(analysed, store_copy):
+    res = _run("fleet", "calibrate", "--store", store_copy, "--measured", analysed["measured"], "--track-base", "ballast")
+    assert res.returncode == 2 and "--track-base must be one of rigid-foundation, subgrade, rigid-slab" in res.stderr
+    from polywheel.fleet import open_store
+
+    with open_store(store_copy, create=False) as st:
+        assert st.calibrations() == []
+
+
+def test_the_track_base_reaches_the_fit(analysed, store_copy):
+    from polywheel.fleet import open_store
+
+    res = _run("fleet", "calibrate", "--store", store_copy, "--measured", analysed["measured"], "--track-base", "subgrade")
+    assert res.returncode == 0, res.stderr
+    with open_store(store_copy, create=False) as st:
+        (row,) = st.calibrations(with_document=True)
+    assert row["calibration"]["metadata"]["track_base"] == "subgrade"

@@ -71,6 +71,11 @@ def fleet_calibrate_command(
         None, "--params", help="TOML parameter file to start the fit from (default: the seed's Table 1)."
     ),
     workers: int = typer.Option(1, "--workers", help="Processes for the fit's cross-validation."),
+    track_base: str = typer.Option(
+        "rigid-foundation", "--track-base",
+        help="What carries the slab in the fitted model, as 'calibrate --measured --track-base': "
+        "rigid-foundation, subgrade or rigid-slab.",
+    ),
     json_output: bool = JSON_SUMMARY_OPTION,
 ) -> None:
     """Fit a vehicle's calibration to measured wheels from the store's lines; re-read its stored amplitudes.
@@ -81,12 +86,15 @@ def fleet_calibrate_command(
     calibration is stored for the vehicle's trains (fleet analyze uses it from
     then on) and every stored amplitude of those trains is re-read with it.
     """
+    from polywheel.calibration.receptance import TRACK_BASES
     from polywheel.fleet import open_store
     from polywheel.fleet.calibration import fleet_calibrate, read_fleet_measurements
     from polywheel.params import default_parameters, load_parameters
 
     if workers < 1:
         fail(f"--workers must be >= 1, was {workers}")
+    if track_base not in TRACK_BASES:
+        fail(f"--track-base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
     if not (math.isfinite(window_days) and window_days > 0):
         fail(f"--window-days must be a number > 0, was {window_days:g}")
     if vehicle is not None and not vehicle.strip():
@@ -106,7 +114,8 @@ def fleet_calibrate_command(
 
     with open_store(_store_target(store), create=False) as st:
         result = fleet_calibrate(st, rows, params=p, window_days=window_days, vehicle=vehicle,
-                                 trains=train_list, workers=workers, source=measured, warn=warn)
+                                 trains=train_list, workers=workers, source=measured, warn=warn,
+                                 track_base=track_base)
         url = st.url
     cal, report = result.calibration, result.report
     if json_output:

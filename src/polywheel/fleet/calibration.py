@@ -314,6 +314,7 @@ def fleet_calibrate(
     workers: int = 1,
     source: str | Path = "measurements",
     warn: Callable[[str], None] | None = None,
+    track_base: str = "rigid-foundation",
 ) -> FleetCalibration:
     """Join, fit, store the calibration for the vehicle and re-read the vehicle's stored amplitudes.
 
@@ -335,6 +336,8 @@ def fleet_calibrate(
         The measurement file (messages, provenance).
     warn : callable, optional
         Receives one line per measurement left out or not matched.
+    track_base : str
+        What carries the slab in the fitted model (:func:`~polywheel.calibration.fit.fit_calibration`).
 
     Returns
     -------
@@ -373,7 +376,7 @@ def fleet_calibrate(
     vehicle = vehicle or measured_trains[0]
     applies = sorted(set(trains) if trains else set(measured_trains))
     p = params or default_parameters()
-    cal, report = fit_calibration(joined.pairs, p, workers=workers, vehicle=vehicle)
+    cal, report = fit_calibration(joined.pairs, p, workers=workers, vehicle=vehicle, track_base=track_base)
     warnings = list(report.warnings)
     by_id = {row["id"]: row for row in store.calibrations(with_document=True)}
     analysed_with = {int(o["recording_id"]): o.get("calibration_id") for o in store.observations()}
