@@ -179,6 +179,13 @@ def calibrate_measured(
     moved: list[float] = []
     table_db = 0.0
     n_passes = 0
+    said: set[str] = set()
+
+    def warn_once(message: str) -> None:  # a pair left out in every pass is said once
+        if warn is not None and message not in said:
+            said.add(message)
+            warn(f"cross-talk pass {n_passes} (the fitted vehicle's ratios): {message}")
+
     while True:
         to_reread = sorted(rec for rec, d in change.items() if d > RATIO_TOLERANCE)
         if not to_reread or n_passes == MAX_CROSSTALK_PASSES:
@@ -186,9 +193,7 @@ def calibrate_measured(
         n_passes += 1
         reread = collect_pairs(rows, config=cfg, source=source, workers=workers, calibration=cal,
                                recordings=[paths[t] for t in to_reread], progress=stage("re-read"),
-                               read_options=read_options,
-                               warn=(lambda m: warn(f"second pass (fitted cross-talk): {m}"))
-                               if warn and n_passes == 1 else None)
+                               read_options=read_options, warn=warn_once)
         kept = [q for q in pairs if q.recording not in set(to_reread)]
         new_pairs = kept + reread
         old_acc = {(q.recording, q.wheel, q.order): q.acceleration_ms2 for q in pairs}
