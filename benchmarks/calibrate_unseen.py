@@ -5,11 +5,11 @@ Run: ``python benchmarks/calibrate_unseen.py [--families modal,independent,simva
 
 Issue 22's check "amplitude after calibration from 12 measured runs of an unseen vehicle: <= 1.0 dB
 median, worst <= 3 dB" is measured from outside on real runs. This is its analogue on models that
-share no code with ``polywheel.dynamics``: per vehicle drawn from the modal car model
-(``tests/validation/modal_car.py``: flexible frame, car-body modes, sensor resonance, its own
-contact law and track), the independent car model's presets, or ``simvar`` (the project's simulator
-on a drawn vehicle and track: unsprung masses, suspension and track stiffness not given to the fit), ``--runs`` car runs with known
-polygons (three wheels, two orders each, 0.015-0.06 mm, 60-320 km/h) are the workshop-measured
+share no code with ``polywheel.dynamics`` and on that simulator with what the fit is not told drawn:
+per vehicle drawn from the modal car model (``tests/validation/modal_car.py``: flexible frame,
+car-body modes, sensor resonance, its own contact law and track), the independent car model's
+presets, or ``simvar`` (``benchmarks/simvar_family.py``: unsprung masses, suspension, pads, mortar
+and track base drawn), ``--runs`` car runs with known polygons (three wheels, two orders each, 0.015-0.06 mm, 60-320 km/h) are the workshop-measured
 wheels; the parameter file gives what an operator knows (wheelbase, bogie centres, wheel radius,
 fastener spacing). ``--held-out`` other runs of the same vehicle are analysed with the result and
 with the shipped calibration. Per vehicle: median and worst |amplitude error| (dB) of the true
