@@ -9,8 +9,8 @@ share no code with ``polywheel.dynamics`` and on that simulator with what the fi
 per vehicle drawn from the modal car model (``tests/validation/modal_car.py``: flexible frame,
 car-body modes, sensor resonance, its own contact law and track), the independent car model's
 presets, or ``simvar`` (``benchmarks/simvar_family.py``: unsprung masses, suspension, pads, mortar
-and track base drawn), ``--runs`` car runs with known polygons (three wheels, two orders each, 0.015-0.06 mm, 60-320 km/h) are the workshop-measured
-wheels; the parameter file gives what an operator knows (wheelbase, bogie centres, wheel radius,
+and track base drawn), ``--runs`` car runs with known polygons (three wheels, two orders each,
+0.015-0.06 mm, 60-320 km/h) are the workshop-measured wheels; the parameter file gives what an operator knows (wheelbase, bogie centres, wheel radius,
 fastener spacing). ``--held-out`` other runs of the same vehicle are analysed with the result and
 with the shipped calibration. Per vehicle: median and worst |amplitude error| (dB) of the true
 lines found stated "wheel", and of every true line found; the same with the shipped calibration.
