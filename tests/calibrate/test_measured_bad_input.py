@@ -91,6 +91,10 @@ def test_unknown_track_base_is_named(folder):
     assert not out.exists()
 
 
-def test_track_base_needs_measured(tmp_path):
-    res = runner.invoke(app, ["calibrate", "--out", str(tmp_path / "c.json"), "--track-base", "subgrade"])
-    assert res.exit_code == 2 and "--track-base needs --measured" in res.output
+def test_track_base_of_the_simulated_table_is_checked_before_any_run(tmp_path):
+    out = tmp_path / "c.json"
+    res = runner.invoke(app, ["calibrate", "--out", str(out), "--track-base", "ballast"])
+    assert res.exit_code == 2 and "--track-base must be one of" in res.output
+    res = runner.invoke(app, ["calibrate", "--out", str(out), "--track-base", "subgrade", "--extend", str(out)])
+    assert res.exit_code == 2 and "cannot be combined with --extend" in res.output
+    assert not out.exists()

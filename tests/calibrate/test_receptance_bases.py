@@ -78,3 +78,24 @@ def test_limits_of_the_layers():
 def test_an_unknown_base_is_named():
     with pytest.raises(ValueError, match="track_base"):
         transfer_matrix([5.0], [100.0], track_base="ballast")
+
+
+def test_a_simulated_table_on_the_subgrade_is_the_simulators_there():
+    """``build_calibration(track_base="subgrade")`` (``calibrate --params --track-base subgrade``) runs the
+    simulator on that base: its table follows the subgrade model, not the rigid foundation's."""
+    from polywheel.calibration.build import build_calibration
+
+    p = _soft_mortar()
+    cal = build_calibration(p, speeds_kmh=[SPEED_KMH], max_order=11, track_base="subgrade", workers=1)
+    assert cal.metadata["track_base"] == "subgrade"
+    orders = np.arange(1, 12, dtype=float)
+    table_db = 20 * np.log10(cal.sensitivity[:, 0])
+
+    def model_db(base: str) -> np.ndarray:
+        acc, _ = transfer_matrix(orders, np.full(orders.size, SPEED_KMH), p, track_base=base, du=0.024, kmax=60.0)
+        return 20 * np.log10(np.abs(acc[:, 0, 0]))
+
+    assert np.abs(model_db("subgrade") - table_db).max() < 0.8
+    assert np.abs(model_db("rigid-foundation") - table_db).max() > 4.0
+    with pytest.raises(ValueError, match="track_base"):
+        build_calibration(p, speeds_kmh=[SPEED_KMH], max_order=3, track_base="ballast")

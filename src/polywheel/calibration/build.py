@@ -52,6 +52,7 @@ from polywheel._parallel import available_cpus, ordered_map
 if TYPE_CHECKING:
     from polywheel.params import ParameterSet
 from polywheel.calibration.model import MIN_ELASTICITY, Calibration, LargeAmplitudeTable
+from polywheel.calibration.receptance import TRACK_BASES
 from polywheel.detect.orders import angle_resample
 
 __all__ = [
@@ -225,13 +226,14 @@ def _runs_of_speed(orders: tuple[int, ...], n_groups: int, sources: tuple[str, .
     return runs
 
 
-def _run_point(job: tuple[Any, float, dict[str, tuple[int, ...]], tuple[int, ...], float, float, str]) -> dict[str, Any]:
+def _run_point(job: tuple[Any, float, dict[str, tuple[int, ...]], tuple[int, ...], float, float, str, str]
+               ) -> dict[str, Any]:
     """One simulated run of the grid: the complex line amplitudes of every channel (and 1L's contact force)."""
-    params, speed_kmh, orders_by_wheel, orders, amp_m, duration, model = job
+    params, speed_kmh, orders_by_wheel, orders, amp_m, duration, model, track_base = job
     radius = params.vehicle.wheel_radius
     v = speed_kmh / 3.6
     all_orders = np.asarray(orders)
-    rec, details = _simulate_polygons(params, speed_kmh, orders_by_wheel, amp_m, duration, model)
+    rec, details = _simulate_polygons(params, speed_kmh, orders_by_wheel, amp_m, duration, model, track_base)
     # the round-wheel run at every order; a polygon run at its own orders only
     wanted = np.asarray(sorted({n for o in orders_by_wheel.values() for n in o})) if orders_by_wheel else all_orders
     signals = dict(rec.channels)
@@ -279,18 +281,20 @@ def _speed_table(speed_kmh: float, orders: tuple[int, ...], amp_m: float, runs: 
             "static_load": base["static_load"], "crosstalk": crosstalk}
 
 
-def _run_large_speed(job: tuple[Any, float, tuple[int, ...], tuple[float, ...], float, str]) -> dict[str, Any]:
-    params, speed_kmh, orders, amps_mm, duration, model = job
+def _run_large_speed(job: tuple[Any, float, tuple[int, ...], tuple[float, ...], float, str, str]) -> dict[str, Any]:
+    params, speed_kmh, orders, amps_mm, duration, model, track_base = job
     radius = params.vehicle.wheel_radius
     v = speed_kmh / 3.6
     orders_arr = np.asarray(orders, dtype=int)
-    rec0, _ = simulate_calibration_run(params, speed_kmh, "1L", np.zeros(0, dtype=int), 0.0, duration, model)
+    rec0, _ = simulate_calibration_run(params, speed_kmh, "1L", np.zeros(0, dtype=int), 0.0, duration, model,
+                                       track_base)
     base = calibration_line_amplitudes(rec0.channels["axlebox_1L"], rec0.fs, v, radius, orders_arr)
     acc: dict[int, list[float]] = {}
     for i, n in enumerate(orders):
         row = []
         for a in amps_mm:
-            rec, _ = simulate_calibration_run(params, speed_kmh, "1L", orders_arr[i : i + 1], a * 1e-3, duration, model)
+            rec, _ = simulate_calibration_run(params, speed_kmh, "1L", orders_arr[i : i + 1], a * 1e-3, duration, model,
+                                              track_base)
             y = calibration_line_amplitudes(rec.channels["axlebox_1L"], rec.fs, v, radius, orders_arr[i : i + 1])[0]
             row.append(float(abs(y - base[i])))
         acc[int(n)] = row
@@ -372,7 +376,8 @@ def extend_large_amplitude(
         Each run lasts at least this many wheel revolutions (:func:`run_duration_s`);
         default ``cal.metadata["min_revolutions"]`` or 0 (``duration`` at every speed).
     model : {"full", "wheelset"}, optional
-        Simulator model; default ``cal.metadata["model"]`` or ``"full"``.
+        Simulator model; default ``cal.metadata["model"]`` or ``"full"``. The track base is the
+        table's (``cal.metadata["track_base"]``, the rigid foundation for a file without one).
     workers : int or None
         Processes (one speed per task); ``None``: one per CPU this process may use.
     progress : callable, optional
@@ -461,6 +466,9 @@ def extend_large_amplitude(
     if orders_per_job is not None:
         orders_per_job = count(orders_per_job, "orders_per_job")
     grid = (float(linear_limit_mm), *amps)
+    base = str(cal.metadata.get("track_base", TRACK_BASES[0]))
+    if base not in TRACK_BASES:
+        raise ValueError(f"calibration track_base must be one of {', '.join(TRACK_BASES)}, was {base!r}")
     copied = _reusable_curves(reuse, cal, p, cells, amps, float(linear_limit_mm), mdl, dur, revs)
     todo = cells & ~np.isfinite(copied[:, :, 0]) & wanted
     jobs = []
@@ -471,7 +479,7 @@ def extend_large_amplitude(
         n_jobs = math.ceil(len(orders_v) / step) if orders_v else 0
         for k in range(n_jobs):
             jobs.append((p, float(v), orders_v[k::n_jobs], grid,
-                         run_duration_s(float(v), p.vehicle.wheel_radius, dur, revs), mdl))
+                         run_duration_s(float(v), p.vehicle.wheel_radius, dur, revs), mdl, base))
     results: dict[float, dict[int, list[float]]] = {}
     for r in _map(_run_large_speed, jobs, workers, progress):
         results.setdefault(r["speed_kmh"], {}).update(r["acceleration"])
@@ -520,12 +528,14 @@ def _reusable_curves(reuse: Calibration | None, cal: Calibration, p: ParameterSe
     meta = reuse.metadata.get("large_amplitude", {})
     same = (
         _same_parameters(p, reuse.metadata.get("params"))
+        and reuse.metadata.get("track_base", TRACK_BASES[0]) == cal.metadata.get("track_base", TRACK_BASES[0])
         and meta.get("model") == model
         and math.isclose(t.linear_limit_mm, linear_limit_mm)
         and t.amplitudes_mm.size == len(amps) and np.allclose(t.amplitudes_mm, amps)
     )
     if not same:
-        raise ValueError("reuse: its large-amplitude table was built with other parameters, model, anchor or amplitudes")
+        raise ValueError("reuse: its large-amplitude table was built with other parameters, track base, model, anchor "
+                         "or amplitudes")
     old_dur = float(meta.get("duration_s", 0.6))
     old_revs = float(meta.get("min_revolutions", 0.0))
     radius = p.vehicle.wheel_radius
@@ -558,6 +568,7 @@ def build_calibration(
     workers: int | None = 1,
     progress: Callable[[int, int], None] | None = None,
     large_amplitudes_mm: Sequence[float] | None = None,
+    track_base: str = "rigid-foundation",
 ) -> Calibration:
     """Simulate and tabulate axle-box acceleration per mm of OOR by order and speed.
 
@@ -591,6 +602,9 @@ def build_calibration(
         Also add the large-amplitude curves at these OOR amplitudes (mm) with
         :func:`extend_large_amplitude` (default settings otherwise); ``None``:
         the table is linear only.
+    track_base : str
+        What carries the slab in the simulator (``Scenario.track_base``, one of
+        :data:`~polywheel.calibration.receptance.TRACK_BASES`); recorded as ``metadata["track_base"]``.
 
     Returns
     -------
@@ -624,6 +638,8 @@ def build_calibration(
         isinstance(large_amplitudes_mm, str | bytes) or not isinstance(large_amplitudes_mm, Sequence)
     ):
         raise ValueError(f"large_amplitudes_mm must be a sequence of amplitudes (mm), was {large_amplitudes_mm!r}")
+    if track_base not in TRACK_BASES:
+        raise ValueError(f"track_base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
     orders = tuple(range(1, max_order + 1))
     radius = p.vehicle.wheel_radius
     # 1L (leading axle of its bogie) and, for the full model, 2L (trailing): the rail
@@ -632,7 +648,7 @@ def build_calibration(
     durations = [run_duration_s(s, radius, duration, min_revolutions) for s in speeds]
     # one task per simulated run (the round-wheel run of a speed first), two sources per run where clean
     jobs = [
-        (p, s, run, orders, amplitude_mm * 1e-3, d, model)
+        (p, s, run, orders, amplitude_mm * 1e-3, d, model, track_base)
         for s, d in zip(speeds, durations, strict=True)
         for run in ({}, *runs)
     ]
@@ -660,6 +676,7 @@ def build_calibration(
     meta = {
         "source": "polywheel calibrate",
         "model": model,
+        "track_base": track_base,
         "amplitude_mm_per_harmonic": amplitude_mm,
         "n_groups": n_groups,
         "duration_s": duration,

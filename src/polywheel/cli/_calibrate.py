@@ -108,11 +108,6 @@ class MeasuredOptions:
         "With --measured: TOML file with the [io] reader settings and the [analysis] settings "
         "the recordings are read and analysed with (as 'polywheel analyze --config')."
     )
-    track_base: str | None = option_field(
-        "With --measured: what carries the slab in the fitted model, as 'simulate --track-base': "
-        "rigid-foundation (default), subgrade (a foundation beam on the subgrade: the [track] "
-        "foundation_* and subgrade_* settings of --params) or rigid-slab (no slab)."
-    )
 
     def given(self) -> list[str]:
         """The flags of the options given, in the order above."""
@@ -246,6 +241,12 @@ def register(app: typer.Typer) -> None:
             None, "--workers",
             help="Processes (one simulated run each; default: one per CPU this process may use).",
         ),
+        track_base: str | None = typer.Option(
+            None, "--track-base",
+            help="What carries the slab, as 'simulate --track-base', in the simulated or fitted model: "
+            "rigid-foundation (default), subgrade (a foundation beam on the subgrade: the [track] "
+            "foundation_* and subgrade_* settings of --params) or rigid-slab (no slab).",
+        ),
         *,
         table: TableOptions,
         measured: Path | None = typer.Option(
@@ -274,6 +275,7 @@ def register(app: typer.Typer) -> None:
             runs_per_speed,
         )
         from polywheel.calibration.model import load_calibration
+        from polywheel.calibration.receptance import TRACK_BASES
         from polywheel.params import default_parameters, load_parameters
 
         # [io] settings (file < environment < flags) are validated in both modes, and a bad one named
@@ -290,7 +292,7 @@ def register(app: typer.Typer) -> None:
                                  f"(the fitted table covers orders 1-{DEFAULT_MAX_ORDER} at 30-400 km/h)")
             _calibrate_measured(measured, out, params, 1 if workers is None else workers, measured_only.report_json,
                                 measured_only.fitted_params, measured_only.check, config=measured_only.config,
-                                reader=reader, track_base=measured_only.track_base or "rigid-foundation")
+                                reader=reader, track_base=track_base or TRACK_BASES[0])
             return
         needs_measured = measured_only.given() + [flag_of(key.removeprefix("io.")) for key in reader.as_io_flags()]
         if needs_measured:
@@ -298,6 +300,10 @@ def register(app: typer.Typer) -> None:
                              "the simulator mode reads none)")
         max_order = DEFAULT_MAX_ORDER if table.max_order is None else table.max_order
         model, extend = table.model, table.extend
+        if track_base is not None and track_base not in TRACK_BASES:
+            raise ValueError(f"--track-base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
+        if track_base is not None and extend is not None:
+            raise ValueError("--track-base cannot be combined with --extend (the file's track base is kept)")
         if workers is not None and workers < 1:
             raise ValueError(f"--workers must be >= 1, was {workers}")
         if model not in ("full", "wheelset"):
@@ -334,7 +340,7 @@ def register(app: typer.Typer) -> None:
             else:
                 cal = build_calibration(
                     p, speeds_kmh=speed_list, max_order=max_order, model=model, workers=workers,
-                    progress=progress, large_amplitudes_mm=amps,
+                    progress=progress, large_amplitudes_mm=amps, track_base=track_base or TRACK_BASES[0],
                 )
         finally:
             progress.close()
