@@ -50,6 +50,12 @@ def _runs(rng: np.random.Generator, n: int) -> list[tuple[float, dict[str, dict[
     return out
 
 
+def _known_params(wheelbase: float, bogie_distance: float, radius: float, fastener_spacing: float) -> str:
+    """The parameter file of what an operator knows of a vehicle (m): the rest stays at polywheel's defaults."""
+    return (f"[vehicle]\nhalf_wheelbase = {wheelbase / 2:.4f}\nhalf_bogie_distance = {bogie_distance / 2:.4f}\n"
+            f"wheel_radius = {radius:.4f}\n[track]\nfastener_spacing = {fastener_spacing:.4f}\n")
+
+
 def _vehicle(family: str, k: int) -> tuple[str, Any, str]:
     """The k-th vehicle of ``family``: (its parameter file's text, its recording function, the simulator's
     ``track_base`` that its track is, or ``""`` for a model whose track is none of them)."""
@@ -57,8 +63,7 @@ def _vehicle(family: str, k: int) -> tuple[str, Any, str]:
         from tests.validation.modal_car import modal_car_recording, random_car
 
         car = random_car(np.random.default_rng([22, k]), name=f"modal{k}")
-        toml = (f"[vehicle]\nhalf_wheelbase = {car.wheelbase / 2:.4f}\nhalf_bogie_distance = {car.bogie_distance / 2:.4f}\n"
-                f"wheel_radius = {car.wheel_radius:.4f}\n[track]\nfastener_spacing = {car.sleeper_spacing:.4f}\n")
+        toml = _known_params(car.wheelbase, car.bogie_distance, car.wheel_radius, car.sleeper_spacing)
 
         def record(speed: float, polygons: dict, seed: int) -> Any:
             return modal_car_recording(car, speed_kmh=speed, duration_s=2.0, polygons=polygons, hum=False, seed=seed)
@@ -69,8 +74,7 @@ def _vehicle(family: str, k: int) -> tuple[str, Any, str]:
     from tests.validation.independent_car import HIDDEN, HIGH_SPEED, INTERCITY, METRO, car_recording
 
     veh = (METRO, INTERCITY, HIGH_SPEED, HIDDEN)[k % 4]
-    toml = (f"[vehicle]\nhalf_wheelbase = {veh.wheelbase / 2:.4f}\nhalf_bogie_distance = {veh.bogie_distance / 2:.4f}\n"
-            f"wheel_radius = {veh.wheel_radius:.4f}\n[track]\nfastener_spacing = {veh.fastener_spacing:.4f}\n")
+    toml = _known_params(veh.wheelbase, veh.bogie_distance, veh.wheel_radius, veh.fastener_spacing)
 
     def record_independent(speed: float, polygons: dict, seed: int) -> Any:
         return car_recording(veh, speed_kmh=speed, duration_s=2.0, polygons=polygons, seed=seed)
@@ -89,8 +93,7 @@ def _simvar_vehicle(k: int) -> tuple[str, Any, str]:
 
     car = draw_car({"seed": 9000 + k})
     v, t = car.params.vehicle, car.params.track
-    toml = (f"[vehicle]\nhalf_wheelbase = {v.half_wheelbase:.4f}\nhalf_bogie_distance = {v.half_bogie_distance:.4f}\n"
-            f"wheel_radius = {v.wheel_radius:.4f}\n[track]\nfastener_spacing = {t.fastener_spacing:.4f}\n")
+    toml = _known_params(2 * v.half_wheelbase, 2 * v.half_bogie_distance, v.wheel_radius, t.fastener_spacing)
 
     def record_simvar(speed: float, polygons: dict, seed: int) -> Any:
         rng = np.random.default_rng([seed, 3])

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from polywheel import __version__
-from polywheel._checks import count
+from polywheel._checks import choice, count
 from polywheel._parallel import available_cpus, ordered_map
 
 if TYPE_CHECKING:
@@ -466,9 +466,7 @@ def extend_large_amplitude(
     if orders_per_job is not None:
         orders_per_job = count(orders_per_job, "orders_per_job")
     grid = (float(linear_limit_mm), *amps)
-    base = str(cal.metadata.get("track_base", TRACK_BASES[0]))
-    if base not in TRACK_BASES:
-        raise ValueError(f"calibration track_base must be one of {', '.join(TRACK_BASES)}, was {base!r}")
+    base = cal.track_base
     copied = _reusable_curves(reuse, cal, p, cells, amps, float(linear_limit_mm), mdl, dur, revs)
     todo = cells & ~np.isfinite(copied[:, :, 0]) & wanted
     jobs = []
@@ -528,7 +526,7 @@ def _reusable_curves(reuse: Calibration | None, cal: Calibration, p: ParameterSe
     meta = reuse.metadata.get("large_amplitude", {})
     same = (
         _same_parameters(p, reuse.metadata.get("params"))
-        and reuse.metadata.get("track_base", TRACK_BASES[0]) == cal.metadata.get("track_base", TRACK_BASES[0])
+        and reuse.track_base == cal.track_base
         and meta.get("model") == model
         and math.isclose(t.linear_limit_mm, linear_limit_mm)
         and t.amplitudes_mm.size == len(amps) and np.allclose(t.amplitudes_mm, amps)
@@ -638,8 +636,7 @@ def build_calibration(
         isinstance(large_amplitudes_mm, str | bytes) or not isinstance(large_amplitudes_mm, Sequence)
     ):
         raise ValueError(f"large_amplitudes_mm must be a sequence of amplitudes (mm), was {large_amplitudes_mm!r}")
-    if track_base not in TRACK_BASES:
-        raise ValueError(f"track_base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
+    choice(track_base, "track_base", TRACK_BASES)
     orders = tuple(range(1, max_order + 1))
     radius = p.vehicle.wheel_radius
     # 1L (leading axle of its bogie) and, for the full model, 2L (trailing): the rail

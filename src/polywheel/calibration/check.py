@@ -169,8 +169,7 @@ def check_calibration(
             raise ValueError(f"check cell order {n} at {v} km/h is not in the calibration's table")
         index[(int(n), float(v))] = (int(n) - int(cal.orders[0]), int(hit[0]))
     speeds = sorted({v for _n, v in index})
-    track_base = str(cal.metadata.get("track_base", "rigid-foundation"))  # the fitted model's (the simulator's names)
-    jobs = [(fitted_params, v, tuple(n for n, s in index if s == v), model, track_base) for v in speeds]
+    jobs = [(fitted_params, v, tuple(n for n, s in index if s == v), model, cal.track_base) for v in speeds]
     results = list(ordered_map(_check_speed, jobs, workers, progress=progress))
     unc = float(cal.metadata.get("uncertainty_db", 0.0))
     corr = cal.metadata.get("fit", {}).get("correction", {})

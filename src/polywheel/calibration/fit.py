@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from polywheel._checks import choice
 from polywheel._parallel import ordered_map
 from polywheel.calibration.model import EXTRAPOLATION_DB_PER_OCTAVE, Calibration
 from polywheel.calibration.pairs import MeasuredPair
@@ -99,7 +100,6 @@ IDENTIFIED_FRACTION = 0.25
 CORRECTION_FORMS: tuple[tuple[int, float, float], ...] = (
     (5, 1.5, 3.0), (32, 0.25, 3.0), (32, 1.0, 3.0), (32, 4.0, 3.0), (32, 1.0, 30.0), (32, 4.0, 30.0),
 )
-CORRECTION_COEFFICIENTS = CORRECTION_FORMS[0][0]
 CORRECTION_BOUND_DB = 10.0
 #: The model's wavenumber grid in the fit and the table (a 12 times finer, twice longer grid changes
 #: the table by < 0.005 dB at orders 1-40, 30-400 km/h).
@@ -245,7 +245,7 @@ def _fit_physical(d: _Data, params: ParameterSet, start: PhysicalParameters, nam
     return sol.x, cov, r
 
 
-def _basis(freq: np.ndarray, lo: float, hi: float, size: int = CORRECTION_COEFFICIENTS) -> np.ndarray:
+def _basis(freq: np.ndarray, lo: float, hi: float, size: int) -> np.ndarray:
     """Quadratic B-spline basis of ``size`` functions in log frequency on [lo, hi], held constant outside."""
     from scipy.interpolate import BSpline
 
@@ -266,7 +266,7 @@ def correction_db(correction: dict[str, Any], frequency_hz: float) -> float:
 
 
 def _fit_correction(freq: np.ndarray, resid: np.ndarray, lo: float, hi: float,
-                    form: tuple[int, float, float] = CORRECTION_FORMS[0]) -> np.ndarray:
+                    form: tuple[int, float, float]) -> np.ndarray:
     """Coefficients (dB) of the smooth bounded correction of ``form`` (coefficients, penalty width dB,
     prior width dB) that removes ``resid`` (model - measured)."""
     from scipy.optimize import lsq_linear
@@ -355,8 +355,7 @@ def fit_calibration(
     if n_rec < 2:
         raise ValueError("too few measurements: all pairs come from one recording; 2 or more are needed "
                          "(the error is cross-validated leaving one recording out)")
-    if track_base not in TRACK_BASES:
-        raise ValueError(f"track_base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
+    choice(track_base, "track_base", TRACK_BASES)
     start = PhysicalParameters.from_parameters(p)
     x, cov, r = _fit_physical(d, p, start, names, track_base)
     lo, hi = float(d.freq.min()), float(d.freq.max())

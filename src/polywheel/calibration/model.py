@@ -44,8 +44,10 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from polywheel._checks import choice
 from polywheel._json import loads as json_loads
 from polywheel.calibration.format import FORMAT, dumps, read_document
+from polywheel.calibration.receptance import TRACK_BASES
 
 __all__ = [
     "Calibration",
@@ -295,6 +297,18 @@ class Calibration:
         return self._interp(self.contact_loss_ms2, order, speed_kmh)
 
     # -- provenance and uncertainty ----------------------------------------
+    @property
+    def track_base(self) -> str:
+        """What carries the slab in the model the table came from (``metadata["track_base"]``; the rigid
+        foundation for a file without one).
+
+        Raises
+        ------
+        ValueError
+            When the file names a base not in :data:`~polywheel.calibration.receptance.TRACK_BASES`.
+        """
+        return choice(self.metadata.get("track_base", TRACK_BASES[0]), "calibration track_base", TRACK_BASES)
+
     @property
     def provenance(self) -> dict[str, Any]:
         """Where the calibration comes from and how far its amplitudes can be trusted.

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from polywheel._checks import positive
+from polywheel._checks import choice, positive
 from polywheel.params import ParameterSet, default_parameters
 
 __all__ = [
@@ -292,8 +292,7 @@ def transfer_matrix(
         raise ValueError("orders and speeds_kmh must be finite and > 0")
     if rail_theory not in ("timoshenko", "euler"):
         raise ValueError(f"rail_theory must be 'timoshenko' or 'euler', was {rail_theory!r}")
-    if track_base not in TRACK_BASES:
-        raise ValueError(f"track_base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
+    choice(track_base, "track_base", TRACK_BASES)
     radius = np.broadcast_to(
         np.asarray(p.vehicle.wheel_radius if radius_m is None else radius_m, dtype=np.float64), n.shape
     )

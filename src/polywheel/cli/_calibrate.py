@@ -278,6 +278,8 @@ def register(app: typer.Typer) -> None:
         from polywheel.calibration.receptance import TRACK_BASES
         from polywheel.params import default_parameters, load_parameters
 
+        if track_base is not None and track_base not in TRACK_BASES:
+            raise ValueError(f"--track-base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
         # [io] settings (file < environment < flags) are validated in both modes, and a bad one named
         resolve_reader_options(measured_only.config, reader)
         if measured is not None:
@@ -300,8 +302,6 @@ def register(app: typer.Typer) -> None:
                              "the simulator mode reads none)")
         max_order = DEFAULT_MAX_ORDER if table.max_order is None else table.max_order
         model, extend = table.model, table.extend
-        if track_base is not None and track_base not in TRACK_BASES:
-            raise ValueError(f"--track-base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
         if track_base is not None and extend is not None:
             raise ValueError("--track-base cannot be combined with --extend (the file's track base is kept)")
         if workers is not None and workers < 1:
@@ -367,7 +367,6 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
     from polywheel._files import atomic_output, check_distinct_outputs, check_file_replaceable
     from polywheel.calibration.fit import DEFAULT_FIT_PARAMETERS, min_pairs
     from polywheel.calibration.measurements import read_measurements
-    from polywheel.calibration.receptance import TRACK_BASES
     from polywheel.calibration.workflow import calibrate_measured, save_fitted_parameters
     from polywheel.cli._analyze import load_analysis_config
     from polywheel.cli._common import check_json_output, write_json_output
@@ -376,8 +375,6 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
 
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, was {workers}")
-    if track_base not in TRACK_BASES:
-        raise ValueError(f"--track-base must be one of {', '.join(TRACK_BASES)}, was {track_base!r}")
     require_input_file(measured, "measurement file")
     if params is not None:
         require_input_file(params, "parameter file")
