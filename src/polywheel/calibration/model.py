@@ -47,7 +47,6 @@ from scipy.interpolate import PchipInterpolator
 from polywheel._checks import choice
 from polywheel._json import loads as json_loads
 from polywheel.calibration.format import FORMAT, dumps, read_document
-from polywheel.calibration.receptance import TRACK_BASES
 
 __all__ = [
     "Calibration",
@@ -56,6 +55,7 @@ __all__ = [
     "SHIPPED_UNCERTAINTY_DB_BY_SPEED",
     "SIMULATED_UNCERTAINTY_DB",
     "EXTRAPOLATION_DB_PER_OCTAVE",
+    "TRACK_BASES",
     "MIN_ELASTICITY",
     "PROVENANCE_KINDS",
     "LargeAmplitudeTable",
@@ -98,6 +98,10 @@ SIMULATED_UNCERTAINTY_DB = 0.9
 #: independent-model vehicles, 7.3 dB per octave below its edge; the current table covers 30-400 km/h,
 #: so this is not re-measured.
 EXTRAPOLATION_DB_PER_OCTAVE = 7.3
+#: What can carry the slab in the model a table comes from: the simulator's track bases
+#: (``polywheel.dynamics.scenario.TRACK_BASES``, not imported: the detector reads this module, and the
+#: simulator's package loads its kernels), which the frequency-domain model also has.
+TRACK_BASES = ("rigid-foundation", "subgrade", "rigid-slab")
 
 _SHIPPED_PROVENANCE = {
     "kind": "shipped-default",
@@ -305,7 +309,7 @@ class Calibration:
         Raises
         ------
         ValueError
-            When the file names a base not in :data:`~polywheel.calibration.receptance.TRACK_BASES`.
+            When the file names a base not in :data:`TRACK_BASES`.
         """
         return choice(self.metadata.get("track_base", TRACK_BASES[0]), "calibration track_base", TRACK_BASES)
 

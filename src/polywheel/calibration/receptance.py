@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from polywheel._checks import choice, positive
+from polywheel.calibration.model import TRACK_BASES
 from polywheel.params import ParameterSet, default_parameters
 
 __all__ = [
@@ -52,9 +53,6 @@ __all__ = [
     "sensitivity_table",
     "WHEEL_NAMES",
 ]
-
-#: The track bases modelled, those of the simulator (``polywheel.dynamics.scenario.TRACK_BASES``).
-TRACK_BASES = ("rigid-foundation", "subgrade", "rigid-slab")
 
 #: Wheel order of the vehicle model (the simulator's): axle 1 (leading) .. 4, left then right.
 WHEEL_NAMES: tuple[str, ...] = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
