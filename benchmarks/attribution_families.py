@@ -24,9 +24,11 @@ Usage::
 
     python benchmarks/attribution_families.py collect --cars 60 --out /tmp/attr.jsonl   # 80 cars per family
     python benchmarks/attribution_families.py collect --cars 60 --families simulator,independent,modal \
-        --radius-spread-mm 2 [--radii-given nominal [--radius-uncertainty 0.006]] --out /tmp/worn.jsonl
-    # worn radii: nominal + uniform(-1, +1) mm a wheel; nominal: the file states one radius (wear unknown)
+        --radius-spread-mm 2 [--radii-given nominal] [--radius-uncertainty 0] --out /tmp/worn.jsonl
+    # worn radii: nominal + uniform(-1, +1) mm a wheel; nominal: the file states one radius (wear unknown);
+    # the analysis's radius_uncertainty is its default (0.006) unless given
     python benchmarks/attribution_families.py rotate /tmp/attr.jsonl [--shipped] [--copy-ties off]
+    python benchmarks/attribution_families.py rotate /tmp/attr.jsonl /tmp/worn.jsonl   # pooled, each scored too
     python benchmarks/attribution_families.py round /tmp/attr.jsonl   # lines stated "wheel" on round cars
     python benchmarks/attribution_families.py flicker --files 12   # decisions across files of one run
 
@@ -43,7 +45,7 @@ import json
 import math
 import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -420,7 +422,7 @@ def _ambiguous(s: dict[str, Any], model: Any, rail_boxes: int) -> bool:
         return True
     alike, boxes = s["rail"] if s.get("rail") is not None else (None, rail_boxes)
     return bool(s["x"]) and is_ambiguous(s["x"], model, rail_boxes=boxes, partner=s.get("partner"), rail_alike=alike,
-                                         path=s.get("path"))
+                                         path=s.get("path"), order=s["order"])
 
 
 def _unresolved(s: dict[str, Any], model: Any, rail_boxes: int) -> bool:
@@ -454,6 +456,30 @@ def load(path: Path) -> list[dict[str, Any]]:
                 s["partner"] = math.log(max(own, 1e-12) / max(abs(complex(*lines[mate][n][:2])), 1e-12))
             else:
                 s["partner"] = None
+    return rows
+
+
+#: Car numbers of the k-th collect of a pool are offset by k times this (the cars of one collect are
+#: numbered below 300: 0-99, the same-order cars from 100, the corrugated single-polygon cars from 200).
+POOL_CAR_OFFSET = 1000
+
+
+def condition(r: dict[str, Any]) -> str:
+    """The radii of a row's collect in words: "equal radii", or "worn 5 mm, exact" ... with the
+    analysis's ``radius_uncertainty`` when not 0."""
+    spread, given, uncertainty = _setting(r)
+    text = f"worn {spread:g} mm, {given}" if spread else "equal radii"
+    return text + (f", radius_uncertainty {uncertainty:g}" if uncertainty else "")
+
+
+def load_pool(paths: Iterable[Path]) -> list[dict[str, Any]]:
+    """The rows of several collects (:func:`load`) as one set: the k-th file's cars are numbered from
+    ``k * POOL_CAR_OFFSET`` so that a car of one collect is never taken for another's."""
+    rows: list[dict[str, Any]] = []
+    for k, path in enumerate(paths):
+        for r in load(path):
+            r["car"] += k * POOL_CAR_OFFSET
+            rows.append(r)
     return rows
 
 
@@ -562,30 +588,38 @@ def choose(rows: list[dict[str, Any]], base: Any, platt: bool = True, copy_ties:
            copy_grid: tuple[float, ...] = COPY_RATIO_GRID) -> Any:
     """Fit the weights on ``rows``; nothing is dropped (``drop_below`` 0: amplitudes cannot tell a
     travelling copy from the same order on a neighbour); choose ``resolve_at``, ``rail_alike_at`` and
-    ``copy_ratio_at`` by the worst training family's F1 of the lines stated "wheel". Ties: the highest
+    ``copy_ratio_at`` first by the round training cars with a line stated "wheel" (the fewest: a round
+    wheel sent to the lathe is the one error the checks allow none of), then by the worst training
+    family's F1 of the lines stated "wheel". Ties: the highest
     ``rail_alike_at`` (the fewest lines unresolved), then, ``copy_ties`` "protect", the highest
     ``copy_ratio_at`` (the widest protection against a copy of the axle partner's polygon that costs
     the training families nothing), or "off" the lowest."""
     fitted = fit_two_stage(rows, platt=platt)
     fams = sorted({r["family"] for r in rows})
     sign = 1.0 if copy_ties == "protect" else -1.0
-    best, best_key = base, (-1.0, 0.0, 0.0, 0.0)
+    best, best_key = base, (-math.inf, -1.0, 0.0, 0.0, 0.0)
     for rail_at in RAIL_ALIKE_GRID:
         for copy_at in copy_grid:
             for thr in np.arange(0.3, 0.81, 0.05):
                 m = dataclasses.replace(base, **fitted, drop_below=0.0, resolve_at=float(thr), rail_alike_at=rail_at,
                                         copy_ratio_at=copy_at)
-                worst = min(score([r for r in rows if r["family"] == f], m, confidence=False)["wheel_f1"] for f in fams)
-                key = (round(worst, 4), rail_at, sign * copy_at, -abs(float(thr) - 0.5))
+                scores = [score([r for r in rows if r["family"] == f], m, confidence=False) for f in fams]
+                flagged = sum(sc["round_flagged_wheel"] for sc in scores)
+                worst = min(sc["wheel_f1"] for sc in scores)
+                key = (-flagged, round(worst, 4), rail_at, sign * copy_at, -abs(float(thr) - 0.5))
                 if key > best_key:
                     best, best_key = m, key
     return best
 
 
-def rotate(path: Path, shipped: bool, copy_ties: str = "protect") -> int:
+def rotate(paths: Sequence[Path], shipped: bool, copy_ties: str = "protect") -> int:
+    """The rotation table over the collects ``paths`` pooled (:func:`load_pool`): every weight and
+    threshold chosen on the other families' rows of every collect, scored on the held-out family's;
+    with several collects, each held-out model is scored on each collect's rows too."""
     from polywheel.detect.attribution import DEFAULT_MODEL, AttributionModel
 
-    rows = load(path)
+    rows = load_pool(paths)
+    conditions = list(dict.fromkeys(condition(r) for r in rows)) if len(paths) > 1 else []
     fams = [f for f in FAMILIES if any(r["family"] == f for r in rows)]
     none = AttributionModel(drop_below=0.0, confirm_at=0.0, resolve_at=0.0, rail_alike_at=RAIL_ALIKE_GRID[0],
                             copy_ratio_at=0.0, wheel_at=0.0, path_match_at=0.0)
@@ -618,6 +652,17 @@ def rotate(path: Path, shipped: bool, copy_ties: str = "protect") -> int:
                   f"{s['partial_recall']:.2f} of {s['partial_want']} |")
             if name.startswith("fit on the other"):
                 print(f"|  |  | ({_model_text(m)}) |  |  |  |  |  |  |  |  |  |  |")
+            for cond in conditions:
+                part = [r for r in test if condition(r) == cond]
+                if part:
+                    c = score(part, m, confidence=False)
+                    print(f"|  | {len({r['car'] for r in part})} | ... {cond} | {c['f1']:.3f} | {c['fp']} / {c['fn']} | "
+                          f"{c['wheel_f1']:.3f} | {c['wheel_f1_25']:.3f} | {c['wheel_fp']} | "
+                          f"{c['ambiguous']} ({c['ambiguous_true']}) | {c['round_flagged']} "
+                          f"('wheel' {c['round_flagged_wheel']})/{c['round_cars']} | {c['channel_f1']:.3f} "
+                          f"('wheel' {c['channel_wheel_f1']:.3f}, extra {c['channel_wheel_fp']}) | "
+                          f"{c['partial_wheel_on_round']} (wrong 'wheel' {c['partial_wheel_wrong']}) | "
+                          f"{c['partial_recall']:.2f} of {c['partial_want']} |")
             if name == "rules only":  # main's confidence 1 - 1/SNR^2 is >= 0.94 for every stated line
                 n_w = sum(n for _, n, _, _ in s["reliability"])
                 n_p = sum(n for _, n, _, _ in s["reliability_partial"])
@@ -752,6 +797,8 @@ def _model_text(m: Any, digits: int = 2) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from polywheel.detect.config import RADIUS_UNCERTAINTY
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     c = sub.add_parser("collect")
@@ -762,9 +809,11 @@ def main(argv: list[str] | None = None) -> int:
                    help="worn radii: each wheel nominal + uniform(-S/2, +S/2) mm (default 0: one radius per car)")
     c.add_argument("--radii-given", choices=("exact", "nominal"), default="exact",
                    help="the radii the recording states: each wheel's own, or the nominal one for every channel")
-    c.add_argument("--radius-uncertainty", type=float, default=0.0, help="the analysis's radius_uncertainty")
+    c.add_argument("--radius-uncertainty", type=float, default=RADIUS_UNCERTAINTY,
+                   help=f"the analysis's radius_uncertainty (default {RADIUS_UNCERTAINTY}, the analysis's own; "
+                        "rows collected at 0 carry none)")
     r = sub.add_parser("rotate")
-    r.add_argument("path", type=Path)
+    r.add_argument("path", type=Path, nargs="+", help="one collect, or several pooled (each scored on its own too)")
     r.add_argument("--shipped", action="store_true")
     r.add_argument("--copy-ties", choices=("protect", "off"), default="protect",
                    help="copy_ratio_at tied on the training families: the widest protection, or the rule off")

@@ -76,7 +76,7 @@ def classify(r: dict[str, Any], s: dict[str, Any], model: Any, lines: Lines, rai
     rail = on_its_rail(x, model, boxes, alike)
     copy = copy_of_partner(s.get("partner"), model)
     path = on_shared_path(s.get("path"), model)
-    improbable = is_improbable(x, model)
+    improbable = is_improbable(x, model, n)
     off_order = s.get("off_z", 0.0) > OFF_ORDER_SIGMAS  # polywheel.detect.order_precision
     if s.get("both"):  # the collect stored the product's rule (polywheel.detect.attribution.on_both_rails)
         car = car_alike(lines, w, n, r["wheels"]) or [f"wheel {i}" for i in range(1, s["both"])]

@@ -162,19 +162,31 @@ def test_a_line_far_under_its_axle_partners_is_unresolved_whatever_its_probabili
             AttributionModel(copy_ratio_at=bad)
 
 
+#: Weights of an earlier fit: the rules below are tested on probabilities they give, not on the shipped
+#: weights (refitted as the families grow).
+_EARLIER_FIT = {"intercept": -3.040, "weights": (0.617, 0.741, 1.624, -0.206, 0.0, -0.028, -0.824, 0.462, -0.319, 0.0)}
+
+
 def test_the_strongest_line_below_even_odds_is_unresolved_and_a_stronger_neighbour_keeps_resolve_at():
-    model = AttributionModel(resolve_at=0.3)
+    model = AttributionModel(resolve_at=0.3, **_EARLIER_FIT)
     weak = _x(dominance=0.5, size_margin=0.5, snr_margin=0.2)  # no box shows it stronger, weak margins
     assert probability(weak, model) < 0.5  # more likely not this wheel's polygon than it is ...
     assert is_improbable(weak, model) and is_ambiguous(weak, model)  # ... so not stated "wheel"
-    assert not is_ambiguous(weak, AttributionModel(resolve_at=0.3, wheel_at=0.0))  # the rule off
+    assert not is_ambiguous(weak, AttributionModel(resolve_at=0.3, wheel_at=0.0, **_EARLIER_FIT))  # the rule off
     # stronger on a neighbour: resolve_at decides, not wheel_at
     near = _x(dominance=-0.1, snr_margin=0.0)
     assert 0.3 < probability(near, model) < 0.5
-    assert not is_ambiguous(near, model) and is_ambiguous(near, AttributionModel(resolve_at=0.55))
+    assert not is_ambiguous(near, model) and is_ambiguous(near, AttributionModel(resolve_at=0.55, **_EARLIER_FIT))
+    # ... except at order 1, where a line a recorded box shows stronger is never this wheel's firmly
+    assert is_ambiguous(near, model, order=1) and not is_ambiguous(near, model, order=2)
+    assert not is_ambiguous(near, AttributionModel(resolve_at=0.3, strongest_up_to_order=0, **_EARLIER_FIT), order=1)
+    strongest = _x(dominance=0.1, snr_margin=2.0)
+    assert not is_ambiguous(strongest, model, order=1)  # the strongest box's order-1 line: its probability decides
     for bad in (-0.1, 1.1):
         with pytest.raises(ValueError, match="wheel_at"):
             AttributionModel(wheel_at=bad)
+    with pytest.raises(ValueError, match="strongest_up_to_order"):
+        AttributionModel(strongest_up_to_order=-1)
 
 
 def _rail_evidence(rates: dict[str, float], amps: dict[str, float], n: int = 23):

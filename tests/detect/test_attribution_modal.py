@@ -58,7 +58,7 @@ def test_channel_selects_what_is_reported_not_the_evidence(seed, speed, wheel, o
                    "where the path is not mass-like and its phase is not in or against phase; phase_locked lowers "
                    "the first's confidence a little, the second's not, and these records do not measure the path "
                    "(the boxes' broadband coherence is under the noise at 50-150 Hz); the axle partner's rule "
-                   "(copy_ratio_at 1/3) takes copies under 1/3 of the partner's, and these are 0.65x and 0.72x; the "
+                   "(copy_ratio_at 0.4) takes copies under 0.4 of the partner's, and these are 0.65x and 0.72x; the "
                    "shared path (shared_partner_path) needs a wheelset of the other bogie with its own polygon, "
                    "and these cars have one")
 @_TRAVEL
@@ -130,7 +130,8 @@ def test_a_box_file_states_a_neighbours_line_unresolved_and_names_it():
     f = analyze(rec.select(["axlebox_4R"]), config=CFG)
     o = _stated(f)[("4R", 8)]
     assert o.attribution == "unresolved" and o.possible_wheels[0] == "4R" and "4L" in o.possible_wheels
-    assert o.state == "tentative"
+    # the file cannot tell: the wheels not in it could be the source (its state follows its probability)
+    assert "unrecorded_wheel" in o.unresolved_because
 
 
 def test_terminal_says_whose_line_it_may_be(tmp_path):
@@ -149,7 +150,7 @@ def test_terminal_says_whose_line_it_may_be(tmp_path):
     res = CliRunner().invoke(app, ["analyze", str(box)])
     assert res.exit_code == 0, res.output
     line = next(t for t in res.output.splitlines() if "order 8" in t)
-    assert "tentative" in line and "unresolved: 4R" in line and "4L" in line
+    assert "unresolved: 4R" in line and "4L" in line and "a wheel not in the file may put it here" in line
 
 
 def test_the_copy_on_the_axle_partner_keeps_the_paths_phase(monkeypatch):

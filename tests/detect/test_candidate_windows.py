@@ -45,8 +45,8 @@ def test_the_line_on_the_order_is_its_candidate_whatever_the_widened_window_hold
 def test_without_a_line_on_the_order_the_widened_window_is_read():
     # a wheel worn 1.1 % under the radius given: its order-9 polygon reads at 9.10
     spec, sig, floor = _spectrum({9.10: 1.0})
-    assert not [c for c in integer_order_candidates(spec, floor, AnalysisConfig(tf_picture=False), sig)
-                if c.nearest == 9]
-    nine = [c for c in integer_order_candidates(spec, floor, AnalysisConfig(tf_picture=False, radius_uncertainty=0.006),
-                                                sig) if c.nearest == 9]
+    exact = AnalysisConfig(tf_picture=False, radius_uncertainty=0.0)  # radii measured: 9.10 is no order 9
+    assert not [c for c in integer_order_candidates(spec, floor, exact, sig) if c.nearest == 9]
+    nine = [c for c in integer_order_candidates(spec, floor, AnalysisConfig(tf_picture=False), sig)  # default 0.006
+            if c.nearest == 9]
     assert len(nine) == 1 and nine[0].order == pytest.approx(9.10, abs=0.003)

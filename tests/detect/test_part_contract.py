@@ -130,11 +130,15 @@ def test_docs_rule_table_is_the_registrys():
 def test_the_settings_hash_did_not_move():
     # independent reference: sha256 of the canonical JSON that polywheel 763a729 (flat fields
     # hand-kept in config.py) wrote for the defaults, and for a config with integers given for
-    # floats (an int must stay an int: "5" and "5.0" hash apart)
+    # floats (an int must stay an int: "5" and "5.0" hash apart). Its default radius_uncertainty was
+    # 0.0; the default since (0.006) is a new setting of the analysis and hashes apart
     default = "79db0a0edd4fe76d5ecb7a683a9ca15f8599ebabb2211f87a6163430670ac8c2"
-    assert hashlib.sha256(_canonical(AnalysisConfig()).encode()).hexdigest() == default
+    as_then = AnalysisConfig(radius_uncertainty=0.0)
+    assert hashlib.sha256(_canonical(as_then).encode()).hexdigest() == default
+    assert hashlib.sha256(_canonical(AnalysisConfig()).encode()).hexdigest() != default
     custom = AnalysisConfig.from_dict(
-        {"detection_snr": 5, "crosstalk_margin": 1, "rules": {"fastener": {"harmonics": 3}}, "lines": {"max_order": 30}}
+        {"detection_snr": 5, "crosstalk_margin": 1, "rules": {"fastener": {"harmonics": 3}}, "lines": {"max_order": 30},
+         "speed": {"radius_uncertainty": 0.0}}
     )
     assert hashlib.sha256(_canonical(custom).encode()).hexdigest() == "b4a69eca61b16972581980c4f043dd546c0966ba12bb7cdcc78154f59e788cab"
 

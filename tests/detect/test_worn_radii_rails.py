@@ -49,9 +49,14 @@ def test_corrugation_of_one_rail_on_worn_wheels_is_no_wheels_polygon():
                                corrugation={"R": (2 * math.pi * METRO.wheel_radius / 22, 0.01)}, hum=False,
                                seed=900513906, radii={w: r * 1e-3 for w, r in zip(WHEELS, radii_mm, strict=True)})
     assert not truth.wheels
-    f = analyze(rec, config=CFG)
+    # the radii given as exact (radius_uncertainty 0), as the collect gave them: the line is stated on
+    # the R boxes, and the rail's pattern names its wheels
+    f = analyze(rec, config=CFG.replace(radius_uncertainty=0.0))
     _no_wheel_line(f, 22)
     assert {c.channel[-1] for c in f.channels for o in c.orders if o.order == 22} == {"R"}
+    # known to 0.6 % (the default): no line is stated "wheel" either
+    assert not [(c.channel, o.order) for c in analyze(rec, config=CFG).channels for o in c.orders
+                if o.attribution == "wheel"]
 
 
 def _box(rate_hz: float, line_hz: float, amp: float, lines: dict[int, tuple[complex, float]], built: list[str],

@@ -284,8 +284,8 @@ def analyze(
     )
     record_rules = _rules("record", cfg)
     # what the record rules and the attribution read off the boxes' signals: one build of each
-    read_planned(results, record, [r.reads for r in record_rules if r.reads is not None and not r.reads_ride],
-                 [planned_reads, *(r.reads for r in record_rules if r.reads is not None and r.reads_ride)])
+    read_planned(results, record, [r.reads for r in record_rules if r.reads is not None and not r.reads_ride_under(cfg)],
+                 [planned_reads, *(r.reads for r in record_rules if r.reads is not None and r.reads_ride_under(cfg))])
     for rule in record_rules:
         results = rule.apply(results, record, config=cfg)
     results = attribute_channels(results, record.radii, ExcludedLine)  # one impact heard on several boxes: its wheel keeps it

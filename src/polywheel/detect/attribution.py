@@ -197,6 +197,9 @@ class AttributionModel:
         That other wheelset's stronger line is at least this fraction of the partner's: a source of
         its own, not a copy from this bogie (those reach at most 0.05x in the simulator and
         independent families, 0.12x in the modal one).
+    strongest_up_to_order : int
+        A line of this order or lower that a recorded axle box shows stronger is stated
+        ``unresolved`` whatever its probability (0: never; :func:`is_improbable`).
     wheel_at : float
         A line that no recorded axle box shows stronger is stated ``unresolved`` below this
         probability (:func:`is_improbable`). Not fitted: 1/2 is where the probability says the line
@@ -204,21 +207,22 @@ class AttributionModel:
         ``confidence``.
     """
 
-    intercept: float = -3.040
-    weights: tuple[float, ...] = (0.617, 0.741, 1.624, -0.206, 0.0, -0.028, -0.824, 0.462, -0.319, 0.0)
+    intercept: float = -2.468
+    weights: tuple[float, ...] = (1.792, 0.641, 0.632, -1.273, -0.022, 0.218, -2.640, -0.126, -0.124, 0.0)
     drop_below: float = 0.0
-    resolve_at: float = 0.65
+    resolve_at: float = 0.35
     confirm_at: float = 0.8
     tentative_margin: float = 1.5
     max_polygon_mm: float = 0.3
     min_crosstalk_ratio: float = 1.0
-    unresolved_intercept: float = -2.041
-    unresolved_scale: float = 0.614
+    unresolved_intercept: float = -3.533
+    unresolved_scale: float = 1.415
     rail_alike_at: float = 1.0
     rail_min_boxes: int = MIN_AXLES
-    copy_ratio_at: float = 1 / 3
+    copy_ratio_at: float = 0.4
     path_match_at: float = 0.2
     path_source_at: float = 0.25
+    strongest_up_to_order: int = 1
     wheel_at: float = 0.5
 
     def __post_init__(self) -> None:
@@ -234,22 +238,24 @@ class AttributionModel:
             raise ValueError(f"AttributionModel: copy_ratio_at must be in [0, 1), got {self.copy_ratio_at}")
         if not (self.path_match_at >= 0.0 and self.path_source_at > 0.0):
             raise ValueError("AttributionModel: path_match_at >= 0 and path_source_at > 0")
+        if self.strongest_up_to_order < 0:
+            raise ValueError(f"AttributionModel: strongest_up_to_order must be >= 0, got {self.strongest_up_to_order}")
         if not 0.0 <= self.wheel_at <= 1.0:
             raise ValueError(f"AttributionModel: wheel_at must be in [0, 1], got {self.wheel_at}")
 
 
-#: The shipped model: weights fitted on 120 cars of three generator families (40 each: the
-#: simulator, ``tests/validation/independent_car.py``, ``tests/validation/modal_car.py``; 10 of each
-#: with one order on 2-4 wheels), ``resolve_at`` chosen by the worst family. Nothing is dropped
+#: The shipped model: chosen by ``benchmarks/attribution_families.py rotate`` (:func:`choose` there) on
+#: the pool of three collects at the default ``radius_uncertainty``: 90 cars of each of four
+#: generator families (the simulator, ``tests/validation/independent_car.py``,
+#: ``tests/validation/modal_car.py``, ``simvar``) at equal radii, and of the first three with wheels
+#: 5 mm apart in radius, each radius given and one nominal radius given. The weights are the logistic
+#: fit of the whole cars' lines, rescaled by the cross-family Platt scaling; ``resolve_at``,
+#: ``rail_alike_at`` and ``copy_ratio_at`` were chosen first by the round cars with a line stated
+#: "wheel" (none), then by the worst family's F1 of the lines stated "wheel". Nothing is dropped
 #: (``drop_below`` 0): on these families the amplitudes cannot tell a travelling copy from the same
-#: order on a neighbour, so such a line is stated ``unresolved`` with the stronger wheels named; the
-#: phase across the boxes (``phase_locked``, weight < 0 in every rotation) tells them apart only
-#: where the path is mass-like. Each family's held-out score (fitted on the other two) is in
-#: ``benchmarks/history/2026-12-24-attrib2.md``; ``rail_alike_at`` 1.0 (chosen on two families in each
-#: rotation: 1.0 in all three) in ``benchmarks/history/2026-12-24-roundcar.md``; ``copy_ratio_at`` 1/3
-#: (chosen on two families in each rotation: 0.4, 0.4, 1/3; with these weights on all three families 1/4,
-#: 1/3 and 0.4 tie on the worst family, and 1/3 is the widest that costs no family a true line) in
-#: ``benchmarks/history/2026-12-24-attrib3.md``.
+#: order on a neighbour, so such a line is stated ``unresolved`` with the stronger wheels named. The
+#: same procedure fitted on three families and scored on the fourth, in every rotation, and the
+#: weights before this refit, are in ``benchmarks/history/2026-12-24-pool9.md``.
 DEFAULT_MODEL = AttributionModel()
 
 
@@ -466,9 +472,9 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             off_order = m in evidence.channels and \
                 off_order_sigmas(int(o.order), evidence.channels[m], cfg) > OFF_ORDER_SIGMAS
             ambiguous = bool(car_wide) or off_order or is_ambiguous(x, model, rail_boxes=n_rail, partner=partner,
-                                                       rail_alike=alike, path=path)
+                                                       rail_alike=alike, path=path, order=int(o.order))
             on_rail, shared, improbable = on_its_rail(x, model, n_rail, rail_alike=alike), on_shared_path(path, model), \
-                is_improbable(x, model)  # each of is_ambiguous's rules makes the line ambiguous: who to name, and why
+                is_improbable(x, model, int(o.order))  # each of is_ambiguous's rules makes the line ambiguous: who to name, and why
             stronger = [*car_wide[1:], *_stronger_wheels(o, m, evidence)] if ambiguous else []
             if shared:  # the partner's polygon: named first
                 mate = _partner(m, evidence, same_rate=True)
@@ -530,7 +536,8 @@ def is_dropped(x: Sequence[float], model: AttributionModel) -> bool:
 
 
 def is_ambiguous(x: Sequence[float], model: AttributionModel, rail_boxes: int = 0,
-                 partner: float | None = None, rail_alike: float | None = None, path: float | None = None) -> bool:
+                 partner: float | None = None, rail_alike: float | None = None, path: float | None = None,
+                 order: int | None = None) -> bool:
     """Kept, but it could be a recorded neighbour's (stronger there, not probable enough as this
     wheel's: one order on several wheels of a rail looks so too), the rail's
     (:func:`on_its_rail`) or the axle partner's (:func:`copy_of_partner`, or its ratio to the
@@ -541,10 +548,11 @@ def is_ambiguous(x: Sequence[float], model: AttributionModel, rail_boxes: int = 
     ``partner`` the line's :func:`partner_dominance` (None without a recorded partner);
     ``rail_alike`` the rail's pattern over the boxes analysed at this box's speed
     (:func:`rail_witnesses`; None: the feature ``x[6]``); ``path`` the line's
-    :func:`shared_partner_path` (None: no such wheelset).
+    :func:`shared_partner_path` (None: no such wheelset); ``order`` the line's order
+    (:func:`is_improbable`; None: any).
     """
     return (on_its_rail(x, model, rail_boxes, rail_alike) or copy_of_partner(partner, model)
-            or on_shared_path(path, model) or is_improbable(x, model))
+            or on_shared_path(path, model) or is_improbable(x, model, order))
 
 
 def on_shared_path(path: float | None, model: AttributionModel) -> bool:
@@ -560,14 +568,20 @@ def on_shared_path(path: float | None, model: AttributionModel) -> bool:
     return path is not None and model.path_match_at > 0.0 and path <= model.path_match_at
 
 
-def is_improbable(x: Sequence[float], model: AttributionModel) -> bool:
+def is_improbable(x: Sequence[float], model: AttributionModel, order: int | None = None) -> bool:
     """Not probable enough to be stated this wheel's polygon (as if every candidate was recorded):
     below ``model.resolve_at`` when a recorded axle box shows the line stronger, below
-    ``model.wheel_at`` when none does.
+    ``model.wheel_at`` when none does; a line of ``order`` up to ``model.strongest_up_to_order``
+    that a recorded box shows stronger, whatever its probability.
 
     The strongest line of its order is no neighbour's copy, but its size, margins and width may
     still say it is more likely noise, a hump or a resonance than a polygon: stated "wheel" it
-    would contradict its own confidence.
+    would contradict its own confidence. At order 1 (one wavelength a revolution, 2.6-3 m) the
+    track's long waves and the bogie's rigid-body modes put a line on every axle box of the car, up
+    to 0.03 mm in size on a round car at 380 km/h, while a wheel's eccentricity is strongest on its
+    own box: over the four generator families, at equal and worn radii, no true order-1 polygon was
+    stated "wheel" from a box that another box outshone, and one round wheel's line was
+    (``benchmarks/history/2026-12-24-pool9.md``).
 
     Examples
     --------
@@ -577,6 +591,8 @@ def is_improbable(x: Sequence[float], model: AttributionModel) -> bool:
     >>> is_improbable((2.0, 2.0, 0.5, 0.0, 1.0, 0.0, 0.0, 3.0, 0.0, 0.0), m)  # strongest, clear
     False
     """
+    if x[2] < 0.0 and order is not None and order <= model.strongest_up_to_order:
+        return True
     p = probability((*x[:-1], 0.0), model)
     return p < (model.resolve_at if x[2] < 0.0 else model.wheel_at)
 

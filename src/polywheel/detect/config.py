@@ -68,6 +68,13 @@ DEFAULT_MIN_POLYGON_WAVELENGTH_M = 0.075
 #: The derived order range stops here: the shipped calibration's highest order (beyond it an
 #: amplitude would be extrapolated). An explicit ``max_order`` is not capped.
 DEFAULT_MAX_ORDER_CAP = 40
+#: Default relative uncertainty of the rolling radius given: +-2.8 mm on 0.46 m. Wheels of one car
+#: are turned and wear to sizes a few millimetres apart while a file often states one nominal
+#: radius; on three generator families with wheels 5 mm apart and the nominal radius given, the
+#: worst family's F1 of lines stated "wheel" went from 0.83 to 0.87 with it (0.91 with the
+#: attribution refitted at it), and at equal radii no collected line changed
+#: (``benchmarks/history/2026-12-24-pool9.md``). 0 takes the radii as exact.
+RADIUS_UNCERTAINTY = 0.006
 
 
 def max_order_for_wavelength(radius_m: float, wavelength_m: float) -> int:
@@ -233,7 +240,9 @@ class AnalysisConfig:
         widens the order tolerance proportionally to the order.
     radius_uncertainty : float
         Relative uncertainty of the rolling radius; combined with the speed
-        uncertainty in quadrature.
+        uncertainty in quadrature. Default :data:`RADIUS_UNCERTAINTY` (0.006:
+        worn wheels a few millimetres from the radius given); 0 takes the
+        radii as exact.
     order_tolerance_bins : float
         Minimum half-width of the order tolerance in order-spectrum bins
         (the resolution part of the tolerance).
@@ -315,7 +324,7 @@ class AnalysisConfig:
     speed_from_fastener: bool = _stage("speed", "from_fastener", True)
     speed_profile_from_fastener: bool = _stage("speed", "profile_from_fastener", True)
     speed_uncertainty: float = _stage("speed", "speed_uncertainty", 0.01, _non_negative)
-    radius_uncertainty: float = _stage("speed", "radius_uncertainty", 0.0, _non_negative)
+    radius_uncertainty: float = _stage("speed", "radius_uncertainty", RADIUS_UNCERTAINTY, _non_negative)
     preprocess: str = _stage("preprocess", "method", "none", one_of("none", "line_enhancer", "anc"))
     reference_channel: str | None = _stage("preprocess", "reference_channel", None)
     wheelbase_m: float | None = _stage("geometry", "wheelbase_m", None, _optional_positive)

@@ -263,9 +263,9 @@ def test_crosstalk_separation_reads_a_line_off_its_whole_order_where_it_peaks():
     out = rule("crosstalk").apply(results, evidence(at), config=worn)
     assert _codes(out) == {"axlebox_1L": [], "axlebox_1R": ["crosstalk"], "axlebox_2L": ["crosstalk"],
                            "axlebox_2R": ["crosstalk"]}
-    # radii as given (the default): 20.1 is no place for a polygon of order 20; the line is judged at 20
-    # (here: leakage only), and so is one peaking within half a bin of the order
-    for peak, cfg in ((at, CFG), (20.02, worn)):
+    # radii exact (radius_uncertainty 0): 20.1 is no place for a polygon of order 20; the line is judged at
+    # 20 (here: leakage only), and so is one peaking within half a bin of the order
+    for peak, cfg in ((at, CFG.replace(radius_uncertainty=0.0)), (20.02, worn)):
         assert all(c.excluded for c in rule("crosstalk").apply(results, evidence(peak), config=cfg))
     # a second worn wheel, 2L, with a polygon of its own peaking four bins lower: each is separated at
     # its own frequency (read at 1L's peak, 2L's line would be 1L's copy there)
@@ -292,7 +292,9 @@ def test_crosstalk_residue():
 def test_crosstalk_residue_on_wheels_of_two_sizes_compares_the_measured_frequencies():
     # 1R and 2R (one rail of a bogie) 0.36 % apart in radius, read at one speed: 2R's order-30 polygon
     # reaches 1R's box at 2R's frequency, which 1R reads at order 30 R_1R / R_2R = 29.89; a polygon of
-    # 1R's own sits at 30.00, three bins and many sigmas away in a 2 s record
+    # 1R's own sits at 30.00, three bins and many sigmas away in a 2 s record, when the radii given are
+    # exact (radius_uncertainty 0; the default 0.006 puts 30.00 within its sigma of 29.89)
+    exact = CFG.replace(radius_uncertainty=0.0)
     r2 = R * 1.0036
     f_rev = {"axlebox_1R": F_REV, "axlebox_2R": F_REV * R / r2}
 
@@ -310,9 +312,9 @@ def test_crosstalk_residue_on_wheels_of_two_sizes_compares_the_measured_frequenc
                             acceleration_ms2=acc, severity="medium")
 
     results = [_channel("axlebox_1R", line("axlebox_1R", 1.0)), _channel("axlebox_2R", line("axlebox_2R", 5.0))]
-    copy = rule("crosstalk_residue").apply(results, evidence(30.0 * R / r2), config=CFG)
+    copy = rule("crosstalk_residue").apply(results, evidence(30.0 * R / r2), config=exact)
     assert _codes(copy) == {"axlebox_1R": ["crosstalk_residue"], "axlebox_2R": []}
-    own = rule("crosstalk_residue").apply(results, evidence(30.0), config=CFG)
+    own = rule("crosstalk_residue").apply(results, evidence(30.0), config=exact)
     assert _codes(own) == {"axlebox_1R": [], "axlebox_2R": []}
 
 

@@ -73,11 +73,17 @@ def test_left_right_pair_over_corrugated_rails():
         chans[f"axlebox_{wheel}"] = sig.acc
     rec = Recording(channels=chans, fs=5000.0, speed=200.0 / 3.6, wheel_radius=R,
                     positions={"axlebox_1L": WheelPosition(1, "L"), "axlebox_1R": WheelPosition(1, "R")})
-    f = analyze(rec, config=CFG)
+    # radii measured (radius_uncertainty 0): 13.90 is no place for order 14 on either box
+    f = analyze(rec, config=CFG.replace(radius_uncertainty=0.0))
     assert [o.order for o in f.channel("axlebox_1L").orders] == [12]
     assert [o.order for o in f.channel("axlebox_1R").orders] == []
     for c in f.channels:
         assert any(e.rule == "track_wavelength" and abs(e.order_estimate - 13.90) < 0.03 for e in c.excluded)
+    # radii known to 0.6 % (the default): order 14 on a wheel 0.7 % smaller may sit there; the line may
+    # stay, but as nobody's polygon (unresolved, improbable), and the polygon is 1L's
+    f = analyze(rec, config=CFG)
+    assert [o.order for o in f.channel("axlebox_1L").orders if o.attribution == "wheel" or o.confidence > 0.5] == [12]
+    assert all(o.attribution == "unresolved" and o.confidence < 0.1 for c in f.channels for o in c.orders if o.order != 12)
 
 
 def test_corrugation_stretch_says_where():
@@ -112,6 +118,7 @@ def test_fastener_reference_is_read_once_per_channel(monkeypatch):
     from polywheel.detect.evidence import ChannelContext
 
     rec = _two_wheel_pair()
+    exact = CFG.replace(radius_uncertainty=0.0)  # radii measured: the 13.90 line is judged against order 14
     fastener_order = 2 * math.pi * R / CFG.geometry.fastener_spacing_m
     real = tw._precise_orders  # every fine peak search goes through it (precise_order too)
     calls: dict[int, list[float]] = {}
@@ -124,7 +131,7 @@ def test_fastener_reference_is_read_once_per_channel(monkeypatch):
         return real(sig, orders)
 
     monkeypatch.setattr(tw, "_precise_orders", counted)
-    findings = analyze(rec, config=CFG)
+    findings = analyze(rec, config=exact)
     assert len(calls) == 2  # one angle signal per channel
     for orders in calls.values():
         reference = [o for o in orders if abs(o / fastener_order - 1.0) <= tw.FASTENER_WINDOW]
@@ -138,7 +145,7 @@ def test_fastener_reference_is_read_once_per_channel(monkeypatch):
     # the reference read again for every judged line (no memo) gives the same findings
     monkeypatch.setattr(ChannelContext, "memo", lambda self, key, compute: compute())
     calls.clear()
-    assert analyze(rec, config=CFG).to_dict() == findings.to_dict()
+    assert analyze(rec, config=exact).to_dict() == findings.to_dict()
     assert all(sum(abs(o / fastener_order - 1.0) <= tw.FASTENER_WINDOW for o in orders) >= 2
                for orders in calls.values())
 

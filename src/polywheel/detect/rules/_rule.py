@@ -61,9 +61,11 @@ class Rule:
         ``requires(names, positions) -> [Unmet]``: the channels a record rule compares a
         wheel with, and what is missing from these (empty: it runs for every wheel).
     capabilities : frozenset of str
-        ``"warning_only"``: it only adds notes to kept lines, never excludes. ``"reads_ride"``: its
-        ``reads`` are planned on the boxes other rules read only (it may read none: a box it needs
-        and no other rule reads is built when it reads it).
+        ``"warning_only"``: it only adds notes to kept lines, never excludes. ``"reads_ride"``: with
+        the radii taken as exact (``radius_uncertainty`` 0) its ``reads`` are planned on the boxes
+        other rules read only (it may read none then: a box it needs and no other rule reads is built
+        when it reads it); with a radius uncertainty it reads and plans as the other rules do
+        (:meth:`reads_ride_under`).
     enabled_when : callable
         ``enabled_when(settings) -> bool`` on its own settings (default: always).
     reads : callable or None
@@ -102,8 +104,12 @@ class Rule:
 
     @property
     def reads_ride(self) -> bool:
-        """Its ``reads`` ride on the other rules' (planned only on the boxes they read)."""
+        """Its ``reads`` may ride on the other rules' (planned only on the boxes they read)."""
         return "reads_ride" in self.capabilities
+
+    def reads_ride_under(self, config: AnalysisConfig) -> bool:
+        """Its ``reads`` ride on the other rules' under ``config``: only with the radii taken as exact."""
+        return self.reads_ride and not config.radius_uncertainty > 0
 
     def enabled(self, config: AnalysisConfig) -> bool:
         """Whether it runs under ``config``."""

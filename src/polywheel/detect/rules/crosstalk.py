@@ -295,8 +295,10 @@ def reads(results: list[ChannelFindings], evidence: RecordEvidence) -> dict[str,
     """Channel -> the orders :func:`apply` may read its angle signal at (the rule's ``reads``,
     :mod:`polywheel.detect.signal_reads`): each stated line's peak more than half a bin off its whole
     order, on every box of its separation group (a superset of what :func:`frequency_groups` reads,
-    which reads nothing with the radii as given). They ride on the other rules' reads
-    (``reads_ride``): read on the boxes those build anyway, never a build of their own."""
+    which reads nothing with the radii taken as exact). With the radii exact they ride on the other
+    rules' reads (``reads_ride``): read on the boxes those build anyway, never a build of their own;
+    with a radius uncertainty they are planned as the other rules' are (one build of each box for them,
+    the attribution's reads of that box with them)."""
     by_name = {c.channel: c for c in results}
     wanted: dict[str, set[float]] = {}
     for members in separation_groups([c.channel for c in results], evidence):
@@ -345,6 +347,6 @@ def requires(names: Sequence[str], positions: Mapping[str, WheelPosition | None]
 RULE = Rule(
     CODE, "record", apply, "another wheel's line through the wheelset or the rail", order=130,
     settings=Settings, requires=requires, enabled_when=is_enabled, reads=reads,
-    capabilities=frozenset({"reads_ride"}),  # it reads only with radius_uncertainty > 0: never builds a box for it
+    capabilities=frozenset({"reads_ride"}),  # it reads only with radius_uncertainty > 0: then it plans as a reader
     needs=("detection_snr", "min_amplitude_mm", "severity_thresholds_db", "radius_uncertainty"),
 )

@@ -18,6 +18,7 @@ import numpy as np
 
 from polywheel._settings import at_least, part_settings, setting
 from polywheel.detect.candidates import LineCandidate
+from polywheel.detect.orders import order_tolerance
 from polywheel.detect.rules._rule import Rule
 
 if TYPE_CHECKING:
@@ -54,17 +55,44 @@ def reason(k: int, fast_orders: np.ndarray) -> str:
     return f"fastener passing (harmonic {k + 1} of order {fast_orders[0]:.2f})"
 
 
-def check(line: LineCandidate, ctx: ChannelContext, cfg: Settings) -> str | None:
+def matching_tolerance(line: LineCandidate, ctx: ChannelContext, *, radius_uncertainty: float,
+                       speed_uncertainty: float, order_tolerance_bins: float, max_order_tolerance: float) -> float:
+    """The window ``line`` is matched to a fastener harmonic in: its tolerance, less the part the
+    radius uncertainty adds.
+
+    The fastener line's frequency is the speed over the spacing, whatever the wheel's size, so on the
+    order axis of the radius given it sits at ``k 2 pi R / l_s`` to the speed's uncertainty, while a
+    worn wheel's polygon moves off its order by the radius error: order 22 of a 0.45 m wheel read
+    with 0.46 m lies at 22.49, inside a window widened by a radius uncertainty of 0.6 % around the
+    fifth fastener harmonic at 22.23, and outside the speed's.
+    """
+    if radius_uncertainty <= 0:
+        return line.tolerance
+    from polywheel.detect.lines import NON_INTEGER_MIN_TOLERANCE_BINS
+
+    resolution = ctx.table.spectrum.resolution
+    as_given = order_tolerance(line.order, order_resolution=resolution, speed_uncertainty=speed_uncertainty,
+                               resolution_bins=order_tolerance_bins, max_tolerance=max_order_tolerance)
+    return min(line.tolerance, max(as_given, NON_INTEGER_MIN_TOLERANCE_BINS * resolution))
+
+
+#: The analysis settings :func:`matching_tolerance` reads (``needs`` of this rule and of ``non_integer``).
+TOLERANCE_NEEDS = ("radius_uncertainty", "speed_uncertainty", "order_tolerance_bins", "max_order_tolerance")
+
+
+def check(line: LineCandidate, ctx: ChannelContext, cfg: Settings, **tolerance_settings: float) -> str | None:
     """The reason when ``line`` is nearer a fastener harmonic than its integer order, else ``None``.
 
-    ``cfg.harmonics`` is already in ``ctx.fast_orders`` (the harmonics searched).
+    ``cfg.harmonics`` is already in ``ctx.fast_orders`` (the harmonics searched); the line is matched
+    within :func:`matching_tolerance` (``tolerance_settings``: :data:`TOLERANCE_NEEDS`).
     """
-    k = fastener_harmonic(line.order, ctx.fast_orders, line.tolerance, abs(line.order - line.nearest))
+    tolerance = matching_tolerance(line, ctx, **tolerance_settings)
+    k = fastener_harmonic(line.order, ctx.fast_orders, tolerance, abs(line.order - line.nearest))
     return None if k is None else reason(k, ctx.fast_orders)
 
 
 #: This rule's entry in the registry (:data:`polywheel.detect.rules.RULES`).
 RULE = Rule(
     CODE, "line", check, "fastener passing line and its harmonics", order=30,
-    settings=Settings,
+    settings=Settings, needs=TOLERANCE_NEEDS,
 )

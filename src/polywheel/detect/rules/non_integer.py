@@ -28,13 +28,15 @@ if TYPE_CHECKING:
 CODE = "non_integer"
 
 
-def apply(ctx: ChannelContext, *, track_period_m: float | None = None) -> list[ExcludedLine]:
-    """Every line away from integer orders, named fastener passing, track period, sideband or non-integer."""
+def apply(ctx: ChannelContext, *, track_period_m: float | None = None, **tolerance_settings: float) -> list[ExcludedLine]:
+    """Every line away from integer orders, named fastener passing, track period, sideband or non-integer
+    (the fastener's within :func:`~polywheel.detect.rules.fastener.matching_tolerance`;
+    ``tolerance_settings``: :data:`~polywheel.detect.rules.fastener.TOLERANCE_NEEDS`)."""
     out = []
     f_rev_mean = ctx.rev_rate_mean_hz
     for line in ctx.table.others:
         o = line.order
-        k = fastener.fastener_harmonic(o, ctx.fast_orders, line.tolerance)
+        k = fastener.fastener_harmonic(o, ctx.fast_orders, fastener.matching_tolerance(line, ctx, **tolerance_settings))
         side = sideband.check_other(line, ctx)
         period = None if k is not None else track_period.comb_reason(o, line.amplitude, ctx, track_period_m)
         if k is not None:
@@ -162,5 +164,5 @@ def common_radius(
 #: This rule's entry in the registry (:data:`polywheel.detect.rules.RULES`).
 RULE = Rule(
     CODE, "channel", apply, "a significant line away from integer orders", order=100,
-    needs=("track_period_m",),
+    needs=("track_period_m", *fastener.TOLERANCE_NEEDS),
 )
