@@ -71,8 +71,8 @@ DEFAULT_MAX_ORDER_CAP = 40
 #: Default relative uncertainty of the rolling radius given: +-2.8 mm on 0.46 m. Wheels of one car
 #: are turned and wear to sizes a few millimetres apart while a file often states one nominal
 #: radius; on three generator families with wheels 5 mm apart and the nominal radius given, the
-#: worst family's F1 of lines stated "wheel" went from 0.83 to 0.87 with it (0.91 with the
-#: attribution refitted at it), and at equal radii no collected line changed
+#: worst family's held-out F1 of lines stated "wheel" is 0.85 with the radii taken as exact and
+#: 0.91 with it, and at equal radii no collected line changed
 #: (``benchmarks/history/2026-12-24-pool9.md``). 0 takes the radii as exact.
 RADIUS_UNCERTAINTY = 0.006
 
