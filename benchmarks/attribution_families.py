@@ -612,6 +612,15 @@ def choose(rows: list[dict[str, Any]], base: Any, platt: bool = True, copy_ties:
     return best
 
 
+def _score_cells(s: dict[str, Any]) -> str:
+    """The rotation table's cells after the model's name, of one :func:`score`."""
+    return (f"{s['f1']:.3f} | {s['fp']} / {s['fn']} | {s['wheel_f1']:.3f} | {s['wheel_f1_25']:.3f} | {s['wheel_fp']} | "
+            f"{s['ambiguous']} ({s['ambiguous_true']}) | {s['round_flagged']} ('wheel' {s['round_flagged_wheel']})"
+            f"/{s['round_cars']} | {s['channel_f1']:.3f} ('wheel' {s['channel_wheel_f1']:.3f}, extra "
+            f"{s['channel_wheel_fp']}) | {s['partial_wheel_on_round']} (wrong 'wheel' {s['partial_wheel_wrong']}) | "
+            f"{s['partial_recall']:.2f} of {s['partial_want']}")
+
+
 def rotate(paths: Sequence[Path], shipped: bool, copy_ties: str = "protect") -> int:
     """The rotation table over the collects ``paths`` pooled (:func:`load_pool`): every weight and
     threshold chosen on the other families' rows of every collect, scored on the held-out family's;
@@ -644,25 +653,14 @@ def rotate(paths: Sequence[Path], shipped: bool, copy_ties: str = "protect") -> 
             worst[name] = min(worst.get(name, 1.0), s["f1"])
             worst_wheel[name] = min(worst_wheel.get(name, 1.0), s["wheel_f1"])
             worst_wheel25[name] = min(worst_wheel25.get(name, 1.0), s["wheel_f1_25"])
-            print(f"| {held} | {len({r['car'] for r in test})} | {name} | {s['f1']:.3f} | {s['fp']} / {s['fn']} | "
-                  f"{s['wheel_f1']:.3f} | {s['wheel_f1_25']:.3f} | {s['wheel_fp']} | {s['ambiguous']} ({s['ambiguous_true']}) | "
-                  f"{s['round_flagged']} ('wheel' {s['round_flagged_wheel']})/{s['round_cars']} | {s['channel_f1']:.3f} "
-                  f"('wheel' {s['channel_wheel_f1']:.3f}, extra {s['channel_wheel_fp']}) | "
-                  f"{s['partial_wheel_on_round']} (wrong 'wheel' {s['partial_wheel_wrong']}) | "
-                  f"{s['partial_recall']:.2f} of {s['partial_want']} |")
+            print(f"| {held} | {len({r['car'] for r in test})} | {name} | {_score_cells(s)} |")
             if name.startswith("fit on the other"):
                 print(f"|  |  | ({_model_text(m)}) |  |  |  |  |  |  |  |  |  |  |")
             for cond in conditions:
                 part = [r for r in test if condition(r) == cond]
                 if part:
-                    c = score(part, m, confidence=False)
-                    print(f"|  | {len({r['car'] for r in part})} | ... {cond} | {c['f1']:.3f} | {c['fp']} / {c['fn']} | "
-                          f"{c['wheel_f1']:.3f} | {c['wheel_f1_25']:.3f} | {c['wheel_fp']} | "
-                          f"{c['ambiguous']} ({c['ambiguous_true']}) | {c['round_flagged']} "
-                          f"('wheel' {c['round_flagged_wheel']})/{c['round_cars']} | {c['channel_f1']:.3f} "
-                          f"('wheel' {c['channel_wheel_f1']:.3f}, extra {c['channel_wheel_fp']}) | "
-                          f"{c['partial_wheel_on_round']} (wrong 'wheel' {c['partial_wheel_wrong']}) | "
-                          f"{c['partial_recall']:.2f} of {c['partial_want']} |")
+                    print(f"|  | {len({r['car'] for r in part})} | ... {cond} | "
+                          f"{_score_cells(score(part, m, confidence=False))} |")
             if name == "rules only":  # main's confidence 1 - 1/SNR^2 is >= 0.94 for every stated line
                 n_w = sum(n for _, n, _, _ in s["reliability"])
                 n_p = sum(n for _, n, _, _ in s["reliability_partial"])

@@ -169,10 +169,11 @@ def calibrate_measured(
     cal, report = fit_calibration(pairs, p, workers=workers, vehicle=vehicle, **opts)
 
     change = ratio_change(pairs, first_cal, cal)
+    to_reread = sorted(rec for rec, d in change.items() if d > RATIO_TOLERANCE)
     info: dict[str, Any] = {
         "ratio_tolerance": RATIO_TOLERANCE,
         "largest_ratio_change": round(max(change.values(), default=0.0), 4),
-        "recordings_reread": sorted(rec for rec, d in change.items() if d > RATIO_TOLERANCE),
+        "recordings_reread": to_reread,
     }
     paths = {r.recording_text: r.recording for r in rows}
     first_pairs, first_cv = len(pairs), report.cv_error_db
@@ -186,10 +187,7 @@ def calibrate_measured(
             said.add(message)
             warn(f"cross-talk pass {n_passes} (the fitted vehicle's ratios): {message}")
 
-    while True:
-        to_reread = sorted(rec for rec, d in change.items() if d > RATIO_TOLERANCE)
-        if not to_reread or n_passes == MAX_CROSSTALK_PASSES:
-            break
+    while to_reread and n_passes < MAX_CROSSTALK_PASSES:
         n_passes += 1
         reread = collect_pairs(rows, config=cfg, source=source, workers=workers, calibration=cal,
                                recordings=[paths[t] for t in to_reread], progress=stage("re-read"),
@@ -203,6 +201,7 @@ def calibrate_measured(
         table_db = _table_change_db(cal, cal2)
         change = ratio_change(new_pairs, cal, cal2)
         cal, report, pairs = cal2, report2, new_pairs
+        to_reread = sorted(rec for rec, d in change.items() if d > RATIO_TOLERANCE)
     still = max(change.values(), default=0.0)
     settled = still <= RATIO_TOLERANCE
     if n_passes:

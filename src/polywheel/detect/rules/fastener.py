@@ -18,6 +18,7 @@ import numpy as np
 
 from polywheel._settings import at_least, part_settings, setting
 from polywheel.detect.candidates import LineCandidate
+from polywheel.detect.lines import NON_INTEGER_MIN_TOLERANCE_BINS
 from polywheel.detect.orders import order_tolerance
 from polywheel.detect.rules._rule import Rule
 
@@ -68,8 +69,6 @@ def matching_tolerance(line: LineCandidate, ctx: ChannelContext, *, radius_uncer
     """
     if radius_uncertainty <= 0:
         return line.tolerance
-    from polywheel.detect.lines import NON_INTEGER_MIN_TOLERANCE_BINS
-
     resolution = ctx.table.spectrum.resolution
     as_given = order_tolerance(line.order, order_resolution=resolution, speed_uncertainty=speed_uncertainty,
                                resolution_bins=order_tolerance_bins, max_tolerance=max_order_tolerance)
