@@ -154,6 +154,7 @@ def generate(
     polygon_mm: dict[int, float] | None = None,
     rough_long_mm: float = 0.05,
     rough_short_mm: float = 0.002,
+    corrugation: tuple[float, float] | None = None,
     noise_rms: float = 1.0,
     settle: float = 0.3,
     seed: int = 0,
@@ -162,6 +163,8 @@ def generate(
     """Axle-box acceleration of the 4-DOF chain (see the module docstring).
 
     ``speed_kmh``: a constant or ``(start, end)`` of a linear ramp over the kept record.
+    ``corrugation``: ``(wavelength m, amplitude mm)`` of a sinusoid added to the rail roughness over
+    the whole track (its phase from a stream of its own, so the other draws do not change).
     """
     rng = np.random.default_rng(seed)
     v0_kmh, v1_kmh = (speed_kmh, speed_kmh) if np.isscalar(speed_kmh) else speed_kmh  # type: ignore[misc]
@@ -178,6 +181,11 @@ def generate(
     dx = 0.001
     hs = _roughness(length, dx, rough_long_mm, rough_short_mm, rng)
     xs = np.arange(hs.size) * dx
+    if corrugation is not None:
+        lam, a_mm = corrugation
+        if not (lam > 0 and a_mm >= 0):
+            raise ValueError(f"corrugation must be (wavelength m > 0, amplitude mm >= 0), was {corrugation!r}")
+        hs = hs + a_mm * 1e-3 * np.cos(2 * math.pi * xs / lam + np.random.default_rng((seed, 1)).uniform(0, 2 * math.pi))
     orders = sorted((polygon_mm or {}).items())
     poly_n = np.array([float(n) for n, _ in orders], dtype=np.float64)
     poly_a = np.array([a * 1e-3 for _, a in orders], dtype=np.float64)

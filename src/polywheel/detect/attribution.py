@@ -115,6 +115,7 @@ __all__ = [
     "attribute",
     "evidence_channels",
     "is_ambiguous",
+    "is_alone_noise",
     "is_dropped",
     "is_improbable",
     "on_both_rails",
@@ -126,6 +127,7 @@ __all__ = [
     "partner_dominance",
     "line_features",
     "probability",
+    "witness_boxes",
 ]
 
 CODE = "attribution"
@@ -163,6 +165,13 @@ class AttributionModel:
         One per :data:`FEATURES`.
     drop_below : float
         A line less probable than this is excluded (code ``attribution``).
+    alone_drop_below : float
+        A line that no other recorded axle box can witness (:func:`witness_boxes`: a file of one
+        axle box, or boxes of other wheel sizes) is excluded (code ``attribution``) when it is less
+        probable than this as this wheel's polygon (every candidate source taken as recorded): with
+        nothing to compare, only its size, its margin over the noise and its shape speak, and a line
+        that improbable is noise or a hump, not a polygon of any wheel (:func:`is_alone_noise`);
+        0 never.
     resolve_at : float
         A kept line that a recorded axle box shows stronger is stated ``unresolved`` (with
         that wheel among ``possible_wheels``) below this probability.
@@ -210,6 +219,7 @@ class AttributionModel:
     intercept: float = -2.468
     weights: tuple[float, ...] = (1.792, 0.641, 0.632, -1.273, -0.022, 0.218, -2.640, -0.126, -0.124, 0.0)
     drop_below: float = 0.0
+    alone_drop_below: float = 0.5
     resolve_at: float = 0.35
     confirm_at: float = 0.8
     tentative_margin: float = 1.5
@@ -230,6 +240,8 @@ class AttributionModel:
             raise ValueError(f"AttributionModel.weights needs {len(FEATURES)} values, got {len(self.weights)}")
         if not (0.0 <= self.drop_below <= self.confirm_at <= 1.0 and self.drop_below <= self.resolve_at <= 1.0):
             raise ValueError("AttributionModel needs 0 <= drop_below <= confirm_at <= 1 and drop_below <= resolve_at")
+        if not 0.0 <= self.alone_drop_below <= 1.0:
+            raise ValueError(f"AttributionModel: alone_drop_below must be in [0, 1], got {self.alone_drop_below}")
         if not (self.tentative_margin >= 1.0 and self.max_polygon_mm > 0 and self.min_crosstalk_ratio >= 0):
             raise ValueError("AttributionModel: tentative_margin >= 1, max_polygon_mm > 0, min_crosstalk_ratio >= 0")
         if not (self.rail_alike_at > 0.0 and self.rail_min_boxes >= 2):
@@ -256,6 +268,10 @@ class AttributionModel:
 #: order on a neighbour, so such a line is stated ``unresolved`` with the stronger wheels named. The
 #: same procedure fitted on three families and scored on the fourth, in every rotation, and the
 #: weights before this refit, are in ``benchmarks/history/2026-12-24-pool9.md``.
+#: ``alone_drop_below`` was chosen by ``benchmarks/single_channel_families.py rotate`` on one-channel
+#: files of one wheel from three families (the simulator's wheelset, ``tests/validation/independent.py``,
+#: ``tests/validation/chain4.py``): on two, scored on the third, 0.5 in every rotation (the largest
+#: value it may take, :attr:`wheel_at`); ``benchmarks/history/2026-12-25-single10.md``.
 DEFAULT_MODEL = AttributionModel()
 
 
@@ -338,7 +354,7 @@ def line_features(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: Analys
     z, floor = ev.lines[n]
     own = max(abs(z), 1e-12)
     snr_margin = math.log(own / max(cfg.detection_snr * floor, 1e-12))
-    others = [k for k in _comparable(m, evidence) if n in evidence.channels[k].lines]
+    others = witness_boxes(n, m, evidence)
     dominance, copies, rail_alike, locked = 0.0, 0.0, 0.0, 0.0
     if others:
         amps = {k: abs(evidence.channels[k].lines[n][0]) for k in others}
@@ -356,6 +372,12 @@ def line_features(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: Analys
     beside = _clip(math.log(own / max(max(side), 1e-12))) if side else 0.0
     return (size_margin, snr_margin, dominance, copies, float(o.persistence), min(off, 0.5), rail_alike, beside,
             locked, 0.0)
+
+
+def witness_boxes(n: int, m: str, evidence: RecordEvidence) -> list[str]:
+    """The other recorded axle boxes of ``m``'s wheel size that read order ``n``: the boxes whose
+    line at that order the features (:func:`line_features`) weigh channel ``m``'s against."""
+    return [k for k in _comparable(m, evidence) if n in evidence.channels[k].lines]
 
 
 def phase_lock(line: complex, source: complex, snr: float) -> float:
@@ -462,8 +484,9 @@ def attribute(results: list[ChannelFindings], evidence: RecordEvidence, cfg: Ana
             x = (*line_features(o, m, evidence, cfg)[:-1], 1.0 if unresolved else 0.0)
             feats[(m, int(o.order))] = x
             p = probability(x, model)
-            if is_dropped(x, model):
-                dropped.append(_dropped(o, m, probability((*x[:-1], 0.0), model), evidence))
+            alone = is_alone_noise(x, model, bool(witness_boxes(int(o.order), m, evidence)))
+            if alone or is_dropped(x, model):
+                dropped.append(_dropped(o, m, probability((*x[:-1], 0.0), model), evidence, alone=alone))
                 continue
             partner = partner_dominance(o, m, evidence)
             alike, n_rail = rail_witnesses(o, m, evidence, cfg)
@@ -533,6 +556,23 @@ def is_dropped(x: Sequence[float], model: AttributionModel) -> bool:
     and, when an unrecorded wheel could be the source too, stronger on a recorded axle box."""
     unresolved = x[-1] > 0.5
     return probability((*x[:-1], 0.0), model) < model.drop_below and (not unresolved or x[2] < 0.0)
+
+
+def is_alone_noise(x: Sequence[float], model: AttributionModel, witnessed: bool) -> bool:
+    """A line no other recorded axle box witnesses (``witnessed`` False) and less probable than
+    :attr:`AttributionModel.alone_drop_below` as this wheel's polygon, as if every candidate source
+    was recorded: noise or a hump (its size and margin over the noise are all the evidence there is).
+
+    Examples
+    --------
+    >>> m = AttributionModel(alone_drop_below=0.5)
+    >>> weak = (0.3, -0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # near both thresholds: p = 0.09
+    >>> is_alone_noise(weak, m, witnessed=False), is_alone_noise(weak, m, witnessed=True)
+    (True, False)
+    >>> is_alone_noise((2.5, 2.0, 0.0, 0.0, 1.0, 0.0, 0.0, 3.0, 0.0, 1.0), m, witnessed=False)  # a clear line: 0.95
+    False
+    """
+    return not witnessed and probability((*x[:-1], 0.0), model) < model.alone_drop_below
 
 
 def is_ambiguous(x: Sequence[float], model: AttributionModel, rail_boxes: int = 0,
@@ -796,7 +836,12 @@ def _showing_wheels(o: OrderFinding, m: str, evidence: RecordEvidence, cfg: Anal
                            lambda z, floor: abs(z) > cfg.detection_snr * floor)
 
 
-def _dropped(o: OrderFinding, m: str, p: float, evidence: RecordEvidence) -> ExcludedLine:
+def _dropped(o: OrderFinding, m: str, p: float, evidence: RecordEvidence, alone: bool = False) -> ExcludedLine:
+    if alone:
+        return ExcludedLine(frequency_hz=o.frequency_hz, acceleration_ms2=o.acceleration_ms2,
+                            reason=f"probably not a polygon (p={p:.2f}: noise or a hump; no other axle box "
+                                   "of this wheel size recorded to compare)",
+                            order_estimate=float(o.order), rule=CODE)
     n = int(o.order)
     best, best_amp = None, abs(evidence.channels[m].lines[n][0]) if m in evidence.channels and \
         n in evidence.channels[m].lines else 0.0

@@ -55,6 +55,9 @@ SEARCH_BAND_PER_M = (1.0 / (0.8 * 3.6), 3.6 / 0.5)
 LINE_SNR = 10.0
 #: ... with its second harmonic this far above its floor, at twice its spatial frequency.
 HARMONIC_SNR = 4.0
+#: A family whose fundamental is under the floor too is taken when this many of its harmonics off
+#: the strong family's comb stand :data:`HARMONIC_SNR` over theirs (:func:`_subharmonic_families`).
+SUBHARMONIC_WITNESSES = 2
 #: The harmonic may sit this far (relative) from twice the fundamental, or 2 bins, whichever is more.
 HARMONIC_TOLERANCE = 0.003
 #: A support line without its second harmonic is taken only with both boxes of this many axles recorded ...
@@ -207,23 +210,37 @@ def _subharmonic_families(
     Over a slab or soft pads the support line's second harmonic can be stronger than its
     fundamental (the fundamental falls below the P2 resonance), so the strong family found
     at ``k1`` may be the support line's harmonics; its fundamental then stands only
-    :data:`HARMONIC_SNR` over its floor.
+    :data:`HARMONIC_SNR` over its floor. It may stay under the floor too (an acceleration falls as
+    the frequency squared below the resonance): then :data:`SUBHARMONIC_WITNESSES` of its other
+    harmonics off the strong family's comb (``q k1 / m``, ``q`` no multiple of ``m``) tell it.
     """
     extra: list[TrackLine] = []
     for m in (2, 3):
         km = k1 / m
-        width = max(2 * dk, HARMONIC_TOLERANCE * km)
-        near = np.flatnonzero(np.abs(k - km) <= width)
-        if near.size == 0 or near[0] < 1 or near[-1] >= k.size - 1:
-            continue
-        j = _harmonic_peak(ratio, near)
-        if j is None:
-            continue
-        k0 = _refined(ratio, j, dk)
+        j = _harmonic_peak_near(ratio, k, km, dk)
+        if j is not None:
+            k0, fundamental_snr = _refined(ratio, j, dk), float(ratio[j])
+        else:
+            seen = [(q, i) for q in range(2, 3 * m) if q % m
+                    for i in [_harmonic_peak_near(ratio, k, q * km, dk)] if i is not None]
+            if len(seen) < SUBHARMONIC_WITNESSES:
+                continue
+            q, i = max(seen, key=lambda t: ratio[t[1]])
+            k0 = _refined(ratio, i, dk) / q
+            fundamental_snr = float(ratio[min(int(round(k0 / dk)), k.size - 1)])
         if _known(k0, [*found, *extra], dk):
             continue
-        extra.append(_track_line(k0, v_mean, float(ratio[j]), snr, dk))
+        extra.append(_track_line(k0, v_mean, fundamental_snr, snr, dk))
     return extra
+
+
+def _harmonic_peak_near(ratio: np.ndarray, k: np.ndarray, k_at: float, dk: float) -> int | None:
+    """:func:`_harmonic_peak` within :data:`HARMONIC_TOLERANCE` (or 2 bins) of ``k_at`` cycles per metre."""
+    width = max(2 * dk, HARMONIC_TOLERANCE * k_at)
+    near = np.flatnonzero(np.abs(k - k_at) <= width)
+    if near.size == 0 or near[0] < 1 or near[-1] >= k.size - 1:
+        return None
+    return _harmonic_peak(ratio, near)
 
 
 def _harmonic_peak(ratio: np.ndarray, near: np.ndarray) -> int | None:

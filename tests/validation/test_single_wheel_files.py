@@ -1,0 +1,80 @@
+"""One-channel files of one wheel from generators outside ``polywheel.dynamics`` (issue 22, single channel).
+
+The cases are records of ``benchmarks/single_channel_families.py`` (the seeded draw named in each
+test) that the detector got wrong before: the parameters are written out here so that the test
+does not depend on the benchmark.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from polywheel.detect import AnalysisConfig, analyze
+from polywheel.io import Recording
+from tests.validation import independent as ind
+
+# imported by its file's name, as the benchmarks do: numba's cache of its integrator holds the
+# module's name, and one name for all keeps the cache loadable whichever test compiles it first
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+chain4 = importlib.import_module("chain4")
+
+CFG = AnalysisConfig(tf_picture=False)
+
+
+def _with_hum(acc: np.ndarray, fs: float, tones: list[tuple[float, float, float]]) -> np.ndarray:
+    t = np.arange(acc.size) / fs
+    return acc + sum(a * np.sin(2 * math.pi * f0 * t + phi) for f0, a, phi in tones)
+
+
+def test_a_fastener_harmonic_under_hum_is_not_read_as_a_speed_slip():
+    # indep record 68: 48 km/h on 0.65 m fasteners with 16.7 Hz hum. The fastener family's fundamental
+    # (20.6 Hz) stays under the floor; its third harmonic (61.9 Hz, with its own second) was read as the
+    # support line of a speed in m/s typed as km/h, and the record analysed at 173.7 km/h: orders 1, 2,
+    # 3 and 8 were stated instead of the wheel's 5 and 29.
+    sig = ind.generate(speed_kmh=48.249, duration=3.46, fs=10_000.0, radius=0.46166, polygon_mm={29: 0.0827, 5: 0.091},
+                       noise_rms=0.39, seed=821936705)
+    acc = _with_hum(sig.acc, sig.fs, [(50 / 3, 2.94, 2.1337), (100 / 3, 1.4, 5.8421), (50.0, 1.11, 3.8669)])
+    f = analyze(Recording(channels={"axlebox_1L": acc}, fs=sig.fs, speed=sig.speed_mps, wheel_radius=0.45918),
+                config=CFG)
+    (c,) = f.channels
+    assert "speed_check" not in f.geometry and c.speed_kmh == pytest.approx(48.249, rel=1e-3)
+    assert f.geometry["fastener_spacing_m"]["measured"] == pytest.approx(0.65, rel=0.005)
+    assert [o.order for o in c.orders] == [5, 29]
+
+
+def _chain4(speed_kmh: float, fs: float, radius: float, given: float, polygon_mm: dict[int, float], noise: float,
+            duration: float, seed: int, hum: list[tuple[float, float, float]] = ()) -> Recording:
+    sig = chain4.generate(speed_kmh=speed_kmh, duration=duration, fs=fs, radius=radius, polygon_mm=polygon_mm,
+                          noise_rms=noise, seed=seed)
+    return Recording(channels={"axlebox_1L": _with_hum(sig.acc, fs, list(hum))}, fs=fs, speed=sig.speed_mps,
+                     wheel_radius=given)
+
+
+def test_a_round_wheel_alone_in_its_file_states_no_order():
+    # chain4 record 103 (nonlinear contact, sleeper-modulated rail, integrated in time): a round wheel
+    # at 41 km/h with 50 Hz hum. Order 35 at 0.005 mm was stated (unresolved, tentative). With no other
+    # axle box to compare, a line that its size and its margin over the noise make improbable as a
+    # polygon (p = 0.13 as this wheel's) is noise or a hump: listed as excluded, not stated.
+    rec = _chain4(41.288, 12_800.0, 0.43142, 0.42922, {}, 1.94, 3.78, 370760807,
+                  hum=[(50.0, 2.51, 4.8221), (100.0, 1.06, 1.8224), (150.0, 1.6, 0.9907)])
+    (c,) = analyze(rec, config=CFG).channels
+    assert c.orders == ()
+    assert [x.rule for x in c.excluded if x.order_estimate == 35.0] == ["attribution"]
+
+
+@pytest.mark.parametrize(("order", "mm", "speed_kmh", "fs", "radius", "given", "noise", "seed"), [
+    (31, 0.0204, 292.878, 10_000.0, 0.46333, 0.46092, 0.62, 963678885),  # chain4 record 113, p = 0.64
+    (2, 0.0325, 191.679, 20_000.0, 0.40504, 0.40288, 1.02, 1965728754),  # chain4 record 125, p = 0.62
+])
+def test_a_weak_polygon_alone_in_its_file_is_still_stated(order, mm, speed_kmh, fs, radius, given, noise, seed):
+    # among the least probable true lines of the chain4 set: polygons of 0.02-0.03 mm stay stated,
+    # unresolved (the neighbours that could have put the line there were not recorded)
+    (c,) = analyze(_chain4(speed_kmh, fs, radius, given, {order: mm}, noise, 2.0, seed), config=CFG).channels
+    assert [o.order for o in c.orders] == [order]
+    assert c.orders[0].attribution == "unresolved" and "unrecorded_wheel" in c.orders[0].unresolved_because
