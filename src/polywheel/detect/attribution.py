@@ -270,8 +270,9 @@ class AttributionModel:
 #: weights before this refit, are in ``benchmarks/history/2026-12-24-pool9.md``.
 #: ``alone_drop_below`` was chosen by ``benchmarks/single_channel_families.py rotate`` on one-channel
 #: files of one wheel from three families (the simulator's wheelset, ``tests/validation/independent.py``,
-#: ``tests/validation/chain4.py``): on two, scored on the third, 0.5 in every rotation (the largest
-#: value it may take, :attr:`wheel_at`); ``benchmarks/history/2026-12-25-single10.md``.
+#: ``tests/validation/chain4.py``): on two, scored on the third, 0.5 in every rotation, the largest
+#: value tried (:attr:`wheel_at`: a lone line stated is at least as likely as not a polygon);
+#: ``benchmarks/history/2026-12-25-single10.md``.
 DEFAULT_MODEL = AttributionModel()
 
 
