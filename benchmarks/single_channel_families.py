@@ -216,7 +216,7 @@ def choose(rows: Sequence[dict[str, Any]], families: Sequence[str]) -> float:
 
     keys = [key(t) for t in THRESHOLDS]
     best = max(keys)
-    run = [t for t, k in zip(THRESHOLDS, keys) if k == best]
+    run = [t for t, k in zip(THRESHOLDS, keys, strict=True) if k == best]
     if run[0] == 0.0:
         return 0.0
     return float(math.exp(0.5 * (math.log(run[0]) + math.log(run[-1]))))

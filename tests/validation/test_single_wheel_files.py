@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.validation import independent as ind
 
 from polywheel.detect import AnalysisConfig, analyze
 from polywheel.io import Recording
-from tests.validation import independent as ind
 
 # imported by its file's name, as the benchmarks do: numba's cache of its integrator holds the
 # module's name, and one name for all keeps the cache loadable whichever test compiles it first
