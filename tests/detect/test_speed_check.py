@@ -58,6 +58,15 @@ def test_mains_hum_is_not_taken_for_a_slipped_fastener_line():
     assert check.factor == 1.0
 
 
+def test_hum_smeared_by_the_speed_change_is_not_taken_for_a_slipped_fastener_line():
+    # under an 11 % ramp a 50 Hz tone's family reads 49.66 Hz (its peak on the distance axis times the
+    # mean speed): 0.7 % off, outside the mains tolerance of a steady speed, inside half the ramp
+    smeared = TrackLine(30 / 3.6 / 49.66, 49.66, 200.0, 50.0, 1e-3)
+    assert check_speed([smeared], 30.0).factor == pytest.approx(3.6)  # as a steady record reads it
+    check = check_speed([smeared], 30.0, speed_spread=0.055)
+    assert check.factor == 1.0 and check.slip is None
+
+
 def test_lines_that_fit_no_speed_are_warned_and_the_speed_kept():
     check = check_speed([_line(1.5, 200.0)], 200.0)  # 1.5 m: x3.6, /3.6, x1.609, /1.609 all outside 0.5-0.8
     assert check.factor == 1.0 and check.warning is not None and "check the speed" in check.warning

@@ -78,3 +78,23 @@ def test_a_weak_polygon_alone_in_its_file_is_still_stated(order, mm, speed_kmh, 
     (c,) = analyze(_chain4(speed_kmh, fs, radius, given, {order: mm}, noise, 2.0, seed), config=CFG).channels
     assert [o.order for o in c.orders] == [order]
     assert c.orders[0].attribution == "unresolved" and "unrecorded_wheel" in c.orders[0].unresolved_because
+
+
+def test_hum_smeared_by_a_speed_ramp_is_not_read_as_a_speed_slip():
+    # sim record 12: 156 -> 139 km/h with 50 Hz hum and two harmonics. On the distance axis the
+    # fixed tones are smeared by the 11 % ramp, and their family's frequency (peak times mean speed)
+    # read 49.7 Hz, outside the 0.3 % of a mains frequency: it was taken for the support line of a
+    # speed in km/h typed as mph, the record analysed at 91 km/h and the order-7 polygon lost.
+    from polywheel.dynamics import Scenario, simulate
+    from polywheel.params import Harmonic
+
+    v, fs = 155.843, 20_000.0
+    sc = Scenario(speed_kmh=v, duration=2.0, fs=fs, model="wheelset", wheels=("1L",), wheel_radii={"1L": 0.45960},
+                  polygons={"1L": (Harmonic(order=7, amplitude=0.0563e-3),)}, rail_roughness=True, noise_rms=1.69,
+                  speed_profile_kmh=((0.0, v), (2.0, v * (1 - 0.11059))), seed=922162717)
+    rec = simulate(sc).select(["axlebox_1L"])
+    acc = _with_hum(np.asarray(rec.channels["axlebox_1L"]), fs, [(50.0, 1.07, 1.5472), (100.0, 2.99, 3.0152),
+                                                                 (150.0, 1.75, 1.5822)])
+    f = analyze(Recording(channels={"axlebox_1L": acc}, fs=fs, speed=rec.speed, wheel_radius=0.46108), config=CFG)
+    assert "speed_check" not in f.geometry
+    assert [o.order for o in f.channels[0].orders] == [7]

@@ -66,7 +66,7 @@ class SpeedCheck:
     fastener: TrackLine | None = None
 
 
-def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
+def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 0.0) -> SpeedCheck:
     """Compare the given (mean) speed with the record's track-line families.
 
     Parameters
@@ -75,6 +75,10 @@ def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
         :func:`~polywheel.detect.geometry.track_lines` at the given speed, strongest first.
     given_kmh : float
         The given mean speed (km/h).
+    speed_spread : float
+        Half the given speed's range over its mean: a family this close to a mains frequency
+        (:func:`~polywheel.detect.geometry.common_lines.at_mains`) may be hum smeared by the speed
+        change, and is never taken for a slipped support line.
 
     Returns
     -------
@@ -85,7 +89,7 @@ def check_speed(lines: list[TrackLine], given_kmh: float) -> SpeedCheck:
     at_given = fastener_line(lines)
     if at_given is not None or not lines:
         return SpeedCheck(fastener=at_given)
-    candidates = [t for t in lines if not at_mains(t.frequency_hz)]
+    candidates = [t for t in lines if not at_mains(t.frequency_hz, speed_spread)]
     for factor, slip in SLIPS:
         corrected = given_kmh * factor
         if not _MIN_CORRECTED_KMH <= corrected <= MAX_PLAUSIBLE_SPEED_KMH:

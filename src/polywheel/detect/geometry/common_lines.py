@@ -282,11 +282,17 @@ def fastener_line(lines: list[TrackLine], scale: float = 1.0) -> TrackLine | Non
     return None
 
 
-def at_mains(frequency_hz: float) -> bool:
-    """Whether ``frequency_hz`` is a multiple of a mains or traction-supply frequency (:data:`MAINS_HZ`)."""
+def at_mains(frequency_hz: float, speed_spread: float = 0.0) -> bool:
+    """Whether ``frequency_hz`` is a multiple of a mains or traction-supply frequency (:data:`MAINS_HZ`).
+
+    ``speed_spread`` (half the speed's range over its mean) widens the tolerance: a fixed tone in a
+    record whose speed changes is smeared on the distance axis, and its family's frequency (the
+    peak's spatial frequency times the mean speed) lies anywhere within that fraction of the tone's.
+    """
+    tolerance = MAINS_TOLERANCE + max(speed_spread, 0.0)
     for base in MAINS_HZ:
         n = round(frequency_hz / base)
-        if n >= 1 and abs(frequency_hz - n * base) <= MAINS_TOLERANCE * frequency_hz:
+        if n >= 1 and abs(frequency_hz - n * base) <= tolerance * frequency_hz:
             return True
     return False
 

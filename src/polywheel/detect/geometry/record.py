@@ -156,7 +156,8 @@ def resolve_geometry(
     factor = 1.0
     if cfg.speed_from_fastener and lines:
         given_kmh = 3.6 * float(np.mean(speed_mps))
-        check = check_speed(lines, given_kmh)
+        spread = 0.5 * float(np.ptp(speed_mps)) / max(float(np.mean(speed_mps)), 1e-9)
+        check = check_speed(lines, given_kmh, spread)
         if check.warning is not None:
             out.warnings.append(check.warning)
             out.geometry["speed_check"] = {
