@@ -28,7 +28,11 @@ round wheels with any order stated, the lines dropped that were true.
 Usage::
 
     python benchmarks/single_channel_families.py collect --n 150 --out /tmp/sc.jsonl [--families sim,indep]
-    python benchmarks/single_channel_families.py rotate /tmp/sc.jsonl
+    python benchmarks/single_channel_families.py rotate /tmp/sc.jsonl [--partial /tmp/attr.jsonl ...]
+
+``--partial`` takes ``attribution_families.py`` collects made before this drop existed (or with it at
+0): a threshold that drops a true line of their one-box or one-wheelset views is not chosen (the
+partial-car recall check).
 """
 
 from __future__ import annotations
@@ -207,14 +211,41 @@ def score(rows: Sequence[dict[str, Any]], threshold: float, skip_corr_on_order: 
     return {"f1": round(f1, 3), "tp": tp, "fp": fp, "fn": fn, "round_alarms": alarms, "rounds": rounds, "lost": lost}
 
 
-def choose(rows: Sequence[dict[str, Any]], families: Sequence[str]) -> float:
+def partial_recall(collects: Sequence[dict[str, Any]], threshold: float) -> dict[tuple[str, str], tuple[int, int]]:
+    """(family, condition) -> (true lines stated, true lines) over the one-box and one-wheelset views of
+    ``attribution_families.py`` collects made without this drop, with ``alone_drop_below`` =
+    ``threshold``. A line is alone when the features it was collected with hold no witness
+    (dominance, copies and phase lock all 0: exact for one box, and for a wheelset whose partner is
+    of another wheel size)."""
+    from polywheel.detect.attribution import DEFAULT_MODEL, is_alone_noise
+
+    m = dataclasses.replace(DEFAULT_MODEL, alone_drop_below=threshold)
+    out: dict[tuple[str, str], tuple[int, int]] = {}
+    for r in collects:
+        if r["view"] not in ("box", "wheelset"):
+            continue
+        key = (r["family"], f"{r.get('radius_spread_mm', 0.0):g} mm {r.get('radii_given', 'exact')}")
+        want = {(w["wheel"], w["order"]) for w in r["want"]}
+        got = {(s["wheel"], s["order"]) for s in r["stated"]
+               if not (s["x"] and is_alone_noise(s["x"], m, witnessed=bool(s["x"][2] or s["x"][3] or s["x"][8])))}
+        hit, n = out.get(key, (0, 0))
+        out[key] = (hit + len(want & got), n + len(want))
+    return out
+
+
+def choose(rows: Sequence[dict[str, Any]], families: Sequence[str],
+           collects: Sequence[dict[str, Any]] = ()) -> float:
     """The threshold of the best summed F1 over ``families`` (the worst family's F1 breaks ties), the
-    middle of the best run of :data:`THRESHOLDS` on a log scale."""
+    middle of the best run of :data:`THRESHOLDS` on a log scale; with ``collects``, only among the
+    thresholds that lose no true line of their partial views (:func:`partial_recall`: the issue's
+    partial-car recall)."""
     def key(t: float) -> tuple[float, float]:
         f1s = [score([r for r in rows if r["family"] == f], t)["f1"] for f in families]
         return round(sum(f1s), 6), round(min(f1s), 6)
 
-    keys = [key(t) for t in THRESHOLDS]
+    base = partial_recall(collects, 0.0) if collects else {}
+    allowed = [t for t in THRESHOLDS if not collects or partial_recall(collects, t) == base]
+    keys = [key(t) if t in allowed else (-math.inf, -math.inf) for t in THRESHOLDS]
     best = max(keys)
     run = [t for t, k in zip(THRESHOLDS, keys, strict=True) if k == best]
     if run[0] == 0.0:
@@ -222,8 +253,8 @@ def choose(rows: Sequence[dict[str, Any]], families: Sequence[str]) -> float:
     return float(math.exp(0.5 * (math.log(run[0]) + math.log(run[-1]))))
 
 
-def rotate(rows: Sequence[dict[str, Any]]) -> None:
-    """Print the held-out table and the shipped value's scores."""
+def rotate(rows: Sequence[dict[str, Any]], collects: Sequence[dict[str, Any]] = ()) -> None:
+    """Print the held-out table and the shipped value's scores (``collects``: :func:`choose`'s)."""
     from polywheel.detect.attribution import DEFAULT_MODEL
 
     fams = [f for f in FAMILIES if any(r["family"] == f for r in rows)]
@@ -232,14 +263,19 @@ def rotate(rows: Sequence[dict[str, Any]]) -> None:
     print("|---|---|---|---|---|---|---|---|")
     for f in fams:
         train = [g for g in fams if g != f]
-        t = choose(rows, train)
+        t = choose(rows, train, collects)
         mine = [r for r in rows if r["family"] == f]
         s0, s = score(mine, 0.0), score(mine, t)
         print(f"| {f} | {', '.join(train)} | {t:.4f} | {s0['f1']:.3f} | {s['f1']:.3f} | "
               f"{s['round_alarms']} of {s['rounds']} (before {s0['round_alarms']}) | {s['lost']} | "
               f"{score(mine, t, skip_corr_on_order=True)['f1']:.3f} |")
-    t_all = choose(rows, fams)
+    t_all = choose(rows, fams, collects)
     print(f"\nchosen on all families: {t_all:.4f}; shipped: {DEFAULT_MODEL.alone_drop_below}")
+    if collects:
+        shipped = partial_recall(collects, DEFAULT_MODEL.alone_drop_below)
+        print("  partial-car recall, shipped (before the drop): " + "; ".join(
+            f"{f} {c} {hit / n:.3f} ({base[0] / base[1]:.3f}) of {n}"
+            for (f, c), (hit, n) in sorted(shipped.items()) for base in [partial_recall(collects, 0.0)[(f, c)]]))
     for f in fams:
         mine = [r for r in rows if r["family"] == f]
         s = score(mine, DEFAULT_MODEL.alone_drop_below)
@@ -269,6 +305,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     c.add_argument("--out", type=Path, required=True, help="JSON lines (appended; records there are skipped)")
     r = sub.add_parser("rotate")
     r.add_argument("paths", type=Path, nargs="+")
+    r.add_argument("--partial", type=Path, nargs="*", default=[], metavar="COLLECT",
+                   help="attribution_families.py collects (made with alone_drop_below 0): choose only thresholds "
+                   "that lose none of their partial views' true lines")
     r.add_argument("--failures", type=float, default=None, metavar="THRESHOLD",
                    help="also list every record wrong at this alone_drop_below")
     args = ap.parse_args(argv)
@@ -279,7 +318,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         collect(fams, args.n, args.seed, args.out)
         return 0
     rows = [json.loads(line) for p in args.paths for line in p.read_text().splitlines()]
-    rotate(rows)
+    collects = [json.loads(line) for p in args.partial for line in p.read_text().splitlines()]
+    rotate(rows, collects)
     if args.failures is not None:
         failures(rows, args.failures)
     return 0

@@ -71,6 +71,7 @@ def test_a_round_wheel_alone_in_its_file_states_no_order():
 @pytest.mark.parametrize(("order", "mm", "speed_kmh", "fs", "radius", "given", "noise", "seed"), [
     (31, 0.0204, 292.878, 10_000.0, 0.46333, 0.46092, 0.62, 963678885),  # chain4 record 113, p = 0.64
     (2, 0.0325, 191.679, 20_000.0, 0.40504, 0.40288, 1.02, 1965728754),  # chain4 record 125, p = 0.62
+    (25, 0.0236, 364.338, 10_000.0, 0.40371, 0.40562, 1.59, 1990634956),  # chain4 record 37, p = 0.47
 ])
 def test_a_weak_polygon_alone_in_its_file_is_still_stated(order, mm, speed_kmh, fs, radius, given, noise, seed):
     # among the least probable true lines of the chain4 set: polygons of 0.02-0.03 mm stay stated,

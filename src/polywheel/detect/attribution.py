@@ -219,7 +219,7 @@ class AttributionModel:
     intercept: float = -2.468
     weights: tuple[float, ...] = (1.792, 0.641, 0.632, -1.273, -0.022, 0.218, -2.640, -0.126, -0.124, 0.0)
     drop_below: float = 0.0
-    alone_drop_below: float = 0.5
+    alone_drop_below: float = 0.4
     resolve_at: float = 0.35
     confirm_at: float = 0.8
     tentative_margin: float = 1.5
@@ -270,9 +270,9 @@ class AttributionModel:
 #: weights before this refit, are in ``benchmarks/history/2026-12-24-pool9.md``.
 #: ``alone_drop_below`` was chosen by ``benchmarks/single_channel_families.py rotate`` on one-channel
 #: files of one wheel from three families (the simulator's wheelset, ``tests/validation/independent.py``,
-#: ``tests/validation/chain4.py``): on two, scored on the third, 0.5 in every rotation, the largest
-#: value tried (:attr:`wheel_at`: a lone line stated is at least as likely as not a polygon);
-#: ``benchmarks/history/2026-12-25-single10.md``.
+#: ``tests/validation/chain4.py``): on two, scored on the third, among the values that drop no true
+#: line of the car families' one-box and one-wheelset files (the collects above: the partial-car
+#: recall); 0.4 in every rotation (0.5 without that bound); ``benchmarks/history/2026-12-25-single10.md``.
 DEFAULT_MODEL = AttributionModel()
 
 
