@@ -38,10 +38,11 @@ def chain4_summary(bench):
 
 @pytest.mark.slow
 def test_eemd_wvd_on_the_held_out_chain4_set(chain4_summary):
-    # measured 2026-12-24: F1 0.957 (precision 1.0, recall 0.917); 2026-12-23 (before the
-    # contact_harmonic rule) 0.907, its 5 false orders the Hertz contact's 2nd harmonic of a strong
-    # polygon; before the extractor's fixes (763a729) 0.831 with 1 failure; the order spectrum 0.889
-    # on the same set (0.846 before the rule). The bound guards what holds.
+    # measured 2026-12-24 and 2026-12-25: F1 0.968 (precision 1.0, recall 0.938), earlier 0.957;
+    # 2026-12-23 (before the contact_harmonic rule) 0.907, its 5 false orders the Hertz contact's 2nd
+    # harmonic of a strong polygon; before the extractor's fixes (763a729) 0.831 with 1 failure; the
+    # order spectrum 0.938 on the same set (0.900 before a lone line needed p 0.4, 0.846 before the
+    # contact rule). The bound guards what holds.
     s = chain4_summary
     assert s["failures"] == 0
     assert s["false_alarm_round"] == 0
