@@ -95,7 +95,8 @@ def draw(family: str, i: int, seed: int = 0) -> dict[str, Any]:
 
 def corr_on_order(p: dict[str, Any], uncertainty: float) -> bool:
     """Whether the record's corrugation sits on an integer order within the analysis's radius
-    uncertainty (read at the given radius): a line no single channel can tell from a polygon."""
+    uncertainty (read at the given radius; 0.05 order more for the read-out of a 2 s record): a
+    line no single channel can tell from a polygon."""
     if not p["corr_order"]:
         return False
     seen = p["corr_order"] * p["given_radius"] / p["radius"]
