@@ -6,7 +6,9 @@ fastener spacing ``l_s``, so every wheel is excited at ``v / l_s``, order
 are not integers.
 
 Triggers: a line at order 8.89 (harmonic 2) nearer the harmonic than order 9.
-Does not: a line at order 9.00 (nearer the integer).
+Does not: a line at order 9.00 (nearer the integer), or a line on a harmonic that stands more
+than :data:`STANDS_OUT` times over the fundamental (a polygon on the harmonic: the fastener's
+own harmonics fall off, or rise a few times near a resonance).
 """
 
 from __future__ import annotations
@@ -79,15 +81,38 @@ def matching_tolerance(line: LineCandidate, ctx: ChannelContext, *, radius_uncer
 TOLERANCE_NEEDS = ("radius_uncertainty", "speed_uncertainty", "order_tolerance_bins", "max_order_tolerance")
 
 
+#: A line on a fastener harmonic (the 2nd or higher) more than this many times the fastener line's
+#: fundamental in the same channel stands out of the comb: it is not the fastener's. On one-wheel
+#: files of the simulator and the independent generator the fastener's own harmonics reached 4.9x
+#: the fundamental, and polygons that sat on a harmonic 1.5-83x
+#: (``benchmarks/history/2026-12-25-single10.md``).
+STANDS_OUT = 10.0
+
+
+def fundamental_amplitude(ctx: ChannelContext) -> float | None:
+    """The amplitude (m/s²) of this channel's line at the fastener order, or ``None`` when none is seen."""
+    if not ctx.fast_orders.size:
+        return None
+    f0 = float(ctx.fast_orders[0])
+    near = [c.amplitude for c in ctx.table.candidates if abs(c.order - f0) <= c.tolerance]
+    return max(near) if near else None
+
+
 def check(line: LineCandidate, ctx: ChannelContext, cfg: Settings, **tolerance_settings: float) -> str | None:
     """The reason when ``line`` is nearer a fastener harmonic than its integer order, else ``None``.
 
     ``cfg.harmonics`` is already in ``ctx.fast_orders`` (the harmonics searched); the line is matched
-    within :func:`matching_tolerance` (``tolerance_settings``: :data:`TOLERANCE_NEEDS`).
+    within :func:`matching_tolerance` (``tolerance_settings``: :data:`TOLERANCE_NEEDS`). A line on the
+    2nd or a higher harmonic more than :data:`STANDS_OUT` times the fundamental seen in the channel
+    is no fastener line.
     """
     tolerance = matching_tolerance(line, ctx, **tolerance_settings)
     k = fastener_harmonic(line.order, ctx.fast_orders, tolerance, abs(line.order - line.nearest))
-    return None if k is None else reason(k, ctx.fast_orders)
+    if k is None:
+        return None
+    if k >= 1 and (a0 := fundamental_amplitude(ctx)) is not None and line.amplitude > STANDS_OUT * a0:
+        return None
+    return reason(k, ctx.fast_orders)
 
 
 #: This rule's entry in the registry (:data:`polywheel.detect.rules.RULES`).
