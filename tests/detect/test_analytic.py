@@ -85,6 +85,23 @@ def test_worn_radius_fastener_harmonic_next_to_integer_not_reported():
     assert any(e.rule == "fastener" and "(harmonic 6 " in e.reason for e in f.excluded)
 
 
+@pytest.mark.parametrize(("polygon_mm", "harmonic_ms2", "stated"), [
+    (0.05, 0.0, True),  # a 50 m/s^2 polygon line on the 6th harmonic, 25x the 2 m/s^2 fundamental
+    (0.0, 10.0, False),  # the fastener's own 6th harmonic at 5x its fundamental
+])
+def test_a_line_standing_far_out_of_the_fastener_comb_is_not_the_fasteners(polygon_mm, harmonic_ms2, stated):
+    # R = 0.43103 m puts the 6th harmonic of 0.65 m fasteners on order 25; the file states the radius
+    # 0.2 % small, so the polygon's line and the harmonic both read 24.95: nearer the harmonic than 25
+    radius = 25 * 0.65 / (12 * math.pi)
+    rec = synth(harmonics={25: polygon_mm} if polygon_mm else {}, fastener=2.0, radius=radius, speed_kmh=300.0,
+                duration=4.0)
+    x = rec.channels["axlebox_1L"] + (_fastener_harmonic(rec, 6, harmonic_ms2) if harmonic_ms2 else 0.0)
+    given = Recording(channels={"axlebox_1L": x}, fs=rec.fs, speed=rec.speed, wheel_radius=radius * 0.998)
+    f = _run(given)
+    assert (25 in [o.order for o in f.orders]) is stated
+    assert any(e.rule == "fastener" and "(harmonic 6 " in e.reason for e in f.excluded) is not stated
+
+
 def _fastener_harmonic(rec, k, amp):
     x = np.cumsum(np.asarray(rec.speed_series())) / rec.fs
     return amp * np.sin(2 * math.pi * k * x / 0.65)

@@ -94,7 +94,7 @@ def fundamental_amplitude(ctx: ChannelContext) -> float | None:
     if not ctx.fast_orders.size:
         return None
     f0 = float(ctx.fast_orders[0])
-    near = [c.amplitude for c in ctx.table.candidates if abs(c.order - f0) <= c.tolerance]
+    near = [c.amplitude for c in (*ctx.table.candidates, *ctx.table.others) if abs(c.order - f0) <= c.tolerance]
     return max(near) if near else None
 
 
