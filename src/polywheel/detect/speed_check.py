@@ -12,9 +12,10 @@ times that factor, and every channel says so (:func:`check_speed`).
 A family at a mains frequency (16.7, 50, 60 Hz and multiples) is never taken
 for a slipped support line: electrical hum also has harmonics and is the same
 on every channel. Under a speed change a fixed tone is smeared on the distance
-axis, so there "at" means within half the speed's range of it. Nor is a family whose spacing, doubled, is plausible at the given speed: it may be
-the support line's second harmonic with its fundamental under the floor (the speed is kept and both
-readings are warned). When the lines fit neither the given speed nor a slip, a
+axis, so there "at" means within half the speed's range of it. Nor is a family
+whose spacing, doubled, is plausible at the given speed: it may be the support
+line's second harmonic with its fundamental under the floor (the speed is kept
+and both readings are warned). When the lines fit neither the given speed nor a slip, a
 warning names the speed range they would mean; the given speed is kept.
 """
 

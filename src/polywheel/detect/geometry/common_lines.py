@@ -181,11 +181,7 @@ def track_lines(
     out: list[TrackLine] = []
     for p in _strong_peaks(k, ratio, band_per_m):
         k1 = _refined(ratio, int(p), dk)
-        width = max(2 * dk, HARMONIC_TOLERANCE * 2 * k1)
-        near = np.flatnonzero(np.abs(k - 2 * k1) <= width)
-        if near.size == 0 or near[-1] >= k.size - 1:
-            continue
-        j = _harmonic_peak(ratio, near)
+        j = _harmonic_peak_near(ratio, k, 2 * k1, dk)
         if j is None or _known(k1, out, dk):
             continue
         out.append(_track_line(k1, v_mean, float(ratio[p]), float(ratio[j]), dk))
