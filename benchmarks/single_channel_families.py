@@ -18,17 +18,27 @@ single channel can tell from a polygon); electrical hum, three harmonics of 50 o
 0.5-3 m/s^2 (1 in 3); sensor noise 0.3-2 m/s^2; 2 s or 16 wheel revolutions (at most 5 s).
 
 ``collect`` analyses each record as a user would (``analyze``, defaults, no pictures) with the
-shipped attribution except that no line is dropped as noise, and keeps every stated line with its
-attribution features. ``rotate`` then chooses :attr:`AttributionModel.alone_drop_below` on two
-families (the largest F1 over both, the middle of the best interval on a log scale) and scores it
-once on the third, in every rotation; and reports the shipped value on each family. Scores: F1 of
-stated orders (either attribution; an order is a hit when it is a polygon order of the wheel),
-round wheels with any order stated, the lines dropped that were true.
+shipped attribution except that no line is dropped as noise and the ``contact_tone`` rule is off,
+and keeps every stated line with its attribution features. ``rotate`` then chooses
+:attr:`AttributionModel.alone_drop_below` on two families (the largest F1 over both, the middle of
+the best interval on a log scale) and scores it once on the third, in every rotation; then
+``contact_tone.MARGIN`` the same way (the tones applied to the collected lines first, as the
+analysis does); and reports the shipped values on each family. Scores: F1 of stated orders (either
+attribution; an order is a hit when it is a polygon order of the wheel), round wheels with any
+order stated, the lines dropped that were true.
+
+``--clusters K`` adds K records per family (from index :data:`CLUSTER_START`) whose wheel carries
+three polygons of adjacent orders, as worn wheels do: each order is the third-order tone ``2n - m``
+of the other two, so these records put a price on the tone rule, which the one- and two-polygon
+records cannot (there a true line is at most the tone of a true line and a false one). ``--pairs
+K`` adds K records (from :data:`PAIR_START`) whose polygon of order 2-18 carries its second
+harmonic at 0.1-0.6 of its size (a polygon that is not a sine): the price of the harmonic rules.
 
 Usage::
 
     python benchmarks/single_channel_families.py collect --n 150 --out /tmp/sc.jsonl [--families sim,indep]
-    python benchmarks/single_channel_families.py rotate /tmp/sc.jsonl [--partial /tmp/attr.jsonl ...]
+    python benchmarks/single_channel_families.py collect --n 0 --clusters 50 --pairs 50 --out /tmp/cl.jsonl
+    python benchmarks/single_channel_families.py rotate /tmp/sc.jsonl /tmp/cl.jsonl [--partial /tmp/attr.jsonl ...]
 
 ``--partial`` takes ``attribution_families.py`` collects made before this drop existed (or with it at
 0): a threshold that drops a true line of their one-box or one-wheelset views is not chosen (the
@@ -40,10 +50,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import functools
 import io
 import json
 import math
 import sys
+import types
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -57,6 +69,12 @@ FAMILIES = ("sim", "indep", "chain4")
 FS_CHOICES = (2000.0, 5000.0, 10000.0, 12800.0, 20000.0)
 #: alone_drop_below values tried by ``rotate`` (0: drop nothing)
 THRESHOLDS = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5)
+#: Records from this index on carry three polygons of adjacent orders (``collect --clusters``).
+CLUSTER_START = 1000
+#: Records from this index on carry a polygon and its second harmonic (``collect --pairs``).
+PAIR_START = 2000
+#: ``contact_tone.MARGIN`` values tried by ``rotate`` (0: the rule is off)
+MARGINS = (0.0, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)
 
 
 def band_limit_hz(fs: float) -> float:
@@ -78,6 +96,15 @@ def draw(family: str, i: int, seed: int = 0) -> dict[str, Any]:
     while len(polygons) < count:
         n = int(rng.integers(1, 9)) if rng.uniform() < 1 / 3 else int(rng.integers(1, 37))
         polygons[n] = round(float(math.exp(rng.uniform(math.log(0.02), math.log(0.10)))), 4)
+    if i >= PAIR_START:  # a polygon and its second harmonic, as a polygon that is not a sine carries it
+        crng = np.random.default_rng([seed, i, 1 + FAMILIES.index(family), 24])
+        first = int(crng.integers(2, 19))
+        a = round(float(math.exp(crng.uniform(math.log(0.02), math.log(0.10)))), 4)
+        polygons = {first: a, 2 * first: round(max(0.005, a * float(crng.uniform(0.1, 0.6))), 4)}
+    elif i >= CLUSTER_START:  # three adjacent orders, as worn wheels carry them (each the 2n - m tone of the others)
+        crng = np.random.default_rng([seed, i, 1 + FAMILIES.index(family), 23])
+        first = int(crng.integers(3, 31))
+        polygons = {first + j: round(float(math.exp(crng.uniform(math.log(0.02), math.log(0.10)))), 4) for j in range(3)}
     corr_order = float(rng.uniform(8.0, 40.0)) if rng.uniform() < 0.2 else 0.0
     corr_mm = round(float(rng.uniform(0.005, 0.02)), 4) if corr_order else 0.0
     hum_base = float(rng.choice([50.0, 50.0 / 3])) if rng.uniform() < 1 / 3 else 0.0
@@ -148,12 +175,14 @@ def record(p: dict[str, Any]) -> Any:
 def collect_one(p: dict[str, Any]) -> dict[str, Any]:
     """Analyse the record of ``p``: every stated line with its features (no line dropped as noise)."""
     import polywheel.detect.analysis as analysis
+    import polywheel.detect.rules.contact_tone as contact_tone
     from polywheel.detect import AnalysisConfig, analyze
     from polywheel.detect.attribution import DEFAULT_MODEL, attribute
 
     keep = dataclasses.replace(DEFAULT_MODEL, alone_drop_below=0.0)
-    plain = analysis.attribute
+    plain, plain_margin = analysis.attribute, contact_tone.MARGIN
     analysis.attribute = lambda r, e, c: attribute(r, e, c, keep)  # type: ignore[assignment]
+    contact_tone.MARGIN = 0.0  # every tone kept: ``rotate`` applies the rule at each margin
     cfg = AnalysisConfig(tf_picture=False)
     try:
         with contextlib.redirect_stderr(io.StringIO()):
@@ -163,6 +192,7 @@ def collect_one(p: dict[str, Any]) -> dict[str, Any]:
         f, err = None, f"{type(exc).__name__}: {exc}"
     finally:
         analysis.attribute = plain  # type: ignore[assignment]
+        contact_tone.MARGIN = plain_margin
     lines = []
     if f is not None:
         (c,) = f.channels
@@ -173,38 +203,54 @@ def collect_one(p: dict[str, Any]) -> dict[str, Any]:
     return p | {"error": err, "lines": lines, "corr_on_order": corr_on_order(p, cfg.radius_uncertainty)}
 
 
-def collect(families: Iterable[str], n: int, seed: int, out: Path) -> None:
-    """Append the records of each family missing from ``out`` (JSON lines)."""
+def collect(families: Iterable[str], n: int, seed: int, out: Path, clusters: int = 0, pairs: int = 0) -> None:
+    """Append the records of each family missing from ``out`` (JSON lines): ``n`` drawn as above, then
+    ``clusters`` of three adjacent orders and ``pairs`` of a polygon and its second harmonic."""
     done = set()
     if out.exists():
         done = {(r["family"], r["i"]) for r in map(json.loads, out.read_text().splitlines())}
     with out.open("a") as fh:
         for fam in families:
-            for i in range(n):
+            for i in [*range(n), *range(CLUSTER_START, CLUSTER_START + clusters), *range(PAIR_START, PAIR_START + pairs)]:
                 if (fam, i) not in done:
                     fh.write(json.dumps(collect_one(draw(fam, i, seed))) + "\n")
                     fh.flush()
 
 
-def stated(row: dict[str, Any], threshold: float) -> set[int]:
+@functools.lru_cache(maxsize=1)
+def _delta0_mm() -> float:
+    from polywheel.calibration.model import default_calibration
+    from polywheel.detect.rules.contact_harmonic import static_compression
+
+    return static_compression(default_calibration()) * 1e3
+
+
+def stated(row: dict[str, Any], threshold: float, margin: float | None = None) -> set[int]:
     """The orders stated on the record with ``alone_drop_below`` = ``threshold`` (every line of a
-    one-channel file is alone)."""
+    one-channel file is alone) and ``contact_tone.MARGIN`` = ``margin`` (``None``: the shipped one),
+    applied in the analysis' order: the tones first, then the drop."""
     from polywheel.detect.attribution import DEFAULT_MODEL, is_alone_noise
+    from polywheel.detect.rules import contact_tone
 
     m = dataclasses.replace(DEFAULT_MODEL, alone_drop_below=threshold)
-    return {s["order"] for s in row["lines"] if not (s["x"] and is_alone_noise(s["x"], m, witnessed=False))}
+    lines = [types.SimpleNamespace(order=s["order"], amplitude_mm=s["mm"]) for s in row["lines"]]
+    tones = contact_tone.tones_of(lines, _delta0_mm(), contact_tone.MARGIN if margin is None else margin)
+    return {s["order"] for s in row["lines"]
+            if s["order"] not in tones and not (s["x"] and is_alone_noise(s["x"], m, witnessed=False))}
 
 
-def score(rows: Sequence[dict[str, Any]], threshold: float, skip_corr_on_order: bool = False) -> dict[str, Any]:
-    """F1 of stated orders, round wheels with an order stated, true lines lost to the threshold."""
+def score(rows: Sequence[dict[str, Any]], threshold: float, skip_corr_on_order: bool = False,
+          margin: float | None = None) -> dict[str, Any]:
+    """F1 of stated orders, round wheels with an order stated, true lines lost to the threshold and
+    the tone margin (``None``: the shipped one)."""
     tp = fp = fn = alarms = rounds = lost = 0
     for r in rows:
         if skip_corr_on_order and r["corr_on_order"]:
             continue
         truth = {int(n) for n in r["polygons"]}
-        got = stated(r, threshold) if r["error"] is None else set()
+        got = stated(r, threshold, margin) if r["error"] is None else set()
         tp, fp, fn = tp + len(got & truth), fp + len(got - truth), fn + len(truth - got)
-        lost += len((stated(r, 0.0) - got) & truth)
+        lost += len((stated(r, 0.0, 0.0) - got) & truth)
         if not truth:
             rounds += 1
             alarms += bool(got)
@@ -285,6 +331,35 @@ def rotate(rows: Sequence[dict[str, Any]], collects: Sequence[dict[str, Any]] = 
               f"{sum(r['corr_on_order'] for r in mine)}")
 
 
+def rotate_margin(rows: Sequence[dict[str, Any]]) -> None:
+    """Print the held-out table of ``contact_tone.MARGIN`` (chosen as the threshold is, among
+    :data:`MARGINS`, ``alone_drop_below`` at the shipped value)."""
+    from polywheel.detect.attribution import DEFAULT_MODEL
+    from polywheel.detect.rules import contact_tone
+
+    t = DEFAULT_MODEL.alone_drop_below
+    fams = [f for f in FAMILIES if any(r["family"] == f for r in rows)]
+
+    def key(margin: float, families: Sequence[str]) -> tuple[float, float]:
+        f1s = [score([r for r in rows if r["family"] == f], t, margin=margin)["f1"] for f in families]
+        return round(sum(f1s), 6), round(min(f1s), 6)
+
+    def chosen(families: Sequence[str]) -> float:
+        keys = [key(m, families) for m in MARGINS]
+        run = [m for m, k in zip(MARGINS, keys, strict=True) if k == max(keys)]
+        return 0.0 if run[0] == 0.0 else float(math.exp(0.5 * (math.log(run[0]) + math.log(run[-1]))))
+
+    print("\n| held out | chosen on | contact_tone margin | F1 (rule off) | F1 | true lines lost |\n|---|---|---|---|---|---|")
+    for f in fams:
+        train = [g for g in fams if g != f]
+        m = chosen(train)
+        mine = [r for r in rows if r["family"] == f]
+        s0, s1 = score(mine, t, margin=0.0), score(mine, t, margin=m)
+        lost = s1["fn"] - s0["fn"]
+        print(f"| {f} | {', '.join(train)} | {m:g} | {s0['f1']:.3f} | {s1['f1']:.3f} | {lost} |")
+    print(f"\nchosen on all families: {chosen(fams):g}; shipped: {contact_tone.MARGIN:g}")
+
+
 def failures(rows: Sequence[dict[str, Any]], threshold: float) -> None:
     """Every record whose stated orders differ from its truth at ``threshold``."""
     for r in rows:
@@ -301,6 +376,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
     c = sub.add_parser("collect")
     c.add_argument("--n", type=int, default=150, help="records per family")
+    c.add_argument("--clusters", type=int, default=0,
+                   help="records per family with three polygons of adjacent orders (the tone rule's cost)")
+    c.add_argument("--pairs", type=int, default=0,
+                   help="records per family with a polygon and its second harmonic (the harmonic rules' cost)")
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--families", default=",".join(FAMILIES))
     c.add_argument("--out", type=Path, required=True, help="JSON lines (appended; records there are skipped)")
@@ -316,11 +395,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         fams = args.families.split(",")
         if unknown := sorted(set(fams) - set(FAMILIES)):
             raise SystemExit(f"error: unknown families {unknown}; choose among {', '.join(FAMILIES)}")
-        collect(fams, args.n, args.seed, args.out)
+        collect(fams, args.n, args.seed, args.out, args.clusters, args.pairs)
         return 0
     rows = [json.loads(line) for p in args.paths for line in p.read_text().splitlines()]
     collects = [json.loads(line) for p in args.partial for line in p.read_text().splitlines()]
     rotate(rows, collects)
+    rotate_margin(rows)
     if args.failures is not None:
         failures(rows, args.failures)
     return 0

@@ -324,7 +324,7 @@ def test_registry_order_and_unique_codes():
         "observable_band", "sideband", "fastener", "track_period", "fixed_frequency", "contact_harmonic", "resonance",
         "corrugation_stretch",
         "threshold", "track_wavelength", "non_integer", "track_fixed", "common_mode", "crosstalk", "crosstalk_residue",
-        "rail_common",
+        "rail_common", "contact_tone",
     )
     assert len(set(RULE_CODES)) == len(RULE_CODES)
     scopes = [r.scope for r in RULES]
