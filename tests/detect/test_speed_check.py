@@ -67,6 +67,24 @@ def test_hum_smeared_by_the_speed_change_is_not_taken_for_a_slipped_fastener_lin
     assert check.factor == 1.0 and check.slip is None
 
 
+@pytest.mark.parametrize(("n", "radius", "given", "kept"), [
+    (3, 0.432, 294.0, True),  # 0.905 m at the given speed; x0.6214 (km/h typed as mph) 0.562 m
+    (7, 0.46, 200.0, True),  # 0.413 m; x1.609 (mph typed as km/h) 0.665 m
+    (16, 0.46, 300.0 / 3.6, False),  # 0.181 m; x3.6 (m/s typed as km/h) 0.650 m: the default vehicle's slip
+])
+def test_a_family_on_a_low_whole_order_of_the_wheel_is_no_slip(n, radius, given, kept):
+    # a polygon of order n with its harmonics: spacing 2 pi R / n at the given speed. A slipped support line
+    # lands within n x 0.7 % (radius uncertainty 0.006, the spectrum's resolution 0.001) of a whole order
+    # by chance 2 n x 0.007 of the time: 4.2 % at order 3 and 9.8 % at 7 (read as the polygon, the speed
+    # kept), 22 % at 16 (the slip stands)
+    line = _line(2 * math.pi * radius / n, given)
+    check = check_speed([line], given, radii_m=(radius,), radius_uncertainty=0.006)
+    assert (check.factor == 1.0) is kept
+    if kept:
+        assert check.warning is not None and f"a polygon of order {n} with its harmonics" in check.warning
+    assert check_speed([line], given).factor != 1.0  # without the radii: the slip as before
+
+
 def test_lines_that_fit_no_speed_are_warned_and_the_speed_kept():
     check = check_speed([_line(1.5, 200.0)], 200.0)  # 1.5 m: x3.6, /3.6, x1.609, /1.609 all outside 0.5-0.8
     assert check.factor == 1.0 and check.warning is not None and "check the speed" in check.warning

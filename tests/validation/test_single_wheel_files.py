@@ -99,3 +99,20 @@ def test_hum_smeared_by_a_speed_ramp_is_not_read_as_a_speed_slip():
     f = analyze(Recording(channels={"axlebox_1L": acc}, fs=fs, speed=rec.speed, wheel_radius=0.46108), config=CFG)
     assert "speed_check" not in f.geometry
     assert [o.order for o in f.channels[0].orders] == [7]
+
+
+def test_a_low_order_polygon_with_its_harmonics_is_not_read_as_a_speed_slip():
+    # chain4 record 134: orders 3 (0.092 mm) and 9 at 294 km/h, whole-record corrugation of order 21.5.
+    # The polygon's family (90.2 Hz and its harmonics) read at the given speed as a support line 0.906 m
+    # apart, and at x0.6214 (km/h typed as mph) as 0.563 m: the record was analysed at 182.7 km/h and
+    # both polygons lost. The family sits on order 3 of the wheel, where a slipped support line lands
+    # by chance about 1 time in 15: the speed is kept and both readings are warned.
+    r = 0.43239
+    sig = chain4.generate(speed_kmh=294.041, duration=2.0, fs=20_000.0, radius=r, polygon_mm={9: 0.0549, 3: 0.0915},
+                          noise_rms=1.32, seed=262954978, corrugation=(2 * math.pi * r / 21.5487, 0.0065))
+    f = analyze(Recording(channels={"axlebox_1L": sig.acc}, fs=sig.fs, speed=sig.speed_mps, wheel_radius=0.43119),
+                config=CFG)
+    (c,) = f.channels
+    assert c.speed_kmh == pytest.approx(294.041, rel=1e-3)
+    assert [o.order for o in c.orders] == [3, 9]
+    assert any("a polygon of order 3 with its harmonics" in w and "the given speed is used" in w for w in f.warnings)

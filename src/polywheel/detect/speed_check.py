@@ -15,12 +15,20 @@ on every channel. Under a speed change a fixed tone is smeared on the distance
 axis, so there "at" means within half the speed's range of it. Nor is a family
 whose spacing, doubled, is plausible at the given speed: it may be the support
 line's second harmonic with its fundamental under the floor (the speed is kept
-and both readings are warned). When the lines fit neither the given speed nor a slip, a
+and both readings are warned). Nor is a family whose fundamental sits on a low whole order of a
+recorded wheel at the given speed: a polygon with its harmonics (an order-3 polygon of a lathe's
+three-jaw chuck) makes such a family, while a slipped support line lands within the radius
+uncertainty of a whole order ``n`` by chance with a probability of about ``2 n`` times that
+uncertainty; under :data:`MAX_WHOLE_ORDER_CHANCE` (orders up to 8 at the default 0.006) the
+polygon is the likelier reading, and the speed is kept and both readings are warned. Above it
+(the default vehicle's sleepers read in m/s as km/h land on order 16.007) the slip stands. When
+the lines fit neither the given speed nor a slip, a
 warning names the speed range they would mean; the given speed is kept.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 from polywheel.detect.geometry.common_lines import (
@@ -31,7 +39,7 @@ from polywheel.detect.geometry.common_lines import (
 )
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
-__all__ = ["SLIPS", "SpeedCheck", "check_speed"]
+__all__ = ["MAX_WHOLE_ORDER_CHANCE", "SLIPS", "SpeedCheck", "check_speed", "polygon_order_of"]
 
 #: Known unit slips: (factor true / given, what was typed).
 SLIPS: tuple[tuple[float, str], ...] = (
@@ -44,6 +52,9 @@ SLIPS: tuple[tuple[float, str], ...] = (
 _UNEXPLAINED_SNR = 30.0
 #: Below this speed (km/h) a corrected speed is not believed.
 _MIN_CORRECTED_KMH = 10.0
+#: A slip family on a whole wheel order is read as a polygon's when a slipped support line would land
+#: that near a whole order by chance less often than this (``2 n`` x the order's relative tolerance).
+MAX_WHOLE_ORDER_CHANCE = 0.1
 
 
 @dataclass(frozen=True)
@@ -68,7 +79,21 @@ class SpeedCheck:
     fastener: TrackLine | None = None
 
 
-def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 0.0) -> SpeedCheck:
+def polygon_order_of(line: TrackLine, radii_m: tuple[float, ...], radius_uncertainty: float) -> int | None:
+    """The low whole order of one of ``radii_m`` the family's fundamental sits on at the given speed,
+    or ``None``: within ``n (radius_uncertainty + line.resolution)`` of ``n``, where a slipped support
+    line would land by chance less often than :data:`MAX_WHOLE_ORDER_CHANCE`."""
+    tolerance = radius_uncertainty + line.resolution
+    for radius in radii_m:
+        order = 2.0 * math.pi * radius / line.spacing_m
+        n = round(order)
+        if n >= 1 and abs(order - n) <= n * tolerance and 2.0 * n * tolerance < MAX_WHOLE_ORDER_CHANCE:
+            return int(n)
+    return None
+
+
+def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 0.0,
+                radii_m: tuple[float, ...] = (), radius_uncertainty: float = 0.0) -> SpeedCheck:
     """Compare the given (mean) speed with the record's track-line families.
 
     Parameters
@@ -81,6 +106,11 @@ def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 
         Half the given speed's range over its mean: a family this close to a mains frequency
         (:func:`~polywheel.detect.geometry.common_lines.at_mains`) may be hum smeared by the speed
         change, and is never taken for a slipped support line.
+    radii_m : tuple of float
+        The recorded wheels' radii (m): a family on a low whole order of one of them may be a polygon
+        with its harmonics (:func:`polygon_order_of`), and the given speed is then kept.
+    radius_uncertainty : float
+        How far a stated radius may be off (relative).
 
     Returns
     -------
@@ -107,6 +137,14 @@ def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 
                 f"spacing {line.spacing_m:.3f} m at the given {given_kmh:.1f} km/h) is either the fastener passing "
                 f"line at {corrected:.1f} km/h ({slip}, x{factor:.4g}; spacing {line.spacing_m * factor:.3f} m) or the "
                 f"second harmonic of a support line at {2 * line.spacing_m:.3f} m whose fundamental is under the floor; "
+                "the given speed is used - check the speed (--speed-kmh / the speed column)"
+            ))
+        if (n := polygon_order_of(line, radii_m, radius_uncertainty)) is not None:
+            return SpeedCheck(warning=(
+                f"speed: the record's strongest common line family ({line.frequency_hz:.1f} Hz with harmonics, "
+                f"spacing {line.spacing_m:.3f} m at the given {given_kmh:.1f} km/h) is either the fastener passing "
+                f"line at {corrected:.1f} km/h ({slip}, x{factor:.4g}; spacing {line.spacing_m * factor:.3f} m) or a "
+                f"polygon of order {n} with its harmonics (the family sits on that whole order of the wheel); "
                 "the given speed is used - check the speed (--speed-kmh / the speed column)"
             ))
         warning = (

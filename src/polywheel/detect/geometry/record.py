@@ -157,7 +157,8 @@ def resolve_geometry(
     if cfg.speed_from_fastener and lines:
         given_kmh = 3.6 * float(np.mean(speed_mps))
         spread = 0.5 * float(np.ptp(speed_mps)) / max(float(np.mean(speed_mps)), 1e-9)
-        check = check_speed(lines, given_kmh, spread)
+        radii = tuple(sorted({float(radius_of(recording, n)) for n in live_names}))
+        check = check_speed(lines, given_kmh, spread, radii, cfg.radius_uncertainty)
         if check.warning is not None:
             out.warnings.append(check.warning)
             out.geometry["speed_check"] = {
