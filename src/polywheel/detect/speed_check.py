@@ -19,7 +19,7 @@ and both readings are warned). Nor is a family whose fundamental sits on a low w
 recorded wheel at the given speed: a polygon with its harmonics (an order-3 polygon of a lathe's
 three-jaw chuck) makes such a family, while a slipped support line lands within the radius
 uncertainty of a whole order ``n`` by chance with a probability of about ``2 n`` times that
-uncertainty; under :data:`MAX_WHOLE_ORDER_CHANCE` (orders up to 8 at the default 0.006) the
+uncertainty; under :data:`MAX_WHOLE_ORDER_CHANCE` (orders up to 7 or 8 at the default 0.006) the
 polygon is the likelier reading, and the speed is kept and both readings are warned. Above it
 (the default vehicle's sleepers read in m/s as km/h land on order 16.007) the slip stands. When
 the lines fit neither the given speed nor a slip, a

@@ -19,14 +19,15 @@ most ``(3/16) e_n^2 e_m F0``, a polygon of size
 
 ``eps_3 = a_n^2 a_m / (8 delta0^2)``  (orders ``|2n - m|``, ``2n + m``; an upper bound).
 
-The compressions ``a`` are taken as the lines' own sizes in mm: above the wheel-on-track
-resonance the wheel barely follows a polygon, so the contact takes nearly all of it. Past the
+The compressions ``a`` are taken as the lines' own sizes in mm, as if the contact carried the whole
+polygon: an upper bound, since the wheel and the rail follow part of it (on the simulator most of
+it: see the harmonics below), which holds on a vehicle the calibration does not know. Past the
 loss of contact (``e > 1``) the series grows without bound while the force is a train of pulses
 whose harmonics stay under the static load: no tone is taken larger than ``F0``, the size
-``delta0 / 1.5`` (:data:`MAX_TONE_FORCE`). A line is excluded when it is weaker than both lines that make it and at most :data:`MARGIN` times that
-size. The lines are judged from the strongest down, each against the stronger lines kept so
-far, so a tone never makes another: of three lines ``n``, ``m``, ``n + m`` (each one the sum or
-difference of the other two) the weakest goes.
+``delta0 / 1.5`` (:data:`MAX_TONE_FORCE`). A line is excluded when it is weaker than both lines
+that make it and at most :data:`MARGIN` times that size. The lines are judged from the strongest
+down, each against the stronger lines kept so far, so a tone never makes another: of three lines
+``n``, ``m``, ``n + m`` (each one the sum or difference of the other two) the weakest goes.
 
 Harmonics of one line (``2n``, ``3n``) are ``contact_harmonic``'s, on the force read through the
 calibration's loss-of-contact line. The same upper bound for them (``a_n^2 / (8 delta0)`` at
@@ -43,16 +44,17 @@ under 38 and 29 µm; never over 44 µm (the default vehicle, ``delta0`` 0.066 mm
 the cross-channel rules, so another wheel's line removed as cross-talk is not taken for one of
 this wheel's.
 
-The margin (1) was chosen on two generator families and scored on the third
-(``benchmarks/single_channel_families.py rotate``, with records of three adjacent polygons, where
-each is the ``2n - m`` of the others, to price it; ``benchmarks/history/2026-12-25-tones11.md``).
-The sizes are read through the calibration, so a vehicle whose response differs from the
-calibration's reads the lines and their tones differently. The tones of the chain4 model
-(nonlinear Hertz contact, integrated in time) read 0.07-0.9 x the size (one at 1.1); those of the
-simulator's wheelset model 2.3-10 x (the shipped calibration reads its polygons low: 0.6-0.7 x).
-True polygons at a tone's order read 1.03 x and more on chain4 but one at 0.32 x, 0.58 and 0.70 x
-and then 1.9 x and more on the independent model (which makes no tones), 2.2 x and more on the
-simulator.
+The margin, 1, is the bound's own value, not fitted. ``benchmarks/single_channel_families.py
+rotate`` chooses it on two generator families and scores it on the third, with records of three
+adjacent polygons (each the ``2n - m`` of the others) to price it: held out, the simulator and the
+independent model get 1; chain4, chosen on the other two (which make no tones to remove), gets the
+rule off (``benchmarks/history/2026-12-25-tones11.md``). The sizes are read through the
+calibration, so a vehicle whose response differs from the calibration's reads the lines and their
+tones differently. Lines at a tone's order that are no polygon read from 0.07 x the size up on
+chain4 (nonlinear Hertz contact, integrated in time; most under 1) and from 0.24 x up on the
+simulator's wheelset model (the shipped calibration reads its polygons 0.6-0.7 x, its tones large);
+true polygons there read from 1.03 x up on chain4 but one at 0.32 x, 0.58 and 0.70 x and then from
+1.9 x up on the independent model (which makes no tones), from 2.2 x up on the simulator.
 
 Static compression ``delta0``: the calibration's vehicle
 (:func:`polywheel.detect.rules.contact_harmonic.static_compression`).
