@@ -211,16 +211,21 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
     import polywheel.detect.analysis as analysis
     from polywheel.detect import AnalysisConfig, analyze
     from polywheel.detect.attribution import (
+        DEFAULT_MODEL,
         AttributionModel,
         attribute,
+        is_alone_noise,
         on_both_rails,
         partner_dominance,
         rail_witnesses,
         shared_partner_path,
+        witness_boxes,
     )
     from polywheel.detect.order_precision import off_order_sigmas
 
-    keep_all = AttributionModel(drop_below=0.0, confirm_at=0.0)
+    # every line kept, the lone ones too: the shipped drop of a lone line is marked ("lone_dropped"),
+    # and load() leaves such lines out, as the analysis does
+    keep_all = AttributionModel(drop_below=0.0, confirm_at=0.0, alone_drop_below=0.0)
     seen: dict[str, Any] = {}
 
     def _attribute(r: Any, e: Any, c: Any) -> Any:
@@ -261,12 +266,14 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
                 both = len(on_both_rails(o, c.channel, ev_view, cfg))
                 off_z = off_order_sigmas(int(o.order), ev_view.channels[c.channel], cfg) \
                     if c.channel in ev_view.channels else 0.0
+                lone = bool(x) and is_alone_noise(list(x or ()), DEFAULT_MODEL,
+                                                  bool(witness_boxes(int(o.order), c.channel, ev_view)))
                 stated.append({"wheel": w, "order": int(o.order), "mm": round(float(o.amplitude_mm), 5),
                                "x": [round(float(v), 4) for v in (x or ())],
                                "partner": None if partner is None else round(partner, 4),
                                "rail": [round(rail[0], 4), rail[1]],
                                "path": None if path is None else round(path, 4), "both": both,
-                               "off_z": round(off_z, 3),
+                               "off_z": round(off_z, 3), "lone_dropped": lone,
                                "unresolved": o.attribution == "unresolved", "possible": list(o.possible_wheels),
                                "true": int(o.order) in {int(n) for n in truth.get(w, {})}})
         want = [{"wheel": w, "order": int(n)} for w in wheels for n in truth.get(w, {})]
@@ -435,12 +442,15 @@ def _unresolved(s: dict[str, Any], model: Any, rail_boxes: int) -> bool:
 
 
 def load(path: Path) -> list[dict[str, Any]]:
-    """The collected rows of ``path``; a line collected before ``partner`` was stored gets it from
-    the whole-car view's stored lines (whole car, ``--channel``) or its ``dominance`` (a wheelset
-    file: the partner is the only other box), None in a file of one box."""
+    """The collected rows of ``path``, without the lone lines the shipped drop takes (``lone_dropped``:
+    collected, and read by ``single_channel_families.py rotate --partial``, but not stated); a line
+    collected before ``partner`` was stored gets it from the whole-car view's stored lines (whole car,
+    ``--channel``) or its ``dominance`` (a wheelset file: the partner is the only other box), None in a
+    file of one box."""
     rows = [json.loads(line) for line in path.read_text().splitlines()]
     whole = {(r["family"], r["car"]): r["lines"] for r in rows if r["view"] == "whole"}
     for r in rows:
+        r["stated"] = [s for s in r["stated"] if not s.get("lone_dropped")]
         lines = whole[(r["family"], r["car"])]
         for s in r["stated"]:
             if "partner" in s:

@@ -40,8 +40,9 @@ Usage::
     python benchmarks/single_channel_families.py collect --n 0 --clusters 50 --pairs 50 --out /tmp/cl.jsonl
     python benchmarks/single_channel_families.py rotate /tmp/sc.jsonl /tmp/cl.jsonl [--partial /tmp/attr.jsonl ...]
 
-``--partial`` takes ``attribution_families.py`` collects made before this drop existed (or with it at
-0): a threshold that drops a true line of their one-box or one-wheelset views is not chosen (the
+``--partial`` takes ``attribution_families.py`` collects (they keep the lone lines the drop takes,
+marked ``lone_dropped``; those made on 2026-12-25 before the mark, with the drop at 0.4, lack them):
+a threshold that drops a true line of their one-box or one-wheelset views is not chosen (the
 partial-car recall check).
 """
 
@@ -260,7 +261,7 @@ def score(rows: Sequence[dict[str, Any]], threshold: float, skip_corr_on_order: 
 
 def partial_recall(collects: Sequence[dict[str, Any]], threshold: float) -> dict[tuple[str, str], tuple[int, int]]:
     """(family, condition) -> (true lines stated, true lines) over the one-box and one-wheelset views of
-    ``attribution_families.py`` collects made without this drop, with ``alone_drop_below`` =
+    ``attribution_families.py`` collects (every line, the lone ones too), with ``alone_drop_below`` =
     ``threshold``. A line is alone when the features it was collected with hold no witness
     (dominance, copies and phase lock all 0: exact for one box, and for a wheelset whose partner is
     of another wheel size)."""
@@ -386,7 +387,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     r = sub.add_parser("rotate")
     r.add_argument("paths", type=Path, nargs="+")
     r.add_argument("--partial", type=Path, nargs="*", default=[], metavar="COLLECT",
-                   help="attribution_families.py collects (made with alone_drop_below 0): choose only thresholds "
+                   help="attribution_families.py collects (every lone line kept): choose only thresholds "
                    "that lose none of their partial views' true lines")
     r.add_argument("--failures", type=float, default=None, metavar="THRESHOLD",
                    help="also list every record wrong at this alone_drop_below")
