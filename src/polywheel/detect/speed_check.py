@@ -92,6 +92,16 @@ def polygon_order_of(line: TrackLine, radii_m: tuple[float, ...], radius_uncerta
     return None
 
 
+def _either(line: TrackLine, given_kmh: float, factor: float, slip: str, other: str) -> SpeedCheck:
+    """The given speed kept, warned: ``line`` is the support line at the slipped speed or ``other``."""
+    return SpeedCheck(warning=(
+        f"speed: the record's strongest common line family ({line.frequency_hz:.1f} Hz with harmonics, "
+        f"spacing {line.spacing_m:.3f} m at the given {given_kmh:.1f} km/h) is either the fastener passing "
+        f"line at {given_kmh * factor:.1f} km/h ({slip}, x{factor:.4g}; spacing {line.spacing_m * factor:.3f} m) "
+        f"or {other}; the given speed is used - check the speed (--speed-kmh / the speed column)"
+    ))
+
+
 def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 0.0,
                 radii_m: tuple[float, ...] = (), radius_uncertainty: float = 0.0) -> SpeedCheck:
     """Compare the given (mean) speed with the record's track-line families.
@@ -132,21 +142,12 @@ def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 
         if fastener_line([line], 2.0) is not None:
             # as plausible: the support line's second harmonic, its fundamental under the floor (at metro
             # speeds under the P2 resonance; 0.325 m read x1.609 is 0.523 m, x2 0.65 m)
-            return SpeedCheck(warning=(
-                f"speed: the record's strongest common line family ({line.frequency_hz:.1f} Hz with harmonics, "
-                f"spacing {line.spacing_m:.3f} m at the given {given_kmh:.1f} km/h) is either the fastener passing "
-                f"line at {corrected:.1f} km/h ({slip}, x{factor:.4g}; spacing {line.spacing_m * factor:.3f} m) or the "
-                f"second harmonic of a support line at {2 * line.spacing_m:.3f} m whose fundamental is under the floor; "
-                "the given speed is used - check the speed (--speed-kmh / the speed column)"
-            ))
+            return _either(line, given_kmh, factor, slip, (
+                f"the second harmonic of a support line at {2 * line.spacing_m:.3f} m whose fundamental is under the "
+                "floor"))
         if (n := polygon_order_of(line, radii_m, radius_uncertainty)) is not None:
-            return SpeedCheck(warning=(
-                f"speed: the record's strongest common line family ({line.frequency_hz:.1f} Hz with harmonics, "
-                f"spacing {line.spacing_m:.3f} m at the given {given_kmh:.1f} km/h) is either the fastener passing "
-                f"line at {corrected:.1f} km/h ({slip}, x{factor:.4g}; spacing {line.spacing_m * factor:.3f} m) or a "
-                f"polygon of order {n} with its harmonics (the family sits on that whole order of the wheel); "
-                "the given speed is used - check the speed (--speed-kmh / the speed column)"
-            ))
+            return _either(line, given_kmh, factor, slip, (
+                f"a polygon of order {n} with its harmonics (the family sits on that whole order of the wheel)"))
         warning = (
             f"speed: the given {given_kmh:.1f} km/h cannot be right - the record's fastener passing line "
             f"({line.frequency_hz:.1f} Hz, with its harmonics on every axle box) would mean a support spacing of "
