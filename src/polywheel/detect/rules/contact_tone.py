@@ -74,7 +74,7 @@ from polywheel.detect.findings import ChannelFindings, OrderFinding
 from polywheel.detect.rules._rule import Rule
 from polywheel.detect.rules.contact_harmonic import static_compression
 
-__all__ = ["CODE", "MARGIN", "MAX_TONE_FORCE", "apply", "tone_size_mm", "tones_of"]
+__all__ = ["CODE", "MARGIN", "MAX_TONE_FORCE", "apply", "tone_kind", "tone_size_mm", "tones_of"]
 
 CODE = "contact_tone"
 #: A line is a tone when at most this many times the tone's predicted size (0: the rule is off).
@@ -84,16 +84,25 @@ MARGIN = 1.0
 MAX_TONE_FORCE = 1.0
 
 
+def tone_kind(order: int, n: OrderFinding, m: OrderFinding) -> int | None:
+    """2 when ``order`` is the sum or difference of the lines' orders, 3 when it is ``|2n - m|`` or
+    ``2n + m``, else ``None``."""
+    if order in (n.order + m.order, abs(n.order - m.order)):
+        return 2
+    if order in (abs(2 * n.order - m.order), 2 * n.order + m.order):
+        return 3
+    return None
+
+
 def tone_size_mm(order: int, n: OrderFinding, m: OrderFinding, delta0_mm: float) -> float | None:
     """The size (mm) of the contact's tone at ``order`` from the lines ``n`` and ``m`` (distinct
     orders), or ``None`` when ``order`` is none of their second- or third-order tones."""
+    kind = tone_kind(order, n, m)
+    if kind is None:
+        return None
     a_n, a_m = n.amplitude_mm, m.amplitude_mm
-    largest = MAX_TONE_FORCE * delta0_mm / 1.5
-    if order in (n.order + m.order, abs(n.order - m.order)):
-        return min(a_n * a_m / (4.0 * delta0_mm), largest)
-    if order in (abs(2 * n.order - m.order), 2 * n.order + m.order):
-        return min(a_n**2 * a_m / (8.0 * delta0_mm**2), largest)
-    return None
+    size = a_n * a_m / (4.0 * delta0_mm) if kind == 2 else a_n**2 * a_m / (8.0 * delta0_mm**2)
+    return min(size, MAX_TONE_FORCE * delta0_mm / 1.5)
 
 
 def _pairs(kept: Sequence[OrderFinding]) -> Iterator[tuple[OrderFinding, OrderFinding]]:
@@ -112,7 +121,7 @@ def _explained(line: OrderFinding, kept: Sequence[OrderFinding], delta0_mm: floa
             continue
         size = tone_size_mm(line.order, n, m, delta0_mm)
         if size is not None and line.amplitude_mm <= margin * size:
-            kind = "sum or difference" if line.order in (n.order + m.order, abs(n.order - m.order)) else "third-order"
+            kind = "sum or difference" if tone_kind(line.order, n, m) == 2 else "third-order"
             return (
                 f"contact tone: order {line.order} is the Hertz contact's {kind} tone of orders {n.order} "
                 f"({n.amplitude_mm:.3g} mm) and {m.order} ({m.amplitude_mm:.3g} mm) of this wheel, about "
