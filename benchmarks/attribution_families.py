@@ -266,7 +266,7 @@ def collect_case(case: dict[str, Any]) -> list[dict[str, Any]]:
                 both = len(on_both_rails(o, c.channel, ev_view, cfg))
                 off_z = off_order_sigmas(int(o.order), ev_view.channels[c.channel], cfg) \
                     if c.channel in ev_view.channels else 0.0
-                lone = bool(x) and is_alone_noise(list(x or ()), DEFAULT_MODEL,
+                lone = bool(x) and is_alone_noise(x or (), DEFAULT_MODEL,
                                                   bool(witness_boxes(int(o.order), c.channel, ev_view)))
                 stated.append({"wheel": w, "order": int(o.order), "mm": round(float(o.amplitude_mm), 5),
                                "x": [round(float(v), 4) for v in (x or ())],

@@ -281,6 +281,15 @@ def partial_recall(collects: Sequence[dict[str, Any]], threshold: float) -> dict
     return out
 
 
+def middle_of_best(values: Sequence[float], keys: Sequence[tuple[float, float]]) -> float:
+    """The middle, on a log scale, of the ``values`` whose key is the best (0 when 0 is among them)."""
+    best = max(keys)
+    run = [v for v, k in zip(values, keys, strict=True) if k == best]
+    if run[0] == 0.0:
+        return 0.0
+    return float(math.exp(0.5 * (math.log(run[0]) + math.log(run[-1]))))
+
+
 def choose(rows: Sequence[dict[str, Any]], families: Sequence[str],
            collects: Sequence[dict[str, Any]] = ()) -> float:
     """The threshold of the best summed F1 over ``families`` (the worst family's F1 breaks ties), the
@@ -293,12 +302,7 @@ def choose(rows: Sequence[dict[str, Any]], families: Sequence[str],
 
     base = partial_recall(collects, 0.0) if collects else {}
     allowed = [t for t in THRESHOLDS if not collects or partial_recall(collects, t) == base]
-    keys = [key(t) if t in allowed else (-math.inf, -math.inf) for t in THRESHOLDS]
-    best = max(keys)
-    run = [t for t, k in zip(THRESHOLDS, keys, strict=True) if k == best]
-    if run[0] == 0.0:
-        return 0.0
-    return float(math.exp(0.5 * (math.log(run[0]) + math.log(run[-1]))))
+    return middle_of_best(THRESHOLDS, [key(t) if t in allowed else (-math.inf, -math.inf) for t in THRESHOLDS])
 
 
 def rotate(rows: Sequence[dict[str, Any]], collects: Sequence[dict[str, Any]] = ()) -> None:
@@ -346,9 +350,7 @@ def rotate_margin(rows: Sequence[dict[str, Any]]) -> None:
         return round(sum(f1s), 6), round(min(f1s), 6)
 
     def chosen(families: Sequence[str]) -> float:
-        keys = [key(m, families) for m in MARGINS]
-        run = [m for m, k in zip(MARGINS, keys, strict=True) if k == max(keys)]
-        return 0.0 if run[0] == 0.0 else float(math.exp(0.5 * (math.log(run[0]) + math.log(run[-1]))))
+        return middle_of_best(MARGINS, [key(m, families) for m in MARGINS])
 
     print("\n| held out | chosen on | contact_tone margin | F1 (rule off) | F1 | true lines lost |\n|---|---|---|---|---|---|")
     for f in fams:
