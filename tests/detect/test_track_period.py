@@ -168,3 +168,25 @@ def test_simulator_polygon_beside_an_unresolved_comb_is_kept():
     # (2.9 m) near the detection threshold (issue 22's simulator round car: still open)
     others = [x for w, v in o.items() if w not in ("1R", "3L") for x in v.values()]
     assert all(x.state == "tentative" and x.order == 1 for x in others), o
+
+
+@pytest.mark.parametrize("speed_kmh", [80.0, 123.0, 200.0])
+def test_a_worn_wheels_adjacent_polygons_are_no_track_period(speed_kmh):
+    # one-channel families (issue 22): three adjacent orders of one wheel fill a comb every wheel
+    # circumference (2.89 m here), and the period search, with one channel's spectrum for the median,
+    # took it for a slab and removed the polygons as its harmonics (none or one of the three was stated)
+    sig = ind.generate(speed_kmh=speed_kmh, duration=3.0, polygon_mm={6: 0.04, 7: 0.05, 8: 0.04}, seed=2)
+    f = analyze(ind.recording(sig), config=CFG)
+    assert "track_period_m" not in f.geometry
+    assert [o.order for o in f.channels[0].orders] == [6, 7, 8]
+
+
+def test_wheel_circumference_within_the_radius_uncertainty():
+    from polywheel.detect.geometry.period import wheel_circumference
+
+    circumference = 2.0 * math.pi * 0.46
+    for off, radius_uncertainty, expected in [(0.005, 0.006, 0.46), (0.007, 0.006, None), (0.001, 0.0, None),
+                                              (0.0002, 0.0, 0.46), (-0.005, 0.006, 0.46)]:
+        # a period off by ``off`` of the circumference, read to 1e-4 (3 sigma 3e-4)
+        got = wheel_circumference(circumference * (1 + off), 1e-4, (0.42, 0.46), radius_uncertainty)
+        assert got == expected, (off, radius_uncertainty)

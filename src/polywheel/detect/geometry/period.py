@@ -40,6 +40,7 @@ __all__ = [
     "on_comb",
     "nearest_harmonic",
     "comb_harmonic",
+    "wheel_circumference",
     "TOLERANCE_BINS",
     "PERIOD_RESOLUTION",
 ]
@@ -251,6 +252,42 @@ def on_comb(k1: float, snr: float, period: TrackPeriod, k: np.ndarray, ratio: np
         if j >= 1 and sel.any():
             around.append(float(np.max(ratio[sel])))
     return bool(around) and snr <= _OVER_NEIGHBOURS * float(np.mean(around))
+
+
+#: A comb is a wheel's own when its period is that wheel's circumference within the radius
+#: uncertainty and this many of the period's standard deviations.
+_CIRCUMFERENCE_SIGMAS = 3.0
+
+
+def wheel_circumference(
+    period_m: float, resolution: float, radii_m: tuple[float, ...], radius_uncertainty: float
+) -> float | None:
+    """The radius of a recorded wheel whose circumference the comb's period ``period_m`` is, else ``None``.
+
+    A comb every ``2 pi R`` metres has its harmonics on the integer orders of
+    that wheel: the lines of its own polygons make it (three adjacent orders of
+    a worn wheel fill it), and the median over the channels hides one wheel's
+    lines only where there are three channels or more. Such a comb is no
+    evidence of a slab or a joint: taken as one, it would remove the wheel's
+    polygons as "harmonics of the track period". Where a track feature recurs
+    at the wheel's circumference, its lines and the wheel's cannot be told apart
+    by the period at all. The circumference matches within ``radius_uncertainty``
+    and :data:`_CIRCUMFERENCE_SIGMAS` of the period's relative ``resolution``
+    (:attr:`TrackPeriod.resolution`); ``period_m`` is read at the speed the
+    wheels' orders are.
+
+    Examples
+    --------
+    >>> wheel_circumference(2.715, 2e-4, (0.40, 0.4342), 0.006)
+    0.4342
+    >>> wheel_circumference(2.715, 2e-4, (0.46,), 0.006) is None
+    True
+    """
+    tolerance = radius_uncertainty + _CIRCUMFERENCE_SIGMAS * resolution
+    for radius in radii_m:
+        if abs(2.0 * math.pi * radius / period_m - 1.0) <= tolerance:
+            return radius
+    return None
 
 
 #: A line is on a comb harmonic within this many bins of the order spectrum ...

@@ -35,6 +35,7 @@ the speed was corrected or doubted.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -53,7 +54,14 @@ from polywheel.detect.geometry.common_lines import (
     track_lines,
     vehicle_geometry,
 )
-from polywheel.detect.geometry.period import PERIOD_RANGE_M, on_comb, period_kind, track_period
+from polywheel.detect.geometry.period import (
+    PERIOD_RANGE_M,
+    TrackPeriod,
+    on_comb,
+    period_kind,
+    track_period,
+    wheel_circumference,
+)
 from polywheel.detect.grouping import radius_of
 from polywheel.detect.speed import FASTENER_RATIO_WINDOW, MIN_SPEED_MPS
 from polywheel.detect.speed_check import check_speed
@@ -135,6 +143,19 @@ def resolve_geometry(
     live = [np.asarray(recording.channels[n]) for n in live_names]
     spectra = spatial_spectra(live, float(recording.fs), speed_mps) if running and live else None
     lines = track_lines(live, float(recording.fs), speed_mps, spectra=spectra) if spectra is not None else []
+    radii = tuple(sorted({float(radius_of(recording, n)) for n in live_names}))
+
+    def track_comb(exclude_spacings_m: tuple[float, ...], factor: float = 1.0) -> TrackPeriod | None:
+        """The track period's comb at the given speed (searched over ``PERIOD_RANGE_M`` at the speed in force,
+        ``factor`` times the given one); ``None`` also when it is a recorded wheel's circumference."""
+        if spectra is None:
+            return None
+        found = track_period(spectra[0], spectra[1], exclude_spacings_m=exclude_spacings_m,
+                             range_m=(PERIOD_RANGE_M[0] / factor, PERIOD_RANGE_M[1] / factor))
+        if found is not None and wheel_circumference(found.period_m * factor, found.resolution, radii,
+                                                     cfg.radius_uncertainty) is not None:
+            return None  # the wheel's own polygon lines on its integer orders
+        return found
 
     comb = None
     searched: tuple[float, ...] | None = None  # the spacings the comb search excluded, once it ran
@@ -142,7 +163,7 @@ def resolve_geometry(
         # a slab or joint comb's harmonics pair up into families too (harmonic 8 of 4.93 m at 0.616 m, with
         # harmonic 16): found first against the nominal fastener spacing, they are not taken for the support line
         searched = _fastener_families(lines, (cfg.geometry.fastener_spacing_m,))
-        comb = track_period(spectra[0], spectra[1], exclude_spacings_m=searched)
+        comb = track_comb(searched)
         if comb is not None:
             kept = [t for t in lines if not on_comb(1.0 / t.spacing_m, t.snr, comb, spectra[0], spectra[1])]
             # no support family left: it is inside the comb (a slab of a whole number of fastener bays, e.g.
@@ -157,7 +178,6 @@ def resolve_geometry(
     if cfg.speed_from_fastener and lines:
         given_kmh = 3.6 * float(np.mean(speed_mps))
         spread = 0.5 * float(np.ptp(speed_mps)) / max(float(np.mean(speed_mps)), 1e-9)
-        radii = tuple(sorted({float(radius_of(recording, n)) for n in live_names}))
         check = check_speed(lines, given_kmh, spread, radii, cfg.radius_uncertainty)
         if check.warning is not None:
             out.warnings.append(check.warning)
@@ -181,7 +201,7 @@ def resolve_geometry(
         # sounder one. This search is kept there as it was, the change not shown right: no recording of the
         # findings digest or of the worn-radii families reaches that case (benchmarks/history/2026-12-24-debt7.md).
         if comb is None and searched != (cfg.geometry.fastener_spacing_m,):
-            comb = track_period(spectra[0], spectra[1], exclude_spacings_m=(cfg.geometry.fastener_spacing_m,))
+            comb = track_comb((cfg.geometry.fastener_spacing_m,))
         k, ratio, _ = spectra
         long_period = comb
 
@@ -220,7 +240,7 @@ def resolve_geometry(
         if fast_src == "default" and running:
             entry["measured"] = None  # the record shows no support line: the default stands unchecked
     out.geometry["fastener_spacing_m"] = entry
-    _track_period(out, spectra, lines, support, spacing, src, cfg, factor)
+    _track_period(out, track_comb, lines, support, spacing, src, cfg, factor)
 
     # axle positions
     given = any(src.get(k) in ("config", "metadata") for k in ("wheelbase_m", "bogie_distance_m"))
@@ -309,7 +329,7 @@ def _fastener_families(lines: list[TrackLine], refs: tuple[float, ...]) -> tuple
 
 def _track_period(
     out: ResolvedGeometry,
-    spectra: tuple[np.ndarray, np.ndarray, float] | None,
+    track_comb: Callable[[tuple[float, ...], float], TrackPeriod | None],
     lines: list[TrackLine],
     support: TrackLine | None,
     fastener_spacing_m: float,
@@ -319,20 +339,16 @@ def _track_period(
 ) -> None:
     """The track period: measured from the common comb, beside a given one (in force when given).
 
-    ``spectra`` and ``lines`` were read at the given speed; ``factor`` (the speed
-    check's correction) turns their distances into those at the speed in force.
+    ``track_comb`` searches the comb on the spectra read at the given speed (``None`` without
+    them), where ``lines`` were read too; ``factor`` (the speed check's correction) turns their
+    distances into those at the speed in force.
     """
     given = cfg.track_period_m
     source = src.get("track_period_m", "default")
-    found = None
-    if spectra is not None:
-        # the fastener line's comb (the spacing in force, the support line found and its subharmonic
-        # families, 2 and 3 times its spacing), at the speed the spectra were read with
-        refs = (fastener_spacing_m / factor, *([support.spacing_m] if support is not None else []))
-        found = track_period(
-            spectra[0], spectra[1], exclude_spacings_m=_fastener_families(lines, refs),
-            range_m=(PERIOD_RANGE_M[0] / factor, PERIOD_RANGE_M[1] / factor),
-        )
+    # the fastener line's comb (the spacing in force, the support line found and its subharmonic
+    # families, 2 and 3 times its spacing), at the speed the spectra were read with
+    refs = (fastener_spacing_m / factor, *([support.spacing_m] if support is not None else []))
+    found = track_comb(_fastener_families(lines, refs), factor)
     if found is None:
         if given is not None:
             out.geometry["track_period_m"] = geometry_entry(given, source, kind=period_kind(given))
