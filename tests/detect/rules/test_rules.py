@@ -321,7 +321,8 @@ def test_crosstalk_residue_on_wheels_of_two_sizes_compares_the_measured_frequenc
 # -- the registry -------------------------------------------------------------------
 def test_registry_order_and_unique_codes():
     assert RULE_CODES == (
-        "observable_band", "sideband", "fastener", "track_period", "fixed_frequency", "contact_harmonic", "resonance",
+        "observable_band", "sideband", "fastener", "track_period", "fixed_frequency", "mains_hum", "contact_harmonic",
+        "resonance",
         "corrugation_stretch",
         "threshold", "track_wavelength", "non_integer", "track_fixed", "common_mode", "crosstalk", "crosstalk_residue",
         "rail_common", "contact_tone",

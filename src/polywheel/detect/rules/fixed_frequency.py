@@ -60,6 +60,17 @@ def time_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
     return np.fft.rfftfreq(x.size, 1.0 / fs), amp
 
 
+def channel_time_spectrum(line: LineCandidate, ctx: ChannelContext) -> tuple[np.ndarray, np.ndarray]:
+    """The time spectrum of the record ``line`` was read from (the channel's, or its track-cancelled
+    one), computed once per channel and record."""
+    cancelled_record = line.samples is not None
+    if cancelled_record not in ctx.time_spectra:
+        ctx.time_spectra[cancelled_record] = time_spectrum(
+            ctx.time_samples() if line.samples is None else line.samples, ctx.fs
+        )
+    return ctx.time_spectra[cancelled_record]
+
+
 def _band_max(spec: tuple[np.ndarray, np.ndarray], f_lo: float, f_hi: float) -> float:
     f, a = spec
     sel = (f >= f_lo) & (f <= f_hi)
@@ -71,14 +82,9 @@ def check(line: LineCandidate, ctx: ChannelContext, cfg: Settings) -> str | None
     if not speed_moves_line(line, ctx):
         return None
     duration = _duration_s(line, ctx)
-    cancelled_record = line.samples is not None
-    if cancelled_record not in ctx.time_spectra:
-        ctx.time_spectra[cancelled_record] = time_spectrum(
-            ctx.time_samples() if line.samples is None else line.samples, ctx.fs
-        )
     f_rev = ctx.rev_rate_hz
     a_f = _band_max(
-        ctx.time_spectra[cancelled_record],
+        channel_time_spectrum(line, ctx),
         line.nearest * f_rev.min() - BAND_MARGIN_BINS / duration,
         line.nearest * f_rev.max() + BAND_MARGIN_BINS / duration,
     )
