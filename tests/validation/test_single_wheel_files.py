@@ -116,3 +116,37 @@ def test_a_low_order_polygon_with_its_harmonics_is_not_read_as_a_speed_slip():
     assert c.speed_kmh == pytest.approx(294.041, rel=1e-3)
     assert [o.order for o in c.orders] == [3, 9]
     assert any("a polygon of order 3 with its harmonics" in w and "the given speed is used" in w for w in f.warnings)
+
+
+@pytest.mark.parametrize(("speed_kmh", "radius", "given", "polygon_mm", "noise", "duration", "seed", "hum", "hum_order"), [
+    # indep record 57: 50 Hz hum, its 100 Hz on order 15.06 (50 and 150 Hz on orders 7.5 and 22.6)
+    (61.56076, 0.40905, 0.40975, {7: 0.0215}, 0.74, 2.4, 638277600,
+     [(50.0, 2.06, 2.7643), (100.0, 1.28, 5.5986), (150.0, 2.51, 3.8617)], 15),
+    # indep record 26: 16.7 Hz railway hum, its 33.3 Hz on order 3 (16.7 Hz on order 1.5)
+    (106.19137, 0.42957, 0.42806, {4: 0.0655}, 1.61, 2.0, 833470943,
+     [(50 / 3, 2.77, 3.6132), (100 / 3, 2.0, 1.7988), (50.0, 2.86, 1.1196)], 3),
+])
+def test_hum_on_an_order_is_told_by_its_family(speed_kmh, radius, given, polygon_mm, noise, duration, seed, hum,
+                                               hum_order):
+    # at a constant speed one harmonic of the hum sat on an integer order and was stated beside the
+    # wheel's polygon; the rest of its family, off the wheel's orders, tells it for the supply's
+    sig = ind.generate(speed_kmh=speed_kmh, duration=duration, fs=20_000.0, radius=radius, polygon_mm=polygon_mm,
+                       noise_rms=noise, seed=seed)
+    acc = _with_hum(sig.acc, sig.fs, hum)
+    (c,) = analyze(Recording(channels={"axlebox_1L": acc}, fs=sig.fs, speed=sig.speed_mps, wheel_radius=given),
+                   config=CFG).channels
+    assert [o.order for o in c.orders] == list(polygon_mm)
+    assert [x.rule for x in c.excluded if round(x.order_estimate) == hum_order] == ["mains_hum"]
+
+
+def test_a_polygon_on_a_fastener_harmonic_of_a_track_that_shows_none():
+    # chain4 record 60: order 12 (0.024 mm) at 61 -> 58 km/h on a worn wheel (0.41518 m, given 0.41664).
+    # Its track shows no fastener line; the default 0.65 m spacing's third harmonic lies at order 12.04,
+    # where the polygon reads, and the fastener rule took it. It stands 20.6 dB over that comb's
+    # harmonics 2 and 4, which the fastener's own harmonics never did (at most 9 dB on the one-wheel files)
+    v = 61.0722
+    sig = chain4.generate(speed_kmh=(v, v * (1 - 0.05124)), duration=2.46, fs=20_000.0, radius=0.41518,
+                          polygon_mm={12: 0.0238}, noise_rms=0.3, seed=2087882734)
+    (c,) = analyze(Recording(channels={"axlebox_1L": sig.acc}, fs=sig.fs, speed=sig.speed_mps, wheel_radius=0.41664),
+                   config=CFG).channels
+    assert [o.order for o in c.orders] == [12]

@@ -8,7 +8,10 @@ are not integers.
 Triggers: a line at order 8.89 (harmonic 2) nearer the harmonic than order 9.
 Does not: a line at order 9.00 (nearer the integer), or a line on a harmonic that stands more
 than :data:`STANDS_OUT` times over the fundamental (a polygon on the harmonic: the fastener's
-own harmonics fall off, or rise a few times near a resonance).
+own harmonics fall off, or rise a few times near a resonance); nor, where the channel shows no
+fundamental to compare with (a track whose supports barely modulate the rail, or a spacing other
+than the one in force), a line :data:`UNSEEN_MARGIN_DB` over the mean of the comb's harmonics
+beside it.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from polywheel.detect.candidates import LineCandidate
 from polywheel.detect.lines import NON_INTEGER_MIN_TOLERANCE_BINS
 from polywheel.detect.orders import order_tolerance
 from polywheel.detect.rules._rule import Rule
+from polywheel.detect.rules.track_period import comb_neighbours
 
 if TYPE_CHECKING:
     from polywheel.detect.evidence import ChannelContext
@@ -87,6 +91,14 @@ TOLERANCE_NEEDS = ("radius_uncertainty", "speed_uncertainty", "order_tolerance_b
 #: the fundamental, and polygons that sat on a harmonic 1.5-83x
 #: (``benchmarks/history/2026-12-25-single10.md``).
 STANDS_OUT = 10.0
+#: Where the channel shows no fundamental, a line on the 2nd or a higher harmonic this far (dB) over
+#: the mean of the harmonics beside it (read outside its main lobe) is no fastener line. Chosen on
+#: the one-wheel files (``benchmarks/history/2026-12-25-hum12.md``): of the lines the rule took
+#: there with no fundamental seen, the fastener's own stood at most 9.0 dB over their neighbours
+#: (indep), the polygons 20.6-35.1 dB (chain4, whose track shows no fastener line); chosen on two
+#: families and scored on the third, each rotation keeps every fastener line and frees every
+#: polygon, and 14 dB (5x) is the middle of the interval that does on all three.
+UNSEEN_MARGIN_DB = 14.0
 
 
 def fundamental_amplitude(ctx: ChannelContext) -> float | None:
@@ -110,9 +122,22 @@ def check(line: LineCandidate, ctx: ChannelContext, cfg: Settings, **tolerance_s
     k = fastener_harmonic(line.order, ctx.fast_orders, tolerance, abs(line.order - line.nearest))
     if k is None:
         return None
-    if k >= 1 and (a0 := fundamental_amplitude(ctx)) is not None and line.amplitude > STANDS_OUT * a0:
-        return None
+    if k >= 1:
+        a0 = fundamental_amplitude(ctx)
+        if a0 is not None and line.amplitude > STANDS_OUT * a0:
+            return None
+        if a0 is None and _over_its_neighbours_db(line, ctx, k, tolerance) > UNSEEN_MARGIN_DB:
+            return None
     return reason(k, ctx.fast_orders)
+
+
+def _over_its_neighbours_db(line: LineCandidate, ctx: ChannelContext, k: int, tolerance: float) -> float:
+    """How far (dB) ``line``, on fastener harmonic ``k + 1``, stands over the mean of harmonics ``k`` and ``k + 2``
+    in its channel's order spectrum (``-inf`` when neither can be read beside it)."""
+    around = comb_neighbours(ctx.table.spectrum, float(ctx.fast_orders[0]), k + 1, tolerance, line.order)
+    if around is None or not around > 0:
+        return -math.inf
+    return 20.0 * math.log10(max(line.amplitude, 1e-300) / around)
 
 
 #: This rule's entry in the registry (:data:`polywheel.detect.rules.RULES`).

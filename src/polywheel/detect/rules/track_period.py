@@ -54,7 +54,7 @@ if TYPE_CHECKING:
     from polywheel.detect.evidence import ChannelContext
     from polywheel.detect.orders import OrderSpectrum
 
-__all__ = ["CODE", "MARGIN_DB", "check", "comb_reason"]
+__all__ = ["CODE", "MARGIN_DB", "check", "comb_neighbours", "comb_reason"]
 
 CODE = "track_period"
 #: A line this far (dB) over the mean of its neighbouring comb harmonics is not the comb's.
@@ -63,7 +63,7 @@ MARGIN_DB = 6.0
 MAIN_LOBE_BINS = 2.0
 
 
-def _neighbours(spec: OrderSpectrum, step: float, m: int, tol: float, order: float) -> float | None:
+def comb_neighbours(spec: OrderSpectrum, step: float, m: int, tol: float, order: float) -> float | None:
     """Mean of the peak amplitudes at harmonics ``m - 1`` and ``m + 1`` (those inside the spectrum),
     each read outside the main lobe of the line at ``order``; ``None`` when neither can be read."""
     values = []
@@ -89,7 +89,7 @@ def comb_reason(order: float, amplitude: float, ctx: ChannelContext, period_m: f
     step = o_m / m
     if abs(order - o_m) + max(tol, spec.resolution) >= step:
         return None  # the harmonics m - 1 and m + 1 would be read on this very line: the comb is not resolved
-    around = _neighbours(spec, step, m, tol, order)
+    around = comb_neighbours(spec, step, m, tol, order)
     if around is None or not around > 0:
         return None
     over_db = 20.0 * math.log10(max(amplitude, 1e-300) / around)
