@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from polywheel.detect.candidates import LineCandidate
+from polywheel.detect.lines import refine_peak
 from polywheel.detect.rules._rule import Rule
 from polywheel.detect.rules.fixed_frequency import channel_time_spectrum, speed_moves_line
 
@@ -91,10 +92,7 @@ def _refined_peak(f: np.ndarray, a: np.ndarray, lo_hz: float, hi_hz: float) -> t
     i = lo + int(np.argmax(a[lo : hi + 1]))
     if not (a[i] >= a[i - 1] and a[i] >= a[i + 1] and a[i] > 0):
         return None
-    la, lb, lc = (math.log(max(float(v), 1e-300)) for v in (a[i - 1], a[i], a[i + 1]))
-    den = la - 2 * lb + lc
-    delta = 0.5 * (la - lc) / den if den < 0 else 0.0
-    return (i + max(-0.5, min(0.5, delta))) * df, float(a[i]), i
+    return refine_peak(a, i, df), float(a[i]), i
 
 
 def _snr(a: np.ndarray, i: int) -> float:
