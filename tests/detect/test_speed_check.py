@@ -85,6 +85,21 @@ def test_a_family_on_a_low_whole_order_of_the_wheel_is_no_slip(n, radius, given,
     assert check_speed([line], given).factor != 1.0  # without the radii: the slip as before
 
 
+@pytest.mark.parametrize(("slipped_spacing", "kept"), [(0.716, True), (0.65, False), (0.67, False)])
+def test_a_family_on_any_whole_order_is_no_slip_off_the_spacing_in_force(slipped_spacing, kept):
+    # order 13 of a 0.409 m wheel at 64.75 km/h (sim pair record 2004: a polygon with its 2nd harmonic) reads
+    # 0.198 m, x3.6 0.713 m: plausible, but 10 % off the 0.65 m in force, where a unit slip on that track
+    # would put it (within 5 %); on order 13 a slipped line lands by chance 2 x 13 x 0.007 = 18 % of the
+    # time, too often for the low-order test alone
+    radius = slipped_spacing / 3.6 * 13 / (2 * math.pi)
+    line = _line(2 * math.pi * radius / 13, 64.75)
+    check = check_speed([line], 64.75, radii_m=(radius,), radius_uncertainty=0.006, spacing_m=0.65)
+    assert (check.factor == 1.0) is kept
+    assert check_speed([line], 64.75, radii_m=(radius,), radius_uncertainty=0.006).factor == pytest.approx(3.6)
+    if kept:
+        assert "a polygon of order 13 with its harmonics" in check.warning and "233.1 km/h" in check.warning
+
+
 def test_lines_that_fit_no_speed_are_warned_and_the_speed_kept():
     check = check_speed([_line(1.5, 200.0)], 200.0)  # 1.5 m: x3.6, /3.6, x1.609, /1.609 all outside 0.5-0.8
     assert check.factor == 1.0 and check.warning is not None and "check the speed" in check.warning

@@ -150,3 +150,25 @@ def test_a_polygon_on_a_fastener_harmonic_of_a_track_that_shows_none():
     (c,) = analyze(Recording(channels={"axlebox_1L": sig.acc}, fs=sig.fs, speed=sig.speed_mps, wheel_radius=0.41664),
                    config=CFG).channels
     assert [o.order for o in c.orders] == [12]
+
+
+def test_a_polygon_with_its_second_harmonic_is_not_read_as_a_speed_slip():
+    # sim pair record 2004: order 13 (0.097 mm) with its 2nd harmonic (0.033 mm) at 67 -> 62 km/h. The
+    # family (91 Hz and 182 Hz) read at the given speed as a 0.198 m support line, x3.6 (m/s typed as
+    # km/h) 0.713 m: plausible, and the record was analysed at 233 km/h, both polygons lost. Order 13 is
+    # too high for the low-order test (a slipped line lands there by chance 18 % of the time), but the
+    # slipped spacing is 10 % off the 0.65 m in force, where a unit slip on that track would put it
+    from polywheel.dynamics import Scenario, simulate
+    from polywheel.params import Harmonic
+
+    v, fs = 67.01874, 2000.0
+    sc = Scenario(speed_kmh=v, duration=2.21, fs=fs, model="wheelset", wheels=("1L",), wheel_radii={"1L": 0.40886},
+                  polygons={"1L": (Harmonic(order=13, amplitude=0.0968e-3), Harmonic(order=26, amplitude=0.0325e-3))},
+                  rail_roughness=True, noise_rms=1.46, speed_profile_kmh=((0.0, v), (2.21, v * (1 - 0.06771))),
+                  seed=120669623)
+    rec = simulate(sc).select(["axlebox_1L"])
+    f = analyze(Recording(channels={"axlebox_1L": np.asarray(rec.channels["axlebox_1L"])}, fs=fs, speed=rec.speed,
+                          wheel_radius=0.40644), config=CFG)
+    assert f.geometry["speed_check"]["factor"] == 1.0
+    assert any("a polygon of order 13 with its harmonics" in w for w in f.warnings)
+    assert [o.order for o in f.channels[0].orders] == [13, 26]

@@ -21,7 +21,12 @@ three-jaw chuck) makes such a family, while a slipped support line lands within 
 uncertainty of a whole order ``n`` by chance with a probability of about ``2 n`` times that
 uncertainty; under :data:`MAX_WHOLE_ORDER_CHANCE` (orders up to 7 or 8 at the default 0.006) the
 polygon is the likelier reading, and the speed is kept and both readings are warned. Above it
-(the default vehicle's sleepers read in m/s as km/h land on order 16.007) the slip stands. When
+(the default vehicle's sleepers read in m/s as km/h land on order 16.007) the slip stands when the
+slipped support line lands on the spacing in force (within
+:data:`~polywheel.detect.speed.FASTENER_RATIO_WINDOW`, as a unit slip on that track puts it); a family
+on any whole order whose slipped spacing is elsewhere keeps the given speed, both readings warned: a
+polygon with its second harmonic (orders 13-17 with 26-34 at 65-112 km/h, read x3.6 as 0.72 m on
+the one-wheel files) lands anywhere in the plausible range. When
 the lines fit neither the given speed nor a slip, a
 warning names the speed range they would mean; the given speed is kept.
 """
@@ -37,6 +42,7 @@ from polywheel.detect.geometry.common_lines import (
     at_mains,
     fastener_line,
 )
+from polywheel.detect.speed import FASTENER_RATIO_WINDOW
 from polywheel.io.validate import MAX_PLAUSIBLE_SPEED_KMH
 
 __all__ = ["MAX_WHOLE_ORDER_CHANCE", "SLIPS", "SpeedCheck", "check_speed", "polygon_order_of"]
@@ -79,15 +85,18 @@ class SpeedCheck:
     fastener: TrackLine | None = None
 
 
-def polygon_order_of(line: TrackLine, radii_m: tuple[float, ...], radius_uncertainty: float) -> int | None:
-    """The low whole order of one of ``radii_m`` the family's fundamental sits on at the given speed,
-    or ``None``: within ``n (radius_uncertainty + line.resolution)`` of ``n``, where a slipped support
-    line would land by chance less often than :data:`MAX_WHOLE_ORDER_CHANCE`."""
+def polygon_order_of(
+    line: TrackLine, radii_m: tuple[float, ...], radius_uncertainty: float, any_order: bool = False
+) -> int | None:
+    """The whole order of one of ``radii_m`` the family's fundamental sits on at the given speed, or
+    ``None``: within ``n (radius_uncertainty + line.resolution)`` of ``n``, and (unless
+    ``any_order``) a low order, where a slipped support line would land by chance less often than
+    :data:`MAX_WHOLE_ORDER_CHANCE`."""
     tolerance = radius_uncertainty + line.resolution
     for radius in radii_m:
         order = 2.0 * math.pi * radius / line.spacing_m
         n = round(order)
-        if n >= 1 and abs(order - n) <= n * tolerance and 2.0 * n * tolerance < MAX_WHOLE_ORDER_CHANCE:
+        if n >= 1 and abs(order - n) <= n * tolerance and (any_order or 2.0 * n * tolerance < MAX_WHOLE_ORDER_CHANCE):
             return int(n)
     return None
 
@@ -103,7 +112,8 @@ def _either(line: TrackLine, given_kmh: float, factor: float, slip: str, other: 
 
 
 def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 0.0,
-                radii_m: tuple[float, ...] = (), radius_uncertainty: float = 0.0) -> SpeedCheck:
+                radii_m: tuple[float, ...] = (), radius_uncertainty: float = 0.0,
+                spacing_m: float | None = None) -> SpeedCheck:
     """Compare the given (mean) speed with the record's track-line families.
 
     Parameters
@@ -121,6 +131,11 @@ def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 
         with its harmonics (:func:`polygon_order_of`), and the given speed is then kept.
     radius_uncertainty : float
         How far a stated radius may be off (relative).
+    spacing_m : float or None
+        The fastener spacing in force (given or the default): a slip family on a whole order of a
+        wheel whose slipped spacing is not this one (within
+        :data:`~polywheel.detect.speed.FASTENER_RATIO_WINDOW`) may be a polygon with its harmonics
+        whatever the order, and the given speed is then kept. ``None``: only the low orders.
 
     Returns
     -------
@@ -145,7 +160,8 @@ def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 
             return _either(line, given_kmh, factor, slip, (
                 f"the second harmonic of a support line at {2 * line.spacing_m:.3f} m whose fundamental is under the "
                 "floor"))
-        if (n := polygon_order_of(line, radii_m, radius_uncertainty)) is not None:
+        off_spacing = spacing_m is not None and abs(line.spacing_m * factor / spacing_m - 1.0) > FASTENER_RATIO_WINDOW
+        if (n := polygon_order_of(line, radii_m, radius_uncertainty, any_order=off_spacing)) is not None:
             return _either(line, given_kmh, factor, slip, (
                 f"a polygon of order {n} with its harmonics (the family sits on that whole order of the wheel)"))
         warning = (

@@ -178,7 +178,8 @@ def resolve_geometry(
     if cfg.speed_from_fastener and lines:
         given_kmh = 3.6 * float(np.mean(speed_mps))
         spread = 0.5 * float(np.ptp(speed_mps)) / max(float(np.mean(speed_mps)), 1e-9)
-        check = check_speed(lines, given_kmh, spread, radii, cfg.radius_uncertainty)
+        check = check_speed(lines, given_kmh, spread, radii, cfg.radius_uncertainty,
+                            cfg.geometry.fastener_spacing_m)
         if check.warning is not None:
             out.warnings.append(check.warning)
             out.geometry["speed_check"] = {
