@@ -88,7 +88,7 @@ def test_a_family_on_a_low_whole_order_of_the_wheel_is_no_slip(n, radius, given,
 @pytest.mark.parametrize(("slipped_spacing", "kept"), [(0.716, True), (0.65, False), (0.67, False)])
 def test_a_family_on_any_whole_order_is_no_slip_off_the_spacing_in_force(slipped_spacing, kept):
     # order 13 of a 0.409 m wheel at 64.75 km/h (sim pair record 2004: a polygon with its 2nd harmonic) reads
-    # 0.198 m, x3.6 0.713 m: plausible, but 10 % off the 0.65 m in force, where a unit slip on that track
+    # 0.198 m, x3.6 0.711 m: plausible, but 9 % off the 0.65 m in force, where a unit slip on that track
     # would put it (within 5 %); on order 13 a slipped line lands by chance 2 x 13 x 0.007 = 18 % of the
     # time, too often for the low-order test alone
     radius = slipped_spacing / 3.6 * 13 / (2 * math.pi)

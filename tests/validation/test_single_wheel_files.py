@@ -155,9 +155,9 @@ def test_a_polygon_on_a_fastener_harmonic_of_a_track_that_shows_none():
 def test_a_polygon_with_its_second_harmonic_is_not_read_as_a_speed_slip():
     # sim pair record 2004: order 13 (0.097 mm) with its 2nd harmonic (0.033 mm) at 67 -> 62 km/h. The
     # family (91 Hz and 182 Hz) read at the given speed as a 0.198 m support line, x3.6 (m/s typed as
-    # km/h) 0.713 m: plausible, and the record was analysed at 233 km/h, both polygons lost. Order 13 is
+    # km/h) 0.711 m: plausible, and the record was analysed at 233 km/h, both polygons lost. Order 13 is
     # too high for the low-order test (a slipped line lands there by chance 18 % of the time), but the
-    # slipped spacing is 10 % off the 0.65 m in force, where a unit slip on that track would put it
+    # slipped spacing is 9 % off the 0.65 m in force, where a unit slip on that track would put it
     from polywheel.dynamics import Scenario, simulate
     from polywheel.params import Harmonic
 

@@ -25,10 +25,9 @@ polygon is the likelier reading, and the speed is kept and both readings are war
 slipped support line lands on the spacing in force (within
 :data:`~polywheel.detect.speed.FASTENER_RATIO_WINDOW`, as a unit slip on that track puts it); a family
 on any whole order whose slipped spacing is elsewhere keeps the given speed, both readings warned: a
-polygon with its second harmonic (orders 13-17 with 26-34 at 65-112 km/h, read x3.6 as 0.72 m on
-the one-wheel files) lands anywhere in the plausible range. When
-the lines fit neither the given speed nor a slip, a
-warning names the speed range they would mean; the given speed is kept.
+polygon with its second harmonic (orders 13-17 with 26-34 at 65-112 km/h on the one-wheel files,
+read x3.6 as 0.60-0.75 m) lands anywhere in the plausible range. When the lines fit neither the
+given speed nor a slip, a warning names the speed range they would mean; the given speed is kept.
 """
 
 from __future__ import annotations
