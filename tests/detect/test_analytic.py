@@ -74,15 +74,19 @@ def test_fastener_spacing_is_a_setting():
     )
 
 
-def test_worn_radius_fastener_harmonic_next_to_integer_not_reported():
-    # worn wheel R = 0.43 m: fastener order 4.157, its 6th harmonic 24.94 sits next to 25
-    rec = synth(harmonics={}, fastener=0.0, radius=0.43, speed_kmh=300.0, duration=4.0)
-    x_extra = _fastener_harmonic(rec, 6, 20.0)
+@pytest.mark.parametrize(("fundamental_ms2", "harmonic_ms2", "stated"), [(2.0, 10.0, False), (0.0, 20.0, True)])
+def test_worn_radius_fastener_harmonic_next_to_integer(fundamental_ms2, harmonic_ms2, stated):
+    # worn wheel R = 0.43 m: fastener order 4.157, its 6th harmonic 24.94 sits next to 25. With the
+    # comb's fundamental on the channel the line is the fastener's (5x it); with no other line of the
+    # comb at all (a track that shows no fastener line, chain4's), a line standing alone far over the
+    # comb's harmonics beside it is not, and reads as order 25
+    rec = synth(harmonics={}, fastener=fundamental_ms2, radius=0.43, speed_kmh=300.0, duration=4.0)
+    x_extra = _fastener_harmonic(rec, 6, harmonic_ms2)
     rec = Recording(channels={"axlebox_1L": rec.channels["axlebox_1L"] + x_extra}, fs=rec.fs,
                     speed=rec.speed, wheel_radius=0.43)
     f = _run(rec)
-    assert 25 not in [o.order for o in f.orders]
-    assert any(e.rule == "fastener" and "(harmonic 6 " in e.reason for e in f.excluded)
+    assert (25 in [o.order for o in f.orders]) is stated
+    assert any(e.rule == "fastener" and "(harmonic 6 " in e.reason for e in f.excluded) is not stated
 
 
 @pytest.mark.parametrize(("polygon_mm", "harmonic_ms2", "stated"), [

@@ -60,12 +60,13 @@ def test_a_round_wheel_alone_in_its_file_states_no_order():
     # chain4 record 103 (nonlinear contact, sleeper-modulated rail, integrated in time): a round wheel
     # at 41 km/h with 50 Hz hum. Order 35 at 0.005 mm was stated (unresolved, tentative). With no other
     # axle box to compare, a line that its size and its margin over the noise make improbable as a
-    # polygon (p = 0.13 as this wheel's) is noise or a hump: listed as excluded, not stated.
+    # polygon (p = 0.13 as this wheel's) is noise or a hump (the attribution's drop). It is the hum's
+    # 150 Hz (order 35.28): with 50 Hz on order 11.76 in the record, `mains_hum` now tells it first.
     rec = _chain4(41.288, 12_800.0, 0.43142, 0.42922, {}, 1.94, 3.78, 370760807,
                   hum=[(50.0, 2.51, 4.8221), (100.0, 1.06, 1.8224), (150.0, 1.6, 0.9907)])
     (c,) = analyze(rec, config=CFG).channels
     assert c.orders == ()
-    assert [x.rule for x in c.excluded if x.order_estimate == 35.0] == ["attribution"]
+    assert [x.rule for x in c.excluded if round(x.order_estimate) == 35] == ["mains_hum"]
 
 
 @pytest.mark.parametrize(("order", "mm", "speed_kmh", "fs", "radius", "given", "noise", "seed"), [

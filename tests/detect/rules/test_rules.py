@@ -58,9 +58,12 @@ def test_observable_band():
 
 
 def test_fastener():
-    ctx = _ctx()
+    ctx = _ctx(others=[_line(4.45, nearest=4, amplitude=2.0)])  # the comb's fundamental on the channel
     assert "harmonic 2" in _check("fastener", _line(8.89, nearest=9), ctx)
     assert _check("fastener", _line(9.0, nearest=9), ctx) is None
+    # no line of the comb but this one (a track that shows no fastener line): standing 14 dB and more over
+    # the comb's harmonics beside it (the record's floor here), it is no fastener line
+    assert _check("fastener", _line(8.89, nearest=9), _ctx()) is None
 
 
 def test_sideband():

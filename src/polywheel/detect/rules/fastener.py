@@ -9,7 +9,7 @@ Triggers: a line at order 8.89 (harmonic 2) nearer the harmonic than order 9.
 Does not: a line at order 9.00 (nearer the integer), or a line on a harmonic that stands more
 than :data:`STANDS_OUT` times over the fundamental (a polygon on the harmonic: the fastener's
 own harmonics fall off, or rise a few times near a resonance); nor, where the channel shows no
-fundamental to compare with (a track whose supports barely modulate the rail, or a spacing other
+line of the comb but this one (a track whose supports barely modulate the rail, or a spacing other
 than the one in force), a line :data:`UNSEEN_MARGIN_DB` over the mean of the comb's harmonics
 beside it.
 """
@@ -91,8 +91,9 @@ TOLERANCE_NEEDS = ("radius_uncertainty", "speed_uncertainty", "order_tolerance_b
 #: the fundamental, and polygons that sat on a harmonic 1.5-83x
 #: (``benchmarks/history/2026-12-25-single10.md``).
 STANDS_OUT = 10.0
-#: Where the channel shows no fundamental, a line on the 2nd or a higher harmonic this far (dB) over
-#: the mean of the harmonics beside it (read outside its main lobe) is no fastener line. Chosen on
+#: Where the channel shows no line of the comb but this one (no fundamental, no other harmonic), a line
+#: on the 2nd or a higher harmonic this far (dB) over the mean of the harmonics beside it (read outside
+#: its main lobe) is no fastener line. Chosen on
 #: the one-wheel files (``benchmarks/history/2026-12-25-hum12.md``): of the lines the rule took
 #: there with no fundamental seen, the fastener's own stood at most 9.0 dB over their neighbours
 #: (indep), the polygons 20.6-35.1 dB (chain4, whose track shows no fastener line); chosen on two
@@ -126,9 +127,16 @@ def check(line: LineCandidate, ctx: ChannelContext, cfg: Settings, **tolerance_s
         a0 = fundamental_amplitude(ctx)
         if a0 is not None and line.amplitude > STANDS_OUT * a0:
             return None
-        if a0 is None and _over_its_neighbours_db(line, ctx, k, tolerance) > UNSEEN_MARGIN_DB:
+        if a0 is None and not _comb_seen_elsewhere(ctx, k) and _over_its_neighbours_db(line, ctx, k, tolerance) > UNSEEN_MARGIN_DB:
             return None
     return reason(k, ctx.fast_orders)
+
+
+def _comb_seen_elsewhere(ctx: ChannelContext, k: int) -> bool:
+    """Whether the channel shows a line on another harmonic of the fastener comb than ``k + 1`` (a comb whose
+    fundamental is under the floor, e.g. at metro speeds under the P2 resonance, still shows its harmonics)."""
+    lines = (*ctx.table.candidates, *ctx.table.others)
+    return any(abs(c.order - float(h)) <= c.tolerance for j, h in enumerate(ctx.fast_orders) if j != k for c in lines)
 
 
 def _over_its_neighbours_db(line: LineCandidate, ctx: ChannelContext, k: int, tolerance: float) -> float:

@@ -7,7 +7,8 @@ At a constant speed one harmonic may land on an integer order, and one channel c
 from a polygon by its order: the ``common_mode`` rule tells it across four channels or more, the
 ``fixed_frequency`` rule when the speed moves the line far enough.
 
-Its family tells it (:func:`supply_harmonic`). The line's peak in the time spectrum is harmonic
+Its family tells it (:func:`supply_harmonic`), read on the time spectrum (at a steady speed the
+channel's order spectrum, scaled to Hz, is that spectrum). The line's peak there is harmonic
 ``k >= 2`` of a base ``f0`` within :data:`MAINS_TOLERANCE` of a supply frequency (EN 50160 holds
 the 50 Hz public grids within 1 % for 99.5 % of a year; the railway grids keep a like band), and
 another harmonic ``j`` of that same ``f0`` stands as a line (:data:`FAMILY_SNR` over its floor)
@@ -173,15 +174,26 @@ def supply_harmonic(
     return best
 
 
+def _spectrum_in_hz(line: LineCandidate, ctx: ChannelContext, moving: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The spectrum the line's family is read on: where the speed does not move the line, the channel's
+    order spectrum on an axis of ``order x`` the mean rotation rate (a whole number of revolutions, one
+    bin ``1 / duration``: the time spectrum, with no second transform of the record); else, or for a
+    line read from the track-cancelled record, the time spectrum."""
+    if moving or line.signal is not None:
+        return channel_time_spectrum(line, ctx)
+    spec = ctx.table.spectrum
+    return spec.orders * ctx.rev_rate_mean_hz, spec.amplitude
+
+
 def check(line: LineCandidate, ctx: ChannelContext) -> str | None:
     """The reason when ``line``'s time-spectrum peak is a supply harmonic with its family in the record."""
-    spectrum = channel_time_spectrum(line, ctx)
+    moving = speed_moves_line(line, ctx)
+    spectrum = _spectrum_in_hz(line, ctx, moving)
     df = float(spectrum[0][1])
     f_rev = ctx.rev_rate_hz
     peak = _refined_peak(*spectrum, line.order * float(f_rev.min()) - df, line.order * float(f_rev.max()) + df)
     if peak is None:
         return None
-    moving = speed_moves_line(line, ctx)
     if peak[1] < (MOVING_RATIO if moving else STEADY_SHARE) * line.amplitude:
         return None
     found = supply_harmonic(peak[0], line.nearest, spectrum)
