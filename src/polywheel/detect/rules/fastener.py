@@ -9,9 +9,9 @@ Triggers: a line at order 8.89 (harmonic 2) nearer the harmonic than order 9.
 Does not: a line at order 9.00 (nearer the integer), or a line on a harmonic that stands more
 than :data:`STANDS_OUT` times over the fundamental (a polygon on the harmonic: the fastener's
 own harmonics fall off, or rise a few times near a resonance); nor, where the channel shows no
-line of the comb but this one (a track whose supports barely modulate the rail, or a spacing other
-than the one in force), a line :data:`UNSEEN_MARGIN_DB` over the mean of the comb's harmonics
-beside it.
+line of the comb but this one away from integer orders (a track whose supports barely modulate the
+rail, or a spacing other than the one in force), a line :data:`UNSEEN_MARGIN_DB` over the mean of
+the comb's harmonics beside it.
 """
 
 from __future__ import annotations
@@ -133,10 +133,11 @@ def check(line: LineCandidate, ctx: ChannelContext, cfg: Settings, **tolerance_s
 
 
 def _comb_seen_elsewhere(ctx: ChannelContext, k: int) -> bool:
-    """Whether the channel shows a line on another harmonic of the fastener comb than ``k + 1`` (a comb whose
-    fundamental is under the floor, e.g. at metro speeds under the P2 resonance, still shows its harmonics)."""
-    lines = (*ctx.table.candidates, *ctx.table.others)
-    return any(abs(c.order - float(h)) <= c.tolerance for j, h in enumerate(ctx.fast_orders) if j != k for c in lines)
+    """Whether the channel shows a line away from integer orders on another harmonic of the fastener comb than
+    ``k + 1`` (a comb whose fundamental is under the floor, e.g. at metro speeds under the P2 resonance, still
+    shows its harmonics; a line on an integer order there may be the wheel's own, its polygon's harmonic)."""
+    return any(abs(c.order - float(h)) <= c.tolerance
+               for j, h in enumerate(ctx.fast_orders) if j != k for c in ctx.table.others)
 
 
 def _over_its_neighbours_db(line: LineCandidate, ctx: ChannelContext, k: int, tolerance: float) -> float:
