@@ -91,10 +91,10 @@ TOLERANCE_NEEDS = ("radius_uncertainty", "speed_uncertainty", "order_tolerance_b
 #: the fundamental, and polygons that sat on a harmonic 1.5-83x
 #: (``benchmarks/history/2026-12-25-single10.md``).
 STANDS_OUT = 10.0
-#: Where the channel shows no line of the comb but this one (no fundamental, no other harmonic), a line
-#: on the 2nd or a higher harmonic this far (dB) over the mean of the harmonics beside it (read outside
-#: its main lobe) is no fastener line. Chosen on
-#: the one-wheel files (``benchmarks/history/2026-12-25-hum12.md``): of the lines the rule took
+#: Where the channel shows no line of the comb but this one (no fundamental, no other harmonic away
+#: from integer orders), a line on the 2nd or a higher harmonic this far (dB) over the mean of the
+#: harmonics beside it (read outside its main lobe) is no fastener line. Chosen on the one-wheel
+#: files (``benchmarks/history/2026-12-25-hum12.md``): of the lines the rule took
 #: there with no fundamental seen, the fastener's own stood at most 9.0 dB over their neighbours
 #: (indep), the polygons 20.6-35.1 dB (chain4, whose track shows no fastener line); chosen on two
 #: families and scored on the third, each rotation keeps every fastener line and frees every
@@ -127,7 +127,8 @@ def check(line: LineCandidate, ctx: ChannelContext, cfg: Settings, **tolerance_s
         a0 = fundamental_amplitude(ctx)
         if a0 is not None and line.amplitude > STANDS_OUT * a0:
             return None
-        if a0 is None and not _comb_seen_elsewhere(ctx, k) and _over_its_neighbours_db(line, ctx, k, tolerance) > UNSEEN_MARGIN_DB:
+        alone = a0 is None and not _comb_seen_elsewhere(ctx, k)
+        if alone and _over_its_neighbours_db(line, ctx, k, tolerance) > UNSEEN_MARGIN_DB:
             return None
     return reason(k, ctx.fast_orders)
 
