@@ -81,6 +81,9 @@ _PEAK_BINS = 3
 STEADY_SHARE = 0.7
 #: ... and when the speed moves the line, at least this ratio of its order-spectrum amplitude.
 MOVING_RATIO = 1.0
+#: ``ChannelContext.memo`` keys: what every line of a channel reads alike, computed once.
+_ORDER_SPECTRUM_HZ = "mains_hum.order_spectrum_hz"
+_RATE_RANGE_HZ = "mains_hum.rate_range_hz"
 
 
 def _refined_peak(f: np.ndarray, a: np.ndarray, lo_hz: float, hi_hz: float) -> tuple[float, float, int] | None:
@@ -182,7 +185,13 @@ def _spectrum_in_hz(line: LineCandidate, ctx: ChannelContext, moving: bool) -> t
     if moving or line.signal is not None:
         return channel_time_spectrum(line, ctx)
     spec = ctx.table.spectrum
-    return spec.orders * ctx.rev_rate_mean_hz, spec.amplitude
+    return ctx.memo(_ORDER_SPECTRUM_HZ, lambda: (spec.orders * ctx.rev_rate_mean_hz, spec.amplitude))
+
+
+def _rate_range_hz(ctx: ChannelContext) -> tuple[float, float]:
+    """The least and the greatest rotation rate over the record (Hz)."""
+    rate = ctx.rev_rate_hz
+    return float(rate.min()), float(rate.max())
 
 
 def check(line: LineCandidate, ctx: ChannelContext) -> str | None:
@@ -190,8 +199,8 @@ def check(line: LineCandidate, ctx: ChannelContext) -> str | None:
     moving = speed_moves_line(line, ctx)
     spectrum = _spectrum_in_hz(line, ctx, moving)
     df = float(spectrum[0][1])
-    f_rev = ctx.rev_rate_hz
-    peak = _refined_peak(*spectrum, line.order * float(f_rev.min()) - df, line.order * float(f_rev.max()) + df)
+    rate_lo, rate_hi = ctx.memo(_RATE_RANGE_HZ, lambda: _rate_range_hz(ctx))
+    peak = _refined_peak(*spectrum, line.order * rate_lo - df, line.order * rate_hi + df)
     if peak is None:
         return None
     if peak[1] < (MOVING_RATIO if moving else STEADY_SHARE) * line.amplitude:
