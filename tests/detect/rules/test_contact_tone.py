@@ -75,6 +75,21 @@ def test_tones_of_excludes_the_weakest_of_a_triple_and_no_tone_is_a_parent():
     # 38 = 2 x 15 + 8 is a tone only of the excluded 15: kept
 
 
+def test_every_pair_that_makes_the_tone_adds_to_it():
+    # three adjacent polygons make order 1 twice (29 - 28 and 30 - 29): with the polygons in phase
+    # (the largest tone) the contact's force there is the sum of the two products
+    a = {28: 0.004, 29: 0.006, 30: 0.003}
+    t = (np.arange(8192) + 0.5) * (2 * math.pi / 8192)
+    force = (1 + sum(mm / DELTA0_MM * np.cos(n * t) for n, mm in a.items())) ** 1.5
+    tone = float(abs(2 * np.mean(force * np.exp(-1j * t)))) * DELTA0_MM / 1.5
+    parents = [_line(n, mm) for n, mm in a.items()]
+    largest_pair = ct.tone_size_mm(1, parents[1], parents[0], DELTA0_MM)
+    assert largest_pair < 0.75 * tone  # one pair alone would not explain a line of 0.9 x the tone
+    assert sorted(ct.tones_of([*parents, _line(1, 0.97 * tone)], DELTA0_MM)) == [1]
+    assert "1 more pair" in ct.tones_of([*parents, _line(1, 0.97 * tone)], DELTA0_MM)[1]
+    assert ct.tones_of([*parents, _line(1, 1.03 * tone)], DELTA0_MM) == {}
+
+
 @pytest.mark.parametrize("lines", [
     [_line(8, 0.05), _line(7, 0.05), _line(15, 0.03)],  # the tone would be 0.0095 mm
     [_line(8, 0.5), _line(7, 0.03), _line(15, 0.03)],  # as strong as the weaker of the two

@@ -24,8 +24,11 @@ polygon: an upper bound, since the wheel and the rail follow part of it (on the 
 it: see the harmonics below), which holds on a vehicle the calibration does not know. Past the
 loss of contact (``e > 1``) the series grows without bound while the force is a train of pulses
 whose harmonics stay under the static load: no tone is taken larger than ``F0``, the size
-``delta0 / 1.5`` (:data:`MAX_TONE_FORCE`). A line is excluded when it is weaker than both lines
-that make it and at most :data:`MARGIN` times that size. The lines are judged from the strongest
+``delta0 / 1.5`` (:data:`MAX_TONE_FORCE`). Where several pairs make a tone at one order (orders
+28, 29 and 30 make order 1 twice, as ``29 - 28`` and ``30 - 29``), their forces add, each with a
+phase of its own: the sum of their sizes bounds the tone (it is reached with the polygons in phase),
+and only the pairs whose lines are both stronger than the line judged count. A line is excluded
+when it is at most :data:`MARGIN` times that sum. The lines are judged from the strongest
 down, each against the stronger lines kept so far, so a tone never makes another: of three lines
 ``n``, ``m``, ``n + m`` (each one the sum or difference of the other two) the weakest goes.
 
@@ -47,8 +50,9 @@ this wheel's.
 The margin, 1, is the bound's own value, not fitted. ``benchmarks/single_channel_families.py
 rotate`` chooses it on two generator families and scores it on the third, with records of three
 adjacent polygons (each the ``2n - m`` of the others) to price it: held out, the simulator and the
-independent model get 1; chain4, chosen on the other two (which make no tones to remove), gets the
-rule off (``benchmarks/history/2026-12-25-tones11.md``). The sizes are read through the
+independent model get 1, chain4 1.5 (F1 0.896, 0.957 and 0.908 held out; with the largest pair
+alone instead of the sum, chain4 got the rule off and 0.830: ``benchmarks/history/2026-12-25-tones11.md``,
+``-tonesum13.md``). The sizes are read through the
 calibration, so a vehicle whose response differs from the calibration's reads the lines and their
 tones differently. Lines at a tone's order that are no polygon read from 0.07 x the size up on
 chain4 (nonlinear Hertz contact, integrated in time; most under 1) and from 0.24 x up on the
@@ -113,26 +117,53 @@ def _pairs(kept: Sequence[OrderFinding]) -> Iterator[tuple[OrderFinding, OrderFi
                 yield x, y
 
 
-def _explained(line: OrderFinding, kept: Sequence[OrderFinding], delta0_mm: float, margin: float) -> str | None:
-    """The reason when ``line`` is within ``margin`` of a tone of two lines of ``kept`` it is weaker
-    than, else ``None``."""
+def _contributions(line: OrderFinding, kept: Sequence[OrderFinding],
+                   delta0_mm: float) -> list[tuple[float, str, OrderFinding, OrderFinding]]:
+    """``(size mm, kind, n, m)`` of every tone at ``line``'s order of two lines of ``kept`` that are
+    both stronger than it.
+
+    A pair makes its sum or difference tone once (``n m`` and ``m n`` are one product of the
+    contact's quadratic term), a third-order tone ``|2n - m|`` or ``2n + m`` once for each order
+    of the two; where one order is both (``n = 2m``), both terms count.
+    """
+    out = []
     for n, m in _pairs(kept):
         if line.amplitude_mm >= min(n.amplitude_mm, m.amplitude_mm):
             continue
-        size = tone_size_mm(line.order, n, m, delta0_mm)
-        if size is not None and line.amplitude_mm <= margin * size:
-            kind = "sum or difference" if tone_kind(line.order, n, m) == 2 else "third-order"
-            return (
-                f"contact tone: order {line.order} is the Hertz contact's {kind} tone of orders {n.order} "
-                f"({n.amplitude_mm:.3g} mm) and {m.order} ({m.amplitude_mm:.3g} mm) of this wheel, about "
-                f"{size:.3g} mm; the line is {line.amplitude_mm:.3g} mm"
-            )
-    return None
+        a_n, a_m = n.amplitude_mm, m.amplitude_mm
+        if n.order > m.order and line.order in (n.order + m.order, n.order - m.order):
+            out.append((a_n * a_m / (4.0 * delta0_mm), "sum or difference", n, m))
+        if line.order in (abs(2 * n.order - m.order), 2 * n.order + m.order):
+            out.append((a_n**2 * a_m / (8.0 * delta0_mm**2), "third-order", n, m))
+    return out
+
+
+def _explained(line: OrderFinding, kept: Sequence[OrderFinding], delta0_mm: float, margin: float) -> str | None:
+    """The reason when ``line`` is within ``margin`` of the contact's tone at its order from the
+    lines of ``kept`` stronger than it, else ``None``.
+
+    Every pair that makes a tone at the line's order adds to it, each with a phase of its own: the
+    sum of their sizes bounds the tone (the triangle inequality), and no tone is taken larger than
+    the static load's force (:data:`MAX_TONE_FORCE`).
+    """
+    parts = _contributions(line, kept, delta0_mm)
+    if not parts:
+        return None
+    size = min(sum(p[0] for p in parts), MAX_TONE_FORCE * delta0_mm / 1.5)
+    if line.amplitude_mm > margin * size:
+        return None
+    _, kind, n, m = max(parts, key=lambda p: p[0])
+    more = f" and of {len(parts) - 1} more pair{'s' if len(parts) > 2 else ''} of its lines" if len(parts) > 1 else ""
+    return (
+        f"contact tone: order {line.order} is the Hertz contact's {kind} tone of orders {n.order} "
+        f"({n.amplitude_mm:.3g} mm) and {m.order} ({m.amplitude_mm:.3g} mm) of this wheel{more}, about "
+        f"{size:.3g} mm; the line is {line.amplitude_mm:.3g} mm"
+    )
 
 
 def tones_of(orders: Sequence[OrderFinding], delta0_mm: float, margin: float = MARGIN) -> dict[int, str]:
-    """Order -> reason for each line of one channel that is the contact's tone of two stronger lines
-    (:func:`tone_size_mm`).
+    """Order -> reason for each line of one channel that is the contact's tone of stronger lines
+    (the sum of :func:`tone_size_mm` over the pairs that make it, both lines stronger than it).
 
     The lines are judged from the strongest down, against the stronger lines not judged tones
     (``margin`` 0: none is a tone).
