@@ -8,7 +8,18 @@ reason says where (the stretch of the record, in m from its start, where the
 line's envelope along the distance run holds it) and at which wavelength,
 so that recordings of other wheels can be matched to the same place.
 
-Triggers: a 0.1 m corrugation over 40 % of the run. Does not: a polygon.
+The stretch must show in the line's own segment amplitudes (:func:`steady_in_segments`). The
+presence test can fail a steady line: a neighbour the segments cannot tell from it (inside their
+Hann window's main lobe, two segment bins) beats with it, and a line by the segments' floor probes
+(a quarter to half an order off) raises their floor. A steady line of amplitude ``A`` reads
+between ``A - L`` and ``A + L`` in every segment, ``L`` the neighbour's leak, plus the segments'
+noise; when no segment reads under the 90th percentile by more than ``2 L`` and two noise
+amplitudes, the line is steady and the rule does not judge it. Order 1 at 36.3 Hz beside 33.3 and
+50 Hz hum read present in 67 % of 8-revolution segments (its floor raised by the 50 Hz line, its
+amplitude beating with the 33.3 Hz one between 1.75 and 2.63 m/s²).
+
+Triggers: a 0.1 m corrugation over 40 % of the run, beside a steady line or not. Does not: a
+polygon, beside a steady line or not.
 """
 
 from __future__ import annotations
@@ -20,7 +31,7 @@ import numpy as np
 
 from polywheel._settings import at_least, in_interval, part_settings, positive_number, setting
 from polywheel.detect.candidates import LineCandidate
-from polywheel.detect.orders import AngleSignal, segment_amplitudes
+from polywheel.detect.orders import AngleSignal, OrderSpectrum, segment_amplitudes
 from polywheel.detect.rules._rule import Rule
 from polywheel.detect.sizing import MIN_SEGMENTS, PRESENT_FRACTION_OF_P90, SEGMENT_TARGET_SNR
 
@@ -56,7 +67,7 @@ def present_stretch(
     percentile of the segment amplitudes and ``segment_snr`` over their floor).
     ``None`` when the record holds fewer than ``MIN_SEGMENTS`` segments.
     """
-    m = max(cfg.segment_revolutions, int(math.ceil(sig.n_revs * (SEGMENT_TARGET_SNR / max(line.snr, 1e-6)) ** 2)))
+    m = segment_revolutions(sig, line, cfg)
     n_seg = sig.n_revs // m
     if n_seg < MIN_SEGMENTS:
         return None
@@ -71,12 +82,56 @@ def present_stretch(
     return float(a * per_segment), float(b * per_segment), float(sig.n_revs * 2.0 * math.pi * radius_m)
 
 
+def segment_revolutions(sig: AngleSignal, line: LineCandidate, cfg: Settings) -> int:
+    """The persistence segments' length (revolutions) for ``line``, as :mod:`polywheel.detect.sizing`
+    makes them: at least ``segment_revolutions``, longer for a weak line."""
+    return max(cfg.segment_revolutions, int(math.ceil(sig.n_revs * (SEGMENT_TARGET_SNR / max(line.snr, 1e-6)) ** 2)))
+
+
+def hann_response(x: np.ndarray) -> np.ndarray:
+    """|Hann window's spectrum| at ``x`` bins from its peak, over its peak (0.5 at one bin)."""
+    x = np.abs(np.asarray(x, dtype=float))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.abs(np.sinc(x) / (1.0 - x**2))
+    return np.where(np.isclose(x, 1.0), 0.5, out)
+
+
+def neighbour_leak(spectrum: OrderSpectrum, order: float, segment_revs: int) -> float:
+    """The largest amplitude (m/s²) another line of ``spectrum`` puts into segments of
+    ``segment_revs`` revolutions read at ``order``: a peak's amplitude times :func:`hann_response` at
+    its distance in segment bins (``Δorder x segment_revs``), over the local maxima of ``spectrum``
+    off the line's own (two of its bins either side); 0 without one."""
+    orders, amp = spectrum.orders, spectrum.amplitude
+    near = np.flatnonzero((np.abs(orders - order) < 2.0 / segment_revs) & (np.abs(orders - order) > 2.0 * spectrum.resolution))
+    near = near[(near > 0) & (near < amp.size - 1)]
+    peaks = near[(amp[near] >= amp[near - 1]) & (amp[near] >= amp[near + 1])]
+    if peaks.size == 0:
+        return 0.0
+    return float(np.max(amp[peaks] * hann_response((orders[peaks] - order) * segment_revs)))
+
+
+def steady_in_segments(segments: np.ndarray, leak: float, noise: float) -> bool:
+    """Whether segment amplitudes (m/s²) are those of one steady line: none under the 90th percentile
+    by more than a neighbour's beat (``2 leak``: the line swings between ``A - leak`` and ``A + leak``)
+    and two noise amplitudes (``noise`` m/s² per segment)."""
+    return bool(segments.size) and float(segments.min()) >= float(np.percentile(segments, 90)) - 2.0 * leak - 2.0 * noise
+
+
 def check(line: LineCandidate, ctx: ChannelContext, cfg: Settings) -> str | None:
-    """The reason when the (sized) line's persistence is below ``persistence_threshold``."""
+    """The reason when the (sized) line's persistence is below ``persistence_threshold``, unless its
+    segments read a steady line (:func:`steady_in_segments`)."""
     if line.persistence >= cfg.persistence_threshold:
         return None
-    where = ""
     sig = ctx.table.signal if line.signal is None else line.signal
+    cancelled = ctx.table.cancelled
+    spectrum = cancelled.spectrum if line.signal is not None and cancelled is not None else ctx.table.spectrum
+    m = segment_revolutions(sig, line, cfg)
+    if sig.n_revs // m >= MIN_SEGMENTS:
+        segments = segment_amplitudes(sig, line.order, segment_revs=m)[0]
+        # a segment's noise amplitude: the record's floor, over sqrt(the segment's share of the record)
+        if steady_in_segments(segments, neighbour_leak(spectrum, line.order, m), line.floor * math.sqrt(sig.n_revs / m)):
+            return None  # the presence test failed on a neighbour's beat or its leak into the floor
+    where = ""
     stretch = present_stretch(sig, line, ctx.radius_m, cfg)
     if stretch is not None:
         x0, x1, total = stretch
