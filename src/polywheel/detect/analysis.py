@@ -59,7 +59,11 @@ from polywheel.detect.findings import (
     OrderFinding,
 )
 from polywheel.detect.flat_speed import speed_checked_for_flat
-from polywheel.detect.geometry.record import resolve_geometry, unmeasured_spacing_warning
+from polywheel.detect.geometry.record import (
+    TRACK_FAMILY_MIN_BOXES,
+    resolve_geometry,
+    unmeasured_spacing_warning,
+)
 from polywheel.detect.grouping import radius_of
 from polywheel.detect.lines import (
     LineCandidate,
@@ -217,7 +221,7 @@ def analyze(
     spacing_given = resolved.geometry["fastener_spacing_m"]["source"] in ("config", "metadata")
     # the support line read inside the default's window (the default stands for the speed stage): where it lies,
     # when common to 3 or more boxes (on one or two, a polygon with its harmonic reads the same)
-    common = not spacing_given and len(recording.channels) >= 3
+    common = not spacing_given and len(recording.channels) >= TRACK_FAMILY_MIN_BOXES
     line_spacing = resolved.geometry["fastener_spacing_m"].get("measured") if common else None
     votes = None if spacing_given or not cfg.speed_from_fastener else CarSpeedHook()
 

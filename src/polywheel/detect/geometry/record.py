@@ -14,7 +14,9 @@ Order of the steps (:func:`resolve_geometry`):
    default stands: within that window a spacing and a speed error cannot be told
    apart, and the speed stage corrects the speed from the line only when the
    wheels' own lines agree, one speed for the car: :mod:`polywheel.detect.car_speed`;
-   the fastener rule reads the line where it lies, ``"measured"``). No support line:
+   the fastener rule reads the line where it lies, ``"measured"``). On one or two boxes a
+   family on a recorded wheel's integer order, beside a line at the spacing in force, is kept
+   aside the same way (a polygon with its harmonic: :func:`_wheel_family`). No support line:
    ``"measured": None``, and :func:`unmeasured_spacing_warning` names a stated
    order that may be the fastener line;
 4. the track's long period (:func:`polywheel.detect.geometry.period.track_period`):
@@ -35,6 +37,7 @@ the speed was corrected or doubted.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -45,6 +48,7 @@ from polywheel._renamed import renamed_attribute, renamed_parameter
 from polywheel.detect.geometry.axles import measure_axle_positions
 from polywheel.detect.geometry.common_lines import (
     FASTENER_RANGE_M,
+    LINE_SNR,
     LONE_LINE_MIN_AXLES,
     TrackLine,
     fastener_line,
@@ -78,6 +82,9 @@ SOURCE_NAMES = {"config": "config", "recording": "metadata", "polywheel.params":
 _DISAGREE_SIGMAS = 3.0
 #: ... and beyond this (m) for the axle geometry.
 _DISAGREE_MIN_M = 0.05
+#: A line family common to this many axle boxes is the track's; on fewer, one wheel's polygon with its
+#: harmonic makes the same family.
+TRACK_FAMILY_MIN_BOXES = 3
 _DEAD_RMS_MS2 = 1e-3
 
 
@@ -228,6 +235,14 @@ def resolve_geometry(
                     f"support line, {measured:.3f} m at the given speed (or the speed is off by "
                     f"{100 * (spacing / measured - 1):+.0f} %); the given spacing is used"
                 )
+        elif off > FASTENER_RATIO_WINDOW and (order := _wheel_family(support, spectra, spacing, radii,
+                                                                    cfg.radius_uncertainty, len(live))):
+            entry = geometry_entry(spacing, fast_src, measured=measured)
+            out.warnings.append(
+                f"geometry: the line family every {measured:.3f} m is read as a wheel's polygon of order {order} "
+                f"with its harmonic, not as the fastener spacing: the record shows the support line at "
+                f"{spacing:g} m too; give fastener_spacing_m if the track's is {measured:.3f} m"
+            )
         elif off > FASTENER_RATIO_WINDOW:
             spacing = measured
             entry = geometry_entry(measured, "measured", unc)
@@ -278,6 +293,33 @@ def resolve_geometry(
     if "leading_axle" in found:
         out.geometry["leading_axle"] = geometry_entry(int(found["leading_axle"]["value"]), "measured")
     return out
+
+
+def _wheel_family(support: TrackLine, spectra: tuple[np.ndarray, np.ndarray, float] | None, spacing_m: float,
+                  radii: tuple[float, ...], radius_uncertainty: float, n_channels: int) -> int | None:
+    """The order ``n`` when the support family measured off the spacing in force may be a recorded
+    wheel's polygon of order ``n`` with its own harmonic, while a line stands at the spacing in force;
+    else ``None``.
+
+    On one or two axle boxes the family is no evidence of a track feature: a polygon of order ``n``
+    with its harmonic ``2n`` makes the same family, every ``2 pi R / n`` metres. Taken as the support
+    line, the spacing would move onto the polygon and the fastener rule remove it. So it is not taken
+    when its fundamental sits on an integer order of a recorded wheel (:func:`wheel_circumference`
+    of ``n`` times its spacing) and the spectra show a line (:data:`~polywheel.detect.geometry.common_lines.LINE_SNR`
+    over its floor) at the spacing in force, within two bins: the support line where it was expected.
+    """
+    if n_channels >= TRACK_FAMILY_MIN_BOXES or spectra is None:
+        return None
+    on_order = [n for r in radii for n in [round(2.0 * math.pi * r / support.spacing_m)]
+                if n >= 1 and wheel_circumference(n * support.spacing_m, support.resolution, radii, radius_uncertainty)]
+    if not on_order:
+        return None
+    k, ratio, _ = spectra
+    dk = float(k[1] - k[0])
+    near = np.flatnonzero(np.abs(k - 1.0 / spacing_m) <= 2.0 * dk)
+    near = near[(near > 0) & (near < k.size - 1)]
+    seen = any(ratio[i] >= LINE_SNR and ratio[i] >= ratio[i - 1] and ratio[i] >= ratio[i + 1] for i in near)
+    return on_order[0] if seen else None
 
 
 def unmeasured_spacing_warning(
