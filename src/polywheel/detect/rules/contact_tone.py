@@ -52,7 +52,7 @@ rotate`` chooses it on two generator families and scores it on the third, with r
 adjacent polygons (each the ``2n - m`` of the others) to price it: held out, the simulator and the
 independent model get 1, chain4 1.5 (F1 0.896, 0.957 and 0.908 held out; with the largest pair
 alone instead of the sum, chain4 got the rule off and 0.830: ``benchmarks/history/2026-12-25-tones11.md``,
-``-tonesum13.md``). The sizes are read through the
+``-beats13.md``). The sizes are read through the
 calibration, so a vehicle whose response differs from the calibration's reads the lines and their
 tones differently. Lines at a tone's order that are no polygon read from 0.07 x the size up on
 chain4 (nonlinear Hertz contact, integrated in time; most under 1) and from 0.24 x up on the
