@@ -100,6 +100,19 @@ def test_a_family_on_any_whole_order_is_no_slip_off_the_spacing_in_force(slipped
         assert "a polygon of order 13 with its harmonics" in check.warning and "233.1 km/h" in check.warning
 
 
+@pytest.mark.parametrize("slipped_spacing", [0.632, 0.67])
+def test_a_family_on_a_whole_order_is_no_slip_when_the_support_line_stands_at_the_given_speed(slipped_spacing):
+    # sim pair records 2005 and 2038: order 16 / 14 with its harmonic, x3.6 within 5 % of 0.65 m; the
+    # one box also shows a line at 0.65 m at the given speed, where the support line of the given speed is
+    radius = slipped_spacing / 3.6 * 14 / (2 * math.pi)
+    line = _line(2 * math.pi * radius / 14, 82.0)
+    args = ([line], 82.0, 0.0, (radius,), 0.006, 0.65)
+    assert check_speed(*args).factor == pytest.approx(3.6)  # no line at the spacing in force: a slip
+    check = check_speed(*args, support_seen=True)
+    assert check.factor == 1.0
+    assert "a polygon of order 14 with its harmonics" in check.warning
+
+
 def test_lines_that_fit_no_speed_are_warned_and_the_speed_kept():
     check = check_speed([_line(1.5, 200.0)], 200.0)  # 1.5 m: x3.6, /3.6, x1.609, /1.609 all outside 0.5-0.8
     assert check.factor == 1.0 and check.warning is not None and "check the speed" in check.warning

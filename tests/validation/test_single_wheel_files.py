@@ -173,3 +173,22 @@ def test_a_polygon_with_its_second_harmonic_is_not_read_as_a_speed_slip():
     assert f.geometry["speed_check"]["factor"] == 1.0
     assert any("a polygon of order 13 with its harmonics" in w for w in f.warnings)
     assert [o.order for o in f.channels[0].orders] == [13, 26]
+
+
+def test_a_polygon_with_its_harmonic_beside_the_support_line_is_no_speed_slip():
+    # sim pair record 2005: order 16 (0.052 mm) with its 2nd harmonic at 65.6 km/h. The family (104 Hz,
+    # 208 Hz) read x3.6 is a 0.632 m support line, within 5 % of the 0.65 m in force, and the record was
+    # analysed at 236 km/h; but the box also shows the support line at 0.65 m at the given speed (28 Hz)
+    from polywheel.dynamics import Scenario, simulate
+    from polywheel.params import Harmonic
+
+    v, fs = 65.62232, 5000.0
+    sc = Scenario(speed_kmh=v, duration=2.47, fs=fs, model="wheelset", wheels=("1L",), wheel_radii={"1L": 0.44699},
+                  polygons={"1L": (Harmonic(order=16, amplitude=0.0521e-3), Harmonic(order=32, amplitude=0.0074e-3))},
+                  rail_roughness=True, noise_rms=0.74, seed=2042245729)
+    rec = simulate(sc).select(["axlebox_1L"])
+    f = analyze(Recording(channels={"axlebox_1L": np.asarray(rec.channels["axlebox_1L"])}, fs=fs, speed=rec.speed,
+                          wheel_radius=0.44802), config=CFG)
+    assert f.geometry["speed_check"]["factor"] == 1.0
+    assert any("a polygon of order 16 with its harmonics" in w for w in f.warnings)
+    assert 16 in [o.order for o in f.channels[0].orders]

@@ -112,7 +112,7 @@ def _either(line: TrackLine, given_kmh: float, factor: float, slip: str, other: 
 
 def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 0.0,
                 radii_m: tuple[float, ...] = (), radius_uncertainty: float = 0.0,
-                spacing_m: float | None = None) -> SpeedCheck:
+                spacing_m: float | None = None, support_seen: bool = False) -> SpeedCheck:
     """Compare the given (mean) speed with the record's track-line families.
 
     Parameters
@@ -135,6 +135,11 @@ def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 
         wheel whose slipped spacing is not this one (within
         :data:`~polywheel.detect.speed.FASTENER_RATIO_WINDOW`) may be a polygon with its harmonics
         whatever the order, and the given speed is then kept. ``None``: only the low orders.
+    support_seen : bool
+        A line stands at ``spacing_m`` at the given speed (read on one or two boxes, where a polygon
+        with its harmonic makes a family too): the support line is where the given speed puts it, so
+        a slip family on a whole order of a wheel is that polygon whatever its slipped spacing, and
+        the given speed is kept.
 
     Returns
     -------
@@ -160,7 +165,7 @@ def check_speed(lines: list[TrackLine], given_kmh: float, speed_spread: float = 
                 f"the second harmonic of a support line at {2 * line.spacing_m:.3f} m whose fundamental is under the "
                 "floor"))
         off_spacing = spacing_m is not None and abs(line.spacing_m * factor / spacing_m - 1.0) > FASTENER_RATIO_WINDOW
-        if (n := polygon_order_of(line, radii_m, radius_uncertainty, any_order=off_spacing)) is not None:
+        if (n := polygon_order_of(line, radii_m, radius_uncertainty, any_order=off_spacing or support_seen)) is not None:
             return _either(line, given_kmh, factor, slip, (
                 f"a polygon of order {n} with its harmonics (the family sits on that whole order of the wheel)"))
         warning = (

@@ -185,8 +185,9 @@ def resolve_geometry(
     if cfg.speed_from_fastener and lines:
         given_kmh = 3.6 * float(np.mean(speed_mps))
         spread = 0.5 * float(np.ptp(speed_mps)) / max(float(np.mean(speed_mps)), 1e-9)
+        seen = len(live) < TRACK_FAMILY_MIN_BOXES and _line_at(spectra, cfg.geometry.fastener_spacing_m)
         check = check_speed(lines, given_kmh, spread, radii, cfg.radius_uncertainty,
-                            cfg.geometry.fastener_spacing_m)
+                            cfg.geometry.fastener_spacing_m, support_seen=seen)
         if check.warning is not None:
             out.warnings.append(check.warning)
             out.geometry["speed_check"] = {
@@ -235,8 +236,10 @@ def resolve_geometry(
                     f"support line, {measured:.3f} m at the given speed (or the speed is off by "
                     f"{100 * (spacing / measured - 1):+.0f} %); the given spacing is used"
                 )
-        elif off > FASTENER_RATIO_WINDOW and (order := _wheel_family(support, spectra, spacing, radii,
-                                                                    cfg.radius_uncertainty, len(live))):
+        # a polygon's family, judged on the spectra of the given speed (with a slip corrected, the support
+        # line is the slipped one and stands)
+        elif off > FASTENER_RATIO_WINDOW and factor == 1.0 and (
+                order := _wheel_family(support, spectra, spacing, radii, cfg.radius_uncertainty, len(live))):
             entry = geometry_entry(spacing, fast_src, measured=measured)
             out.warnings.append(
                 f"geometry: the line family every {measured:.3f} m is read as a wheel's polygon of order {order} "
@@ -314,12 +317,19 @@ def _wheel_family(support: TrackLine, spectra: tuple[np.ndarray, np.ndarray, flo
                 if n >= 1 and wheel_circumference(n * support.spacing_m, support.resolution, radii, radius_uncertainty)]
     if not on_order:
         return None
+    return on_order[0] if _line_at(spectra, spacing_m) else None
+
+
+def _line_at(spectra: tuple[np.ndarray, np.ndarray, float] | None, spacing_m: float) -> bool:
+    """Whether the spatial spectra show a line (a local maximum :data:`~polywheel.detect.geometry.common_lines.LINE_SNR`
+    over its floor) within two bins of ``1 / spacing_m``."""
+    if spectra is None:
+        return False
     k, ratio, _ = spectra
     dk = float(k[1] - k[0])
     near = np.flatnonzero(np.abs(k - 1.0 / spacing_m) <= 2.0 * dk)
     near = near[(near > 0) & (near < k.size - 1)]
-    seen = any(ratio[i] >= LINE_SNR and ratio[i] >= ratio[i - 1] and ratio[i] >= ratio[i + 1] for i in near)
-    return on_order[0] if seen else None
+    return any(ratio[i] >= LINE_SNR and ratio[i] >= ratio[i - 1] and ratio[i] >= ratio[i + 1] for i in near)
 
 
 def unmeasured_spacing_warning(
