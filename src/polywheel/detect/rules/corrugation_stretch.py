@@ -113,7 +113,9 @@ def neighbour_leak(spectrum: OrderSpectrum, order: float, segment_revs: int) -> 
 def steady_in_segments(segments: np.ndarray, leak: float, noise: float) -> bool:
     """Whether segment amplitudes (m/s²) are those of one steady line: none under the 90th percentile
     by more than a neighbour's beat (``2 leak``: the line swings between ``A - leak`` and ``A + leak``)
-    and two noise amplitudes (``noise`` m/s² per segment)."""
+    and two noise amplitudes (``noise`` m/s² per segment). Under a changing speed a polygon's own
+    acceleration changes from segment to segment too and counts against it: the rule then judges
+    the line as before."""
     return bool(segments.size) and float(segments.min()) >= float(np.percentile(segments, 90)) - 2.0 * leak - 2.0 * noise
 
 
