@@ -192,3 +192,22 @@ def test_a_polygon_with_its_harmonic_beside_the_support_line_is_no_speed_slip():
     assert f.geometry["speed_check"]["factor"] == 1.0
     assert any("a polygon of order 16 with its harmonics" in w for w in f.warnings)
     assert 16 in [o.order for o in f.channels[0].orders]
+
+
+def test_hum_with_a_polygons_line_is_no_support_family():
+    # sim record 43: order 9 (0.021 mm) at 105 km/h under 16.7 Hz railway hum (16.7, 33.3, 50 Hz). The
+    # 50 Hz line with the polygon's line at 100.4 Hz made a line family every 0.583 m, taken for the
+    # fastener spacing: order 9 was then its "harmonic 2" and the fastener line on order 4.02 was stated.
+    # The base's other harmonics in the record (16.7, 33.3 Hz, off the family's comb) say it is hum.
+    from polywheel.dynamics import Scenario, simulate
+    from polywheel.params import Harmonic
+
+    v, fs = 104.78698, 12800.0
+    sc = Scenario(speed_kmh=v, duration=2.0, fs=fs, model="wheelset", wheels=("1L",), wheel_radii={"1L": 0.41593},
+                  polygons={"1L": (Harmonic(order=9, amplitude=0.0208e-3),)}, rail_roughness=True, noise_rms=0.37,
+                  seed=298335698)
+    acc = np.asarray(simulate(sc).select(["axlebox_1L"]).channels["axlebox_1L"])
+    acc = _with_hum(acc, fs, [(50 / 3, 2.71, 1.8535), (100 / 3, 1.48, 1.9184), (50.0, 2.5, 4.8397)])
+    f = analyze(Recording(channels={"axlebox_1L": acc}, fs=fs, speed=v / 3.6, wheel_radius=0.41363), config=CFG)
+    assert f.geometry["fastener_spacing_m"]["source"] == "default"
+    assert [o.order for o in f.channels[0].orders] == [9]

@@ -42,6 +42,7 @@ __all__ = [
     "fastener_line",
     "lone_support_line",
     "at_mains",
+    "supply_family",
     "vehicle_geometry",
     "geometry_entry",
 ]
@@ -290,6 +291,41 @@ def at_mains(frequency_hz: float, speed_spread: float = 0.0) -> bool:
         n = round(frequency_hz / base)
         if n >= 1 and abs(frequency_hz - n * base) <= tolerance * frequency_hz:
             return True
+    return False
+
+
+def supply_family(line: TrackLine, spectra: tuple[np.ndarray, np.ndarray, float], speed_spread: float = 0.0) -> bool:
+    """Whether the family ``line`` is mains or traction-supply hum: its fundamental is harmonic
+    ``q >= 2`` of a base within :data:`MAINS_TOLERANCE` of a supply frequency (:data:`MAINS_HZ`), and
+    another harmonic ``j < 2q`` of that base, off the family's own comb (``j`` no multiple of ``q``) and
+    no harmonic of a higher supply (50 Hz is 3 x 16.7 Hz: 50 Hz hum is no evidence of 16.7 Hz), stands
+    as a line (:data:`LINE_SNR` over its floor) within two bins, or the tolerance, of ``j f0``.
+
+    A hum family is no track feature: taken as the support line, 50 Hz hum with a polygon's line at
+    100.5 Hz as its "harmonic" moved the fastener spacing onto 0.583 m (the 16.7 Hz railway supply's
+    16.7 and 33.3 Hz lines in the record said what it was). Judged at a steady speed only (the
+    distance axis smears a fixed tone once the speed changes by more than the tolerance); ``spectra``
+    are :func:`spatial_spectra`'s.
+    """
+    k, ratio, _ = spectra
+    if speed_spread > MAINS_TOLERANCE or line.frequency_hz <= 0:
+        return False
+    v_mean = line.frequency_hz * line.spacing_m
+    dk = float(k[1] - k[0])
+    for base in MAINS_HZ:
+        q = round(line.frequency_hz / base)
+        f0 = line.frequency_hz / max(q, 1)
+        if q < 2 or abs(f0 / base - 1.0) > MAINS_TOLERANCE:
+            continue
+        higher = [round(h / base) for h in MAINS_HZ if h > base and abs(h / (round(h / base) * base) - 1.0) <= MAINS_TOLERANCE]
+        for j in range(1, 2 * q):
+            if j % q == 0 or any(j % r == 0 for r in higher):
+                continue
+            k_j = j * f0 / v_mean
+            near = np.flatnonzero(np.abs(k - k_j) <= max(2.0 * dk, MAINS_TOLERANCE * k_j))
+            near = near[(near > 0) & (near < k.size - 1)]
+            if any(ratio[i] >= LINE_SNR and ratio[i] >= ratio[i - 1] and ratio[i] >= ratio[i + 1] for i in near):
+                return True
     return False
 
 

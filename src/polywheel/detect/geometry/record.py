@@ -3,7 +3,8 @@
 Order of the steps (:func:`resolve_geometry`):
 
 1. the record's common track lines (:func:`polywheel.detect.geometry.track_lines`)
-   at the given speed;
+   at the given speed, less a supply's hum families
+   (:func:`~polywheel.detect.geometry.common_lines.supply_family`);
 2. the speed cross-check (:func:`polywheel.detect.speed_check.check_speed`): a
    known unit slip is corrected (exact factor) and said;
 3. the fastener spacing: a given one (config, recording metadata) is used and a
@@ -55,6 +56,7 @@ from polywheel.detect.geometry.common_lines import (
     geometry_entry,
     lone_support_line,
     spatial_spectra,
+    supply_family,
     track_lines,
     vehicle_geometry,
 )
@@ -150,6 +152,9 @@ def resolve_geometry(
     live = [np.asarray(recording.channels[n]) for n in live_names]
     spectra = spatial_spectra(live, float(recording.fs), speed_mps) if running and live else None
     lines = track_lines(live, float(recording.fs), speed_mps, spectra=spectra) if spectra is not None else []
+    if spectra is not None:  # a supply's hum family is no track line (nor a slipped support line)
+        steadiness = 0.5 * float(np.ptp(speed_mps)) / max(float(np.mean(speed_mps)), 1e-9)
+        lines = [t for t in lines if not supply_family(t, spectra, steadiness)]
     radii = tuple(sorted({float(radius_of(recording, n)) for n in live_names}))
 
     def track_comb(exclude_spacings_m: tuple[float, ...], factor: float = 1.0) -> TrackPeriod | None:

@@ -50,7 +50,7 @@ this wheel's.
 The margin, 1, is the bound's own value, not fitted. ``benchmarks/single_channel_families.py
 rotate`` chooses it on two generator families and scores it on the third, with records of three
 adjacent polygons (each the ``2n - m`` of the others) to price it: held out, the simulator and the
-independent model get 1, chain4 1.5 (F1 0.911, 0.959 and 0.908 held out; with the largest pair
+independent model get 1, chain4 1.5 (F1 0.913, 0.959 and 0.908 held out; with the largest pair
 alone instead of the sum, chain4 got the rule off and 0.830: ``benchmarks/history/2026-12-25-tones11.md``,
 ``-beats13.md``). The sizes are read through the
 calibration, so a vehicle whose response differs from the calibration's reads the lines and their
