@@ -25,6 +25,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "persistence_and_size",
+    "segment_revolutions",
     "size_line",
     "amplitude_uncertainty",
     "AmplitudeUncertainty",
@@ -51,6 +52,13 @@ PRESENT_FRACTION_OF_P90 = 0.5
 CONSTANT_SPEED_SPREAD = 0.01
 
 
+def segment_revolutions(n_revs: int, snr: float, minimum: int) -> int:
+    """A persistence segment's length (revolutions) for a line of this ``snr`` in a record of ``n_revs``
+    revolutions: at least ``minimum``, longer for a weak line so that a segment's expected SNR is
+    :data:`SEGMENT_TARGET_SNR`."""
+    return max(minimum, int(math.ceil(n_revs * (SEGMENT_TARGET_SNR / max(snr, 1e-6)) ** 2)))
+
+
 def persistence_and_size(
     sig: AngleSignal,
     c: LineCandidate,
@@ -67,8 +75,7 @@ def persistence_and_size(
     judged and is reported as 1.
     """
     n_cal = float(c.nearest) if cal_order is None else cal_order
-    snr = max(c.snr, 1e-6)
-    m = max(cfg.segment_revolutions, int(math.ceil(sig.n_revs * (SEGMENT_TARGET_SNR / snr) ** 2)))
+    m = segment_revolutions(sig.n_revs, c.snr, cfg.segment_revolutions)
     n_seg = sig.n_revs // m
     speed_kmh_mean = float(np.mean(sig.speed)) * 3.6
     if n_seg < MIN_SEGMENTS:

@@ -43,6 +43,8 @@ __all__ = [
     "lone_support_line",
     "at_mains",
     "supply_family",
+    "line_stands_near",
+    "higher_supply_multiples",
     "vehicle_geometry",
     "geometry_entry",
 ]
@@ -307,7 +309,7 @@ def supply_family(line: TrackLine, spectra: tuple[np.ndarray, np.ndarray, float]
     distance axis smears a fixed tone once the speed changes by more than the tolerance); ``spectra``
     are :func:`spatial_spectra`'s.
     """
-    k, ratio, _ = spectra
+    k = spectra[0]
     if speed_spread > MAINS_TOLERANCE or line.frequency_hz <= 0:
         return False
     v_mean = line.frequency_hz * line.spacing_m
@@ -317,16 +319,42 @@ def supply_family(line: TrackLine, spectra: tuple[np.ndarray, np.ndarray, float]
         f0 = line.frequency_hz / max(q, 1)
         if q < 2 or abs(f0 / base - 1.0) > MAINS_TOLERANCE:
             continue
-        higher = [round(h / base) for h in MAINS_HZ if h > base and abs(h / (round(h / base) * base) - 1.0) <= MAINS_TOLERANCE]
+        higher = higher_supply_multiples(base, MAINS_HZ, MAINS_TOLERANCE)
         for j in range(1, 2 * q):
             if j % q == 0 or any(j % r == 0 for r in higher):
                 continue
             k_j = j * f0 / v_mean
-            near = np.flatnonzero(np.abs(k - k_j) <= max(2.0 * dk, MAINS_TOLERANCE * k_j))
-            near = near[(near > 0) & (near < k.size - 1)]
-            if any(ratio[i] >= LINE_SNR and ratio[i] >= ratio[i - 1] and ratio[i] >= ratio[i + 1] for i in near):
+            if line_stands_near(spectra, k_j, max(2.0 * dk, MAINS_TOLERANCE * k_j)):
                 return True
     return False
+
+
+def line_stands_near(spectra: tuple[np.ndarray, np.ndarray, float], k_at: float, width: float) -> bool:
+    """Whether the spectra (:func:`spatial_spectra`) hold a line, a local maximum :data:`LINE_SNR` over its
+    floor, within ``width`` (cycles per metre) of ``k_at``."""
+    k, ratio, _ = spectra
+    near = np.flatnonzero(np.abs(k - k_at) <= width)
+    near = near[(near > 0) & (near < k.size - 1)]
+    return any(ratio[i] >= LINE_SNR and ratio[i] >= ratio[i - 1] and ratio[i] >= ratio[i + 1] for i in near)
+
+
+def higher_supply_multiples(base: float, supplies: tuple[float, ...], tolerance: float) -> tuple[int, ...]:
+    """``q >= 2`` for each of the higher ``supplies`` that is ``q`` times ``base`` within ``tolerance``
+    (50 Hz: 3 x 16.7 Hz): that supply's harmonics are harmonics ``q j`` of ``base`` too, and no evidence of it.
+
+    Examples
+    --------
+    >>> higher_supply_multiples(50.0 / 3.0, (50.0 / 3.0, 50.0, 60.0), 0.003)
+    (3,)
+    >>> higher_supply_multiples(50.0, (50.0 / 3.0, 50.0, 60.0), 0.003)
+    ()
+    """
+    out = []
+    for higher in supplies:
+        q = round(higher / base)
+        if higher > base and q >= 2 and abs(higher / (q * base) - 1.0) <= tolerance:
+            out.append(q)
+    return tuple(out)
 
 
 def lone_support_line(

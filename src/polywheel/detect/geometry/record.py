@@ -17,7 +17,7 @@ Order of the steps (:func:`resolve_geometry`):
    wheels' own lines agree, one speed for the car: :mod:`polywheel.detect.car_speed`;
    the fastener rule reads the line where it lies, ``"measured"``). On one or two boxes a
    family on a recorded wheel's integer order, beside a line at the spacing in force, is kept
-   aside the same way (a polygon with its harmonic: :func:`_wheel_family`). No support line:
+   aside the same way (a polygon with its harmonic: :func:`_wheel_order`). No support line:
    ``"measured": None``, and :func:`unmeasured_spacing_warning` names a stated
    order that may be the fastener line;
 4. the track's long period (:func:`polywheel.detect.geometry.period.track_period`):
@@ -49,11 +49,11 @@ from polywheel._renamed import renamed_attribute, renamed_parameter
 from polywheel.detect.geometry.axles import measure_axle_positions
 from polywheel.detect.geometry.common_lines import (
     FASTENER_RANGE_M,
-    LINE_SNR,
     LONE_LINE_MIN_AXLES,
     TrackLine,
     fastener_line,
     geometry_entry,
+    line_stands_near,
     lone_support_line,
     spatial_spectra,
     supply_family,
@@ -152,9 +152,12 @@ def resolve_geometry(
     live = [np.asarray(recording.channels[n]) for n in live_names]
     spectra = spatial_spectra(live, float(recording.fs), speed_mps) if running and live else None
     lines = track_lines(live, float(recording.fs), speed_mps, spectra=spectra) if spectra is not None else []
+    spread = 0.5 * float(np.ptp(speed_mps)) / max(float(np.mean(speed_mps)), 1e-9)
     if spectra is not None:  # a supply's hum family is no track line (nor a slipped support line)
-        steadiness = 0.5 * float(np.ptp(speed_mps)) / max(float(np.mean(speed_mps)), 1e-9)
-        lines = [t for t in lines if not supply_family(t, spectra, steadiness)]
+        lines = [t for t in lines if not supply_family(t, spectra, spread)]
+    # on one or two boxes, a line at the spacing in force at the given speed: the support line where it was expected
+    # (a family elsewhere may be a wheel's polygon with its harmonic: the speed check and the spacing below)
+    support_seen = len(live) < TRACK_FAMILY_MIN_BOXES and _line_at(spectra, cfg.geometry.fastener_spacing_m)
     radii = tuple(sorted({float(radius_of(recording, n)) for n in live_names}))
 
     def track_comb(exclude_spacings_m: tuple[float, ...], factor: float = 1.0) -> TrackPeriod | None:
@@ -189,10 +192,8 @@ def resolve_geometry(
     factor = 1.0
     if cfg.speed_from_fastener and lines:
         given_kmh = 3.6 * float(np.mean(speed_mps))
-        spread = 0.5 * float(np.ptp(speed_mps)) / max(float(np.mean(speed_mps)), 1e-9)
-        seen = len(live) < TRACK_FAMILY_MIN_BOXES and _line_at(spectra, cfg.geometry.fastener_spacing_m)
         check = check_speed(lines, given_kmh, spread, radii, cfg.radius_uncertainty,
-                            cfg.geometry.fastener_spacing_m, support_seen=seen)
+                            cfg.geometry.fastener_spacing_m, support_seen=support_seen)
         if check.warning is not None:
             out.warnings.append(check.warning)
             out.geometry["speed_check"] = {
@@ -243,8 +244,8 @@ def resolve_geometry(
                 )
         # a polygon's family, judged on the spectra of the given speed (with a slip corrected, the support
         # line is the slipped one and stands)
-        elif off > FASTENER_RATIO_WINDOW and factor == 1.0 and (
-                order := _wheel_family(support, spectra, spacing, radii, cfg.radius_uncertainty, len(live))):
+        elif off > FASTENER_RATIO_WINDOW and support_seen and factor == 1.0 and (
+                order := _wheel_order(support, radii, cfg.radius_uncertainty)):
             entry = geometry_entry(spacing, fast_src, measured=measured)
             out.warnings.append(
                 f"geometry: the line family every {measured:.3f} m is read as a wheel's polygon of order {order} "
@@ -303,38 +304,29 @@ def resolve_geometry(
     return out
 
 
-def _wheel_family(support: TrackLine, spectra: tuple[np.ndarray, np.ndarray, float] | None, spacing_m: float,
-                  radii: tuple[float, ...], radius_uncertainty: float, n_channels: int) -> int | None:
-    """The order ``n`` when the support family measured off the spacing in force may be a recorded
-    wheel's polygon of order ``n`` with its own harmonic, while a line stands at the spacing in force;
-    else ``None``.
+def _wheel_order(support: TrackLine, radii: tuple[float, ...], radius_uncertainty: float) -> int | None:
+    """The order ``n`` of a recorded wheel the support family's fundamental sits on
+    (:func:`wheel_circumference` of ``n`` times its spacing), else ``None``.
 
     On one or two axle boxes the family is no evidence of a track feature: a polygon of order ``n``
     with its harmonic ``2n`` makes the same family, every ``2 pi R / n`` metres. Taken as the support
-    line, the spacing would move onto the polygon and the fastener rule remove it. So it is not taken
-    when its fundamental sits on an integer order of a recorded wheel (:func:`wheel_circumference`
-    of ``n`` times its spacing) and the spectra show a line (:data:`~polywheel.detect.geometry.common_lines.LINE_SNR`
-    over its floor) at the spacing in force, within two bins: the support line where it was expected.
+    line, the spacing would move onto the polygon and the fastener rule remove it; so where the record
+    also shows a line at the spacing in force (the support line where it was expected), a family on a
+    wheel's order is not taken.
     """
-    if n_channels >= TRACK_FAMILY_MIN_BOXES or spectra is None:
-        return None
-    on_order = [n for r in radii for n in [round(2.0 * math.pi * r / support.spacing_m)]
-                if n >= 1 and wheel_circumference(n * support.spacing_m, support.resolution, radii, radius_uncertainty)]
-    if not on_order:
-        return None
-    return on_order[0] if _line_at(spectra, spacing_m) else None
+    for r in radii:
+        n = round(2.0 * math.pi * r / support.spacing_m)
+        if n >= 1 and wheel_circumference(n * support.spacing_m, support.resolution, radii, radius_uncertainty):
+            return n
+    return None
 
 
 def _line_at(spectra: tuple[np.ndarray, np.ndarray, float] | None, spacing_m: float) -> bool:
-    """Whether the spatial spectra show a line (a local maximum :data:`~polywheel.detect.geometry.common_lines.LINE_SNR`
-    over its floor) within two bins of ``1 / spacing_m``."""
+    """Whether the spatial spectra show a line within two bins of ``1 / spacing_m``
+    (:func:`~polywheel.detect.geometry.common_lines.line_stands_near`)."""
     if spectra is None:
         return False
-    k, ratio, _ = spectra
-    dk = float(k[1] - k[0])
-    near = np.flatnonzero(np.abs(k - 1.0 / spacing_m) <= 2.0 * dk)
-    near = near[(near > 0) & (near < k.size - 1)]
-    return any(ratio[i] >= LINE_SNR and ratio[i] >= ratio[i - 1] and ratio[i] >= ratio[i + 1] for i in near)
+    return line_stands_near(spectra, 1.0 / spacing_m, 2.0 * float(spectra[0][1] - spectra[0][0]))
 
 
 def unmeasured_spacing_warning(

@@ -104,9 +104,18 @@ def tone_size_mm(order: int, n: OrderFinding, m: OrderFinding, delta0_mm: float)
     kind = tone_kind(order, n, m)
     if kind is None:
         return None
-    a_n, a_m = n.amplitude_mm, m.amplitude_mm
-    size = a_n * a_m / (4.0 * delta0_mm) if kind == 2 else a_n**2 * a_m / (8.0 * delta0_mm**2)
+    size = _second_order_mm(n, m, delta0_mm) if kind == 2 else _third_order_mm(n, m, delta0_mm)
     return min(size, MAX_TONE_FORCE * delta0_mm / 1.5)
+
+
+def _second_order_mm(n: OrderFinding, m: OrderFinding, delta0_mm: float) -> float:
+    """``eps_2``: the size of the sum or difference tone of ``n`` and ``m`` (mm, uncapped)."""
+    return n.amplitude_mm * m.amplitude_mm / (4.0 * delta0_mm)
+
+
+def _third_order_mm(n: OrderFinding, m: OrderFinding, delta0_mm: float) -> float:
+    """``eps_3``: the bound on the tones ``|2n - m|`` and ``2n + m`` (mm, uncapped)."""
+    return n.amplitude_mm**2 * m.amplitude_mm / (8.0 * delta0_mm**2)
 
 
 def _pairs(kept: Sequence[OrderFinding]) -> Iterator[tuple[OrderFinding, OrderFinding]]:
@@ -130,11 +139,10 @@ def _contributions(line: OrderFinding, kept: Sequence[OrderFinding],
     for n, m in _pairs(kept):
         if line.amplitude_mm >= min(n.amplitude_mm, m.amplitude_mm):
             continue
-        a_n, a_m = n.amplitude_mm, m.amplitude_mm
         if n.order > m.order and line.order in (n.order + m.order, n.order - m.order):
-            out.append((a_n * a_m / (4.0 * delta0_mm), "sum or difference", n, m))
+            out.append((_second_order_mm(n, m, delta0_mm), "sum or difference", n, m))
         if line.order in (abs(2 * n.order - m.order), 2 * n.order + m.order):
-            out.append((a_n**2 * a_m / (8.0 * delta0_mm**2), "third-order", n, m))
+            out.append((_third_order_mm(n, m, delta0_mm), "third-order", n, m))
     return out
 
 

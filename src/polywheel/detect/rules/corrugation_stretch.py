@@ -33,7 +33,7 @@ from polywheel._settings import at_least, in_interval, part_settings, positive_n
 from polywheel.detect.candidates import LineCandidate
 from polywheel.detect.orders import AngleSignal, OrderSpectrum, segment_amplitudes
 from polywheel.detect.rules._rule import Rule
-from polywheel.detect.sizing import MIN_SEGMENTS, PRESENT_FRACTION_OF_P90, SEGMENT_TARGET_SNR
+from polywheel.detect.sizing import MIN_SEGMENTS, PRESENT_FRACTION_OF_P90, segment_revolutions
 
 if TYPE_CHECKING:
     from polywheel.detect.evidence import ChannelContext
@@ -67,11 +67,16 @@ def present_stretch(
     percentile of the segment amplitudes and ``segment_snr`` over their floor).
     ``None`` when the record holds fewer than ``MIN_SEGMENTS`` segments.
     """
-    m = segment_revolutions(sig, line, cfg)
-    n_seg = sig.n_revs // m
-    if n_seg < MIN_SEGMENTS:
+    m = segment_revolutions(sig.n_revs, line.snr, cfg.segment_revolutions)
+    if sig.n_revs // m < MIN_SEGMENTS:
         return None
     amp, floor, _, _ = segment_amplitudes(sig, line.order, segment_revs=m)
+    return _longest_run(amp, floor, m, sig.n_revs, radius_m, cfg)
+
+
+def _longest_run(amp: np.ndarray, floor: np.ndarray, m: int, n_revs: int, radius_m: float,
+                 cfg: Settings) -> tuple[float, float, float] | None:
+    """:func:`present_stretch` from the segment amplitudes and floors (segments of ``m`` revolutions)."""
     present = (amp >= PRESENT_FRACTION_OF_P90 * float(np.percentile(amp, 90))) & (amp >= cfg.segment_snr * floor)
     if not present.any():
         return None
@@ -79,13 +84,7 @@ def present_stretch(
     runs = edges.reshape(-1, 2)
     a, b = runs[int(np.argmax(runs[:, 1] - runs[:, 0]))]
     per_segment = m * 2.0 * math.pi * radius_m
-    return float(a * per_segment), float(b * per_segment), float(sig.n_revs * 2.0 * math.pi * radius_m)
-
-
-def segment_revolutions(sig: AngleSignal, line: LineCandidate, cfg: Settings) -> int:
-    """The persistence segments' length (revolutions) for ``line``, as :mod:`polywheel.detect.sizing`
-    makes them: at least ``segment_revolutions``, longer for a weak line."""
-    return max(cfg.segment_revolutions, int(math.ceil(sig.n_revs * (SEGMENT_TARGET_SNR / max(line.snr, 1e-6)) ** 2)))
+    return float(a * per_segment), float(b * per_segment), float(n_revs * 2.0 * math.pi * radius_m)
 
 
 def hann_response(x: np.ndarray) -> np.ndarray:
@@ -127,14 +126,15 @@ def check(line: LineCandidate, ctx: ChannelContext, cfg: Settings) -> str | None
     sig = ctx.table.signal if line.signal is None else line.signal
     cancelled = ctx.table.cancelled
     spectrum = cancelled.spectrum if line.signal is not None and cancelled is not None else ctx.table.spectrum
-    m = segment_revolutions(sig, line, cfg)
+    m = segment_revolutions(sig.n_revs, line.snr, cfg.segment_revolutions)
+    stretch = None
     if sig.n_revs // m >= MIN_SEGMENTS:
-        segments = segment_amplitudes(sig, line.order, segment_revs=m)[0]
+        amp, floor, _, _ = segment_amplitudes(sig, line.order, segment_revs=m)
         # a segment's noise amplitude: the record's floor, over sqrt(the segment's share of the record)
-        if steady_in_segments(segments, neighbour_leak(spectrum, line.order, m), line.floor * math.sqrt(sig.n_revs / m)):
+        if steady_in_segments(amp, neighbour_leak(spectrum, line.order, m), line.floor * math.sqrt(sig.n_revs / m)):
             return None  # the presence test failed on a neighbour's beat or its leak into the floor
+        stretch = _longest_run(amp, floor, m, sig.n_revs, ctx.radius_m, cfg)
     where = ""
-    stretch = present_stretch(sig, line, ctx.radius_m, cfg)
     if stretch is not None:
         x0, x1, total = stretch
         wavelength_mm = 1e3 * 2.0 * math.pi * ctx.radius_m / line.order

@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from polywheel.detect.candidates import LineCandidate
+from polywheel.detect.geometry.common_lines import higher_supply_multiples
 from polywheel.detect.lines import refine_peak
 from polywheel.detect.rules._rule import Rule
 from polywheel.detect.rules.fixed_frequency import channel_time_spectrum, speed_moves_line
@@ -117,15 +118,6 @@ def peak_error_bins(snr: float) -> float:
     return _PEAK_BIAS_BINS + _PEAK_NOISE / max(snr, 1e-9)
 
 
-def _shared_with_a_higher_supply(base: float) -> int | None:
-    """``q`` when a higher supply frequency is ``q`` times ``base`` (50 Hz: 2 x 25, 3 x 16.7), else ``None``."""
-    for higher in MAINS_HZ:
-        q = round(higher / base)
-        if higher > base and q >= 2 and abs(higher / (q * base) - 1.0) <= MAINS_TOLERANCE:
-            return q
-    return None
-
-
 def supply_harmonic(
     frequency_hz: float, order: int, spectrum: tuple[np.ndarray, np.ndarray]
 ) -> tuple[float, int, list[int]] | None:
@@ -160,10 +152,10 @@ def supply_harmonic(
         f0 = f_line / k
         if abs(f0 / base - 1.0) > MAINS_TOLERANCE:
             continue
-        shared = _shared_with_a_higher_supply(base)
+        shared = higher_supply_multiples(base, MAINS_HZ, MAINS_TOLERANCE)
         family = []
         for j in range(1, MAX_HARMONIC + 1):
-            if j == k or (j * order) % k == 0 or (shared and j % shared == 0) or j * f0 >= f[-1] - 2 * df:
+            if j == k or (j * order) % k == 0 or any(j % q == 0 for q in shared) or j * f0 >= f[-1] - 2 * df:
                 continue
             peak = _refined_peak(f, a, j * f0 - df, j * f0 + df)
             if peak is None or (snr := _snr(a, peak[2])) < FAMILY_SNR:
