@@ -13,7 +13,8 @@ and track base drawn), ``--runs`` car runs with known polygons (three wheels, tw
 0.015-0.06 mm, 60-320 km/h) are the workshop-measured wheels; the parameter file gives what an operator knows (wheelbase, bogie centres, wheel radius,
 fastener spacing). ``--held-out`` other runs of the same vehicle are analysed with the result and
 with the shipped calibration. Per vehicle: median and worst |amplitude error| (dB) of the true
-lines found stated "wheel", and of every true line found; the same with the shipped calibration.
+lines found stated "wheel" (with the shares whose error is within the stated uncertainty ``u``,
+the edge of ``amplitude_range_mm``, and within 2u), and of every true line found; the same with the shipped calibration.
 Seeded.
 """
 
@@ -108,9 +109,10 @@ def _simvar_vehicle(k: int) -> tuple[str, Any, str]:
     return toml, record_simvar, car.track_base
 
 
-def _errors(findings: Any, truth: Any) -> tuple[list[float], list[float]]:
-    """|dB| of the true lines stated "wheel", and of every true line stated."""
-    wheel, every = [], []
+def _errors(findings: Any, truth: Any) -> tuple[list[float], list[float], list[float]]:
+    """|dB| of the true lines stated "wheel", of every true line stated, and each "wheel" line's
+    |dB| over its stated uncertainty (``amplitude_uncertainty_db``; 1 is the edge of its range)."""
+    wheel, every, inside = [], [], []
     for c in findings.channels:
         lines = truth.wheels.get(str(c.wheel_position), {})
         for o in c.orders:
@@ -119,11 +121,18 @@ def _errors(findings: Any, truth: Any) -> tuple[list[float], list[float]]:
                 every.append(e)
                 if o.attribution == "wheel":
                     wheel.append(e)
-    return wheel, every
+                    u = o.amplitude_uncertainty_db
+                    inside.append(e / u if u else math.inf)
+    return wheel, every, inside
 
 
-def _summary(errs: list[float]) -> str:
-    return f"{np.median(errs):.2f} / {max(errs):.2f} ({len(errs)})" if errs else "- (0)"
+def _summary(errs: list[float], over_u: list[float] | None = None) -> str:
+    if not errs:
+        return "- (0)"
+    ratio = np.asarray(over_u or [])
+    held = (f"; within u / 2u {100 * np.mean(ratio <= 1):.0f} / {100 * np.mean(ratio <= 2):.0f} %"
+            if ratio.size else "")
+    return f"{np.median(errs):.2f} / {max(errs):.2f} ({len(errs)}{held})"
 
 
 def one_vehicle(family: str, k: int, n_runs: int, n_held: int, workers: int, known_base: bool = False) -> str:
@@ -152,18 +161,20 @@ def one_vehicle(family: str, k: int, n_runs: int, n_held: int, workers: int, kno
             return f"| {family} {k} | calibrate failed: {res.stderr.strip()[-200:]} |"
         cal = load_calibration(folder / "cal.json")
     cfg = AnalysisConfig(tf_picture=False)
-    fit_w, fit_all, ship_w, ship_all = [], [], [], []
+    fit_w, fit_all, ship_w, ship_all, fit_in, ship_in = [], [], [], [], [], []
     for i, (speed, polygons) in enumerate(_runs(rng, n_held)):
         rec, truth = record(speed, polygons, 500 + i)
         with contextlib.redirect_stderr(io.StringIO()):
-            w, a = _errors(analyze(rec, config=cfg, calibration=cal), truth)
-            sw, sa = _errors(analyze(rec, config=cfg), truth)
+            w, a, w_in = _errors(analyze(rec, config=cfg, calibration=cal), truth)
+            sw, sa, sw_in = _errors(analyze(rec, config=cfg), truth)
+        fit_in += w_in
+        ship_in += sw_in
         fit_w += w
         fit_all += a
         ship_w += sw
         ship_all += sa
     label = f"{family} {k}" + (f" ({base} given)" if known_base and base else "")
-    return (f"| {label} | {_summary(fit_w)} | {_summary(fit_all)} | {_summary(ship_w)} | {_summary(ship_all)} |")
+    return (f"| {label} | {_summary(fit_w, fit_in)} | {_summary(fit_all)} | {_summary(ship_w, ship_in)} | {_summary(ship_all)} |")
 
 
 def main() -> None:

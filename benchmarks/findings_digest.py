@@ -33,10 +33,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 #: Fields that say how the analysis ran rather than what it found (they may change freely).
 _VOLATILE = ("settings", "version", "source")
 #: Per-line fields added by a restructuring (codes beside the unchanged messages), the
-#: roughness spectrum (issue 24) and the attribution (issue 22) with its reasons, which a digest
-#: written before them lacks.
+#: roughness spectrum (issue 24), the attribution (issue 22) with its reasons and the cross-talk
+#: separation's share of the uncertainty, which a digest written before them lacks.
 _ADDED_FIELDS = ("rule", "status", "status_reason", "roughness_spectrum", "attribution", "possible_wheels", "state",
-                 "unresolved_because")
+                 "unresolved_because", "separation_uncertainty_db")
 
 
 def _strip(doc: dict[str, Any], ignore: tuple[str, ...]) -> dict[str, Any]:

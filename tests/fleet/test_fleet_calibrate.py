@@ -292,7 +292,7 @@ def test_reread_with_the_analysis_calibration_changes_nothing(analysed, store_co
     for o in obs:
         for f in o["orders"]:
             new = reread_finding(f["line_acceleration_ms2"], f["order"], o["speed_kmh"], o["wheel_radius_m"], cal,
-                                 AnalysisConfig().severity_thresholds_db)
+                                 AnalysisConfig().severity_thresholds_db, f["separation_uncertainty_db"])
             assert new["amplitude_mm"] == pytest.approx(f["amplitude_mm"], rel=1e-3)
             assert new["severity"] == f["severity"]
             assert new["amplitude_uncertainty_db"] == pytest.approx(f["amplitude_uncertainty_db"], abs=0.01)

@@ -71,7 +71,7 @@ def test_migration_8_to_9_keeps_rows_without_a_spectrum(tmp_path):
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 12
+        assert st.schema_version() == SCHEMA_VERSION == 13
         (obs,) = st.observations()
         assert obs["roughness_worst_wavelength_m"] is None and obs["roughness_worst_exceedance_db"] is None
         assert st.roughness_spectra("T01", "1", "2L") == []

@@ -177,7 +177,7 @@ def test_migration_from_version_1(kind, tmp_path, store_factory):
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 12
+        assert st.schema_version() == SCHEMA_VERSION == 13
         assert st.counts() == {
             "runs": 1,
             "recordings": 1,

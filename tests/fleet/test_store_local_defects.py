@@ -32,7 +32,7 @@ def test_flat_stored_and_read_back_and_a_schema_8_store_migrated(tmp_path):
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 12
+        assert st.schema_version() == SCHEMA_VERSION == 13
         run = st.start_run(settings={}, settings_hash="s" * 64, engine="local", workers=1, n_total=1, version="0")
         assert st.write_result(_record("sha256:aa"), run_id=run)
         rows = st.local_defects()

@@ -34,17 +34,24 @@ def _write_v11_rows(engine) -> None:
             "'tentative')"))
 
 
-def test_migration_12_keeps_old_findings_without_reasons(tmp_path):
-    url = store_url(tmp_path / "v11.db")
+def old_store_with_a_finding(tmp_path, version: int, new_column: str) -> str:
+    """The URL of a store at schema ``version`` (which lacks ``findings.new_column``) holding the
+    schema-11 rows of :func:`_write_v11_rows`."""
+    url = store_url(tmp_path / f"v{version}.db")
     engine = sa.create_engine(url)
     try:
-        assert migrate(engine, target=11) == 11
-        assert "unresolved_because" not in {c["name"] for c in sa.inspect(engine).get_columns("findings")}
+        assert migrate(engine, target=version) == version
+        assert new_column not in {c["name"] for c in sa.inspect(engine).get_columns("findings")}
         _write_v11_rows(engine)
     finally:
         engine.dispose()
+    return url
+
+
+def test_migration_12_keeps_old_findings_without_reasons(tmp_path):
+    url = old_store_with_a_finding(tmp_path, 11, "unresolved_because")
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 12
+        assert st.schema_version() == SCHEMA_VERSION == 13
         columns = {c["name"]: c for c in sa.inspect(st.engine).get_columns("findings")}
         assert columns["unresolved_because"]["nullable"]
         with st.engine.connect() as conn:

@@ -199,7 +199,7 @@ def test_migration_7_to_8_keeps_rows_and_stores_places(tmp_path):
     finally:
         engine.dispose()
     with open_store(url) as st:
-        assert st.schema_version() == SCHEMA_VERSION == 12
+        assert st.schema_version() == SCHEMA_VERSION == 13
         columns = {c["name"]: c for c in sa.inspect(st.engine).get_columns("recordings")}
         assert columns["section"]["nullable"] and columns["section"]["type"].length == 128
         finding_columns = [c["name"] for c in sa.inspect(st.engine).get_columns("findings")]

@@ -62,12 +62,15 @@ class ReRead:
 
 
 def reread_finding(line_acceleration_ms2: float, order: int, speed_kmh: float, radius_m: float,
-                   cal: Calibration, thresholds_db: tuple[float, float, float]) -> dict[str, Any]:
+                   cal: Calibration, thresholds_db: tuple[float, float, float],
+                   separation_db: float | None = None) -> dict[str, Any]:
     """A finding's amplitude, level, class and uncertainty read from its line acceleration with ``cal``.
 
     As the analysis reads them (:func:`polywheel.detect.analysis._graded`): the calibration at the
     order of the same frequency on its own wheel and the channel's mean speed; ``critical`` from
-    the calibration's loss of contact on.
+    the calibration's loss of contact on. ``separation_db``, the finding's cross-talk separation
+    uncertainty (its line acceleration is the own part that separation left), is kept and added
+    to the new calibration's in quadrature, as the ``crosstalk`` rule does.
     """
 
     n_cal = calibration_order(order, radius_m, cal)
@@ -77,7 +80,7 @@ def reread_finding(line_acceleration_ms2: float, order: int, speed_kmh: float, r
     limit = cal.contact_loss_at(n_cal, speed_kmh)
     if limit is not None and line_acceleration_ms2 >= limit:
         sev = "critical"
-    unc = amplitude_uncertainty(amp, sev, order, radius_m, speed_kmh, cal, thresholds_db)
+    unc = amplitude_uncertainty(amp, sev, order, radius_m, speed_kmh, cal, thresholds_db, separation_db)
     return {"amplitude_mm": round(amp, 5), "roughness_db": level, "severity": sev,
             "amplitude_uncertainty_db": unc.uncertainty_db, "amplitude_range_mm": unc.range_mm,
             "possible_severities": unc.possible_severities}
@@ -94,7 +97,8 @@ def reread_stored(
     rows : iterable of mapping
         One stored finding each: ``finding_id``, ``recording_id``, ``order``, ``amplitude_mm``,
         ``severity`` and the ``line_acceleration_ms2``, ``speed_kmh`` and ``wheel_radius_m`` it was
-        read at (``None`` for a finding stored before schema 7, which is not re-read).
+        read at (``None`` for a finding stored before schema 7, which is not re-read); optionally
+        its ``separation_uncertainty_db``.
     cal : Calibration
     thresholds_of : callable
         The severity thresholds (dB) a row's analysis used.
@@ -117,7 +121,9 @@ def reread_stored(
         if acc is None or speed is None or radius is None:
             old_recordings.add(int(row["recording_id"]))
             continue
-        new = reread_finding(float(acc), int(row["order"]), float(speed), float(radius), cal, thresholds_of(row))
+        sep = row.get("separation_uncertainty_db")
+        new = reread_finding(float(acc), int(row["order"]), float(speed), float(radius), cal, thresholds_of(row),
+                             None if sep is None else float(sep))
         if row["amplitude_mm"] > 0 and new["amplitude_mm"] > 0:
             changes_db.append(20 * math.log10(new["amplitude_mm"] / row["amplitude_mm"]))
         if new["severity"] != row["severity"]:

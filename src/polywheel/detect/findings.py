@@ -74,7 +74,8 @@ class OrderFinding:
 
     ``amplitude_uncertainty_db`` is the calibration's RMS error (dB) at this
     order and speed (:meth:`polywheel.calibration.model.Calibration.uncertainty_db`),
-    ``amplitude_range_mm`` the amplitude within that many dB either side, and
+    with ``separation_uncertainty_db`` in quadrature where the cross-talk
+    separation took other wheels' lines off this one, ``amplitude_range_mm`` the amplitude within that many dB either side, and
     ``possible_severities`` the classes that range touches (``severity``
     among them); ``None`` / ``()`` in findings made before they existed.
 
@@ -115,6 +116,13 @@ class OrderFinding:
     #: Why an ``"unresolved"`` order is so: the codes of :data:`UNRESOLVED_REASONS` that hold, in that
     #: tuple's order; ``()`` for ``"wheel"`` and in findings made before it existed.
     unresolved_because: tuple[str, ...] = ()
+    #: The part of ``amplitude_uncertainty_db`` (which holds it in quadrature with the calibration's)
+    #: that the cross-talk separation adds (:mod:`polywheel.detect.rules.crosstalk`): the other
+    #: wheels of the bogie carry the same order, and the ratios their lines are taken off with are
+    #: known only to :data:`~polywheel.detect.rules.crosstalk.RATIO_UNCERTAINTY`; ``None`` where
+    #: it adds less than :data:`~polywheel.detect.rules.crosstalk.SEPARATION_STATED_DB`, and in findings
+    #: made before it existed.
+    separation_uncertainty_db: float | None = None
 
     def __post_init__(self) -> None:
         if self.severity not in SEVERITY_CLASSES:

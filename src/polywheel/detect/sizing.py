@@ -28,6 +28,8 @@ __all__ = [
     "segment_revolutions",
     "size_line",
     "amplitude_uncertainty",
+    "uncertainty_range",
+    "combined_uncertainty_db",
     "AmplitudeUncertainty",
     "RAYLEIGH_POWER_PER_MEDIAN2",
 ]
@@ -128,6 +130,7 @@ def amplitude_uncertainty(
     speed_kmh: float,
     cal: Calibration,
     thresholds_db: tuple[float, float, float],
+    separation_db: float | None = None,
 ) -> AmplitudeUncertainty:
     """The uncertainty of an amplitude read with ``cal`` (see :meth:`Calibration.uncertainty_db`).
 
@@ -136,9 +139,24 @@ def amplitude_uncertainty(
     ``range_mm`` is ``amplitude_mm`` times ``10^(-+u/20)``;
     ``possible_severities`` the classes of the levels in that range, in class
     order, always holding ``severity`` (a ``critical`` from loss of contact
-    stays whatever the level).
+    stays whatever the level). ``separation_db``, the cross-talk separation's part (the
+    finding's ``separation_uncertainty_db``), adds in quadrature.
     """
     u = cal.uncertainty_db(order * cal.wheel_radius_m / radius_m, speed_kmh)
+    if separation_db is not None:
+        u = math.hypot(u, separation_db)
+    return uncertainty_range(amplitude_mm, severity, u, thresholds_db)
+
+
+def uncertainty_range(
+    amplitude_mm: float, severity: str, uncertainty_db: float, thresholds_db: tuple[float, float, float]
+) -> AmplitudeUncertainty:
+    """``amplitude_mm`` within ``uncertainty_db`` either side, and the classes that range touches.
+
+    The classes are in class order and always hold ``severity`` (a ``critical`` from loss of
+    contact stays whatever the level).
+    """
+    u = float(uncertainty_db)
     factor = 10.0 ** (u / 20.0)
     lo, hi = amplitude_mm / factor, amplitude_mm * factor
     if amplitude_mm > 0:
@@ -150,3 +168,12 @@ def amplitude_uncertainty(
         classes = {severity}
     possible = tuple(s for s in SEVERITY_CLASSES if s in classes)
     return AmplitudeUncertainty(round(u, 2), (round(lo, 5), round(hi, 5)), possible)
+
+
+def combined_uncertainty_db(calibration_db: float | None, separation_db: float | None) -> float | None:
+    """The calibration's and the cross-talk separation's uncertainties (dB) in quadrature.
+
+    ``None`` for a part not known; ``None`` when neither is.
+    """
+    parts = [float(u) for u in (calibration_db, separation_db) if u is not None]
+    return math.hypot(*parts) if parts else None

@@ -112,14 +112,15 @@ class CalibrationRecords:
         list of dict
             ``finding_id``, ``recording_id``, ``channel_result_id``, ``run_id``, ``train``,
             ``order``, ``amplitude_mm``, ``severity``, ``line_acceleration_ms2`` (None: stored
-            before schema 7), ``speed_kmh`` and ``wheel_radius_m`` of its channel.
+            before schema 7), ``separation_uncertainty_db`` (None: none, or stored before
+            schema 13), ``speed_kmh`` and ``wheel_radius_m`` of its channel.
         """
         r, c, f = recordings_table, channel_results_table, findings_table
         query = (
             sa.select(
                 f.c.id.label("finding_id"), r.c.id.label("recording_id"), c.c.id.label("channel_result_id"),
                 r.c.run_id, r.c.train, f.c.harmonic_order.label("order"), f.c.amplitude_mm, f.c.severity,
-                f.c.line_acceleration_ms2, c.c.speed_kmh, c.c.wheel_radius_m,
+                f.c.line_acceleration_ms2, f.c.separation_uncertainty_db, c.c.speed_kmh, c.c.wheel_radius_m,
             )
             .select_from(f.join(c, c.c.id == f.c.channel_result_id).join(r, r.c.id == f.c.recording_id))
             .where((r.c.status == "ok") & r.c.train.in_(list(trains)))

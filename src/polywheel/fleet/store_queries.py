@@ -203,6 +203,7 @@ class Queries:
                     "possible_wheels": tuple(filter(None, (row["possible_wheels"] or "").split(","))),
                     "state": row["state"],
                     "unresolved_because": tuple(filter(None, (row["unresolved_because"] or "").split(","))),
+                    "separation_uncertainty_db": row["separation_uncertainty_db"],
                 }
             )
         out = []

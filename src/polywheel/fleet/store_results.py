@@ -207,6 +207,7 @@ class ResultWriter:
                                     "possible_wheels": ",".join(o.get("possible_wheels") or ()) or None,
                                     "state": o.get("state"),
                                     "unresolved_because": ",".join(o.get("unresolved_because") or ()) or None,
+                                    "separation_uncertainty_db": _opt_finite(o.get("separation_uncertainty_db")),
                                 }
                                 for o in orders
                             ],

@@ -53,6 +53,9 @@ Tables
     ``"unresolved"`` with the wheels it may be on (comma-separated, this wheel first), ``"confirmed"``
     or ``"tentative"``, and why an unresolved one is so (comma-separated codes of
     :data:`polywheel.detect.findings.UNRESOLVED_REASONS`); NULL on older rows: not known.
+``findings.separation_uncertainty_db`` (schema 13)
+    The part of ``amplitude_uncertainty_db`` that the cross-talk separation adds (dB; it is
+    held there in quadrature with the calibration's); NULL where it adds nothing and on older rows.
 ``recordings.section`` and ``findings.track_place_reason`` (schema 8)
     The route section (place) a run was recorded on, from a catalog or the file's
     metadata, and the fleet's verdict that a finding is the track's at that section,
@@ -208,6 +211,8 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
         ]
     if version >= 12:
         finding_extra.append(sa.Column("unresolved_because", sa.Text))
+    if version >= 13:
+        finding_extra.append(sa.Column("separation_uncertainty_db", sa.Float))
     schema_version = sa.Table(
         "schema_version",
         md,
@@ -292,7 +297,7 @@ def _define_tables(md: sa.MetaData, *, version: int) -> tuple[sa.Table, ...]:
     recordings_table,
     channel_results_table,
     findings_table,
-) = _define_tables(metadata, version=12)
+) = _define_tables(metadata, version=13)
 _V1_TABLES = _define_tables(_metadata_v1, version=1)
 #: The version-3 tables (migration 3 rebuilds ``channel_results`` on SQLite as schema 3 had it).
 _V3_TABLES = _define_tables(sa.MetaData(), version=3)
@@ -562,6 +567,13 @@ def _migration_11(conn: Connection) -> None:
     conn.execute(sa.text("ALTER TABLE findings ADD COLUMN state VARCHAR(16)"))
 
 
+def _migration_13(conn: Connection) -> None:
+    """The cross-talk separation's part of an amplitude's uncertainty: ``findings.separation_uncertainty_db``
+    (dB; NULL where it adds nothing, and on older rows: not known), kept apart so that a new
+    calibration re-reads the calibration's part and keeps this one."""
+    conn.execute(sa.text("ALTER TABLE findings ADD COLUMN separation_uncertainty_db FLOAT"))
+
+
 def _migration_12(conn: Connection) -> None:
     """Why an unresolved finding is so: ``findings.unresolved_because`` (comma-separated codes of
     :data:`polywheel.detect.findings.UNRESOLVED_REASONS`, in that order; NULL on older rows: not known)."""
@@ -582,6 +594,7 @@ MIGRATIONS: tuple[Callable[[Connection], None], ...] = (
     _migration_10,
     _migration_11,
     _migration_12,
+    _migration_13,
 )
 #: The schema version this code writes.
 SCHEMA_VERSION = len(MIGRATIONS)

@@ -351,6 +351,7 @@ def _channel_record(ch: Mapping[str, Any], severities: tuple[str, ...]) -> dict[
             "possible_wheels": [str(w) for w in o.get("possible_wheels") or []],
             "state": str(o.get("state", "confirmed")),
             "unresolved_because": [str(r) for r in o.get("unresolved_because") or []],
+            "separation_uncertainty_db": _opt_float(o.get("separation_uncertainty_db")),
         }
         for o in ch.get("orders", [])
     ]

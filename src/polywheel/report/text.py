@@ -94,12 +94,15 @@ def severity_text(o: OrderFinding) -> str:
 
 
 def uncertainty_text(o: OrderFinding) -> str:
-    """``"+-6.0 dB, 0.015-0.061 mm"``, or ``""`` for findings without an uncertainty."""
+    """``"+-6.0 dB, 0.015-0.061 mm"``, or ``""`` for findings without an uncertainty; with
+    ``"+-6.0 dB including 3.2 dB from the cross-talk separation, ..."`` where that separation adds some."""
     u = getattr(o, "amplitude_uncertainty_db", None)
     rng = getattr(o, "amplitude_range_mm", None)
     if u is None or rng is None:
         return ""
-    return f"+-{u:.1f} dB, {rng[0]:.3g}-{rng[1]:.3g} mm"
+    sep = getattr(o, "separation_uncertainty_db", None)
+    part = f" including {sep:.1f} dB from the cross-talk separation" if sep is not None and sep >= 0.05 else ""
+    return f"+-{u:.1f} dB{part}, {rng[0]:.3g}-{rng[1]:.3g} mm"
 
 
 def order_text(o: OrderFinding, thresholds_db: Sequence[float] = DEFAULT_SEVERITY_THRESHOLDS_DB) -> str:

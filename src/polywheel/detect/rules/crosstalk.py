@@ -7,7 +7,9 @@ lines to the source's (``metadata["crosstalk"]``); with the line's complex
 amplitude ``Y`` on every axle box of a bogie, ``Y = M S`` is solved for the
 sources ``S``. A channel whose own source is then below the detection
 threshold (or ``min_amplitude_mm``, or under ``crosstalk_margin`` of what it
-receives) gets the line excluded; a kept line is resized to its own part.
+receives) gets the line excluded; a kept line is resized to its own part, and its
+amplitude's uncertainty widened by what the ratios' own uncertainty
+(:data:`RATIO_UNCERTAINTY`) does to that part (``separation_uncertainty_db``).
 Needs wheel positions. Where the radii differ within the bogie, each axle (one
 wheelset, one radius) is separated on its own; the ratios are read at the
 calibration order of the same frequency (order ``n R_cal / R``).
@@ -18,6 +20,7 @@ polygons of independent size on both wheels.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -28,7 +31,7 @@ from polywheel._settings import Unmet, non_negative_number, part_settings, setti
 from polywheel.calibration.model import Calibration
 from polywheel.calibration.reading import calibration_order
 from polywheel.detect.evidence import ChannelEvidence, RecordEvidence
-from polywheel.detect.findings import SEVERITY_CLASSES, ChannelFindings, ExcludedLine
+from polywheel.detect.findings import SEVERITY_CLASSES, ChannelFindings, ExcludedLine, OrderFinding
 from polywheel.detect.grouping import group_channels, same_radius
 from polywheel.detect.line_witnesses import SAME_LINE_BINS
 from polywheel.detect.order_precision import OFF_ORDER_SIGMAS, order_sigma
@@ -36,6 +39,7 @@ from polywheel.detect.rules._rule import Rule
 from polywheel.detect.rules.track_fixed import layout_unmet
 from polywheel.detect.severity import roughness_level_db, severity_class
 from polywheel.detect.signal_reads import add_reads, lines_at
+from polywheel.detect.sizing import uncertainty_range
 from polywheel.io.recording import WheelPosition
 
 CODE = "crosstalk"
@@ -74,6 +78,19 @@ class Settings:
     )
 #: A kept line is resized when its own part differs from the measured line by more than this (relative).
 RESIZE_TOLERANCE = 0.005
+#: RMS error of a tabulated cross-talk ratio (absolute, the source's line = 1) on a vehicle the
+#: calibration's model is not: single-source lines of the modal car model (3 vehicles) and the
+#: independent car model (4 presets), orders 3-21 at 65-300 km/h, against the shipped table (tables
+#: fitted to 12 measured runs of the modal vehicles did no better), pooled. Per vehicle: side
+#: 0.13-0.23 (the independent model's wheels share no axle, the modal model's share its bounce: in
+#: phase under 60 Hz where ours are in antiphase), axle 0.04-0.25, diagonal 0.02-0.07. On vehicles of
+#: the project's own simulator with parameters drawn (``simvar``) they are 0.02, 0.05 and 0.01.
+RATIO_UNCERTAINTY = {"side": 0.18, "axle": 0.16, "diagonal": 0.04}
+#: A separation uncertainty under this (dB) is not stated: it moves a total of 1 dB or more by < 0.12 dB
+#: (a lone source gets 0.2-0.5 dB from the ratios of its own copies, taken off the other boxes).
+SEPARATION_STATED_DB = 0.5
+#: ... and one over this is stated as this (an own part all but unknown: 40 dB is 100 times either way).
+SEPARATION_MAX_DB = 40.0
 _SEVERITY_RANK = SEVERITY_CLASSES.index
 
 
@@ -149,7 +166,9 @@ def apply(
             n_cal = calibration_order(n, radius, cal)  # same frequency on the calibration's wheel
             k = len(members)
             mat = np.eye(k, dtype=complex)
+            ratio_sd = np.zeros((k, k))
             entries: dict[tuple[int, str], complex] = {}  # the table's value, read once per entry
+            sds: dict[str, float] = {}  # and its uncertainty, once per relation
             for i, mi in enumerate(members):
                 for j, mj in enumerate(members):
                     if i == j:
@@ -169,10 +188,14 @@ def apply(
                             np.interp(speed_kmh, cal.speeds_kmh, re) + 1j * np.interp(speed_kmh, cal.speeds_kmh, im)
                         )
                     mat[i, j] = entries[key]
+                    if rel not in sds:
+                        sds[rel] = ratio_uncertainty(cal, rel, n_cal, speed_kmh)
+                    ratio_sd[i, j] = sds[rel]
             for judged, lines in frequency_groups(members, n, by_name, evidence, radius_uncertainty):
                 y = np.array(lines)
                 try:
                     src = np.linalg.solve(mat, y)
+                    src_sd = separation_sd(np.linalg.inv(mat), ratio_sd, src)
                 except np.linalg.LinAlgError:
                     continue
                 strongest = members[int(np.argmax(np.abs(src)))]
@@ -209,18 +232,74 @@ def apply(
                         )
                         cf = replace(cf, orders=tuple(x for x in cf.orders if x is not o),
                                      excluded=(ex, *cf.excluded))
-                    elif abs(scale - 1.0) > RESIZE_TOLERANCE:
-                        level = roughness_level_db(amp_mm)
-                        sev = severity_class(level, severity_thresholds_db)
-                        if o.severity == "critical" and _SEVERITY_RANK(o.severity) > _SEVERITY_RANK(sev):
-                            sev = o.severity  # kept critical for contact loss
-                        new = replace(o, amplitude_mm=round(amp_mm, 5), roughness_db=round(level, 2),
-                                      acceleration_ms2=round(own, 4), severity=sev,
-                                      line_acceleration_ms2=None if o.line_acceleration_ms2 is None
-                                      else round(o.line_acceleration_ms2 * scale, 6))
-                        cf = replace(cf, orders=tuple(new if x is o else x for x in cf.orders))
+                    else:
+                        sep_db = separation_db(own, float(src_sd[i]))
+                        new = _kept(o, own, scale, sep_db, severity_thresholds_db)
+                        if new is not o:
+                            cf = replace(cf, orders=tuple(new if x is o else x for x in cf.orders))
                     by_name[m] = cf
     return [by_name[c.channel] for c in results]
+
+
+def ratio_uncertainty(cal: Calibration, relation: str, n_cal: float, speed_kmh: float) -> float:
+    """The RMS error of the calibration's ratio in ``relation`` at (``n_cal``, ``speed_kmh``): its own
+    table's where it measured its ratios on the runs it was fitted to
+    (:func:`polywheel.calibration.measured_ratios.with_measured_ratios`), else :data:`RATIO_UNCERTAINTY`."""
+    table = (cal.metadata.get("crosstalk_measured") or {}).get("uncertainty", {}).get(relation)
+    if table is None:
+        return RATIO_UNCERTAINTY[relation]
+    tab = np.asarray(table, dtype=float)
+    at_order = [float(np.interp(n_cal, np.arange(1.0, tab.shape[0] + 1.0), tab[:, q])) for q in range(tab.shape[1])]
+    return float(np.interp(speed_kmh, cal.speeds_kmh, at_order))
+
+
+def separation_sd(unmix: np.ndarray, ratio_sd: np.ndarray, src: np.ndarray) -> np.ndarray:
+    """Standard deviation of each separated source from the ratios' uncertainty (first order).
+
+    ``src = M^-1 y``; an error ``dM`` of the ratios moves it by ``-M^-1 dM src``. With each
+    off-diagonal ratio's error independent, of random phase and RMS ``ratio_sd[i, j]``, source
+    ``i``'s variance is ``sum_j |M^-1_ij|^2 sum_k ratio_sd[j, k]^2 |src_k|^2``.
+    """
+    received = (ratio_sd ** 2) @ (np.abs(src) ** 2)  # per box: the variance of what it is told it receives
+    return np.sqrt((np.abs(unmix) ** 2) @ received)
+
+
+def separation_db(own: float, sd: float) -> float:
+    """The uncertainty (dB) of an own part ``own`` known to ``sd`` (same units): ``20 log10(1 + sd / own)``."""
+    if own <= 0:
+        return math.inf
+    return 20.0 * math.log10(1.0 + sd / own)
+
+
+def _kept(o: OrderFinding, own: float, scale: float, sep_db: float,
+          thresholds_db: tuple[float, float, float]) -> OrderFinding:
+    """A kept line resized to its own part (when it differs by more than :data:`RESIZE_TOLERANCE`),
+    its uncertainty widened by the separation's (when that reaches :data:`SEPARATION_STATED_DB`);
+    ``o`` itself when neither."""
+    resize = abs(scale - 1.0) > RESIZE_TOLERANCE
+    widen = sep_db >= SEPARATION_STATED_DB
+    if not (resize or widen):
+        return o
+    amp_mm, sev = o.amplitude_mm, o.severity
+    changes: dict[str, Any] = {}
+    if resize:
+        amp_mm = o.amplitude_mm * scale
+        level = roughness_level_db(amp_mm)
+        sev = severity_class(level, thresholds_db)
+        if o.severity == "critical" and _SEVERITY_RANK(o.severity) > _SEVERITY_RANK(sev):
+            sev = o.severity  # kept critical for contact loss
+        changes = {"amplitude_mm": round(amp_mm, 5), "roughness_db": round(level, 2),
+                   "acceleration_ms2": round(own, 4), "severity": sev,
+                   "line_acceleration_ms2": None if o.line_acceleration_ms2 is None
+                   else round(o.line_acceleration_ms2 * scale, 6)}
+    sep = round(min(sep_db, SEPARATION_MAX_DB), 2) if widen else None
+    if o.amplitude_uncertainty_db is not None:
+        # the calibration's part is the finding's own until now (no earlier rule widens it)
+        u = o.amplitude_uncertainty_db if sep is None else math.hypot(o.amplitude_uncertainty_db, sep)
+        unc = uncertainty_range(changes.get("amplitude_mm", amp_mm), sev, u, thresholds_db)
+        changes |= {"amplitude_uncertainty_db": unc.uncertainty_db, "amplitude_range_mm": unc.range_mm,
+                    "possible_severities": unc.possible_severities}
+    return replace(o, separation_uncertainty_db=sep, **changes)
 
 
 def frequency_groups(members: Sequence[str], n: int, by_name: Mapping[str, ChannelFindings],
