@@ -79,6 +79,7 @@ def collect_pairs(
     calibration: Any = None,
     recordings: Sequence[Path] | None = None,
     read_options: Mapping[str, Any] | None = None,
+    stated: dict[tuple[Path, str], set[int]] | None = None,
 ) -> list[MeasuredPair]:
     """Analyse each recording once and pair every measured order with its line.
 
@@ -105,6 +106,9 @@ def collect_pairs(
         Reader options (``units``, ``fs``, ``decimal`` ... as :func:`polywheel.io.read_recording`
         takes them; ``polywheel calibrate``'s reader flags and ``[io]`` settings), applied to every
         recording whose format takes them (:func:`polywheel.io.loading.reader_options_for`).
+    stated : dict, optional
+        Filled with (recording, channel) -> the orders the analysis states as that wheel's own
+        polygon (attribution ``"wheel"``), for every channel of every recording analysed.
 
     Returns
     -------
@@ -152,6 +156,10 @@ def collect_pairs(
     jobs = [(p, cfg, cal, read_options) for p in paths]
     results = list(ordered_map(_analyse, jobs, workers, progress=progress))
     by_path = dict(zip(paths, results, strict=True))
+    if stated is not None:
+        for path, found in by_path.items():
+            for ch in found.channels:
+                stated[(path, ch.channel)] = {int(o.order) for o in ch.orders if o.attribution == "wheel"}
     pairs: list[MeasuredPair] = []
     for r, row, channel, position in resolved:
         assert row.order is not None and row.amplitude_mm is not None

@@ -13,6 +13,10 @@
    it has settled. The report says how much the passes changed the pairs and the table; when the
    passes run out unsettled, a warning says so, with the table change of the last pass (the size
    of the error still possible).
+   Each fitted calibration's ratios are replaced by those the runs themselves show where they
+   cover the cell's frequency (:mod:`polywheel.calibration.measured_ratios`: a measured order no
+   other wheel of its bogie carries is a lone source, its line on the bogie's other boxes a
+   measured ratio); the passes then re-read the recordings with those.
 3. Optionally (``check=True``) the full simulator at the fitted parameters checks the table
    (:func:`~polywheel.calibration.check.check_calibration`).
 """
@@ -28,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from polywheel.calibration.fit import FitReport, fit_calibration
+from polywheel.calibration.measured_ratios import measure_ratio_samples, with_measured_ratios
 from polywheel.calibration.measurements import MeasurementRow
 from polywheel.calibration.model import Calibration
 from polywheel.calibration.pairs import MeasuredPair, collect_pairs
@@ -112,6 +117,7 @@ def calibrate_measured(
     progress: Callable[[str, int, int], None] | None = None,
     fit_options: dict[str, Any] | None = None,
     read_options: dict[str, Any] | None = None,
+    measured_ratios: bool = True,
 ) -> MeasuredCalibration:
     """Fit a calibration to measured wheels (pairs, fit, cross-talk passes, optional simulator check).
 
@@ -139,6 +145,9 @@ def calibrate_measured(
         More keyword arguments of :func:`fit_calibration` (``fit_parameters``, ``correction``).
     read_options : dict, optional
         Reader options for the recordings (``units``, ``fs`` ...; :func:`collect_pairs`).
+    measured_ratios : bool
+        Replace the fitted vehicle's cross-talk ratios by those the runs show where they cover
+        (:func:`~polywheel.calibration.measured_ratios.with_measured_ratios`); ``False`` keeps the model's.
 
     Returns
     -------
@@ -164,9 +173,13 @@ def calibrate_measured(
         return lambda done, total: progress(name, done, total)
 
     first_cal = load_calibration(cfg.calibration) if cfg.calibration else default_calibration()
+    stated: dict[tuple[Path, str], set[int]] = {}
     pairs = collect_pairs(rows, config=cfg, source=source, workers=workers, warn=warn, progress=stage("analyse"),
-                          calibration=first_cal, read_options=read_options)
+                          calibration=first_cal, read_options=read_options, stated=stated)
+    samples = (measure_ratio_samples(rows, config=cfg, source=source, workers=workers, read_options=read_options,
+                                     stated=stated) if measured_ratios else [])
     cal, report = fit_calibration(pairs, p, workers=workers, vehicle=vehicle, **opts)
+    cal = with_measured_ratios(cal, samples)
 
     change = ratio_change(pairs, first_cal, cal)
     to_reread = sorted(rec for rec, d in change.items() if d > RATIO_TOLERANCE)
@@ -198,6 +211,7 @@ def calibrate_measured(
         moved += [abs(20 * math.log10(q.acceleration_ms2 / old_acc[(q.recording, q.wheel, q.order)]))
                   for q in reread if (q.recording, q.wheel, q.order) in old_acc]
         cal2, report2 = fit_calibration(new_pairs, p, workers=workers, vehicle=vehicle, **opts)
+        cal2 = with_measured_ratios(cal2, samples)
         table_db = _table_change_db(cal, cal2)
         change = ratio_change(new_pairs, cal, cal2)
         cal, report, pairs = cal2, report2, new_pairs
@@ -235,6 +249,17 @@ def calibrate_measured(
                         f"{info['largest_ratio_change']:.3f} at the measured cells (tolerance {RATIO_TOLERANCE:g}): "
                         "no second pass"),
         })
+    if "crosstalk_measured" in cal.metadata:
+        m = cal.metadata["crosstalk_measured"]
+        info["measured_ratios"] = m
+        used = [f"{rel} {m['cells'][rel]} cells (RMS error up to {max(r['bin_rms']):.3f}, the model's {r['model_rms']:.3f})"
+                for rel, r in m["reach"].items() if r["max_octaves"] > 0]
+        info["summary"] += (
+            f"; cross-talk ratios measured on the runs' lone sources ({max(m['samples'].values())} a relation, "
+            f"{m['frequency_hz'][0]:g}-{m['frequency_hz'][1]:g} Hz) replace the model's: "
+            + (", ".join(used) if used else "nowhere (the model's are as good at the samples)"))
+    elif measured_ratios:
+        info["summary"] += "; no lone source in the runs measured a cross-talk ratio: the fitted model's are used"
     report.crosstalk_pass = info
     fitted = report.physical().to_parameters(p)
     if check:

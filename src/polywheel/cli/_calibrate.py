@@ -108,6 +108,12 @@ class MeasuredOptions:
         "With --measured: TOML file with the [io] reader settings and the [analysis] settings "
         "the recordings are read and analysed with (as 'polywheel analyze --config')."
     )
+    model_ratios: bool = option_field(
+        "With --measured: keep the fitted model's cross-talk ratios everywhere instead of those the runs "
+        "measure (a measured order no other wheel of its bogie has a row of is taken as a lone source: "
+        "use this when the file does not list every measured order of a run's wheels).",
+        False,
+    )
 
     def given(self) -> list[str]:
         """The flags of the options given, in the order above."""
@@ -294,7 +300,8 @@ def register(app: typer.Typer) -> None:
                                  f"(the fitted table covers orders 1-{DEFAULT_MAX_ORDER} at 30-400 km/h)")
             _calibrate_measured(measured, out, params, 1 if workers is None else workers, measured_only.report_json,
                                 measured_only.fitted_params, measured_only.check, config=measured_only.config,
-                                reader=reader, track_base=track_base or TRACK_BASES[0])
+                                reader=reader, track_base=track_base or TRACK_BASES[0],
+                                model_ratios=measured_only.model_ratios)
             return
         needs_measured = measured_only.given() + [flag_of(key.removeprefix("io.")) for key in reader.as_io_flags()]
         if needs_measured:
@@ -358,7 +365,7 @@ def register(app: typer.Typer) -> None:
 def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers: int,
                         report_json: Path | None, fitted_params: Path | None = None, check: bool = False,
                         *, config: Path | None = None, reader: ReaderFlags | None = None,
-                        track_base: str = "rigid-foundation") -> None:
+                        track_base: str = "rigid-foundation", model_ratios: bool = False) -> None:
     """``polywheel calibrate --measured``: pairs from the recordings, the fit, the files.
 
     The recordings are read with the reader flags and ``[io]`` settings of ``config``
@@ -425,7 +432,7 @@ def _calibrate_measured(measured: Path, out: Path, params: Path | None, workers:
     result = calibrate_measured(rows, p, config=cfg, source=measured, workers=workers,
                                 vehicle=params.stem if params is not None else "", check=check, warn=warn,
                                 progress=progress, read_options=read_options,
-                                fit_options={"track_base": track_base})
+                                fit_options={"track_base": track_base}, measured_ratios=not model_ratios)
     cal, report = result.calibration, result.report
     report.warnings[:0] = left_out
     cal.metadata["measurements"] = {"file": str(measured), "form": form, "rows": len(rows),
