@@ -111,13 +111,16 @@ def _measure_one(
     positions = dict(rec.positions)
     speed = rec.speed_series()
     mean_speed = float(np.mean(speed))
-    radius = rec.wheel_radius
     signals: dict[str, Any] = {}
+
+    def radius(name: str) -> float:
+        given = rec.wheel_radius
+        return float(given[name]) if isinstance(given, Mapping) else float(given)
 
     def signal(name: str) -> Any:
         if name not in signals:
-            r = float(radius[name]) if isinstance(radius, Mapping) else float(radius)
-            signals[name] = angle_resample(np.asarray(rec.channels[name], dtype=np.float64), rec.fs, speed, r)
+            signals[name] = angle_resample(np.asarray(rec.channels[name], dtype=np.float64), rec.fs, speed,
+                                           radius(name))
         return signals[name]
 
     carried = {(positions[c].axle, positions[c].side, n) for c, n in measured if c in positions}
@@ -135,14 +138,11 @@ def _measure_one(
         floor = float(np.median([abs(dft_complex(sig, n + d / sig.n_revs)) for d in _FLOOR_BINS]))
         if not abs(own) >= MIN_SOURCE_SNR * floor or abs(own) == 0.0:
             continue
-        r_src = float(radius[channel]) if isinstance(radius, Mapping) else float(radius)
-        ratios = {}
-        for box, rel in boxes.items():
-            r_box = float(radius[box]) if isinstance(radius, Mapping) else float(radius)
-            ratios[rel] = dft_complex(signal(box), n * r_box / r_src) / own  # the source's frequency on that box
+        ratios = {rel: dft_complex(signal(box), n * radius(box) / radius(channel)) / own  # the source's frequency
+                  for box, rel in boxes.items()}
         if max(abs(v) for v in ratios.values()) > MAX_RATIO:
             continue
-        f = n * mean_speed / (2.0 * math.pi * r_src)
+        f = n * mean_speed / (2.0 * math.pi * radius(channel))
         place = (src.axle - 1) % 2
         out += [RatioSample(f, rel, complex(v), text, str(src), int(n), mean_speed * 3.6, place)
                 for rel, v in ratios.items()]
