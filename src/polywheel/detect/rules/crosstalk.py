@@ -86,9 +86,11 @@ RESIZE_TOLERANCE = 0.005
 #: phase under 60 Hz where ours are in antiphase), axle 0.04-0.25, diagonal 0.02-0.07. On vehicles of
 #: the project's own simulator with parameters drawn (``simvar``) they are 0.02, 0.05 and 0.01.
 RATIO_UNCERTAINTY = {"side": 0.18, "axle": 0.16, "diagonal": 0.04}
-#: A separation uncertainty under this (dB) is not stated: it moves a total of 1 dB or more by < 0.12 dB
-#: (a lone source gets 0.2-0.5 dB from the ratios of its own copies, taken off the other boxes).
-SEPARATION_STATED_DB = 0.5
+#: A separation uncertainty under this (dB) is neither stated nor added. A lone source gets 0.2-0.5 dB
+#: from the ratios of its own copies, taken off the other boxes (second order: a ratio times a ratio's
+#: error), which would be stated on nearly every line of a car; in quadrature, 1 dB moves a
+#: calibration's 2 dB by 0.24 dB and its 0.9 dB (a simulated one) by 0.45 dB.
+SEPARATION_STATED_DB = 1.0
 #: ... and one over this is stated as this (an own part all but unknown: 40 dB is 100 times either way).
 SEPARATION_MAX_DB = 40.0
 _SEVERITY_RANK = SEVERITY_CLASSES.index
