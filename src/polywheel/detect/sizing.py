@@ -29,7 +29,6 @@ __all__ = [
     "size_line",
     "amplitude_uncertainty",
     "uncertainty_range",
-    "combined_uncertainty_db",
     "AmplitudeUncertainty",
     "RAYLEIGH_POWER_PER_MEDIAN2",
 ]
@@ -169,11 +168,3 @@ def uncertainty_range(
     possible = tuple(s for s in SEVERITY_CLASSES if s in classes)
     return AmplitudeUncertainty(round(u, 2), (round(lo, 5), round(hi, 5)), possible)
 
-
-def combined_uncertainty_db(calibration_db: float | None, separation_db: float | None) -> float | None:
-    """The calibration's and the cross-talk separation's uncertainties (dB) in quadrature.
-
-    ``None`` for a part not known; ``None`` when neither is.
-    """
-    parts = [float(u) for u in (calibration_db, separation_db) if u is not None]
-    return math.hypot(*parts) if parts else None
