@@ -127,7 +127,8 @@ def test_samples_the_model_already_predicts_leave_it_alone():
     # a vehicle the fit's model describes: the model is right at every sample, so no gap is read across
     cal = default_calibration()
     freqs = np.geomspace(60.0, 600.0, 45)
-    model = {(round(s.frequency_hz, 6)): _model_ratio(cal, s) for s in _samples(_smooth_ratio, freqs)}
+    table = crosstalk_table(cal)
+    model = {(round(s.frequency_hz, 6)): _model_ratio(cal, table, s) for s in _samples(_smooth_ratio, freqs)}
     out = with_measured_ratios(cal, _samples(lambda f: model[round(float(f), 6)], freqs))
     assert out.metadata["crosstalk_measured"]["reach"]["axle"]["max_octaves"] == 0
     assert np.array_equal(crosstalk_table(out)[(0, "axle")], crosstalk_table(cal)[(0, "axle")])

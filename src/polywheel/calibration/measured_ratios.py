@@ -69,9 +69,6 @@ RELATIONS = ("side", "axle", "diagonal")
 MIN_RATIO_UNCERTAINTY = 0.02
 #: Offsets (bins) beside a line at which the spectrum's floor is read.
 _FLOOR_BINS = (-3.5, -2.5, -1.5, 1.5, 2.5, 3.5)
-#: The calibration table's source and the box in each relation (the ``crosstalk_table`` layout).
-_TABLE_BOXES = {"1L": {"side": "axlebox_1R", "axle": "axlebox_2L", "diagonal": "axlebox_2R"},
-                "2L": {"side": "axlebox_2R", "axle": "axlebox_1L", "diagonal": "axlebox_1R"}}
 
 
 @dataclass(frozen=True)
@@ -90,12 +87,13 @@ class RatioSample:
 
 
 def _relation(source: Any, box: Any) -> str | None:
-    """The relation of ``box`` to ``source`` (WheelPositions) on one bogie, or ``None`` off it."""
+    """The relation of ``box`` to ``source`` (WheelPositions) on one bogie
+    (:func:`polywheel.detect.rules.crosstalk.relation`), or ``None`` off it or for the source itself."""
+    from polywheel.detect.rules.crosstalk import relation
+
     if (source.axle - 1) // 2 != (box.axle - 1) // 2 or (source.axle, source.side) == (box.axle, box.side):
         return None
-    if source.axle == box.axle:
-        return "side"
-    return "axle" if source.side == box.side else "diagonal"
+    return relation(box, source)
 
 
 def _measure_one(
@@ -284,19 +282,13 @@ def reach(chosen: Sequence[RatioSample], model: Sequence[complex]) -> RelationRe
     return RelationReach(edges[-1] if edges else 0.0, tuple(edges), tuple(rms), model_rms)
 
 
-def _model_ratio(cal: Calibration, sample: RatioSample) -> complex:
-    """The calibration's ratio in ``sample``'s relation and place at its frequency and speed."""
-    from polywheel.detect.rules.crosstalk import crosstalk_table
+def _model_ratio(cal: Calibration, table: Mapping[tuple[int, str], np.ndarray], sample: RatioSample) -> complex:
+    """The calibration's ratio (``table``: its :func:`~polywheel.detect.rules.crosstalk.crosstalk_table`)
+    in ``sample``'s relation and place at its frequency and speed."""
+    from polywheel.detect.rules.crosstalk import table_at
 
-    table = crosstalk_table(cal)
-    assert table is not None
-    tab = table[(sample.place, sample.relation)]
     n_cal = sample.frequency_hz * 2.0 * math.pi * cal.wheel_radius_m / (sample.speed_kmh / 3.6)
-    rows = np.arange(1.0, tab.shape[0] + 1.0)
-    at_order = np.array([np.interp(n_cal, rows, tab[:, q].real) + 1j * np.interp(n_cal, rows, tab[:, q].imag)
-                         for q in range(tab.shape[1])])
-    return complex(np.interp(sample.speed_kmh, cal.speeds_kmh, at_order.real)
-                   + 1j * np.interp(sample.speed_kmh, cal.speeds_kmh, at_order.imag))
+    return table_at(table[(sample.place, sample.relation)], n_cal, sample.speed_kmh, cal.speeds_kmh)
 
 
 def with_measured_ratios(cal: Calibration, samples: Sequence[RatioSample]) -> Calibration:
@@ -312,10 +304,11 @@ def with_measured_ratios(cal: Calibration, samples: Sequence[RatioSample]) -> Ca
     :data:`MIN_RATIO_UNCERTAINTY`; :data:`~polywheel.detect.rules.crosstalk.RATIO_UNCERTAINTY`
     elsewhere), which the ``crosstalk`` rule reads.
     """
-    from polywheel.detect.rules.crosstalk import RATIO_UNCERTAINTY
+    from polywheel.detect.rules.crosstalk import RATIO_UNCERTAINTY, TABLE_BOXES, crosstalk_table
 
     ct = cal.metadata.get("crosstalk")
-    if not samples or not ct or any(src not in ct for src in _TABLE_BOXES):
+    model = crosstalk_table(cal)
+    if not samples or not ct or model is None:
         return cal
     by_rel = _by_relation(samples)
     f = cal.orders[:, None] * cal.speeds_kmh[None, :] / 3.6 / (2.0 * math.pi * cal.wheel_radius_m)
@@ -325,7 +318,7 @@ def with_measured_ratios(cal: Calibration, samples: Sequence[RatioSample]) -> Ca
     uncertainty: dict[str, list[list[float]]] = {}
     for rel in RELATIONS:
         chosen = by_rel[rel]
-        how = reach(chosen, [_model_ratio(cal, s) for s in chosen])
+        how = reach(chosen, [_model_ratio(cal, model, s) for s in chosen])
         reaches[rel] = {"max_octaves": how.max_octaves, "bin_edges": list(how.bin_edges),
                         "bin_rms": list(how.bin_rms), "model_rms": how.model_rms}
         sd = np.full(f.shape, RATIO_UNCERTAINTY[rel])
@@ -334,7 +327,7 @@ def with_measured_ratios(cal: Calibration, samples: Sequence[RatioSample]) -> Ca
             read = [[ratio_at(freqs, ratios, float(x), how.max_octaves) for x in row] for row in f]
             mask = np.array([[v is not None for v in row] for row in read])
             cells[rel] = int(mask.sum())
-            for src, boxes in _TABLE_BOXES.items():
+            for src, boxes in TABLE_BOXES.items():
                 box = boxes[rel]
                 re = np.asarray(ct[src][box]["re"], dtype=float).copy()
                 im = np.asarray(ct[src][box]["im"], dtype=float).copy()

@@ -71,22 +71,14 @@ def ratio_change(pairs: Sequence[MeasuredPair], before: Calibration, after: Cali
     rule reads them; a calibration without ratios counts as all zero.
     """
     from polywheel.calibration.reading import calibration_order
-    from polywheel.detect.rules.crosstalk import crosstalk_table
+    from polywheel.detect.rules.crosstalk import crosstalk_table, table_at
 
     def ratios(cal: Calibration, p: MeasuredPair) -> np.ndarray:
         table = crosstalk_table(cal)
         if table is None:
             return np.zeros(6, dtype=complex)
         n_cal = calibration_order(p.order, p.radius_m, cal)
-        rows = np.arange(1.0, cal.orders.size + 1.0)
-        out = []
-        for key in sorted(table):
-            tab = table[key]
-            at_order = np.array([np.interp(n_cal, rows, tab[:, q].real) + 1j * np.interp(n_cal, rows, tab[:, q].imag)
-                                 for q in range(tab.shape[1])])
-            out.append(np.interp(p.speed_kmh, cal.speeds_kmh, at_order.real)
-                       + 1j * np.interp(p.speed_kmh, cal.speeds_kmh, at_order.imag))
-        return np.asarray(out)
+        return np.asarray([table_at(table[key], n_cal, p.speed_kmh, cal.speeds_kmh) for key in sorted(table)])
 
     change: dict[str, float] = {}
     for p in pairs:

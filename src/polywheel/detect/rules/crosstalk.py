@@ -96,6 +96,29 @@ SEPARATION_MAX_DB = 40.0
 _SEVERITY_RANK = SEVERITY_CLASSES.index
 
 
+#: The calibration's ``metadata["crosstalk"]`` layout: per source (1L leading, 2L trailing), the box
+#: in each relation.
+TABLE_BOXES = {"1L": {"side": "axlebox_1R", "axle": "axlebox_2L", "diagonal": "axlebox_2R"},
+               "2L": {"side": "axlebox_2R", "axle": "axlebox_1L", "diagonal": "axlebox_1R"}}
+
+
+def relation(box: WheelPosition, source: WheelPosition) -> str:
+    """The relation of ``box`` to ``source`` on one bogie: ``"side"``, ``"axle"`` or ``"diagonal"``
+    (two different wheels)."""
+    return {(False, True): "side", (True, False): "axle", (True, True): "diagonal"}[
+        (box.axle != source.axle, box.side != source.side)
+    ]
+
+
+def table_at(tab: np.ndarray, n_cal: float, speed_kmh: float, speeds_kmh: np.ndarray) -> complex:
+    """A (n_orders, n_speeds) table read at calibration order ``n_cal`` and ``speed_kmh``: linear in the
+    order (rows are orders 1, 2, ...), then in the speed, the real and imaginary parts apart."""
+    rows = np.arange(1.0, tab.shape[0] + 1.0)
+    re = np.array([np.interp(n_cal, rows, tab[:, q].real) for q in range(tab.shape[1])])
+    im = np.array([np.interp(n_cal, rows, tab[:, q].imag) for q in range(tab.shape[1])])
+    return complex(np.interp(speed_kmh, speeds_kmh, re) + 1j * np.interp(speed_kmh, speeds_kmh, im))
+
+
 def crosstalk_table(cal: Calibration) -> dict[tuple[int, str], np.ndarray] | None:
     """Complex cross-talk ratios keyed by (source's place in its bogie 0=leading/1=trailing, relation).
 
@@ -106,10 +129,7 @@ def crosstalk_table(cal: Calibration) -> dict[tuple[int, str], np.ndarray] | Non
     if not ct or "1L" not in ct:
         return None
     out = {}
-    for place, src, names in (
-        (0, "1L", {"side": "axlebox_1R", "axle": "axlebox_2L", "diagonal": "axlebox_2R"}),
-        (1, "2L", {"side": "axlebox_2R", "axle": "axlebox_1L", "diagonal": "axlebox_1R"}),
-    ):
+    for place, (src, names) in enumerate(TABLE_BOXES.items()):
         table = ct.get(src)
         if table is None:
             return None
@@ -177,29 +197,22 @@ def apply(
                         continue
                     pi, pj = pos[mi], pos[mj]  # line seen at mi from a source at mj
                     assert pi is not None and pj is not None
-                    rel = {(False, True): "side", (True, False): "axle", (True, True): "diagonal"}[
-                        (pi.axle != pj.axle, pi.side != pj.side)
-                    ]
+                    rel = relation(pi, pj)
                     key = ((pj.axle - 1) % 2, rel)
                     if key not in entries:
-                        tab = table[key]
-                        rows = np.arange(1.0, tab.shape[0] + 1.0)
-                        re = np.array([np.interp(n_cal, rows, tab[:, q].real) for q in range(tab.shape[1])])
-                        im = np.array([np.interp(n_cal, rows, tab[:, q].imag) for q in range(tab.shape[1])])
-                        entries[key] = complex(
-                            np.interp(speed_kmh, cal.speeds_kmh, re) + 1j * np.interp(speed_kmh, cal.speeds_kmh, im)
-                        )
+                        entries[key] = table_at(table[key], n_cal, speed_kmh, cal.speeds_kmh)
                     mat[i, j] = entries[key]
                     if rel not in sds:
                         sds[rel] = ratio_uncertainty(cal, rel, n_cal, speed_kmh)
                     ratio_sd[i, j] = sds[rel]
+            try:
+                unmix = np.linalg.inv(mat)  # for the separation's spread; one matrix for every group of the order
+            except np.linalg.LinAlgError:
+                continue  # singular: no group of this order can be separated (solve would fail as well)
             for judged, lines in frequency_groups(members, n, by_name, evidence, radius_uncertainty):
                 y = np.array(lines)
-                try:
-                    src = np.linalg.solve(mat, y)
-                    src_sd = separation_sd(np.linalg.inv(mat), ratio_sd, src)
-                except np.linalg.LinAlgError:
-                    continue
+                src = np.linalg.solve(mat, y)
+                src_sd = separation_sd(unmix, ratio_sd, src)
                 strongest = members[int(np.argmax(np.abs(src)))]
                 for i, m in enumerate(members):
                     cf = by_name[m]
@@ -250,9 +263,7 @@ def ratio_uncertainty(cal: Calibration, relation: str, n_cal: float, speed_kmh: 
     table = (cal.metadata.get("crosstalk_measured") or {}).get("uncertainty", {}).get(relation)
     if table is None:
         return RATIO_UNCERTAINTY[relation]
-    tab = np.asarray(table, dtype=float)
-    at_order = [float(np.interp(n_cal, np.arange(1.0, tab.shape[0] + 1.0), tab[:, q])) for q in range(tab.shape[1])]
-    return float(np.interp(speed_kmh, cal.speeds_kmh, at_order))
+    return table_at(np.asarray(table, dtype=float), n_cal, speed_kmh, cal.speeds_kmh).real
 
 
 def separation_sd(unmix: np.ndarray, ratio_sd: np.ndarray, src: np.ndarray) -> np.ndarray:
