@@ -7,7 +7,7 @@ The 12 runs are the independent whole-car generator's ``HIDDEN`` vehicle
 polygonised wheels of two orders each, 60-320 km/h), written as CSV to a temporary folder
 with the measured CSV of their polygons. The timed part is the whole command in a fresh
 subprocess (reading and analysing the 12 recordings, the fit, the leave-one-recording-out
-cross-validation, the 40 x 21 table); the generator is not timed.
+cross-validation, the 40 x 89 table); the generator is not timed.
 """
 
 from __future__ import annotations

@@ -42,12 +42,14 @@ from polywheel.calibration.model import EXTRAPOLATION_DB_PER_OCTAVE, Calibration
 from polywheel.calibration.pairs import MeasuredPair
 from polywheel.calibration.receptance import (
     FIT_PARAMETER_UNITS,
+    TABLE_GRID,
     TRACK_BASES,
     WHEEL_NAMES,
     PhysicalParameters,
     sensitivity_table,
     transfer_matrix,
 )
+from polywheel.calibration.speed_grid import ratio_speeds
 from polywheel.params import ParameterSet, default_parameters
 
 __all__ = [
@@ -68,11 +70,10 @@ DEFAULT_FIT_PARAMETERS: tuple[str, ...] = (
 )
 #: Orders of the calibration table built from the fit.
 TABLE_ORDERS: tuple[int, ...] = tuple(range(1, 41))
-#: Speeds (km/h) of the calibration table built from the fit: metro to high speed.
-TABLE_SPEEDS_KMH: tuple[float, ...] = (
-    30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0, 140.0, 160.0, 180.0, 200.0,
-    225.0, 250.0, 275.0, 300.0, 325.0, 350.0, 375.0, 400.0,
-)
+#: Speeds (km/h) of the calibration table built from the fit: metro to high speed, 30-400 km/h,
+#: adjacent ones :data:`~polywheel.calibration.speed_grid.TABLE_SPEED_RATIO` apart (3 %: a track's
+#: antiresonance a tenth of its frequency wide is read between them within 1 dB).
+TABLE_SPEEDS_KMH: tuple[float, ...] = ratio_speeds(30.0, 400.0)
 #: A fitted quantity stays within this factor of its starting value.
 BOUND_FACTOR = 5.0
 #: Weak prior: one standard deviation is this factor from the starting value (against 1 dB of misfit).
@@ -101,9 +102,8 @@ CORRECTION_FORMS: tuple[tuple[int, float, float], ...] = (
     (5, 1.5, 3.0), (32, 0.25, 3.0), (32, 1.0, 3.0), (32, 4.0, 3.0), (32, 1.0, 30.0), (32, 4.0, 30.0),
 )
 CORRECTION_BOUND_DB = 10.0
-#: The model's wavenumber grid in the fit and the table (a 12 times finer, twice longer grid changes
-#: the table by < 0.005 dB at orders 1-40, 30-400 km/h).
-_GRID: dict[str, Any] = {"du": 0.024, "kmax": 60.0}
+#: The model's wavenumber grid in the fit and the table.
+_GRID: dict[str, Any] = dict(TABLE_GRID)
 
 
 def min_pairs(n_parameters: int) -> int:

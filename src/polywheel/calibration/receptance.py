@@ -52,8 +52,12 @@ __all__ = [
     "transfer_matrix",
     "sensitivity_table",
     "WHEEL_NAMES",
+    "TABLE_GRID",
 ]
 
+#: The wavenumber grid of the tables built from this model (the fit's and the speed-grid check's): a 12
+#: times finer, twice longer grid changes the table by < 0.005 dB at orders 1-40, 30-400 km/h.
+TABLE_GRID: dict[str, Any] = {"du": 0.024, "kmax": 60.0}
 #: Wheel order of the vehicle model (the simulator's): axle 1 (leading) .. 4, left then right.
 WHEEL_NAMES: tuple[str, ...] = ("1L", "1R", "2L", "2R", "3L", "3R", "4L", "4R")
 
