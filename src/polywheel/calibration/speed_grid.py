@@ -4,15 +4,17 @@ A table is linear between its speeds (:meth:`polywheel.calibration.model.Calibra
 and at one order a speed step is the same step in frequency. A track on the subgrade has an
 antiresonance about a tenth of its frequency wide at 50-60 Hz: 10-25 km/h steps read it up to 10 dB
 off between two speeds (the default vehicle's frequency-domain model against itself), and a drawn
-simulator vehicle's order 5 at 111 km/h was read 5.6 dB low from a table fitted to its runs. Speeds
-:data:`TABLE_SPEED_RATIO` apart read the same model within 0.6-0.9 dB on the subgrade and 0.05 dB on
-the rigid bases.
+simulator vehicle's order 5 at 111 km/h was read 5.6 dB low from a table fitted to its runs (1.2 dB
+with speeds 3 % apart). Speeds :data:`TABLE_SPEED_RATIO` apart read the same model within 0.6-0.9 dB
+on the subgrade and 0.05 dB on the rigid bases.
 
 :func:`ratio_speeds` gives such a grid (the fitted tables'). :func:`between_speeds_error` reads the
 frequency-domain model of a vehicle and track through a table on given speeds, between them, against
-the model at each speed read: the error a table built on those speeds has from its grid alone (the
-simulator's table is not the model, but the two follow the same track to 0.25-0.55 dB:
-:data:`polywheel.calibration.fit.MODEL_ERROR_DB`, ``tests/calibrate/test_receptance_bases.py``).
+the model at each speed read: the error a table built on those speeds has from its grid alone. The
+simulator's table has the same: the shipped table (the simulator, rigid foundation, 10-25 km/h steps)
+read at 34.6 km/h is off the simulator run there by up to -1.9 dB (order 17), and at 110 km/h by
+-0.65 dB (order 5), where this check says -1.9 dB at order 17; the model's shape between the two
+speeds, put on the shipped table, leaves 0.02 dB.
 """
 
 from __future__ import annotations
