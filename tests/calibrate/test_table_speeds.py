@@ -1,25 +1,21 @@
-"""A calibration table is read between its speeds as the model it was built from would give it.
+"""A calibration table is read between its speeds as its vehicle and track respond there.
 
-The table is linear between its speeds, and at a given order a speed step is the same step in
-frequency. A track on the subgrade has an antiresonance about a tenth of its frequency wide at
-50-60 Hz (the frequency-domain model of :mod:`polywheel.calibration.receptance`, the default vehicle):
-a 10-20 km/h grid reads it up to 10 dB off between its speeds, at orders 12-17 near 35 km/h. The
-reference here is the model itself evaluated at each speed read, not the table. ``calibrate
---params`` (a table of the speeds the user gives) warns before simulating where its speeds are too
-far apart for the track.
+A table is linear between its speeds, and at one order a speed step is the same step in frequency.
+A track on the subgrade has antiresonances about a tenth of their frequency wide. The references:
+the frequency-domain model evaluated at each speed read (for the fitted table, which is that model),
+and the simulator run at a speed between two of the table's (for a simulated table, which carries the
+model's shape between its speeds).
 """
 
 from __future__ import annotations
-
-import json
 
 import numpy as np
 import pytest
 
 from polywheel.calibration.fit import TABLE_ORDERS, TABLE_SPEEDS_KMH
-from polywheel.calibration.model import Calibration
+from polywheel.calibration.model import Calibration, SpeedShape, default_calibration
 from polywheel.calibration.receptance import TABLE_GRID, sensitivity_table
-from polywheel.calibration.speed_grid import TABLE_SPEED_RATIO
+from polywheel.calibration.speed_grid import TABLE_SPEED_RATIO, ratio_speeds, speed_shape
 from polywheel.params import default_parameters
 
 #: The grid of the fitted tables until 2026-12-25 (20 km/h steps at 100-200 km/h, 25 above).
@@ -38,13 +34,15 @@ def _worst_db(grid_kmh, read_kmh: np.ndarray, base: str) -> float:
     return float(np.max(np.abs(20 * np.log10(read / exact))))
 
 
-def test_the_grid_steps_by_its_ratio_over_metro_to_high_speed():
+def test_the_fitted_grid_steps_by_its_ratio_over_metro_to_high_speed():
     speeds = np.asarray(TABLE_SPEEDS_KMH)
     assert speeds[0] == 30.0 and speeds[-1] == 400.0
     assert np.all(speeds[1:] / speeds[:-1] <= TABLE_SPEED_RATIO * (1 + 1e-3))
+    with pytest.raises(ValueError, match="ratio > 1"):
+        ratio_speeds(30.0, 400.0, 1.0)
 
 
-def test_the_subgrade_antiresonance_is_read_between_the_speeds():
+def test_the_fitted_grid_reads_the_subgrade_antiresonance_between_its_speeds():
     read = np.geomspace(30.0, 400.0, 211)
     assert _worst_db(TABLE_SPEEDS_KMH, read, "subgrade") < 1.0
     assert _worst_db(TABLE_SPEEDS_KMH, read, "rigid-foundation") < 0.1
@@ -52,38 +50,54 @@ def test_the_subgrade_antiresonance_is_read_between_the_speeds():
     assert _worst_db(COARSE_KMH, read, "subgrade") > 5.0
 
 
+def test_a_simulated_table_read_between_its_speeds_follows_the_simulator_there():
+    from polywheel.calibration.build import build_calibration
 
-def test_between_speeds_error_finds_what_the_table_reads():
-    """The grid check's worst against the table read through :class:`Calibration` (an independent read)."""
-    from polywheel.calibration.speed_grid import between_speeds_error
-
-    err = between_speeds_error(default_parameters(), TABLE_ORDERS, COARSE_KMH, "subgrade")
-    assert err is not None and err.between_kmh[0] < err.speed_kmh < err.between_kmh[1]
-    read = np.geomspace(err.between_kmh[0], err.between_kmh[1], 41)[1:-1]
     p = default_parameters()
-    table, _, _ = sensitivity_table(TABLE_ORDERS, COARSE_KMH, p, track_base="subgrade", **TABLE_GRID)
-    cal = Calibration(orders=np.asarray(TABLE_ORDERS), speeds_kmh=np.asarray(COARSE_KMH), sensitivity=table)
-    exact, _, _ = sensitivity_table([err.order], read, p, track_base="subgrade", **TABLE_GRID)
-    worst = np.max(np.abs(20 * np.log10([cal.sensitivity_at(err.order, v) for v in read] / exact[0])))
-    assert abs(err.worst_db) == pytest.approx(worst, abs=0.3)
-    assert between_speeds_error(p, TABLE_ORDERS, [120.0], "subgrade") is None
+    lo, mid, hi, orders = 100.0, 109.5, 120.0, tuple(range(1, 9))
+    built = build_calibration(p, speeds_kmh=[lo, mid, hi], max_order=len(orders), track_base="subgrade")
+    sim = built.sensitivity
+    # the builder itself puts the shape on its table: 0 dB at its own three speeds
+    assert built.speed_shape is not None and set(built.speed_shape.speeds_kmh) >= {lo, mid, hi}
+    assert np.all(built.speed_shape.db[:, np.isin(built.speed_shape.speeds_kmh, [lo, mid, hi])] == 0.0)
+    plain = Calibration(orders=np.asarray(orders), speeds_kmh=np.asarray([lo, hi]), sensitivity=sim[:, [0, 2]])
+    shaped = Calibration(orders=np.asarray(orders), speeds_kmh=np.asarray([lo, hi]), sensitivity=sim[:, [0, 2]],
+                         speed_shape=speed_shape(p, orders, [lo, hi], "subgrade"))
+    plain_db = [20 * np.log10(plain.sensitivity_at(n, mid) / sim[n - 1, 1]) for n in orders]
+    shaped_db = [20 * np.log10(shaped.sensitivity_at(n, mid) / sim[n - 1, 1]) for n in orders]
+    assert max(map(abs, plain_db)) > 3.0  # orders 4-5 sit on the antiresonance at 50-60 Hz
+    assert max(map(abs, shaped_db)) < 0.3
+    # at the table's own speeds the shape is 0 dB: the simulated values are kept
+    for n in orders:
+        assert shaped.sensitivity_at(n, lo) == pytest.approx(sim[n - 1, 0], rel=1e-12)
+        assert shaped.sensitivity_at(n, hi) == pytest.approx(sim[n - 1, 2], rel=1e-12)
 
 
-def test_calibrate_warns_of_speeds_too_far_apart_before_simulating(tmp_path):
-    from typer.testing import CliRunner
+def test_the_shipped_table_carries_its_shape_and_keeps_its_simulated_values():
+    cal = default_calibration()
+    assert cal.speed_shape is not None and cal.speed_shape.db.shape[0] == cal.orders.size
+    j = int(np.searchsorted(cal.speeds_kmh, 120.0))
+    for n in (1, 5, 17, 40):
+        assert cal.sensitivity_at(n, 120.0) == pytest.approx(cal.sensitivity[n - 1, j], rel=1e-12)
+    # between 30 and 40 km/h on the rigid foundation order 17 bends by about 1.9 dB
+    bend = 20 * np.log10(cal.sensitivity_at(17, 34.64) / cal._interp(cal.sensitivity, 17, 34.64))
+    assert 1.5 < bend < 2.3
+    # the whole column at once reads as each order alone
+    column = cal.sensitivity_column(34.64)
+    assert column == pytest.approx([cal.sensitivity_at(n, 34.64) for n in cal.orders], rel=1e-12)
 
-    from polywheel.cli import app
 
-    runner = CliRunner()
-    out = tmp_path / "cal.json"
-    res = runner.invoke(app, ["calibrate", "--out", str(out), "--speeds", "100,120", "--max-order", "6",
-                              "--model", "wheelset", "--track-base", "subgrade"])
-    assert res.exit_code == 0, res.output
-    assert "between the table's speeds 100 and 120 km/h" in res.output and "order 5" in res.output
-    assert res.output.index("warning: between") < res.output.index("wrote")
-    meta = json.loads(out.read_text())["metadata"]["between_speeds"]
-    assert meta["order"] == 5 and meta["between_kmh"] == [100.0, 120.0] and meta["worst_db"] > 2.0
-    # closer speeds on a rigid base: no warning
-    res = runner.invoke(app, ["calibrate", "--out", str(tmp_path / "b.json"), "--speeds", "250,260", "--max-order",
-                              "3", "--model", "wheelset"])
-    assert res.exit_code == 0 and "warning" not in res.output, res.output
+def test_the_shape_survives_the_file_and_is_checked():
+    cal = default_calibration()
+    again = Calibration.from_dict(cal.to_dict())
+    assert again.speed_shape is not None
+    assert again.sensitivity_at(17, 34.64) == pytest.approx(cal.sensitivity_at(17, 34.64), rel=1e-5)
+    short = SpeedShape(speeds_kmh=np.asarray([30.0, 300.0]), db=np.zeros((cal.orders.size, 2)))
+    with pytest.raises(ValueError, match="speed_shape must cover"):
+        Calibration(cal.orders, cal.speeds_kmh, cal.sensitivity, speed_shape=short)
+    with pytest.raises(ValueError, match="speed_shape db must be finite"):
+        SpeedShape(speeds_kmh=np.asarray([30.0, 400.0]), db=np.full((2, 2), np.nan))
+    doc = cal.to_dict()
+    del doc["speed_shape"]["db"]
+    with pytest.raises(ValueError, match="speed_shape lacks the field 'db'"):
+        Calibration.from_dict(doc)

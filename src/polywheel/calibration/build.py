@@ -53,6 +53,7 @@ if TYPE_CHECKING:
     from polywheel.params import ParameterSet
 from polywheel.calibration.model import MIN_ELASTICITY, Calibration, LargeAmplitudeTable
 from polywheel.calibration.receptance import TRACK_BASES
+from polywheel.calibration.speed_grid import speed_shape
 from polywheel.detect.orders import angle_resample
 
 __all__ = [
@@ -609,7 +610,9 @@ def build_calibration(
     Calibration
         With ``contact_loss_ms2``, ``large_amplitude`` when asked for, and, in ``metadata["crosstalk"][source]``
         (source wheels 1L and 2L, the leading and trailing axle of a bogie), the
-        complex ratio of the line on every other channel to that on the source's.
+        complex ratio of the line on every other channel to that on the source's; ``speed_shape``
+        (:func:`~polywheel.calibration.speed_grid.speed_shape`): how the line per mm bends between the
+        simulated speeds, from the frequency-domain model of the same vehicle and track.
 
     Raises
     ------
@@ -692,6 +695,7 @@ def build_calibration(
         contact_loss_ms2=contact_loss,
         wheel_radius_m=p.vehicle.wheel_radius,
         metadata=meta,
+        speed_shape=speed_shape(p, orders, speeds, track_base),
     )
     if large_amplitudes_mm is None:
         return cal

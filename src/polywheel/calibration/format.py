@@ -10,7 +10,10 @@ One object with
 - ``contact_loss_ms2``: rows of the line amplitude (m/s²) where contact loss starts, or ``null``;
 - ``metadata``: how it was built (provenance, uncertainty, parameters, cross-talk ratios);
 - ``large_amplitude`` (optional, added within ``/1``): the curves past loss of contact
-  (:meth:`polywheel.calibration.model.LargeAmplitudeTable.to_dict`).
+  (:meth:`polywheel.calibration.model.LargeAmplitudeTable.to_dict`);
+- ``speed_shape`` (optional, added within ``/1``): how the line per mm bends between the table's
+  speeds (``speeds_kmh``, finer, and ``db`` rows; :class:`polywheel.calibration.model.SpeedShape`).
+  A file without it is linear between its speeds, as before.
 
 Files written by any earlier polywheel read unchanged: a field added since is optional.
 This module holds the document's name, its layout on disk (:func:`dumps`: one line per table

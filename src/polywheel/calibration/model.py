@@ -59,6 +59,7 @@ __all__ = [
     "MIN_ELASTICITY",
     "PROVENANCE_KINDS",
     "LargeAmplitudeTable",
+    "SpeedShape",
     "default_calibration",
     "load_calibration",
 ]
@@ -196,6 +197,64 @@ class LargeAmplitudeTable:
 
 
 @dataclass(frozen=True, eq=False)
+class SpeedShape:
+    """How the table's line per mm bends between its speeds: a correction (dB) on a finer speed grid.
+
+    A table is simulated at a few speeds; between two of them a straight line misses what the
+    response does there (a track's antiresonance a tenth of its frequency wide, read between speeds
+    20 % apart). The shape is the frequency-domain model of the table's vehicle and track
+    (:func:`polywheel.calibration.speed_grid.speed_shape`) over its own straight line between the
+    table's speeds: 0 dB at each table speed, so the table's simulated values are kept there.
+
+    Parameters
+    ----------
+    speeds_kmh : 1-D array
+        The finer speeds, increasing, from the table's first speed to its last (both included).
+    db : 2-D array (n_orders, n_speeds)
+        The correction (dB) at each of the table's orders and the finer speeds.
+    """
+
+    speeds_kmh: np.ndarray
+    db: np.ndarray
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        v = np.asarray(self.speeds_kmh, dtype=np.float64)
+        d = np.asarray(self.db, dtype=np.float64)
+        if v.ndim != 1 or v.size < 2 or np.any(np.diff(v) <= 0):
+            raise ValueError(f"speed_shape speeds_kmh must be increasing, at least 2, got {v!r}")
+        if d.ndim != 2 or d.shape[1] != v.size or not np.all(np.isfinite(d)):
+            raise ValueError(f"speed_shape db must be finite with shape (n_orders, {v.size}), got {d.shape}")
+        set_(self, "speeds_kmh", v)
+        set_(self, "db", d)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return {
+            "quantity": "correction (dB) of the table's line per mm between its speeds, from the "
+            "frequency-domain model of its vehicle and track; 0 at the table's speeds",
+            "speeds_kmh": np.round(self.speeds_kmh, 3).tolist(),
+            "db": np.round(self.db, 3).tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SpeedShape:
+        """Rebuild from :meth:`to_dict` output.
+
+        Raises
+        ------
+        ValueError
+            If a field is missing or malformed.
+        """
+        try:
+            return cls(np.asarray(data["speeds_kmh"], dtype=np.float64), np.asarray(data["db"], dtype=np.float64))
+        except KeyError as exc:
+            raise ValueError(f"speed_shape lacks the field {exc.args[0]!r}") from exc
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"speed_shape: {exc}") from exc
+
+
+@dataclass(frozen=True, eq=False)
 class Calibration:
     """Axle-box acceleration amplitude per mm of OOR, by order and speed.
 
@@ -217,6 +276,8 @@ class Calibration:
     large_amplitude : LargeAmplitudeTable or None
         Curves past the linear range (``None``: the table is linear everywhere
         and the amplitude is a lower bound from loss of contact on).
+    speed_shape : SpeedShape or None
+        How the line per mm bends between the table's speeds (``None``: linear between them).
     """
 
     orders: np.ndarray
@@ -226,6 +287,7 @@ class Calibration:
     wheel_radius_m: float = 0.46
     metadata: dict[str, Any] = field(default_factory=dict)
     large_amplitude: LargeAmplitudeTable | None = None
+    speed_shape: SpeedShape | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -260,16 +322,32 @@ class Calibration:
                     f"large_amplitude.acceleration_ms2 must cover the table {sens.shape}, "
                     f"got {la.acceleration_ms2.shape[:2]}"
                 )
+        shape = self.speed_shape
+        if shape is not None:
+            if not isinstance(shape, SpeedShape):
+                raise ValueError(f"speed_shape must be a SpeedShape, got {type(shape).__name__}")
+            if shape.db.shape[0] != orders.size or not (
+                math.isclose(shape.speeds_kmh[0], speeds[0], rel_tol=1e-6)
+                and math.isclose(shape.speeds_kmh[-1], speeds[-1], rel_tol=1e-6)
+            ):
+                raise ValueError(
+                    f"speed_shape must cover the table's {orders.size} orders and its speeds "
+                    f"{speeds[0]:g}-{speeds[-1]:g} km/h, got {shape.db.shape[0]} orders at "
+                    f"{shape.speeds_kmh[0]:g}-{shape.speeds_kmh[-1]:g} km/h"
+                )
 
     # -- lookup ------------------------------------------------------------
-    def _interp(self, table: np.ndarray, order: float, speed_kmh: float) -> float:
+    def _check_order(self, order: float) -> float:
         o = float(order)
         if o < self.orders[0] or o > self.orders[-1]:
             raise ValueError(
                 f"order {order!r} outside the calibration ({self.orders[0]}-{self.orders[-1]})"
             )
+        return o
+
+    def _interp(self, table: np.ndarray, order: float, speed_kmh: float) -> float:
         # bilinear in order and speed; speed clamped to the table (the caller warns)
-        return float(self._interp_cells(table[:, :, None], o, speed_kmh)[0])
+        return float(self._interp_cells(table[:, :, None], self._check_order(order), speed_kmh)[0])
 
     def _interp_cells(self, table: np.ndarray, order: float, speed_kmh: float) -> np.ndarray:
         """Bilinear interpolation of each ``table[:, :, k]`` at once (the order already checked)."""
@@ -284,15 +362,45 @@ class Calibration:
         hi = (1 - wv) * table[i1, j0] + wv * table[i1, j1]
         return np.asarray((1 - wo) * lo + wo * hi)
 
+    def _shape_column(self, speed_kmh: float) -> np.ndarray | None:
+        """The :class:`SpeedShape` factor of every table order at ``speed_kmh`` (``None`` without a
+        shape; clamped in speed)."""
+        shape = self.speed_shape
+        if shape is None:
+            return None
+        grid = shape.speeds_kmh
+        f = float(np.interp(speed_kmh, grid, np.arange(grid.size, dtype=np.float64)))
+        j0 = min(int(f), grid.size - 1)
+        j1, w = min(j0 + 1, grid.size - 1), f - j0
+        return np.asarray(10 ** (((1.0 - w) * shape.db[:, j0] + w * shape.db[:, j1]) / 20))
+
+    def _shape_factor(self, order: float, speed_kmh: float) -> float:
+        """The :class:`SpeedShape` factor at ``order`` and ``speed_kmh`` (1 without a shape)."""
+        column = self._shape_column(speed_kmh)
+        return 1.0 if column is None else float(np.interp(order, self.orders.astype(np.float64), column))
+
+    def sensitivity_column(self, speed_kmh: float) -> np.ndarray:
+        """m/s² per mm of every table order at ``speed_kmh`` (linear between the table's speeds, bent
+        by its :class:`SpeedShape` where it has one; clamped in speed)."""
+        f = float(np.interp(speed_kmh, self.speeds_kmh, np.arange(self.speeds_kmh.size, dtype=np.float64)))
+        j0 = min(int(f), self.speeds_kmh.size - 1)
+        j1, w = min(j0 + 1, self.speeds_kmh.size - 1), f - j0
+        column = (1.0 - w) * self.sensitivity[:, j0] + w * self.sensitivity[:, j1]
+        shape = self._shape_column(speed_kmh)
+        return np.asarray(column if shape is None else column * shape, dtype=np.float64)
+
     def sensitivity_at(self, order: float, speed_kmh: float) -> float:
-        """m/s² per mm at ``order`` and ``speed_kmh`` (linear in speed and order; clamped in speed).
+        """m/s² per mm at ``order`` and ``speed_kmh``: :meth:`sensitivity_column` read linearly in order.
 
         Raises
         ------
         ValueError
             If the order lies outside the table.
         """
-        return self._interp(self.sensitivity, order, speed_kmh)
+        if self.speed_shape is None:
+            return self._interp(self.sensitivity, order, speed_kmh)
+        o = self._check_order(order)
+        return float(np.interp(o, self.orders.astype(np.float64), self.sensitivity_column(speed_kmh)))
 
     def contact_loss_at(self, order: float, speed_kmh: float) -> float | None:
         """Line amplitude (m/s²) where contact loss starts, or ``None`` if unknown."""
@@ -461,7 +569,7 @@ class Calibration:
         filled = np.where(
             np.isnan(t.acceleration_ms2), self.sensitivity[:, :, None] * t.amplitudes_mm, t.acceleration_ms2
         )
-        acc = self._interp_cells(filled, order, speed_kmh)
+        acc = self._interp_cells(filled, order, speed_kmh) * self._shape_factor(order, speed_kmh)
         return (
             np.concatenate(([t.linear_limit_mm], t.amplitudes_mm)),
             np.concatenate(([s * t.linear_limit_mm], acc)),
@@ -530,7 +638,8 @@ class Calibration:
             if self.contact_loss_ms2 is None
             else np.round(self.contact_loss_ms2, 4).tolist(),
             "metadata": self.metadata,
-        } | ({} if self.large_amplitude is None else {"large_amplitude": self.large_amplitude.to_dict()})
+        } | ({} if self.large_amplitude is None else {"large_amplitude": self.large_amplitude.to_dict()}) | (
+            {} if self.speed_shape is None else {"speed_shape": self.speed_shape.to_dict()})
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Calibration:
@@ -556,6 +665,7 @@ class Calibration:
                 large_amplitude=None
                 if data.get("large_amplitude") is None
                 else LargeAmplitudeTable.from_dict(data["large_amplitude"]),
+                speed_shape=None if data.get("speed_shape") is None else SpeedShape.from_dict(data["speed_shape"]),
             )
         except KeyError as exc:
             raise ValueError(f"calibration lacks the field {exc.args[0]!r}") from exc

@@ -1,40 +1,41 @@
-"""How far apart a calibration table's speeds may be: read between two of them, is the table right?
+"""A calibration table's speeds: how far apart, and how the table bends between them.
 
-A table is linear between its speeds (:meth:`polywheel.calibration.model.Calibration.sensitivity_at`),
-and at one order a speed step is the same step in frequency. A track on the subgrade has an
-antiresonance about a tenth of its frequency wide at 50-60 Hz: 10-25 km/h steps read it up to 10 dB
-off between two speeds (the default vehicle's frequency-domain model against itself), and a drawn
-simulator vehicle's order 5 at 111 km/h was read 5.6 dB low from a table fitted to its runs (1.2 dB
-with speeds 3 % apart). Speeds :data:`TABLE_SPEED_RATIO` apart read the same model within 0.6-0.9 dB
-on the subgrade and 0.05 dB on the rigid bases.
+A table is simulated or fitted at some speeds, and at one order a speed step is the same step in
+frequency. A track on the subgrade has antiresonances about a tenth of their frequency wide: read
+as a straight line between speeds 10-25 km/h apart (the shipped grid), the simulator's own table is
+off the simulator run between them by up to 9.9 dB (order 15 at 34.6 km/h, between 30 and 40), and
+a fitted table put a drawn simulator vehicle's order 5 at 111 km/h 5.6 dB low. On the rigid
+foundation the shipped table is off by up to 1.9 dB (order 17 at 34.6 km/h).
 
-:func:`ratio_speeds` gives such a grid (the fitted tables'). :func:`between_speeds_error` reads the
-frequency-domain model of a vehicle and track through a table on given speeds, between them, against
-the model at each speed read: the error a table built on those speeds has from its grid alone. The
-simulator's table has the same: the shipped table (the simulator, rigid foundation, 10-25 km/h steps)
-read at 34.6 km/h is off the simulator run there by up to -1.9 dB (order 17), and at 110 km/h by
--0.65 dB (order 5), where this check says -1.9 dB at order 17; the model's shape between the two
-speeds, put on the shipped table, leaves 0.02 dB.
+Two remedies, one for each kind of table:
+
+- a table fitted to measured wheels is the frequency-domain model (with its correction), cheap to
+  evaluate: it is built on speeds :data:`TABLE_SPEED_RATIO` apart (:func:`ratio_speeds`), between
+  which the model is read within 0.6-0.9 dB on the subgrade and 0.05 dB on the rigid bases;
+- a table simulated at a few speeds keeps them, and carries the frequency-domain model's shape
+  between them (:func:`speed_shape`, a :class:`~polywheel.calibration.model.SpeedShape`): the model of
+  the same vehicle and track over its own straight line between the speeds. The simulator and the
+  model differ by 0.25-0.55 dB (:data:`polywheel.calibration.fit.MODEL_ERROR_DB`,
+  ``tests/calibrate/test_receptance_bases.py``), but bend alike: the simulator's table at 34.6, 69.3
+  and 109.5 km/h read from its neighbours with the shape is within 0.64 dB of the simulator run
+  there on the subgrade (was 9.9) and 0.02 dB on the rigid foundation (was 1.9).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from polywheel.calibration.model import SpeedShape
 from polywheel.calibration.receptance import TABLE_GRID, sensitivity_table
 from polywheel.params import ParameterSet
 
-__all__ = ["TABLE_SPEED_RATIO", "GridError", "ratio_speeds", "between_speeds_error", "grid_error_text"]
+__all__ = ["TABLE_SPEED_RATIO", "ratio_speeds", "speed_shape"]
 
 #: Adjacent speeds of a fitted table are this ratio apart.
 TABLE_SPEED_RATIO = 1.03
-#: Speeds read between two adjacent table speeds.
-_READS_PER_STEP = 8
 
 
 def ratio_speeds(lowest_kmh: float, highest_kmh: float, ratio: float = TABLE_SPEED_RATIO) -> tuple[float, ...]:
@@ -52,63 +53,42 @@ def ratio_speeds(lowest_kmh: float, highest_kmh: float, ratio: float = TABLE_SPE
     return tuple(round(float(v), 2) for v in np.geomspace(lowest_kmh, highest_kmh, steps + 1))
 
 
-@dataclass(frozen=True)
-class GridError:
-    """The largest error a table on a speed grid has between its speeds (``worst_db``, signed: read
-    over the model), at ``order`` and ``speed_kmh``, between the table's speeds ``between_kmh``."""
-
-    worst_db: float
-    order: int
-    speed_kmh: float
-    between_kmh: tuple[float, float]
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready (a calibration's ``metadata["between_speeds"]``)."""
-        return {"worst_db": round(self.worst_db, 2), "order": self.order, "speed_kmh": round(self.speed_kmh, 1),
-                "between_kmh": list(self.between_kmh)}
-
-
-def between_speeds_error(
+def speed_shape(
     params: ParameterSet, orders: Sequence[int], speeds_kmh: Sequence[float], track_base: str = "rigid-foundation",
-) -> GridError | None:
-    """The frequency-domain model of ``params`` on ``track_base`` read through a table on ``speeds_kmh``
-    between them, against the model at each speed read; ``None`` for a table of one speed.
+    ratio: float = TABLE_SPEED_RATIO,
+) -> SpeedShape | None:
+    """How a table on ``speeds_kmh`` bends between them: the frequency-domain model of ``params`` on
+    ``track_base`` over its own straight line between the speeds (dB), on the speeds and speeds
+    ``ratio`` apart between them; ``None`` for a table of one speed.
 
     Parameters
     ----------
     params : ParameterSet
-        The vehicle and track.
+        The table's vehicle and track.
     orders : sequence of int
         The table's orders.
     speeds_kmh : sequence of float
         The table's speeds, increasing.
     track_base : str
         What carries the slab (:data:`~polywheel.calibration.receptance.TRACK_BASES`).
+    ratio : float
+        Adjacent speeds of the shape at most this ratio apart.
 
     Returns
     -------
-    GridError or None
+    SpeedShape or None
+        0 dB at each of ``speeds_kmh``.
     """
     grid = np.asarray(speeds_kmh, dtype=np.float64)
     if grid.size < 2:
         return None
+    finer = np.asarray(ratio_speeds(float(grid[0]), float(grid[-1]), ratio))
+    dense = np.unique(np.concatenate([grid, finer[(finer > grid[0]) & (finer < grid[-1])]]))
+    dense = dense[np.concatenate(([True], np.diff(dense) > 1e-6 * dense[1:]))]
     o = np.asarray(orders, dtype=np.int64)
-    frac = np.arange(1, _READS_PER_STEP) / _READS_PER_STEP
-    read = (grid[:-1, None] * (grid[1:, None] / grid[:-1, None]) ** frac[None, :]).ravel()
     at_grid, _, _ = sensitivity_table(o, grid, params, track_base=track_base, **TABLE_GRID)
-    exact, _, _ = sensitivity_table(o, read, params, track_base=track_base, **TABLE_GRID)
-    linear = np.stack([np.interp(read, grid, row) for row in at_grid])
-    err = 20 * np.log10(linear / exact)
-    i, j = np.unravel_index(int(np.argmax(np.abs(err))), err.shape)
-    k = int(np.searchsorted(grid, read[j]))
-    return GridError(worst_db=float(err[i, j]), order=int(o[i]), speed_kmh=float(read[j]),
-                     between_kmh=(float(grid[k - 1]), float(grid[k])))
-
-
-def grid_error_text(error: GridError) -> str:
-    """One line for the user: where a table on these speeds is read off between them, and what to do."""
-    lo, hi = error.between_kmh
-    return (f"between the table's speeds {lo:g} and {hi:g} km/h the response changes faster than a straight line: "
-            f"order {error.order} at {error.speed_kmh:.0f} km/h would be read {error.worst_db:+.1f} dB off (the "
-            "frequency-domain model of these parameters read through a table on these speeds); give --speeds "
-            f"closer together there (the fitted tables' are {100 * (TABLE_SPEED_RATIO - 1):.0f} % apart)")
+    at_dense, _, _ = sensitivity_table(o, dense, params, track_base=track_base, **TABLE_GRID)
+    linear = np.stack([np.interp(dense, grid, row) for row in at_grid])
+    db = 20 * np.log10(at_dense / linear)
+    db[:, np.isin(dense, grid)] = 0.0  # the table's own speeds keep the simulated values
+    return SpeedShape(speeds_kmh=dense, db=db)

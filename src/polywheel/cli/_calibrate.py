@@ -280,9 +280,8 @@ def register(app: typer.Typer) -> None:
             extend_large_amplitude,
             runs_per_speed,
         )
-        from polywheel.calibration.model import SIMULATED_UNCERTAINTY_DB, load_calibration
+        from polywheel.calibration.model import load_calibration
         from polywheel.calibration.receptance import TRACK_BASES
-        from polywheel.calibration.speed_grid import between_speeds_error, grid_error_text
         from polywheel.params import default_parameters, load_parameters
 
         if track_base is not None and track_base not in TRACK_BASES:
@@ -329,11 +328,6 @@ def register(app: typer.Typer) -> None:
         if not out.parent.exists():
             raise ValueError(f"--out {out}: folder {out.parent} does not exist")
         check_file_replaceable(out, is_polywheel_calibration)  # before the simulations, not after
-        grid_error = None
-        if extend is None:  # said before the simulations: the user may give other speeds now
-            grid_error = between_speeds_error(p, range(1, max_order + 1), speed_list, track_base or TRACK_BASES[0])
-            if grid_error is not None and abs(grid_error.worst_db) > SIMULATED_UNCERTAINTY_DB:
-                typer.echo(f"warning: {grid_error_text(grid_error)}", err=True)
         announce_cold_kernels()  # the first simulation compiles the simulator's kernels (~30 s)
 
         # the linear table: one step per simulated run; --extend: one per speed
@@ -359,8 +353,6 @@ def register(app: typer.Typer) -> None:
             progress.close()
         if params is not None:
             cal.metadata["params_file"] = str(params)
-        if grid_error is not None:
-            cal.metadata["between_speeds"] = grid_error.to_dict()
         atomic_output(out, cal.save, replaceable=is_polywheel_calibration)
         la = cal.large_amplitude
         curves = "" if la is None else f", large-amplitude curves in {int(la.has_curve.sum())} cells"

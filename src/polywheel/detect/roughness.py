@@ -191,9 +191,9 @@ def roughness_lines(
             if 1 <= n <= n_top:
                 acc[n - 1], flo[n - 1] = abs(z), f
     n_cal = np.clip(orders * cal.wheel_radius_m / radius_m, cal.orders[0], cal.orders[-1])
-    # the table's bilinear reading (Calibration.sensitivity_at) for every order at once: the speed
-    # column first (clamped to the table), then linear in order
-    sens = np.interp(n_cal, cal.orders.astype(np.float64), _speed_column(cal.sensitivity, cal, mean_speed_kmh))
+    # the table's reading (Calibration.sensitivity_at) for every order at once: the speed column
+    # first (clamped to the table), then linear in order
+    sens = np.interp(n_cal, cal.orders.astype(np.float64), cal.sensitivity_column(mean_speed_kmh))
     amp = acc / sens
     if cal.large_amplitude is not None:  # past the linear limit the table's curve inverts the line
         for i in np.flatnonzero(amp > cal.large_amplitude.linear_limit_mm).tolist():
@@ -323,14 +323,6 @@ def _band_bins(values: np.ndarray, lo: int, hi: int) -> Iterator[tuple[int, np.n
         spec /= wsum
         yield a, spec
         del spec
-
-
-def _speed_column(table: np.ndarray, cal: Calibration, speed_kmh: float) -> np.ndarray:
-    """``table[:, j]`` read at ``speed_kmh`` (linear between the table's speeds, clamped at its ends)."""
-    f = float(np.interp(speed_kmh, cal.speeds_kmh, np.arange(cal.speeds_kmh.size, dtype=np.float64)))
-    j0 = min(int(f), cal.speeds_kmh.size - 1)
-    j1, w = min(j0 + 1, cal.speeds_kmh.size - 1), f - j0
-    return np.asarray((1.0 - w) * table[:, j0] + w * table[:, j1], dtype=np.float64)
 
 
 _BandLayout = tuple[np.ndarray, list[int], list[float], list[np.ndarray], list[tuple[int, ...]], dict[int, float]]
