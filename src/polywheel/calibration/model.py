@@ -19,6 +19,9 @@ Conventions
 The model is linear below loss of wheel-rail contact, so ``a = A / s(n, v)``
 with ``s`` the table's sensitivity (m/s² per mm), linearly interpolated in
 speed (integer orders are table rows; a non-integer order is interpolated).
+A simulated table carries how the response bends between its speeds
+(:class:`SpeedShape`, from the frequency-domain model of the same vehicle and
+track): the straight line between two speeds is corrected by it.
 
 Past loss of contact the axle box responds less than linearly. A calibration
 may carry a large-amplitude table (:class:`LargeAmplitudeTable`): for each
