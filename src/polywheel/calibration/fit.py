@@ -102,8 +102,6 @@ CORRECTION_FORMS: tuple[tuple[int, float, float], ...] = (
     (5, 1.5, 3.0), (32, 0.25, 3.0), (32, 1.0, 3.0), (32, 4.0, 3.0), (32, 1.0, 30.0), (32, 4.0, 30.0),
 )
 CORRECTION_BOUND_DB = 10.0
-#: The model's wavenumber grid in the fit and the table.
-_GRID: dict[str, Any] = dict(TABLE_GRID)
 
 
 def min_pairs(n_parameters: int) -> int:
@@ -216,7 +214,7 @@ def _phys(x: np.ndarray, start: PhysicalParameters, names: Sequence[str]) -> Phy
 def _model_db(x: np.ndarray, d: _Data, params: ParameterSet, start: PhysicalParameters,
               names: Sequence[str], base: str) -> np.ndarray:
     acc, _ = transfer_matrix(d.orders, d.speeds, params, _phys(x, start, names), radius_m=d.radii,
-                             track_base=base, **_GRID)
+                             track_base=base, **TABLE_GRID)
     own = np.abs(acc[np.arange(d.orders.size), d.wheels, d.wheels])
     return 20 * np.log10(own)
 
@@ -399,7 +397,7 @@ def fit_calibration(
 
     o = np.asarray(orders, dtype=np.int64)
     s = np.asarray(speeds_kmh, dtype=np.float64)
-    sens, force, crosstalk = sensitivity_table(o, s, p, phys, track_base=track_base, **_GRID)
+    sens, force, crosstalk = sensitivity_table(o, s, p, phys, track_base=track_base, **TABLE_GRID)
     radius = p.vehicle.wheel_radius
     grid_f = o[:, None] * s[None, :] / 3.6 / (2 * math.pi * radius)
     corr_db = (_basis(grid_f.ravel(), lo, hi, size) @ coef_used).reshape(grid_f.shape) if hi > lo else 0.0 * grid_f

@@ -354,13 +354,8 @@ class Calibration:
 
     def _interp_cells(self, table: np.ndarray, order: float, speed_kmh: float) -> np.ndarray:
         """Bilinear interpolation of each ``table[:, :, k]`` at once (the order already checked)."""
-        def bracket(x: float, grid: np.ndarray) -> tuple[int, int, float]:
-            f = float(np.interp(x, grid, np.arange(grid.size, dtype=np.float64)))
-            i = min(int(f), grid.size - 1)
-            return i, min(i + 1, grid.size - 1), f - i
-
-        i0, i1, wo = bracket(float(order), self.orders.astype(np.float64))
-        j0, j1, wv = bracket(float(speed_kmh), self.speeds_kmh)
+        i0, i1, wo = _bracket(float(order), self.orders.astype(np.float64))
+        j0, j1, wv = _bracket(float(speed_kmh), self.speeds_kmh)
         lo = (1 - wv) * table[i0, j0] + wv * table[i0, j1]
         hi = (1 - wv) * table[i1, j0] + wv * table[i1, j1]
         return np.asarray((1 - wo) * lo + wo * hi)
@@ -371,10 +366,7 @@ class Calibration:
         shape = self.speed_shape
         if shape is None:
             return None
-        grid = shape.speeds_kmh
-        f = float(np.interp(speed_kmh, grid, np.arange(grid.size, dtype=np.float64)))
-        j0 = min(int(f), grid.size - 1)
-        j1, w = min(j0 + 1, grid.size - 1), f - j0
+        j0, j1, w = _bracket(float(speed_kmh), shape.speeds_kmh)
         return np.asarray(10 ** (((1.0 - w) * shape.db[:, j0] + w * shape.db[:, j1]) / 20))
 
     def _shape_factor(self, order: float, speed_kmh: float) -> float:
@@ -385,9 +377,7 @@ class Calibration:
     def sensitivity_column(self, speed_kmh: float) -> np.ndarray:
         """m/s² per mm of every table order at ``speed_kmh`` (linear between the table's speeds, bent
         by its :class:`SpeedShape` where it has one; clamped in speed)."""
-        f = float(np.interp(speed_kmh, self.speeds_kmh, np.arange(self.speeds_kmh.size, dtype=np.float64)))
-        j0 = min(int(f), self.speeds_kmh.size - 1)
-        j1, w = min(j0 + 1, self.speeds_kmh.size - 1), f - j0
+        j0, j1, w = _bracket(float(speed_kmh), self.speeds_kmh)
         column = (1.0 - w) * self.sensitivity[:, j0] + w * self.sensitivity[:, j1]
         shape = self._shape_column(speed_kmh)
         return np.asarray(column if shape is None else column * shape, dtype=np.float64)
@@ -678,6 +668,13 @@ class Calibration:
         path = Path(path)
         path.write_text(dumps(self.to_dict()) + "\n", encoding="utf-8")
         return path
+
+
+def _bracket(x: float, grid: np.ndarray) -> tuple[int, int, float]:
+    """The two grid points around ``x`` and the weight of the second (clamped at the grid's ends)."""
+    f = float(np.interp(x, grid, np.arange(grid.size, dtype=np.float64)))
+    i = min(int(f), grid.size - 1)
+    return i, min(i + 1, grid.size - 1), f - i
 
 
 def _octaves_outside(x: float, bounds: Any) -> float:

@@ -55,7 +55,7 @@ __all__ = [
     "TABLE_GRID",
 ]
 
-#: The wavenumber grid of the tables built from this model (the fit's and the speed-grid check's): a 12
+#: The wavenumber grid of the tables built from this model (the fit's and the speed shape's): a 12
 #: times finer, twice longer grid changes the table by < 0.005 dB at orders 1-40, 30-400 km/h.
 TABLE_GRID: dict[str, Any] = {"du": 0.024, "kmax": 60.0}
 #: Wheel order of the vehicle model (the simulator's): axle 1 (leading) .. 4, left then right.
